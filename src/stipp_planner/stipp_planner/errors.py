@@ -21,4 +21,4 @@ __all__ = [
 
 
 class NumericalError(StippError, ArithmeticError):
-    """A computation broke down numerically (e.g. a Gram matrix not positive definite even with jitter)."""
+    """A computation broke down numerically (e.g. a Gram matrix not positive definite)."""

@@ -1,0 +1,34 @@
+# stipp: one entry point for setup, the survey demo, tests and benchmarks.
+# Every target runs through tools/stipp_env.sh (venv, workspace overlay, DDS on loopback).
+SHELL := /bin/bash
+RUN := tools/run.sh
+
+.PHONY: setup survey test test-fast lint bench lock clean
+
+setup:  ## venv + pinned deps + colcon build (idempotent)
+	@tools/setup.sh
+
+survey: setup  ## the main job: a full simulated survey through the ROS 2 node graph, recorded and evaluated
+	@$(RUN) python tools/survey_demo.py
+
+test: setup  ## every test (lint, core, ROS graph); fails on "no tests collected"
+	@$(RUN) tools/pytest_strict.sh tests
+
+test-fast: setup  ## the core tests only (no ROS processes)
+	@$(RUN) tools/pytest_strict.sh tests -m "not ros and not slow"
+
+lint: setup
+	@$(RUN) ruff check src tests tools benchmarks
+
+bench: setup  ## all benchmarks (minutes; medians and ratios)
+	@$(RUN) python benchmarks/bench_information_gain.py
+	@$(RUN) python benchmarks/bench_advection_diffusion.py
+	@$(RUN) python benchmarks/bench_planner.py
+
+lock:  ## regenerate requirements.lock from requirements.in in a scratch venv
+	rm -rf /tmp/stipp-lock-venv && python3.11 -m venv /tmp/stipp-lock-venv
+	/tmp/stipp-lock-venv/bin/pip install -r requirements.in
+	/tmp/stipp-lock-venv/bin/python tools/make_lock.py > requirements.lock
+
+clean:
+	rm -rf build install log

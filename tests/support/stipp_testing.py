@@ -1,0 +1,77 @@
+"""Helpers for tests that run real processes over real DDS: start, wait on conditions, stop."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+INSTALL = ROOT / "install"
+
+
+def installed_executable(package: str, name: str) -> Path:
+    """Where ``ros2 run <package> <name>`` finds the executable."""
+    return INSTALL / package / "lib" / package / name
+
+
+def wait_for(condition: Callable[[], bool], timeout: float, what: str,
+             spin: Callable[[], None] | None = None) -> None:
+    """Poll ``condition`` (calling ``spin`` between polls); fail after ``timeout`` [s]."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return
+        if spin is not None:
+            spin()
+        else:
+            time.sleep(0.05)
+    raise TimeoutError(f"timed out after {timeout:.0f} s waiting for {what}")
+
+
+class Process:
+    """A child process with its output captured to a log file, stopped on exit."""
+
+    def __init__(self, argv: Sequence[str | os.PathLike[str]], log_path: Path,
+                 env: dict[str, str] | None = None) -> None:
+        self.argv = [str(a) for a in argv]
+        self.log_path = log_path
+        self._log = open(log_path, "w")  # noqa: SIM115 - closed in stop()
+        self.popen = subprocess.Popen(
+            self.argv, stdout=self._log, stderr=subprocess.STDOUT,
+            env=env if env is not None else os.environ.copy(), start_new_session=True,
+        )
+
+    def output(self) -> str:
+        """Everything the process printed so far."""
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def interrupt(self, timeout: float = 15.0) -> int:
+        """SIGINT (as Ctrl-C), wait for a clean exit; SIGKILL the group if it hangs."""
+        if self.alive():
+            self.popen.send_signal(signal.SIGINT)
+            try:
+                self.popen.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.kill()
+        self._log.close()
+        return self.popen.returncode
+
+    def kill(self) -> None:
+        """SIGKILL the whole process group (kill -9)."""
+        if self.alive():
+            os.killpg(self.popen.pid, signal.SIGKILL)
+            self.popen.wait(10)
+
+    def __enter__(self) -> Process:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.interrupt()
