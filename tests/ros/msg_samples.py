@@ -32,7 +32,7 @@ def make_sample(i: int = 0) -> Sample:
 def filled_messages() -> dict[str, Any]:
     """One message of every type, every field set to a non-default value."""
     grid = _header(FieldGrid(), 42)
-    grid.origin_x, grid.origin_y, grid.resolution = -10.0, 5.0, 20.0
+    grid.origin_x, grid.origin_y, grid.resolution, grid.resolution_y = -10.0, 5.0, 20.0, 10.0
     grid.width, grid.height, grid.field_time = 3, 2, 55.5
     grid.mean = [0.5, -1.0, float("nan"), 2.0, 3.5, -0.25]
     grid.variance = [0.1, 0.2, float("nan"), 0.4, 0.5, 0.6]

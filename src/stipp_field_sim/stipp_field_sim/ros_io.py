@@ -1,0 +1,195 @@
+"""The ROS 2 conventions every stipp node shares: topic names, QoS per stream, conversions.
+
+Node-side code (imports rclpy); the algorithmic core never imports this module. Keeping the
+conventions in one place is what lets a recorded bag, a live graph and a real robot agree.
+
+Time convention: one survey time unit is one second of ROS time (``/clock`` under
+``use_sim_time``). Planned waypoint times travel in each ``PoseStamped.header.stamp`` of a
+``nav_msgs/Path``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from stipp_msgs.msg import FieldGrid
+from stipp_msgs.msg import Sample as SampleMsg
+
+from stipp_field_sim.sensor import Sample
+
+# Relative names, so a namespace or a remap moves the whole graph (multi-robot use).
+TOPIC_SAMPLES = "samples"
+TOPIC_POSE = "vehicle/pose"
+TOPIC_GROUND_TRUTH = "ground_truth"
+TOPIC_WAYPOINTS = "waypoints"
+TOPIC_GOAL = "goal_pose"
+TOPIC_POSTERIOR = "posterior"
+TOPIC_HYPERPARAMETERS = "gp/hyperparameters"
+TOPIC_TRAINING_SET = "training_set"
+TOPIC_TREE = "planner/tree"
+TOPIC_STATUS = "planner/status"
+TOPIC_SURVEY_CONFIG = "survey/config"
+SERVICE_QUERY_POSTERIOR = "query_posterior"
+
+#: Samples must not be lost, and a late or restarted mapper/planner must receive what it missed.
+QOS_SAMPLES = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=20000,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+#: Latched state (plan, map, hyperparameters, configuration): the newest value, for late joiners.
+QOS_LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+#: Streams whose history matters to the recorder (every status, every truth snapshot).
+QOS_HISTORY = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+#: Pose: reliable, last value latched so a restarted planner knows where the vehicle is.
+QOS_POSE = QOS_LATCHED
+
+
+def ensure_loopback_discovery() -> None:
+    """Confine DDS discovery to loopback unless the user opted out.
+
+    Called by every node's ``main()`` before ``rclpy.init``. An explicit
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (e.g. ``SUBNET`` on a robot network) or
+    ``STIPP_ALLOW_NETWORK=1`` is the opt-out; otherwise the range is ``LOCALHOST``.
+    """
+    if os.environ.get("STIPP_ALLOW_NETWORK") == "1":
+        return
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def seconds_to_stamp(t: float) -> TimeMsg:
+    """Survey time [s] to a ``builtin_interfaces/Time`` (non-negative)."""
+    ns = int(round(float(t) * 1e9))
+    return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def stamp_to_seconds(stamp: TimeMsg) -> float:
+    """A ``builtin_interfaces/Time`` to survey time [s]."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def sample_to_msg(sample: Sample, frame_id: str, sensor_id: str) -> SampleMsg:
+    """Core :class:`~stipp_field_sim.sensor.Sample` to ``stipp_msgs/Sample``."""
+    msg = SampleMsg()
+    msg.header.stamp = seconds_to_stamp(sample.t)
+    msg.header.frame_id = frame_id
+    msg.x, msg.y, msg.value = float(sample.x), float(sample.y), float(sample.value)
+    msg.noise_variance = float(sample.noise_variance)
+    msg.sensor_id = sensor_id
+    return msg
+
+
+def msg_to_sample(msg: SampleMsg) -> Sample:
+    """``stipp_msgs/Sample`` to the core :class:`~stipp_field_sim.sensor.Sample` (unvalidated)."""
+    return Sample(x=msg.x, y=msg.y, t=stamp_to_seconds(msg.header.stamp), value=msg.value,
+                  noise_variance=msg.noise_variance)
+
+
+def pose_msg(x: float, y: float, t: float, frame_id: str) -> PoseStamped:
+    """A ``PoseStamped`` at (x, y) stamped with survey time ``t``."""
+    msg = PoseStamped()
+    msg.header.stamp = seconds_to_stamp(t)
+    msg.header.frame_id = frame_id
+    msg.pose.position.x, msg.pose.position.y = float(x), float(y)
+    msg.pose.orientation.w = 1.0
+    return msg
+
+
+def waypoints_to_path(waypoints: np.ndarray, stamp: float, frame_id: str) -> Path:
+    """Timed waypoints ``(k, 3)`` (x, y, t) to a ``nav_msgs/Path`` stamped with the planning time."""
+    path = Path()
+    path.header.stamp = seconds_to_stamp(stamp)
+    path.header.frame_id = frame_id
+    path.poses = [pose_msg(x, y, t, frame_id) for x, y, t in np.asarray(waypoints, float)]
+    return path
+
+
+def path_to_waypoints(path: Path) -> np.ndarray:
+    """``nav_msgs/Path`` to timed waypoints ``(k, 3)`` (x, y, t); unvalidated (may hold NaN)."""
+    return np.array(
+        [[p.pose.position.x, p.pose.position.y, stamp_to_seconds(p.header.stamp)]
+         for p in path.poses], dtype=float,
+    ).reshape(-1, 3)
+
+
+def field_grid_msg(mean: np.ndarray, variance: np.ndarray | None,
+                   bounds: Sequence[float], field_time: float, frame_id: str,
+                   stamp: float | None = None) -> FieldGrid:
+    """A ``(ny, nx)`` map (cell centres of an nx x ny partition of ``bounds``) to ``FieldGrid``."""
+    mean = np.asarray(mean, dtype=np.float32)
+    ny, nx = mean.shape
+    xmin, xmax, ymin, ymax = (float(b) for b in bounds)
+    msg = FieldGrid()
+    msg.header.stamp = seconds_to_stamp(field_time if stamp is None else stamp)
+    msg.header.frame_id = frame_id
+    msg.origin_x, msg.origin_y = xmin, ymin
+    msg.resolution, msg.resolution_y = (xmax - xmin) / nx, (ymax - ymin) / ny
+    msg.width, msg.height, msg.field_time = nx, ny, float(field_time)
+    msg.mean = mean.ravel().tolist()
+    msg.variance = ([] if variance is None
+                    else np.asarray(variance, dtype=np.float32).ravel().tolist())
+    return msg
+
+
+def field_grid_arrays(msg: FieldGrid) -> tuple[np.ndarray, np.ndarray | None, tuple[float, ...]]:
+    """``FieldGrid`` to ``(mean (ny, nx), variance (ny, nx) or None, bounds)``."""
+    shape = (msg.height, msg.width)
+    mean = np.asarray(msg.mean, dtype=float).reshape(shape)
+    var = np.asarray(msg.variance, dtype=float).reshape(shape) if len(msg.variance) else None
+    res_y = msg.resolution_y or msg.resolution
+    bounds = (msg.origin_x, msg.origin_x + msg.width * msg.resolution,
+              msg.origin_y, msg.origin_y + msg.height * res_y)
+    return mean, var, bounds
+
+
+def declare(node: Node, name: str, default: Any, description: str,
+            low: float | None = None, high: float | None = None,
+            read_only: bool = False) -> Any:
+    """Declare a typed parameter with a description and (for numbers) a range rclpy enforces.
+
+    Returns:
+        The parameter's value after overrides (``--params-file``, ``-p``).
+    """
+    desc = ParameterDescriptor(description=description, read_only=read_only)
+    if low is not None or high is not None:
+        if isinstance(default, bool):
+            raise TypeError(f"parameter {name!r}: a range makes no sense for a bool")
+        if isinstance(default, int):
+            desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
+        else:
+            desc.floating_point_range = [FloatingPointRange(
+                from_value=float(low), to_value=float(high), step=0.0)]
+    return node.declare_parameter(name, default, desc).value
+
+
+def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> None:
+    """The standard Jazzy ``main()``: init, spin, and shut down cleanly on Ctrl-C or SIGTERM."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    ensure_loopback_discovery()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = make_node()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
