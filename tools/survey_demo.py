@@ -1,0 +1,156 @@
+"""The main job: a full simulated survey through the ROS 2 node graph, recorded and evaluated.
+
+Starts ``field_sim``, ``mapper``, ``planner`` and ``recorder`` as separate OS processes (as
+``survey.launch.py`` does on a normal ROS 2 install) over DDS on loopback, in lockstep with
+simulated time, waits for the survey to complete, closes the bag, runs ``evaluate`` on it, and
+prints the metrics. Exits 0 when all of that worked, non-zero with a clear message otherwise,
+and leaves no process running.
+
+Usage (through the stipp environment): ``tools/run.sh python tools/survey_demo.py [--help]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+INSTALL = ROOT / "install"
+
+
+def exe(package: str, name: str) -> Path:
+    """Where ``ros2 run <package> <name>`` finds the executable."""
+    return INSTALL / package / "lib" / package / name
+
+
+def params(package: str, name: str) -> Path:
+    """An installed default params file."""
+    return INSTALL / package / "share" / package / "config" / name
+
+
+class Graph:
+    """The survey's processes: started with logs under ``log_dir``, all stopped on exit."""
+
+    def __init__(self, log_dir: Path) -> None:
+        self.log_dir = log_dir
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self._logs: list = []
+
+    def start(self, name: str, argv: list[str | Path]) -> None:
+        """Start one process in its own session, output to ``<log_dir>/<name>.log``."""
+        log = open(self.log_dir / f"{name}.log", "wb")  # noqa: SIM115 - closed in stop_all
+        self._logs.append(log)
+        self.procs[name] = subprocess.Popen([str(a) for a in argv], stdout=log,
+                                            stderr=subprocess.STDOUT, start_new_session=True)
+
+    def check_alive(self, *names: str) -> None:
+        """Raise if any of these processes has exited."""
+        for name in names:
+            code = self.procs[name].poll()
+            if code is not None:
+                raise RuntimeError(f"{name} exited early with code {code}; see "
+                                   f"{self.log_dir / (name + '.log')}")
+
+    def stop(self, name: str, timeout: float = 20.0) -> int:
+        """Ctrl-C one process and wait; SIGKILL its group if it hangs. Returns its exit code."""
+        proc = self.procs[name]
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(10)
+        return proc.returncode
+
+    def stop_all(self) -> None:
+        """Stop every process, newest first, and close the logs."""
+        for name in reversed(list(self.procs)):
+            self.stop(name)
+        for log in self._logs:
+            log.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the survey; return the process exit code."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--planner", default="IIG-ST",
+                        choices=["IIG-ST", "IIG", "IIG-ST-adaptive"])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--bag-dir", type=Path, default=ROOT / "bags")
+    parser.add_argument("--timeout", type=float, default=900.0,
+                        help="wall-time limit for the survey [s]")
+    parser.add_argument("--extra-planner-param", action="append", default=[],
+                        metavar="NAME:=VALUE", help="extra -p override for the planner")
+    args = parser.parse_args(argv)
+
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    bag_name = f"survey-{args.planner}-seed{args.seed}-{stamp}"
+    log_dir = ROOT / "log" / "survey" / stamp
+    log_dir.mkdir(parents=True, exist_ok=True)
+    args.bag_dir.mkdir(parents=True, exist_ok=True)
+    report_dir = args.bag_dir / bag_name / "report"
+    print(f"[survey] ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')} "
+          f"discovery={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}; logs in {log_dir}")
+    sim_time = ["-p", "use_sim_time:=true"]
+    graph = Graph(log_dir)
+    start = time.monotonic()
+    try:
+        graph.start("recorder", [exe("stipp_planner", "recorder"), "--ros-args", *sim_time,
+                                 "-p", f"bag_dir:={args.bag_dir}", "-p", f"bag_name:={bag_name}"])
+        graph.start("mapper", [exe("stipp_planner", "mapper"), "--ros-args",
+                               "--params-file", params("stipp_planner", "mapper.yaml"), *sim_time])
+        planner_overrides = [a for p in args.extra_planner_param for a in ("-p", p)]
+        graph.start("planner", [exe("stipp_planner", "planner"), "--ros-args",
+                                "--params-file", params("stipp_planner", "planner.yaml"),
+                                *sim_time, "-p", f"planner:={args.planner}",
+                                "-p", f"seed:={args.seed}", *planner_overrides])
+        # field_sim last: it owns the clock and waits (lockstep) for the planner's answers.
+        graph.start("field_sim", [exe("stipp_field_sim", "field_sim"), "--ros-args",
+                                  "--params-file", params("stipp_field_sim", "field_sim.yaml"),
+                                  "-p", f"seed:={args.seed}", "-p", "exit_when_done:=true"])
+        print(f"[survey] graph started: {', '.join(graph.procs)}; surveying (lockstep)...")
+        while graph.procs["field_sim"].poll() is None:
+            graph.check_alive("recorder", "mapper", "planner")
+            if time.monotonic() - start > args.timeout:
+                raise RuntimeError(f"survey did not finish within {args.timeout:.0f} s")
+            time.sleep(0.5)
+        if graph.procs["field_sim"].returncode != 0:
+            raise RuntimeError(f"field_sim failed (code {graph.procs['field_sim'].returncode}); "
+                               f"see {log_dir / 'field_sim.log'}")
+        survey_s = time.monotonic() - start
+        time.sleep(1.0)  # let the recorder take the last latched messages off the wire
+        for name in ("planner", "mapper", "recorder"):
+            code = graph.stop(name)
+            if code not in (0, None):
+                raise RuntimeError(f"{name} exited with code {code}; "
+                                   f"see {log_dir / (name + '.log')}")
+        print(f"[survey] survey complete in {survey_s:.0f} s; bag {args.bag_dir / bag_name}")
+        result = subprocess.run([exe("stipp_planner", "evaluate"), str(args.bag_dir / bag_name),
+                                 "--output", str(report_dir)], capture_output=True, text=True)
+        if result.returncode != 0:
+            raise RuntimeError(f"evaluate failed: {result.stderr.strip()}")
+        metrics = json.loads((report_dir / "metrics.json").read_text())
+        print("[survey] metrics:")
+        for key in ("n_samples", "path_length", "rmse_t_max", "rmse_all_times",
+                    "mean_variance_t_max", "mean_variance_all_times", "nlpd"):
+            if key in metrics:
+                print(f"  {key:>24}: {metrics[key]:.4g}")
+        print(f"[survey] report: {report_dir}; total {time.monotonic() - start:.0f} s")
+        return 0
+    except (RuntimeError, OSError, json.JSONDecodeError) as err:
+        print(f"[survey] error: {err}", file=sys.stderr)
+        return 1
+    finally:
+        graph.stop_all()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
