@@ -242,6 +242,7 @@ class _Grower:
         self.closed = np.zeros(capacity, dtype=bool)
         self.states: list[Any] = []
         self.children: list[list[int]] = []
+        self.tried: list[list[np.ndarray]] = []
         self.pruned = 0
         self.since_added = 0
 
@@ -274,6 +275,7 @@ class _Grower:
         self.closed[i] = closed
         self.states.append(state)
         self.children.append([])
+        self.tried.append([])
         if parent >= 0:
             self.children[parent].append(i)
         self.n += 1
@@ -318,7 +320,9 @@ class _Grower:
         xy_open = self.xyt[open_ids, :2]
         dist = np.hypot(xy_open[:, 0] - x_samp[0], xy_open[:, 1] - x_samp[1])
         nearest = int(open_ids[int(np.argmin(dist))])
-        x_feas = steer(self.xyt[nearest, :2], x_samp, self._reach(nearest))
+        # A finite candidate set is used as is: near nodes that cannot reach it skip it.
+        x_feas = (x_samp if self.cand is not None
+                  else steer(self.xyt[nearest, :2], x_samp, self._reach(nearest)))
         d_feas = np.hypot(xy_open[:, 0] - x_feas[0], xy_open[:, 1] - x_feas[1])
         order = np.argsort(d_feas, kind="stable")
         near = [int(open_ids[k]) for k in order if d_feas[k] <= self.s.near_radius]
@@ -327,19 +331,28 @@ class _Grower:
         near = near[: self.s.max_near]
 
         for parent in near:
-            x_new = steer(self.xyt[parent, :2], x_feas, self._reach(parent))
-            kids = self.children[parent]
-            if kids:
-                kid_xy = self.xyt[kids, :2]
-                gap = np.hypot(kid_xy[:, 0] - x_new[0], kid_xy[:, 1] - x_new[1])
+            reach = self._reach(parent)
+            x_new = steer(self.xyt[parent, :2], x_feas, reach)
+            if self.cand is not None and np.hypot(*(x_new - x_feas)) > 1e-9:
+                continue  # a finite candidate set admits no partial steps
+            tried = self.tried[parent]
+            if tried:
+                gap = np.hypot(*(np.asarray(tried) - x_new).T)
                 if np.min(gap) < max(self.s.min_child_separation, 1e-9):
                     continue
+            tried.append(x_new)
             if self.is_valid is not None:
                 mid = 0.5 * (self.xyt[parent, :2] + x_new)
                 if not (self.is_valid(float(x_new[0]), float(x_new[1]))
                         and self.is_valid(float(mid[0]), float(mid[1]))):
                     continue
             self._extend(parent, x_new)
+            if self.cand is not None and len(tried) >= self._n_reachable(self.cand, parent, reach):
+                self.closed[parent] = True  # every candidate was tried from this node
+
+    def _n_reachable(self, cand: np.ndarray, node: int, reach: float) -> int:
+        d = np.hypot(*(cand - self.xyt[node, :2]).T)
+        return int(np.count_nonzero(d <= reach + 1e-9))
 
     def _extend(self, parent: int, x_new: np.ndarray) -> None:
         t_new = float(self.xyt[parent, 2]) + self.dt

@@ -1,0 +1,276 @@
+"""The planners behind one interface: IIG-ST, IIG, IIG-ST-adaptive and coverage baselines.
+
+Booth & Carpin, Sec. "Informative Planning", "Experimental setting" and "Consequences of the
+temporal prior":
+
+* ``"IIG-ST"`` plans with the spatiotemporal kernel (eq. 4: Matérn-3/2 in space x RBF in time).
+* ``"IIG"`` is the same planner blind to time: it plans with the purely spatial kernel
+  (:meth:`GPHyperparameters.spatial_only`); everything else is identical.
+* ``"IIG-ST-adaptive"`` refits the hyperparameters to the samples so far at each replanning,
+  warm-started from the previous fit with a bounded number of optimiser iterations (the
+  adaptive planning the paper names as the remedy for unrepresentative priors).
+* ``"circle"``, ``"lemniscate"`` and ``"lawnmower"`` follow a fixed coverage pattern with a
+  path-length and observation budget (paper: 21 observations, 1,610 map units).
+
+Each is a :class:`~stipp_planner.planning.receding_horizon.WaypointSource`;
+:func:`make_planner` builds one by name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from stipp_planner.errors import InvalidInputError
+from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.coverage import COVERAGE_PATTERNS, coverage_waypoints
+from stipp_planner.planning.iig_tree import PlanningTree, TreeSettings, grow_tree
+from stipp_planner.planning.path_selection import select_path
+from stipp_planner.planning.receding_horizon import PlanReport, SurveyState
+
+if TYPE_CHECKING:
+    from stipp_planner.gp.grid import QueryGrid
+    from stipp_planner.gp.hyperparameters import GPHyperparameters
+
+__all__ = [
+    "INFORMED_PLANNERS",
+    "PLANNER_NAMES",
+    "CoveragePlanner",
+    "TreePlanner",
+    "make_planner",
+]
+
+#: Informed (tree) planners.
+INFORMED_PLANNERS: tuple[str, ...] = ("IIG-ST", "IIG", "IIG-ST-adaptive")
+#: Every planner name :func:`make_planner` accepts.
+PLANNER_NAMES: tuple[str, ...] = INFORMED_PLANNERS + COVERAGE_PATTERNS
+
+
+class TreePlanner:
+    """IIG-ST-family planner: grow a tree on the current map, select a path by vote.
+
+    Args:
+        name: Name reported in results.
+        hyperparameters: Kernel used for planning (IIG passes the spatial-only copy).
+        config: Planner configuration.
+        rng: Randomness of the tree sampling.
+        adaptive: Refit the hyperparameters to the samples at each replanning.
+        spatial_only: Plan with the time-blind kernel (IIG).
+        grid: Query grid of the information model; by default the config's
+            ``grid_nx x grid_ny x grid_nt`` over the domain and ``[0, t_max]``.
+        is_valid: Optional ``(x, y) -> bool`` predicate for admissible positions (water).
+        fit: Hyperparameter fitting function for the adaptive variant; defaults to
+            :func:`stipp_planner.gp.gpytorch_model.fit_hyperparameters`.
+
+    Attributes:
+        last_report: :class:`PlanReport` of the latest call.
+        last_tree: The latest tree (states released), for inspection and plotting.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        hyperparameters: GPHyperparameters,
+        config: PlannerConfig,
+        rng: np.random.Generator,
+        *,
+        adaptive: bool = False,
+        spatial_only: bool = False,
+        grid: QueryGrid | None = None,
+        is_valid: Callable[[float, float], bool] | None = None,
+        fit: Callable[..., GPHyperparameters] | None = None,
+    ) -> None:
+        self.name = name
+        self.hyperparameters = hyperparameters
+        self.config = config
+        self.rng = rng
+        self.adaptive = adaptive
+        self.grid = grid
+        self.is_valid = is_valid
+        self._fit = fit
+        self.spatial_only = spatial_only
+        self.last_report: PlanReport | None = None
+        self.last_tree: PlanningTree | None = None
+
+    def planning_hyperparameters(self) -> GPHyperparameters:
+        """Hyperparameters the information model uses (time-blind for IIG)."""
+        hyper = self.hyperparameters
+        return hyper.spatial_only() if self.spatial_only else hyper
+
+    def _grid_for(self, state: SurveyState) -> QueryGrid:
+        from stipp_planner.gp.grid import QueryGrid
+
+        if self.grid is None:
+            cfg = self.config
+            self.grid = QueryGrid.regular(
+                bounds=state.bounds, t_range=(0.0, state.t_max),
+                nx=cfg.grid_nx, ny=cfg.grid_ny, nt=cfg.grid_nt,
+            )
+        return self.grid
+
+    def _refit(self, state: SurveyState) -> None:
+        if state.samples_y.shape[0] < max(self.config.adaptive_min_samples, 2):
+            return
+        fit = self._fit
+        if fit is None:
+            from stipp_planner.gp.gpytorch_model import fit_hyperparameters as fit
+        self.hyperparameters = fit(
+            state.samples_X, state.samples_y, init=self.hyperparameters,
+            iterations=self.config.adaptive_iterations,
+        )
+
+    def plan(self, state: SurveyState) -> np.ndarray:
+        """Plan waypoints from ``state`` (see :class:`~.receding_horizon.WaypointSource`).
+
+        Returns:
+            Waypoints ``(x, y, t)`` of the selected path without its root, shape ``(k, 3)``.
+        """
+        from stipp_planner.gp.information import InformationModel
+
+        if self.adaptive:
+            self._refit(state)
+        cfg = self.config
+        hyper = self.planning_hyperparameters()
+        model = InformationModel(
+            hyper, state.samples_X, self._grid_for(state), backend=cfg.backend,
+            noise_variance=hyper.noise_variance,
+        )
+        t_end = min(state.t + cfg.planning_horizon, state.t_max)
+        tree = grow_tree(
+            model, (state.x, state.y, state.t), bounds=state.bounds, t_end=t_end, rng=self.rng,
+            settings=TreeSettings.from_config(cfg), max_distance=state.remaining_distance,
+            is_valid=self.is_valid, clock=time.perf_counter,
+        )
+        path = select_path(
+            tree.parents, tree.information, length_fraction=cfg.path_length_fraction,
+            similarity=cfg.path_similarity,
+        )
+        leaf = path[-1]
+        self.last_report = PlanReport(
+            tree_size=tree.size, iterations=tree.iterations, stop_reason=tree.stop_reason,
+            gain=float(tree.information[leaf]),
+            predicted_variance=float(tree.mean_variance[leaf]), pruned=tree.pruned,
+            tree_wall_time=tree.wall_time,
+            hyperparameters=_hyper_dict(self.hyperparameters) if self.adaptive else None,
+        )
+        waypoints = tree.waypoints(path)
+        tree.release(model)
+        self.last_tree = tree
+        return waypoints
+
+
+def _hyper_dict(hyper: Any) -> dict[str, float | str]:
+    if dataclasses.is_dataclass(hyper):
+        return {k: v for k, v in dataclasses.asdict(hyper).items()
+                if isinstance(v, (int, float, str))}
+    return {}
+
+
+class CoveragePlanner:
+    """Fixed coverage pattern: hands out the pre-computed waypoints still ahead in time.
+
+    Args:
+        name: Pattern name.
+        waypoints: The whole survey ``(x, y, t)``, shape ``(n, 3)``, the first being the start.
+
+    Raises:
+        InvalidInputError: If the waypoints are not a non-empty ``(n, 3)`` array in time order.
+    """
+
+    def __init__(self, name: str, waypoints: np.ndarray) -> None:
+        wp = np.asarray(waypoints, dtype=float)
+        if wp.ndim != 2 or wp.shape[1] != 3 or wp.shape[0] == 0:
+            raise InvalidInputError(f"waypoints must have shape (n >= 1, 3), got {wp.shape}")
+        if np.any(np.diff(wp[:, 2]) <= 0):
+            raise InvalidInputError("coverage waypoints must be in increasing time order")
+        self.name = name
+        self.waypoints = wp
+        self.last_report: PlanReport | None = None
+
+    @property
+    def start(self) -> tuple[float, float]:
+        """Start position of the pattern ``(x, y)`` [map units]."""
+        return float(self.waypoints[0, 0]), float(self.waypoints[0, 1])
+
+    @property
+    def start_time(self) -> float:
+        """Time of the first waypoint [time units]."""
+        return float(self.waypoints[0, 2])
+
+    def plan(self, state: SurveyState) -> np.ndarray:
+        """The pattern's waypoints after ``state.t`` and up to ``state.t_max``."""
+        eps = 1e-9 * max(1.0, abs(state.t))
+        wp = self.waypoints
+        keep = (wp[:, 2] > state.t + eps) & (wp[:, 2] <= state.t_max + eps)
+        self.last_report = PlanReport()
+        return wp[keep].copy()
+
+    @classmethod
+    def from_budget(
+        cls,
+        pattern: str,
+        bounds: tuple[float, float, float, float],
+        config: PlannerConfig,
+        *,
+        n_observations: int | None = None,
+        path_length: float | None = None,
+        t0: float = 0.0,
+    ) -> CoveragePlanner:
+        """A coverage planner with the config's (or the given) observation and length budget.
+
+        Raises:
+            InvalidInputError: If the pattern is unknown or the budget infeasible at the
+                vehicle's speed.
+        """
+        wp = coverage_waypoints(
+            pattern, bounds,
+            config.coverage_observations if n_observations is None else n_observations,
+            config.coverage_path_length if path_length is None else path_length,
+            t0=t0, sampling_interval=config.sampling_interval, max_step=config.step_length,
+        )
+        return cls(pattern, wp)
+
+
+def make_planner(
+    name: str,
+    config: PlannerConfig,
+    rng: np.random.Generator,
+    *,
+    bounds: tuple[float, float, float, float],
+    hyperparameters: GPHyperparameters | None = None,
+    grid: QueryGrid | None = None,
+    is_valid: Callable[[float, float], bool] | None = None,
+    t0: float = 0.0,
+) -> TreePlanner | CoveragePlanner:
+    """Build a planner by name.
+
+    Args:
+        name: One of :data:`PLANNER_NAMES`.
+        config: Planner configuration.
+        rng: Randomness of the tree planners (unused by coverage).
+        bounds: Survey domain ``(xmin, xmax, ymin, ymax)`` [map units].
+        hyperparameters: Planning kernel; ``config.hyperparameters()`` if ``None``.
+        grid: Query grid for the information model (tree planners).
+        is_valid: Admissible-position predicate (tree planners).
+        t0: Start time of the coverage pattern [time units].
+
+    Returns:
+        The planner.
+
+    Raises:
+        InvalidInputError: If the name is unknown.
+    """
+    if name in COVERAGE_PATTERNS:
+        return CoveragePlanner.from_budget(name, bounds, config, t0=t0)
+    if name not in INFORMED_PLANNERS:
+        raise InvalidInputError(f"planner must be one of {list(PLANNER_NAMES)}, got {name!r}")
+    hyper = config.hyperparameters() if hyperparameters is None else hyperparameters
+    planner = TreePlanner(
+        name, hyper, config, rng, adaptive=name == "IIG-ST-adaptive",
+        spatial_only=name == "IIG", grid=grid, is_valid=is_valid,
+    )
+    return planner

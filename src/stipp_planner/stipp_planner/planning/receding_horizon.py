@@ -1,0 +1,296 @@
+"""Receding-horizon survey executor that any waypoint source can drive.
+
+Booth & Carpin, Sec. "Problem Formulation" and "Path selection and planning": the vehicle
+alternates planning and execution, executing 2-3 waypoints per planning interval (paper:
+replanning every 10 time units, one sample every 5), adding the samples taken to the map and
+replanning, until the distance budget ``B`` or the mission time ``t_max`` runs out (paper:
+100 time units). :func:`run_survey` implements this loop once for every planner: a
+:class:`WaypointSource` only has to turn a :class:`SurveyState` into waypoints ``(x, y, t)``.
+Sources may expose a ``last_report`` attribute (:class:`PlanReport`) with their planning
+statistics (tree size, stop reason, gain, predicted variance), which the executor records.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+import numpy as np
+
+from stipp_planner.errors import InvalidInputError
+from stipp_planner.planning.config import PlannerConfig
+
+if TYPE_CHECKING:
+    from stipp_field_sim.field import ScalarField
+
+__all__ = [
+    "PlanReport",
+    "ReplanRecord",
+    "SurveyResult",
+    "SurveyState",
+    "WaypointSource",
+    "check_waypoints",
+    "run_survey",
+]
+
+_EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class SurveyState:
+    """What a planner sees at a replanning instant.
+
+    Attributes:
+        x: Vehicle position x [map units].
+        y: Vehicle position y [map units].
+        t: Current time [time units] (a sampling instant).
+        samples_X: Sample locations and times ``(x, y, t)`` so far, shape ``(n, 3)``.
+        samples_y: Measured values, shape ``(n,)``.
+        path_length: Distance travelled so far [map units].
+        remaining_distance: Distance budget left [map units] (``inf`` without a budget).
+        t_max: Mission end time [time units].
+        bounds: Domain ``(xmin, xmax, ymin, ymax)`` [map units].
+    """
+
+    x: float
+    y: float
+    t: float
+    samples_X: np.ndarray
+    samples_y: np.ndarray
+    path_length: float
+    remaining_distance: float
+    t_max: float
+    bounds: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class PlanReport:
+    """Statistics of one planning call, published by a source as ``last_report``.
+
+    Attributes:
+        tree_size: Nodes in the planning tree (``None`` for sources without a tree).
+        iterations: Tree iterations.
+        stop_reason: Which stopping rule ended the growth.
+        gain: Information gain of the selected path vs the current map [nats].
+        predicted_variance: Predicted mean posterior variance after the selected path.
+        pruned: Nodes removed by branch and bound.
+        tree_wall_time: Wall time of the tree growth alone [s].
+        hyperparameters: Hyperparameters used for planning (adaptive planners), as a dict.
+    """
+
+    tree_size: int | None = None
+    iterations: int | None = None
+    stop_reason: str | None = None
+    gain: float | None = None
+    predicted_variance: float | None = None
+    pruned: int | None = None
+    tree_wall_time: float | None = None
+    hyperparameters: dict[str, float | str] | None = None
+
+
+@dataclass(frozen=True)
+class ReplanRecord:
+    """One replanning step of a survey.
+
+    Attributes:
+        t: Time of the planning call [time units].
+        x: Vehicle x at the call [map units].
+        y: Vehicle y at the call [map units].
+        n_samples: Samples available to the planner.
+        wall_time: Wall time of ``plan()`` [s].
+        waypoints: The plan, shape ``(k, 3)``.
+        report: The source's :class:`PlanReport`, if it publishes one.
+    """
+
+    t: float
+    x: float
+    y: float
+    n_samples: int
+    wall_time: float
+    waypoints: np.ndarray
+    report: PlanReport | None
+
+
+@dataclass
+class SurveyResult:
+    """Outcome of a survey.
+
+    Attributes:
+        planner: Name of the waypoint source.
+        samples_X: Sample locations and times ``(x, y, t)``, shape ``(n, 3)``.
+        samples_y: Measured values, shape ``(n,)``.
+        noise_variance: Sensor noise variance of the samples.
+        path: Vehicle positions ``(x, y, t)`` at every sample, shape ``(n, 3)``.
+        path_length: Distance travelled [map units].
+        replans: One record per planning call.
+        stop: Why the survey ended: ``"t_max"``, ``"distance_budget"`` or ``"no_plan"``.
+    """
+
+    planner: str
+    samples_X: np.ndarray
+    samples_y: np.ndarray
+    noise_variance: float
+    path: np.ndarray
+    path_length: float
+    replans: list[ReplanRecord] = field(default_factory=list)
+    stop: str = "t_max"
+
+    @property
+    def n_observations(self) -> int:
+        """Number of samples taken."""
+        return int(self.samples_y.shape[0])
+
+
+@runtime_checkable
+class WaypointSource(Protocol):
+    """Anything that plans waypoints: the informed planners and the coverage baselines.
+
+    Attributes:
+        name: Planner name (``"IIG-ST"``, ``"IIG"``, ``"circle"``, ...).
+    """
+
+    name: str
+
+    def plan(self, state: SurveyState) -> np.ndarray:
+        """Waypoints ``(x, y, t)`` after ``state.t``, shape ``(k, 3)``, times increasing."""
+        ...
+
+
+def check_waypoints(
+    waypoints: np.ndarray, state: SurveyState, max_speed: float, *, name: str = "planner"
+) -> np.ndarray:
+    """Validate a plan: finite, in time order after ``state.t``, within speed and ``t_max``.
+
+    Args:
+        waypoints: Plan, shape ``(k, 3)``.
+        state: State the plan was made from.
+        max_speed: Vehicle speed limit [map units / time unit].
+        name: Planner name for the error message.
+
+    Returns:
+        The waypoints as a float array of shape ``(k, 3)``.
+
+    Raises:
+        InvalidInputError: If the plan goes back in time, beyond ``t_max``, or faster than
+            ``max_speed``.
+    """
+    wp = np.asarray(waypoints, dtype=float).reshape(-1, 3)
+    if not np.all(np.isfinite(wp)):
+        raise InvalidInputError(f"{name} returned non-finite waypoints")
+    if wp.shape[0] == 0:
+        return wp
+    times = np.concatenate([[state.t], wp[:, 2]])
+    dts = np.diff(times)
+    if np.any(dts <= 0):
+        raise InvalidInputError(
+            f"{name} returned waypoints that do not move forward in time: times {wp[:, 2]} "
+            f"after t={state.t}"
+        )
+    if wp[-1, 2] > state.t_max + _EPS * max(1.0, state.t_max):
+        raise InvalidInputError(
+            f"{name} returned a waypoint at t={wp[-1, 2]} beyond t_max={state.t_max}"
+        )
+    xy = np.vstack([[state.x, state.y], wp[:, :2]])
+    speeds = np.hypot(*np.diff(xy, axis=0).T) / dts
+    if np.any(speeds > max_speed * (1.0 + 1e-6)):
+        raise InvalidInputError(
+            f"{name} returned a leg at speed {speeds.max():.3f} > max_speed {max_speed}"
+        )
+    return wp
+
+
+def run_survey(
+    source: WaypointSource,
+    field_: ScalarField,
+    config: PlannerConfig,
+    *,
+    start: tuple[float, float],
+    rng: np.random.Generator,
+    sensor_noise_variance: float | None = None,
+    t0: float = 0.0,
+    clock: object = time.perf_counter,
+) -> SurveyResult:
+    """Run a full receding-horizon survey of ``field_`` driven by ``source``.
+
+    The vehicle takes its first sample at ``start`` and ``t0``; then, until ``t_max`` or the
+    distance budget, it asks ``source`` for a plan, executes it for one replanning interval
+    (sampling every ``sampling_interval``) and replans with the new samples.
+
+    Args:
+        source: The planner.
+        field_: Ground-truth field (``stipp_field_sim`` :class:`ScalarField`).
+        config: Vehicle, mission and timing parameters.
+        start: Start position ``(x, y)`` [map units].
+        rng: Randomness of the sensor noise.
+        sensor_noise_variance: Sensor noise variance; ``config.noise_variance`` if ``None``.
+        t0: Start time [time units].
+        clock: Wall clock [s] for the planning-time records.
+
+    Returns:
+        The samples, the path, its length and one record per planning call.
+
+    Raises:
+        InvalidInputError: If the start is outside the domain, ``t0`` is not before
+            ``t_max``, or the source returns an invalid plan.
+    """
+    from stipp_field_sim.sensor import PointSensor
+    from stipp_field_sim.vehicle import Budget, Vehicle
+
+    if not t0 < config.t_max:
+        raise InvalidInputError(f"t0 ({t0}) must be before t_max ({config.t_max})")
+    bounds = tuple(float(b) for b in field_.bounds)
+    x0, y0 = float(start[0]), float(start[1])
+    if not (bounds[0] <= x0 <= bounds[1] and bounds[2] <= y0 <= bounds[3]):
+        raise InvalidInputError(f"start {start} lies outside the domain bounds {bounds}")
+    noise = config.noise_variance if sensor_noise_variance is None else sensor_noise_variance
+    sensor = PointSensor(field_, noise, rng)
+    vehicle = Vehicle(
+        x0, y0, t0, config.max_speed, config.sampling_interval,
+        Budget(max_distance=config.max_distance, t_max=config.t_max), field=field_,
+    )
+    samples = list(vehicle.samples)
+    if not samples:
+        samples.append(sensor.measure(x0, y0, t0))
+    replans: list[ReplanRecord] = []
+    stop = "t_max"
+    while True:
+        if vehicle.t >= config.t_max - _EPS * max(1.0, config.t_max):
+            stop = "t_max"
+            break
+        if vehicle.budget_exhausted or vehicle.remaining_distance <= _EPS:
+            stop = "distance_budget" if vehicle.remaining_distance <= _EPS else "t_max"
+            break
+        state = SurveyState(
+            x=float(vehicle.x), y=float(vehicle.y), t=float(vehicle.t),
+            samples_X=np.array([[s.x, s.y, s.t] for s in samples], dtype=float),
+            samples_y=np.array([s.value for s in samples], dtype=float),
+            path_length=float(vehicle.path_length),
+            remaining_distance=float(vehicle.remaining_distance),
+            t_max=config.t_max, bounds=bounds,  # type: ignore[arg-type]
+        )
+        tic = clock()  # type: ignore[operator]
+        waypoints = check_waypoints(source.plan(state), state, config.max_speed,
+                                    name=source.name)
+        wall = clock() - tic  # type: ignore[operator]
+        replans.append(ReplanRecord(
+            t=state.t, x=state.x, y=state.y, n_samples=state.samples_y.shape[0],
+            wall_time=float(wall), waypoints=waypoints,
+            report=getattr(source, "last_report", None),
+        ))
+        if waypoints.shape[0] == 0:
+            stop = "no_plan"
+            break
+        vehicle.set_waypoints(waypoints)
+        t_next = min(state.t + config.replanning_interval, config.t_max)
+        new = vehicle.run_until(t_next, sensor)
+        samples.extend(new)
+        if vehicle.t <= state.t + _EPS:
+            stop = "distance_budget"
+            break
+    X = np.array([[s.x, s.y, s.t] for s in samples], dtype=float).reshape(-1, 3)
+    y = np.array([s.value for s in samples], dtype=float)
+    return SurveyResult(
+        planner=source.name, samples_X=X, samples_y=y, noise_variance=float(noise),
+        path=X.copy(), path_length=float(vehicle.path_length), replans=replans, stop=stop,
+    )

@@ -1,0 +1,250 @@
+"""IIG-ST tree: space-time steering, budgets, determinism, pruning vs brute force, stopping.
+
+The information model here is a dense reference written from the formulas (Algorithm 1 with
+eq. 9: branch gain = 1/2 sum_i log(var_root_i / var_branch_i) over the query grid, posterior
+variances by a direct solve), independent of the GP package, so tree tests check values
+against an oracle rather than against the code under test.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from stipp_planner.errors import InvalidInputError
+from stipp_planner.planning.iig_tree import TreeSettings, grow_tree, steer
+
+
+def _kernel(a: np.ndarray, b: np.ndarray, ls: float, lt: float | None) -> np.ndarray:
+    r = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+    s = math.sqrt(3.0) * r / ls
+    k = (1.0 + s) * np.exp(-s)  # Matern-3/2
+    if lt is not None:
+        k = k * np.exp(-0.5 * ((a[:, None, 2] - b[None, :, 2]) / lt) ** 2)  # RBF in time
+    return k
+
+
+@dataclass
+class _State:
+    planned: np.ndarray
+    gain: float
+    mean_variance: float
+    variance: np.ndarray
+
+
+class DenseInformationModel:
+    """Dense reference: recomputes the posterior variance of each branch from scratch."""
+
+    def __init__(self, observed: np.ndarray, grid: np.ndarray, ls: float, lt: float | None,
+                 noise: float = 0.01) -> None:
+        self.obs, self.grid, self.ls, self.lt, self.noise = observed, grid, ls, lt, noise
+        self.root_var = self._variance(np.zeros((0, 3)))
+        self.released = 0
+
+    def _variance(self, planned: np.ndarray) -> np.ndarray:
+        x = np.vstack([self.obs, planned])
+        if x.shape[0] == 0:
+            return np.ones(self.grid.shape[0])
+        kxx = _kernel(x, x, self.ls, self.lt) + self.noise * np.eye(x.shape[0])
+        kxq = _kernel(x, self.grid, self.ls, self.lt)
+        return 1.0 - np.sum(kxq * np.linalg.solve(kxx, kxq), axis=0)
+
+    def _state(self, planned: np.ndarray) -> _State:
+        var = self._variance(planned)
+        gain = 0.5 * float(np.sum(np.log(self.root_var / var)))
+        return _State(planned, gain, float(var.mean()), var)
+
+    def root(self) -> _State:
+        return self._state(np.zeros((0, 3)))
+
+    def extend(self, parent: _State, candidates: np.ndarray) -> list[_State]:
+        return [self._state(np.vstack([parent.planned, c[None, :]])) for c in candidates]
+
+    def gains(self, parent: _State, candidates: np.ndarray) -> np.ndarray:
+        return np.array([s.gain for s in self.extend(parent, candidates)])
+
+    def release(self, state: _State) -> None:
+        self.released += 1
+
+
+BOUNDS = (0.0, 500.0, 0.0, 500.0)
+
+
+def _grid(n: int = 6, nt: int = 5, t1: float = 40.0) -> np.ndarray:
+    xs = np.linspace(25.0, 475.0, n)
+    ts = np.linspace(0.0, t1, nt)
+    gx, gy, gt = np.meshgrid(xs, xs, ts, indexing="ij")
+    return np.column_stack([gx.ravel(), gy.ravel(), gt.ravel()])
+
+
+def _model(lt: float | None = 20.0) -> DenseInformationModel:
+    obs = np.array([[250.0, 250.0, 0.0], [100.0, 400.0, 0.0]])
+    return DenseInformationModel(obs, _grid(), ls=80.0, lt=lt)
+
+
+def _settings(**kw: object) -> TreeSettings:
+    base = dict(max_iterations=40, max_wall_time=60.0, variance_threshold=None, bound_lattice=4)
+    base.update(kw)
+    return TreeSettings(**base)  # type: ignore[arg-type]
+
+
+def test_steer() -> None:
+    np.testing.assert_allclose(steer((0, 0), (30, 40), 100.0), (30, 40))
+    np.testing.assert_allclose(steer((0, 0), (300, 400), 100.0), (60, 80))
+    np.testing.assert_allclose(steer((1, 1), (5, 1), 0.0), (1, 1))
+
+
+def test_edges_move_forward_in_time_within_speed_and_budgets() -> None:
+    model = _model()
+    tree = grow_tree(model, (250.0, 250.0, 0.0), bounds=BOUNDS, t_end=20.0,
+                     rng=np.random.default_rng(0), settings=_settings(), max_distance=230.0)
+    assert tree.size > 10
+    child = np.arange(1, tree.size)
+    parent = tree.parents[child]
+    assert np.all(parent < child)
+    # Exactly one sampling interval per edge; time never goes backwards; horizon respected.
+    np.testing.assert_allclose(tree.xyt[child, 2] - tree.xyt[parent, 2], 5.0)
+    assert tree.xyt[:, 2].max() <= 20.0 + 1e-9
+    step = np.hypot(*(tree.xyt[child, :2] - tree.xyt[parent, :2]).T)
+    assert np.all(step <= 100.0 + 1e-9)
+    np.testing.assert_allclose(tree.cost[child], tree.cost[parent] + step)
+    assert tree.cost.max() <= 230.0 + 1e-9
+    assert np.all((tree.xyt[:, :2] >= 0) & (tree.xyt[:, :2] <= 500))
+    # Nodes at the horizon or out of budget are closed.
+    assert np.all(tree.closed[(tree.xyt[:, 2] >= 20.0 - 1e-9) | (tree.cost >= 230.0 - 1e-9)])
+    # Each node's information is the oracle gain of its branch's planned observations.
+    for node in (tree.size - 1, tree.best_node()):
+        pts = tree.xyt[tree.path_to(node)[1:]]
+        assert tree.information[node] == pytest.approx(model._state(pts).gain, rel=1e-10)
+    wp = tree.waypoints(tree.path_to(tree.best_node()))
+    assert wp.shape[1] == 3 and np.all(np.diff(wp[:, 2]) > 0)
+
+
+def test_deterministic_for_a_seed() -> None:
+    def run(seed: int) -> np.ndarray:
+        return grow_tree(_model(), (250.0, 250.0, 0.0), bounds=BOUNDS, t_end=20.0,
+                         rng=np.random.default_rng(seed), settings=_settings()).xyt
+
+    a, b, c = run(5), run(5), run(6)
+    np.testing.assert_array_equal(a, b)
+    assert a.shape != c.shape or not np.array_equal(a, c)
+
+
+def _brute_force(model: DenseInformationModel, root: np.ndarray, cand: np.ndarray,
+                 steps: int, reach: float) -> float:
+    best = 0.0
+    for seq in itertools.product(range(cand.shape[0]), repeat=steps):
+        pos, pts = root[:2], []
+        for k, c in enumerate(seq):
+            if np.hypot(*(cand[c] - pos)) > reach + 1e-9:
+                break
+            pos = cand[c]
+            pts.append([*cand[c], root[2] + 5.0 * (k + 1)])
+            best = max(best, model._state(np.asarray(pts)).gain)
+    return best
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_pruning_never_removes_the_best_path(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    cand = rng.uniform(50.0, 450.0, size=(5, 2))
+    root = np.array([250.0, 250.0, 0.0])
+    model = _model()
+    optimum = _brute_force(model, root, cand, steps=3, reach=300.0)
+    kw = dict(step_length=300.0, near_radius=1e4, max_near=10_000, max_iterations=3000,
+              min_child_separation=1e-6)
+    full = grow_tree(model, root, bounds=BOUNDS, t_end=15.0, rng=np.random.default_rng(seed),
+                     settings=_settings(pruning=False, **kw), candidate_xy=cand)
+    pruned = grow_tree(model, root, bounds=BOUNDS, t_end=15.0, rng=np.random.default_rng(seed),
+                       settings=_settings(pruning=True, **kw), candidate_xy=cand)
+    # Without pruning the tree saturates: every feasible sequence is in it.
+    assert full.stop_reason == "budget"
+    assert full.information.max() == pytest.approx(optimum, rel=1e-12)
+    assert pruned.stop_reason == "budget"
+    assert pruned.information.max() == pytest.approx(optimum, rel=1e-12)
+    assert pruned.pruned > 0 and pruned.size < full.size
+
+
+def test_variance_threshold_fires_when_reached() -> None:
+    model = _model()
+    root_var = model.root().mean_variance
+    base = _settings(max_iterations=200)
+    free = grow_tree(model, (250.0, 250.0, 0.0), bounds=BOUNDS, t_end=30.0,
+                     rng=np.random.default_rng(1), settings=base)
+    assert free.stop_reason == "max_iterations"
+    threshold = 0.5 * (root_var + free.mean_variance.min())
+    tree = grow_tree(model, (250.0, 250.0, 0.0), bounds=BOUNDS, t_end=30.0,
+                     rng=np.random.default_rng(1),
+                     settings=_settings(max_iterations=200, variance_threshold=threshold))
+    assert tree.stop_reason == "variance_threshold"
+    assert tree.mean_variance.min() <= threshold
+    # One iteration earlier it had not been reached: the rule fired as soon as it could.
+    before = grow_tree(model, (250.0, 250.0, 0.0), bounds=BOUNDS, t_end=30.0,
+                       rng=np.random.default_rng(1),
+                       settings=_settings(max_iterations=tree.iterations - 1,
+                                          variance_threshold=threshold))
+    assert before.stop_reason == "max_iterations"
+    assert before.mean_variance.min() > threshold
+
+
+def test_ric_wall_time_iteration_and_budget_rules_fire() -> None:
+    model = _model()
+    root = (250.0, 250.0, 0.0)
+    ric = grow_tree(model, root, bounds=BOUNDS, t_end=30.0, rng=np.random.default_rng(2),
+                    settings=_settings(max_iterations=500, ric_threshold=10.0, ric_window=3))
+    assert ric.stop_reason == "ric" and ric.iterations < 500
+    its = grow_tree(model, root, bounds=BOUNDS, t_end=30.0, rng=np.random.default_rng(2),
+                    settings=_settings(max_iterations=7))
+    assert its.stop_reason == "max_iterations" and its.iterations == 7
+    wall = grow_tree(model, root, bounds=BOUNDS, t_end=30.0, rng=np.random.default_rng(2),
+                     settings=_settings(max_iterations=10_000, max_wall_time=1e-9))
+    assert wall.stop_reason == "max_wall_time" and wall.iterations == 1
+    # No time left before the horizon: nothing can be extended.
+    none = grow_tree(model, (250.0, 250.0, 98.0), bounds=BOUNDS, t_end=100.0,
+                     rng=np.random.default_rng(2), settings=_settings())
+    assert none.stop_reason == "budget" and none.size == 1
+    broke = grow_tree(model, root, bounds=BOUNDS, t_end=30.0, rng=np.random.default_rng(2),
+                      settings=_settings(), max_distance=0.0)
+    assert broke.stop_reason == "budget" and broke.size == 1
+
+
+def test_is_valid_keeps_nodes_off_masked_area() -> None:
+    def water(x: float, y: float) -> bool:
+        return x < 300.0
+
+    tree = grow_tree(_model(), (250.0, 250.0, 0.0), bounds=BOUNDS, t_end=20.0,
+                     rng=np.random.default_rng(3), settings=_settings(), is_valid=water)
+    assert tree.size > 5 and np.all(tree.xyt[:, 0] < 300.0)
+
+
+def test_time_blind_kernel_changes_the_tree_only_through_time() -> None:
+    root = (250.0, 250.0, 0.0)
+
+    def run(lt: float | None) -> np.ndarray:
+        return grow_tree(_model(lt), root, bounds=BOUNDS, t_end=20.0,
+                         rng=np.random.default_rng(4), settings=_settings()).information
+
+    # A temporal factor that is 1 everywhere is the spatial kernel: identical trees.
+    np.testing.assert_allclose(run(1e12), run(None), rtol=1e-12)
+    a, b = run(20.0), run(None)
+    assert a.shape != b.shape or not np.allclose(a, b)
+
+
+def test_errors() -> None:
+    model = _model()
+    rng = np.random.default_rng(0)
+    with pytest.raises(InvalidInputError, match=r"root must be a finite \(x, y, t\)"):
+        grow_tree(model, (0.0, 1.0), bounds=BOUNDS, t_end=10.0, rng=rng)
+    with pytest.raises(InvalidInputError, match="bounds must be finite"):
+        grow_tree(model, (0.0, 1.0, 0.0), bounds=(0, 0, 0, 1), t_end=10.0, rng=rng)
+    with pytest.raises(InvalidInputError, match="max_distance must be >= 0"):
+        grow_tree(model, (0.0, 1.0, 0.0), bounds=BOUNDS, t_end=10.0, rng=rng, max_distance=-1)
+    with pytest.raises(InvalidInputError, match=r"candidate_xy must have shape \(k >= 1, 2\)"):
+        grow_tree(model, (0.0, 1.0, 0.0), bounds=BOUNDS, t_end=10.0, rng=rng,
+                  candidate_xy=np.zeros((0, 2)))
+    with pytest.raises(InvalidInputError, match="t_end must be finite"):
+        grow_tree(model, (0.0, 1.0, 0.0), bounds=BOUNDS, t_end=math.inf, rng=rng)
