@@ -1,0 +1,131 @@
+"""Benchmark: wall time of one IIG-ST replanning call at paper settings, exact vs LOVE.
+
+Booth & Carpin, Sec. "Experimental setting": a 25 x 25 x 50 query grid (m = 31,250), the
+vehicle at t = 50 with the 11 samples of a typical mid-survey state (one every 5 time units
+along a path of legs up to 100 map units), planning horizon and stopping rules from the
+packaged defaults. Each repetition runs the exact and the LOVE backend back to back on the
+same state and seed (side by side), and the script reports medians, their ratio, tree sizes
+and stop reasons. Target: median <= 0.5 s with the exact backend.
+
+Usage: ``tools/run.sh python benchmarks/bench_planner.py [--repeats 9] [--threads 1]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+
+def _set_threads(n: int) -> None:
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ[var] = str(n)
+
+
+def _threads_from_argv(argv: list[str]) -> int:
+    for i, a in enumerate(argv):
+        if a == "--threads" and i + 1 < len(argv):
+            return int(argv[i + 1])
+        if a.startswith("--threads="):
+            return int(a.split("=", 1)[1])
+    return 1
+
+
+# Thread counts must be fixed before numpy / torch load their BLAS.
+_set_threads(_threads_from_argv(sys.argv[1:]))
+
+import statistics  # noqa: E402
+import time  # noqa: E402
+from collections import Counter  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+
+def mid_survey_state(seed: int = 0):  # noqa: ANN201 - SurveyState, imported lazily
+    """Samples every 5 time units from t = 0 to 50 along a random path with legs <= 100."""
+    from stipp_planner.planning.receding_horizon import SurveyState
+
+    rng = np.random.default_rng(seed)
+    pos = np.array([250.0, 250.0])
+    pts = [[*pos, 0.0]]
+    for k in range(1, 11):
+        heading = rng.uniform(0, 2 * np.pi)
+        step = rng.uniform(40.0, 100.0)
+        pos = np.clip(pos + step * np.array([np.cos(heading), np.sin(heading)]), 0.0, 500.0)
+        pts.append([*pos, 5.0 * k])
+    X = np.asarray(pts)
+    y = np.sin(X[:, 0] / 80.0) * np.cos(X[:, 1] / 90.0)
+    length = float(np.sum(np.hypot(*np.diff(X[:, :2], axis=0).T)))
+    return SurveyState(
+        x=float(X[-1, 0]), y=float(X[-1, 1]), t=50.0, samples_X=X, samples_y=y,
+        path_length=length, remaining_distance=float("inf"), t_max=100.0,
+        bounds=(0.0, 500.0, 0.0, 500.0),
+    )
+
+
+def main() -> int:
+    """Run the benchmark and print the table; exit 1 if the exact median misses 0.5 s."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=9)
+    p.add_argument("--threads", type=int, default=1, help="BLAS/torch threads (default 1)")
+    p.add_argument("--config", default=None, help="planner YAML (default: packaged defaults)")
+    args = p.parse_args()
+
+    import torch
+
+    torch.set_num_threads(args.threads)
+    from stipp_planner.gp.grid import QueryGrid
+    from stipp_planner.planning.config import load_planner_config
+    from stipp_planner.planning.planners import TreePlanner
+
+    base = load_planner_config(args.config)
+    state = mid_survey_state()
+    grid = QueryGrid.regular(bounds=state.bounds, t_range=(0.0, base.t_max),
+                             nx=base.grid_nx, ny=base.grid_ny, nt=base.grid_nt)
+    m = grid.points().shape[0]
+    backends = ("exact", "love")
+    times: dict[str, list[float]] = {b: [] for b in backends}
+    sizes: dict[str, list[int]] = {b: [] for b in backends}
+    reasons: dict[str, Counter[str]] = {b: Counter() for b in backends}
+    gains: dict[str, list[float]] = {b: [] for b in backends}
+
+    def call(backend: str, seed: int) -> None:
+        cfg = base.replace(backend=backend)
+        planner = TreePlanner("IIG-ST", cfg.hyperparameters(), cfg, np.random.default_rng(seed),
+                              grid=grid)
+        tic = time.perf_counter()
+        planner.plan(state)
+        times[backend].append(time.perf_counter() - tic)
+        rep = planner.last_report
+        sizes[backend].append(int(rep.tree_size))
+        reasons[backend][str(rep.stop_reason)] += 1
+        gains[backend].append(float(rep.gain))
+
+    for b in backends:  # warm-up (imports, caches); not timed
+        call(b, 999)
+        for d in (times, sizes, gains):
+            d[b].clear()
+        reasons[b].clear()
+    for rep in range(args.repeats):
+        order = backends if rep % 2 == 0 else backends[::-1]
+        for b in order:
+            call(b, rep)
+
+    print(f"IIG-ST replanning call: m = {m} query points, {state.samples_y.size} observations, "
+          f"t = {state.t}, horizon {base.planning_horizon}, max_iterations "
+          f"{base.max_iterations}, threads {args.threads}, repeats {args.repeats}")
+    print(f"{'backend':>8} {'median[s]':>10} {'min[s]':>8} {'max[s]':>8} {'nodes(med)':>10} "
+          f"{'gain(med)':>10}  stop reasons")
+    for b in backends:
+        print(f"{b:>8} {statistics.median(times[b]):10.3f} {min(times[b]):8.3f} "
+              f"{max(times[b]):8.3f} {statistics.median(sizes[b]):10.0f} "
+              f"{statistics.median(gains[b]):10.3f}  {dict(reasons[b])}")
+    ratio = statistics.median(times["love"]) / statistics.median(times["exact"])
+    print(f"median ratio love / exact = {ratio:.2f}")
+    ok = statistics.median(times["exact"]) <= 0.5
+    print(f"target median <= 0.5 s (exact): {'met' if ok else 'MISSED'}")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
