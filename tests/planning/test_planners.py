@@ -1,0 +1,73 @@
+"""Planner interface: coverage sources, plan validation, the factory, IIG vs IIG-ST."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stipp_planner.errors import InvalidInputError
+from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.coverage import polyline_length
+from stipp_planner.planning.planners import CoveragePlanner, make_planner
+from stipp_planner.planning.receding_horizon import SurveyState, WaypointSource, check_waypoints
+
+BOUNDS = (0.0, 500.0, 0.0, 500.0)
+
+
+def _state(x: float = 250.0, y: float = 250.0, t: float = 0.0, t_max: float = 100.0,
+           n: int = 1) -> SurveyState:
+    X = np.array([[x, y, t]] * n, dtype=float)
+    return SurveyState(x=x, y=y, t=t, samples_X=X, samples_y=np.zeros(n), path_length=0.0,
+                       remaining_distance=np.inf, t_max=t_max, bounds=BOUNDS)
+
+
+def test_coverage_planner_hands_out_the_rest_of_the_pattern() -> None:
+    cfg = PlannerConfig()
+    planner = make_planner("circle", cfg, np.random.default_rng(0), bounds=BOUNDS)
+    assert isinstance(planner, CoveragePlanner) and isinstance(planner, WaypointSource)
+    assert planner.name == "circle" and planner.start_time == 0.0
+    full = planner.waypoints
+    assert full.shape == (21, 3) and polyline_length(full) == pytest.approx(1610.0)
+    x0, y0 = planner.start
+    wp = planner.plan(_state(x0, y0, 0.0))
+    np.testing.assert_array_equal(wp, full[1:])
+    mid = planner.plan(_state(*full[10, :2], t=50.0))
+    np.testing.assert_array_equal(mid, full[11:])
+    assert planner.plan(_state(*full[20, :2], t=100.0)).shape == (0, 3)
+    # A shorter mission clips the pattern at t_max.
+    assert planner.plan(_state(x0, y0, 0.0, t_max=20.0)).shape == (4, 3)
+
+
+@pytest.mark.parametrize("name", ["lemniscate", "lawnmower"])
+def test_other_patterns_build_with_the_budget(name: str) -> None:
+    planner = make_planner(name, PlannerConfig(), np.random.default_rng(0), bounds=BOUNDS)
+    assert planner.waypoints.shape == (21, 3)
+    assert polyline_length(planner.waypoints) == pytest.approx(1610.0)
+
+
+def test_check_waypoints() -> None:
+    st = _state()
+    ok = np.array([[300.0, 250.0, 5.0], [300.0, 340.0, 10.0]])
+    np.testing.assert_array_equal(check_waypoints(ok, st, 20.0), ok)
+    with pytest.raises(InvalidInputError, match="do not move forward in time"):
+        check_waypoints(np.array([[250.0, 250.0, 0.0]]), st, 20.0, name="x")
+    with pytest.raises(InvalidInputError, match=r"waypoint at t=105.0 beyond t_max=100.0"):
+        check_waypoints(np.array([[250.0, 250.0, 105.0]]), st, 20.0)
+    with pytest.raises(InvalidInputError, match=r"leg at speed 30.000 > max_speed 20.0"):
+        check_waypoints(np.array([[400.0, 250.0, 5.0]]), st, 20.0)
+    with pytest.raises(InvalidInputError, match="non-finite waypoints"):
+        check_waypoints(np.array([[np.nan, 250.0, 5.0]]), st, 20.0)
+    assert check_waypoints(np.zeros((0, 3)), st, 20.0).shape == (0, 3)
+
+
+def test_factory_and_coverage_errors() -> None:
+    with pytest.raises(InvalidInputError, match="planner must be one of"):
+        make_planner("RRT", PlannerConfig(), np.random.default_rng(0), bounds=BOUNDS)
+    with pytest.raises(InvalidInputError, match=r"waypoints must have shape \(n >= 1, 3\)"):
+        CoveragePlanner("x", np.zeros((0, 3)))
+    with pytest.raises(InvalidInputError, match="increasing time order"):
+        CoveragePlanner("x", np.array([[0, 0, 5.0], [0, 0, 5.0]]))
+    # 1,610 units over 11 observations needs 161 units per 5 time units: too fast.
+    cfg = PlannerConfig(coverage_observations=11)
+    with pytest.raises(InvalidInputError, match="coverage budget needs steps of"):
+        make_planner("circle", cfg, np.random.default_rng(0), bounds=BOUNDS)
