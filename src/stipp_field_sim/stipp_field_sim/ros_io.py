@@ -21,10 +21,10 @@ from nav_msgs.msg import Path
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from stipp_msgs.msg import FieldGrid
-from stipp_msgs.msg import Sample as SampleMsg
 
 from stipp_field_sim.sensor import Sample
+from stipp_msgs.msg import FieldGrid
+from stipp_msgs.msg import Sample as SampleMsg
 
 # Relative names, so a namespace or a remap moves the whole graph (multi-robot use).
 TOPIC_SAMPLES = "samples"
@@ -110,7 +110,7 @@ def pose_msg(x: float, y: float, t: float, frame_id: str) -> PoseStamped:
 
 
 def waypoints_to_path(waypoints: np.ndarray, stamp: float, frame_id: str) -> Path:
-    """Timed waypoints ``(k, 3)`` (x, y, t) to a ``nav_msgs/Path`` stamped with the planning time."""
+    """Timed waypoints ``(k, 3)`` (x, y, t) to a ``nav_msgs/Path`` stamped with the plan time."""
     path = Path()
     path.header.stamp = seconds_to_stamp(stamp)
     path.header.frame_id = frame_id
