@@ -4,6 +4,7 @@
 #
 #   ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST   DDS discovery never leaves loopback (override by exporting
 #                                             STIPP_ALLOW_NETWORK=1 and your own discovery range first).
+#   FASTRTPS_DEFAULT_PROFILES_FILE            a Fast DDS profile binding sockets to 127.0.0.1 (unless set).
 #   ROS_DOMAIN_ID                             kept if already set; otherwise one of its own per shell
 #                                             (1..100), so parallel runs on one machine do not cross-talk.
 STIPP_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -14,6 +15,8 @@ export STIPP_VENV
 if [ "${STIPP_ALLOW_NETWORK:-0}" != "1" ]; then
   export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
   unset ROS_LOCALHOST_ONLY ROS_STATIC_PEERS
+  # Fast DDS would still bind its unicast sockets to 0.0.0.0: this profile binds them to 127.0.0.1.
+  export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$STIPP_ROOT/src/stipp_field_sim/config/fastdds_loopback.xml}"
 fi
 if [ -z "${ROS_DOMAIN_ID:-}" ]; then
   ROS_DOMAIN_ID=$(( ($$ % 100) + 1 ))

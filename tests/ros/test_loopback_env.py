@@ -57,3 +57,16 @@ def test_nodes_default_to_loopback_without_the_script() -> None:
     env = {k: v for k, v in os.environ.items() if k != "ROS_AUTOMATIC_DISCOVERY_RANGE"}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.stdout.strip() == "LOCALHOST", out.stderr
+
+
+def test_fastdds_profile_binds_loopback_only() -> None:
+    import xml.etree.ElementTree as ET
+
+    env = sourced({"PATH": "/usr/bin:/bin"})
+    profile = Path(env["FASTRTPS_DEFAULT_PROFILES_FILE"])
+    ns = {"d": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ET.parse(profile).getroot()
+    assert root.findtext(".//d:useBuiltinTransports", namespaces=ns) == "false"
+    udp = [t for t in root.iterfind(".//d:transport_descriptor", ns)
+           if t.findtext("d:type", namespaces=ns) == "UDPv4"]
+    assert [a.text for t in udp for a in t.iterfind(".//d:address", ns)] == ["127.0.0.1"]

@@ -11,6 +11,7 @@ Time convention: one survey time unit is one second of ROS time (``/clock`` unde
 from __future__ import annotations
 
 import os
+import pathlib
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -64,11 +65,26 @@ def ensure_loopback_discovery() -> None:
 
     Called by every node's ``main()`` before ``rclpy.init``. An explicit
     ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (e.g. ``SUBNET`` on a robot network) or
-    ``STIPP_ALLOW_NETWORK=1`` is the opt-out; otherwise the range is ``LOCALHOST``.
+    ``STIPP_ALLOW_NETWORK=1`` is the opt-out; otherwise the range is ``LOCALHOST`` and, unless
+    the user has a Fast DDS profile of their own, sockets are bound to 127.0.0.1.
     """
     if os.environ.get("STIPP_ALLOW_NETWORK") == "1":
         return
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST":
+        # Bind Fast DDS sockets to 127.0.0.1 too (discovery range alone binds 0.0.0.0).
+        os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(loopback_profile()))
+
+
+def loopback_profile() -> pathlib.Path:
+    """The installed Fast DDS profile that binds every transport to loopback."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    try:
+        share = pathlib.Path(get_package_share_directory("stipp_field_sim"))
+    except PackageNotFoundError:  # running from the source tree
+        share = pathlib.Path(__file__).resolve().parents[1]
+    return share / "config" / "fastdds_loopback.xml"
 
 
 def seconds_to_stamp(t: float) -> TimeMsg:
