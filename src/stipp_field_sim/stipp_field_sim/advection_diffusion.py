@@ -580,7 +580,8 @@ def run_frames(
         RuntimeWarning: If the CFL number exceeds 1 (once per run; see :func:`check_cfl`).
 
     Raises:
-        ConfigError: If the solution becomes non-finite (the scheme diverged).
+        ConfigError: If the scheme diverged (concentration non-finite or more than twice its
+            initial maximum, which a stable step cannot produce).
     """
     state = initial_state(config)
     h = config.dt / config.substeps
@@ -590,12 +591,16 @@ def run_frames(
     stepper = _FastStepper(state, config, workers)
     frames[0] = _block_mean(stepper.c, config.output_resolution)
     warned = check_cfl(state, h, config) > 1.0
+    # A stable (monotone) step keeps c inside its initial range; far outside means blow-up.
+    c_limit = 2.0 * float(np.abs(state.c).max()) + 1e-30
     for k in range(1, config.n_frames):
         stepper.advance(h, config.substeps)
         frames[k] = _block_mean(stepper.c, config.output_resolution)
-        if not np.all(np.isfinite(frames[k])):
+        c_max = float(np.abs(stepper.c).max())
+        if not (math.isfinite(c_max) and c_max <= c_limit):
             raise ConfigError(
-                f"advection-diffusion simulation diverged (non-finite values at t={times[k]:g}); "
+                f"advection-diffusion simulation diverged (max |c| = {c_max:.3g} at "
+                f"t={times[k]:g}, initially {c_limit / 2:.3g}); "
                 f"the explicit scheme is unstable: increase substeps (now {config.substeps}) or "
                 f"reduce dt, parcel_speed, viscosity or diffusivity"
             )
@@ -737,7 +742,7 @@ class AdvectionDiffusionField(ScalarField):
         size = config.domain_size
         self.bounds = (0.0, size, 0.0, size)
         self.t_range = (float(ts[0]), float(ts[-1]))
-        self.units = "1 (standardised concentration)" if config.standardise else "concentration"
+        self.units = "1 (standardised)" if config.standardise else "concentration"
         self.name = "advection-diffusion concentration"
         self.cell_size = size / fr.shape[1]
 
@@ -788,6 +793,5 @@ class AdvectionDiffusionField(ScalarField):
                 (1 - wy) * ((1 - wx) * fr[k, iy0, ix0] + wx * fr[k, iy0, ix1])
                 + wy * ((1 - wx) * fr[k, iy1, ix0] + wx * fr[k, iy1, ix1])
             )
-        out[~self.is_valid(xa, ya)] = np.nan
-        return out
+        return np.where(self.is_valid(xa, ya), out, np.nan)
 

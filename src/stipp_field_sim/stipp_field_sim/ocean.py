@@ -221,8 +221,8 @@ class OceanField(ScalarField):
         self.x, self.y, self.times = xs, ys, ts
         self.land = land_mask
         self.physical_units = physical_units
-        self.units = f"1 (standardised; physical [{physical_units}] = value * scale + offset)" \
-            if standardise else physical_units
+        # Physical values: to_physical(value) = value * scale + offset [physical_units].
+        self.units = f"1 (standardised {physical_units})" if standardise else physical_units
         self.name = name
         self.time_unit = time_unit
         self.time_origin = time_origin
@@ -285,9 +285,7 @@ class OceanField(ScalarField):
                 num += w * ((1.0 - wt) * f[k, jy, jx] + wt * f[k + 1, jy, jx])
                 den += w
         with np.errstate(invalid="ignore", divide="ignore"):
-            out = num / den
-        out[~self.is_valid(xa, ya)] = np.nan
-        return out
+            return np.where(self.is_valid(xa, ya), num / den, np.nan)
 
     # Loading ---------------------------------------------------------------------------
 

@@ -75,6 +75,8 @@ class Budget:
 
     def distance_exhausted(self, path_length: float) -> bool:
         """Whether ``path_length`` has used up the distance budget."""
+        if math.isinf(self.max_distance):
+            return False
         return self.remaining_distance(path_length) <= _tol(self.max_distance)
 
     def time_exhausted(self, t: float) -> bool:
