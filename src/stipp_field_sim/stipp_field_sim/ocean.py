@@ -388,6 +388,9 @@ class OceanField(ScalarField):
         unit_ns = _TIME_UNITS[time_unit] * 86400e9
         tnum = (tall - t0).astype("timedelta64[ns]").astype(float) / unit_ns
         t_end = float((t1 - t0).astype("timedelta64[ns]").astype(float) / unit_ns)
+        # Gaps (clouds) are filled at the native times, before any resampling.
+        all_nan = np.all(np.isnan(vall), axis=0)
+        vall = _fill_time_gaps(vall, tnum, all_nan)
         if time_step is None:
             keep = (tnum >= -1e-9) & (tnum <= t_end + 1e-9)
             tnew, frames = tnum[keep], vall[keep]
@@ -419,12 +422,7 @@ def _interp_time(frames: np.ndarray, t: np.ndarray, tnew: np.ndarray) -> np.ndar
     """Linear interpolation of ``(nt, ny, nx)`` rasters from times ``t`` to ``tnew``."""
     k = np.clip(np.searchsorted(t, tnew) - 1, 0, t.size - 2)
     w = np.clip((tnew - t[k]) / (t[k + 1] - t[k]), 0.0, 1.0)[:, None, None]
-    a, b = frames[k], frames[k + 1]
-    # A gap (NaN) on one side falls back to the other side's value.
-    out = (1.0 - w) * a + w * b
-    out = np.where(np.isnan(a) & (w >= 0.5), b, out)
-    out = np.where(np.isnan(b) & (w < 0.5), a, out)
-    return out
+    return (1.0 - w) * frames[k] + w * frames[k + 1]
 
 
 def _find_dim(da: Any, names: tuple[str, ...], standard_name: str, units: tuple[str, ...]) -> str:
