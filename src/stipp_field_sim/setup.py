@@ -25,6 +25,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "field_sim = stipp_field_sim.field_sim_node:main",
         ],
     },
 )

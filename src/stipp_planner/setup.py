@@ -25,6 +25,9 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
+            "mapper = stipp_planner.nodes.mapper_node:main",
+            "planner = stipp_planner.nodes.planner_node:main",
+            "coverage = stipp_planner.nodes.coverage_node:main",
         ],
     },
 )

@@ -1,0 +1,36 @@
+# Default parameters of `stipp_field_sim field_sim` (ROS 2 params file; paper settings,
+# Booth & Carpin Sec. "Experimental setting"). Doubles must be written with a decimal point.
+# 1 survey time unit = 1 s of ROS time; field_sim publishes /clock, so run the other nodes
+# with use_sim_time:=true.
+field_sim:
+  ros__parameters:
+    scenario: advection_diffusion   # advection_diffusion | ocean (ocean: km, days; set t_max,
+                                    # max_speed (47.14 km/day) and the intervals to match)
+    seed: 0                         # sensor noise: np.random.default_rng(seed)
+    field_seed: 0                   # advection-diffusion perturbation seed
+    planner: IIG-ST                 # recorded in survey/config only
+    noise_variance: 0.01            # sensor noise variance [field units^2]
+    clock_mode: lockstep            # lockstep (deterministic) | realtime
+    realtime_factor: 1.0            # realtime mode: sim s per wall s
+    lockstep_timeout: 30.0          # [s wall] wait for the plan of t_k, then keep the last one
+    planner_wait_timeout: 120.0     # [s wall] wait for a planner to appear before starting
+    clock_step: 0.5                 # [s sim] step of /clock, pose and motion
+    exit_when_done: false           # exit 0 at t_max
+    t_max: 100.0                    # [s] survey end (paper: 100)
+    sampling_interval: 5.0          # [s] (paper: 5)
+    replanning_interval: 10.0       # [s] (paper: 10)
+    max_speed: 20.0                 # [map units / s] (paper: 100 per 5)
+    max_distance: .inf              # [map units] distance budget (paper: none)
+    start_x: .nan                   # [map units] NaN: domain centre
+    start_y: .nan
+    frame_id: map
+    sensor_id: field_sim
+    grid_nx: 25                     # ground-truth grid (paper: 25 x 25 x 50)
+    grid_ny: 25
+    grid_nt: 50
+    ad_domain_size: 500.0           # advection-diffusion: 500 x 500 domain
+    ad_resolution: 500              # solver cells per side
+    ad_output_resolution: 100       # stored cells per side
+    ad_substeps: 5
+    ad_dt: 1.0                      # [s] between stored frames
+    use_cache: true                 # cache the simulated field on disk

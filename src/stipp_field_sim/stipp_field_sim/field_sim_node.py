@@ -1,0 +1,473 @@
+"""The ``field_sim`` node: the simulated world of a survey, with its clock.
+
+Booth & Carpin, Sec. "Experimental setting" (advection-diffusion of two fluid parcels in a
+500 x 500 domain; a vehicle moving at most 100 map units per 5 time units, sampling every 5,
+replanning every 10, for 100 time units) and Sec. "Ocean particulate mapping scenario" (weekly
+ocean rasters, a Wave Glider). The world is the core's :class:`~stipp_field_sim.field.ScalarField`
+(:func:`~stipp_field_sim.advection_diffusion.simulate` or
+:func:`~stipp_field_sim.ocean.default_ocean_field`), sampled by a
+:class:`~stipp_field_sim.sensor.PointSensor` (noise from ``np.random.default_rng(seed)``) on a
+:class:`~stipp_field_sim.vehicle.Vehicle` that follows the planner's ``waypoints``.
+
+Publishes ``/clock`` (it owns simulated time: run the other nodes with ``use_sim_time``),
+``samples``, ``vehicle/pose``, ``ground_truth`` (a FieldGrid snapshot at each of the ``grid_nt``
+evaluation times of ``[0, t_max]``, when sim time reaches it), ``survey/config`` (latched:
+scenario, seed, this node's parameters as YAML) and rejection counters on ``/diagnostics``.
+Subscribes ``waypoints`` (nav_msgs/Path): an empty path, NaN, a pose outside the domain, a leg
+across land, times going backwards, a wrong frame or a stale stamp is rejected with a logged
+reason and the previous plan is kept.
+
+Clock modes (``notes/graph.md``, lockstep protocol):
+
+* ``lockstep``: at every replanning instant ``t_k`` it waits (at most ``lockstep_timeout`` s of
+  wall time, after the first ``waypoints`` publisher appeared) for a Path stamped ``t_k``, then
+  advances sim time in ``clock_step`` steps to ``t_{k+1}`` as fast as it can: surveys through the
+  graph are deterministic and repeat the headless runner
+  (:func:`stipp_planner.planning.receding_horizon.run_survey`) sample for sample.
+* ``realtime``: sim time runs at ``realtime_factor`` x wall time; plans apply when they arrive.
+
+At ``t_max`` (or when the distance budget is spent) it publishes a final pose, logs
+"survey complete" and, if ``exit_when_done``, exits with code 0.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from typing import Any
+
+import numpy as np
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from stipp_field_sim import ros_io
+from stipp_field_sim.errors import ConfigError, InvalidInputError, StippError
+from stipp_field_sim.field import ScalarField
+from stipp_field_sim.sensor import PointSensor, Sample
+from stipp_field_sim.vehicle import Budget, Vehicle
+from stipp_msgs.msg import FieldGrid, SurveyConfig
+from stipp_msgs.msg import Sample as SampleMsg
+
+__all__ = ["FieldSimNode", "PATH_REJECT_REASONS", "load_field", "main"]
+
+_EPS = 1e-9
+SCENARIOS = ("advection_diffusion", "ocean")
+CLOCK_MODES = ("lockstep", "realtime")
+#: Every reason a Path can be rejected for.
+PATH_REJECT_REASONS = ("empty", "wrong_frame_id", "non_finite", "time_reversed", "stale",
+                       "out_of_domain_or_land")
+
+
+def load_field(values: dict[str, Any]) -> ScalarField:
+    """Build the scenario's ground truth from the node's parameter values.
+
+    Args:
+        values: Parameter name -> value of the field_sim node.
+
+    Returns:
+        The field, covering ``[0, t_max]``.
+
+    Raises:
+        ConfigError: If the scenario is unknown or its settings are invalid.
+        StippError: If the field cannot be built (e.g. missing ocean data).
+    """
+    scenario = values["scenario"]
+    if scenario == "advection_diffusion":
+        from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig, simulate
+
+        config = AdvectionDiffusionConfig(
+            domain_size=values["ad_domain_size"], resolution=values["ad_resolution"],
+            output_resolution=values["ad_output_resolution"], substeps=values["ad_substeps"],
+            dt=values["ad_dt"], t_end=values["t_max"], seed=values["field_seed"],
+        )
+        return simulate(config, cache_dir="default" if values["use_cache"] else None)
+    if scenario == "ocean":
+        from stipp_field_sim.ocean import default_ocean_field
+
+        field = default_ocean_field()
+        if values["t_max"] > field.t_range[1] + _EPS:
+            raise ConfigError(f"t_max {values['t_max']:g} is beyond the ocean data, which ends at "
+                              f"t = {field.t_range[1]:g}")
+        return field
+    raise ConfigError(f"scenario must be one of {list(SCENARIOS)}, got {scenario!r}")
+
+
+def check_parameters(values: dict[str, Any]) -> None:
+    """Cross-parameter rules of the field_sim node.
+
+    Raises:
+        ConfigError: On the first violated rule, naming the parameters.
+    """
+    if values["scenario"] not in SCENARIOS:
+        raise ConfigError(f"scenario must be one of {list(SCENARIOS)}, got {values['scenario']!r}")
+    if values["clock_mode"] not in CLOCK_MODES:
+        raise ConfigError(
+            f"clock_mode must be one of {list(CLOCK_MODES)}, got {values['clock_mode']!r}"
+        )
+    ratio = values["replanning_interval"] / values["sampling_interval"]
+    if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9:
+        raise ConfigError(
+            f"replanning_interval ({values['replanning_interval']:g}) must be a positive multiple "
+            f"of sampling_interval ({values['sampling_interval']:g})"
+        )
+    if values["clock_step"] > values["sampling_interval"] + 1e-12:
+        raise ConfigError(f"clock_step ({values['clock_step']:g}) must not exceed "
+                          f"sampling_interval ({values['sampling_interval']:g})")
+    if not values["noise_variance"] > 0:
+        raise ConfigError(f"noise_variance must be > 0, got {values['noise_variance']!r}")
+
+
+class FieldSimNode(Node):
+    """Simulated world and clock of a survey (see the module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("field_sim", **kwargs)
+        d = ros_io.declare
+        d(self, "scenario", "advection_diffusion", "world: advection_diffusion | ocean",
+          read_only=True)
+        d(self, "seed", 0, "seed of the sensor noise, np.random.default_rng(seed)", 0, 2**62,
+          read_only=True)
+        d(self, "field_seed", 0, "seed of the advection-diffusion perturbation", 0, 2**31,
+          read_only=True)
+        d(self, "planner", "", "name of the planner of this survey (recorded in survey/config)")
+        d(self, "noise_variance", 0.01, "sensor noise variance [field units^2], > 0",
+          1e-12, 1e12, read_only=True)
+        d(self, "clock_mode", "lockstep", "lockstep | realtime", read_only=True)
+        d(self, "realtime_factor", 1.0, "sim seconds per wall second in realtime mode",
+          1e-3, 1e4)
+        d(self, "lockstep_timeout", 30.0,
+          "wall time to wait for the plan of t_k before keeping the last one [s]", 0.0, 1e6)
+        d(self, "planner_wait_timeout", 120.0,
+          "wall time to wait for a waypoints publisher before starting the survey [s]",
+          0.0, 1e6)
+        d(self, "clock_step", 0.5, "sim-time step of /clock, pose and motion [s]", 1e-3, 1e6,
+          read_only=True)
+        d(self, "exit_when_done", False, "exit with code 0 when the survey is complete")
+        d(self, "t_max", 100.0, "survey end [s of sim time] (paper: 100)", 1e-6, 1e12,
+          read_only=True)
+        d(self, "sampling_interval", 5.0, "time between samples [s] (paper: 5)", 1e-6, 1e9,
+          read_only=True)
+        d(self, "replanning_interval", 10.0, "time between replanning instants t_k [s] "
+          "(paper: 10)", 1e-6, 1e9, read_only=True)
+        d(self, "max_speed", 20.0, "vehicle speed limit [map units / s] (paper: 20)",
+          1e-9, 1e12, read_only=True)
+        d(self, "max_distance", math.inf, "distance budget [map units]; .inf for none",
+          0.0, math.inf, read_only=True)
+        d(self, "start_x", math.nan, "start x [map units]; NaN: the domain centre",
+          read_only=True)
+        d(self, "start_y", math.nan, "start y [map units]; NaN: the domain centre",
+          read_only=True)
+        d(self, "frame_id", "map", "map frame of samples, pose and ground truth", read_only=True)
+        d(self, "sensor_id", "field_sim", "sensor_id of the published samples", read_only=True)
+        d(self, "grid_nx", 25, "ground-truth grid cells along x (paper: 25)", 1, 10_000,
+          read_only=True)
+        d(self, "grid_ny", 25, "ground-truth grid cells along y (paper: 25)", 1, 10_000,
+          read_only=True)
+        d(self, "grid_nt", 50, "ground-truth snapshots over [0, t_max] (paper: 50)", 1, 100_000,
+          read_only=True)
+        d(self, "ad_domain_size", 500.0, "advection-diffusion domain side [map units]",
+          1e-6, 1e9, read_only=True)
+        d(self, "ad_resolution", 500, "advection-diffusion cells per side", 8, 100_000,
+          read_only=True)
+        d(self, "ad_output_resolution", 100, "stored cells per side (divides ad_resolution)",
+          1, 100_000, read_only=True)
+        d(self, "ad_substeps", 5, "solver steps per stored frame", 1, 100_000, read_only=True)
+        d(self, "ad_dt", 1.0, "time between stored frames [s] (divides t_max)", 1e-6, 1e6,
+          read_only=True)
+        d(self, "use_cache", True, "cache simulated fields on disk", read_only=True)
+        check_parameters(self._values())
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._pub_clock = self.create_publisher(ClockMsg, "/clock", 10)
+        self._pub_samples = self.create_publisher(SampleMsg, ros_io.TOPIC_SAMPLES,
+                                                  ros_io.QOS_SAMPLES)
+        self._pub_pose = self.create_publisher(PoseStamped, ros_io.TOPIC_POSE, ros_io.QOS_POSE)
+        self._pub_truth = self.create_publisher(FieldGrid, ros_io.TOPIC_GROUND_TRUTH,
+                                                ros_io.QOS_HISTORY)
+        self._pub_config = self.create_publisher(SurveyConfig, ros_io.TOPIC_SURVEY_CONFIG,
+                                                 ros_io.QOS_LATCHED)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(Path, ros_io.TOPIC_WAYPOINTS, self._on_path, ros_io.QOS_LATCHED)
+
+        self._counts = {f"path_rejected_{r}": 0 for r in PATH_REJECT_REASONS}
+        self._counts.update(paths_accepted=0, lockstep_timeouts=0, samples_published=0)
+        self._field: ScalarField | None = None
+        self._vehicle: Vehicle | None = None
+        self._sensor: PointSensor | None = None
+        self._t = 0.0
+        self._k = 0
+        self._state = "loading"
+        self._plan_stamp = -math.inf
+        self._wait_since: float | None = None
+        self._last_clock_wall = 0.0
+        self._last_tick_wall: float | None = None
+        self._truth_times = np.zeros(0)
+        self._truth_next = 0
+        self._t_next = 0.0
+        self.exit_code = 0
+        self._loader = self.create_timer(0.01, self._load, clock=self._wall)
+        self.create_timer(0.02, self._tick, clock=self._wall)
+        self.create_timer(1.0, self._publish_diagnostics, clock=self._wall)
+
+    # Parameters -----------------------------------------------------------------------
+
+    def _values(self, changes: list[Parameter] | None = None) -> dict[str, Any]:
+        values = {name: p.value for name, p in self._parameters.items()}
+        for p in changes or []:
+            values[p.name] = p.value
+        return values
+
+    def _p(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        try:
+            check_parameters(self._values(params))
+        except ConfigError as exc:
+            self.get_logger().warn(f"rejected parameter update: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    # Start ----------------------------------------------------------------------------
+
+    def _load(self) -> None:
+        """Build the world (once, after spinning started, so the node is visible meanwhile)."""
+        self._loader.cancel()
+        v = self._values()
+        tic = time.perf_counter()
+        try:
+            field = load_field(v)
+            b = field.bounds
+            x0 = 0.5 * (b[0] + b[1]) if math.isnan(v["start_x"]) else v["start_x"]
+            y0 = 0.5 * (b[2] + b[3]) if math.isnan(v["start_y"]) else v["start_y"]
+            rng = np.random.default_rng(v["seed"])
+            self._sensor = PointSensor(field, v["noise_variance"], rng)
+            self._vehicle = Vehicle(
+                x0, y0, 0.0, v["max_speed"], v["sampling_interval"],
+                Budget(max_distance=v["max_distance"], t_max=v["t_max"]), field=field,
+            )
+        except StippError as exc:
+            self.get_logger().fatal(f"cannot build the {v['scenario']} world: {exc}")
+            self._state = "failed"
+            self.exit_code = 2
+            self.context.try_shutdown()
+            return
+        self._field = field
+        self._truth_times = np.linspace(0.0, v["t_max"], v["grid_nt"]) if v["grid_nt"] > 1 \
+            else np.zeros(1)
+        self.get_logger().info(
+            f"{field.name}: domain {field.bounds}, t in {field.t_range}, built in "
+            f"{time.perf_counter() - tic:.1f} s; vehicle starts at ({x0:g}, {y0:g}); clock "
+            f"{v['clock_mode']}"
+        )
+        self._publish_config(v)
+        # The sample at t = 0, taken exactly as the headless executor takes it.
+        first = list(self._vehicle.samples) or [self._sensor.measure(x0, y0, 0.0)]
+        self._publish_instant(first)
+        self._enter_instant()
+
+    def _publish_config(self, v: dict[str, Any]) -> None:
+        msg = SurveyConfig()
+        msg.header.stamp = ros_io.seconds_to_stamp(0.0)
+        msg.header.frame_id = v["frame_id"]
+        msg.scenario = v["scenario"]
+        msg.planner = v["planner"]
+        msg.seed = int(v["seed"])
+        plain = {k: (list(x) if isinstance(x, (list, tuple)) or hasattr(x, "tolist") else x)
+                 for k, x in sorted(v.items())}
+        assert self._field is not None  # noqa: S101 - set by _load
+        plain["domain_bounds"] = [float(b) for b in self._field.bounds]
+        msg.parameters_yaml = yaml.safe_dump({self.get_name(): {"ros__parameters": plain}},
+                                             sort_keys=True)
+        self._pub_config.publish(msg)
+
+    # Outputs --------------------------------------------------------------------------
+
+    def _publish_clock(self, t: float) -> None:
+        self._pub_clock.publish(ClockMsg(clock=ros_io.seconds_to_stamp(t)))
+        self._last_clock_wall = time.monotonic()
+
+    def _publish_instant(self, samples: list[Sample]) -> None:
+        """Clock, then samples, truth and pose at the current sim time ``self._t``."""
+        assert self._vehicle is not None and self._field is not None  # noqa: S101
+        frame, sensor_id = self._p("frame_id"), self._p("sensor_id")
+        self._publish_clock(self._t)
+        for s in samples:
+            self._pub_samples.publish(ros_io.sample_to_msg(s, frame, sensor_id))
+            self._counts["samples_published"] += 1
+        nx, ny = self._p("grid_nx"), self._p("grid_ny")
+        while (self._truth_next < self._truth_times.size
+               and self._truth_times[self._truth_next] <= self._t + _EPS):
+            te = float(self._truth_times[self._truth_next])
+            snap = self._field.snapshot(min(te, self._field.t_range[1]), nx, ny)
+            self._pub_truth.publish(ros_io.field_grid_msg(snap, None, self._field.bounds, te,
+                                                          frame))
+            self._truth_next += 1
+        self._pub_pose.publish(ros_io.pose_msg(self._vehicle.x, self._vehicle.y, self._t, frame))
+
+    # Waypoints ------------------------------------------------------------------------
+
+    def _reject(self, reason: str, detail: str) -> None:
+        self._counts[f"path_rejected_{reason}"] += 1
+        self.get_logger().warn(f"rejected waypoints ({reason}): {detail}; keeping the previous "
+                               "plan", throttle_duration_sec=2.0)
+
+    def _on_path(self, msg: Path) -> None:
+        if self._vehicle is None:
+            return
+        stamp = ros_io.stamp_to_seconds(msg.header.stamp)
+        wp = ros_io.path_to_waypoints(msg)
+        frame = self._p("frame_id")
+        frames = {msg.header.frame_id, *(p.header.frame_id for p in msg.poses)}
+        if wp.shape[0] == 0:
+            return self._reject("empty", "the path has no poses")
+        if frames != {frame}:
+            return self._reject("wrong_frame_id", f"frames {sorted(frames)}, expected {frame!r}")
+        if not (np.all(np.isfinite(wp)) and math.isfinite(stamp)):
+            return self._reject("non_finite", "NaN or inf in the path")
+        if np.any(np.diff(wp[:, 2]) < 0):
+            return self._reject("time_reversed", f"pose times {wp[:, 2].tolist()} go backwards")
+        if stamp < self._plan_stamp - _EPS:
+            return self._reject("stale", f"stamp {stamp:g} s is older than the current plan's "
+                                f"({self._plan_stamp:g} s)")
+        if self._p("clock_mode") == "lockstep" and stamp < self._t - 1e-6:
+            # A late answer to an instant that already timed out.
+            return self._reject("stale", f"stamp {stamp:g} s, but sim time is {self._t:g} s")
+        ahead = wp[wp[:, 2] >= self._vehicle.t - _EPS]
+        if ahead.shape[0] == 0:
+            return self._reject("stale", f"every pose is before sim time {self._vehicle.t:g} s")
+        try:
+            self._vehicle.set_waypoints(ahead)
+        except InvalidInputError as exc:
+            return self._reject("out_of_domain_or_land", str(exc))
+        self._plan_stamp = stamp
+        self._counts["paths_accepted"] += 1
+
+    # Survey loop ----------------------------------------------------------------------
+
+    def _enter_instant(self) -> None:
+        self._state = "waiting"
+        self._wait_since = None
+
+    def _instant_over(self) -> bool:
+        """Whether the survey ends at the current instant (as the headless executor decides)."""
+        assert self._vehicle is not None  # noqa: S101
+        t_max = self._p("t_max")
+        return (self._vehicle.t >= t_max - _EPS * max(1.0, t_max)
+                or self._vehicle.budget_exhausted or self._vehicle.remaining_distance <= _EPS)
+
+    def _tick(self) -> None:
+        if self._state in ("loading", "failed"):
+            return
+        if self._state == "done":
+            if time.monotonic() - self._last_clock_wall > 0.5:
+                self._publish_clock(self._t)
+            return
+        if self._state == "waiting":
+            if self._instant_over():
+                return self._finish()
+            if self._p("clock_mode") == "realtime" or self._have_plan_or_timeout():
+                t_next = min((self._k + 1) * self._p("replanning_interval"), self._p("t_max"))
+                self._state, self._t_next = "advancing", t_next
+                self._last_tick_wall = time.monotonic()
+            elif time.monotonic() - self._last_clock_wall > 0.2:
+                self._publish_clock(self._t)  # late joiners learn the time
+            return
+        self._advance()
+
+    def _have_plan_or_timeout(self) -> bool:
+        if abs(self._plan_stamp - self._t) < 1e-6:
+            return True
+        now = time.monotonic()
+        if self._wait_since is None:
+            if self._k == 0 and self.count_publishers(ros_io.TOPIC_WAYPOINTS) == 0:
+                if not hasattr(self, "_first_wait"):
+                    self._first_wait = now
+                    self.get_logger().info("waiting for a planner (a waypoints publisher)")
+                if now - self._first_wait < self._p("planner_wait_timeout"):
+                    return False
+            self._wait_since = now
+        if now - self._wait_since < self._p("lockstep_timeout"):
+            return False
+        self._counts["lockstep_timeouts"] += 1
+        self.get_logger().warn(
+            f"no plan stamped t_{self._k} = {self._t:g} s after "
+            f"{self._p('lockstep_timeout'):g} s; keeping the last plan (stamped "
+            f"{self._plan_stamp:g} s)"
+        )
+        return True
+
+    def _advance(self) -> None:
+        """Lockstep: run to t_{k+1} now; realtime: by the wall time elapsed x factor."""
+        assert self._vehicle is not None and self._sensor is not None  # noqa: S101
+        step = self._p("clock_step")
+        if self._p("clock_mode") == "lockstep":
+            target = self._t_next
+        else:
+            now = time.monotonic()
+            elapsed = now - (self._last_tick_wall or now)
+            self._last_tick_wall = now
+            target = min(self._t + elapsed * self._p("realtime_factor"), self._t_next)
+        while self._t < target - _EPS:
+            # Steps land on the sampling instants, so each sample is taken at its exact time.
+            t_new = min(self._t + step, target, self._vehicle.next_sample_time)
+            if self._t_next - t_new < 1e-9 * max(1.0, self._t_next):
+                t_new = self._t_next
+            new = self._vehicle.run_until(t_new, self._sensor)
+            self._t = t_new
+            self._publish_instant(new)
+            if self._vehicle.budget_exhausted:
+                break
+        if self._t >= self._t_next - _EPS or self._vehicle.budget_exhausted:
+            self._k += 1
+            self._enter_instant()
+
+    def _finish(self) -> None:
+        assert self._vehicle is not None  # noqa: S101
+        self._state = "done"
+        self._publish_instant([])
+        self.get_logger().info(
+            f"survey complete at t = {self._t:g} s: {self._counts['samples_published']} samples, "
+            f"path length {self._vehicle.path_length:.1f}"
+        )
+        for pub in (self._pub_samples, self._pub_pose, self._pub_truth, self._pub_config):
+            pub.wait_for_all_acked(Duration(seconds=5.0))
+        if self._p("exit_when_done"):
+            self.context.try_shutdown()
+
+    def _publish_diagnostics(self) -> None:
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=(
+            f"{self.get_fully_qualified_name()}: waypoints"),
+            hardware_id=self.get_fully_qualified_name(),
+            message=f"{self._state} at t = {self._t:g} s")
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self._counts.items())]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = ros_io.seconds_to_stamp(self._t)
+        self._pub_diag.publish(msg)
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run stipp_field_sim field_sim``; exit code 2 if the world cannot be built."""
+    nodes: list[FieldSimNode] = []
+
+    def make() -> FieldSimNode:
+        nodes.append(FieldSimNode())
+        return nodes[-1]
+
+    ros_io.run_node(make, args)
+    if nodes and nodes[0].exit_code:
+        sys.exit(nodes[0].exit_code)
+
+
+if __name__ == "__main__":
+    main()

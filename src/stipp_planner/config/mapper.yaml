@@ -1,0 +1,29 @@
+# Default parameters of `stipp_planner mapper` (ROS 2 params file). The GP prior of the paper
+# (Booth & Carpin, eq. 7: Matern-3/2 in space x RBF in time, l_s = 30, l_t = 20).
+# Doubles must be written with a decimal point.
+mapper:
+  ros__parameters:
+    frame_id: map
+    bounds: [0.0, 500.0, 0.0, 500.0]  # [xmin, xmax, ymin, ymax] [map units]
+    land_mask: ""                   # "" | ocean
+    mission_start: 0.0              # ROS time of survey time 0 [s]; negative: first sample
+    stamp_tolerance: 1.0            # [s]
+    spatial_lengthscale: 30.0
+    temporal_lengthscale: 20.0
+    outputscale: 1.0
+    noise_variance: 0.01
+    spatial_kernel: matern
+    spatial_nu: 1.5
+    temporal_kernel: rbf
+    temporal_nu: 1.5
+    prior_mean: 0.0
+    use_sample_noise: true          # each sample's own noise_variance
+    grid_nx: 25                     # posterior grid (paper: 25 x 25)
+    grid_ny: 25
+    posterior_period: 1.0           # [s wall] throttle of `posterior`
+    training_set_period: 1.0        # [s wall] throttle of `training_set`
+    update_period: 0.05             # [s wall] block updates of the GP
+    refit_period: 0.0               # [s] online refits; 0 = off
+    refit_iterations: 30
+    refit_min_samples: 5
+    max_query_points: 100000

@@ -1,0 +1,48 @@
+# Default parameters of `stipp_planner planner` (ROS 2 params file). Paper settings
+# (Booth & Carpin, Sec. "Experimental setting"; the same values as planner_defaults.yaml) except
+# max_wall_time: in a lockstep survey tree growth is capped by max_iterations so the graph
+# repeats the headless runner; on a vehicle lower max_wall_time below replanning_interval.
+# Doubles must be written with a decimal point.
+planner:
+  ros__parameters:
+    planner: IIG-ST                 # IIG-ST | IIG | IIG-ST-adaptive
+    seed: 0                         # replanning k uses np.random.default_rng([seed, k])
+    frame_id: map
+    bounds: [0.0, 500.0, 0.0, 500.0]  # [xmin, xmax, ymin, ymax] [map units]
+    mission_start: 0.0              # ROS time of survey time 0 [s]; negative: first pose
+    stamp_tolerance: 1.0            # [s]
+    sample_wait_timeout: 5.0        # [s wall] wait for the sample at t_k
+    stale_timeout: 30.0             # [s wall] no samples for this long: hold the last plan
+    tree_z_scale: 1.0               # planner/tree markers: z = t * scale
+    max_speed: 20.0
+    sampling_interval: 5.0
+    replanning_interval: 10.0
+    t_max: 100.0
+    max_distance: .inf
+    planning_horizon: 30.0
+    stop_rules: [variance_threshold]
+    variance_threshold: 0.15        # in (0, 1] (eq. 11)
+    ric_threshold: 0.001
+    ric_window: 30
+    max_iterations: 120
+    max_wall_time: 30.0
+    near_radius: 100.0
+    max_near: 4
+    min_child_separation: 5.0
+    pruning: true
+    bound_lattice: 7
+    path_length_fraction: 0.4
+    path_similarity: 0.6
+    spatial_lengthscale: 30.0       # Matern-3/2 x RBF, optimal priors of Fig. 3
+    temporal_lengthscale: 20.0
+    outputscale: 1.0
+    noise_variance: 0.01
+    spatial_kernel: matern
+    spatial_nu: 1.5
+    temporal_kernel: rbf
+    grid_nx: 25                     # query grid 25 x 25 x 50
+    grid_ny: 25
+    grid_nt: 50
+    backend: exact
+    adaptive_iterations: 30
+    adaptive_min_samples: 5

@@ -1,0 +1,219 @@
+"""What the stipp_planner nodes share: sample admission, rejection counters, diagnostics, clocks.
+
+Booth & Carpin, Sec. "Environmental Model": the map is built from observations
+``y_i = f(x_i) + eps_i`` with Gaussian noise of positive variance, at space-time points inside
+the survey domain and the mission time. A robot's or a simulator's ``samples`` stream can carry
+anything, so every node that keeps a training set (mapper, planner) admits samples through one
+:class:`SampleGate`: a rejected sample is counted by reason, logged (rate-limited) and never
+reaches the GP. The counters are published on ``/diagnostics`` (``diagnostic_msgs``).
+
+The gate itself is plain Python (no rclpy) so its rules are testable without DDS; the
+diagnostics and clock helpers below it are node-side.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+#: Every reason a sample can be rejected for, in the order the checks run.
+SAMPLE_REJECT_REASONS: tuple[str, ...] = (
+    "wrong_frame_id",
+    "non_finite",
+    "bad_noise_variance",
+    "out_of_domain",
+    "on_land",
+    "stamp_before_mission",
+    "stamp_in_future",
+    "duplicate",
+)
+
+#: Most distinct sample keys remembered for duplicate detection (a day of 1 kHz sampling fits).
+_MAX_SEEN = 10_000_000
+
+
+@dataclass
+class SampleGate:
+    """Admission rules for incoming samples, with counters by outcome.
+
+    Attributes:
+        bounds: Survey domain ``(xmin, xmax, ymin, ymax)`` [map units] (closed rectangle).
+        frame_id: Map frame every sample must be expressed in.
+        mission_start: ROS time of survey time 0 [s]; samples stamped earlier than
+            ``mission_start - stamp_tolerance`` are rejected.
+        stamp_tolerance: Slack on both ends of the admissible stamp window [s].
+        is_valid: Optional ``(x, y) -> bool`` predicate, False on land (masked cells).
+        counts: ``"accepted"`` and every reason of :data:`SAMPLE_REJECT_REASONS` -> count.
+    """
+
+    bounds: tuple[float, float, float, float]
+    frame_id: str
+    mission_start: float = 0.0
+    stamp_tolerance: float = 1.0
+    is_valid: Callable[[float, float], bool] | None = None
+    counts: Counter[str] = field(default_factory=Counter)
+    _seen: set[tuple[float, float, int]] = field(default_factory=set, repr=False)
+
+    def __post_init__(self) -> None:
+        """Start every counter at zero, so ``/diagnostics`` always lists all reasons."""
+        for key in ("accepted", *SAMPLE_REJECT_REASONS):
+            self.counts.setdefault(key, 0)
+
+    def check(self, x: float, y: float, stamp: float, value: float, noise_variance: float,
+              frame_id: str, now: float) -> tuple[str, str] | None:
+        """Why a sample must be rejected, or ``None`` if it is admissible (nothing recorded).
+
+        Args:
+            x: Position x [map units].
+            y: Position y [map units].
+            stamp: Time the sample was taken, ROS time [s].
+            value: Measured value [field units].
+            noise_variance: Sensor noise variance [field units^2].
+            frame_id: Frame the position is expressed in.
+            now: Current ROS time [s].
+
+        Returns:
+            ``(reason, detail)`` with ``reason`` from :data:`SAMPLE_REJECT_REASONS`, or ``None``.
+        """
+        if frame_id != self.frame_id:
+            return "wrong_frame_id", f"frame_id {frame_id!r}, expected {self.frame_id!r}"
+        numbers = {"x": x, "y": y, "stamp": stamp, "value": value,
+                   "noise_variance": noise_variance}
+        bad = [k for k, v in numbers.items() if not math.isfinite(v)]
+        if bad:
+            return "non_finite", ", ".join(f"{k}={numbers[k]}" for k in bad)
+        if not noise_variance > 0.0:
+            return "bad_noise_variance", f"noise_variance {noise_variance:g} must be > 0"
+        xmin, xmax, ymin, ymax = self.bounds
+        if not (xmin <= x <= xmax and ymin <= y <= ymax):
+            return "out_of_domain", f"({x:g}, {y:g}) outside the domain {self.bounds}"
+        if self.is_valid is not None and not self.is_valid(x, y):
+            return "on_land", f"({x:g}, {y:g}) is on land (masked cell)"
+        if stamp < self.mission_start - self.stamp_tolerance:
+            return ("stamp_before_mission",
+                    f"stamp {stamp:.3f} s before the mission start {self.mission_start:.3f} s")
+        if stamp > now + self.stamp_tolerance:
+            return "stamp_in_future", f"stamp {stamp:.3f} s is after now ({now:.3f} s)"
+        if self._key(x, y, stamp) in self._seen:
+            return "duplicate", f"a sample at ({x:g}, {y:g}, t={stamp:.3f}) was already accepted"
+        return None
+
+    def admit(self, x: float, y: float, stamp: float, value: float, noise_variance: float,
+              frame_id: str, now: float) -> tuple[str, str] | None:
+        """Like :meth:`check`, and count the outcome; an accepted sample is remembered."""
+        verdict = self.check(x, y, stamp, value, noise_variance, frame_id, now)
+        if verdict is None:
+            self.counts["accepted"] += 1
+            if len(self._seen) < _MAX_SEEN:
+                self._seen.add(self._key(x, y, stamp))
+        else:
+            self.counts[verdict[0]] += 1
+        return verdict
+
+    @property
+    def rejected(self) -> int:
+        """Samples rejected so far, all reasons together."""
+        return sum(self.counts[r] for r in SAMPLE_REJECT_REASONS)
+
+    @staticmethod
+    def _key(x: float, y: float, stamp: float) -> tuple[float, float, int]:
+        return (float(x), float(y), int(round(stamp * 1e9)))
+
+
+def sim_clock_unset(node: object) -> bool:
+    """Whether the node runs on ``/clock`` (``use_sim_time``) and has not received it yet.
+
+    Until then ROS time reads 0, so samples from the durable history of ``samples`` (a late or
+    restarted node) would look "in the future"; nodes hold them back until the clock runs.
+    """
+    return bool(node.get_parameter("use_sim_time").value) and \
+        node.get_clock().now().nanoseconds == 0
+
+
+class EarlySamples:
+    """Samples held back while the simulated clock is not running yet (:func:`sim_clock_unset`).
+
+    Args:
+        max_wait: Wall time after which held samples are released anyway [s].
+        max_size: Held samples after which they are released anyway.
+    """
+
+    def __init__(self, max_wait: float = 10.0, max_size: int = 100_000) -> None:
+        self.max_wait, self.max_size = max_wait, max_size
+        self._held: list[object] = []
+        self._since: float | None = None
+
+    def hold(self, msg: object) -> None:
+        """Keep ``msg`` for later."""
+        import time
+
+        if self._since is None:
+            self._since = time.monotonic()
+        self._held.append(msg)
+
+    def release(self, clock_unset: bool) -> list[object]:
+        """The held messages, in arrival order, once the clock runs (or the wait ran out)."""
+        import time
+
+        if not self._held:
+            return []
+        waited = time.monotonic() - (self._since or time.monotonic())
+        if clock_unset and waited < self.max_wait and len(self._held) < self.max_size:
+            return []
+        held, self._held, self._since = self._held, [], None
+        return held
+
+
+def diagnostic_array(name: str, hardware_id: str, counters: dict[str, int | float | str],
+                     stamp: object, message: str = "", level: int | None = None) -> object:
+    """A ``diagnostic_msgs/DiagnosticArray`` with one status listing ``counters``.
+
+    Args:
+        name: Status name, conventionally ``"<node fully qualified name>: <topic>"``.
+        hardware_id: What the status is about (e.g. the sensor or the node).
+        counters: Key -> value, published as ``KeyValue`` strings in sorted order.
+        stamp: ``builtin_interfaces/Time`` of the array.
+        message: Human-readable summary.
+        level: ``DiagnosticStatus`` level; OK unless given.
+
+    Returns:
+        The message.
+    """
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    status = DiagnosticStatus()
+    status.level = DiagnosticStatus.OK if level is None else level
+    status.name, status.hardware_id, status.message = name, hardware_id, message
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in sorted(counters.items())]
+    array = DiagnosticArray()
+    array.header.stamp = stamp
+    array.status = [status]
+    return array
+
+
+def hyperparameters_msg(hyper: object, stamp: object) -> object:
+    """``stipp_planner.gp.GPHyperparameters`` to ``stipp_msgs/GPHyperparameters``."""
+    from stipp_msgs.msg import GPHyperparameters as HyperMsg
+
+    msg = HyperMsg()
+    msg.header.stamp = stamp
+    for name in ("spatial_kernel", "temporal_kernel"):
+        setattr(msg, name, str(getattr(hyper, name)))
+    for name in ("spatial_nu", "temporal_nu", "spatial_lengthscale", "temporal_lengthscale",
+                 "outputscale", "noise_variance"):
+        setattr(msg, name, float(getattr(hyper, name)))
+    return msg
+
+
+def parameter_yaml(node: object, names: Iterable[str] | None = None) -> str:
+    """The node's parameters as a ROS params-file YAML document (``<node>: ros__parameters``)."""
+    import yaml
+
+    params = node._parameters  # noqa: SLF001 - rclpy exposes no public "all parameters" map
+    keys = sorted(params if names is None else names)
+    values = {k: params[k].value for k in keys}
+    values = {k: (list(v) if hasattr(v, "tolist") or isinstance(v, tuple) else v)
+              for k, v in values.items()}
+    return yaml.safe_dump({node.get_name(): {"ros__parameters": values}}, sort_keys=True)

@@ -1,0 +1,417 @@
+"""The ``mapper`` node: the spatiotemporal GP posterior of the field from ``samples``.
+
+Booth & Carpin, Methods A-B (eq. 4-7): the field is a GP over ``(x, y, t)`` with the separable
+kernel ``sigma^2 k_s k_t``; the map is its posterior given every sample so far
+(:class:`~stipp_planner.gp.posterior.SpatioTemporalGP`, exact, updated incrementally).
+
+Topics and services (relative names, ``notes/graph.md``):
+
+* subscribes ``samples`` (stipp_msgs/Sample, reliable + transient local: a late or restarted
+  mapper receives what it missed); every sample passes the
+  :class:`~stipp_planner.nodes.common.SampleGate` (finite, inside the domain and off land,
+  stamp in ``[mission_start - tol, now + tol]``, noise variance > 0, ``frame_id``, no duplicate)
+  or is counted as rejected by reason on ``/diagnostics`` and never reaches the GP;
+* publishes ``posterior`` (stipp_msgs/FieldGrid, latched): mean and variance at the current
+  survey time on the ``grid_nx x grid_ny`` evaluation grid, at most every ``posterior_period``;
+* publishes ``gp/hyperparameters`` (latched) at start and after every refit, and
+  ``training_set`` (stipp_msgs/SampleArray, latched): every accepted sample, at most every
+  ``training_set_period``;
+* serves ``query_posterior`` (stipp_msgs/QueryPosterior): posterior at arbitrary space-time
+  points; a malformed request gets an ``error`` string, never a crash;
+* optional online refits (``refit_period`` s of ROS time, 0 = off): the hyperparameters are
+  re-estimated from the training set by exact marginal likelihood, warm-started.
+
+Accepted samples are queued by the subscription and appended to the GP in one block per
+``update_period``, so a burst costs one Cholesky extension instead of thousands.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from stipp_field_sim import ros_io
+from stipp_msgs.msg import FieldGrid, SampleArray
+from stipp_msgs.msg import GPHyperparameters as HyperMsg
+from stipp_msgs.msg import Sample as SampleMsg
+from stipp_msgs.srv import QueryPosterior
+from stipp_planner.errors import InvalidInputError, StippError
+from stipp_planner.gp.grid import QueryGrid
+from stipp_planner.gp.hyperparameters import GPHyperparameters
+from stipp_planner.gp.posterior import SpatioTemporalGP
+from stipp_planner.nodes.common import (
+    EarlySamples,
+    SampleGate,
+    diagnostic_array,
+    hyperparameters_msg,
+    sim_clock_unset,
+)
+
+__all__ = ["MapperNode", "hyperparameters_from_values", "land_mask", "main"]
+
+_HYPER_PARAMS = ("spatial_lengthscale", "temporal_lengthscale", "outputscale", "noise_variance",
+                 "spatial_kernel", "spatial_nu", "temporal_kernel", "temporal_nu")
+
+
+def hyperparameters_from_values(values: dict[str, Any]) -> GPHyperparameters:
+    """GP hyperparameters from node parameter values (same names as the dataclass fields).
+
+    Raises:
+        InvalidInputError: If a value is invalid (message from :class:`GPHyperparameters`).
+    """
+    return GPHyperparameters(**{k: values[k] for k in _HYPER_PARAMS})
+
+
+def land_mask(name: str) -> Any:
+    """The ``(x, y) -> bool`` water predicate a ``land_mask`` parameter names.
+
+    Args:
+        name: ``""`` (no land) or ``"ocean"`` (the default ocean scenario's land cells).
+
+    Returns:
+        ``None`` for no mask, else the predicate.
+
+    Raises:
+        InvalidInputError: If the name is unknown.
+    """
+    if name == "":
+        return None
+    if name == "ocean":
+        from stipp_field_sim.ocean import default_ocean_field
+
+        field = default_ocean_field()
+        return lambda x, y: bool(field.is_valid(float(x), float(y)))
+    raise InvalidInputError(f"land_mask must be '' or 'ocean', got {name!r}")
+
+
+def check_bounds(bounds: Any) -> tuple[float, float, float, float]:
+    """Validate a ``[xmin, xmax, ymin, ymax]`` parameter.
+
+    Raises:
+        InvalidInputError: If it is not 4 finite numbers with min < max.
+    """
+    b = [float(v) for v in bounds]
+    if len(b) != 4 or not all(math.isfinite(v) for v in b) or b[0] >= b[1] or b[2] >= b[3]:
+        raise InvalidInputError(f"bounds must be [xmin, xmax, ymin, ymax] with min < max, got {b}")
+    return (b[0], b[1], b[2], b[3])
+
+
+class MapperNode(Node):
+    """Spatiotemporal GP mapper (see the module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("mapper", **kwargs)
+        d = ros_io.declare
+        d(self, "frame_id", "map", "map frame samples must be expressed in")
+        d(self, "bounds", [0.0, 500.0, 0.0, 500.0],
+          "survey domain [xmin, xmax, ymin, ymax] [map units]; also the posterior grid's extent")
+        d(self, "land_mask", "", "land cells samples may not lie on: '' (none) | 'ocean'",
+          read_only=True)
+        d(self, "mission_start", 0.0,
+          "ROS time of survey time 0 [s]; negative: the stamp of the first admissible sample",
+          -1.0, 1e12)
+        d(self, "stamp_tolerance", 1.0,
+          "slack on the admissible stamp window [mission_start, now] [s]", 0.0, 1e9)
+        d(self, "spatial_lengthscale", 30.0, "GP spatial length scale l_s [map units]",
+          1e-9, 1e12)
+        d(self, "temporal_lengthscale", 20.0, "GP temporal length scale l_t [s]", 1e-9, 1e12)
+        d(self, "outputscale", 1.0, "GP prior variance sigma^2 [field units^2]", 1e-12, 1e12)
+        d(self, "noise_variance", 0.01,
+          "GP noise variance sigma_n^2 [field units^2] (used for samples without their own when "
+          "use_sample_noise is false)", 1e-12, 1e12)
+        d(self, "spatial_kernel", "matern", "spatial kernel: matern | rbf")
+        d(self, "spatial_nu", 1.5, "Matern smoothness of the spatial kernel: 0.5 | 1.5 | 2.5",
+          0.5, 2.5)
+        d(self, "temporal_kernel", "rbf", "temporal kernel: rbf | matern | none")
+        d(self, "temporal_nu", 1.5, "Matern smoothness of the temporal kernel: 0.5 | 1.5 | 2.5",
+          0.5, 2.5)
+        d(self, "prior_mean", 0.0, "constant prior mean of the field [field units]", -1e12, 1e12)
+        d(self, "use_sample_noise", True,
+          "use each sample's noise_variance (true) or the noise_variance parameter (false)")
+        d(self, "grid_nx", 25, "posterior grid cells along x (paper: 25)", 1, 10_000)
+        d(self, "grid_ny", 25, "posterior grid cells along y (paper: 25)", 1, 10_000)
+        d(self, "posterior_period", 1.0, "least wall time between two posterior messages [s]",
+          0.01, 1e6)
+        d(self, "training_set_period", 1.0,
+          "least wall time between two training_set messages [s]", 0.01, 1e6)
+        d(self, "update_period", 0.05, "wall time between two GP block updates [s]", 0.001, 10.0)
+        d(self, "refit_period", 0.0,
+          "ROS time between online hyperparameter refits [s]; 0 disables them", 0.0, 1e9)
+        d(self, "refit_iterations", 30, "optimiser iterations per refit", 1, 100_000)
+        d(self, "refit_min_samples", 5, "samples needed before the first refit", 2, 100_000_000)
+        d(self, "max_query_points", 100_000, "largest query_posterior request [points]",
+          1, 100_000_000)
+        values = self._values()
+        self._hyper = hyperparameters_from_values(values)
+        self._bounds = check_bounds(values["bounds"])
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self._gate = SampleGate(bounds=self._bounds, frame_id=values["frame_id"],
+                                mission_start=max(values["mission_start"], 0.0),
+                                stamp_tolerance=values["stamp_tolerance"],
+                                is_valid=land_mask(values["land_mask"]))
+        self._mission_start_fixed = values["mission_start"] >= 0
+        self._gp = SpatioTemporalGP(self._hyper, mean=values["prior_mean"])
+        self._gp_key = self._model_key()
+        self._pending: list[SampleMsg] = []
+        self._early = EarlySamples()
+        self._accepted: list[SampleMsg] = []
+        self._data_version = 0
+        self._posterior_version = (-1, math.nan)
+        self._training_version = -1
+        self._last_refit_t: float | None = None
+        self._refit_failures = 0
+
+        self._pub_posterior = self.create_publisher(FieldGrid, ros_io.TOPIC_POSTERIOR,
+                                                    ros_io.QOS_LATCHED)
+        self._pub_hyper = self.create_publisher(HyperMsg, ros_io.TOPIC_HYPERPARAMETERS,
+                                                ros_io.QOS_LATCHED)
+        self._pub_training = self.create_publisher(SampleArray, ros_io.TOPIC_TRAINING_SET,
+                                                   ros_io.QOS_LATCHED)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES, self._on_sample,
+                                 ros_io.QOS_SAMPLES)
+        self.create_service(QueryPosterior, ros_io.SERVICE_QUERY_POSTERIOR, self._on_query)
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(values["update_period"], self._update, clock=wall)
+        self.create_timer(values["posterior_period"], self._publish_posterior, clock=wall)
+        self.create_timer(values["training_set_period"], self._publish_training_set, clock=wall)
+        self.create_timer(1.0, self._publish_diagnostics, clock=wall)
+        self.create_timer(0.5, self._maybe_refit, clock=wall)
+        self._publish_hyperparameters()
+        refits = f"every {values['refit_period']:g} s" if values["refit_period"] else "off"
+        self.get_logger().info(
+            f"mapper ready: domain {self._bounds}, grid {values['grid_nx']}x{values['grid_ny']}, "
+            f"l_s {self._hyper.spatial_lengthscale:g}, l_t {self._hyper.temporal_lengthscale:g}, "
+            f"refits {refits}"
+        )
+
+    # Parameters -----------------------------------------------------------------------
+
+    def _values(self, changes: list[Parameter] | None = None) -> dict[str, Any]:
+        values = {name: p.value for name, p in self._parameters.items()}
+        for p in changes or []:
+            values[p.name] = p.value
+        return values
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        values = self._values(params)
+        try:
+            hyperparameters_from_values(values)
+            check_bounds(values["bounds"])
+            if not math.isfinite(values["prior_mean"]):
+                raise InvalidInputError(f"prior_mean must be finite, got {values['prior_mean']}")
+        except InvalidInputError as exc:
+            self.get_logger().warn(f"rejected parameter update: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _model_key(self) -> tuple[Any, ...]:
+        v = self._values()
+        return (tuple(v[k] for k in _HYPER_PARAMS), v["prior_mean"], v["use_sample_noise"])
+
+    def _apply_parameter_changes(self) -> None:
+        """Rebuild the GP (from the whole training set) if its parameters changed."""
+        key = self._model_key()
+        v = self._values()
+        self._bounds = check_bounds(v["bounds"])
+        self._gate.bounds = self._bounds
+        self._gate.frame_id = v["frame_id"]
+        self._gate.stamp_tolerance = v["stamp_tolerance"]
+        if self._mission_start_fixed:
+            self._gate.mission_start = max(v["mission_start"], 0.0)
+        if key == self._gp_key:
+            return
+        self._hyper = hyperparameters_from_values(v)
+        self._rebuild(self._hyper)
+        self._gp_key = key
+        self._publish_hyperparameters()
+        self.get_logger().info(f"GP parameters changed; rebuilt the posterior from "
+                               f"{len(self._accepted)} samples")
+
+    def _rebuild(self, hyper: GPHyperparameters) -> None:
+        gp = SpatioTemporalGP(hyper, mean=self.get_parameter("prior_mean").value)
+        if self._accepted:
+            gp.add_observations(*self._arrays(self._accepted))
+        self._gp = gp
+        self._data_version += 1
+
+    # Samples --------------------------------------------------------------------------
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_sample(self, msg: SampleMsg, replayed: bool = False) -> None:
+        stamp = ros_io.stamp_to_seconds(msg.header.stamp)
+        if not replayed and sim_clock_unset(self):
+            early = self._gate.check(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
+                                     msg.header.frame_id, 0.0)
+            if early is not None and early[0] == "stamp_in_future":
+                self._early.hold(msg)
+                return
+        if not self._mission_start_fixed and self._gate.counts["accepted"] == 0:
+            probe = self._gate.check(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
+                                     msg.header.frame_id, self._now())
+            if probe is None or probe[0] == "stamp_before_mission":
+                self._gate.mission_start = stamp
+                self.get_logger().info(f"mission start set to the first sample, {stamp:.3f} s")
+        verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
+                                   msg.header.frame_id, self._now())
+        if verdict is not None:
+            self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}",
+                                   throttle_duration_sec=5.0)
+            return
+        self._pending.append(msg)
+
+    def _arrays(self, msgs: list[SampleMsg]) -> tuple[np.ndarray, np.ndarray, Any]:
+        start = self._gate.mission_start
+        X = np.array([[m.x, m.y, ros_io.stamp_to_seconds(m.header.stamp) - start]  # noqa: N806
+                      for m in msgs], dtype=float).reshape(-1, 3)
+        y = np.array([m.value for m in msgs], dtype=float)
+        noise = (np.array([m.noise_variance for m in msgs], dtype=float)
+                 if self.get_parameter("use_sample_noise").value else None)
+        return X, y, noise
+
+    def _update(self) -> None:
+        """Append the queued samples to the GP in one block."""
+        self._apply_parameter_changes()
+        for msg in self._early.release(sim_clock_unset(self)):
+            self._on_sample(msg, replayed=True)
+        if not self._pending:
+            return
+        batch, self._pending = self._pending, []
+        try:
+            self._gp.add_observations(*self._arrays(batch))
+        except StippError as exc:
+            self.get_logger().error(f"could not add {len(batch)} samples to the GP: {exc}")
+            return
+        self._accepted.extend(batch)
+        self._data_version += 1
+
+    # Outputs --------------------------------------------------------------------------
+
+    def _survey_now(self) -> float:
+        return max(self._now() - self._gate.mission_start, 0.0)
+
+    def _publish_posterior(self) -> None:
+        self._update()
+        t = self._survey_now()
+        version = (self._data_version, t)
+        if version == self._posterior_version:
+            return
+        v = self._values()
+        grid = QueryGrid.regular(self._bounds, (t, t), nx=v["grid_nx"], ny=v["grid_ny"], nt=1)
+        mean, var = self._gp.predict_grid(grid)
+        msg = ros_io.field_grid_msg(mean[0], var[0], self._bounds, t, v["frame_id"],
+                                    stamp=t + self._gate.mission_start)
+        self._pub_posterior.publish(msg)
+        self._posterior_version = version
+
+    def _publish_training_set(self) -> None:
+        self._update()
+        if self._training_version == self._data_version:
+            return
+        msg = SampleArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.get_parameter("frame_id").value
+        msg.samples = list(self._accepted)
+        self._pub_training.publish(msg)
+        self._training_version = self._data_version
+
+    def _publish_hyperparameters(self) -> None:
+        self._pub_hyper.publish(hyperparameters_msg(self._hyper, self.get_clock().now().to_msg()))
+
+    def _publish_diagnostics(self) -> None:
+        counts: dict[str, Any] = dict(self._gate.counts)
+        counts["samples_in_gp"] = self._gp.n_observations
+        counts["refit_failures"] = self._refit_failures
+        name = self.get_fully_qualified_name()
+        self._pub_diag.publish(diagnostic_array(
+            f"{name}: samples", name, counts, self.get_clock().now().to_msg(),
+            f"{self._gate.counts['accepted']} accepted, {self._gate.rejected} rejected",
+        ))
+
+    # Service --------------------------------------------------------------------------
+
+    def _on_query(self, request: QueryPosterior.Request,
+                  response: QueryPosterior.Response) -> QueryPosterior.Response:
+        response.mean, response.variance = [], []
+        x, y, t = (np.asarray(a, dtype=float) for a in (request.x, request.y, request.t))
+        limit = self.get_parameter("max_query_points").value
+        if not (x.size == y.size == t.size):
+            response.error = (f"x, y and t must have the same length, got {x.size}, {y.size} "
+                              f"and {t.size}")
+        elif x.size == 0:
+            response.error = "empty query: give at least one point"
+        elif x.size > limit:
+            response.error = f"too many points: {x.size} > max_query_points {limit}"
+        elif not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(t))):
+            response.error = "x, y and t must be finite (no NaN or inf)"
+        else:
+            self._update()
+            try:
+                mean, var = self._gp.predict(np.column_stack([x, y, t]))
+            except StippError as exc:
+                response.error = str(exc)
+            else:
+                response.mean, response.variance = mean.tolist(), var.tolist()
+                response.error = ""
+        if response.error:
+            self.get_logger().warn(f"rejected query_posterior: {response.error}",
+                                   throttle_duration_sec=5.0)
+        return response
+
+    # Refits ---------------------------------------------------------------------------
+
+    def _maybe_refit(self) -> None:
+        v = self._values()
+        period = v["refit_period"]
+        if period <= 0 or self._gp.n_observations < v["refit_min_samples"]:
+            return
+        now_t = self._survey_now()
+        if self._last_refit_t is not None and now_t - self._last_refit_t < period:
+            return
+        self._last_refit_t = now_t
+        try:
+            from stipp_planner.gp.gpytorch_model import fit_hyperparameters
+        except ImportError as exc:
+            self._refit_failures += 1
+            self.get_logger().error(f"online refits need stipp_planner.gp.gpytorch_model: {exc}",
+                                    throttle_duration_sec=60.0)
+            return
+        self._update()
+        X, y = np.array(self._gp.X), np.array(self._gp.y)  # noqa: N806
+        tic = time.perf_counter()
+        try:
+            hyper = fit_hyperparameters(X, y, init=self._hyper,
+                                        iterations=v["refit_iterations"])
+            self._rebuild(hyper)
+        except StippError as exc:
+            self._refit_failures += 1
+            self.get_logger().warn(f"hyperparameter refit failed, keeping the previous ones: "
+                                   f"{exc}")
+            return
+        self._hyper = hyper
+        self._publish_hyperparameters()
+        self.get_logger().info(
+            f"refit on {y.size} samples in {time.perf_counter() - tic:.2f} s: "
+            f"l_s {hyper.spatial_lengthscale:.3g}, l_t {hyper.temporal_lengthscale:.3g}, "
+            f"sigma^2 {hyper.outputscale:.3g}, sigma_n^2 {hyper.noise_variance:.3g}"
+        )
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run stipp_planner mapper``."""
+    ros_io.run_node(MapperNode, args)
+
+
+if __name__ == "__main__":
+    main()
