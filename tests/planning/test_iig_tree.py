@@ -248,3 +248,24 @@ def test_errors() -> None:
                   candidate_xy=np.zeros((0, 2)))
     with pytest.raises(InvalidInputError, match="t_end must be finite"):
         grow_tree(model, (0.0, 1.0, 0.0), bounds=BOUNDS, t_end=math.inf, rng=rng)
+
+
+def test_real_information_model_matches_the_dense_oracle() -> None:
+    from stipp_planner.gp.grid import QueryGrid
+    from stipp_planner.gp.hyperparameters import GPHyperparameters
+    from stipp_planner.gp.information import InformationModel
+
+    grid = QueryGrid.regular(bounds=BOUNDS, t_range=(0.0, 40.0), nx=6, ny=6, nt=5)
+    obs = np.array([[250.0, 250.0, 0.0], [100.0, 400.0, 0.0]])
+    hyper = GPHyperparameters(spatial_lengthscale=80.0, temporal_lengthscale=20.0)
+    model = InformationModel(hyper, obs, grid, backend="exact")
+    oracle = DenseInformationModel(obs, grid.points(), ls=80.0, lt=20.0)
+    tree = grow_tree(model, (250.0, 250.0, 0.0), bounds=BOUNDS, t_end=20.0,
+                     rng=np.random.default_rng(0), settings=_settings())
+    assert tree.size > 10
+    for node in range(1, tree.size, 7):
+        pts = tree.xyt[tree.path_to(node)[1:]]
+        ref = oracle._state(pts)
+        assert tree.information[node] == pytest.approx(ref.gain, rel=1e-8)
+        assert tree.mean_variance[node] == pytest.approx(ref.mean_variance, rel=1e-8)
+    tree.release(model)

@@ -71,3 +71,51 @@ def test_factory_and_coverage_errors() -> None:
     cfg = PlannerConfig(coverage_observations=11)
     with pytest.raises(InvalidInputError, match="coverage budget needs steps of"):
         make_planner("circle", cfg, np.random.default_rng(0), bounds=BOUNDS)
+
+
+def _tree_planner_state() -> SurveyState:
+    X = np.array([[250.0, 250.0, 0.0], [300.0, 200.0, 5.0], [330.0, 280.0, 10.0]])
+    return SurveyState(x=330.0, y=280.0, t=10.0, samples_X=X, samples_y=np.array([0.1, 0.5, 0.2]),
+                       path_length=200.0, remaining_distance=np.inf, t_max=100.0, bounds=BOUNDS)
+
+
+SMALL = PlannerConfig(grid_nx=8, grid_ny=8, grid_nt=11, max_iterations=30, bound_lattice=4)
+
+
+def _plan(name: str, cfg: PlannerConfig = SMALL, hyper=None):  # noqa: ANN001, ANN202
+    planner = make_planner(name, cfg, np.random.default_rng(7), bounds=BOUNDS,
+                           hyperparameters=hyper)
+    wp = planner.plan(_tree_planner_state())
+    return planner, wp
+
+
+def test_iig_is_iig_st_with_the_time_blind_kernel() -> None:
+    from stipp_planner.planning.planners import TreePlanner
+
+    iig, wp_iig = _plan("IIG")
+    assert iig.planning_hyperparameters().temporal_kernel == "none"
+    same = TreePlanner("x", SMALL.hyperparameters().spatial_only(), SMALL,
+                       np.random.default_rng(7))
+    np.testing.assert_array_equal(same.plan(_tree_planner_state()), wp_iig)
+    # A temporal factor equal to 1 everywhere is the spatial kernel: the same plan.
+    flat = SMALL.hyperparameters().replace(temporal_lengthscale=1e12)
+    st_flat, wp_flat = _plan("IIG-ST", hyper=flat)
+    np.testing.assert_allclose(wp_flat, wp_iig, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(st_flat.last_tree.information, iig.last_tree.information,
+                               rtol=1e-8)
+    # With l_t = 20 the kernels differ and so do the gains.
+    st, _ = _plan("IIG-ST")
+    assert st.last_report.gain != pytest.approx(iig.last_report.gain, rel=1e-3)
+    assert st.last_report.stop_reason == "max_iterations" and st.last_report.tree_size > 5
+
+
+def test_adaptive_refits_warm_started_once_enough_samples() -> None:
+    cfg = SMALL.replace(adaptive_iterations=5, adaptive_min_samples=3)
+    planner, wp = _plan("IIG-ST-adaptive", cfg)
+    assert wp.shape[1] == 3 and wp.shape[0] >= 1
+    assert planner.hyperparameters != cfg.hyperparameters()
+    assert planner.last_report.hyperparameters is not None
+    assert planner.last_report.hyperparameters["spatial_lengthscale"] == pytest.approx(
+        planner.hyperparameters.spatial_lengthscale)
+    few, _ = _plan("IIG-ST-adaptive", cfg.replace(adaptive_min_samples=4))
+    assert few.hyperparameters == cfg.hyperparameters()

@@ -15,7 +15,7 @@ stop_rules: [variance_threshold]   # subset of [variance_threshold, ric]
 variance_threshold: 0.15
 ric_threshold: 0.001         # IIG relative information contribution (Jadidi et al. 2019)
 ric_window: 30               # RIC values averaged (IIG reference)
-max_iterations: 150          # always-on cap on tree iterations per plan
+max_iterations: 120          # always-on cap on tree iterations per plan
 max_wall_time: 2.0           # [s] always-on cap on one planning call
 
 # Tree growth (RIG, Hollinger & Sukhatme 2014) and branch and bound.

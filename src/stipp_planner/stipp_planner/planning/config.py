@@ -104,7 +104,7 @@ class PlannerConfig:
     ric_threshold: float = 1e-3
     ric_window: int = 30
     stop_rules: tuple[str, ...] = ("variance_threshold",)
-    max_iterations: int = 150
+    max_iterations: int = 120
     max_wall_time: float = 2.0
     near_radius: float = 100.0
     max_near: int = 4

@@ -109,7 +109,7 @@ class TreeSettings:
     min_child_separation: float = 5.0
     pruning: bool = True
     bound_lattice: int = 7
-    max_iterations: int = 150
+    max_iterations: int = 120
     max_wall_time: float = 2.0
     variance_threshold: float | None = 0.15
     ric_threshold: float | None = None

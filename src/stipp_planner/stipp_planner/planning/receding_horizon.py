@@ -249,16 +249,14 @@ def run_survey(
         x0, y0, t0, config.max_speed, config.sampling_interval,
         Budget(max_distance=config.max_distance, t_max=config.t_max), field=field_,
     )
-    samples = list(vehicle.samples)
-    if not samples:
-        samples.append(sensor.measure(x0, y0, t0))
+    samples = [vehicle.measure_here(sensor)]
     replans: list[ReplanRecord] = []
     stop = "t_max"
     while True:
         if vehicle.t >= config.t_max - _EPS * max(1.0, config.t_max):
             stop = "t_max"
             break
-        if vehicle.budget_exhausted or vehicle.remaining_distance <= _EPS:
+        if vehicle.budget_exhausted:
             stop = "distance_budget" if vehicle.remaining_distance <= _EPS else "t_max"
             break
         state = SurveyState(
@@ -283,11 +281,7 @@ def run_survey(
             break
         vehicle.set_waypoints(waypoints)
         t_next = min(state.t + config.replanning_interval, config.t_max)
-        new = vehicle.run_until(t_next, sensor)
-        samples.extend(new)
-        if vehicle.t <= state.t + _EPS:
-            stop = "distance_budget"
-            break
+        samples.extend(vehicle.run_until(t_next, sensor))
     X = np.array([[s.x, s.y, s.t] for s in samples], dtype=float).reshape(-1, 3)
     y = np.array([s.value for s in samples], dtype=float)
     return SurveyResult(
