@@ -38,7 +38,7 @@ import yaml
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, Message, Schema
-from mcap.stream_reader import breakup_chunk
+from mcap.stream_reader import get_chunk_data_stream
 from rosbags.typesys.store import Typestore
 
 from stipp_planner.bag.typestore import register_embedded_schema, stipp_typestore
@@ -275,6 +275,36 @@ def _parse_file(path: Path, keep: frozenset[str] | None) -> _ParsedFile:
     return parsed
 
 
+def _chunk_records(chunk: Chunk) -> list[Schema | Channel | Message]:
+    """The schema, channel and message records of a chunk, checking every record's framing.
+
+    ``mcap``'s own ``breakup_chunk`` skips records whose length overruns the chunk; a
+    recording must not silently yield garbage, so a framing error here is corruption.
+    """
+    stream, size = get_chunk_data_stream(chunk, validate_crc=True)  # zero CRC = "not set"
+    data = stream.read(size) if size else b""
+    records: list[Schema | Channel | Message] = []
+    pos = 0
+    while pos < size:
+        if size - pos < _RECORD_HEADER:
+            raise ValueError(f"{size - pos} stray bytes at the end of the chunk")
+        opcode, length = struct.unpack_from("<BQ", data, pos)
+        if opcode not in _KNOWN_OPCODES:
+            raise ValueError(f"unknown record opcode 0x{opcode:02x} at offset {pos} in the chunk")
+        if pos + _RECORD_HEADER + length > size:
+            raise ValueError(f"the record at offset {pos} in the chunk claims {length} bytes, "
+                             f"{size - pos - _RECORD_HEADER} remain")
+        body = ReadDataStream(BytesIO(data[pos + _RECORD_HEADER: pos + _RECORD_HEADER + length]))
+        if opcode == Opcode.SCHEMA:
+            records.append(Schema.read(body))
+        elif opcode == Opcode.CHANNEL:
+            records.append(Channel.read(body))
+        elif opcode == Opcode.MESSAGE:
+            records.append(Message.read(body, length))
+        pos += _RECORD_HEADER + length
+    return records
+
+
 def _parse_record(parsed: _ParsedFile, opcode: int, body: bytes, offset: int,
                   keep: frozenset[str] | None) -> None:
     path = parsed.report.path
@@ -284,7 +314,7 @@ def _parse_record(parsed: _ParsedFile, opcode: int, body: bytes, offset: int,
             if chunk.compression not in ("", "zstd", "lz4"):
                 raise DataError(f"{path}: chunk at byte {offset} uses the unsupported "
                                 f"compression {chunk.compression!r}")
-            records = breakup_chunk(chunk, validate_crc=True)  # a zero CRC means "not set"
+            records = _chunk_records(chunk)
             parsed.report.chunks += 1
         elif opcode == Opcode.SCHEMA:
             records = [Schema.read(ReadDataStream(BytesIO(body)))]

@@ -85,7 +85,7 @@ class QosSpec:
             history = QosHistory[self.history.upper()]
         except KeyError as exc:
             raise InvalidInputError(
-                f"unknown QoS policy value {exc.args[0]!r} in {self}; expected reliability "
+                f"unknown QoS policy value {exc.args[0].lower()!r} in {self}; expected reliability "
                 "reliable|best_effort, durability volatile|transient_local, "
                 "history keep_last|keep_all"
             ) from None
@@ -155,6 +155,7 @@ class BagWriter:
         try:
             self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
             self._writer.open()
+            self._storage().bio.flush()  # the magic and header: the file is MCAP from now on
         except WriterError as exc:
             self._writer = None
             raise DataError(f"cannot create the bag {self.path}: {exc}") from exc
@@ -176,6 +177,9 @@ class BagWriter:
         if self._writer is None:
             raise DataError(f"the bag {self.path} is closed")
         return self._writer
+
+    def _storage(self) -> Any:
+        return self._open_writer().storage
 
     def add_topic(self, topic: str, msgtype: str, qos: QosSpec | None = None) -> None:
         """Declare a topic (once) before writing to it.
