@@ -85,8 +85,8 @@ class QosSpec:
             history = QosHistory[self.history.upper()]
         except KeyError as exc:
             raise InvalidInputError(
-                f"unknown QoS policy value {exc.args[0].lower()!r} in {self}; expected reliability "
-                "reliable|best_effort, durability volatile|transient_local, "
+                f"unknown QoS policy value {exc.args[0].lower()!r} in {self}; expected "
+                "reliability reliable|best_effort, durability volatile|transient_local, "
                 "history keep_last|keep_all"
             ) from None
         return Qos(history, int(self.depth), reliability, durability, _INFINITE, _INFINITE,
