@@ -28,6 +28,9 @@ setup(
             "mapper = stipp_planner.nodes.mapper_node:main",
             "planner = stipp_planner.nodes.planner_node:main",
             "coverage = stipp_planner.nodes.coverage_node:main",
+            "recorder = stipp_planner.nodes.recorder_node:main",
+            "replay = stipp_planner.nodes.replay_node:main",
+            "evaluate = stipp_planner.nodes.evaluate_cli:main",
         ],
     },
 )

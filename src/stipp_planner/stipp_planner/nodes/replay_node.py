@@ -1,0 +1,193 @@
+"""The ``replay`` node: a recorded survey's samples and poses, played back on a simulated clock.
+
+Booth & Carpin's planner replans from the samples taken so far (Methods, receding horizon);
+replaying a recording into a live ``mapper`` and ``planner`` (both with ``use_sim_time``)
+re-runs the survey's mapping, e.g. with other priors, without the robot. The node reads a bag
+(:class:`~stipp_planner.bag.reader.BagReader`: our bags, ``ros2 bag record -s mcap`` ones,
+truncated or split ones), publishes ``/clock`` advancing at ``rate`` times wall time, and
+publishes each recorded message of the chosen streams, byte for byte as recorded, once the
+clock reaches its ``header.stamp`` (the survey time it describes). Topics are relative, so the
+replay lands in the node's namespace whatever namespace the bag was recorded in.
+
+QoS per stream as the live graph publishes it (``stipp_field_sim.ros_io``): samples stay
+available to late joiners (transient local, depth 20000), the pose is latched.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+import rclpy.logging
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from stipp_field_sim import ros_io
+from stipp_planner.bag import BagReader
+from stipp_planner.bag.survey import SURVEY_TOPICS, stamp_seconds, survey_topics
+from stipp_planner.errors import ConfigError, StippError
+from stipp_planner.nodes.recorder_node import STREAMS
+
+__all__ = ["ReplayNode", "load_replay", "main"]
+
+#: Stream name (relative topic) -> key in :data:`~stipp_planner.bag.survey.SURVEY_TOPICS`.
+_KEYS = {suffix: key for key, (suffix, _) in SURVEY_TOPICS.items()}
+
+
+def load_replay(bag_paths: list[str], streams: list[str], namespace: str | None
+                ) -> tuple[list[tuple[float, str, bytes]], list[str]]:
+    """The messages to replay: ``(stamp [s], stream, CDR bytes)`` in stamp order, and notes.
+
+    Args:
+        bag_paths: Bags, split folders or ``.mcap`` files of one survey.
+        streams: Relative topics to replay (``samples``, ``vehicle/pose``, ...).
+        namespace: Namespace of the survey in the bag; found if None.
+
+    Returns:
+        The schedule (duplicates of a re-delivered history removed) and the reader's notes.
+
+    Raises:
+        ConfigError: An unknown stream.
+        DataError: The bag is missing, corrupted, or holds none of the streams.
+    """
+    unknown = [s for s in streams if s not in _KEYS]
+    if unknown:
+        raise ConfigError(f"streams: unknown {unknown}; expected names from {list(_KEYS)}")
+    bag = BagReader(bag_paths)
+    keys = [_KEYS[s] for s in streams]
+    _, topics = survey_topics(bag, namespace, require=keys[:1])
+    stream_of = {topics[_KEYS[s]]: s for s in streams if _KEYS[s] in topics}
+    schedule: list[tuple[float, str, bytes]] = []
+    seen: set[tuple[str, bytes]] = set()
+    for msg in bag.messages(stream_of):
+        stream = stream_of[msg.topic]
+        if (stream, msg.data) in seen:
+            continue
+        seen.add((stream, msg.data))
+        decoded = bag.deserialize(msg)
+        schedule.append((stamp_seconds(decoded.header.stamp), stream, msg.data))
+    schedule.sort(key=lambda e: e[0])  # stable: equal stamps keep their recorded order
+    missing = [s for s in streams if s not in stream_of.values()]
+    notes = list(bag.notes)
+    if missing:
+        notes.append(f"the bag has no messages on {', '.join(missing)}; not replayed")
+    return schedule, notes
+
+
+class ReplayNode(Node):
+    """Plays a bag back on a simulated clock (see the module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("replay", **kwargs)
+        d = ros_io.declare
+        d(self, "bag", "", "the survey's bag: a bag directory, a folder of its splits, or an "
+          ".mcap file", read_only=True)
+        d(self, "namespace_in_bag", "",
+          "namespace the survey was recorded in; '' = the only one in the bag", read_only=True)
+        d(self, "streams", [ros_io.TOPIC_SAMPLES, ros_io.TOPIC_POSE],
+          f"streams to replay, from: {', '.join(_KEYS)}", read_only=True)
+        d(self, "rate", 1.0, "simulated seconds per wall second", 0.01, 1000.0, read_only=True)
+        d(self, "publish_clock", True, "publish /clock (the mapper and planner use_sim_time)",
+          read_only=True)
+        d(self, "clock_period", 0.02, "wall time between two /clock messages [s]", 0.001, 1.0,
+          read_only=True)
+        d(self, "start_time", -1.0,
+          "simulated time the replay starts at [s]; negative = the first message's stamp",
+          -1.0, 1e12, read_only=True)
+        d(self, "end_time", -1.0,
+          "simulated time the replay stops at [s]; negative = the last message's stamp",
+          -1.0, 1e12, read_only=True)
+        d(self, "wait_for_subscribers", 0,
+          "start the clock once the samples topic has this many subscribers", 0, 1000,
+          read_only=True)
+        d(self, "wait_timeout", 30.0, "longest wall time to wait for them [s]", 0.0, 3600.0,
+          read_only=True)
+        d(self, "exit_when_done", False,
+          "exit (code 0) after the last message; otherwise keep the latched history available",
+          read_only=True)
+        d(self, "linger", 2.0, "wall time between the last message and the exit [s]", 0.0,
+          600.0, read_only=True)
+        v = {n: p.value for n, p in self._parameters.items()}
+        bags = [v["bag"]] if v["bag"] else []
+        if not bags:
+            raise ConfigError("bag: no bag given; pass -p bag:=<path to a bag or survey folder>")
+        if v["end_time"] >= 0 and v["start_time"] >= 0 and v["end_time"] < v["start_time"]:
+            raise ConfigError(f"end_time {v['end_time']:g} s is before start_time "
+                              f"{v['start_time']:g} s")
+        self._schedule, notes = load_replay(bags, list(v["streams"]),
+                                            v["namespace_in_bag"] or None)
+        for note in notes:
+            self.get_logger().warning(note)
+        stamps = [e[0] for e in self._schedule]
+        self._t0 = v["start_time"] if v["start_time"] >= 0 else stamps[0]
+        self._t_end = v["end_time"] if v["end_time"] >= 0 else stamps[-1]
+        self._schedule = [e for e in self._schedule if e[0] <= self._t_end]
+        self._rate = v["rate"]
+        self._publish_clock = v["publish_clock"]
+        self._wait_for = v["wait_for_subscribers"]
+        self._wait_deadline = time.monotonic() + v["wait_timeout"]
+        self._exit_when_done = v["exit_when_done"]
+        self._linger = v["linger"]
+        self._pubs = {s: self.create_publisher(STREAMS[s][0], s, STREAMS[s][2])
+                      for s in dict.fromkeys(v["streams"])}
+        self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+        self._next = 0
+        self._wall_start: float | None = None
+        self._done_at: float | None = None
+        self.published = 0
+        self.create_timer(v["clock_period"], self._tick,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f"replaying {len(self._schedule)} messages ({', '.join(self._pubs)}) of "
+            f"{', '.join(bags)} from t = {self._t0:g} s to {self._t_end:g} s at "
+            f"{self._rate:g}x")
+
+    def sim_time(self) -> float:
+        """The replay's simulated time now [s]."""
+        if self._wall_start is None:
+            return self._t0
+        return min(self._t0 + self._rate * (time.monotonic() - self._wall_start), self._t_end)
+
+    def _tick(self) -> None:
+        if self._wall_start is None:
+            have = self._pubs[next(iter(self._pubs))].get_subscription_count()
+            if have < self._wait_for and time.monotonic() < self._wait_deadline:
+                self._publish_clock_msg(self._t0)
+                return
+            if have < self._wait_for:
+                self.get_logger().warning(
+                    f"only {have} of {self._wait_for} subscribers after the wait; starting")
+            self._wall_start = time.monotonic()
+        now = self.sim_time()
+        while self._next < len(self._schedule) and self._schedule[self._next][0] <= now:
+            _, stream, data = self._schedule[self._next]
+            self._pubs[stream].publish(data)
+            self._next += 1
+            self.published += 1
+        self._publish_clock_msg(now)
+        if self._done_at is None and self._next == len(self._schedule) and now >= self._t_end:
+            self._done_at = time.monotonic()
+            self.get_logger().info(f"replay complete: {self.published} messages, "
+                                   f"simulated time {now:g} s")
+        if (self._exit_when_done and self._done_at is not None
+                and time.monotonic() - self._done_at >= self._linger):
+            self.context.try_shutdown()
+
+    def _publish_clock_msg(self, t: float) -> None:
+        if self._publish_clock:
+            self._clock_pub.publish(ClockMsg(clock=ros_io.seconds_to_stamp(t)))
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run stipp_planner replay --ros-args -p bag:=<bag>``."""
+    try:
+        ros_io.run_node(ReplayNode, args)
+    except StippError as exc:
+        rclpy.logging.get_logger("replay").fatal(str(exc))
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()
