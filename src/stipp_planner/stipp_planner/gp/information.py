@@ -1,0 +1,793 @@
+r"""Information gain of candidate observations over a space-time query grid (IIG-ST's utility).
+
+Booth & Carpin, Methods E (eq. 9-10) and Algorithm 1. For a tree node whose branch holds the past
+observations plus the planned ones on the way to it (set :math:`A`), the gain of a further
+observation :math:`z` is the sum over the query grid of marginal entropy reductions,
+
+.. math::
+
+    I(z \mid A) = \sum_i \tfrac12 \left[\log \sigma_{i \mid A} - \log \sigma_{i \mid A, z}\right],
+    \qquad
+    \sigma_{i \mid A, z} = \sigma_{i \mid A} - \frac{c_A(g_i, z)^2}{\sigma_A^2(z) + \sigma_n^2},
+
+with :math:`c_A(g, z) = k(g, z) - k(g, A) w` and :math:`w = K_A^{-1} k(A, z)` (a rank-one update of
+the grid variance). A node's gain is cumulative along its branch (Algorithm 1 starts from
+:math:`I_{near}`), so ``child.gain = parent.gain + I(z | A)``.
+
+How it is computed exactly and fast (backend ``"exact"``):
+
+- The separable kernel makes :math:`k(g_{ij}, a) = \sigma^2 K_s[a, i] K_t[a, j]`, so
+  :math:`c_A(g_{ij}, z) = \sigma^2 \sum_a \lambda_a K_s[a, i] K_t[a, j]` for coefficients
+  :math:`\lambda` over :math:`A \cup \{z\}`: a :math:`(n_t \times n)(n \times n_s)` product,
+  never an :math:`m \times m` or :math:`m \times n` matrix. Those coefficients are the new row of
+  :math:`L^{-1}` (:math:`L L^T = K_A + \sigma_n^2 I`), which is also what a child node stores.
+- The temporal factor is compressed once per model to its numerical rank,
+  :math:`K_t \approx (K_t V) V^T` with :math:`V` orthonormal (``nt x r``), choosing the smallest
+  :math:`r` whose projection residual is at most ``1e-13`` for every time row used (checked again
+  for each batch of candidates; the basis is rebuilt if a time falls outside its range). This is a
+  rank-revealing factorisation, not an approximation at the accuracy that matters: RBF time
+  kernels need r = 21 (l_t = 20) or 9 (l_t = 100) of 50 steps; Matern ones stay full rank.
+- Candidates are processed in batches, all matrix products and the final reduction run in torch
+  float64 (MKL, intra-op threads as set by the caller with ``torch.set_num_threads``), into
+  preallocated buffers. The reduction takes one log per spatial cell of the product over time of
+  the variance ratios, with the time axis split into groups when the product could underflow.
+
+Memory: a node keeps only its point, its new row of :math:`L^{-1}` and its grid factor rows
+(about 6 kB at n = 100); the grid variances (float64, ``m`` values = 250 kB at m = 31,250) live in
+an LRU cache of ``cache_bytes`` (default 256 MiB). An evicted node's variance is recomputed
+exactly from its nearest cached ancestor in one batched pass over the branch rows. A 2,000-node
+tree at m = 31,250 thus fits in 512 MB while every number stays float64-exact.
+
+Backend ``"love"`` evaluates the same quantities with GPyTorch's LOVE (``fast_pred_var``), as the
+paper did; see :mod:`~stipp_planner.gp.gpytorch_model`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import weakref
+from collections import OrderedDict
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+import torch
+
+from stipp_planner.errors import InvalidInputError
+from stipp_planner.gp.grid import QueryGrid
+from stipp_planner.gp.hyperparameters import GPHyperparameters
+from stipp_planner.gp.kernels import SeparableKernel
+from stipp_planner.gp.linalg import cholesky_with_jitter
+from stipp_planner.gp.validation import as_points
+
+__all__ = ["BACKENDS", "BranchState", "InformationModel", "build_time_basis"]
+
+#: Variance backends of :class:`InformationModel`.
+BACKENDS: tuple[str, ...] = ("exact", "love")
+#: Largest projection residual of a temporal-factor row accepted by the time basis.
+TIME_BASIS_TOLERANCE = 1e-13
+#: Target size of one batch's grid buffer [bytes] (16 candidates at m = 31,250).
+_BATCH_BYTES = 4 * 2**20
+#: Log of the smallest product of variance ratios allowed before splitting the time axis.
+_LOG_UNDERFLOW = -700.0
+_DTYPE = torch.float64
+
+
+def build_time_basis(
+    kernel: SeparableKernel,
+    ts: np.ndarray,
+    times: np.ndarray,
+    n_rows: int,
+    tolerance: float = TIME_BASIS_TOLERANCE,
+) -> np.ndarray | None:
+    """Orthonormal basis of the temporal factor rows ``k_t(t, ts)`` for t in a range.
+
+    The rows are sampled densely over the range spanned by ``ts`` and ``times`` (plus the given
+    times themselves); the rank is the smallest whose projection residual is at most
+    ``tolerance`` for every sampled row.
+
+    Args:
+        kernel: The separable kernel (its temporal factor is used).
+        ts: Grid times, shape ``(nt,)`` [time units].
+        times: Further times that must be represented, shape ``(p,)`` [time units].
+        n_rows: Typical number of rows multiplied per candidate (observations + branch), used to
+            decide whether the compressed form is cheaper than the full one.
+        tolerance: Largest accepted row residual (2-norm; rows have entries in [0, 1]).
+
+    Returns:
+        ``V`` of shape ``(nt, r)`` with orthonormal columns, or ``None`` when the full-rank form
+        is cheaper (``r (n + nt) >= n nt``).
+    """
+    nt = ts.size
+    all_t = np.concatenate([ts, np.asarray(times, dtype=np.float64).reshape(-1)])
+    lo, hi = float(all_t.min()), float(all_t.max())
+    dense = np.concatenate([np.linspace(lo, hi, 40 * nt + 1), all_t])
+    rows = kernel.temporal(dense, ts)
+    u, s, vt = np.linalg.svd(rows, full_matrices=False)
+    # Squared residual of every row after keeping the first r singular directions.
+    contrib = (u * s[None, :]) ** 2
+    tail = np.cumsum(contrib[:, ::-1], axis=1)[:, ::-1]  # tail[:, r] = sum_{k >= r}
+    worst = np.concatenate([tail.max(axis=0), [0.0]])
+    rank = int(np.argmax(worst <= tolerance**2))
+    rank = max(rank, 1)
+    if rank >= nt or rank * (n_rows + nt) >= n_rows * nt:
+        return None
+    return np.ascontiguousarray(vt[:rank].T)
+
+
+class BranchState:
+    """One tree node's GP state: past observations plus the planned ones on its branch.
+
+    Created by :class:`InformationModel` (``root()``, ``extend()``); treat as read-only.
+
+    Attributes:
+        depth: Number of planned observations on the branch (0 at the root).
+        point: The planned observation ``(x, y, t)`` this node adds, shape ``(3,)``; ``None`` at
+            the root.
+        gain: Cumulative information gain of the branch relative to the root [nats] (eq. 10).
+        mean_variance: Mean posterior variance over the query grid at this node
+            [field units^2].
+        parent: The parent state (``None`` at the root).
+    """
+
+    __slots__ = (
+        "__weakref__",
+        "_key",
+        "_ks_row",
+        "_kt_row",
+        "_linv_row",
+        "_owner",
+        "depth",
+        "gain",
+        "mean_variance",
+        "parent",
+        "point",
+    )
+
+    def __init__(
+        self,
+        depth: int,
+        point: np.ndarray | None,
+        gain: float,
+        mean_variance: float,
+        parent: BranchState | None,
+        *,
+        key: int,
+        owner: int,
+        linv_row: torch.Tensor | None = None,
+        ks_row: torch.Tensor | None = None,
+        kt_row: torch.Tensor | None = None,
+    ) -> None:
+        self.depth = depth
+        self.point = point
+        self.gain = gain
+        self.mean_variance = mean_variance
+        self.parent = parent
+        self._key = key
+        self._owner = owner
+        self._linv_row = linv_row
+        self._ks_row = ks_row
+        self._kt_row = kt_row
+
+    def branch(self) -> list[BranchState]:
+        """The non-root states from the root's child down to this one (depth order)."""
+        out: list[BranchState] = []
+        node: BranchState | None = self
+        while node is not None and node.parent is not None:
+            out.append(node)
+            node = node.parent
+        return out[::-1]
+
+    def planned_points(self) -> np.ndarray:
+        """Planned observations on the branch, shape ``(depth, 3)``, root side first."""
+        pts = [s.point for s in self.branch()]
+        return np.array(pts, dtype=np.float64).reshape(-1, 3)
+
+    def __repr__(self) -> str:
+        pt = None if self.point is None else tuple(round(float(v), 3) for v in self.point)
+        return (
+            f"BranchState(depth={self.depth}, point={pt}, gain={self.gain:.6g}, "
+            f"mean_variance={self.mean_variance:.6g})"
+        )
+
+
+class InformationModel:
+    """Posterior grid variance and information gain for the nodes of a planning tree.
+
+    Args:
+        hyper: GP hyperparameters; ``hyper.spatial_only()`` gives the time-blind IIG baseline.
+        observed_X: Past observation inputs, shape ``(n, 3)``, columns ``x, y, t`` (values are
+            not needed: the variance does not depend on them). ``n = 0`` is allowed.
+        grid: Query grid the variance and the gain are evaluated on.
+        backend: ``"exact"`` (Kronecker rank-one updates, float64) or ``"love"`` (GPyTorch LOVE).
+        noise_variance: Noise variance of past and planned observations; ``None`` uses
+            ``hyper.noise_variance`` [field units^2].
+        cache_bytes: Budget of the LRU cache of node grid variances [bytes]; evicted nodes are
+            recomputed exactly when needed.
+        batch_size: Candidates per batched product (``None``: about 2 MB of grid buffer).
+        love_dtype: ``"float32"`` (GPyTorch's default, as in the paper) or ``"float64"``; only
+            for ``backend="love"``.
+
+    Raises:
+        InvalidInputError: On a wrong argument type, shape or value, or an unknown backend.
+        NumericalError: If the Gram matrix of the past observations is singular even with jitter.
+    """
+
+    def __init__(
+        self,
+        hyper: GPHyperparameters,
+        observed_X: np.ndarray,  # noqa: N803
+        grid: QueryGrid,
+        backend: str = "exact",
+        noise_variance: float | None = None,
+        *,
+        cache_bytes: int = 256 * 2**20,
+        batch_size: int | None = None,
+        love_dtype: str = "float32",
+    ) -> None:
+        if not isinstance(hyper, GPHyperparameters):
+            raise InvalidInputError(
+                f"InformationModel: expected GPHyperparameters, received {type(hyper).__name__}"
+            )
+        if not isinstance(grid, QueryGrid):
+            raise InvalidInputError(
+                f"InformationModel: expected a QueryGrid, received {type(grid).__name__}"
+            )
+        if backend not in BACKENDS:
+            raise InvalidInputError(
+                f"InformationModel: expected backend in {list(BACKENDS)}, received {backend!r}"
+            )
+        if noise_variance is None:
+            noise_variance = hyper.noise_variance
+        if (
+            isinstance(noise_variance, bool)
+            or not np.isscalar(noise_variance)
+            or not math.isfinite(float(noise_variance))
+            or float(noise_variance) <= 0.0
+        ):
+            raise InvalidInputError(
+                "InformationModel: expected a positive finite noise_variance [field units^2], "
+                f"received {noise_variance!r}"
+            )
+        if isinstance(cache_bytes, bool) or not isinstance(cache_bytes, int) or cache_bytes < 0:
+            raise InvalidInputError(
+                f"InformationModel: expected cache_bytes a non-negative int, received "
+                f"{cache_bytes!r}"
+            )
+        if batch_size is not None and (
+            isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1
+        ):
+            raise InvalidInputError(
+                f"InformationModel: expected batch_size a positive int or None, received "
+                f"{batch_size!r}"
+            )
+        self._hyper = hyper
+        self._grid = grid
+        self._backend = backend
+        self._kernel = SeparableKernel(hyper)
+        self._s2 = hyper.outputscale
+        self._noise = float(noise_variance)
+        self._x_past = as_points(observed_X, "observed_X")
+        self._n = self._x_past.shape[0]
+        self._nt, self._ns = grid.nt, grid.n_spatial
+        self._cache = _LRUCache(cache_bytes)
+        self._keys = itertools.count(1)
+        self._batch = batch_size or max(1, _BATCH_BYTES // (8 * grid.size))
+
+        if backend == "love":
+            from stipp_planner.gp.gpytorch_model import LoveVarianceBackend
+
+            self._love = LoveVarianceBackend(hyper, grid, self._noise, dtype=love_dtype)
+            u_root = self._love_u(self._x_past)
+        else:
+            self._love = None
+            u_root = self._setup_exact()
+        self._root_entry = _Entry(u_root, float(u_root.min()))
+        self._root = BranchState(
+            0, None, 0.0, self._s2 * float(u_root.mean()), None, key=0, owner=id(self)
+        )
+
+    # ------------------------------------------------------------------ public API
+
+    @property
+    def hyper(self) -> GPHyperparameters:
+        """Hyperparameters of the model."""
+        return self._hyper
+
+    @property
+    def grid(self) -> QueryGrid:
+        """The query grid."""
+        return self._grid
+
+    @property
+    def backend(self) -> str:
+        """``"exact"`` or ``"love"``."""
+        return self._backend
+
+    @property
+    def noise_variance(self) -> float:
+        """Noise variance of past and planned observations [field units^2]."""
+        return self._noise
+
+    @property
+    def time_rank(self) -> int:
+        """Columns of the temporal basis (``nt`` when the full-rank form is used)."""
+        return self._nt if self._love is not None or self._basis is None else self._r
+
+    @property
+    def prior_mean_variance(self) -> float:
+        """Mean grid variance with no observations at all (= outputscale) [field units^2]."""
+        return self._s2
+
+    @property
+    def root_mean_variance(self) -> float:
+        """Mean grid variance given the past observations only [field units^2]."""
+        return self._root.mean_variance
+
+    @property
+    def cache_nbytes(self) -> int:
+        """Bytes held by cached node variances (the root's excluded)."""
+        return self._cache.nbytes
+
+    @property
+    def n_cached(self) -> int:
+        """Number of non-root nodes whose grid variance is cached."""
+        return len(self._cache)
+
+    def root(self) -> BranchState:
+        """State of the current map: past observations only, gain 0."""
+        return self._root
+
+    def gains(
+        self, parent: BranchState, candidates: np.ndarray, cumulative: bool = False
+    ) -> np.ndarray:
+        """Information gain of each candidate observation given a node (no state is kept).
+
+        Args:
+            parent: The node; its branch's planned observations count as observed.
+            candidates: Candidate observations, shape ``(k, 3)``, columns ``x, y, t``.
+            cumulative: Add ``parent.gain`` (the gain the child would have) if ``True``.
+
+        Returns:
+            Gains, shape ``(k,)`` [nats], each ``>= 0``.
+
+        Raises:
+            InvalidInputError: On a foreign state, a wrong shape or NaN/inf.
+        """
+        self._check_state(parent)
+        cand = as_points(candidates, "candidates")
+        gains, _ = self._evaluate(parent, cand, keep=False)
+        return gains + parent.gain if cumulative else gains
+
+    def extend(self, parent: BranchState, candidates: np.ndarray) -> list[BranchState]:
+        """Child states of a node, one per candidate observation (batched).
+
+        Args:
+            parent: The node to extend.
+            candidates: Planned observations, shape ``(k, 3)``, columns ``x, y, t``.
+
+        Returns:
+            ``k`` child states; child ``i`` = parent + planned observation ``candidates[i]``.
+
+        Raises:
+            InvalidInputError: On a foreign state, a wrong shape or NaN/inf.
+        """
+        self._check_state(parent)
+        cand = as_points(candidates, "candidates")
+        gains, payload = self._evaluate(parent, cand, keep=True)
+        children = []
+        for i in range(cand.shape[0]):
+            entry, extra = payload[i]
+            u = entry.u
+            key = next(self._keys)
+            child = BranchState(
+                parent.depth + 1,
+                cand[i].copy(),
+                parent.gain + float(gains[i]),
+                self._s2 * float(u.mean()),
+                parent,
+                key=key,
+                owner=id(self),
+                **extra,
+            )
+            self._cache.put(key, entry)
+            weakref.finalize(child, self._cache.pop, key)
+            children.append(child)
+        return children
+
+    def variance(self, state: BranchState) -> np.ndarray:
+        """Posterior grid variance at a node.
+
+        Args:
+            state: The node.
+
+        Returns:
+            Variances of the latent field, shape ``(nt, ny, nx)`` [field units^2].
+
+        Raises:
+            InvalidInputError: On a foreign state.
+        """
+        self._check_state(state)
+        u = self._node_u(state).u
+        return (self._s2 * u).numpy().reshape(self._grid.shape).copy()
+
+    def release(self, state: BranchState) -> None:
+        """Free the cached grid variance of a node (it is recomputed if needed again).
+
+        Args:
+            state: The node (the root is kept).
+        """
+        self._check_state(state)
+        self._cache.pop(state._key)
+
+    def predicted_mean_variance(self, planned_X: np.ndarray) -> float:  # noqa: N803
+        """Mean grid variance after the past plus the given planned observations.
+
+        Used by the stopping rule (paper eq. 11: stop when it falls below a threshold).
+
+        Args:
+            planned_X: Planned observations, shape ``(p, 3)``, columns ``x, y, t``.
+
+        Returns:
+            Mean posterior variance over the grid [field units^2].
+
+        Raises:
+            InvalidInputError: On a wrong shape or NaN/inf.
+        """
+        planned = as_points(planned_X, "planned_X")
+        if planned.shape[0] == 0:
+            return self.root_mean_variance
+        if self._love is not None:
+            return self._s2 * float(self._love_u(np.vstack([self._x_past, planned])).mean())
+        rows: list[torch.Tensor] = []
+        ks_rows: list[torch.Tensor] = []
+        kt_rows: list[torch.Tensor] = []
+        x_a = self._x_past
+        linv = self._linv_root
+        for p in planned:
+            row, ks_row, kt_row = self._new_rows(linv, x_a, p[None, :])
+            rows.append(row[:, 0])
+            ks_rows.append(ks_row[0])
+            kt_rows.append(kt_row[0])
+            linv = _append_row(linv, row[:, 0])
+            x_a = np.vstack([x_a, p[None, :]])
+        u = self._root_entry.u.clone()
+        self._subtract_rows(u, rows, torch.stack(ks_rows), torch.stack(kt_rows))
+        return self._s2 * float(u.mean())
+
+    # ------------------------------------------------------------------ exact backend
+
+    def _setup_exact(self) -> torch.Tensor:
+        n, x = self._n, self._x_past
+        gram = self._kernel(x, x)
+        gram[np.diag_indices(n)] += self._noise
+        lower, _ = cholesky_with_jitter(gram, context="Gram matrix of the past observations")
+        linv = (
+            scipy.linalg.solve_triangular(lower, np.eye(n), lower=True) if n else np.zeros((0, 0))
+        )
+        self._linv_root = torch.from_numpy(np.ascontiguousarray(linv))
+        ks, kt = self._kernel.grid_factors(x, self._grid)
+        self._ks_past = torch.from_numpy(np.ascontiguousarray(ks))
+        self._kt_past = torch.from_numpy(np.ascontiguousarray(kt))
+        self._time_range = np.concatenate([self._grid.ts, x[:, 2]])
+        self._set_basis(build_time_basis(self._kernel, self._grid.ts, x[:, 2], max(n, 1) + 10))
+        # Root variance u = 1 - sum_k row_k^2, the rows of L^{-1} k(X, grid) / sigma.
+        u = torch.ones((self._nt, self._ns), dtype=_DTYPE)
+        if n:
+            rows = [self._linv_root[k, : k + 1] for k in range(n)]
+            self._subtract_rows(u, rows, None, None)
+        return u
+
+    def _set_basis(self, basis: np.ndarray | None) -> None:
+        # The basis was verified on rows sampled densely over this range (build_time_basis).
+        self._t_lo, self._t_hi = float(self._time_range.min()), float(self._time_range.max())
+        self._basis = None if basis is None else torch.from_numpy(basis)
+        self._r = self._nt if basis is None else basis.shape[1]
+        self._f_past = self._project_t(self._kt_past)
+        b, r = self._batch, self._r
+        self._mbuf = torch.empty((b * r, self._ns), dtype=_DTYPE)
+        self._cbuf = torch.empty((b, self._nt, self._ns), dtype=_DTYPE)
+        self._obuf = torch.empty((b, self._nt, self._ns), dtype=_DTYPE)
+
+    def _project_t(self, kt_rows: torch.Tensor) -> torch.Tensor:
+        return kt_rows if self._basis is None else kt_rows @ self._basis
+
+    def _ensure_basis(self, times: np.ndarray) -> None:
+        """Rebuild the time basis if some times fall outside the range it was verified on."""
+        if self._basis is None or times.size == 0:
+            return
+        if times.min() >= self._t_lo and times.max() <= self._t_hi:
+            return
+        self._time_range = np.concatenate([self._time_range, times])
+        self._set_basis(
+            build_time_basis(self._kernel, self._grid.ts, self._time_range, self._n + 10)
+        )
+
+    def _branch_data(
+        self, state: BranchState
+    ) -> tuple[torch.Tensor, np.ndarray, torch.Tensor | None, torch.Tensor | None]:
+        """``L^{-1}``, inputs and grid factor rows of the planned part of a node's set A."""
+        nodes = state.branch()
+        d, n = len(nodes), self._n
+        if d == 0:
+            return self._linv_root, self._x_past, None, None
+        linv = torch.zeros((n + d, n + d), dtype=_DTYPE)
+        linv[:n, :n] = self._linv_root
+        for k, node in enumerate(nodes):
+            linv[n + k, : n + k + 1] = node._linv_row
+        x_a = np.vstack([self._x_past, np.array([s.point for s in nodes])])
+        ks_b = torch.stack([s._ks_row for s in nodes])
+        kt_b = torch.stack([s._kt_row for s in nodes])
+        return linv, x_a, ks_b, kt_b
+
+    def _new_rows(
+        self, linv: torch.Tensor, x_a: np.ndarray, cand: np.ndarray
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """New ``L^{-1}`` rows over ``A + z`` for each candidate, and its grid factor rows.
+
+        Returns:
+            ``(rows (n_A + 1, k), ks (k, n_s), kt (k, nt))``; ``rows[:, i]`` is
+            ``[-w_i / sqrt(s_i), 1 / sqrt(s_i)]`` with ``w = K_A^{-1} k(A, z)``,
+            ``s = sigma^2 + sigma_n^2 - k(z, A) w``.
+        """
+        k_az = self._kernel(x_a, cand)
+        k_az_t = torch.from_numpy(k_az)
+        q = linv @ k_az_t
+        w = linv.T @ q
+        s = (self._s2 + self._noise) - (q * q).sum(0)
+        s = torch.clamp_min(s, self._noise)  # s >= sigma_n^2 in exact arithmetic
+        inv_sqrt = s.rsqrt()
+        rows = torch.cat([-w * inv_sqrt, inv_sqrt[None, :]], dim=0)
+        ks = torch.from_numpy(self._kernel.spatial_to_grid(cand[:, :2], self._grid.xs,
+                                                           self._grid.ys))
+        kt = torch.from_numpy(self._kernel.temporal(cand[:, 2], self._grid.ts))
+        return rows, ks, kt
+
+    def _grid_rows(
+        self,
+        lam: torch.Tensor,
+        ks_b: torch.Tensor | None,
+        f_b: torch.Tensor | None,
+        cand: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None,
+    ) -> torch.Tensor:
+        r"""``C[b] = sigma * sum_a lam[a, b] Ks[a] (x) Kt[a]`` for one batch, shape (B, nt, n_s).
+
+        Args:
+            lam: Coefficients over the past rows then the branch rows, shape ``(n + d, B)``
+                (already multiplied by sigma).
+            ks_b: Branch spatial rows ``(d, n_s)`` or ``None``.
+            f_b: Branch projected temporal rows ``(d, r)`` or ``None``.
+            cand: Optional own term of each batch column: ``(coef (B,), ks (B, n_s), f (B, r))``.
+        """
+        n, r, ns = self._n, self._r, self._ns
+        b = lam.shape[1]
+        m = self._mbuf[: b * r]
+        left = (lam[:n].T[:, None, :] * self._f_past.T[None, :, :]).reshape(b * r, n)
+        torch.mm(left, self._ks_past, out=m)
+        if ks_b is not None and f_b is not None:
+            d = ks_b.shape[0]
+            left_b = (lam[n:].T[:, None, :] * f_b.T[None, :, :]).reshape(b * r, d)
+            m.addmm_(left_b, ks_b)
+        m3 = m.view(b, r, ns)
+        if cand is not None:
+            coef, ks_c, f_c = cand
+            m3.addcmul_((coef[:, None] * f_c)[:, :, None], ks_c[:, None, :])
+        if self._basis is None:
+            return m3
+        out = self._cbuf[:b]
+        torch.bmm(self._basis.expand(b, self._nt, r), m3, out=out)
+        return out
+
+    def _subtract_rows(
+        self,
+        u: torch.Tensor,
+        rows: list[torch.Tensor],
+        ks_b: torch.Tensor | None,
+        kt_b: torch.Tensor | None,
+    ) -> None:
+        """``u -= sum_k C_k^2`` for the given ``L^{-1}`` rows (each over a prefix of A)."""
+        n_rows = self._n
+        if ks_b is not None:
+            n_rows += ks_b.shape[0]
+        f_b = None if kt_b is None else self._project_t(kt_b)
+        sigma = math.sqrt(self._s2)
+        for b0 in range(0, len(rows), self._batch):
+            chunk = rows[b0 : b0 + self._batch]
+            lam = torch.zeros((n_rows, len(chunk)), dtype=_DTYPE)
+            for j, row in enumerate(chunk):
+                lam[: row.numel(), j] = row * sigma
+            c = self._grid_rows(lam, ks_b, f_b, None)
+            for j in range(len(chunk)):
+                u.addcmul_(c[j], c[j], value=-1.0)
+
+    def _evaluate_exact(
+        self, parent: BranchState, cand: np.ndarray, keep: bool
+    ) -> tuple[np.ndarray, list[Any]]:
+        k = cand.shape[0]
+        gains = np.zeros(k)
+        payload: list[Any] = []
+        if k == 0:
+            return gains, payload
+        self._ensure_basis(cand[:, 2])
+        entry = self._node_u(parent)
+        u_par, u_min = entry.u, entry.u_min
+        linv, x_a, ks_b, kt_b = self._branch_data(parent)
+        f_b = None if kt_b is None else self._project_t(kt_b)
+        rows, ks_c, kt_c = self._new_rows(linv, x_a, cand)
+        f_c = self._project_t(kt_c)
+        sigma = math.sqrt(self._s2)
+        # Lower bound of every new variance ratio (Cauchy-Schwarz): sigma_n^2 / s.
+        rho_min = float(rows[-1].min() ** 2) * self._noise
+        log_low = math.log(max(u_min * rho_min, 1e-300))
+        group = self._nt if log_low * self._nt > _LOG_UNDERFLOW else max(
+            1, int(_LOG_UNDERFLOW / log_low)
+        )
+        p_old = entry.products(group)  # (G, n_s)
+        floor = 0.5 * u_min * rho_min if rho_min < 1e-6 else None
+        for b0 in range(0, k, self._batch):
+            b1 = min(k, b0 + self._batch)
+            lam = rows[:-1, b0:b1] * sigma
+            coef = rows[-1, b0:b1] * sigma
+            c = self._grid_rows(lam, ks_b, f_b, (coef, ks_c[b0:b1], f_c[b0:b1]))
+            out = self._obuf[: b1 - b0]
+            torch.addcmul(u_par, c, c, value=-1.0, out=out)
+            if floor is not None:
+                out.clamp_min_(floor)
+            p_new = _group_products(out, group)  # (B, G, n_s)
+            p_keep = p_new.clone() if keep else None
+            p_new.div_(p_old)
+            gains[b0:b1] = (-0.5 * p_new.log_().sum(dim=(1, 2))).numpy()
+            if keep:
+                for j in range(b1 - b0):
+                    i = b0 + j
+                    u_child = out[j].clone()
+                    extra = {
+                        "linv_row": rows[:, i].clone(),
+                        "ks_row": ks_c[i].clone(),
+                        "kt_row": kt_c[i].clone(),
+                    }
+                    prods = (group, p_keep[j])  # type: ignore[index]
+                    payload.append((_Entry(u_child, float(u_child.min()), prods), extra))
+        np.maximum(gains, 0.0, out=gains)
+        return gains, payload
+
+    def _recompute_exact(self, state: BranchState) -> torch.Tensor:
+        """Grid variance of a node from its nearest cached ancestor (batched branch rows)."""
+        nodes = state.branch()
+        start, u0 = 0, self._root_entry.u
+        for idx in range(len(nodes) - 2, -1, -1):
+            entry = self._cache.get(nodes[idx]._key, touch=False)
+            if entry is not None:
+                start, u0 = idx + 1, entry.u
+                break
+        u = u0.clone()
+        _, _, ks_b, kt_b = self._branch_data(state)
+        self._subtract_rows(u, [s._linv_row for s in nodes[start:]], ks_b, kt_b)
+        return u
+
+    # ------------------------------------------------------------------ LOVE backend
+
+    def _love_u(self, x: np.ndarray) -> torch.Tensor:
+        assert self._love is not None  # noqa: S101 - internal invariant
+        var = self._love.variance(x)
+        return torch.from_numpy(var.reshape(self._nt, self._ns) / self._s2)
+
+    def _evaluate_love(
+        self, parent: BranchState, cand: np.ndarray, keep: bool
+    ) -> tuple[np.ndarray, list[Any]]:
+        u_par = self._node_u(parent).u
+        x_a = np.vstack([self._x_past, parent.planned_points()])
+        log_par = torch.log(u_par).sum()
+        gains = np.zeros(cand.shape[0])
+        payload: list[Any] = []
+        for i in range(cand.shape[0]):
+            u = self._love_u(np.vstack([x_a, cand[i : i + 1]]))
+            gains[i] = max(0.0, 0.5 * float(log_par - torch.log(u).sum()))
+            if keep:
+                payload.append((_Entry(u, float(u.min())), {}))
+        return gains, payload
+
+    # ------------------------------------------------------------------ shared machinery
+
+    def _evaluate(
+        self, parent: BranchState, cand: np.ndarray, keep: bool
+    ) -> tuple[np.ndarray, list[Any]]:
+        if self._love is not None:
+            return self._evaluate_love(parent, cand, keep)
+        return self._evaluate_exact(parent, cand, keep)
+
+    def _check_state(self, state: object) -> None:
+        if not isinstance(state, BranchState) or state._owner != id(self):
+            raise InvalidInputError(
+                "InformationModel: expected a BranchState created by this model (root() or "
+                f"extend()), received {type(state).__name__}"
+                + ("" if not isinstance(state, BranchState) else " from another model")
+            )
+
+    def _node_u(self, state: BranchState) -> _Entry:
+        if state.parent is None:
+            return self._root_entry
+        entry = self._cache.get(state._key)
+        if entry is not None:
+            return entry
+        if self._love is not None:
+            u = self._love_u(np.vstack([self._x_past, state.planned_points()]))
+        else:
+            u = self._recompute_exact(state)
+        entry = _Entry(u, float(u.min()))
+        self._cache.put(state._key, entry)
+        return entry
+
+
+class _Entry:
+    """Cached grid variance of a node: normalised ``u = v / sigma^2`` and derived values."""
+
+    __slots__ = ("_prods", "u", "u_min")
+
+    def __init__(
+        self, u: torch.Tensor, u_min: float, prods: tuple[int, torch.Tensor] | None = None
+    ) -> None:
+        self.u = u
+        self.u_min = u_min
+        self._prods = prods
+
+    def products(self, group: int) -> torch.Tensor:
+        """Products of ``u`` over time in groups of ``group`` steps, shape ``(G, n_s)``."""
+        if self._prods is None or self._prods[0] != group:
+            self._prods = (group, _group_products(self.u[None], group)[0])
+        return self._prods[1]
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of ``u`` plus one row of products (fixed, so the cache's total stays exact)."""
+        return (self.u.numel() + self.u.shape[-1]) * self.u.element_size()
+
+
+class _LRUCache:
+    """Node variances by key, least recently used evicted beyond a byte budget."""
+
+    def __init__(self, budget: int) -> None:
+        self.budget = budget
+        self.nbytes = 0
+        self._data: OrderedDict[int, _Entry] = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def get(self, key: int, touch: bool = True) -> _Entry | None:
+        entry = self._data.get(key)
+        if entry is not None and touch:
+            self._data.move_to_end(key)
+        return entry
+
+    def put(self, key: int, entry: _Entry) -> None:
+        self.pop(key)
+        if entry.nbytes > self.budget:
+            return
+        self._data[key] = entry
+        self.nbytes += entry.nbytes
+        while self.nbytes > self.budget:
+            _, old = self._data.popitem(last=False)
+            self.nbytes -= old.nbytes
+
+    def pop(self, key: int) -> None:
+        entry = self._data.pop(key, None)
+        if entry is not None:
+            self.nbytes -= entry.nbytes
+
+
+def _append_row(linv: torch.Tensor, row: torch.Tensor) -> torch.Tensor:
+    n = linv.shape[0]
+    out = torch.zeros((n + 1, n + 1), dtype=_DTYPE)
+    out[:n, :n] = linv
+    out[n, :] = row
+    return out
+
+
+def _group_products(u: torch.Tensor, group: int) -> torch.Tensor:
+    """Products over time in groups: ``u (B, nt, n_s) -> (B, G, n_s)``."""
+    nt = u.shape[1]
+    if group >= nt:
+        return u.prod(dim=1, keepdim=True)
+    return torch.stack([u[:, j : j + group].prod(dim=1) for j in range(0, nt, group)], dim=1)
