@@ -7,7 +7,7 @@ packaged defaults. Each repetition runs the exact and the LOVE backend back to b
 same state and seed (side by side), and the script reports medians, their ratio, tree sizes
 and stop reasons. Target: median <= 0.5 s with the exact backend.
 
-Usage: ``tools/run.sh python benchmarks/bench_planner.py [--repeats 9] [--threads 1]``
+Usage: ``tools/run.sh python benchmarks/bench_planner.py [--repeats 7] [--threads 1]``
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def mid_survey_state(seed: int = 0):  # noqa: ANN201 - SurveyState, imported laz
 def main() -> int:
     """Run the benchmark and print the table; exit 1 if the exact median misses 0.5 s."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--repeats", type=int, default=9)
+    p.add_argument("--repeats", type=int, default=7)
     p.add_argument("--threads", type=int, default=1, help="BLAS/torch threads (default 1)")
     p.add_argument("--config", default=None, help="planner YAML (default: packaged defaults)")
     args = p.parse_args()
@@ -83,14 +83,19 @@ def main() -> int:
     grid = QueryGrid.regular(bounds=state.bounds, t_range=(0.0, base.t_max),
                              nx=base.grid_nx, ny=base.grid_ny, nt=base.grid_nt)
     m = grid.points().shape[0]
-    backends = ("exact", "love")
+    # "love-nocap": LOVE with the wall-time cap lifted, so it grows the same number of
+    # iterations as exact (equal work); "love" runs under the same caps as exact.
+    backends = ("exact", "love", "love-nocap")
     times: dict[str, list[float]] = {b: [] for b in backends}
     sizes: dict[str, list[int]] = {b: [] for b in backends}
     reasons: dict[str, Counter[str]] = {b: Counter() for b in backends}
     gains: dict[str, list[float]] = {b: [] for b in backends}
 
     def call(backend: str, seed: int) -> None:
-        cfg = base.replace(backend=backend)
+        if backend == "love-nocap":
+            cfg = base.replace(backend="love", max_wall_time=1e6)
+        else:
+            cfg = base.replace(backend=backend)
         planner = TreePlanner("IIG-ST", cfg.hyperparameters(), cfg, np.random.default_rng(seed),
                               grid=grid)
         tic = time.perf_counter()
@@ -107,21 +112,22 @@ def main() -> int:
             d[b].clear()
         reasons[b].clear()
     for rep in range(args.repeats):
-        order = backends if rep % 2 == 0 else backends[::-1]
+        order = backends if rep % 2 == 0 else backends[::-1]  # alternate to cancel drift
         for b in order:
             call(b, rep)
 
     print(f"IIG-ST replanning call: m = {m} query points, {state.samples_y.size} observations, "
           f"t = {state.t}, horizon {base.planning_horizon}, max_iterations "
           f"{base.max_iterations}, threads {args.threads}, repeats {args.repeats}")
-    print(f"{'backend':>8} {'median[s]':>10} {'min[s]':>8} {'max[s]':>8} {'nodes(med)':>10} "
+    print(f"{'backend':>10} {'median[s]':>10} {'min[s]':>8} {'max[s]':>8} {'nodes(med)':>10} "
           f"{'gain(med)':>10}  stop reasons")
     for b in backends:
-        print(f"{b:>8} {statistics.median(times[b]):10.3f} {min(times[b]):8.3f} "
+        print(f"{b:>10} {statistics.median(times[b]):10.3f} {min(times[b]):8.3f} "
               f"{max(times[b]):8.3f} {statistics.median(sizes[b]):10.0f} "
               f"{statistics.median(gains[b]):10.3f}  {dict(reasons[b])}")
-    ratio = statistics.median(times["love"]) / statistics.median(times["exact"])
-    print(f"median ratio love / exact = {ratio:.2f}")
+    for b in backends[1:]:
+        ratio = statistics.median(times[b]) / statistics.median(times["exact"])
+        print(f"median ratio {b} / exact = {ratio:.2f}")
     ok = statistics.median(times["exact"]) <= 0.5
     print(f"target median <= 0.5 s (exact): {'met' if ok else 'MISSED'}")
     return 0 if ok else 1
