@@ -2,7 +2,7 @@
 # Booth & Carpin Sec. "Experimental setting"). Doubles must be written with a decimal point.
 # 1 survey time unit = 1 s of ROS time; field_sim publishes /clock, so run the other nodes
 # with use_sim_time:=true.
-field_sim:
+/**/field_sim:   # any namespace
   ros__parameters:
     scenario: advection_diffusion   # advection_diffusion | ocean (ocean: km, days; set t_max,
                                     # max_speed (47.14 km/day) and the intervals to match)

@@ -2,7 +2,7 @@
 # baseline budget (Booth & Carpin, Sec. "Experimental setting": 21 observations, 1,610 map units).
 # Start the vehicle at the pattern's first waypoint (the node logs it; circle: (425, 250)).
 # Doubles must be written with a decimal point.
-coverage:
+/**/coverage:   # any namespace
   ros__parameters:
     pattern: circle                 # circle | lemniscate | lawnmower
     frame_id: map

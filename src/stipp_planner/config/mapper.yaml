@@ -1,7 +1,7 @@
 # Default parameters of `stipp_planner mapper` (ROS 2 params file). The GP prior of the paper
 # (Booth & Carpin, eq. 7: Matern-3/2 in space x RBF in time, l_s = 30, l_t = 20).
 # Doubles must be written with a decimal point.
-mapper:
+/**/mapper:   # any namespace
   ros__parameters:
     frame_id: map
     bounds: [0.0, 500.0, 0.0, 500.0]  # [xmin, xmax, ymin, ymax] [map units]

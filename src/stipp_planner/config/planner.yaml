@@ -3,7 +3,7 @@
 # max_wall_time: in a lockstep survey tree growth is capped by max_iterations so the graph
 # repeats the headless runner; on a vehicle lower max_wall_time below replanning_interval.
 # Doubles must be written with a decimal point.
-planner:
+/**/planner:   # any namespace
   ros__parameters:
     planner: IIG-ST                 # IIG-ST | IIG | IIG-ST-adaptive
     seed: 0                         # replanning k uses np.random.default_rng([seed, k])

@@ -17,6 +17,9 @@ import math
 from collections import Counter
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import Any
+
+from stipp_planner.errors import InvalidInputError
 
 #: Every reason a sample can be rejected for, in the order the checks run.
 SAMPLE_REJECT_REASONS: tuple[str, ...] = (
@@ -120,6 +123,28 @@ class SampleGate:
     @staticmethod
     def _key(x: float, y: float, stamp: float) -> tuple[float, float, int]:
         return (float(x), float(y), int(round(stamp * 1e9)))
+
+
+def land_mask(name: str) -> Any:
+    """The ``(x, y) -> bool`` water predicate a ``land_mask`` parameter names.
+
+    Args:
+        name: ``""`` (no land) or ``"ocean"`` (the default ocean scenario's land cells).
+
+    Returns:
+        ``None`` for no mask, else the predicate.
+
+    Raises:
+        InvalidInputError: If the name is unknown.
+    """
+    if name == "":
+        return None
+    if name == "ocean":
+        from stipp_field_sim.ocean import default_ocean_field
+
+        field = default_ocean_field()
+        return lambda x, y: bool(field.is_valid(float(x), float(y)))
+    raise InvalidInputError(f"land_mask must be '' or 'ocean', got {name!r}")
 
 
 def sim_clock_unset(node: object) -> bool:

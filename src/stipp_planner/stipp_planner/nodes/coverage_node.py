@@ -37,9 +37,32 @@ from stipp_planner.planning.coverage import COVERAGE_PATTERNS
 from stipp_planner.planning.planners import CoveragePlanner
 from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
 
-__all__ = ["CoverageNode", "build_pattern", "main"]
+__all__ = ["CoverageNode", "build_pattern", "coverage_defaults", "main"]
 
 _EPS = 1e-6
+
+
+#: Parameters: name -> (default, description, low, high).
+_PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
+    "pattern": ("circle", "coverage pattern: circle | lemniscate | lawnmower", None, None),
+    "frame_id": ("map", "map frame of poses and the plan", None, None),
+    "bounds": ([0.0, 500.0, 0.0, 500.0], "survey domain [xmin, xmax, ymin, ymax] [map units]",
+               None, None),
+    "mission_start": (0.0, "ROS time of survey time 0 [s]", 0.0, 1e12),
+    "t_max": (100.0, "mission end, survey time [s] (paper: 100)", 1e-6, 1e12),
+    "sampling_interval": (5.0, "time between waypoints / samples [s] (paper: 5)", 1e-6, 1e9),
+    "replanning_interval": (10.0, "time between two publications of the remaining pattern "
+                            "[s] (paper: 10)", 1e-6, 1e9),
+    "max_speed": (20.0, "vehicle speed limit [map units / s] (paper: 20)", 1e-9, 1e12),
+    "coverage_observations": (21, "observation budget (paper: 21)", 2, 100_000_000),
+    "coverage_path_length": (1610.0, "path-length budget [map units] (paper: 1,610)",
+                             1e-9, 1e12),
+}
+
+
+def coverage_defaults() -> dict[str, Any]:
+    """Default value of every coverage node parameter."""
+    return {name: spec[0] for name, spec in _PARAMS.items()}
 
 
 def build_pattern(values: dict[str, Any]) -> CoveragePlanner:
@@ -78,21 +101,8 @@ class CoverageNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("coverage", **kwargs)
-        d = ros_io.declare
-        d(self, "pattern", "circle", "coverage pattern: circle | lemniscate | lawnmower")
-        d(self, "frame_id", "map", "map frame of poses and the plan")
-        d(self, "bounds", [0.0, 500.0, 0.0, 500.0],
-          "survey domain [xmin, xmax, ymin, ymax] [map units]")
-        d(self, "mission_start", 0.0, "ROS time of survey time 0 [s]", 0.0, 1e12)
-        d(self, "t_max", 100.0, "mission end, survey time [s] (paper: 100)", 1e-6, 1e12)
-        d(self, "sampling_interval", 5.0, "time between waypoints / samples [s] (paper: 5)",
-          1e-6, 1e9)
-        d(self, "replanning_interval", 10.0,
-          "time between two publications of the remaining pattern [s] (paper: 10)", 1e-6, 1e9)
-        d(self, "max_speed", 20.0, "vehicle speed limit [map units / s] (paper: 20)", 1e-9, 1e12)
-        d(self, "coverage_observations", 21, "observation budget (paper: 21)", 2, 100_000_000)
-        d(self, "coverage_path_length", 1610.0, "path-length budget [map units] (paper: 1,610)",
-          1e-9, 1e12)
+        for name, (default, desc, low, high) in _PARAMS.items():
+            ros_io.declare(self, name, default, desc, low, high)
         self._source = build_pattern(self._values())
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)

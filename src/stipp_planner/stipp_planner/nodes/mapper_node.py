@@ -52,10 +52,11 @@ from stipp_planner.nodes.common import (
     SampleGate,
     diagnostic_array,
     hyperparameters_msg,
+    land_mask,
     sim_clock_unset,
 )
 
-__all__ = ["MapperNode", "hyperparameters_from_values", "land_mask", "main"]
+__all__ = ["MapperNode", "check_bounds", "hyperparameters_from_values", "main"]
 
 _HYPER_PARAMS = ("spatial_lengthscale", "temporal_lengthscale", "outputscale", "noise_variance",
                  "spatial_kernel", "spatial_nu", "temporal_kernel", "temporal_nu")
@@ -68,28 +69,6 @@ def hyperparameters_from_values(values: dict[str, Any]) -> GPHyperparameters:
         InvalidInputError: If a value is invalid (message from :class:`GPHyperparameters`).
     """
     return GPHyperparameters(**{k: values[k] for k in _HYPER_PARAMS})
-
-
-def land_mask(name: str) -> Any:
-    """The ``(x, y) -> bool`` water predicate a ``land_mask`` parameter names.
-
-    Args:
-        name: ``""`` (no land) or ``"ocean"`` (the default ocean scenario's land cells).
-
-    Returns:
-        ``None`` for no mask, else the predicate.
-
-    Raises:
-        InvalidInputError: If the name is unknown.
-    """
-    if name == "":
-        return None
-    if name == "ocean":
-        from stipp_field_sim.ocean import default_ocean_field
-
-        field = default_ocean_field()
-        return lambda x, y: bool(field.is_valid(float(x), float(y)))
-    raise InvalidInputError(f"land_mask must be '' or 'ocean', got {name!r}")
 
 
 def check_bounds(bounds: Any) -> tuple[float, float, float, float]:

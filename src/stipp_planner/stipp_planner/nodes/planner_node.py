@@ -51,6 +51,7 @@ from stipp_planner.nodes.common import (
     EarlySamples,
     SampleGate,
     diagnostic_array,
+    land_mask,
     sim_clock_unset,
 )
 from stipp_planner.planning.config import PlannerConfig
@@ -181,6 +182,8 @@ class PlannerNode(Node):
           "wall time to wait for the sample at t_k before planning without it [s]", 0.0, 1e6)
         d(self, "stale_timeout", 30.0,
           "wall time without samples after which the last plan is held [s]", 0.1, 1e9)
+        d(self, "land_mask", "", "land cells the plan may not enter: '' (none) | 'ocean'",
+          read_only=True)
         d(self, "tree_z_scale", 1.0, "z of tree markers per s of node time [map units / s]",
           0.0, 1e9)
         for name, (desc, low, high) in _CONFIG_PARAMS.items():
@@ -191,6 +194,7 @@ class PlannerNode(Node):
         self._config = check_node_parameters(self._values())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
+        self._is_valid = land_mask(self._param("land_mask"))
         self._gate = self._make_gate()
         self._early = EarlySamples()
         self._X: list[tuple[float, float, float]] = []
@@ -260,7 +264,8 @@ class PlannerNode(Node):
         b = self._param("bounds")
         return SampleGate(bounds=(b[0], b[1], b[2], b[3]), frame_id=self._param("frame_id"),
                           mission_start=self._mission_start_or_zero(),
-                          stamp_tolerance=self._param("stamp_tolerance"))
+                          stamp_tolerance=self._param("stamp_tolerance"),
+                          is_valid=self._is_valid)
 
     # Time -----------------------------------------------------------------------------
 
@@ -316,6 +321,8 @@ class PlannerNode(Node):
             reason = f"non-finite pose ({x}, {y}) at {stamp}"
         elif not (b[0] <= x <= b[1] and b[2] <= y <= b[3]):
             reason = f"pose ({x:g}, {y:g}) outside the domain {list(b)}"
+        elif self._is_valid is not None and not self._is_valid(x, y):
+            reason = f"pose ({x:g}, {y:g}) is on land"
         if reason is None and self._param("mission_start") < 0 and \
                 not hasattr(self, "_first_pose_stamp"):
             self._first_pose_stamp = stamp
@@ -411,7 +418,8 @@ class PlannerNode(Node):
                 self.get_logger().info(f"parameters changed; now {self._config_summary()}")
             b = values["bounds"]
             self._planner = make_planner(values["planner"], config, np.random.default_rng(0),
-                                         bounds=(b[0], b[1], b[2], b[3]))
+                                         bounds=(b[0], b[1], b[2], b[3]),
+                                         is_valid=self._is_valid)
             self._planner_key = key
         self._config = config
         return self._planner

@@ -1,0 +1,143 @@
+"""A simulated stipp survey: field_sim, mapper, planner (or coverage) and, optionally, recorder.
+
+Booth & Carpin, Sec. "Experimental setting": the graph runs the receding-horizon survey of the
+paper (advection-diffusion, 500 x 500, t_max 100, sampling every 5, replanning every 10) or
+the ocean scenario (km and days, a Wave Glider), in lockstep with simulated time so the survey
+is deterministic. For a real ROS 2 Jazzy install:
+
+    ros2 launch stipp_planner survey.launch.py planner:=IIG-ST record:=true
+    ros2 launch stipp_planner survey.launch.py namespace:=robot1 scenario:=ocean planner:=IIG
+    ros2 launch stipp_planner survey.launch.py planner:=circle     # a coverage baseline
+
+Every node reads its installed defaults (``share/<pkg>/config/<node>.yaml``), then the ocean
+overrides (``survey_ocean.yaml``) when ``scenario:=ocean``, then ``params_file`` if given (one
+file with a section per node, e.g. ``/**/planner: ros__parameters: ...``). ``field_sim`` owns
+``/clock``; the other nodes run with ``use_sim_time``. With a ``namespace`` the whole graph
+moves under it, ``/clock`` included (remapped to ``<namespace>/clock``), so two simulated
+surveys can share a ROS domain without cross-talk.
+"""
+
+from __future__ import annotations
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchContext, LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+INFORMED = ("IIG-ST", "IIG", "IIG-ST-adaptive")
+COVERAGE = ("circle", "lemniscate", "lawnmower")
+
+
+def _config(package: str, name: str) -> str:
+    return os.path.join(get_package_share_directory(package), "config", name)
+
+
+def _coverage_start(files: list[object]) -> tuple[float, float]:
+    """Start of the coverage pattern the coverage node will build from these params files."""
+    import yaml
+
+    from stipp_planner.nodes.coverage_node import build_pattern, coverage_defaults
+
+    values = coverage_defaults()
+    for item in files:
+        if isinstance(item, dict):
+            values.update(item)
+            continue
+        with open(item, encoding="utf-8") as stream:
+            data = yaml.safe_load(stream) or {}
+        for key in ("/**/coverage", "coverage", "/**"):
+            values.update((data.get(key) or {}).get("ros__parameters", {}))
+    return build_pattern(values).start
+
+
+def _nodes(context: LaunchContext) -> list[Node]:
+    def arg(name: str) -> str:
+        return LaunchConfiguration(name).perform(context)
+
+    namespace = arg("namespace").strip("/")
+    scenario, planner = arg("scenario"), arg("planner")
+    use_sim_time = arg("use_sim_time").lower() in ("true", "1", "yes")
+    record = arg("record").lower() in ("true", "1", "yes")
+    params_file, seed = arg("params_file"), int(arg("seed"))
+    if scenario not in ("advection_diffusion", "ocean"):
+        raise RuntimeError(f"scenario must be advection_diffusion or ocean, got {scenario!r}")
+    if planner not in INFORMED + COVERAGE:
+        raise RuntimeError(f"planner must be one of {list(INFORMED + COVERAGE)}, got {planner!r}")
+
+    def params(package: str, defaults: str, **overrides: object) -> list[object]:
+        files: list[object] = [_config(package, defaults)]
+        if scenario == "ocean":
+            files.append(_config("stipp_planner", "survey_ocean.yaml"))
+        if params_file:
+            files.append(params_file)
+        files.append(overrides)
+        return files
+
+    start: dict[str, float] = {}
+    if planner in COVERAGE:
+        # The vehicle starts where the pattern does, so the budget is kept.
+        x0, y0 = _coverage_start(params("stipp_planner", "coverage.yaml", pattern=planner))
+        start = {"start_x": x0, "start_y": y0}
+    clock = f"/{namespace}/clock" if namespace else "/clock"
+    remap = [("/clock", clock)] if namespace else []
+    sim = {"use_sim_time": use_sim_time}
+    nodes = [
+        Node(package="stipp_field_sim", executable="field_sim", name="field_sim",
+             namespace=namespace, output="screen", remappings=remap,
+             parameters=params("stipp_field_sim", "field_sim.yaml", scenario=scenario,
+                               seed=seed, planner=planner, **start)),
+        Node(package="stipp_planner", executable="mapper", name="mapper", namespace=namespace,
+             output="screen", remappings=remap,
+             parameters=params("stipp_planner", "mapper.yaml", **sim)),
+    ]
+    if planner in INFORMED:
+        nodes.append(Node(package="stipp_planner", executable="planner", name="planner",
+                          namespace=namespace, output="screen", remappings=remap,
+                          parameters=params("stipp_planner", "planner.yaml", planner=planner,
+                                            seed=seed, **sim)))
+    else:
+        nodes.append(Node(package="stipp_planner", executable="coverage", name="coverage",
+                          namespace=namespace, output="screen", remappings=remap,
+                          parameters=params("stipp_planner", "coverage.yaml", pattern=planner,
+                                            **sim)))
+    if record:
+        nodes.append(Node(package="stipp_planner", executable="recorder", name="recorder",
+                          namespace=namespace, output="screen", remappings=remap,
+                          parameters=[*([params_file] if params_file else []), sim]))
+    return nodes
+
+
+def generate_launch_description() -> LaunchDescription:
+    """Launch arguments and the survey graph."""
+    return LaunchDescription([
+        DeclareLaunchArgument(
+            "namespace", default_value="",
+            description="namespace of the whole graph (topics, services and /clock move under "
+                        "it); empty for the root namespace"),
+        DeclareLaunchArgument(
+            "scenario", default_value="advection_diffusion",
+            description="simulated world: advection_diffusion (500 x 500, t_max 100) or ocean "
+                        "(OSTIA SST, km and days, Wave Glider)"),
+        DeclareLaunchArgument(
+            "planner", default_value="IIG-ST",
+            description="IIG-ST | IIG | IIG-ST-adaptive (planner node) or circle | lemniscate | "
+                        "lawnmower (coverage node)"),
+        DeclareLaunchArgument(
+            "seed", default_value="0",
+            description="seed of the sensor noise and of the planner's random trees"),
+        DeclareLaunchArgument(
+            "use_sim_time", default_value="true",
+            description="mapper, planner and recorder follow field_sim's /clock (keep true for "
+                        "a simulated survey)"),
+        DeclareLaunchArgument(
+            "params_file", default_value="",
+            description="extra ROS 2 params file applied to every node after the defaults "
+                        "(sections /**/field_sim, /**/mapper, /**/planner, ...)"),
+        DeclareLaunchArgument(
+            "record", default_value="false",
+            description="true: also start `stipp_planner recorder` (rosbag2 MCAP under bags/)"),
+        OpaqueFunction(function=_nodes),
+    ])
