@@ -170,6 +170,8 @@ class ScalarField(ABC):
     def snapshots(self, times: np.ndarray, nx: int = 25, ny: int = 25) -> np.ndarray:
         """Ground truth on the evaluation grid at several times.
 
+        ``snapshots(field.times)`` gives the ground truth at every native time step.
+
         Args:
             times: Times, shape ``(nt,)`` [time units], within ``t_range``.
             nx: Number of evaluation cells along x.
@@ -227,8 +229,8 @@ def segment_is_valid(
 ) -> bool:
     """Whether the straight segment ``p0 -> p1`` stays in valid (non-masked) cells.
 
-    Points are checked every ``spacing`` (default: half the field's ``cell_size``), which
-    catches every masked cell of the underlying raster that the segment crosses.
+    Points are checked every ``spacing`` (default: a quarter of the field's ``cell_size``), so a
+    segment can only miss a masked cell by clipping one of its corners by less than that.
 
     Args:
         field: The field whose domain and mask are checked.
@@ -241,7 +243,7 @@ def segment_is_valid(
     """
     a = np.asarray(p0, dtype=float)[:2]
     b = np.asarray(p1, dtype=float)[:2]
-    step = 0.5 * field.cell_size if spacing is None else float(spacing)
+    step = 0.25 * field.cell_size if spacing is None else float(spacing)
     n = max(2, int(np.ceil(np.hypot(*(b - a)) / step)) + 1)
     s = np.linspace(0.0, 1.0, n)
     pts = a[None, :] + s[:, None] * (b - a)[None, :]
