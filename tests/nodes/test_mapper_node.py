@@ -1,0 +1,204 @@
+"""The installed ``mapper``: posterior against the core GP, bad samples, malformed queries, params.
+
+The oracle is :class:`stipp_planner.gp.posterior.SpatioTemporalGP` run in the test on the
+samples the mapper accepted: the ``query_posterior`` answers and the ``posterior`` grid must
+equal it, and must not move at all when bad samples arrive (each is counted by reason on
+``/diagnostics`` and logged, rate-limited).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from node_harness import Probe, diagnostics_values, start_node, write_params
+from stipp_testing import Process
+
+from stipp_field_sim import ros_io
+from stipp_msgs.msg import FieldGrid, SampleArray
+from stipp_msgs.msg import Sample as SampleMsg
+from stipp_msgs.srv import QueryPosterior
+from stipp_planner.gp.grid import QueryGrid
+from stipp_planner.gp.hyperparameters import GPHyperparameters
+from stipp_planner.gp.posterior import SpatioTemporalGP
+
+pytestmark = pytest.mark.ros
+
+NS = "mapper_test"
+FQN = f"/{NS}/mapper"
+BOUNDS = (0.0, 100.0, 0.0, 100.0)
+HYPER = GPHyperparameters(spatial_lengthscale=20.0, temporal_lengthscale=10.0,
+                          outputscale=1.0, noise_variance=0.01)
+GOOD = [(10.0 + 8 * i, 20.0 + 5 * i, 5.0 * i, math.sin(i / 2.0), 0.01 + 0.001 * i)
+        for i in range(10)]
+QUERY = np.array([[15.0, 30.0, 12.0], [50.0, 50.0, 40.0], [90.0, 80.0, 45.0], [0.0, 0.0, 0.0]])
+
+
+class Mapper:
+    def __init__(self, probe: Probe, proc: Process, t0: float) -> None:
+        self.probe, self.proc, self.t0 = probe, proc, t0
+        self.pub = probe.node.create_publisher(SampleMsg, f"/{NS}/samples", ros_io.QOS_SAMPLES)
+        self.diag = probe.record(DiagnosticArray, "/diagnostics", 10)
+        self.posterior = probe.record(FieldGrid, f"/{NS}/posterior", ros_io.QOS_LATCHED)
+        self.training = probe.record(SampleArray, f"/{NS}/training_set", ros_io.QOS_LATCHED)
+        self.client = probe.node.create_client(QueryPosterior, f"/{NS}/query_posterior")
+
+    def send(self, x: float, y: float, stamp: float, value: float, noise: float,
+             frame: str = "map") -> None:
+        msg = SampleMsg(x=x, y=y, value=value, noise_variance=noise, sensor_id="test")
+        msg.header.stamp = ros_io.seconds_to_stamp(stamp)
+        msg.header.frame_id = frame
+        self.pub.publish(msg)
+
+    def counts(self) -> dict[str, str]:
+        return diagnostics_values(self.diag, f"{FQN}: samples")
+
+    def wait_counts(self, expected: dict[str, int]) -> None:
+        def match() -> bool:
+            c = self.counts()
+            return all(c.get(k) == str(v) for k, v in expected.items())
+        self.probe.wait(match, 20, f"diagnostics {expected}", (self.proc,))
+
+    def query(self, points: np.ndarray) -> QueryPosterior.Response:
+        request = QueryPosterior.Request(x=points[:, 0].tolist(), y=points[:, 1].tolist(),
+                                         t=points[:, 2].tolist())
+        return self.probe.call(self.client, request)
+
+
+@pytest.fixture(scope="module")
+def mapper(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Mapper]:
+    tmp = tmp_path_factory.mktemp("mapper_node")
+    probe = Probe("mapper_test_probe")
+    # The mission started 100 s ago (an integral ROS time keeps stamps exact).
+    t0 = float(math.floor(probe.node.get_clock().now().nanoseconds * 1e-9)) - 100.0
+    params = write_params(
+        tmp / "mapper.yaml", "mapper", bounds=list(BOUNDS), mission_start=t0, grid_nx=10,
+        grid_ny=8, posterior_period=0.2, training_set_period=0.2, spatial_lengthscale=20.0,
+        temporal_lengthscale=10.0, stamp_tolerance=2.0,
+    )
+    proc = start_node("stipp_planner", "mapper", tmp, NS, params)
+    try:
+        m = Mapper(probe, proc, t0)
+        probe.wait(lambda: m.pub.get_subscription_count() > 0, 30, "the mapper", (proc,))
+        for x, y, t, v, n in GOOD:
+            m.send(x, y, t0 + t, v, n)
+        m.wait_counts({"accepted": len(GOOD), "samples_in_gp": len(GOOD)})
+        yield m
+    finally:
+        proc.interrupt()
+        probe.close()
+
+
+def oracle(hyper: GPHyperparameters = HYPER) -> SpatioTemporalGP:
+    gp = SpatioTemporalGP(hyper)
+    gp.add_observations(np.array([g[:3] for g in GOOD]), np.array([g[3] for g in GOOD]),
+                        np.array([g[4] for g in GOOD]))
+    return gp
+
+
+def test_query_matches_the_core_gp(mapper: Mapper) -> None:
+    answer = mapper.query(QUERY)
+    assert answer.error == ""
+    mean, var = oracle().predict(QUERY)
+    np.testing.assert_allclose(answer.mean, mean, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(answer.variance, var, rtol=1e-9, atol=1e-12)
+
+
+def test_posterior_grid_matches_the_core_gp(mapper: Mapper) -> None:
+    mapper.probe.wait(lambda: any(len(m.mean) == 80 and m.field_time > 90 for m in
+                                  mapper.posterior), 10, "a posterior grid")
+    msg = mapper.posterior[-1]
+    mean, var, bounds = ros_io.field_grid_arrays(msg)
+    assert (msg.width, msg.height) == (10, 8) and bounds == pytest.approx(BOUNDS)
+    t = msg.field_time
+    assert ros_io.stamp_to_seconds(msg.header.stamp) == pytest.approx(mapper.t0 + t, abs=1e-6)
+    grid = QueryGrid.regular(BOUNDS, (t, t), nx=10, ny=8, nt=1)
+    want_mean, want_var = oracle().predict_grid(grid)
+    np.testing.assert_allclose(mean, want_mean[0], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(var, want_var[0], rtol=1e-5, atol=1e-6)
+    mapper.probe.wait(lambda: bool(mapper.training), 10, "training_set")
+    assert [(s.x, s.y) for s in mapper.training[-1].samples] == [g[:2] for g in GOOD]
+
+
+def test_bad_samples_rejected_and_map_unchanged(mapper: Mapper) -> None:
+    before = mapper.query(QUERY)
+    t0, now = mapper.t0, mapper.t0 + 100.0
+    x, y, t, _, n = GOOD[3]
+    bad = [
+        (dict(x=math.nan, y=50.0, stamp=t0 + 1, value=0.3, noise=0.01), "non_finite"),
+        (dict(x=50.0, y=math.inf, stamp=t0 + 1, value=0.3, noise=0.01), "non_finite"),
+        (dict(x=50.0, y=50.0, stamp=t0 + 1, value=math.nan, noise=0.01), "non_finite"),
+        (dict(x=150.0, y=50.0, stamp=t0 + 1, value=0.3, noise=0.01), "out_of_domain"),
+        (dict(x=50.0, y=-5.0, stamp=t0 + 1, value=0.3, noise=0.01), "out_of_domain"),
+        (dict(x=50.0, y=50.0, stamp=t0 + 1, value=0.3, noise=0.0), "bad_noise_variance"),
+        (dict(x=50.0, y=50.0, stamp=t0 + 1, value=0.3, noise=-0.1), "bad_noise_variance"),
+        (dict(x=50.0, y=50.0, stamp=t0 + 1, value=0.3, noise=0.01, frame="odom"),
+         "wrong_frame_id"),
+        (dict(x=x, y=y, stamp=t0 + t, value=5.0, noise=n), "duplicate"),
+        (dict(x=50.0, y=50.0, stamp=now + 3600.0, value=0.3, noise=0.01), "stamp_in_future"),
+        (dict(x=50.0, y=50.0, stamp=t0 - 3600.0, value=0.3, noise=0.01),
+         "stamp_before_mission"),
+    ]
+    for kwargs, _ in bad:
+        mapper.send(**kwargs)
+    expected: dict[str, int] = {"accepted": len(GOOD), "samples_in_gp": len(GOOD)}
+    for _, reason in bad:
+        expected[reason] = expected.get(reason, 0) + 1
+    mapper.wait_counts(expected)
+    after = mapper.query(QUERY)
+    assert after.error == ""
+    assert list(after.mean) == list(before.mean)
+    assert list(after.variance) == list(before.variance)
+    assert mapper.proc.alive()
+    log = mapper.proc.output()
+    assert "rejected sample (non_finite): x=nan" in log
+    # Rate-limited: fewer log lines than rejections.
+    assert 1 <= log.count("rejected sample (") < len(bad)
+    mapper.probe.wait(lambda: bool(mapper.training), 10, "training_set")
+    assert len(mapper.training[-1].samples) == len(GOOD)
+
+
+@pytest.mark.parametrize("points,error", [
+    ({"x": [1.0, 2.0], "y": [1.0], "t": [1.0]},
+     "x, y and t must have the same length, got 2, 1 and 1"),
+    ({"x": [], "y": [], "t": []}, "empty query: give at least one point"),
+    ({"x": [math.nan], "y": [1.0], "t": [1.0]}, "x, y and t must be finite (no NaN or inf)"),
+    ({"x": [1.0], "y": [1.0], "t": [math.inf]}, "x, y and t must be finite (no NaN or inf)"),
+], ids=["lengths", "empty", "nan", "inf"])
+def test_malformed_query_gets_an_error(mapper: Mapper, points: dict[str, list[float]],
+                                       error: str) -> None:
+    answer = mapper.probe.call(mapper.client, QueryPosterior.Request(**points))
+    assert answer.error == error
+    assert list(answer.mean) == [] and list(answer.variance) == []
+    assert mapper.proc.alive()
+    assert mapper.query(QUERY[:1]).error == ""
+
+
+@pytest.mark.parametrize("name,value,reason", [
+    ("temporal_kernel", "cubic",
+     "GPHyperparameters.temporal_kernel: expected one of ['rbf', 'matern', 'none'], received "
+     "'cubic'"),
+    ("spatial_nu", 1.0, "GPHyperparameters.spatial_nu: expected one of (0.5, 1.5, 2.5)"),
+    ("spatial_lengthscale", 0.0, "Parameter spatial_lengthscale out of range"),
+    ("bounds", [0.0, 100.0, 50.0, 50.0], "bounds must be [xmin, xmax, ymin, ymax] with min < max"),
+], ids=["kernel", "nu", "lengthscale", "bounds"])
+def test_bad_parameter_rejected(mapper: Mapper, name: str, value: object, reason: str) -> None:
+    result = mapper.probe.set_parameter(FQN, name, value)
+    assert not result.successful and reason in result.reason, result.reason
+    assert mapper.proc.alive()
+
+
+def test_parameter_change_rebuilds_the_posterior(mapper: Mapper) -> None:
+    result = mapper.probe.set_parameter(FQN, "spatial_lengthscale", 35.0)
+    assert result.successful, result.reason
+    mean, var = oracle(HYPER.replace(spatial_lengthscale=35.0)).predict(QUERY)
+
+    def rebuilt() -> bool:
+        answer = mapper.query(QUERY)
+        return bool(np.allclose(answer.mean, mean, rtol=1e-9, atol=1e-12))
+    mapper.probe.wait(rebuilt, 10, "the posterior with l_s = 35")
+    np.testing.assert_allclose(mapper.query(QUERY).variance, var, rtol=1e-9, atol=1e-12)
+    assert "Traceback" not in mapper.proc.output()

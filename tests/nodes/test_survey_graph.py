@@ -1,0 +1,175 @@
+"""Lockstep surveys through installed ``field_sim`` + ``planner`` processes over DDS.
+
+Reduced settings (t_max 20, a small field and grid, 20 tree iterations). The oracle is the
+headless executor :func:`stipp_planner.planning.receding_horizon.run_survey` on the same field,
+sensor seed and planner, with the planner's generator reseeded per replanning as the graph
+contract says (``np.random.default_rng([seed, k])``): the graph must reproduce its samples and
+plans. Two graphs in two namespaces of one domain (``/clock`` remapped per graph) must not see
+each other.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Path as PathMsg
+from node_harness import Probe, diagnostics_values, path_rows, start_node, write_params
+
+from stipp_field_sim import ros_io
+from stipp_field_sim.field_sim_node import load_field
+from stipp_msgs.msg import FieldGrid, PlannerStatus, SurveyConfig
+from stipp_msgs.msg import Sample as SampleMsg
+from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.planners import make_planner
+from stipp_planner.planning.receding_horizon import SurveyResult, SurveyState, run_survey
+
+pytestmark = pytest.mark.ros
+
+T_MAX = 20.0
+FIELD = dict(t_max=T_MAX, ad_resolution=64, ad_output_resolution=32, ad_substeps=5, ad_dt=1.0,
+             field_seed=0, use_cache=False, grid_nx=10, grid_ny=10, grid_nt=5,
+             exit_when_done=True, lockstep_timeout=60.0, planner_wait_timeout=60.0,
+             scenario="advection_diffusion", ad_domain_size=500.0, noise_variance=0.01)
+PLANNER = dict(t_max=T_MAX, grid_nx=8, grid_ny=8, grid_nt=6, max_iterations=20,
+               max_wall_time=60.0, use_sim_time=True)
+
+
+class Reseeded:
+    """The headless planner with the graph's per-replanning generator."""
+
+    def __init__(self, planner: Any, seed: int, interval: float) -> None:
+        self.planner, self.seed, self.interval = planner, seed, interval
+        self.name = planner.name
+        self.last_report = None
+
+    def plan(self, state: SurveyState) -> np.ndarray:
+        self.planner.rng = np.random.default_rng([self.seed, round(state.t / self.interval)])
+        waypoints = self.planner.plan(state)
+        self.last_report = self.planner.last_report
+        return waypoints
+
+
+def headless(seed: int, start: tuple[float, float]) -> SurveyResult:
+    field = load_field(FIELD)
+    keys = ("t_max", "grid_nx", "grid_ny", "grid_nt", "max_iterations", "max_wall_time")
+    config = PlannerConfig(**{k: PLANNER[k] for k in keys})
+    planner = make_planner("IIG-ST", config, np.random.default_rng(0), bounds=field.bounds)
+    return run_survey(Reseeded(planner, seed, config.replanning_interval), field, config,
+                      start=start, rng=np.random.default_rng(seed), sensor_noise_variance=0.01)
+
+
+class Graph:
+    """field_sim + planner in one namespace, and what the test recorded of them."""
+
+    def __init__(self, probe: Probe, tmp: Path, ns: str, seed: int,
+                 start: tuple[float, float], remap_clock: bool) -> None:
+        self.ns, self.seed, self.start = ns, seed, start
+        remap = ["-r", f"/clock:=/{ns}/clock"] if remap_clock else []
+        self.samples = probe.record(SampleMsg, f"/{ns}/samples", ros_io.QOS_SAMPLES, f"{ns}s")
+        self.paths = probe.record(PathMsg, f"/{ns}/waypoints", ros_io.QOS_LATCHED, f"{ns}w")
+        self.truth = probe.record(FieldGrid, f"/{ns}/ground_truth", ros_io.QOS_HISTORY,
+                                  f"{ns}g")
+        self.status = probe.record(PlannerStatus, f"/{ns}/planner/status", ros_io.QOS_HISTORY,
+                                   f"{ns}p")
+        self.config = probe.record(SurveyConfig, f"/{ns}/survey/config", ros_io.QOS_LATCHED,
+                                   f"{ns}c")
+        pp = write_params(tmp / f"{ns}_planner.yaml", "planner", seed=seed, **PLANNER)
+        fp = write_params(tmp / f"{ns}_field_sim.yaml", "field_sim", seed=seed,
+                          start_x=start[0], start_y=start[1], planner="IIG-ST", **FIELD)
+        self.planner = start_node("stipp_planner", "planner", tmp, ns, pp, remap)
+        self.field_sim = start_node("stipp_field_sim", "field_sim", tmp, ns, fp, remap)
+
+    def stop(self) -> None:
+        self.field_sim.interrupt()
+        self.planner.interrupt()
+
+
+def run_graphs(probe: Probe, graphs: list[Graph], timeout: float = 90.0) -> None:
+    """Wait until every field_sim exited; it must exit 0 after 'survey complete'."""
+    def done() -> bool:
+        for g in graphs:
+            assert g.planner.alive(), g.planner.output()
+        return all(not g.field_sim.alive() for g in graphs)
+    probe.wait(done, timeout, "the surveys to complete")
+    for g in graphs:
+        assert g.field_sim.popen.returncode == 0, g.field_sim.output()
+        assert "survey complete at t = 20 s: 5 samples" in g.field_sim.output()
+    # Late messages (the last samples) may still be on the wire.
+    probe.wait(lambda: all(len(g.samples) >= 5 for g in graphs), 10, "every sample")
+
+
+def sample_rows(graph: Graph) -> np.ndarray:
+    return np.array([[m.x, m.y, ros_io.stamp_to_seconds(m.header.stamp), m.value]
+                     for m in graph.samples])
+
+
+def test_lockstep_survey_repeats_the_headless_runner(tmp_path: Path) -> None:
+    seed, start = 7, (250.0, 250.0)
+    probe = Probe("survey_graph_probe")
+    graph = Graph(probe, tmp_path, "survey_lockstep", seed, start, remap_clock=False)
+    try:
+        run_graphs(probe, [graph])
+        want = headless(seed, start)
+        got = sample_rows(graph)
+        assert got.shape == (5, 4) and want.n_observations == 5
+        np.testing.assert_allclose(got[:, :3], want.samples_X, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(got[:, 3], want.samples_y, rtol=1e-9, atol=1e-9)
+        probe.wait(lambda: len(graph.paths) >= 1 and len(graph.status) >= 2, 10, "the plans")
+        assert [s.replanning_index for s in graph.status] == [0, 1]
+        # The latched waypoints are the last plan (t_1 = 10): the headless one.
+        last = np.array(path_rows(graph.paths[-1]))
+        assert ros_io.stamp_to_seconds(graph.paths[-1].header.stamp) == 10.0
+        np.testing.assert_allclose(last, want.replans[1].waypoints, rtol=1e-9, atol=1e-9)
+        for s, r in zip(graph.status, want.replans, strict=True):
+            assert s.tree_size == r.report.tree_size and s.stop_reason == r.report.stop_reason
+        # Ground truth: one snapshot per evaluation time, equal to the field's.
+        probe.wait(lambda: len(graph.truth) == 5, 10, "5 ground-truth snapshots")
+        field = load_field(FIELD)
+        for msg, te in zip(graph.truth, np.linspace(0.0, T_MAX, 5), strict=True):
+            assert msg.field_time == te and list(msg.variance) == []
+            mean, _, _ = ros_io.field_grid_arrays(msg)
+            np.testing.assert_allclose(mean, field.snapshot(te, 10, 10), rtol=1e-6, atol=1e-6)
+        probe.wait(lambda: bool(graph.config), 10, "survey/config")
+        config = graph.config[-1]
+        assert (config.scenario, config.planner, config.seed) == ("advection_diffusion",
+                                                                 "IIG-ST", seed)
+        recorded = yaml.safe_load(config.parameters_yaml)["field_sim"]["ros__parameters"]
+        assert recorded["t_max"] == T_MAX and recorded["start_x"] == start[0]
+    finally:
+        graph.stop()
+        probe.close()
+
+
+def test_two_namespaces_do_not_cross_talk(tmp_path: Path) -> None:
+    probe = Probe("namespace_probe")
+    diag = probe.record(DiagnosticArray, "/diagnostics", 100)
+    graphs = [Graph(probe, tmp_path, "robot_a", 1, (100.0, 100.0), remap_clock=True),
+              Graph(probe, tmp_path, "robot_b", 2, (400.0, 400.0), remap_clock=True)]
+    try:
+        run_graphs(probe, graphs)
+        for g in graphs:
+            rows = sample_rows(g)
+            assert rows.shape == (5, 4), f"{g.ns} received {rows.shape[0]} samples"
+            assert tuple(rows[0, :2]) == g.start
+            np.testing.assert_array_equal(rows[:, 2], [0.0, 5.0, 10.0, 15.0, 20.0])
+            # Each planner planned from its own vehicle, on its own five samples.
+            assert [s.replanning_index for s in g.status] == [0, 1]
+            assert "from 1 samples" in g.status[0].message
+            assert "from 3 samples" in g.status[1].message
+
+            def counted(g: Graph = g) -> bool:
+                return diagnostics_values(diag, f"/{g.ns}/planner: samples").get(
+                    "accepted") == "5"
+            probe.wait(counted, 10, f"{g.ns} planner diagnostics")
+        a, b = (sample_rows(g) for g in graphs)
+        assert np.all(np.hypot(a[:, 0] - 100.0, a[:, 1] - 100.0) <= 20.0 * a[:, 2] + 1e-9)
+        assert np.all(np.hypot(b[:, 0] - 400.0, b[:, 1] - 400.0) <= 20.0 * b[:, 2] + 1e-9)
+    finally:
+        for g in graphs:
+            g.stop()
+        probe.close()
