@@ -716,12 +716,12 @@ class AdvectionDiffusionField(ScalarField):
     def __init__(
         self, frames: np.ndarray, times: np.ndarray, config: AdvectionDiffusionConfig
     ) -> None:
-        """Wrap physical frames ``(nt, m, m)`` at ``times`` ``(nt,)``; standardises them.
+        """Wrap physical frames ``(nt, m, m)`` at ``times`` ``(nt,)``; standardises them (float32).
 
         Raises:
             InvalidInputError: If the shapes do not match or values are not finite.
         """
-        fr = np.asarray(frames, dtype=np.float64)
+        fr = np.asarray(frames, dtype=np.float32)
         ts = np.asarray(times, dtype=float)
         if fr.ndim != 3 or fr.shape[1] != fr.shape[2] or ts.shape != (fr.shape[0],) or len(ts) < 2:
             raise InvalidInputError(
@@ -732,12 +732,15 @@ class AdvectionDiffusionField(ScalarField):
             raise InvalidInputError("frames must be finite")
         self.config = config
         if config.standardise:
-            self.offset = float(fr.mean())
-            std = float(fr.std())
+            # float64 accumulation; the float32 frames are not copied to float64.
+            self.offset = float(fr.mean(dtype=np.float64))
+            std = float(np.sqrt(sum(float(np.square(f - np.float32(self.offset),
+                                                    dtype=np.float64).sum()) for f in fr)
+                                / fr.size))
             self.scale = std if std > 0 else 1.0
         else:
             self.offset, self.scale = 0.0, 1.0
-        self.frames = ((fr - self.offset) / self.scale).astype(np.float32)
+        self.frames = (fr - np.float32(self.offset)) / np.float32(self.scale)
         self.times = ts
         size = config.domain_size
         self.bounds = (0.0, size, 0.0, size)
