@@ -440,7 +440,9 @@ class FieldSimNode(Node):
             f"survey complete at t = {self._t:g} s: {self._counts['samples_published']} samples, "
             f"path length {self._vehicle.path_length:.1f}"
         )
-        for pub in (self._pub_samples, self._pub_pose, self._pub_truth, self._pub_config):
+        self._publish_diagnostics()
+        for pub in (self._pub_samples, self._pub_pose, self._pub_truth, self._pub_config,
+                    self._pub_diag):
             pub.wait_for_all_acked(Duration(seconds=5.0))
         if self._p("exit_when_done"):
             self.context.try_shutdown()
