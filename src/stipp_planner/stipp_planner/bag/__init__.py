@@ -14,10 +14,23 @@ Reference: the survey of Booth & Carpin, Section V, recorded through the node gr
 
 from __future__ import annotations
 
+from typing import Any
+
 from stipp_planner.bag.reader import BagMessage, BagReader, BagTopic, FileReport
-from stipp_planner.bag.survey import SurveyRecording, load_survey, survey_hyperparameters
 from stipp_planner.bag.typestore import stipp_typestore
 from stipp_planner.bag.writer import BagWriter, QosSpec, next_split_path
+
+_SURVEY_NAMES = ("SurveyRecording", "load_survey", "survey_hyperparameters")
+
+
+def __getattr__(name: str) -> Any:
+    # The survey helpers need stipp_planner.gp (and so torch, ~3 s to import); the recorder
+    # does not, so they load on first use.
+    if name in _SURVEY_NAMES:
+        from stipp_planner.bag import survey
+
+        return getattr(survey, name)
+    raise AttributeError(f"module 'stipp_planner.bag' has no attribute {name!r}")
 
 __all__ = [
     "BagMessage",

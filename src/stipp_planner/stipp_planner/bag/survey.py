@@ -17,14 +17,16 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
 
 from stipp_planner.bag.reader import BagReader
 from stipp_planner.errors import DataError, InvalidInputError, StippError
-from stipp_planner.gp.hyperparameters import MATERN_NUS, GPHyperparameters
+
+if TYPE_CHECKING:  # importing stipp_planner.gp loads torch (seconds); replay does not need it
+    from stipp_planner.gp.hyperparameters import GPHyperparameters
 
 #: (topic suffix, type) of every stream the survey tools read.
 SURVEY_TOPICS: dict[str, tuple[str, str]] = {
@@ -183,6 +185,8 @@ def hyperparameters_from_msg(msg: Any) -> GPHyperparameters:
     Raises:
         DataError: The recorded values are invalid.
     """
+    from stipp_planner.gp.hyperparameters import MATERN_NUS, GPHyperparameters
+
     values = {k: getattr(msg, k) for k in _HYPER_FIELDS}
     for kernel, nu in (("spatial_kernel", "spatial_nu"), ("temporal_kernel", "temporal_nu")):
         if values[kernel] != "matern" and float(values[nu]) not in MATERN_NUS:
@@ -326,6 +330,8 @@ def survey_hyperparameters(recording: SurveyRecording,
     Raises:
         DataError: Nothing recorded and no complete overrides, or invalid values.
     """
+    from stipp_planner.gp.hyperparameters import GPHyperparameters
+
     overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
     if recording.hyperparameters is not None:
         base, source = recording.hyperparameters.to_dict(), "recorded gp/hyperparameters"
