@@ -20,6 +20,7 @@
   <exec_depend>python3-netcdf4</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- pip-only on ROS installs: iris-sample-data (the default ocean dataset) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -26,6 +26,7 @@ setup(
     entry_points={
         "console_scripts": [
             "field_sim = stipp_field_sim.field_sim_node:main",
+            "quicklook = stipp_field_sim.quicklook:main",
         ],
     },
 )
