@@ -1,15 +1,17 @@
 r"""The spatiotemporal GP in GPyTorch: exact model, hyperparameter fitting, LOVE variances.
 
-Booth & Carpin, Methods B and E and the Experimental setting: the paper builds the separable kernel
-in GPyTorch as ``ScaleKernel(MaternKernel(nu=1.5, active_dims=[0, 1]) * RBFKernel(active_dims=[2]))``
+Booth & Carpin, Methods B and E and the Experimental setting: the paper builds the separable
+kernel in GPyTorch as
+``ScaleKernel(MaternKernel(nu=1.5, active_dims=[0, 1]) * RBFKernel(active_dims=[2]))``
 (eq. 7-8), fits its hyperparameters offline "using the baseline samples and a standard marginal
 log likelihood function and the Adam optimizer in gpytorch", and evaluates posterior variances at
 the query grid with LOVE (``gpytorch.settings.fast_pred_var``, Pleiss et al. 2018).
 
 This module provides
 
-- :class:`SpatioTemporalExactGP` and :func:`build_covar_module`: the model for every kernel choice
-  of :class:`~.hyperparameters.GPHyperparameters` (``temporal_kernel="none"`` drops the time factor);
+- :class:`SpatioTemporalExactGP` and :func:`build_covar_module`: the model for every kernel
+  choice of :class:`~.hyperparameters.GPHyperparameters` (``temporal_kernel="none"`` drops the
+  time factor);
 - :func:`fit_gp` / :func:`fit_hyperparameters`: exact marginal likelihood (Cholesky, float64),
   Adam, Interval constraints that keep every scale positive and within a data-derived range,
   optional log-normal lengthscale priors, warm start from a previous fit, bounded cost
@@ -18,9 +20,9 @@ This module provides
   :class:`~.information.InformationModel`.
 
 The LOVE trap and its fix. Stock GPyTorch 1.15 builds the prior covariance between all test points
-(``ExactGP._get_test_prior_mean_and_covariances`` evaluates ``joint_covar[n:, n:]``): at the paper's
-31,250 query points that is a 31,250 x 31,250 matrix (11.8 GB, 11.5 s per call). LOVE only needs
-its diagonal, so :class:`SpatioTemporalExactGP` overrides that documented hook and, when
+(``ExactGP._get_test_prior_mean_and_covariances`` evaluates ``joint_covar[n:, n:]``): at the
+paper's 31,250 query points that is a 31,250 x 31,250 matrix (11.8 GB, 11.5 s per call). LOVE only
+needs its diagonal, so :class:`SpatioTemporalExactGP` overrides that documented hook and, when
 ``diagonal_test_covariance`` is set, returns ``DiagLinearOperator(k(x*, x*))`` instead (the same
 change as the open upstream pull request cornellius-gp/gpytorch#2749). LOVE's mathematics, cache
 and accuracy are unchanged; the benchmark measures this fixed form. For n <= 800 training points
@@ -77,6 +79,7 @@ def build_covar_module(
     hyper: GPHyperparameters,
     constraints: FitBounds | None = None,
     lengthscale_prior_std: float | None = None,
+    dtype: torch.dtype = torch.float64,
 ) -> gpytorch.kernels.ScaleKernel:
     """GPyTorch kernel ``ScaleKernel(k_s(active_dims=[0, 1]) * k_t(active_dims=[2]))``.
 
@@ -87,9 +90,11 @@ def build_covar_module(
         constraints: Interval bounds of the scales (``None``: positive, unbounded).
         lengthscale_prior_std: If given, log-normal priors on the lengthscales centred on the
             values in ``hyper`` with this standard deviation of the log.
+        dtype: Parameter dtype. Values are set after the cast, as tensors of that dtype: set in
+            float32 and cast later they would carry float32 rounding (about 1e-8 relative).
 
     Returns:
-        The kernel (float32 until the owning module is cast with ``.double()``).
+        The kernel.
     """
     s_kw: dict[str, Any] = {}
     t_kw: dict[str, Any] = {}
@@ -110,15 +115,13 @@ def build_covar_module(
             math.log(hyper.temporal_lengthscale), lengthscale_prior_std
         )
     ks = _spatial_kernel(hyper, **s_kw)
-    ks.lengthscale = hyper.spatial_lengthscale
     kt = _temporal_kernel(hyper, **t_kw)
+    base: gpytorch.kernels.Kernel = ks if kt is None else ks * kt
+    scale = gpytorch.kernels.ScaleKernel(base, **o_kw).to(dtype)
+    ks.lengthscale = torch.tensor(hyper.spatial_lengthscale, dtype=dtype)
     if kt is not None:
-        kt.lengthscale = hyper.temporal_lengthscale
-        base: gpytorch.kernels.Kernel = ks * kt
-    else:
-        base = ks
-    scale = gpytorch.kernels.ScaleKernel(base, **o_kw)
-    scale.outputscale = hyper.outputscale
+        kt.lengthscale = torch.tensor(hyper.temporal_lengthscale, dtype=dtype)
+    scale.outputscale = torch.tensor(hyper.outputscale, dtype=dtype)
     return scale
 
 
@@ -132,6 +135,7 @@ class SpatioTemporalExactGP(gpytorch.models.ExactGP):
         hyper: Kernel choices and initial values.
         constraints: Optional interval bounds (see :func:`build_covar_module`).
         lengthscale_prior_std: Optional log-normal lengthscale prior width.
+        dtype: Parameter dtype (the likelihood is cast by the caller).
 
     Attributes:
         diagonal_test_covariance: When ``True``, predictions use only the diagonal of the
@@ -147,10 +151,11 @@ class SpatioTemporalExactGP(gpytorch.models.ExactGP):
         hyper: GPHyperparameters,
         constraints: FitBounds | None = None,
         lengthscale_prior_std: float | None = None,
+        dtype: torch.dtype = torch.float64,
     ) -> None:
         super().__init__(train_x, train_y, likelihood)
-        self.mean_module = gpytorch.means.ConstantMean()
-        self.covar_module = build_covar_module(hyper, constraints, lengthscale_prior_std)
+        self.mean_module = gpytorch.means.ConstantMean().to(dtype)
+        self.covar_module = build_covar_module(hyper, constraints, lengthscale_prior_std, dtype)
         self.hyper_template = hyper
         self.diagonal_test_covariance = False
 
@@ -219,9 +224,8 @@ def exact_gp_from_hyperparameters(
     tdtype = _dtype(dtype)
     likelihood = gpytorch.likelihoods.GaussianLikelihood(
         noise_constraint=gpytorch.constraints.GreaterThan(1e-12)
-    )
-    model = SpatioTemporalExactGP(None, None, likelihood, hyper)
-    model = model.to(tdtype)
+    ).to(tdtype)
+    model = SpatioTemporalExactGP(None, None, likelihood, hyper, dtype=tdtype)
     likelihood.noise = torch.tensor(hyper.noise_variance, dtype=tdtype)
     model.mean_module.constant = torch.tensor(float(mean), dtype=tdtype)
     if X is not None:
@@ -445,9 +449,8 @@ def fit_gp(
     ty = torch.as_tensor(yy, dtype=torch.float64)
     likelihood = gpytorch.likelihoods.GaussianLikelihood(
         noise_constraint=gpytorch.constraints.Interval(*bounds.noise_variance)
-    )
+    ).double()
     model = SpatioTemporalExactGP(tx, ty, likelihood, init, bounds, lengthscale_prior_std)
-    model = model.double()
     likelihood.noise = torch.tensor(init.noise_variance, dtype=torch.float64)
     model.mean_module.constant = torch.tensor(mean0, dtype=torch.float64)
     if not learn_mean:

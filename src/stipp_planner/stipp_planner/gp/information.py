@@ -104,13 +104,15 @@ def build_time_basis(
     lo, hi = float(all_t.min()), float(all_t.max())
     dense = np.concatenate([np.linspace(lo, hi, 40 * nt + 1), all_t])
     rows = kernel.temporal(dense, ts)
-    u, s, vt = np.linalg.svd(rows, full_matrices=False)
-    # Squared residual of every row after keeping the first r singular directions.
-    contrib = (u * s[None, :]) ** 2
-    tail = np.cumsum(contrib[:, ::-1], axis=1)[:, ::-1]  # tail[:, r] = sum_{k >= r}
-    worst = np.concatenate([tail.max(axis=0), [0.0]])
-    rank = int(np.argmax(worst <= tolerance**2))
-    rank = max(rank, 1)
+    vt = np.linalg.svd(rows, full_matrices=False)[2]
+    # Smallest rank whose explicitly computed projection residual meets the tolerance.
+    rank = nt
+    for r in range(1, nt):
+        v = vt[:r].T
+        resid = rows - (rows @ v) @ v.T
+        if float(np.sqrt(np.einsum("ij,ij->i", resid, resid).max())) <= tolerance:
+            rank = r
+            break
     if rank >= nt or rank * (n_rows + nt) >= n_rows * nt:
         return None
     return np.ascontiguousarray(vt[:rank].T)

@@ -148,7 +148,7 @@ class SeparableKernel:
         dx = a[:, 0, None] - xs[None, :]
         dy = a[:, 1, None] - ys[None, :]
         d2 = (dy * dy)[:, :, None] + (dx * dx)[:, None, :]
-        return self._spatial_from_distance(np.sqrt(d2)).reshape(a.shape[0], -1)
+        return self._spatial_from_distance(np.sqrt(d2)).reshape(a.shape[0], xs.size * ys.size)
 
     def temporal(self, ta: np.ndarray, tb: np.ndarray) -> np.ndarray:
         """Temporal correlation factor k_t (all ones for ``temporal_kernel="none"``).

@@ -14,8 +14,9 @@ which costs :math:`O(n^2 k)` for :math:`k` new observations instead of :math:`O(
 Jitter policy: a pivot whose square is below ``1e-12`` times the prior variance scale (the largest
 diagonal entry of the new block) is treated as numerically singular (duplicate inputs with a
 vanishing noise variance are the usual cause). The factorisation is then retried with a jitter of
-``1e-10, 1e-9, ..., 1e-4`` times that scale added to the new block only, and a :class:`RuntimeWarning` says how much was added and how to avoid
-it. If even the largest jitter fails, :class:`~stipp_planner.errors.NumericalError` is raised.
+``1e-10, 1e-9, ..., 1e-4`` times that scale added to the new block only, and a
+:class:`RuntimeWarning` says how much was added and how to avoid it. If even the largest jitter
+fails, :class:`~stipp_planner.errors.NumericalError` is raised.
 """
 
 from __future__ import annotations
@@ -138,8 +139,9 @@ class IncrementalCholesky:
             b = np.zeros((0, k))
             schur = np.array(block, dtype=np.float64, copy=True)
         schur = 0.5 * (schur + schur.T)
+        scale = float(np.max(np.diagonal(block)))
         lower_s, jitter = cholesky_with_jitter(
-            schur, context="Gram matrix of new observations", scale=float(np.max(np.diagonal(block)))
+            schur, context="Gram matrix of new observations", scale=scale
         )
         self.total_jitter += jitter * k
         self._buf[n : n + k, :n] = b.T

@@ -237,6 +237,5 @@ class SpatioTemporalGP:
         """
         n = self.n_observations
         resid = self._y - self._mean
-        return float(
-            -0.5 * resid @ self._weights - 0.5 * self._chol.logdet() - 0.5 * n * math.log(2 * math.pi)
-        )
+        quad = float(resid @ self._weights)
+        return -0.5 * quad - 0.5 * self._chol.logdet() - 0.5 * n * math.log(2.0 * math.pi)

@@ -112,6 +112,6 @@ def _check_finite(arr: np.ndarray, name: str) -> None:
     if not np.all(np.isfinite(arr)):
         idx = np.argwhere(~np.isfinite(arr))[0]
         raise InvalidInputError(
-            f"{name}: expected finite values, received {arr[tuple(idx)]!r} at index "
+            f"{name}: expected finite values, received {float(arr[tuple(idx)])!r} at index "
             f"{tuple(int(i) for i in idx)}"
         )

@@ -1,0 +1,209 @@
+"""InformationModel (eq. 10, Algorithm 1) against the dense float64 reference."""
+
+from __future__ import annotations
+
+import gc
+
+import numpy as np
+import pytest
+
+from stipp_planner.errors import InvalidInputError
+from stipp_planner.gp.grid import QueryGrid
+from stipp_planner.gp.hyperparameters import GPHyperparameters
+from stipp_planner.gp.information import InformationModel
+from stipp_planner.gp.reference import dense_information_gain, dense_variance
+
+GRID = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 60.0), nx=8, ny=6, nt=12)
+HYPERS = {
+    "m32-rbf": GPHyperparameters(30.0, 20.0),
+    "m32-rbf-long": GPHyperparameters(100.0, 100.0, outputscale=1.7, noise_variance=0.05),
+    "m12-mat": GPHyperparameters(40.0, 15.0, spatial_nu=0.5, temporal_kernel="matern"),
+    "rbf-rbf": GPHyperparameters(60.0, 8.0, spatial_kernel="rbf"),
+    "iig": GPHyperparameters(30.0, 20.0).spatial_only(),
+}
+
+
+def _points(rng: np.random.Generator, k: int, t: tuple[float, float]) -> np.ndarray:
+    return np.column_stack([rng.uniform(0, 200, k), rng.uniform(0, 160, k), rng.uniform(*t, k)])
+
+
+@pytest.mark.parametrize("name", list(HYPERS))
+def test_root_variance_and_gains_match_dense(name: str) -> None:
+    hyper = HYPERS[name]
+    rng = np.random.default_rng(20)
+    past = _points(rng, 30, (0.0, 30.0))
+    cand = _points(rng, 11, (30.0, 60.0))
+    model = InformationModel(hyper, past, GRID, batch_size=4)
+    root = model.root()
+    pts = GRID.points()
+    v0 = dense_variance(hyper, past, pts)
+    np.testing.assert_allclose(model.variance(root).ravel(), v0, rtol=1e-11, atol=1e-14)
+    assert model.root_mean_variance == pytest.approx(v0.mean(), rel=1e-12)
+    assert model.prior_mean_variance == hyper.outputscale
+    gains = model.gains(root, cand)
+    ref = [dense_information_gain(hyper, past, cand[i : i + 1], pts) for i in range(11)]
+    np.testing.assert_allclose(gains, ref, rtol=1e-10)
+    assert np.all(gains > 0.0)
+
+
+def test_time_basis_is_used_and_full_rank_for_matern_time() -> None:
+    past = _points(np.random.default_rng(21), 30, (0.0, 30.0))
+    assert InformationModel(HYPERS["m32-rbf-long"], past, GRID).time_rank < GRID.nt
+    assert InformationModel(HYPERS["iig"], past, GRID).time_rank == 1
+    assert InformationModel(HYPERS["m12-mat"], past, GRID).time_rank == GRID.nt
+
+
+@pytest.mark.parametrize("name", ["m32-rbf", "iig", "m12-mat"])
+def test_branch_states_match_from_scratch(name: str) -> None:
+    hyper = HYPERS[name]
+    rng = np.random.default_rng(22)
+    past = _points(rng, 20, (0.0, 30.0))
+    model = InformationModel(hyper, past, GRID)
+    pts = GRID.points()
+    v_root = dense_variance(hyper, past, pts)
+    state = model.root()
+    planned = []
+    for depth in range(1, 5):
+        cand = _points(rng, 3, (30.0 + 5 * depth, 35.0 + 5 * depth))
+        gains = model.gains(state, cand)
+        children = model.extend(state, cand)
+        cum = model.gains(state, cand, cumulative=True)
+        np.testing.assert_allclose([c.gain for c in children], cum, rtol=1e-13)
+        np.testing.assert_allclose(cum - state.gain, gains, rtol=1e-12, atol=1e-14)
+        state = children[depth % 3]
+        planned.append(cand[depth % 3])
+        ref_x = np.vstack([past, planned])
+        v = dense_variance(hyper, ref_x, pts)
+        assert state.depth == depth
+        np.testing.assert_array_equal(state.planned_points(), np.array(planned))
+        np.testing.assert_allclose(model.variance(state).ravel(), v, rtol=1e-10, atol=1e-14)
+        assert state.gain == pytest.approx(0.5 * np.sum(np.log(v_root) - np.log(v)), rel=1e-10)
+        assert state.mean_variance == pytest.approx(v.mean(), rel=1e-11)
+        assert model.predicted_mean_variance(np.array(planned)) == pytest.approx(v.mean(),
+                                                                                  rel=1e-11)
+
+
+def test_batched_equals_one_at_a_time() -> None:
+    rng = np.random.default_rng(23)
+    past = _points(rng, 25, (0.0, 30.0))
+    cand = _points(rng, 13, (20.0, 60.0))
+    a = InformationModel(HYPERS["m32-rbf"], past, GRID, batch_size=16)
+    b = InformationModel(HYPERS["m32-rbf"], past, GRID, batch_size=1)
+    ga = a.gains(a.root(), cand)
+    gb = np.array([b.gains(b.root(), c[None, :])[0] for c in cand])
+    np.testing.assert_allclose(ga, gb, rtol=1e-12)
+
+
+def test_evicted_and_released_nodes_are_recomputed_exactly() -> None:
+    hyper = HYPERS["m32-rbf"]
+    rng = np.random.default_rng(24)
+    past = _points(rng, 15, (0.0, 30.0))
+    per_node = (GRID.size + GRID.n_spatial) * 8
+    model = InformationModel(hyper, past, GRID, cache_bytes=2 * per_node)
+    state, planned = model.root(), []
+    for depth in range(6):
+        p = _points(rng, 1, (30.0 + 5 * depth, 31.0 + 5 * depth))
+        state = model.extend(state, p)[0]
+        planned.append(p[0])
+        assert model.cache_nbytes <= 2 * per_node
+    assert model.n_cached == 2
+    deep_parent = state.parent.parent  # evicted
+    ref = dense_variance(hyper, np.vstack([past, planned[:4]]), GRID.points())
+    np.testing.assert_allclose(model.variance(deep_parent).ravel(), ref, rtol=1e-10, atol=1e-14)
+    cand = _points(rng, 5, (55.0, 60.0))
+    before = model.gains(state, cand)
+    model.release(state)
+    np.testing.assert_allclose(model.gains(state, cand), before, rtol=1e-12)
+    children = model.extend(state, cand)
+    n = model.n_cached
+    del children
+    gc.collect()
+    assert model.n_cached < n
+
+
+def test_gain_nonnegative_monotone_and_diminishing_for_repeat_readings() -> None:
+    # Eq. 10 sums per-point entropy reductions; it is NOT submodular for arbitrary sets (about
+    # a third of random triples violate it), so diminishing returns is checked where it holds:
+    # a repeated or nearly repeated reading is worth less than the first one.
+    rng = np.random.default_rng(25)
+    for hyper in (HYPERS["m32-rbf"], HYPERS["m32-rbf-long"], HYPERS["iig"]):
+        past = _points(rng, 10, (0.0, 30.0))
+        model = InformationModel(hyper, past, GRID)
+        root = model.root()
+        cand = _points(rng, 8, (20.0, 60.0))
+        first = model.gains(root, cand)
+        assert np.all(first >= 0.0)
+        for i, child in enumerate(model.extend(root, cand)):
+            near = cand[i] + rng.normal(0.0, 0.5, 3)
+            again = model.gains(child, np.vstack([cand[i], near]))
+            assert np.all(again < first[i])
+            grand = model.extend(child, cand[(i + 1) % 8][None, :])[0]
+            assert grand.gain >= child.gain >= 0.0
+            assert grand.mean_variance <= child.mean_variance <= model.root_mean_variance
+
+
+def test_no_past_observations_and_candidates_outside_time_range() -> None:
+    hyper = HYPERS["m32-rbf"]
+    model = InformationModel(hyper, np.zeros((0, 3)), GRID)
+    assert model.root_mean_variance == pytest.approx(hyper.outputscale)
+    cand = np.array([[50.0, 50.0, 10.0], [120.0, 60.0, 75.0], [10.0, 10.0, -20.0]])
+    pts = GRID.points()
+    ref = [dense_information_gain(hyper, np.zeros((0, 3)), c[None, :], pts) for c in cand]
+    np.testing.assert_allclose(model.gains(model.root(), cand), ref, rtol=1e-10)
+    child = model.extend(model.root(), cand)[1]
+    v = dense_variance(hyper, cand[1:2], pts)
+    np.testing.assert_allclose(model.variance(child).ravel(), v, rtol=1e-10, atol=1e-14)
+    assert model.gains(model.root(), np.zeros((0, 3))).shape == (0,)
+
+
+@pytest.mark.parametrize("dtype,rtol", [("float64", 1e-8), ("float32", 2e-3)])
+def test_love_backend_matches_exact(dtype: str, rtol: float) -> None:
+    rng = np.random.default_rng(26)
+    past = _points(rng, 20, (0.0, 30.0))
+    cand = _points(rng, 4, (30.0, 60.0))
+    for hyper in (HYPERS["m32-rbf"], HYPERS["iig"]):
+        exact = InformationModel(hyper, past, GRID)
+        love = InformationModel(hyper, past, GRID, backend="love", love_dtype=dtype)
+        assert love.backend == "love"
+        np.testing.assert_allclose(love.variance(love.root()), exact.variance(exact.root()),
+                                   rtol=rtol, atol=1e-6 if dtype == "float32" else 0)
+        np.testing.assert_allclose(love.gains(love.root(), cand), exact.gains(exact.root(), cand),
+                                   rtol=rtol)
+        lc = love.extend(love.root(), cand[:2])[1]
+        ec = exact.extend(exact.root(), cand[:2])[1]
+        assert lc.gain == pytest.approx(ec.gain, rel=rtol)
+        assert love.predicted_mean_variance(cand[1:2]) == pytest.approx(ec.mean_variance,
+                                                                         rel=rtol)
+
+
+def test_error_paths() -> None:
+    hyper = HYPERS["m32-rbf"]
+    past = np.zeros((1, 3))
+    model = InformationModel(hyper, past, GRID)
+    other = InformationModel(hyper, past, GRID)
+    with pytest.raises(InvalidInputError, match="expected a BranchState created by this model.*"
+                       "from another model"):
+        model.gains(other.root(), np.zeros((1, 3)))
+    with pytest.raises(InvalidInputError, match="expected a BranchState .*received tuple"):
+        model.extend((), np.zeros((1, 3)))  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match=r"candidates: expected an array of shape"):
+        model.gains(model.root(), np.zeros((2, 2)))
+    with pytest.raises(InvalidInputError, match="candidates: expected finite values, received"):
+        model.extend(model.root(), [[0.0, 0.0, np.inf]])
+    with pytest.raises(InvalidInputError, match="observed_X: expected finite values"):
+        InformationModel(hyper, [[np.nan, 0.0, 0.0]], GRID)
+    with pytest.raises(InvalidInputError, match=r"expected backend in \['exact', 'love'\], "
+                       r"received 'lanczos'"):
+        InformationModel(hyper, past, GRID, backend="lanczos")
+    with pytest.raises(InvalidInputError, match="expected a positive finite noise_variance"):
+        InformationModel(hyper, past, GRID, noise_variance=0.0)
+    with pytest.raises(InvalidInputError, match="expected a QueryGrid, received tuple"):
+        InformationModel(hyper, past, (25, 25, 50))  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="expected GPHyperparameters"):
+        InformationModel(None, past, GRID)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="expected cache_bytes a non-negative int"):
+        InformationModel(hyper, past, GRID, cache_bytes=-1)
+    with pytest.raises(InvalidInputError, match="expected dtype in"):
+        InformationModel(hyper, past, GRID, backend="love", love_dtype="float16")
+    with pytest.raises(InvalidInputError, match=r"planned_X: expected an array of shape"):
+        model.predicted_mean_variance(np.zeros(5))
