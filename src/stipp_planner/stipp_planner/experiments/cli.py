@@ -1,0 +1,105 @@
+"""``experiments``: run a named suite of Booth & Carpin's Sec. IV and report it.
+
+Usage::
+
+    experiments run SUITE [--episodes N] [--workers N] [--out DIR] [--no-report] [--no-progress]
+    experiments report DIR [--no-figures]
+    experiments list
+
+``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves) or ``quick``. A run
+writes one CSV row per episode to ``DIR/episodes.csv`` as episodes finish, resumes from it when
+restarted, and then writes the tables (mean (std)), the paired statistics and the figures (see
+:mod:`stipp_planner.experiments.report`). The default ``DIR`` is ``results/SUITE``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from stipp_planner.errors import StippError
+from stipp_planner.experiments.suites import SUITE_NAMES, get_suite
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="experiments",
+        description="Reproduce Table 1 and Figures 2-4 of Booth & Carpin (IIG-ST).",
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run (or resume) a suite, then write its report")
+    run.add_argument("suite", choices=SUITE_NAMES, help="suite name")
+    run.add_argument("--episodes", type=int, default=None,
+                     help="episodes per setting and informed planner (default: the suite's)")
+    run.add_argument("--workers", type=int, default=None,
+                     help="worker processes (default: the available cores; 1 = in-process)")
+    run.add_argument("--out", type=Path, default=None,
+                     help="output directory (default: results/SUITE)")
+    run.add_argument("--no-report", action="store_true", help="skip tables and figures")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    rep = sub.add_parser("report", help="write tables, statistics and figures of a run")
+    rep.add_argument("dir", type=Path, help="run directory (with episodes.csv)")
+    rep.add_argument("--no-figures", action="store_true", help="tables and statistics only")
+    sub.add_parser("list", help="list the suites and their settings")
+    return p
+
+
+def _list() -> None:
+    for name in SUITE_NAMES:
+        suite = get_suite(name)
+        print(f"{name}: {suite.episodes} episodes x {list(suite.planners)} + coverage")
+        for sc in suite.scenarios:
+            cfg = sc.config
+            print(f"  {sc.name} ({sc.coverage}; {sc.length_unit}, {sc.time_unit}; "
+                  f"t_max={cfg.t_max:g}, grid {cfg.grid_nx}x{cfg.grid_ny}x{cfg.grid_nt}, "
+                  f"max_iterations={cfg.max_iterations}): "
+                  + ", ".join(s.key for s in sc.settings))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``experiments`` console script.
+
+    Returns:
+        0 on success, 1 if episodes failed or are missing, 2 on invalid input.
+    """
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "list":
+            _list()
+            return 0
+        if args.command == "report":
+            from stipp_planner.experiments.report import write_report
+
+            files = write_report(args.dir, figures=not args.no_figures)
+            print(f"wrote {len(files)} files; see {args.dir / 'summary.md'}")
+            return 0
+        from stipp_planner.experiments.runner import run_suite
+
+        suite = get_suite(args.suite)
+        if args.episodes is not None:
+            suite = suite.with_episodes(args.episodes)
+        out = args.out if args.out is not None else Path("results") / suite.name
+        report = run_suite(suite, out, workers=args.workers, progress=not args.no_progress)
+        print(f"{suite.name}: {report.computed} computed, {report.skipped} already done, "
+              f"{report.failed} failed, {report.missing} missing; {report.workers} workers; "
+              f"wall time {report.wall_time:.1f} s")
+        if not args.no_report and (report.computed or report.skipped):
+            from stipp_planner.experiments.report import write_report
+
+            write_report(out)
+            print(f"report: {out / 'summary.md'}")
+        if report.failed or report.missing:
+            print(f"see {out / 'errors.log'}", file=sys.stderr)
+            return 1
+        return 0
+    except StippError as exc:
+        print(f"experiments: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,675 @@
+"""Run a suite's episodes over a process pool, one CSV row per episode, resumable.
+
+Booth & Carpin, Sec. IV: for every setting (a fixed prior), each informed planner runs
+``episodes`` receding-horizon surveys (:func:`stipp_planner.planning.receding_horizon.run_survey`)
+that differ by the planner's seed and the sensor noise; the coverage baseline then runs once
+with the median observation count and path length of the informed planners of that setting
+(Fig. 2 caption). The final map of every survey is the GP posterior of its samples under the
+setting's spatiotemporal kernel on the query grid (paper: 25 x 25 x 50), scored with
+:func:`stipp_planner.evaluation.metrics.evaluate_samples`. Before the episodes, the
+hyperparameters are fitted offline by marginal likelihood (Adam) on the samples of the
+coverage pattern with the scenario's default budget ("Optimal parameters were established
+offline using the baseline samples"), and, as a reference, on a dense random design of the
+noisy truth; both fits are written to ``hyperparameter_fit.json`` and not used for planning.
+
+Layout of an output directory::
+
+    suite.json                  suite definition (resume refuses a different one)
+    episodes.csv                one row per finished episode (:data:`COLUMNS`)
+    episodes/<scenario>/<setting>/<planner>-<episode>.json   samples, replans, metrics
+    hyperparameter_fit.json     the offline fits per scenario
+    runs.jsonl                  one line per invocation: wall time, episodes computed
+    errors.log                  tracebacks of failed episodes, if any
+
+Rows are appended by the parent process as each episode finishes; a restarted run skips every
+episode already in ``episodes.csv`` (a truncated last line is dropped and recomputed).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import csv
+import dataclasses
+import functools
+import io
+import json
+import math
+import multiprocessing
+import os
+import time
+import traceback
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from stipp_planner.errors import ConfigError, InvalidInputError
+from stipp_planner.experiments.suites import COVERAGE_PLANNER, Scenario, Setting, Suite
+
+__all__ = [
+    "COLUMNS",
+    "EpisodeTask",
+    "RunReport",
+    "SafeWater",
+    "episode_key",
+    "episode_rngs",
+    "load_field",
+    "read_episodes",
+    "run_episode",
+    "run_suite",
+]
+
+#: Columns of ``episodes.csv``, in order. Curves are space-separated floats over the grid times.
+COLUMNS: tuple[str, ...] = (
+    "suite", "scenario", "setting", "spatial_lengthscale", "temporal_lengthscale", "in_table",
+    "planner", "pattern", "episode", "seed",
+    "n_observations", "path_length", "stop", "budget_observations", "budget_path_length",
+    "rmse_t_max", "rmse_all", "variance_t_max", "variance_all", "nlpd_t_max", "nlpd_all",
+    "n_replans", "plan_wall_median", "plan_wall_max", "plan_wall_total",
+    "tree_size_median", "iterations_median", "stop_reasons",
+    "final_spatial_lengthscale", "final_temporal_lengthscale",
+    "episode_wall", "grid", "curve_times", "rmse_curve", "variance_curve", "detail",
+)
+
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@dataclass(frozen=True)
+class EpisodeTask:
+    """Everything a worker needs for one episode (picklable).
+
+    Attributes:
+        suite: Suite name.
+        scenario: The scenario.
+        setting: The fixed prior.
+        planner: Informed planner name or ``"coverage"``.
+        episode: Episode index (0 for coverage).
+        seed: Suite seed.
+        detail_path: Where to write the episode's JSON detail.
+        budget: ``(observations, path_length)`` of a coverage run; ``None`` for the
+            scenario config's default budget.
+    """
+
+    suite: str
+    scenario: Scenario
+    setting: Setting
+    planner: str
+    episode: int
+    seed: int
+    detail_path: str
+    budget: tuple[int, float] | None = None
+
+    @property
+    def key(self) -> tuple[str, str, str, int]:
+        """``(scenario, setting, planner, episode)``, the resume key."""
+        return (self.scenario.name, self.setting.key, self.planner, self.episode)
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """Outcome of :func:`run_suite`.
+
+    Attributes:
+        out_dir: Output directory.
+        skipped: Episodes found in the CSV and not recomputed.
+        computed: Episodes computed now.
+        fits: Offline hyperparameter fits computed now.
+        failed: Episodes or fits that raised (see ``errors.log``).
+        missing: Episodes neither done nor computable (coverage of a setting whose informed
+            episodes failed).
+        wall_time: Wall time of the run [s].
+        workers: Worker processes used.
+    """
+
+    out_dir: Path
+    skipped: int
+    computed: int
+    fits: int
+    failed: int
+    missing: int
+    wall_time: float
+    workers: int
+
+
+def episode_key(row: dict[str, str]) -> tuple[str, str, str, int]:
+    """Resume key ``(scenario, setting, planner, episode)`` of a CSV row."""
+    return (row["scenario"], row["setting"], row["planner"], int(row["episode"]))
+
+
+def episode_rngs(seed: int, episode: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """The planner's and the sensor's generators of episode ``episode``.
+
+    The same for every planner and setting, so that planners are compared on paired seeds.
+
+    Args:
+        seed: Suite seed.
+        episode: Episode index.
+
+    Returns:
+        ``(planner_rng, sensor_rng)``.
+    """
+    planner_ss, sensor_ss = np.random.SeedSequence(seed, spawn_key=(episode,)).spawn(2)
+    return np.random.default_rng(planner_ss), np.random.default_rng(sensor_ss)
+
+
+@functools.lru_cache(maxsize=4)
+def load_field(scenario: str) -> Any:
+    """The ground truth of a scenario, loaded once per process.
+
+    Args:
+        scenario: ``"advection"`` (paper's simulator defaults, cached on disk) or ``"ocean"``.
+
+    Returns:
+        The :class:`~stipp_field_sim.field.ScalarField`.
+
+    Raises:
+        ConfigError: If the scenario is unknown.
+    """
+    if scenario == "advection":
+        from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig, simulate
+
+        return simulate(AdvectionDiffusionConfig())
+    if scenario == "ocean":
+        from stipp_field_sim.ocean import default_ocean_field
+
+        return default_ocean_field()
+    raise ConfigError(f"unknown scenario {scenario!r}; expected 'advection' or 'ocean'")
+
+
+def _grid(field_: Any, config: Any) -> Any:
+    from stipp_planner.gp.grid import QueryGrid
+
+    return QueryGrid.regular(tuple(field_.bounds), (0.0, config.t_max),
+                             config.grid_nx, config.grid_ny, config.grid_nt)
+
+
+@functools.lru_cache(maxsize=8)
+def _truth(scenario: str, t_max: float, nx: int, ny: int, nt: int) -> np.ndarray:
+    field_ = load_field(scenario)
+    ts = np.linspace(0.0, t_max, nt)
+    return np.asarray(field_.snapshots(ts, nx, ny), dtype=float)
+
+
+class SafeWater:
+    """Positions at least ``buffer`` away from land: a point predicate that keeps legs dry.
+
+    The tree planner checks a new edge at its end point and midpoint only
+    (``iig_tree``), while the vehicle rejects any leg that crosses a masked cell. Every point
+    of a leg of length at most ``4 * buffer`` lies within ``buffer`` of one of its three
+    checked points, so if those are farther than ``buffer`` from land the whole leg is on
+    water. Distances come from a Euclidean distance transform of the land mask sampled on a
+    raster of ``resolution`` [map units].
+
+    Args:
+        field_: The field (its ``is_valid`` gives the mask).
+        buffer: Clearance from land [map units].
+        resolution: Raster spacing [map units]; its half-diagonal is added to the buffer.
+    """
+
+    def __init__(self, field_: Any, buffer: float, resolution: float) -> None:
+        from scipy.ndimage import distance_transform_edt
+
+        xmin, xmax, ymin, ymax = (float(b) for b in field_.bounds)
+        nx = max(2, int(math.ceil((xmax - xmin) / resolution)) + 1)
+        ny = max(2, int(math.ceil((ymax - ymin) / resolution)) + 1)
+        self.xs = np.linspace(xmin, xmax, nx)
+        self.ys = np.linspace(ymin, ymax, ny)
+        gx, gy = np.meshgrid(self.xs, self.ys)
+        water = np.asarray(field_.is_valid(gx, gy), dtype=bool)
+        dx, dy = self.xs[1] - self.xs[0], self.ys[1] - self.ys[0]
+        dist = distance_transform_edt(water, sampling=(dy, dx))
+        self.safe = water & (dist > buffer + 0.5 * math.hypot(dx, dy))
+        self.buffer = float(buffer)
+
+    def __call__(self, x: float, y: float) -> bool:
+        """Whether ``(x, y)`` is inside the domain and clear of land."""
+        if not (self.xs[0] <= x <= self.xs[-1] and self.ys[0] <= y <= self.ys[-1]):
+            return False
+        i = int(round((y - self.ys[0]) / (self.ys[1] - self.ys[0])))
+        j = int(round((x - self.xs[0]) / (self.xs[1] - self.xs[0])))
+        return bool(self.safe[i, j])
+
+
+def _has_mask(field_: Any) -> bool:
+    gx, gy = np.meshgrid(np.linspace(*field_.bounds[:2], 64), np.linspace(*field_.bounds[2:], 64))
+    return not bool(np.all(field_.is_valid(gx, gy)))
+
+
+@functools.lru_cache(maxsize=4)
+def _validity(scenario: str, step_length: float) -> Callable[[float, float], bool] | None:
+    field_ = load_field(scenario)
+    if not _has_mask(field_):
+        return None
+    return SafeWater(field_, buffer=0.25 * step_length,
+                     resolution=0.05 * float(getattr(field_, "cell_size", step_length)))
+
+
+def _floats(values: Iterable[float]) -> str:
+    return " ".join(f"{float(v):.6g}" for v in values)
+
+
+def _median(values: list[float]) -> float:
+    return float(np.median(values)) if values else math.nan
+
+
+def run_episode(task: EpisodeTask) -> dict[str, Any]:
+    """Run one survey, score its final map, write its JSON detail and return its CSV row.
+
+    Args:
+        task: The episode.
+
+    Returns:
+        The row, keyed by :data:`COLUMNS`.
+
+    Raises:
+        StippError: From the planner, the survey or the metrics.
+    """
+    from stipp_planner.evaluation.metrics import evaluate_samples
+    from stipp_planner.planning.planners import CoveragePlanner, make_planner
+    from stipp_planner.planning.receding_horizon import run_survey
+
+    tic = time.perf_counter()
+    sc, setting = task.scenario, task.setting
+    cfg = sc.config_for(setting)
+    field_ = load_field(sc.name)
+    bounds = tuple(float(b) for b in field_.bounds)
+    grid = _grid(field_, cfg)
+    planner_rng, sensor_rng = episode_rngs(task.seed, task.episode)
+    if task.planner == COVERAGE_PLANNER:
+        n_obs, length = (cfg.coverage_observations, cfg.coverage_path_length) if (
+            task.budget is None) else task.budget
+        planner: Any = CoveragePlanner.from_budget(sc.coverage, bounds, cfg,
+                                                   n_observations=int(n_obs),
+                                                   path_length=float(length))
+        start = planner.start
+        budget = (int(n_obs), float(length))
+    else:
+        planner = make_planner(task.planner, cfg, planner_rng, bounds=bounds,  # type: ignore[arg-type]
+                               grid=grid, is_valid=_validity(sc.name, cfg.step_length))
+        start = cfg.start if cfg.start is not None else (
+            0.5 * (bounds[0] + bounds[1]), 0.5 * (bounds[2] + bounds[3]))
+        budget = None
+    result = run_survey(planner, field_, cfg, start=start, rng=sensor_rng)
+    truth = _truth(sc.name, cfg.t_max, cfg.grid_nx, cfg.grid_ny, cfg.grid_nt)
+    samples = np.column_stack([result.samples_X, result.samples_y])
+    metrics = evaluate_samples(samples, result.noise_variance, cfg.hyperparameters(), truth,
+                               grid)
+
+    walls = [r.wall_time for r in result.replans]
+    reports = [r.report for r in result.replans if r.report is not None]
+    sizes = [float(r.tree_size) for r in reports if r.tree_size is not None]
+    iters = [float(r.iterations) for r in reports if r.iterations is not None]
+    reasons: dict[str, int] = {}
+    for r in reports:
+        if r.stop_reason is not None:
+            reasons[r.stop_reason] = reasons.get(r.stop_reason, 0) + 1
+    final_hyper = next((r.hyperparameters for r in reversed(reports)
+                        if r.hyperparameters), None)
+    detail = {
+        "key": list(task.key),
+        "samples": samples.tolist(),
+        "noise_variance": result.noise_variance,
+        "start": list(start),
+        "stop": result.stop,
+        "metrics": metrics.to_dict(),
+        "replans": [
+            {"t": r.t, "n_samples": r.n_samples, "wall_time": r.wall_time,
+             "waypoints": r.waypoints.tolist(),
+             "report": None if r.report is None else dataclasses.asdict(r.report)}
+            for r in result.replans
+        ],
+    }
+    path = Path(task.detail_path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(detail), encoding="utf-8")
+    os.replace(tmp, path)
+    return {
+        "suite": task.suite, "scenario": sc.name, "setting": setting.key,
+        "spatial_lengthscale": setting.spatial_lengthscale,
+        "temporal_lengthscale": setting.temporal_lengthscale,
+        "in_table": int(setting.in_table), "planner": task.planner,
+        "pattern": sc.coverage if task.planner == COVERAGE_PLANNER else "",
+        "episode": task.episode, "seed": task.seed,
+        "n_observations": result.n_observations, "path_length": f"{result.path_length:.6g}",
+        "stop": result.stop,
+        "budget_observations": "" if budget is None else budget[0],
+        "budget_path_length": "" if budget is None else f"{budget[1]:.6g}",
+        "rmse_t_max": f"{metrics.rmse_t_max:.6g}", "rmse_all": f"{metrics.rmse_all:.6g}",
+        "variance_t_max": f"{metrics.mean_variance_t_max:.6g}",
+        "variance_all": f"{metrics.mean_variance_all:.6g}",
+        "nlpd_t_max": f"{metrics.nlpd_t_max:.6g}", "nlpd_all": f"{metrics.nlpd_all:.6g}",
+        "n_replans": len(result.replans),
+        "plan_wall_median": f"{_median(walls):.4g}",
+        "plan_wall_max": f"{max(walls) if walls else math.nan:.4g}",
+        "plan_wall_total": f"{sum(walls):.4g}",
+        "tree_size_median": f"{_median(sizes):.4g}" if sizes else "",
+        "iterations_median": f"{_median(iters):.4g}" if iters else "",
+        "stop_reasons": ";".join(f"{k}:{v}" for k, v in sorted(reasons.items())),
+        "final_spatial_lengthscale": (
+            "" if final_hyper is None else f"{final_hyper['spatial_lengthscale']:.6g}"),
+        "final_temporal_lengthscale": (
+            "" if final_hyper is None else f"{final_hyper['temporal_lengthscale']:.6g}"),
+        "episode_wall": f"{time.perf_counter() - tic:.4g}",
+        "grid": f"{cfg.grid_nx}x{cfg.grid_ny}x{cfg.grid_nt}",
+        "curve_times": _floats(metrics.times), "rmse_curve": _floats(metrics.rmse_per_time),
+        "variance_curve": _floats(metrics.variance_per_time),
+        "detail": path.as_posix(),
+    }
+
+
+def run_fit(scenario: Scenario, seed: int, iterations: int,
+            n_dense: int = 500) -> dict[str, Any]:
+    """Offline hyperparameter fits of a scenario (reported, not used for planning).
+
+    ``coverage``: the paper's protocol, exact marginal likelihood maximised with Adam on the
+    samples of the coverage pattern with the scenario's default budget. ``dense``: the same on
+    ``n_dense`` noisy readings of the truth at random points of the space-time volume, a
+    reference of what the field's length scales are.
+
+    Args:
+        scenario: The scenario.
+        seed: Suite seed.
+        iterations: Adam steps.
+        n_dense: Points of the dense reference design.
+
+    Returns:
+        ``{"scenario", "coverage": {...}, "dense": {...}}`` with the fitted values, the loss
+        and the number of points.
+    """
+    from stipp_planner.gp.gpytorch_model import fit_gp
+    from stipp_planner.planning.planners import CoveragePlanner
+    from stipp_planner.planning.receding_horizon import run_survey
+
+    tic = time.perf_counter()
+    cfg = scenario.config_for(scenario.settings[0])
+    field_ = load_field(scenario.name)
+    bounds = tuple(float(b) for b in field_.bounds)
+    fit_rng, sensor_rng = episode_rngs(seed, 10**6)
+    cov = CoveragePlanner.from_budget(scenario.coverage, bounds, cfg)
+    result = run_survey(cov, field_, cfg, start=cov.start, rng=sensor_rng)
+    out: dict[str, Any] = {"scenario": scenario.name, "iterations": iterations,
+                           "length_unit": scenario.length_unit,
+                           "time_unit": scenario.time_unit}
+    designs: dict[str, tuple[np.ndarray, np.ndarray]] = {
+        "coverage": (result.samples_X, result.samples_y)}
+    pts: list[np.ndarray] = []
+    while sum(p.shape[0] for p in pts) < n_dense:
+        cand = np.column_stack([fit_rng.uniform(bounds[0], bounds[1], 4 * n_dense),
+                                fit_rng.uniform(bounds[2], bounds[3], 4 * n_dense),
+                                fit_rng.uniform(0.0, cfg.t_max, 4 * n_dense)])
+        ok = np.asarray(field_.is_valid(cand[:, 0], cand[:, 1]), dtype=bool)
+        pts.append(cand[ok])
+    X = np.vstack(pts)[:n_dense]
+    y = np.asarray(field_.value(X[:, 0], X[:, 1], X[:, 2]), dtype=float)
+    y = y + fit_rng.normal(0.0, math.sqrt(cfg.noise_variance), y.shape)
+    designs["dense"] = (X, y)
+    for name, (Xd, yd) in designs.items():
+        fit = fit_gp(Xd, yd, init=None, iterations=iterations)
+        out[name] = {**fit.hyper.to_dict(), "mean": fit.mean, "loss": fit.loss,
+                     "n_points": fit.n_points}
+    out["wall_time"] = time.perf_counter() - tic
+    return out
+
+
+def _worker_init() -> None:
+    """One BLAS/torch thread per worker: the pool, not the libraries, uses the cores."""
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:  # pragma: no cover - torch is a dependency
+        pass
+
+
+class _InlineExecutor(cf.Executor):
+    """Runs tasks in the calling process (``workers=1``): same code path, no pool."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future:
+        fut: cf.Future = cf.Future()
+        try:
+            fut.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # noqa: BLE001 - delivered through the future
+            fut.set_exception(exc)
+        return fut
+
+
+def read_episodes(csv_path: Path | str, *, repair: bool = False) -> list[dict[str, str]]:
+    """Rows of an ``episodes.csv``, dropping incomplete ones (a run killed mid-write).
+
+    Args:
+        csv_path: The CSV.
+        repair: Rewrite the file without the dropped rows.
+
+    Returns:
+        The complete rows (empty if the file does not exist).
+
+    Raises:
+        InvalidInputError: If the header is not :data:`COLUMNS`.
+    """
+    path = Path(csv_path)
+    if not path.is_file():
+        return []
+    text = path.read_text(encoding="utf-8")
+    reader = csv.DictReader(io.StringIO(text))
+    if reader.fieldnames is None:
+        return []
+    if tuple(reader.fieldnames) != COLUMNS:
+        raise InvalidInputError(
+            f"{path}: expected the columns {list(COLUMNS)}, found {reader.fieldnames}"
+        )
+    rows, dropped, last_ok = [], 0, False
+    for row in reader:
+        last_ok = False
+        if None in row or any(row.get(c) is None for c in COLUMNS) or not row["detail"]:
+            dropped += 1
+            continue
+        try:
+            episode_key(row)
+        except ValueError:
+            dropped += 1
+            continue
+        rows.append(row)
+        last_ok = True
+    if last_ok and not text.endswith("\n"):
+        # The last line lacks its newline: it may be cut inside its final field.
+        rows.pop()
+        dropped += 1
+    if dropped and repair:
+        _write_rows(path, rows)
+    return rows
+
+
+def _write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
+    tmp = path.with_suffix(".tmp")
+    with tmp.open("w", encoding="utf-8", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(tmp, path)
+
+
+def _append_row(path: Path, row: dict[str, Any]) -> None:
+    new = not path.is_file() or path.stat().st_size == 0
+    with path.open("a", encoding="utf-8", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        if new:
+            writer.writeheader()
+        writer.writerow(row)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _check_suite_file(out: Path, suite: Suite) -> None:
+    path = out / "suite.json"
+    want = suite.fingerprint()
+    if path.is_file():
+        have = json.loads(path.read_text(encoding="utf-8"))
+        if have.get("fingerprint") != want:
+            raise ConfigError(
+                f"{out} holds results of a different suite definition ({path}); use another "
+                "--out directory or delete it"
+            )
+    doc = {"fingerprint": want, "episodes": suite.episodes}
+    path.write_text(json.dumps(doc, indent=1), encoding="utf-8")
+
+
+def _detail_path(out: Path, sc: Scenario, setting: Setting, planner: str, ep: int) -> str:
+    return (out / "episodes" / sc.name / setting.key / f"{planner}-{ep:03d}.json").as_posix()
+
+
+def default_workers() -> int:
+    """Cores available to this process."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def run_suite(
+    suite: Suite,
+    out_dir: Path | str,
+    *,
+    workers: int | None = None,
+    progress: bool = True,
+) -> RunReport:
+    """Run (or resume) every episode of ``suite`` into ``out_dir``.
+
+    Informed episodes and the offline fits are submitted first; the coverage run of a setting
+    is submitted as soon as all informed episodes of that setting are in the CSV.
+
+    Args:
+        suite: The suite.
+        out_dir: Output directory (created).
+        workers: Worker processes; ``None`` for the available cores, 1 runs in-process.
+        progress: Show a tqdm progress bar (stderr).
+
+    Returns:
+        Counts of skipped, computed, failed and missing episodes, and the wall time.
+
+    Raises:
+        ConfigError: If ``out_dir`` holds results of another suite definition or ``workers``
+            is not positive.
+    """
+    from tqdm import tqdm
+
+    tic = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    _check_suite_file(out, suite)
+    n_workers = default_workers() if workers is None else workers
+    if isinstance(n_workers, bool) or not isinstance(n_workers, int) or n_workers < 1:
+        raise ConfigError(f"workers must be a positive integer, got {workers!r}")
+    csv_path = out / "episodes.csv"
+    rows = read_episodes(csv_path, repair=True)
+    done = {episode_key(r) for r in rows}
+    informed_rows: dict[tuple[str, str], list[dict[str, str]]] = {}
+    for r in rows:
+        if r["planner"] != COVERAGE_PLANNER:
+            informed_rows.setdefault((r["scenario"], r["setting"]), []).append(r)
+
+    tasks: list[EpisodeTask] = []
+    waiting: dict[tuple[str, str], EpisodeTask] = {}
+    need: dict[tuple[str, str], set[tuple[str, str, str, int]]] = {}
+    for sc in suite.scenarios:
+        for setting in sc.settings:
+            sk = (sc.name, setting.key)
+            need[sk] = set()
+            for planner in suite.planners:
+                for ep in range(suite.episodes):
+                    task = EpisodeTask(suite.name, sc, setting, planner, ep, suite.seed,
+                                       _detail_path(out, sc, setting, planner, ep))
+                    need[sk].add(task.key)
+                    if task.key not in done:
+                        tasks.append(task)
+            cov = EpisodeTask(suite.name, sc, setting, COVERAGE_PLANNER, 0, suite.seed,
+                              _detail_path(out, sc, setting, COVERAGE_PLANNER, 0))
+            if cov.key not in done:
+                waiting[sk] = cov
+    fit_path = out / "hyperparameter_fit.json"
+    fits: dict[str, Any] = (json.loads(fit_path.read_text(encoding="utf-8"))
+                            if fit_path.is_file() else {})
+    fit_todo = [sc for sc in suite.scenarios if sc.name not in fits]
+
+    total = len(tasks) + len(waiting) + len(fit_todo)
+    computed = fitted = failed = 0
+    saved_env = {k: os.environ.get(k) for k in _THREAD_VARS}
+    if n_workers > 1:
+        for k in _THREAD_VARS:
+            os.environ.setdefault(k, "1")
+        executor: cf.Executor = cf.ProcessPoolExecutor(
+            max_workers=n_workers, mp_context=multiprocessing.get_context("spawn"),
+            initializer=_worker_init)
+    else:
+        executor = _InlineExecutor()
+    bar = tqdm(total=total, desc=suite.name, unit="ep", disable=not progress, smoothing=0.05)
+    pending: dict[cf.Future, Any] = {}
+
+    def submit_ready() -> None:
+        for sk in list(waiting):
+            have = {episode_key(r) for r in informed_rows.get(sk, [])}
+            if need[sk] <= have:
+                cov = waiting.pop(sk)
+                group = informed_rows[sk]
+                n_obs = int(round(float(np.median([int(r["n_observations"]) for r in group]))))
+                length = float(np.median([float(r["path_length"]) for r in group]))
+                cov = dataclasses.replace(cov, budget=(n_obs, length))
+                pending[executor.submit(run_episode, cov)] = cov
+
+    try:
+        for sc in fit_todo:
+            pending[executor.submit(run_fit, sc, suite.seed, suite.fit_iterations,
+                                   suite.fit_dense_points)] = sc
+        for task in tasks:
+            pending[executor.submit(run_episode, task)] = task
+        submit_ready()
+        while pending:
+            finished, _ = cf.wait(list(pending), return_when=cf.FIRST_COMPLETED)
+            for fut in finished:
+                item = pending.pop(fut)
+                bar.update(1)
+                try:
+                    value = fut.result()
+                except cf.process.BrokenProcessPool:
+                    raise
+                except Exception:  # noqa: BLE001 - logged, the other episodes continue
+                    failed += 1
+                    label = item.key if isinstance(item, EpisodeTask) else ("fit", item.name)
+                    with (out / "errors.log").open("a", encoding="utf-8") as fh:
+                        fh.write(f"--- {label}\n{traceback.format_exc()}\n")
+                    continue
+                if isinstance(item, Scenario):
+                    fitted += 1
+                    fits[item.name] = value
+                    fit_path.write_text(json.dumps(fits, indent=1), encoding="utf-8")
+                    continue
+                value["detail"] = Path(os.path.relpath(value["detail"], out)).as_posix()
+                _append_row(csv_path, value)
+                computed += 1
+                if item.planner != COVERAGE_PLANNER:
+                    informed_rows.setdefault((item.scenario.name, item.setting.key),
+                                             []).append({k: str(v) for k, v in value.items()})
+            submit_ready()
+    finally:
+        bar.close()
+        executor.shutdown(wait=True, cancel_futures=True)
+        for k, v in saved_env.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    wall = time.perf_counter() - tic
+    report = RunReport(out_dir=out, skipped=len(done), computed=computed, fits=fitted,
+                       failed=failed,
+                       missing=len(waiting), wall_time=wall, workers=n_workers)
+    with (out / "runs.jsonl").open("a", encoding="utf-8") as fh:
+        fh.write(json.dumps({
+            "suite": suite.name, "episodes": suite.episodes, "workers": n_workers,
+            "cpu_count": os.cpu_count(), "skipped": report.skipped,
+            "computed": computed, "fits": fitted, "failed": failed, "missing": report.missing,
+            "wall_time_s": round(wall, 2),
+            "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        }) + "\n")
+    return report
