@@ -19,6 +19,7 @@ from stipp_testing import Process
 
 from stipp_field_sim import ros_io
 from stipp_msgs.msg import FieldGrid, SampleArray
+from stipp_msgs.msg import GPHyperparameters as HyperMsg
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_msgs.srv import QueryPosterior
 from stipp_planner.gp.grid import QueryGrid
@@ -202,3 +203,28 @@ def test_parameter_change_rebuilds_the_posterior(mapper: Mapper) -> None:
     mapper.probe.wait(rebuilt, 10, "the posterior with l_s = 35")
     np.testing.assert_allclose(mapper.query(QUERY).variance, var, rtol=1e-9, atol=1e-12)
     assert "Traceback" not in mapper.proc.output()
+
+
+def test_online_refit_republishes_and_rebuilds(mapper: Mapper) -> None:
+    hyper_msgs = mapper.probe.record(HyperMsg, f"/{NS}/gp/hyperparameters", ros_io.QOS_LATCHED)
+    assert mapper.probe.set_parameter(FQN, "refit_period", 1.0).successful
+    mapper.probe.wait(lambda: "refit on 10 samples" in mapper.proc.output(), 60, "a refit",
+                      (mapper.proc,))
+    # Stop refitting; once the answer is back no refit is running (one executor thread).
+    assert mapper.probe.set_parameter(FQN, "refit_period", 0.0).successful
+
+    def consistent() -> bool:
+        if not hyper_msgs or hyper_msgs[-1].spatial_lengthscale == 35.0:
+            return False
+        h = hyper_msgs[-1]
+        hyper = GPHyperparameters(
+            spatial_lengthscale=h.spatial_lengthscale,
+            temporal_lengthscale=h.temporal_lengthscale, outputscale=h.outputscale,
+            noise_variance=h.noise_variance, spatial_kernel=h.spatial_kernel,
+            spatial_nu=h.spatial_nu, temporal_kernel=h.temporal_kernel, temporal_nu=h.temporal_nu)
+        mean, var = oracle(hyper).predict(QUERY)
+        answer = mapper.query(QUERY)
+        return bool(np.allclose(answer.mean, mean, rtol=1e-9, atol=1e-12)
+                    and np.allclose(answer.variance, var, rtol=1e-9, atol=1e-12))
+    mapper.probe.wait(consistent, 20, "the posterior of the refitted hyperparameters")
+    assert mapper.counts().get("refit_failures") == "0"

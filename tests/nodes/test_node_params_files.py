@@ -1,0 +1,115 @@
+"""The default params files and the launch file agree with the nodes' declared parameters.
+
+Each node is built in-process (rclpy, no spinning); every key of its installed params file must
+be a declared parameter of the same type (so the file cannot fail at startup), every declared
+parameter must appear in it (the file documents the node), and ``planner.yaml`` must carry the
+core's paper defaults (``PlannerConfig()``) except the documented lockstep ``max_wall_time``.
+"""
+
+from __future__ import annotations
+
+import ast
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+import rclpy
+import yaml
+from rclpy.parameter import Parameter
+from stipp_testing import INSTALL, ROOT, installed_executable
+
+from stipp_field_sim.field_sim_node import FieldSimNode
+from stipp_planner.nodes.coverage_node import CoverageNode
+from stipp_planner.nodes.mapper_node import MapperNode
+from stipp_planner.nodes.planner_node import PlannerNode
+from stipp_planner.planning.config import PlannerConfig
+
+pytestmark = pytest.mark.ros
+
+NODES = {
+    "field_sim": (FieldSimNode, "stipp_field_sim"),
+    "mapper": (MapperNode, "stipp_planner"),
+    "planner": (PlannerNode, "stipp_planner"),
+    "coverage": (CoverageNode, "stipp_planner"),
+}
+LAUNCH = ROOT / "src" / "stipp_planner" / "launch" / "survey.launch.py"
+
+
+@pytest.fixture(scope="module")
+def declared() -> Iterator[dict[str, dict[str, Parameter]]]:
+    rclpy.init()
+    out: dict[str, dict[str, Parameter]] = {}
+    try:
+        for name, (cls, _) in NODES.items():
+            node = cls()
+            out[name] = dict(node._parameters)  # noqa: SLF001 - the declared set itself
+            node.destroy_node()
+        yield out
+    finally:
+        rclpy.try_shutdown()
+
+
+def section(path: Path, node: str) -> dict[str, Any]:
+    data = yaml.safe_load(path.read_text())
+    return data[f"/**/{node}"]["ros__parameters"]
+
+
+def check_types(values: dict[str, Any], params: dict[str, Parameter], where: str) -> None:
+    for key, value in values.items():
+        assert key in params, f"{where}: {key!r} is not a parameter of the node"
+        want = params[key].type_
+        got = Parameter.Type.from_parameter_value(value)
+        assert got == want, f"{where}: {key} is {got.name}, the node declares {want.name}"
+
+
+@pytest.mark.parametrize("name", sorted(NODES))
+def test_installed_params_file_matches_the_node(name: str,
+                                                declared: dict[str, dict[str, Parameter]]) -> None:
+    package = NODES[name][1]
+    path = INSTALL / package / "share" / package / "config" / f"{name}.yaml"
+    values = section(path, name)
+    params = declared[name]
+    check_types(values, params, str(path))
+    missing = set(params) - set(values) - {"use_sim_time", "start_type_description_service"}
+    assert not missing, f"{path} does not list {sorted(missing)}"
+
+
+def test_planner_yaml_has_the_paper_defaults() -> None:
+    values = section(ROOT / "src/stipp_planner/config/planner.yaml", "planner")
+    defaults = PlannerConfig().to_mapping()
+    differing = {k: (values[k], v) for k, v in defaults.items()
+                 if k in values and values[k] != v}
+    assert differing == {"max_wall_time": (30.0, defaults["max_wall_time"])}
+
+
+def test_ocean_overrides_match_the_nodes(declared: dict[str, dict[str, Parameter]]) -> None:
+    path = ROOT / "src/stipp_planner/config/survey_ocean.yaml"
+    data = yaml.safe_load(path.read_text())
+    assert set(data) == {f"/**/{n}" for n in NODES}
+    for name in NODES:
+        check_types(section(path, name), declared[name], f"{path} [{name}]")
+
+
+def test_launch_file_arguments_and_targets() -> None:
+    tree = ast.parse(LAUNCH.read_text(), filename=str(LAUNCH))
+    arguments: dict[str, str] = {}
+    executables: set[tuple[str, str]] = set()
+    for call in (n for n in ast.walk(tree) if isinstance(n, ast.Call)):
+        func = getattr(call.func, "id", getattr(call.func, "attr", ""))
+        kw = {k.arg: k.value for k in call.keywords}
+        if func == "DeclareLaunchArgument":
+            description = ast.literal_eval(kw["description"])
+            assert len(description) > 20
+            arguments[ast.literal_eval(call.args[0])] = description
+        if func == "Node":
+            executables.add((ast.literal_eval(kw["package"]), ast.literal_eval(kw["executable"])))
+    assert set(arguments) == {"namespace", "scenario", "planner", "seed", "use_sim_time",
+                              "params_file", "record"}
+    assert executables == {("stipp_field_sim", "field_sim"), ("stipp_planner", "mapper"),
+                           ("stipp_planner", "planner"), ("stipp_planner", "coverage"),
+                           ("stipp_planner", "recorder")}
+    for package, exe in executables - {("stipp_planner", "recorder")}:
+        assert installed_executable(package, exe).is_file(), exe
+    assert (INSTALL / "stipp_planner/share/stipp_planner/launch/survey.launch.py").is_file()
+    assert (INSTALL / "stipp_planner/share/stipp_planner/config/survey_ocean.yaml").is_file()
