@@ -47,6 +47,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from stipp_field_sim import ros_io
@@ -197,7 +198,11 @@ class FieldSimNode(Node):
         self._pub_config = self.create_publisher(SurveyConfig, ros_io.TOPIC_SURVEY_CONFIG,
                                                  ros_io.QOS_LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(Path, ros_io.TOPIC_WAYPOINTS, self._on_path, ros_io.QOS_LATCHED)
+        # Deeper than the planner's latched depth 1: every plan is checked, in order, and the
+        # newest valid one wins (a burst of plans must not hide a rejection from the counters).
+        plans_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(Path, ros_io.TOPIC_WAYPOINTS, self._on_path, plans_qos)
 
         self._counts = {f"path_rejected_{r}": 0 for r in PATH_REJECT_REASONS}
         self._counts.update(paths_accepted=0, lockstep_timeouts=0, samples_published=0)
