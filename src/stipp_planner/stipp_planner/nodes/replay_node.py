@@ -161,12 +161,13 @@ class ReplayNode(Node):
                     f"only {have} of {self._wait_for} subscribers after the wait; starting")
             self._wall_start = time.monotonic()
         now = self.sim_time()
+        # The clock first: a subscriber then never sees a message stamped after its clock.
+        self._publish_clock_msg(now)
         while self._next < len(self._schedule) and self._schedule[self._next][0] <= now:
             _, stream, data = self._schedule[self._next]
             self._pubs[stream].publish(data)
             self._next += 1
             self.published += 1
-        self._publish_clock_msg(now)
         if self._done_at is None and self._next == len(self._schedule) and now >= self._t_end:
             self._done_at = time.monotonic()
             self.get_logger().info(f"replay complete: {self.published} messages, "
