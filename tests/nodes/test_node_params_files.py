@@ -83,6 +83,18 @@ def test_planner_yaml_has_the_paper_defaults() -> None:
     assert differing == {"max_wall_time": (30.0, defaults["max_wall_time"])}
 
 
+def test_field_sim_yaml_has_the_simulator_defaults() -> None:
+    from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig
+
+    values = section(ROOT / "src/stipp_field_sim/config/field_sim.yaml", "field_sim")
+    ad = AdvectionDiffusionConfig()
+    assert {k: values[f"ad_{k}"] for k in ("domain_size", "resolution", "output_resolution",
+                                           "substeps", "dt")} == {
+        "domain_size": ad.domain_size, "resolution": ad.resolution,
+        "output_resolution": ad.output_resolution, "substeps": ad.substeps, "dt": ad.dt}
+    assert values["t_max"] == ad.t_end
+
+
 def test_ocean_overrides_match_the_nodes(declared: dict[str, dict[str, Parameter]]) -> None:
     path = ROOT / "src/stipp_planner/config/survey_ocean.yaml"
     data = yaml.safe_load(path.read_text())

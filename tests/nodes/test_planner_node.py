@@ -192,3 +192,16 @@ def test_holds_last_plan_when_samples_stop(robot: Robot) -> None:
     robot.probe.wait(lambda: "resuming replanning" in robot.planner.output(), 5, "the resume log")
     assert robot.planner.alive()
     assert "Traceback" not in robot.planner.output()
+
+
+def test_invalid_params_file_exits_with_a_reason(tmp_path_factory: pytest.TempPathFactory) -> None:
+    tmp = tmp_path_factory.mktemp("planner_bad_params")
+    params = write_params(tmp / "planner.yaml", "planner", planner="RRT*")
+    proc = start_node("stipp_planner", "planner", tmp, "planner_bad", params)
+    proc.popen.wait(60)
+    out = proc.output()
+    proc.interrupt()
+    assert proc.popen.returncode == 2, out
+    assert ("cannot start: planner must be one of ['IIG-ST', 'IIG', 'IIG-ST-adaptive'], "
+            "got 'RRT*'") in out
+    assert "Traceback" not in out

@@ -28,9 +28,10 @@
     grid_nx: 25                     # ground-truth grid (paper: 25 x 25 x 50)
     grid_ny: 25
     grid_nt: 50
-    ad_domain_size: 500.0           # advection-diffusion: 500 x 500 domain
-    ad_resolution: 500              # solver cells per side
-    ad_output_resolution: 100       # stored cells per side
+    # advection-diffusion: AdvectionDiffusionConfig() defaults (500 x 500 domain)
+    ad_domain_size: 500.0
+    ad_resolution: 250              # solver cells per side
+    ad_output_resolution: 125       # stored cells per side
     ad_substeps: 5
     ad_dt: 1.0                      # [s] between stored frames
     use_cache: true                 # cache the simulated field on disk

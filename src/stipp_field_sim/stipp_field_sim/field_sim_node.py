@@ -51,6 +51,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from stipp_field_sim import ros_io
+from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig
 from stipp_field_sim.errors import ConfigError, InvalidInputError, StippError
 from stipp_field_sim.field import ScalarField
 from stipp_field_sim.sensor import PointSensor, Sample
@@ -83,7 +84,7 @@ def load_field(values: dict[str, Any]) -> ScalarField:
     """
     scenario = values["scenario"]
     if scenario == "advection_diffusion":
-        from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig, simulate
+        from stipp_field_sim.advection_diffusion import simulate
 
         config = AdvectionDiffusionConfig(
             domain_size=values["ad_domain_size"], resolution=values["ad_resolution"],
@@ -175,14 +176,16 @@ class FieldSimNode(Node):
           read_only=True)
         d(self, "grid_nt", 50, "ground-truth snapshots over [0, t_max] (paper: 50)", 1, 100_000,
           read_only=True)
-        d(self, "ad_domain_size", 500.0, "advection-diffusion domain side [map units]",
+        ad = AdvectionDiffusionConfig()  # the core's (paper) defaults
+        d(self, "ad_domain_size", ad.domain_size, "advection-diffusion domain side [map units]",
           1e-6, 1e9, read_only=True)
-        d(self, "ad_resolution", 500, "advection-diffusion cells per side", 8, 100_000,
+        d(self, "ad_resolution", ad.resolution, "advection-diffusion cells per side", 8, 100_000,
           read_only=True)
-        d(self, "ad_output_resolution", 100, "stored cells per side (divides ad_resolution)",
-          1, 100_000, read_only=True)
-        d(self, "ad_substeps", 5, "solver steps per stored frame", 1, 100_000, read_only=True)
-        d(self, "ad_dt", 1.0, "time between stored frames [s] (divides t_max)", 1e-6, 1e6,
+        d(self, "ad_output_resolution", ad.output_resolution,
+          "stored cells per side (divides ad_resolution)", 1, 100_000, read_only=True)
+        d(self, "ad_substeps", ad.substeps, "solver steps per stored frame", 1, 100_000,
+          read_only=True)
+        d(self, "ad_dt", ad.dt, "time between stored frames [s] (divides t_max)", 1e-6, 1e6,
           read_only=True)
         d(self, "use_cache", True, "cache simulated fields on disk", read_only=True)
         check_parameters(self._values())
@@ -227,7 +230,7 @@ class FieldSimNode(Node):
     # Parameters -----------------------------------------------------------------------
 
     def _values(self, changes: list[Parameter] | None = None) -> dict[str, Any]:
-        values = {name: p.value for name, p in self._parameters.items()}
+        values = {n: p.value for n, p in self.get_parameters_by_prefix("").items()}
         for p in changes or []:
             values[p.name] = p.value
         return values
@@ -464,14 +467,20 @@ class FieldSimNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    """``ros2 run stipp_field_sim field_sim``; exit code 2 if the world cannot be built."""
+    """``ros2 run stipp_field_sim field_sim``; exits 2 if it cannot start or build its world."""
     nodes: list[FieldSimNode] = []
 
     def make() -> FieldSimNode:
         nodes.append(FieldSimNode())
         return nodes[-1]
 
-    ros_io.run_node(make, args)
+    try:
+        ros_io.run_node(make, args)
+    except StippError as exc:
+        import rclpy.logging
+
+        rclpy.logging.get_logger("field_sim").fatal(f"cannot start: {exc}")
+        sys.exit(2)
     if nodes and nodes[0].exit_code:
         sys.exit(nodes[0].exit_code)
 

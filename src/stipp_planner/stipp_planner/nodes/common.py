@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from stipp_planner.errors import InvalidInputError
+from stipp_planner.errors import InvalidInputError, StippError
 
 #: Every reason a sample can be rejected for, in the order the checks run.
 SAMPLE_REJECT_REASONS: tuple[str, ...] = (
@@ -232,13 +232,26 @@ def hyperparameters_msg(hyper: object, stamp: object) -> object:
     return msg
 
 
-def parameter_yaml(node: object, names: Iterable[str] | None = None) -> str:
-    """The node's parameters as a ROS params-file YAML document (``<node>: ros__parameters``)."""
-    import yaml
+def run_or_exit(make_node: Callable[[], Any], name: str, args: list[str] | None = None) -> None:
+    """Run a node like :func:`stipp_field_sim.ros_io.run_node`, exiting 2 if it cannot start.
 
-    params = node._parameters  # noqa: SLF001 - rclpy exposes no public "all parameters" map
-    keys = sorted(params if names is None else names)
-    values = {k: params[k].value for k in keys}
-    values = {k: (list(v) if hasattr(v, "tolist") or isinstance(v, tuple) else v)
-              for k, v in values.items()}
-    return yaml.safe_dump({node.get_name(): {"ros__parameters": values}}, sort_keys=True)
+    A node whose parameters are invalid (a params file or ``-p`` argument) logs why and exits
+    with code 2 instead of printing a traceback.
+    """
+    import sys
+
+    import rclpy.logging
+    from rclpy._rclpy_pybind11 import RCLError
+
+    from stipp_field_sim import ros_io
+
+    try:
+        ros_io.run_node(make_node, args)
+    except StippError as exc:
+        rclpy.logging.get_logger(name).fatal(f"cannot start: {exc}")
+        sys.exit(2)
+    except RCLError as exc:
+        # Ctrl-C while the node was still being built shuts the context down under it: that
+        # is an interrupted start, not a failure.
+        if "context is invalid" not in str(exc):
+            raise

@@ -31,7 +31,7 @@ from rclpy.parameter import Parameter
 from stipp_field_sim import ros_io
 from stipp_msgs.msg import PlannerStatus
 from stipp_planner.errors import ConfigError, InvalidInputError
-from stipp_planner.nodes.common import diagnostic_array
+from stipp_planner.nodes.common import diagnostic_array, run_or_exit
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.coverage import COVERAGE_PATTERNS
 from stipp_planner.planning.planners import CoveragePlanner
@@ -129,7 +129,7 @@ class CoverageNode(Node):
         )
 
     def _values(self, changes: list[Parameter] | None = None) -> dict[str, Any]:
-        values = {name: p.value for name, p in self._parameters.items()}
+        values = {n: p.value for n, p in self.get_parameters_by_prefix("").items()}
         for p in changes or []:
             values[p.name] = p.value
         return values
@@ -221,7 +221,7 @@ class CoverageNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run stipp_planner coverage``."""
-    ros_io.run_node(CoverageNode, args)
+    run_or_exit(CoverageNode, "coverage", args)
 
 
 if __name__ == "__main__":

@@ -53,6 +53,7 @@ from stipp_planner.nodes.common import (
     diagnostic_array,
     hyperparameters_msg,
     land_mask,
+    run_or_exit,
     sim_clock_unset,
 )
 
@@ -176,7 +177,7 @@ class MapperNode(Node):
     # Parameters -----------------------------------------------------------------------
 
     def _values(self, changes: list[Parameter] | None = None) -> dict[str, Any]:
-        values = {name: p.value for name, p in self._parameters.items()}
+        values = {n: p.value for n, p in self.get_parameters_by_prefix("").items()}
         for p in changes or []:
             values[p.name] = p.value
         return values
@@ -389,7 +390,7 @@ class MapperNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run stipp_planner mapper``."""
-    ros_io.run_node(MapperNode, args)
+    run_or_exit(MapperNode, "mapper", args)
 
 
 if __name__ == "__main__":

@@ -52,6 +52,7 @@ from stipp_planner.nodes.common import (
     SampleGate,
     diagnostic_array,
     land_mask,
+    run_or_exit,
     sim_clock_unset,
 )
 from stipp_planner.planning.config import PlannerConfig
@@ -237,7 +238,7 @@ class PlannerNode(Node):
     # Parameters -----------------------------------------------------------------------
 
     def _values(self, changes: list[Parameter] | None = None) -> dict[str, Any]:
-        values = {name: p.value for name, p in self._parameters.items()}
+        values = {n: p.value for n, p in self.get_parameters_by_prefix("").items()}
         for p in changes or []:
             values[p.name] = p.value
         return values
@@ -452,6 +453,8 @@ class PlannerNode(Node):
             return
         wall = time.perf_counter() - tic
         self._planned_k = k
+        # A simulator in lockstep sends nothing while we plan: silence counts from here.
+        self._last_sample_wall = max(self._last_sample_wall or 0.0, time.monotonic())
         report = getattr(planner, "last_report", None)
         if waypoints.shape[0] == 0:
             self.get_logger().warn(f"no feasible plan at t_{k} = {t_k:g} s; keeping the last")
@@ -536,7 +539,7 @@ class PlannerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run stipp_planner planner``."""
-    ros_io.run_node(PlannerNode, args)
+    run_or_exit(PlannerNode, "planner", args)
 
 
 if __name__ == "__main__":

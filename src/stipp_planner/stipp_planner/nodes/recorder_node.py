@@ -176,14 +176,17 @@ class RecorderNode(Node):
         bag, self._bag = self._bag, None
         if bag is None:
             return
+        # After SIGINT/SIGTERM the context is shut down: log without /rosout then.
+        logger = (self.get_logger() if self.context.ok()
+                  else rclpy.logging.get_logger(f"{self.get_name()}_shutdown"))
         try:
             bag.close()
         except StippError as exc:
-            self.get_logger().error(str(exc))
+            logger.error(str(exc))
             return
         total = sum(self._counts.values())
-        self.get_logger().info(f"closed {self.bag_path}: {total} messages "
-                               f"({', '.join(f'{t} {n}' for t, n in self._counts.items())})")
+        logger.info(f"closed {self.bag_path}: {total} messages "
+                    f"({', '.join(f'{t} {n}' for t, n in self._counts.items())})")
 
     def destroy_node(self) -> None:
         """Close the bag, then the node."""
