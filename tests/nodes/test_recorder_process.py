@@ -181,3 +181,18 @@ def test_bad_configuration_exits_1_with_one_line(tmp_path: Path, extra: list[str
     out = proc.output()
     assert proc.interrupt() == 1
     assert want in out and "Traceback" not in out, out
+
+
+def test_sigterm_closes_the_bag(tmp_path: Path) -> None:
+    import signal
+
+    rec = _recorder(tmp_path, _ns("term"), "s3")
+    try:
+        wait_for(lambda: "recording" in rec.output(), 60, "the recorder to start")
+        rec.popen.send_signal(signal.SIGTERM)
+        assert rec.popen.wait(30) == 0, rec.output()
+    finally:
+        rec.interrupt()
+    split = tmp_path / "bags" / "s3" / "s3_0"
+    with RosbagsReader(split) as rd:  # closed: summary and metadata.yaml written
+        assert rd.message_count == 0 and len(rd.connections) == 9

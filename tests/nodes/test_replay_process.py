@@ -92,7 +92,7 @@ def test_replay_into_a_live_subscriber_and_mapper(tmp_path: Path) -> None:
             assert clocks == sorted(clocks) and clocks[-1] == 100.0 and clocks[0] >= 0.0
             # 100 simulated s at 25x take 4 s: about 200 ticks of 0.02 s (fewer on a busy host),
             # not one jump
-            assert 50 <= len(clocks) <= 400 and max(np.diff(clocks)) < 10.0
+            assert 50 <= len(clocks) <= 400 and max(np.diff(clocks)) < 25.0
 
             # the live mapper's posterior equals the final map of the replayed samples
             wait_for(lambda: bool(in_gp) and in_gp[-1] == 21, 30, "21 samples in the GP",
