@@ -23,7 +23,7 @@ from stipp_planner.planning.config import PlannerConfig
 
 def _tiny_suite(seed: int = 7) -> Suite:
     # Iteration caps bind (not the wall time), so a recomputed episode is identical.
-    cfg = PlannerConfig(max_distance=1e9, t_max=20.0, grid_nx=4, grid_ny=4, grid_nt=4,
+    cfg = PlannerConfig(t_max=20.0, grid_nx=4, grid_ny=4, grid_nt=4,
                         max_iterations=4, max_wall_time=30.0, coverage_observations=5,
                         coverage_path_length=300.0)
     sc = Scenario("advection", cfg, "circle", (Setting(30.0, 20.0),), "map units", "time units")

@@ -99,7 +99,10 @@ def mean_curves(
 
 def plot_error_curves(rows: Sequence[dict[str, str]], scenario: str, path: Path | str, *,
                       time_unit: str = "time units", title: str | None = None) -> Path:
-    """Figure 3 style: RMSE (top) and mean posterior variance (bottom) vs mission time.
+    """Figure 3 style: RMSE and mean posterior variance vs mission time, a panel per prior.
+
+    Columns are the temporal length scales; each spatial length scale gets a pair of rows
+    (RMSE above, variance below), y axes shared along each row.
 
     Args:
         rows: Episode rows.
@@ -110,34 +113,52 @@ def plot_error_curves(rows: Sequence[dict[str, str]], scenario: str, path: Path 
 
     Returns:
         The PNG path.
+
+    Raises:
+        InvalidInputError: If the scenario has no episodes.
     """
     settings = _settings(rows, scenario)
     if not settings:
         raise InvalidInputError(f"no episodes of scenario {scenario!r}")
     planners = _planners([r for r in rows if r["scenario"] == scenario])
-    ncol = len(settings)
-    fig = Figure(figsize=(max(6.0, 3.2 * ncol + 1.0), 5.6), layout="constrained")
-    axes = fig.subplots(2, ncol, sharey="row", squeeze=False, sharex=True)
-    for j, (ls, lt, key) in enumerate(settings):
-        for planner in planners:
-            try:
-                t, rm, rs, vm, vs, n = mean_curves(rows, scenario, key, planner)
-            except InvalidInputError:
+    ls_values = sorted({s[0] for s in settings})
+    lt_values = sorted({s[1] for s in settings})
+    if len(lt_values) == 1:  # one temporal prior (ocean): the spatial priors side by side
+        blocks, cols = [None], [(ls, lt_values[0]) for ls in ls_values]
+    else:
+        blocks, cols = ls_values, [(None, lt) for lt in lt_values]
+    ncol = len(cols)
+    fig = Figure(figsize=(max(6.0, 3.4 * ncol + 1.0), 2.8 * 2 * len(blocks) + 0.6),
+                 layout="constrained")
+    axes = fig.subplots(2 * len(blocks), ncol, sharey="row", squeeze=False, sharex=True)
+    keys = {(s[0], s[1]): s[2] for s in settings}
+    for b, block in enumerate(blocks):
+        for j, (ls_c, lt) in enumerate(cols):
+            ls = block if block is not None else ls_c
+            top, bottom = axes[2 * b, j], axes[2 * b + 1, j]
+            key = keys.get((ls, lt))
+            top.set_title(f"l_s = {ls:g}, l_t = {lt:g}", fontsize=10)
+            for ax in (top, bottom):
+                ax.grid(alpha=0.3)
+            if key is None:
+                top.text(0.5, 0.5, "not run", ha="center", transform=top.transAxes)
                 continue
-            style = PLANNER_STYLE.get(planner, {})
-            label = planner if n == 1 else f"{planner} (n={n})"
-            for i, (m, s) in enumerate(((rm, rs), (vm, vs))):
-                ax = axes[i, j]
-                ax.plot(t, m, label=label, lw=1.6, **style)
-                if n > 1:
-                    ax.fill_between(t, m - s, m + s, color=style.get("color"), alpha=0.15,
-                                    lw=0)
-        axes[0, j].set_title(f"l_s = {ls:g}, l_t = {lt:g}")
-        axes[1, j].set_xlabel(f"mission time [{time_unit}]")
-        for ax in axes[:, j]:
-            ax.grid(alpha=0.3)
-    axes[0, 0].set_ylabel("RMSE at that time")
-    axes[1, 0].set_ylabel("mean posterior variance")
+            for planner in planners:
+                try:
+                    t, rm, rs, vm, vs, n = mean_curves(rows, scenario, key, planner)
+                except InvalidInputError:
+                    continue
+                style = PLANNER_STYLE.get(planner, {})
+                label = planner if n == 1 else f"{planner} (n={n})"
+                for ax, m, sd in ((top, rm, rs), (bottom, vm, vs)):
+                    ax.plot(t, m, label=label, lw=1.6, **style)
+                    if n > 1:
+                        ax.fill_between(t, m - sd, m + sd, color=style.get("color"),
+                                        alpha=0.15, lw=0)
+        axes[2 * b, 0].set_ylabel("RMSE at that time")
+        axes[2 * b + 1, 0].set_ylabel("mean posterior variance")
+    for j in range(ncol):
+        axes[-1, j].set_xlabel(f"mission time [{time_unit}]")
     axes[0, 0].legend(fontsize=8, loc="best")
     if title:
         fig.suptitle(title)
@@ -310,9 +331,9 @@ def plot_ocean_summary(out_dir: Path | str, rows: Sequence[dict[str, str]], path
         raise InvalidInputError(f"no episodes of scenario {scenario!r}")
     planners = _planners([r for r in rows if r["scenario"] == scenario])
     ncol = len(settings)
-    fig = Figure(figsize=(max(11.0, 3.4 * ncol), 8.0), layout="constrained")
-    grid_spec = fig.add_gridspec(2, max(ncol, 2))
-    top = [fig.add_subplot(grid_spec[0, j]) for j in range(ncol)]
+    fig = Figure(figsize=(max(12.0, 3.6 * ncol), 8.5), layout="constrained")
+    grid_spec = fig.add_gridspec(2, 2 * ncol)
+    top = [fig.add_subplot(grid_spec[0, 2 * j:2 * j + 2]) for j in range(ncol)]
     for ax in top[1:]:
         ax.sharey(top[0])
     for ax, (ls, lt, key) in zip(top, settings, strict=True):
@@ -331,8 +352,7 @@ def plot_ocean_summary(out_dir: Path | str, rows: Sequence[dict[str, str]], path
     top[0].set_ylabel("RMSE at that time")
     top[0].legend(fontsize=8)
 
-    half = max(ncol, 2) // 2
-    ax_map = fig.add_subplot(grid_spec[1, :half])
+    ax_map = fig.add_subplot(grid_spec[1, :ncol])
     field_ = load_field(scenario)
     ls, lt, key = settings[-1]
     frame = np.asarray(field_.snapshots(np.array([0.0]), 50, 50), dtype=float)[0]
@@ -347,9 +367,10 @@ def plot_ocean_summary(out_dir: Path | str, rows: Sequence[dict[str, str]], path
             samples = np.asarray(_load_detail(row, base)["samples"], dtype=float).reshape(-1, 4)
             _draw_path(ax_map, samples, color=PLANNER_STYLE[planner]["color"], label=planner)
     ax_map.legend(fontsize=8, loc="lower left")
-    ax_map.set_title(f"example trajectories (l_s = {ls:g}, l_t = {lt:g}) over t = 0")
+    ax_map.set_title(f"episode 0 trajectories (l_s = {ls:g}, l_t = {lt:g}) over the field "
+                     "at t = 0", fontsize=10)
 
-    ax_bar = fig.add_subplot(grid_spec[1, half:])
+    ax_bar = fig.add_subplot(grid_spec[1, ncol:])
     table = aggregate(rows, scenario=scenario, metrics=("rmse_t_max", "rmse_all"))
     width = 0.8 / max(1, len(planners))
     for k, planner in enumerate(planners):

@@ -59,8 +59,6 @@ SCENARIOS: tuple[str, ...] = ("advection", "ocean")
 #: Suite names accepted by :func:`get_suite`.
 SUITE_NAMES: tuple[str, ...] = ("table1-advection", "table1-ocean", "table1", "quick")
 
-#: A finite stand-in for "no distance budget" (the paper sets none) [map units].
-_NO_BUDGET = 1.0e9
 #: Tree iterations per planning call (advection, 10 calls per survey; ocean, 13 calls), the
 #: always-on wall-time cap per call [s] (a safety net: the iteration cap should bind, so that
 #: results do not depend on the machine's load) and Adam steps per refit of IIG-ST-adaptive.
@@ -226,8 +224,8 @@ def advection_scenario(*, quick: bool = False) -> Scenario:
     Returns:
         The scenario.
     """
-    base = PlannerConfig(max_distance=_NO_BUDGET, max_iterations=_ITERATIONS,
-                         max_wall_time=_WALL, adaptive_iterations=_ADAPTIVE_ITERATIONS)
+    base = PlannerConfig(max_iterations=_ITERATIONS, max_wall_time=_WALL,
+                         adaptive_iterations=_ADAPTIVE_ITERATIONS)
     settings = tuple(
         Setting(float(ls), float(lt), in_table=lt != 200)
         for ls in (30, 100) for lt in (20, 100, 200)
@@ -257,7 +255,7 @@ def ocean_scenario(*, quick: bool = False) -> Scenario:
     n_obs = int(round(t_max / week)) + 1
     base = PlannerConfig(
         max_speed=WAVE_GLIDER_SPEED_KM_PER_DAY, sampling_interval=week,
-        replanning_interval=2 * week, t_max=t_max, max_distance=_NO_BUDGET,
+        replanning_interval=2 * week, t_max=t_max,
         planning_horizon=6 * week, near_radius=WAVE_GLIDER_KM_PER_WEEK,
         min_child_separation=0.05 * WAVE_GLIDER_KM_PER_WEEK,
         max_iterations=_OCEAN_ITERATIONS, max_wall_time=_WALL,
