@@ -8,6 +8,8 @@ Booth & Carpin, Table 1 and Figures 2-4: :func:`write_report` reads ``episodes.c
 * ``survey_statistics.md``: observations, path length, planning time per planner;
 * ``statistics.md/.csv``: paired IIG-ST vs IIG tests and one-sample tests against coverage
   (:mod:`.statistics`);
+* in ``summary.md``, the paper's Table 1 and the orderings and ratios of the planners, paper
+  vs ours (:mod:`.paper`);
 * ``figures/*.png`` (:mod:`.plots`);
 * ``summary.md``: all of the above in one page with the offline hyperparameter fits and the
   wall time of every run.
@@ -20,6 +22,11 @@ from pathlib import Path
 
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.experiments.aggregate import aggregate, table_markdown, write_tables
+from stipp_planner.experiments.paper import (
+    ordering_comparison,
+    ordering_markdown,
+    paper_table_markdown,
+)
 from stipp_planner.experiments.plots import make_figures
 from stipp_planner.experiments.runner import read_episodes
 from stipp_planner.experiments.statistics import write_statistics
@@ -103,6 +110,12 @@ def write_report(out_dir: Path | str, *, figures: bool = True) -> list[Path]:
         if len(extra) != len(aggregate(rows, scenario=scenario, table_only=True)):
             parts.append(f"All priors of {scenario} (with Figure 3's l_t = 200):\n")
             parts.append(table_markdown(extra, length_unit=lu, time_unit=tu))
+        parts.append(f"The paper's Table 1, {scenario}:\n")
+        parts.append(paper_table_markdown(scenario))
+        comparison = ordering_comparison(rows, scenario)
+        if comparison:
+            parts.append(f"Orderings (lower is better) and ratios, paper vs ours, {scenario}:\n")
+            parts.append(ordering_markdown(comparison))
     stats = out / "survey_statistics.md"
     if stats.is_file():
         parts.append("## Surveys\n")
