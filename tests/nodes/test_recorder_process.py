@@ -172,27 +172,43 @@ def test_kill_9_loses_under_a_second_and_a_restart_continues_in_a_new_split(
     (["-p", "bag_name:=../escape"], "bag_name '../escape': expected letters, digits"),
     (["-p", "streams:=[samples,bogus]"], "streams: unknown ['bogus']"),
 ])
-def test_bad_configuration_exits_1_with_one_line(tmp_path: Path, extra: list[str],
+def test_bad_configuration_exits_2_with_one_line(tmp_path: Path, extra: list[str],
                                                  want: str) -> None:
     argv = [installed_executable("stipp_planner", "recorder"), "--ros-args", "-p",
             f"bag_dir:={tmp_path}", *extra]
     proc = Process(argv, tmp_path / "bad.log")
     wait_for(lambda: not proc.alive(), 60, "the recorder to exit")
     out = proc.output()
-    assert proc.interrupt() == 1
+    assert proc.interrupt() == 2
     assert want in out and "Traceback" not in out, out
 
 
-def test_sigterm_closes_the_bag(tmp_path: Path) -> None:
+def test_sigterm_closes_the_bag_and_an_empty_one_is_removed(tmp_path: Path) -> None:
     import signal
 
-    rec = _recorder(tmp_path, _ns("term"), "s3")
+    ns = _ns("term")
+    sv = survey_messages(TS, namespace=ns)
+    pub = Publisher(ns)
     try:
-        wait_for(lambda: "recording" in rec.output(), 60, "the recorder to start")
-        rec.popen.send_signal(signal.SIGTERM)
-        assert rec.popen.wait(30) == 0, rec.output()
+        rec = _recorder(tmp_path, ns, "s3")
+        try:
+            wait_for(lambda: pub.matched(["/samples"]), 60, "the recorder's subscription")
+            pub.pubs["/samples"].publish(next(d for t, _, d in sv.messages
+                                              if t.endswith("/samples")))
+            split = tmp_path / "bags" / "s3" / "s3_0"
+            wait_for(lambda: len(_split_messages(split)) == 1, 30, "the sample in the bag")
+            rec.popen.send_signal(signal.SIGTERM)
+            assert rec.popen.wait(30) == 0, rec.output()
+        finally:
+            rec.interrupt()
     finally:
-        rec.interrupt()
-    split = tmp_path / "bags" / "s3" / "s3_0"
+        pub.close()
     with RosbagsReader(split) as rd:  # closed: summary and metadata.yaml written
-        assert rd.message_count == 0 and len(rd.connections) == 9
+        assert rd.message_count == 1 and len(rd.connections) == 9
+
+    empty = _recorder(tmp_path, _ns("empty"), "s4", tag="_empty")
+    with empty:
+        wait_for(lambda: "recording" in empty.output(), 60, "the recorder to start")
+        assert empty.interrupt() == 0
+    assert "nothing was recorded; removed the empty bag" in empty.log_path.read_text()
+    assert not (tmp_path / "bags" / "s4").exists()

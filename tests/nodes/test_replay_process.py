@@ -11,6 +11,9 @@ import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue, SetParametersResult
+from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -123,20 +126,50 @@ def _foreign_bag(path: Path) -> Path:
     return path
 
 
-@pytest.mark.parametrize("case", ["missing", "foreign", "no_bag", "bad_stream"])
-def test_replay_bad_input_exits_1_with_one_line(tmp_path: Path, case: str) -> None:
+@pytest.mark.parametrize("case", ["missing", "foreign", "bad_stream"])
+def test_replay_bad_input_exits_2_with_one_line(tmp_path: Path, case: str) -> None:
     extra: list[str] = []
     if case == "missing":
         bag, want = tmp_path / "nope", f"bag {tmp_path / 'nope'} does not exist"
     elif case == "foreign":
         bag, want = _foreign_bag(tmp_path / "f"), "holds no stipp survey topics"
-    elif case == "no_bag":
-        bag, want = None, "bag: no bag given; pass -p bag:=<path"
     else:
         bag = write_survey_bag(tmp_path / "b", survey_messages(TS), TS)
         extra, want = ["-p", "streams:=[samples,nonsense]"], "streams: unknown ['nonsense']"
     proc = _replay(tmp_path, f"replay_bad_{os.getpid()}", bag, *extra)
     wait_for(lambda: not proc.alive(), 60, "the replay to exit")
     out = proc.output()
-    assert proc.interrupt() == 1
+    assert proc.interrupt() == 2
     assert want in out and "Traceback" not in out, out
+
+
+def test_replay_without_a_bag_waits_for_the_parameter(tmp_path: Path) -> None:
+    ns = f"replay_wait_{os.getpid()}"
+    bag = write_survey_bag(tmp_path / "b", survey_messages(TS), TS)
+    rclpy.init()
+    node: Node = rclpy.create_node("replay_param_probe")
+    spin = lambda: rclpy.spin_once(node, timeout_sec=0.05)  # noqa: E731
+    client = node.create_client(SetParameters, f"/{ns}/replay/set_parameters")
+
+    def set_bag(path: str) -> SetParametersResult:
+        req = SetParameters.Request(parameters=[ParameterMsg(name="bag", value=ParameterValue(
+            type=ParameterType.PARAMETER_STRING, string_value=path))])
+        future = client.call_async(req)
+        wait_for(future.done, 20, "set_parameters", spin)
+        return future.result().results[0]
+
+    try:
+        with _replay(tmp_path, ns, None, "-p", "rate:=100.0") as proc:
+            assert client.wait_for_service(timeout_sec=60), proc.output()
+            res = set_bag(str(tmp_path / "nope"))
+            assert not res.successful and res.reason == f"bag {tmp_path / 'nope'} does not exist"
+            assert set_bag(str(bag)).successful
+            wait_for(lambda: "replay complete: 42 messages" in proc.output(), 30,
+                     "the replay of the bag set at run time", spin)
+            res = set_bag(str(bag))
+            assert not res.successful and "a replay is loaded already" in res.reason
+            assert proc.alive() and proc.interrupt() == 0
+        assert "waiting for the 'bag' parameter" in proc.log_path.read_text()
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

@@ -13,15 +13,16 @@ evaluate <bag_dir>/<bag_name>`` merges them. Chunks are closed and flushed at le
 ``flush_interval`` seconds of wall time, so a recorder killed with SIGKILL loses at most that
 much; SIGINT and SIGTERM close the bag cleanly (summary and ``metadata.yaml``).
 
-Log times are ROS time (``/clock`` under ``use_sim_time``), as ``ros2 bag record
---use-sim-time`` does.
+A recorder that received nothing removes its empty split on exit. Log times are ROS time
+(``/clock`` under ``use_sim_time``), as ``ros2 bag record --use-sim-time`` does.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import re
-import sys
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +45,7 @@ from stipp_msgs.msg import (
 )
 from stipp_planner.bag import BagWriter, QosSpec, next_split_path
 from stipp_planner.errors import ConfigError, StippError
+from stipp_planner.nodes.common import run_or_exit
 
 __all__ = ["STREAMS", "RecorderNode", "main", "qos_spec"]
 
@@ -130,14 +132,18 @@ class RecorderNode(Node):
             flush_interval=values["flush_interval"], fsync=values["fsync"])
         self._counts: dict[str, int] = {}
         self._subs = []
-        for stream in dict.fromkeys(streams):
-            msg_cls, msgtype, qos = STREAMS[stream]
-            sub = self.create_subscription(
-                msg_cls, stream, lambda data, s=stream: self._on_message(s, data), qos,
-                raw=True)
-            self._bag.add_topic(sub.topic_name, msgtype, qos_spec(qos))
-            self._subs.append((stream, sub.topic_name))
-            self._counts[sub.topic_name] = 0
+        try:
+            for stream in dict.fromkeys(streams):
+                msg_cls, msgtype, qos = STREAMS[stream]
+                sub = self.create_subscription(
+                    msg_cls, stream, lambda data, s=stream: self._on_message(s, data), qos,
+                    raw=True)
+                self._bag.add_topic(sub.topic_name, msgtype, qos_spec(qos))
+                self._subs.append((stream, sub.topic_name))
+                self._counts[sub.topic_name] = 0
+        except BaseException:  # e.g. Ctrl-C during start-up: leave no stray split behind
+            self.close()
+            raise
         self._topic_of = dict(self._subs)
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(values["flush_interval"], self._flush, clock=wall)
@@ -185,6 +191,13 @@ class RecorderNode(Node):
             logger.error(str(exc))
             return
         total = sum(self._counts.values())
+        if total == 0:
+            # Nothing recorded (a graph that never started): no empty split to trip over.
+            shutil.rmtree(self.bag_path, ignore_errors=True)
+            with contextlib.suppress(OSError):
+                self.bag_path.parent.rmdir()  # only if no other split is in it
+            logger.info(f"nothing was recorded; removed the empty bag {self.bag_path}")
+            return
         logger.info(f"closed {self.bag_path}: {total} messages "
                     f"({', '.join(f'{t} {n}' for t, n in self._counts.items())})")
 
@@ -195,13 +208,8 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    """``ros2 run stipp_planner recorder``."""
-    try:
-        ros_io.run_node(RecorderNode, args)
-    except StippError as exc:
-        # A configuration the node cannot start with: one line, no traceback.
-        rclpy.logging.get_logger("recorder").fatal(str(exc))
-        sys.exit(1)
+    """``ros2 run stipp_planner recorder``; exits 2 (one logged line) on a bad configuration."""
+    run_or_exit(RecorderNode, "recorder", args)
 
 
 if __name__ == "__main__":

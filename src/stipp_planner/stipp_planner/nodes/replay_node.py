@@ -15,19 +15,21 @@ available to late joiners (transient local, depth 20000), the pose is latched.
 
 from __future__ import annotations
 
-import sys
+import math
 import time
 from typing import Any
 
-import rclpy.logging
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from stipp_field_sim import ros_io
 from stipp_planner.bag import BagReader
 from stipp_planner.bag.survey import SURVEY_TOPICS, stamp_seconds, survey_topics
 from stipp_planner.errors import ConfigError, StippError
+from stipp_planner.nodes.common import run_or_exit
 from stipp_planner.nodes.recorder_node import STREAMS
 
 __all__ = ["ReplayNode", "load_replay", "main"]
@@ -83,7 +85,7 @@ class ReplayNode(Node):
         super().__init__("replay", **kwargs)
         d = ros_io.declare
         d(self, "bag", "", "the survey's bag: a bag directory, a folder of its splits, or an "
-          ".mcap file", read_only=True)
+          ".mcap file; '' = wait until it is set (ros2 param set <node> bag <path>)")
         d(self, "namespace_in_bag", "",
           "namespace the survey was recorded in; '' = the only one in the bag", read_only=True)
         d(self, "streams", [ros_io.TOPIC_SAMPLES, ros_io.TOPIC_POSE],
@@ -110,39 +112,70 @@ class ReplayNode(Node):
         d(self, "linger", 2.0, "wall time between the last message and the exit [s]", 0.0,
           600.0, read_only=True)
         v = {n: p.value for n, p in self._parameters.items()}
-        bags = [v["bag"]] if v["bag"] else []
-        if not bags:
-            raise ConfigError("bag: no bag given; pass -p bag:=<path to a bag or survey folder>")
         if v["end_time"] >= 0 and v["start_time"] >= 0 and v["end_time"] < v["start_time"]:
             raise ConfigError(f"end_time {v['end_time']:g} s is before start_time "
                               f"{v['start_time']:g} s")
-        self._schedule, notes = load_replay(bags, list(v["streams"]),
-                                            v["namespace_in_bag"] or None)
-        for note in notes:
-            self.get_logger().warning(note)
-        stamps = [e[0] for e in self._schedule]
-        self._t0 = v["start_time"] if v["start_time"] >= 0 else stamps[0]
-        self._t_end = v["end_time"] if v["end_time"] >= 0 else stamps[-1]
-        self._schedule = [e for e in self._schedule if e[0] <= self._t_end]
+        streams = list(dict.fromkeys(v["streams"]))
+        unknown = [s for s in streams if s not in _KEYS]
+        if unknown or not streams:
+            raise ConfigError(f"streams: unknown {unknown}; expected names from {list(_KEYS)}")
+        self._v = v
         self._rate = v["rate"]
         self._publish_clock = v["publish_clock"]
-        self._wait_for = v["wait_for_subscribers"]
-        self._wait_deadline = time.monotonic() + v["wait_timeout"]
         self._exit_when_done = v["exit_when_done"]
         self._linger = v["linger"]
         self._pubs = {s: self.create_publisher(STREAMS[s][0], s, STREAMS[s][2])
-                      for s in dict.fromkeys(v["streams"])}
+                      for s in streams}
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+        self._schedule: list[tuple[float, str, bytes]] = []
+        self._loaded = False
+        self._t0 = self._t_end = 0.0
         self._next = 0
         self._wall_start: float | None = None
+        self._wait_deadline = math.inf
         self._done_at: float | None = None
         self.published = 0
+        if v["bag"]:
+            self._load(v["bag"])  # a bad bag given at start: the node does not start
+        else:
+            self.get_logger().warning(
+                "no bag given: waiting for the 'bag' parameter (ros2 param set "
+                f"{self.get_fully_qualified_name()} bag <path>)")
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(v["clock_period"], self._tick,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _load(self, bag: str) -> None:
+        """Read the bag and arm the replay (raises DataError / ConfigError)."""
+        v = self._v
+        schedule, notes = load_replay([bag], list(self._pubs), v["namespace_in_bag"] or None)
+        for note in notes:
+            self.get_logger().warning(note)
+        stamps = [e[0] for e in schedule]
+        self._t0 = v["start_time"] if v["start_time"] >= 0 else stamps[0]
+        self._t_end = v["end_time"] if v["end_time"] >= 0 else stamps[-1]
+        self._schedule = [e for e in schedule if e[0] <= self._t_end]
+        self._wait_deadline = time.monotonic() + v["wait_timeout"]
+        self._loaded = True
         self.get_logger().info(
-            f"replaying {len(self._schedule)} messages ({', '.join(self._pubs)}) of "
-            f"{', '.join(bags)} from t = {self._t0:g} s to {self._t_end:g} s at "
-            f"{self._rate:g}x")
+            f"replaying {len(self._schedule)} messages ({', '.join(self._pubs)}) of {bag} "
+            f"from t = {self._t0:g} s to {self._t_end:g} s at {self._rate:g}x")
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        for p in params:
+            if p.name != "bag":
+                continue
+            if self._loaded:
+                return SetParametersResult(
+                    successful=False, reason="a replay is loaded already; start another "
+                    "replay node for another bag")
+            if not p.value:
+                return SetParametersResult(successful=False, reason="bag: expected a path")
+            try:
+                self._load(str(p.value))
+            except StippError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
 
     def sim_time(self) -> float:
         """The replay's simulated time now [s]."""
@@ -151,14 +184,17 @@ class ReplayNode(Node):
         return min(self._t0 + self._rate * (time.monotonic() - self._wall_start), self._t_end)
 
     def _tick(self) -> None:
+        if not self._loaded:
+            return
         if self._wall_start is None:
             have = self._pubs[next(iter(self._pubs))].get_subscription_count()
-            if have < self._wait_for and time.monotonic() < self._wait_deadline:
+            want = self._v["wait_for_subscribers"]
+            if have < want and time.monotonic() < self._wait_deadline:
                 self._publish_clock_msg(self._t0)
                 return
-            if have < self._wait_for:
+            if have < want:
                 self.get_logger().warning(
-                    f"only {have} of {self._wait_for} subscribers after the wait; starting")
+                    f"only {have} of {want} subscribers after the wait; starting")
             self._wall_start = time.monotonic()
         now = self.sim_time()
         # The clock first: a subscriber then never sees a message stamped after its clock.
@@ -182,12 +218,8 @@ class ReplayNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    """``ros2 run stipp_planner replay --ros-args -p bag:=<bag>``."""
-    try:
-        ros_io.run_node(ReplayNode, args)
-    except StippError as exc:
-        rclpy.logging.get_logger("replay").fatal(str(exc))
-        sys.exit(1)
+    """``ros2 run stipp_planner replay --ros-args -p bag:=<bag>``; exits 2 on a bad bag."""
+    run_or_exit(ReplayNode, "replay", args)
 
 
 if __name__ == "__main__":
