@@ -228,3 +228,34 @@ def test_online_refit_republishes_and_rebuilds(mapper: Mapper) -> None:
                     and np.allclose(answer.variance, var, rtol=1e-9, atol=1e-12))
     mapper.probe.wait(consistent, 20, "the posterior of the refitted hyperparameters")
     assert mapper.counts().get("refit_failures") == "0"
+
+
+def test_sample_on_land_rejected(mapper: Mapper, tmp_path_factory: pytest.TempPathFactory) -> None:
+    from stipp_field_sim.ocean import default_ocean_field
+
+    field = default_ocean_field()
+    b = field.bounds
+    xs, ys = np.meshgrid(np.linspace(b[0], b[1], 60), np.linspace(b[2], b[3], 60))
+    valid = field.is_valid(xs, ys)
+    land = (float(xs[~valid][0]), float(ys[~valid][0]))
+    water = (float(xs[valid][0]), float(ys[valid][0]))
+    tmp = tmp_path_factory.mktemp("mapper_land")
+    probe = mapper.probe  # one rclpy context per process
+    t0 = float(math.floor(probe.node.get_clock().now().nanoseconds * 1e-9)) - 10.0
+    params = write_params(tmp / "mapper.yaml", "mapper", bounds=list(b), land_mask="ocean",
+                          mission_start=t0, grid_nx=5, grid_ny=5)
+    proc = start_node("stipp_planner", "mapper", tmp, "mapper_land", params)
+    try:
+        m = Mapper(probe, proc, t0)
+        m.pub = probe.node.create_publisher(SampleMsg, "/mapper_land/samples", ros_io.QOS_SAMPLES)
+        probe.wait(lambda: m.pub.get_subscription_count() > 0, 30, "the mapper", (proc,))
+        m.send(*land, t0 + 1.0, 0.5, 0.01)
+        m.send(*water, t0 + 1.0, 0.5, 0.01)
+
+        def counted() -> bool:
+            c = diagnostics_values(m.diag, "/mapper_land/mapper: samples")
+            return c.get("on_land") == "1" and c.get("samples_in_gp") == "1"
+        probe.wait(counted, 20, "one sample on land rejected, one in water kept", (proc,))
+        assert "rejected sample (on_land)" in proc.output()
+    finally:
+        proc.interrupt()

@@ -139,6 +139,28 @@ def test_plans_like_on_a_robot(robot: Robot) -> None:
     assert counts["samples_in_training_set"] == "5" and counts["duplicate"] == "0"
 
 
+def test_bad_poses_rejected(robot: Robot) -> None:
+    # After test_plans_like_on_a_robot the vehicle is at rows[1] of the first plan, at t = 2.
+    x1, y1, _ = survey_rows(robot, robot.path_at(0.0))[1]
+    far = max([(0.0, 0.0), (100.0, 100.0), (0.0, 100.0), (100.0, 0.0)],
+              key=lambda p: math.hypot(p[0] - x1, p[1] - y1))
+    bad = [((far[0], far[1], 2.5, "map"), "jump"),           # > 20 * 0.5 + 50 away
+           ((x1, y1, 1.0, "map"), "time_reversed"),
+           ((x1, 150.0, 2.5, "map"), "out_of_domain"),
+           ((x1, math.nan, 2.5, "map"), "non_finite"),
+           ((x1, y1, 2.5, "odom"), "wrong_frame_id")]
+    for (x, y, t, frame), reason in bad:
+        robot.pub_pose.publish(ros_io.pose_msg(x, y, robot.t0 + t, frame))
+
+        # One at a time: the pose subscription keeps only the newest (depth 1).
+        def counted(reason: str = reason) -> bool:
+            c = diagnostics_values(robot.diag, f"/{NS}/planner: samples")
+            return c.get(f"pose_rejected_{reason}") == "1"
+        robot.probe.wait(counted, 10, f"pose_rejected_{reason} on /diagnostics",
+                         (robot.planner,))
+    assert "rejected pose (jump)" in robot.planner.output()
+
+
 FQN = f"/{NS}/planner"
 BAD_VALUES = [
     ("variance_threshold", 1.5,

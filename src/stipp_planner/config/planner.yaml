@@ -14,6 +14,7 @@
     sample_wait_timeout: 5.0        # [s wall] wait for the sample at t_k
     stale_timeout: 30.0             # [s wall] no samples for this long: hold the last plan
     land_mask: ""                   # "" | ocean: land the plan may not enter
+    pose_jump_tolerance: 50.0       # [map units] slack of the pose-jump check
     tree_z_scale: 1.0               # planner/tree markers: z = t * scale
     max_speed: 20.0
     sampling_interval: 5.0

@@ -20,6 +20,12 @@ generator ``np.random.default_rng([seed, k])``, and publishes
   ``z = t * tree_z_scale``;
 * ``planner/status`` (stipp_msgs/PlannerStatus): one per replanning (and one when it holds).
 
+Samples pass the same :class:`~stipp_planner.nodes.common.SampleGate` as the mapper's; poses
+that are in another frame, non-finite, outside the domain or on land, older than the last one,
+or farther than the vehicle can have moved (``pose_jump_tolerance``; three consistent jumped
+poses are taken as a re-localisation) are rejected. Every rejection is counted by reason on
+``/diagnostics`` and logged, rate-limited.
+
 If no sample arrives for ``stale_timeout`` s of wall time (a dead simulator or sensor), it holds
 its last plan, says so in a status message and in the log, and resumes when samples return.
 Parameters changed at run time take effect at the next replanning; invalid ones are rejected
@@ -59,9 +65,12 @@ from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
 from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
 
-__all__ = ["PlannerNode", "main"]
+__all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main"]
 
 _EPS = 1e-6
+#: Every reason a pose can be rejected for (counted as ``pose_rejected_<reason>``).
+POSE_REJECT_REASONS: tuple[str, ...] = ("wrong_frame_id", "non_finite", "out_of_domain",
+                                        "on_land", "time_reversed", "jump")
 #: PlannerConfig fields the node exposes as parameters -> (description, low, high).
 _CONFIG_PARAMS: dict[str, tuple[str, float | None, float | None]] = {
     "max_speed": ("vehicle speed limit [map units / s] (paper: 100 per 5 s = 20)", 1e-9, 1e12),
@@ -185,6 +194,10 @@ class PlannerNode(Node):
           "wall time without samples after which the last plan is held [s]", 0.1, 1e9)
         d(self, "land_mask", "", "land cells the plan may not enter: '' (none) | 'ocean'",
           read_only=True)
+        d(self, "pose_jump_tolerance", 50.0,
+          "a pose farther than max_speed * dt + this from the last one is rejected as a jump; "
+          "3 consistent jumped poses in a row are accepted (re-localisation) [map units]",
+          0.0, 1e12)
         d(self, "tree_z_scale", 1.0, "z of tree markers per s of node time [map units / s]",
           0.0, 1e9)
         for name, (desc, low, high) in _CONFIG_PARAMS.items():
@@ -198,6 +211,9 @@ class PlannerNode(Node):
         self._is_valid = land_mask(self._param("land_mask"))
         self._gate = self._make_gate()
         self._early = EarlySamples()
+        for kind in POSE_REJECT_REASONS:
+            self._gate.counts[f"pose_rejected_{kind}"] = 0
+        self._jumped: list[_Pose] = []
         self._X: list[tuple[float, float, float]] = []
         self._y: list[float] = []
         self._latest_sample_t = -math.inf
@@ -315,31 +331,55 @@ class PlannerNode(Node):
         x, y = msg.pose.position.x, msg.pose.position.y
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         b = self._param("bounds")
-        reason = None
+        verdict = None
         if frame != self._param("frame_id"):
-            reason = f"frame_id {frame!r}, expected {self._param('frame_id')!r}"
+            verdict = ("wrong_frame_id",
+                       f"frame_id {frame!r}, expected {self._param('frame_id')!r}")
         elif not (math.isfinite(x) and math.isfinite(y) and math.isfinite(stamp)):
-            reason = f"non-finite pose ({x}, {y}) at {stamp}"
+            verdict = ("non_finite", f"pose ({x}, {y}) at {stamp}")
         elif not (b[0] <= x <= b[1] and b[2] <= y <= b[3]):
-            reason = f"pose ({x:g}, {y:g}) outside the domain {list(b)}"
+            verdict = ("out_of_domain", f"pose ({x:g}, {y:g}) outside the domain {list(b)}")
         elif self._is_valid is not None and not self._is_valid(x, y):
-            reason = f"pose ({x:g}, {y:g}) is on land"
-        if reason is None and self._param("mission_start") < 0 and \
+            verdict = ("on_land", f"pose ({x:g}, {y:g}) is on land")
+        if verdict is None and self._param("mission_start") < 0 and \
                 not hasattr(self, "_first_pose_stamp"):
             self._first_pose_stamp = stamp
             self._gate.mission_start = stamp
             self.get_logger().info(f"mission start set to the first pose stamp, {stamp:.3f} s")
-        t = self._survey_time(stamp)
-        if reason is None and self._pose is not None and t < self._pose.t - _EPS:
-            reason = f"pose stamped {t:.3f} s is older than the last one ({self._pose.t:.3f} s)"
-        if reason is not None:
-            self._gate.counts["pose_rejected"] += 1
+        pose = _Pose(x, y, self._survey_time(stamp))
+        last = self._pose
+        if verdict is None and last is not None and pose.t < last.t - _EPS:
+            verdict = ("time_reversed",
+                       f"pose stamped {pose.t:.3f} s is older than the last one ({last.t:.3f} s)")
+        relocalised = False
+        if verdict is None and last is not None and not self._reachable(last, pose):
+            streak = self._jumped
+            self._jumped = streak + [pose] if streak and self._reachable(streak[-1], pose) \
+                else [pose]
+            if len(self._jumped) >= 3:
+                relocalised = True
+                self.get_logger().warn(
+                    f"accepting the vehicle at ({x:g}, {y:g}) after {len(self._jumped)} "
+                    f"consistent poses away from ({last.x:g}, {last.y:g}) (re-localisation?)")
+            else:
+                jump = math.hypot(x - last.x, y - last.y)
+                verdict = ("jump", f"pose ({x:g}, {y:g}) is {jump:.1f} map units from the last "
+                           f"one, {pose.t - last.t:.3f} s after it")
+        if verdict is not None:
+            self._gate.counts[f"pose_rejected_{verdict[0]}"] += 1
             self._diag_dirty = True
-            self.get_logger().warn(f"rejected pose: {reason}", throttle_duration_sec=5.0)
+            self.get_logger().warn(f"rejected pose ({verdict[0]}): {verdict[1]}",
+                                   throttle_duration_sec=5.0)
             return
-        if self._pose is not None:
-            self._travelled += math.hypot(x - self._pose.x, y - self._pose.y)
-        self._pose = _Pose(x, y, t)
+        self._jumped = []
+        if last is not None and not relocalised:
+            self._travelled += math.hypot(x - last.x, y - last.y)
+        self._pose = pose
+
+    def _reachable(self, a: _Pose, b: _Pose) -> bool:
+        """Whether the vehicle can get from ``a`` to ``b`` (speed limit plus the tolerance)."""
+        limit = self._config.max_speed * max(b.t - a.t, 0.0) + self._param("pose_jump_tolerance")
+        return math.hypot(b.x - a.x, b.y - a.y) <= limit
 
     # Replanning -----------------------------------------------------------------------
 
