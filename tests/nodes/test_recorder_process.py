@@ -79,8 +79,13 @@ def test_records_every_topic_raw_and_closes_on_sigint(tmp_path: Path) -> None:
                          ].publish(data)
             split = tmp_path / "bags" / "s1" / "s1_0"
             n_samples = sv.count(f"/{ns}/samples")
-            wait_for(lambda: sum(m.topic.endswith("/samples") for m in _split_messages(split))
-                     == n_samples, 30, "every sample flushed to the bag")
+            last = {t: d + b"\0" * (-len(d) % 4) for t, _, d in sv.messages}
+
+            def all_in() -> bool:
+                got = _split_messages(split)
+                return (sum(m.topic.endswith("/samples") for m in got) == n_samples
+                        and {m.data for m in got} >= set(last.values()))
+            wait_for(all_in, 30, "every sample and each topic's last message in the bag")
             assert rec.interrupt() == 0, rec.output()
         assert "closed" in rec.log_path.read_text()
     finally:
