@@ -133,17 +133,20 @@ def main(argv: list[str] | None = None) -> int:
                 raise RuntimeError(f"{name} exited with code {code}; "
                                    f"see {log_dir / (name + '.log')}")
         print(f"[survey] survey complete in {survey_s:.0f} s; bag {args.bag_dir / bag_name}")
-        result = subprocess.run([exe("stipp_planner", "evaluate"), str(args.bag_dir / bag_name),
-                                 "--output", str(report_dir)], capture_output=True, text=True)
+        report_dir.mkdir(parents=True, exist_ok=True)
+        result = subprocess.run(
+            [exe("stipp_planner", "evaluate"), str(args.bag_dir / bag_name), "--quiet",
+             "--json", str(report_dir / "metrics.json"), "--png", str(report_dir / "report.png")],
+            capture_output=True, text=True)
         if result.returncode != 0:
             raise RuntimeError(f"evaluate failed: {result.stderr.strip()}")
-        metrics = json.loads((report_dir / "metrics.json").read_text())
-        print("[survey] metrics:")
-        for key in ("n_samples", "path_length", "rmse_t_max", "rmse_all_times",
-                    "mean_variance_t_max", "mean_variance_all_times", "nlpd"):
-            if key in metrics:
-                print(f"  {key:>24}: {metrics[key]:.4g}")
-        print(f"[survey] report: {report_dir}; total {time.monotonic() - start:.0f} s")
+        metrics = json.loads((report_dir / "metrics.json").read_text())["metrics"]
+        print("[survey] metrics (final map with the survey's kernel, 25 x 25 x 50 grid):")
+        for key in ("n_samples", "rmse_t_max", "rmse_all", "mean_variance_t_max",
+                    "mean_variance_all", "nlpd_t_max", "nlpd_all"):
+            print(f"  {key:>20}: {metrics[key]:.4g}")
+        print(f"[survey] report: {report_dir / 'report.png'}; "
+              f"total {time.monotonic() - start:.0f} s")
         return 0
     except (RuntimeError, OSError, json.JSONDecodeError) as err:
         print(f"[survey] error: {err}", file=sys.stderr)
