@@ -195,6 +195,8 @@ def test_good_parameter_accepted(robot: Robot) -> None:
     result = robot.probe.set_parameter(FQN, "variance_threshold", 0.2)
     assert result.successful, result.reason
     assert robot.probe.get_parameter(FQN, "variance_threshold") == 0.2
+    # Takes effect at the next replanning (checked in the next test).
+    assert robot.probe.set_parameter(FQN, "planner", "IIG-ST-adaptive").successful
 
 
 def test_holds_last_plan_when_samples_stop(robot: Robot) -> None:
@@ -211,6 +213,12 @@ def test_holds_last_plan_when_samples_stop(robot: Robot) -> None:
     path = robot.path_at(t_k)
     assert len(robot.paths) > n_paths
     check_path(survey_rows(robot, path), (50.0, 50.0, t_k), 20.0, BOUNDS, 20.0, 1.0)
+    k = round(t_k / 2.0)
+    robot.probe.wait(lambda: any(s.replanning_index == k for s in robot.status), 10,
+                     f"the status of replanning {k}")
+    status = next(s for s in robot.status if s.replanning_index == k)
+    assert status.planner == "IIG-ST-adaptive" and status.tree_size > 1
+    assert "from 6 samples; refit spatial_lengthscale " in status.message
     robot.probe.wait(lambda: "resuming replanning" in robot.planner.output(), 5, "the resume log")
     assert robot.planner.alive()
     assert "Traceback" not in robot.planner.output()

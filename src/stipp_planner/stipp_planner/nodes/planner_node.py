@@ -511,8 +511,15 @@ class PlannerNode(Node):
         if tree is not None:
             self._pub_tree.publish(self._tree_markers(tree, waypoints, t_k))
         self._last_plan_t = t_k
-        self._status(k, t_k, wall, report, f"{waypoints.shape[0]} waypoints to "
-                     f"t = {waypoints[-1, 2]:g} s from {len(self._y)} samples")
+        message = (f"{waypoints.shape[0]} waypoints to t = {waypoints[-1, 2]:g} s from "
+                   f"{len(self._y)} samples")
+        fitted = getattr(report, "hyperparameters", None)
+        if fitted:  # IIG-ST-adaptive: the refitted planning kernel
+            message += "; refit " + ", ".join(
+                f"{k} {v:.4g}" for k, v in fitted.items()
+                if k in ("spatial_lengthscale", "temporal_lengthscale", "outputscale",
+                         "noise_variance"))
+        self._status(k, t_k, wall, report, message)
         self.get_logger().info(
             f"t_{k} = {t_k:g} s: {waypoints.shape[0]} waypoints, "
             f"tree {getattr(report, 'tree_size', None)} nodes "
