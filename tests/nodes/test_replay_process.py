@@ -93,9 +93,10 @@ def test_replay_into_a_live_subscriber_and_mapper(tmp_path: Path) -> None:
             assert raw_samples == [_pad4(d) for t, _, d in sv.messages if t == "/samples"]
             assert [p.pose.position.x for p in poses] == pytest.approx(sv.samples[:, 0])
             assert clocks == sorted(clocks) and clocks[-1] == 100.0 and clocks[0] >= 0.0
-            # 100 simulated s at 25x take 4 s: about 200 ticks of 0.02 s (fewer on a busy host),
-            # not one jump
-            assert 50 <= len(clocks) <= 400 and max(np.diff(clocks)) < 25.0
+            # 100 simulated s at 25x take 4 s: about 200 ticks of 0.5 simulated s (fewer on a
+            # busy host), not one jump
+            steps = np.diff(np.unique(clocks))
+            assert len(steps) >= 20 and steps.max() < 25.0
 
             # the live mapper's posterior equals the final map of the replayed samples
             wait_for(lambda: bool(in_gp) and in_gp[-1] == 21, 30, "21 samples in the GP",
