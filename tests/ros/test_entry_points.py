@@ -86,8 +86,9 @@ def test_node_starts_and_stops(package: str, exe: str, tmp_path: Path) -> None:
     rclpy.init()
     probe = rclpy.create_node("entry_point_probe")
     try:
+        extra = ["-p", f"bag_dir:={tmp_path}"] if exe == "recorder" else []
         with Process([installed_executable(package, exe), "--ros-args", "-r",
-                      f"__ns:=/{namespace}"], tmp_path / f"{exe}.log") as proc:
+                      f"__ns:=/{namespace}", *extra], tmp_path / f"{exe}.log") as proc:
             def node_is_up() -> bool:
                 assert proc.alive(), proc.output()
                 return (NODES[(package, exe)], f"/{namespace}") in \
