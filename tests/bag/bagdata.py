@@ -75,19 +75,20 @@ def _header(ts: Typestore, t: float, frame: str = "map") -> object:
     return ts.types["std_msgs/msg/Header"](stamp=_stamp(ts, t), frame_id=frame)
 
 
-def _pose(ts: Typestore, x: float, y: float, t: float) -> object:
+def _pose(ts: Typestore, x: float, y: float, t: float, off: float = 0.0) -> object:
     T = ts.types  # noqa: N806
     return T["geometry_msgs/msg/PoseStamped"](
-        header=_header(ts, t),
+        header=_header(ts, t + off),
         pose=T["geometry_msgs/msg/Pose"](
             position=T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0),
             orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)))
 
 
-def _field_grid(ts: Typestore, mean: np.ndarray, var: np.ndarray | None, t: float) -> object:
+def _field_grid(ts: Typestore, mean: np.ndarray, var: np.ndarray | None, t: float,
+                off: float = 0.0) -> object:
     ny, nx = mean.shape
     return ts.types["stipp_msgs/msg/FieldGrid"](
-        header=_header(ts, t), origin_x=BOUNDS[0], origin_y=BOUNDS[2],
+        header=_header(ts, t + off), origin_x=BOUNDS[0], origin_y=BOUNDS[2],
         resolution=(BOUNDS[1] - BOUNDS[0]) / nx, resolution_y=(BOUNDS[3] - BOUNDS[2]) / ny,
         width=nx, height=ny, field_time=float(t), mean=np.asarray(mean, np.float32).ravel(),
         variance=(np.zeros(0, np.float32) if var is None
@@ -110,8 +111,14 @@ class Survey:
 
 
 def survey_messages(ts: Typestore | None = None, n_samples: int = 21, nt: int = 50,
-                    namespace: str = "/", with_hyper: bool = True) -> Survey:
-    """The messages of a survey in the order a recorder would receive them."""
+                    namespace: str = "/", with_hyper: bool = True,
+                    mission_start: float = 0.0) -> Survey:
+    """The messages of a survey in the order a recorder would receive them.
+
+    ``mission_start`` [s] is added to every header stamp (ROS time = survey time + it), as a
+    robot on wall-clock time would stamp them; field times stay survey times.
+    """
+    off = mission_start
     ts = stipp_typestore() if ts is None else ts
     T = ts.types  # noqa: N806
     g = grid(nt=nt)
@@ -131,11 +138,11 @@ def survey_messages(ts: Typestore | None = None, n_samples: int = 21, nt: int = 
             temporal_lengthscale=100.0, outputscale=1.0, noise_variance=0.01)))
     for (x, y, t, v), nv in zip(samples, noise, strict=True):
         events.append((t, "/samples", T["stipp_msgs/msg/Sample"](
-            header=_header(ts, t), x=float(x), y=float(y), value=float(v),
+            header=_header(ts, t + off), x=float(x), y=float(y), value=float(v),
             noise_variance=float(nv), sensor_id="probe")))
-        events.append((t, "/vehicle/pose", _pose(ts, x, y, t)))
+        events.append((t, "/vehicle/pose", _pose(ts, x, y, t, off)))
     for k, t in enumerate(g.ts):
-        events.append((float(t), "/ground_truth", _field_grid(ts, truth[k], None, t)))
+        events.append((float(t), "/ground_truth", _field_grid(ts, truth[k], None, t, off)))
     for k, t0 in enumerate(np.arange(0.0, T_MAX, 10.0)):
         path_t = np.linspace(t0 + 5, t0 + 20, 4)
         poses = [_pose(ts, 250 + 100 * np.cos(tt / 16), 250 + 100 * np.sin(tt / 16), tt)

@@ -220,6 +220,14 @@ def test_load_survey_arrays(bag: Path, survey) -> None:
     assert rec.waypoints.shape == (4, 3)
 
 
+def test_wall_clock_stamps_are_shifted_to_survey_time(tmp_path: Path, survey) -> None:
+    sv = survey_messages(TS, mission_start=1.7e9)
+    rec = load_survey(BagReader(write_survey_bag(tmp_path / "b", sv, TS)))
+    np.testing.assert_allclose(rec.samples, survey.samples, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(rec.poses[:, 2], survey.samples[:, 2], rtol=0, atol=1e-6)
+    assert "survey time = ROS time - 1.7e+09 s (the ground truth's stamps)" in rec.notes
+
+
 def test_namespaced_survey_is_found(tmp_path: Path) -> None:
     sv = survey_messages(TS, namespace="robot1")
     reader = BagReader(write_survey_bag(tmp_path / "b", sv, TS))

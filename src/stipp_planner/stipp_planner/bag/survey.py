@@ -57,7 +57,8 @@ class SurveyRecording:
     Attributes:
         namespace: Namespace of the survey's topics (``"/"`` or ``"/robot1/"``).
         topics: Stream key of :data:`SURVEY_TOPICS` -> fully qualified topic name found.
-        samples: Observations, shape ``(n, 4)``, columns ``x, y, t, value`` in stamp order.
+        samples: Observations, shape ``(n, 4)``, columns ``x, y, t, value`` in stamp order;
+            ``t`` in survey time (stamp minus the mission start the ground truth shows).
         noise_variance: Noise variance of each sample, shape ``(n,)`` [field units^2].
         truth: Ground truth, shape ``(nt, ny, nx)`` (NaN = land), or None if not recorded.
         truth_times: Field times of the truth snapshots, shape ``(nt,)`` [s].
@@ -247,6 +248,14 @@ def load_survey(bag: BagReader, namespace: str | None = None) -> SurveyRecording
     samples, noise_arr = samples[order], noise_arr[order]
 
     truth, truth_times, bounds, grid_shape = _truth_cube(decoded.get("ground_truth", []), notes)
+    # Survey time vs ROS time: a snapshot is stamped in ROS time and describes field_time (survey
+    # time); a constant difference is the mission start, which the samples are shifted by.
+    offsets = {round(stamp_seconds(g.header.stamp) - float(g.field_time), 3)
+               for g in decoded.get("ground_truth", [])}
+    mission_start = offsets.pop() if len(offsets) == 1 else 0.0
+    if mission_start:
+        samples[:, 2] -= mission_start
+        notes.append(f"survey time = ROS time - {mission_start:g} s (the ground truth's stamps)")
     if bounds is None and decoded.get("posterior"):
         last = decoded["posterior"][-1]
         bounds, grid_shape = _grid_geometry(last), (int(last.height), int(last.width))
@@ -264,7 +273,8 @@ def load_survey(bag: BagReader, namespace: str | None = None) -> SurveyRecording
             notes.append(f"survey/config's parameters_yaml does not parse ({exc}); ignored")
         config = {"scenario": c.scenario, "planner": c.planner, "seed": int(c.seed),
                   "parameters": params}
-    poses = np.array([[p.pose.position.x, p.pose.position.y, stamp_seconds(p.header.stamp)]
+    poses = np.array([[p.pose.position.x, p.pose.position.y,
+                       stamp_seconds(p.header.stamp) - mission_start]
                       for p in decoded.get("pose", [])], dtype=float).reshape(-1, 3)
     waypoints = np.zeros((0, 3))
     if decoded.get("waypoints"):

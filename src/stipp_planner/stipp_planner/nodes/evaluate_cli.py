@@ -80,7 +80,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                    help="evaluation domain when the bag has no ground truth and no posterior")
     p.add_argument("--grid", type=int, nargs=3, metavar=("NX", "NY", "NT"),
                    default=(25, 25, 50), help="evaluation grid without ground truth")
-    p.add_argument("--t-max", type=float, help="mission end without ground truth [s]")
+    p.add_argument("--t-max", type=float, help="mission end without ground truth [s] "
+                   "[default: the last sample's stamp]")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
     return p.parse_args(argv)
@@ -143,12 +144,15 @@ def evaluate_bag(bags: Sequence[str | os.PathLike[str]], *, namespace: str | Non
             raise DataError("the bag has no ground_truth and no posterior grid to evaluate "
                             "on; give the domain with --bounds XMIN XMAX YMIN YMAX")
         nx, ny, nt = (int(n) for n in grid_shape)
-        end = t_max if t_max is not None else (float(rec.samples[-1, 2]) if len(rec.samples)
-                                               else None)
-        if end is None or end <= 0:
-            raise DataError("the bag has no ground_truth and no sample after t = 0; give the "
-                            "mission end with --t-max")
-        grid = QueryGrid.regular(b, (0.0, end), nx=nx, ny=ny, nt=nt)
+        if not len(rec.samples):
+            raise DataError("the bag has no ground_truth and no valid sample: nothing to map")
+        # Without truth the mission spans the samples (their stamps may be wall-clock time).
+        start = float(rec.samples[0, 2])
+        end = float(rec.samples[-1, 2]) if t_max is None else float(t_max)
+        if end <= start:
+            raise DataError(f"the mission end {end:g} s is not after its first sample at "
+                            f"{start:g} s; give a later one with --t-max")
+        grid = QueryGrid.regular(b, (start, end), nx=nx, ny=ny, nt=nt)
         mean, var = final_map(rec.samples, noise, hyper, grid, prior_mean=prior_mean)
         scored = evaluate_map(mean, var, np.zeros(grid.shape), grid.ts,
                               n_samples=len(rec.samples), hyperparameters=hyper)
