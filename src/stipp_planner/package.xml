@@ -22,6 +22,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>python3-lz4</exec_depend>
   <!-- pip-only on ROS installs: gpytorch, rosbags, mcap, mcap-ros2-support (see README) -->
 
   <test_depend>python3-pytest</test_depend>
