@@ -32,6 +32,7 @@ setup(
             "replay = stipp_planner.nodes.replay_node:main",
             "evaluate = stipp_planner.nodes.evaluate_cli:main",
             "survey = stipp_planner.planning.survey_cli:main",
+            "experiments = stipp_planner.experiments.cli:main",
         ],
     },
 )
