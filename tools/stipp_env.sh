@@ -43,4 +43,10 @@ if [ -f "$STIPP_ROOT/install/setup.bash" ]; then
   source "$STIPP_ROOT/install/setup.bash"
   [ "$_stipp_had_u" = 1 ] && set -u
   unset _stipp_had_u
+  # The installed executables by name (what `ros2 run <pkg> <exe>` would start), for this shell only.
+  for _stipp_pkg in stipp_planner stipp_field_sim; do
+    [ -d "$STIPP_ROOT/install/$_stipp_pkg/lib/$_stipp_pkg" ] && PATH="$STIPP_ROOT/install/$_stipp_pkg/lib/$_stipp_pkg:$PATH"
+  done
+  unset _stipp_pkg
+  export PATH
 fi
