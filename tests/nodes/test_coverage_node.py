@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from node_harness import Probe, start_node, write_params
-from stipp_testing import wait_for
 
 from stipp_field_sim import ros_io
 from stipp_msgs.msg import PlannerStatus
@@ -37,9 +36,12 @@ def test_circle_survey_keeps_the_budget(tmp_path: Path) -> None:
     probe = Probe("coverage_test_probe")
     samples = probe.record(SampleMsg, f"/{NS}/samples", ros_io.QOS_SAMPLES)
     status = probe.record(PlannerStatus, f"/{NS}/planner/status", ros_io.QOS_HISTORY)
-    coverage = start_node("stipp_planner", "coverage", tmp_path, NS, cp)
+    # field_sim first; coverage (which lets the survey run) once the test gets the samples.
     sim = start_node("stipp_field_sim", "field_sim", tmp_path, NS, fp)
+    coverage = None
     try:
+        probe.wait(lambda: len(samples) >= 1, 60, "the sample at t = 0", (sim,))
+        coverage = start_node("stipp_planner", "coverage", tmp_path, NS, cp)
         probe.wait(lambda: not sim.alive(), 90, "the survey to complete", (coverage,))
         assert sim.popen.returncode == 0, sim.output()
         assert "survey complete at t = 100 s: 21 samples, path length 1610.0" in sim.output()
@@ -51,6 +53,6 @@ def test_circle_survey_keeps_the_budget(tmp_path: Path) -> None:
         assert "Traceback" not in coverage.output()
     finally:
         sim.interrupt()
-        coverage.interrupt()
+        if coverage is not None:
+            coverage.interrupt()
         probe.close()
-    wait_for(lambda: not coverage.alive(), 10, "coverage to stop")

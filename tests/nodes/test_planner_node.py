@@ -228,9 +228,11 @@ def test_invalid_params_file_exits_with_a_reason(tmp_path_factory: pytest.TempPa
     tmp = tmp_path_factory.mktemp("planner_bad_params")
     params = write_params(tmp / "planner.yaml", "planner", planner="RRT*")
     proc = start_node("stipp_planner", "planner", tmp, "planner_bad", params)
-    proc.popen.wait(60)
-    out = proc.output()
-    proc.interrupt()
+    try:
+        proc.popen.wait(60)
+    finally:
+        out = proc.output()
+        proc.interrupt()
     assert proc.popen.returncode == 2, out
     assert ("cannot start: planner must be one of ['IIG-ST', 'IIG', 'IIG-ST-adaptive'], "
             "got 'RRT*'") in out

@@ -10,6 +10,7 @@ each other.
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 from node_harness import Probe, diagnostics_values, path_rows, start_node, write_params
+from stipp_testing import Process
 
 from stipp_field_sim import ros_io
 from stipp_field_sim.field_sim_node import load_field
@@ -67,10 +69,14 @@ class Graph:
     """field_sim + planner in one namespace, and what the test recorded of them."""
 
     def __init__(self, probe: Probe, tmp: Path, ns: str, seed: int,
-                 start: tuple[float, float], remap_clock: bool) -> None:
+                 start: tuple[float, float], remap_clock: bool, **field: Any) -> None:
         self.ns, self.seed, self.start = ns, seed, start
         remap = ["-r", f"/clock:=/{ns}/clock"] if remap_clock else []
         self.samples = probe.record(SampleMsg, f"/{ns}/samples", ros_io.QOS_SAMPLES, f"{ns}s")
+        self.arrivals: list[float] = []
+        probe.node.create_subscription(SampleMsg, f"/{ns}/samples",
+                                       lambda _: self.arrivals.append(time.monotonic()),
+                                       ros_io.QOS_SAMPLES)
         self.paths = probe.record(PathMsg, f"/{ns}/waypoints", ros_io.QOS_LATCHED, f"{ns}w")
         self.truth = probe.record(FieldGrid, f"/{ns}/ground_truth", ros_io.QOS_HISTORY,
                                   f"{ns}g")
@@ -80,17 +86,31 @@ class Graph:
                                    f"{ns}c")
         pp = write_params(tmp / f"{ns}_planner.yaml", "planner", seed=seed, **PLANNER)
         fp = write_params(tmp / f"{ns}_field_sim.yaml", "field_sim", seed=seed,
-                          start_x=start[0], start_y=start[1], planner="IIG-ST", **FIELD)
-        self.planner = start_node("stipp_planner", "planner", tmp, ns, pp, remap)
+                          start_x=start[0], start_y=start[1], planner="IIG-ST",
+                          **{**FIELD, **field})
+        # field_sim first, the planner (which lets the fast survey run) only once the test gets
+        # the samples: field_sim exits at the end and takes its durable history with it.
         self.field_sim = start_node("stipp_field_sim", "field_sim", tmp, ns, fp, remap)
+        self.planner: Process | None = None
+        self._planner_argv = (tmp, ns, pp, remap)
+
+    def start_planner(self, probe: Probe) -> None:
+        probe.wait(lambda: len(self.samples) >= 1, 60, f"{self.ns}: the sample at t = 0",
+                   (self.field_sim,))
+        tmp, ns, pp, remap = self._planner_argv
+        self.planner = start_node("stipp_planner", "planner", tmp, ns, pp, remap)
 
     def stop(self) -> None:
         self.field_sim.interrupt()
-        self.planner.interrupt()
+        if self.planner is not None:
+            self.planner.interrupt()
 
 
 def run_graphs(probe: Probe, graphs: list[Graph], timeout: float = 90.0) -> None:
     """Wait until every field_sim exited; it must exit 0 after 'survey complete'."""
+    for g in graphs:
+        g.start_planner(probe)
+
     def done() -> bool:
         for g in graphs:
             assert g.planner.alive(), g.planner.output()
@@ -172,4 +192,24 @@ def test_two_namespaces_do_not_cross_talk(tmp_path: Path) -> None:
     finally:
         for g in graphs:
             g.stop()
+        probe.close()
+
+
+def test_realtime_mode_paces_the_clock(tmp_path: Path) -> None:
+    probe = Probe("realtime_probe")
+    graph = Graph(probe, tmp_path, "survey_realtime", 4, (250.0, 250.0), remap_clock=False,
+                  clock_mode="realtime", realtime_factor=10.0)
+    try:
+        run_graphs(probe, [graph])
+        rows = sample_rows(graph)
+        np.testing.assert_array_equal(rows[:, 2], [0.0, 5.0, 10.0, 15.0, 20.0])
+        # 20 s of sim time at 10x: about 2 s of wall time between the first and last sample.
+        span = graph.arrivals[-1] - graph.arrivals[0]
+        assert 1.5 < span < 8.0, span
+        assert "rejected waypoints" not in graph.field_sim.output()
+        probe.wait(lambda: len(graph.paths) >= 1, 10, "a plan")
+        # The vehicle followed the plans: it left the start.
+        assert np.hypot(rows[-1, 0] - 250.0, rows[-1, 1] - 250.0) > 1.0
+    finally:
+        graph.stop()
         probe.close()

@@ -222,6 +222,8 @@ class FieldSimNode(Node):
         self._truth_times = np.zeros(0)
         self._truth_next = 0
         self._t_next = 0.0
+        self._planner_seen = False
+        self._first_wait: float | None = None
         self.exit_code = 0
         self._loader = self.create_timer(0.01, self._load, clock=self._wall)
         self.create_timer(0.02, self._tick, clock=self._wall)
@@ -384,26 +386,45 @@ class FieldSimNode(Node):
         if self._state == "waiting":
             if self._instant_over():
                 return self._finish()
+            if self._waiting_for_planner():
+                return
             if self._p("clock_mode") == "realtime" or self._have_plan_or_timeout():
                 t_next = min((self._k + 1) * self._p("replanning_interval"), self._p("t_max"))
                 self._state, self._t_next = "advancing", t_next
                 self._last_tick_wall = time.monotonic()
-            elif time.monotonic() - self._last_clock_wall > 0.2:
-                self._publish_clock(self._t)  # late joiners learn the time
+            else:
+                self._publish_clock_throttled()
             return
         self._advance()
+
+    def _waiting_for_planner(self) -> bool:
+        """Before t = 0 advances (either mode): wait for a ``waypoints`` publisher, bounded."""
+        if self._planner_seen:
+            return False
+        now = time.monotonic()
+        if self._first_wait is None:
+            self._first_wait = now
+            self.get_logger().info("waiting for a planner (a waypoints publisher)")
+        if self.count_publishers(ros_io.TOPIC_WAYPOINTS) > 0:
+            self._planner_seen = True
+        elif now - self._first_wait >= self._p("planner_wait_timeout"):
+            self._planner_seen = True
+            self.get_logger().warn(
+                f"no waypoints publisher after {self._p('planner_wait_timeout'):g} s; starting "
+                "the survey anyway (the vehicle holds its position until a plan arrives)")
+        else:
+            self._publish_clock_throttled()
+        return not self._planner_seen
+
+    def _publish_clock_throttled(self) -> None:
+        if time.monotonic() - self._last_clock_wall > 0.2:
+            self._publish_clock(self._t)  # late joiners learn the time
 
     def _have_plan_or_timeout(self) -> bool:
         if abs(self._plan_stamp - self._t) < 1e-6:
             return True
         now = time.monotonic()
         if self._wait_since is None:
-            if self._k == 0 and self.count_publishers(ros_io.TOPIC_WAYPOINTS) == 0:
-                if not hasattr(self, "_first_wait"):
-                    self._first_wait = now
-                    self.get_logger().info("waiting for a planner (a waypoints publisher)")
-                if now - self._first_wait < self._p("planner_wait_timeout"):
-                    return False
             self._wait_since = now
         if now - self._wait_since < self._p("lockstep_timeout"):
             return False
