@@ -17,10 +17,11 @@ Subscribes ``waypoints`` (nav_msgs/Path): an empty path, NaN, a pose outside the
 across land, times going backwards, a wrong frame or a stale stamp is rejected with a logged
 reason and the previous plan is kept.
 
-Clock modes (``notes/graph.md``, lockstep protocol):
+Before ``t = 0`` advances it waits (at most ``planner_wait_timeout`` s) for a ``waypoints``
+publisher, in both clock modes. Clock modes (``notes/graph.md``, lockstep protocol):
 
 * ``lockstep``: at every replanning instant ``t_k`` it waits (at most ``lockstep_timeout`` s of
-  wall time, after the first ``waypoints`` publisher appeared) for a Path stamped ``t_k``, then
+  wall time) for a Path stamped ``t_k``, then
   advances sim time in ``clock_step`` steps to ``t_{k+1}`` as fast as it can: surveys through the
   graph are deterministic and repeat the headless runner
   (:func:`stipp_planner.planning.receding_horizon.run_survey`) sample for sample.
