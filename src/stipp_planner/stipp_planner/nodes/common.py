@@ -115,6 +115,15 @@ class SampleGate:
             self.counts[verdict[0]] += 1
         return verdict
 
+    def forget_before(self, stamp: float) -> None:
+        """Forget the keys of accepted samples stamped before ``stamp`` [s, ROS time].
+
+        Bounds the duplicate memory on long missions (the bounded mapper drops those samples
+        anyway); a re-sent older sample is then admitted again and expires in the GP.
+        """
+        ns = int(round(stamp * 1e9))
+        self._seen = {k for k in self._seen if k[2] >= ns}
+
     @property
     def rejected(self) -> int:
         """Samples rejected so far, all reasons together."""

@@ -22,13 +22,22 @@ Topics and services (relative names, ``notes/graph.md``):
   re-estimated from the training set by exact marginal likelihood, warm-started.
 
 Accepted samples are queued by the subscription and appended to the GP in one block per
-``update_period``, so a burst costs one Cholesky extension instead of thousands.
+``update_period``, so a burst costs one Cholesky extension instead of thousands. Each sample's
+update latency (arrival to being in the GP) and the compute time per sample are published on
+``/diagnostics`` (p50 / p99 over the last 10,000 samples).
+
+Long missions: ``bounded: true`` replaces the exact GP by
+:class:`~stipp_planner.gp.bounded.BoundedSpatioTemporalGP` (temporal window where the time
+correlation falls below ``bounded_epsilon``, merging of samples within ``bounded_merge_fraction``
+of the length scales, at most ``bounded_max_observations``), and the training set, the duplicate
+memory and ``training_set`` keep only the window, so memory and update cost stay bounded.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -44,6 +53,7 @@ from stipp_msgs.msg import GPHyperparameters as HyperMsg
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_msgs.srv import QueryPosterior
 from stipp_planner.errors import InvalidInputError, StippError
+from stipp_planner.gp.bounded import BoundedPolicy, BoundedSpatioTemporalGP
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.posterior import SpatioTemporalGP
@@ -59,6 +69,8 @@ from stipp_planner.nodes.common import (
 
 __all__ = ["MapperNode", "check_bounds", "hyperparameters_from_values", "main"]
 
+_BOUNDED_PARAMS = ("bounded", "bounded_epsilon", "bounded_merge_fraction",
+                   "bounded_max_observations")
 _HYPER_PARAMS = ("spatial_lengthscale", "temporal_lengthscale", "outputscale", "noise_variance",
                  "spatial_kernel", "spatial_nu", "temporal_kernel", "temporal_nu")
 
@@ -129,6 +141,15 @@ class MapperNode(Node):
         d(self, "refit_min_samples", 5, "samples needed before the first refit", 2, 100_000_000)
         d(self, "max_query_points", 100_000, "largest query_posterior request [points]",
           1, 100_000_000)
+        d(self, "bounded", False,
+          "bounded-cost GP for long missions (temporal window, cell merging, cap) instead of "
+          "the exact posterior")
+        d(self, "bounded_epsilon", 1e-3,
+          "bounded: drop samples whose time correlation with now is below this", 1e-12, 0.5)
+        d(self, "bounded_merge_fraction", 0.1,
+          "bounded: merge samples within this fraction of (l_s, l_t); 0 = no merging", 0.0, 1.0)
+        d(self, "bounded_max_observations", 1500,
+          "bounded: most observations kept in the GP", 10, 1_000_000)
         values = self._values()
         self._hyper = hyperparameters_from_values(values)
         self._bounds = check_bounds(values["bounds"])
@@ -139,9 +160,12 @@ class MapperNode(Node):
                                 stamp_tolerance=values["stamp_tolerance"],
                                 is_valid=land_mask(values["land_mask"]))
         self._mission_start_fixed = values["mission_start"] >= 0
-        self._gp = SpatioTemporalGP(self._hyper, mean=values["prior_mean"])
+        self._gp = self._new_gp(self._hyper)
         self._gp_key = self._model_key()
-        self._pending: list[SampleMsg] = []
+        self._pending: list[tuple[SampleMsg, float]] = []
+        self._latency = deque(maxlen=10_000)  # arrival -> in the GP [s]
+        self._compute = deque(maxlen=10_000)  # block update time per sample [s]
+        self._t_cut = -math.inf
         self._early = EarlySamples()
         self._accepted: list[SampleMsg] = []
         self._data_version = 0
@@ -186,6 +210,7 @@ class MapperNode(Node):
         values = self._values(params)
         try:
             hyperparameters_from_values(values)
+            _policy(values)
             check_bounds(values["bounds"])
             if not math.isfinite(values["prior_mean"]):
                 raise InvalidInputError(f"prior_mean must be finite, got {values['prior_mean']}")
@@ -196,7 +221,14 @@ class MapperNode(Node):
 
     def _model_key(self) -> tuple[Any, ...]:
         v = self._values()
-        return (tuple(v[k] for k in _HYPER_PARAMS), v["prior_mean"], v["use_sample_noise"])
+        return (tuple(v[k] for k in _HYPER_PARAMS), v["prior_mean"], v["use_sample_noise"],
+                tuple(v[k] for k in _BOUNDED_PARAMS))
+
+    def _new_gp(self, hyper: GPHyperparameters) -> Any:
+        v = self._values()
+        if v["bounded"]:
+            return BoundedSpatioTemporalGP(hyper, _policy(v), mean=v["prior_mean"])
+        return SpatioTemporalGP(hyper, mean=v["prior_mean"])
 
     def _apply_parameter_changes(self) -> None:
         """Rebuild the GP (from the whole training set) if its parameters changed."""
@@ -218,7 +250,7 @@ class MapperNode(Node):
                                f"{len(self._accepted)} samples")
 
     def _rebuild(self, hyper: GPHyperparameters) -> None:
-        gp = SpatioTemporalGP(hyper, mean=self.get_parameter("prior_mean").value)
+        gp = self._new_gp(hyper)
         if self._accepted:
             gp.add_observations(*self._arrays(self._accepted))
         self._gp = gp
@@ -249,7 +281,7 @@ class MapperNode(Node):
             self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}",
                                    throttle_duration_sec=5.0)
             return
-        self._pending.append(msg)
+        self._pending.append((msg, time.monotonic()))
 
     def _arrays(self, msgs: list[SampleMsg]) -> tuple[np.ndarray, np.ndarray, Any]:
         start = self._gate.mission_start
@@ -267,14 +299,26 @@ class MapperNode(Node):
             self._on_sample(msg, replayed=True)
         if not self._pending:
             return
-        batch, self._pending = self._pending, []
+        queued, self._pending = self._pending, []
+        batch = [m for m, _ in queued]
+        tic = time.monotonic()
         try:
             self._gp.add_observations(*self._arrays(batch))
         except StippError as exc:
             self.get_logger().error(f"could not add {len(batch)} samples to the GP: {exc}")
             return
+        done = time.monotonic()
+        self._compute.extend([(done - tic) / len(batch)] * len(batch))
+        self._latency.extend(done - arrived for _, arrived in queued)
         self._accepted.extend(batch)
         self._data_version += 1
+        cut = getattr(self._gp, "t_cut", -math.inf)
+        if cut > self._t_cut:  # bounded: keep only the window of raw samples and their keys
+            self._t_cut = cut
+            start = self._gate.mission_start
+            self._accepted = [m for m in self._accepted
+                              if ros_io.stamp_to_seconds(m.header.stamp) - start >= cut]
+            self._gate.forget_before(cut + start)
 
     # Outputs --------------------------------------------------------------------------
 
@@ -311,8 +355,19 @@ class MapperNode(Node):
 
     def _publish_diagnostics(self) -> None:
         counts: dict[str, Any] = dict(self._gate.counts)
-        counts["samples_in_gp"] = self._gp.n_observations
+        bounded = isinstance(self._gp, BoundedSpatioTemporalGP)
+        counts["samples_in_gp"] = self._gp.stats["absorbed"] if bounded else \
+            self._gp.n_observations
+        counts["gp_observations"] = self._gp.n_observations
         counts["refit_failures"] = self._refit_failures
+        counts["pending"] = len(self._pending)
+        for key, values in (("update_latency_ms", self._latency),
+                            ("update_compute_ms_per_sample", self._compute)):
+            p50, p99 = (np.percentile(values, [50, 99]) * 1e3 if values else (math.nan,) * 2)
+            counts[f"{key}_p50"], counts[f"{key}_p99"] = f"{p50:.3f}", f"{p99:.3f}"
+        if bounded:
+            for key, value in self._gp.summary().items():
+                counts[f"bounded_{key}"] = f"{value:.6g}" if isinstance(value, float) else value
         name = self.get_fully_qualified_name()
         self._pub_diag.publish(diagnostic_array(
             f"{name}: samples", name, counts, self.get_clock().now().to_msg(),
@@ -386,6 +441,17 @@ class MapperNode(Node):
             f"l_s {hyper.spatial_lengthscale:.3g}, l_t {hyper.temporal_lengthscale:.3g}, "
             f"sigma^2 {hyper.outputscale:.3g}, sigma_n^2 {hyper.noise_variance:.3g}"
         )
+
+
+def _policy(values: dict[str, Any]) -> BoundedPolicy:
+    """The bounded-cost policy from node parameter values.
+
+    Raises:
+        InvalidInputError: If a value is invalid (message from :class:`BoundedPolicy`).
+    """
+    return BoundedPolicy(epsilon=values["bounded_epsilon"],
+                         merge_fraction=values["bounded_merge_fraction"],
+                         max_observations=values["bounded_max_observations"])
 
 
 def main(args: list[str] | None = None) -> None:
