@@ -2,9 +2,9 @@
 
 Reduced settings (t_max 20, a small field and grid, 20 tree iterations). The oracle is the
 headless executor :func:`stipp_planner.planning.receding_horizon.run_survey` on the same field,
-sensor seed and planner, with the planner's generator reseeded per replanning as the graph
-contract says (``np.random.default_rng([seed, k])``): the graph must reproduce its samples and
-plans. Two graphs in two namespaces of one domain (``/clock`` remapped per graph) must not see
+sensor seed and planner seed (replanning ``k`` draws from ``np.random.default_rng([seed, k])``,
+see :class:`~stipp_planner.planning.planners.TreePlanner`): the graph must reproduce its samples
+and plans. Two graphs in two namespaces of one domain (``/clock`` remapped per graph) must not see
 each other.
 """
 
@@ -28,7 +28,7 @@ from stipp_msgs.msg import FieldGrid, PlannerStatus, SurveyConfig
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.planners import make_planner
-from stipp_planner.planning.receding_horizon import SurveyResult, SurveyState, run_survey
+from stipp_planner.planning.receding_horizon import SurveyResult, run_survey
 
 pytestmark = pytest.mark.ros
 
@@ -41,28 +41,14 @@ PLANNER = dict(t_max=T_MAX, grid_nx=8, grid_ny=8, grid_nt=6, max_iterations=20,
                max_wall_time=60.0, use_sim_time=True)
 
 
-class Reseeded:
-    """The headless planner with the graph's per-replanning generator."""
-
-    def __init__(self, planner: Any, seed: int, interval: float) -> None:
-        self.planner, self.seed, self.interval = planner, seed, interval
-        self.name = planner.name
-        self.last_report = None
-
-    def plan(self, state: SurveyState) -> np.ndarray:
-        self.planner.rng = np.random.default_rng([self.seed, round(state.t / self.interval)])
-        waypoints = self.planner.plan(state)
-        self.last_report = self.planner.last_report
-        return waypoints
-
-
 def headless(seed: int, start: tuple[float, float]) -> SurveyResult:
     field = load_field(FIELD)
     keys = ("t_max", "grid_nx", "grid_ny", "grid_nt", "max_iterations", "max_wall_time")
     config = PlannerConfig(**{k: PLANNER[k] for k in keys})
-    planner = make_planner("IIG-ST", config, np.random.default_rng(0), bounds=field.bounds)
-    return run_survey(Reseeded(planner, seed, config.replanning_interval), field, config,
-                      start=start, rng=np.random.default_rng(seed), sensor_noise_variance=0.01)
+    planner = make_planner("IIG-ST", config, np.random.default_rng(0), bounds=field.bounds,
+                           seed=seed)
+    return run_survey(planner, field, config, start=start, rng=np.random.default_rng(seed),
+                      sensor_noise_variance=0.01)
 
 
 class Graph:

@@ -453,14 +453,14 @@ class PlannerNode(Node):
     def _get_planner(self) -> Any:
         values = self._values()
         config = check_node_parameters(values)
-        key = (values["planner"], config, tuple(values["bounds"]))
+        key = (values["planner"], config, tuple(values["bounds"]), values["seed"])
         if key != self._planner_key:
             if self._planner_key is not None:
                 self.get_logger().info(f"parameters changed; now {self._config_summary()}")
             b = values["bounds"]
             self._planner = make_planner(values["planner"], config, np.random.default_rng(0),
                                          bounds=(b[0], b[1], b[2], b[3]),
-                                         is_valid=self._is_valid)
+                                         is_valid=self._is_valid, seed=values["seed"])
             self._planner_key = key
         self._config = config
         return self._planner
@@ -479,7 +479,6 @@ class PlannerNode(Node):
             remaining_distance=max(cfg.max_distance - self._travelled, 0.0),
             t_max=cfg.t_max, bounds=(b[0], b[1], b[2], b[3]),
         )
-        planner.rng = np.random.default_rng([self._param("seed"), k])
         tic = time.perf_counter()
         try:
             waypoints = check_waypoints(planner.plan(state), state, cfg.max_speed,

@@ -65,6 +65,10 @@ class TreePlanner:
         is_valid: Optional ``(x, y) -> bool`` predicate for admissible positions (water).
         fit: Hyperparameter fitting function for the adaptive variant; defaults to
             :func:`stipp_planner.gp.gpytorch_model.fit_hyperparameters`.
+        seed: If given, replanning ``k`` (at survey time ``k * replanning_interval``) draws
+            from ``np.random.default_rng([seed, k])`` instead of ``rng``: the plan depends
+            only on the state and ``k``, so a restarted planner node, the lockstep node graph
+            and the headless runner make the same plans.
 
     Attributes:
         last_report: :class:`PlanReport` of the latest call.
@@ -83,8 +87,10 @@ class TreePlanner:
         grid: QueryGrid | None = None,
         is_valid: Callable[[float, float], bool] | None = None,
         fit: Callable[..., GPHyperparameters] | None = None,
+        seed: int | None = None,
     ) -> None:
         self.name = name
+        self.seed = seed
         self.hyperparameters = hyperparameters
         self.config = config
         self.rng = rng
@@ -131,9 +137,12 @@ class TreePlanner:
         """
         from stipp_planner.gp.information import InformationModel
 
+        cfg = self.config
+        if self.seed is not None:
+            k = round(state.t / cfg.replanning_interval)
+            self.rng = np.random.default_rng([self.seed, k])
         if self.adaptive:
             self._refit(state)
-        cfg = self.config
         hyper = self.planning_hyperparameters()
         model = InformationModel(
             hyper, state.samples_X, self._grid_for(state), backend=cfg.backend,
@@ -245,6 +254,7 @@ def make_planner(
     grid: QueryGrid | None = None,
     is_valid: Callable[[float, float], bool] | None = None,
     t0: float = 0.0,
+    seed: int | None = None,
 ) -> TreePlanner | CoveragePlanner:
     """Build a planner by name.
 
@@ -257,6 +267,7 @@ def make_planner(
         grid: Query grid for the information model (tree planners).
         is_valid: Admissible-position predicate (tree planners).
         t0: Start time of the coverage pattern [time units].
+        seed: Per-replanning seeding of the tree planners (see :class:`TreePlanner`).
 
     Returns:
         The planner.
@@ -271,6 +282,6 @@ def make_planner(
     hyper = config.hyperparameters() if hyperparameters is None else hyperparameters
     planner = TreePlanner(
         name, hyper, config, rng, adaptive=name == "IIG-ST-adaptive",
-        spatial_only=name == "IIG", grid=grid, is_valid=is_valid,
+        spatial_only=name == "IIG", grid=grid, is_valid=is_valid, seed=seed,
     )
     return planner

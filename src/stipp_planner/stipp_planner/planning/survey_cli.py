@@ -110,9 +110,12 @@ def run(
         from stipp_field_sim.advection_diffusion import simulate
 
         field_ = simulate()
-    planner_rng, sensor_rng = np.random.default_rng(seed).spawn(2)
+    # The node graph's seeding (field_sim's sensor, the planner's per-replanning generator),
+    # so `survey --seed S` repeats a lockstep graph survey with seed S.
+    sensor_rng = np.random.default_rng(seed)
     bounds = tuple(float(b) for b in field_.bounds)
-    planner = make_planner(planner_name, config, planner_rng, bounds=bounds)  # type: ignore[arg-type]
+    planner = make_planner(planner_name, config, np.random.default_rng(seed),  # type: ignore[arg-type]
+                           bounds=bounds, seed=seed)
     if isinstance(planner, CoveragePlanner):
         start = planner.start
     elif config.start is not None:
