@@ -16,6 +16,9 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>stipp_msgs</exec_depend>
   <exec_depend>stipp_field_sim</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-torch</exec_depend>
