@@ -37,6 +37,15 @@ HYPERS = [
 IDS = ["m32xrbf", "m12xm52", "rbfxrbf", "spatial-only"]
 
 
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    # Many small Cholesky steps: one intra-op thread avoids stalls on a shared 2-core machine.
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 def _xy(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
     x = np.column_stack([rng.uniform(0, 150, n), rng.uniform(0, 150, n), rng.uniform(0, 40, n)])
     return x, np.cos(x[:, 0] / 30.0) * np.exp(-x[:, 2] / 40.0) + rng.normal(0, 0.1, n)

@@ -490,7 +490,6 @@ class InformationModel:
         b, r = self._batch, self._r
         self._mbuf = torch.empty((b * r, self._ns), dtype=_DTYPE)
         self._cbuf = torch.empty((b, self._nt, self._ns), dtype=_DTYPE)
-        self._obuf = torch.empty((b, self._nt, self._ns), dtype=_DTYPE)
 
     def _project_t(self, kt_rows: torch.Tensor) -> torch.Tensor:
         return kt_rows if self._basis is None else kt_rows @ self._basis
@@ -632,8 +631,8 @@ class InformationModel:
             lam = rows[:-1, b0:b1] * sigma
             coef = rows[-1, b0:b1] * sigma
             c = self._grid_rows(lam, ks_b, f_b, (coef, ks_c[b0:b1], f_c[b0:b1]))
-            out = self._obuf[: b1 - b0]
-            torch.addcmul(u_par, c, c, value=-1.0, out=out)
+            # In place (u - c^2 into c's buffer): halves the working set of the batch.
+            out = torch.addcmul(u_par, c, c, value=-1.0, out=c)
             if floor is not None:
                 out.clamp_min_(floor)
             p_new = _group_products(out, group)  # (B, G, n_s)
