@@ -9,6 +9,7 @@ from stipp_planner.experiments.paper import (
     ordering_comparison,
     ordering_markdown,
     paper_table_markdown,
+    side_by_side_markdown,
 )
 
 
@@ -50,3 +51,14 @@ def test_ordering_and_ratios_against_hand_values() -> None:
     assert comp["variance_all"].our_order == "IIG < IIG-ST < coverage"
     assert "| 30 | 20 | rmse_t_max | IIG-ST < coverage < IIG |" in ordering_markdown(
         list(comp.values()))
+
+
+def test_side_by_side_cells() -> None:
+    rows = [_row("IIG-ST", 0.4), _row("IIG-ST", 0.6, 1), _row("IIG-ST-adaptive", 0.1)]
+    lines = side_by_side_markdown(rows, "advection").splitlines()
+    assert lines[0].startswith("| planner | l_s | l_t | RMSE t_max ours / paper |")
+    assert ("| IIG-ST | 30 | 20 | 0.500 (0.141) / 0.733 (0.089) | 0.500 (0.141) / 1.092 "
+            "(0.064) |") in "\n".join(lines)
+    assert any(ln.startswith("| IIG-ST-adaptive | 30 | 20 | 0.100 / - |") for ln in lines)
+    assert any(ln.startswith("| coverage | 100 | 100 | - / 0.721 |") for ln in lines)
+    assert len(lines) == 2 + 12 + 1

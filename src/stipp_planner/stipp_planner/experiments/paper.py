@@ -23,6 +23,7 @@ __all__ = [
     "ordering_comparison",
     "ordering_markdown",
     "paper_table_markdown",
+    "side_by_side_markdown",
 ]
 
 #: Planners in the paper's table.
@@ -166,4 +167,34 @@ def ordering_markdown(comparison: Sequence[OrderingRow]) -> str:
             f"{'yes' if r.same_order else 'no'} | {r.paper_st_vs_iig:.3f} | "
             f"{r.our_st_vs_iig:.3f} | {r.paper_st_vs_coverage:.3f} | "
             f"{r.our_st_vs_coverage:.3f} |")
+    return "\n".join(lines) + "\n"
+
+
+def side_by_side_markdown(rows: Sequence[dict[str, str]], scenario: str) -> str:
+    """Our Table 1 and the paper's in one table: ``ours / paper`` in every cell.
+
+    Rows are the priors and planners of either; a missing side shows ``-``.
+
+    Args:
+        rows: Episode rows.
+        scenario: ``"advection"`` or ``"ocean"``.
+
+    Returns:
+        The markdown table with a trailing newline.
+    """
+    ours = {(r.planner, r.spatial_lengthscale, r.temporal_lengthscale): r
+            for r in aggregate(rows, scenario=scenario)}
+    paper = {(k[1], k[2], k[3]): v for k, v in PAPER_TABLE1.items() if k[0] == scenario}
+    order = ("IIG", "IIG-ST", "IIG-ST-adaptive", "coverage")
+    keys = sorted(set(ours) | set(paper),
+                  key=lambda k: (order.index(k[0]) if k[0] in order else 9, k[1], k[2]))
+    lines = ["| planner | l_s | l_t | " + " | ".join(f"{h} ours / paper" for _, h in METRICS)
+             + " |", "|---|---|---|" + "---:|" * len(METRICS)]
+    for k in keys:
+        cells = []
+        for m, _ in METRICS:
+            mine = (format_mean_std(ours[k].mean[m], ours[k].std[m]) if k in ours else "-")
+            theirs = (format_mean_std(*paper[k][m]) if k in paper and m in paper[k] else "-")
+            cells.append(f"{mine} / {theirs}")
+        lines.append(f"| {k[0]} | {k[1]:g} | {k[2]:g} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -58,6 +58,20 @@ def _settings(rows: Sequence[dict[str, str]], scenario: str) -> list[tuple[float
     return sorted(found, key=lambda s: (s[0], s[1]))
 
 
+def _reference_setting(base: Path, rows: Sequence[dict[str, str]],
+                       scenario: str) -> tuple[float, float, str]:
+    """The prior closest (log scale) to the dense offline fit; the first prior without one."""
+    settings = _settings(rows, scenario)
+    path = base / "hyperparameter_fit.json"
+    if path.is_file():
+        fit = json.loads(path.read_text(encoding="utf-8")).get(scenario, {}).get("dense")
+        if fit:
+            ls, lt = fit["spatial_lengthscale"], fit["temporal_lengthscale"]
+            return min(settings, key=lambda s: (np.log(s[0] / ls) ** 2
+                                                + np.log(s[1] / lt) ** 2))
+    return settings[0]
+
+
 def _planners(rows: Sequence[dict[str, str]]) -> list[str]:
     present = {r["planner"] for r in rows}
     return [p for p in _ORDER if p in present] + sorted(present - set(_ORDER))
@@ -216,7 +230,8 @@ def plot_coverage_maps(out_dir: Path | str, rows: Sequence[dict[str, str]],
                        path: Path | str) -> Path:
     """Figure 2 style: per scenario, coverage samples over the truth, the variance and the mean.
 
-    Uses the coverage run of each scenario's first (smallest) prior, maps at ``t_max``.
+    Uses the coverage run under the prior closest to the dense offline fit (see
+    ``hyperparameter_fit.json``; the first prior without one), maps at ``t_max``.
 
     Args:
         out_dir: The run directory (``suite.json``, episode details).
@@ -236,7 +251,7 @@ def plot_coverage_maps(out_dir: Path | str, rows: Sequence[dict[str, str]],
     fig = Figure(figsize=(13.0, 4.0 * len(scenarios)), layout="constrained")
     axes = fig.subplots(len(scenarios), 3, squeeze=False)
     for i, scenario in enumerate(scenarios):
-        ls, lt, key = _settings(rows, scenario)[0]
+        ls, lt, key = _reference_setting(base, rows, scenario)
         row = next(r for r in rows if r["scenario"] == scenario and r["setting"] == key
                    and r["planner"] == "coverage")
         detail = _load_detail(row, base)
@@ -267,7 +282,7 @@ def plot_coverage_maps(out_dir: Path | str, rows: Sequence[dict[str, str]],
 
 def plot_paths(out_dir: Path | str, rows: Sequence[dict[str, str]], scenario: str,
                path: Path | str) -> Path:
-    """Episode 0 of each planner (first prior) over the truth at ``t_max``.
+    """Episode 0 of each planner over the truth at ``t_max`` (prior as in Figure 2).
 
     Args:
         out_dir: Run directory.
@@ -281,7 +296,7 @@ def plot_paths(out_dir: Path | str, rows: Sequence[dict[str, str]], scenario: st
     from stipp_planner.experiments.runner import load_field
 
     base = Path(out_dir)
-    ls, lt, key = _settings(rows, scenario)[0]
+    ls, lt, key = _reference_setting(base, rows, scenario)
     planners = _planners([r for r in rows if r["scenario"] == scenario])
     field_ = load_field(scenario)
     suite_doc = json.loads((base / "suite.json").read_text(encoding="utf-8"))

@@ -25,7 +25,7 @@ from stipp_planner.experiments.aggregate import aggregate, table_markdown, write
 from stipp_planner.experiments.paper import (
     ordering_comparison,
     ordering_markdown,
-    paper_table_markdown,
+    side_by_side_markdown,
 )
 from stipp_planner.experiments.plots import make_figures
 from stipp_planner.experiments.runner import read_episodes
@@ -110,8 +110,8 @@ def write_report(out_dir: Path | str, *, figures: bool = True) -> list[Path]:
         if len(extra) != len(aggregate(rows, scenario=scenario, table_only=True)):
             parts.append(f"All priors of {scenario} (with Figure 3's l_t = 200):\n")
             parts.append(table_markdown(extra, length_unit=lu, time_unit=tu))
-        parts.append(f"The paper's Table 1, {scenario}:\n")
-        parts.append(paper_table_markdown(scenario))
+        parts.append(f"Ours / the paper's Table 1, {scenario}:\n")
+        parts.append(side_by_side_markdown(rows, scenario))
         comparison = ordering_comparison(rows, scenario)
         if comparison:
             parts.append(f"Orderings (lower is better) and ratios, paper vs ours, {scenario}:\n")
