@@ -269,3 +269,18 @@ def test_real_information_model_matches_the_dense_oracle() -> None:
         assert tree.information[node] == pytest.approx(ref.gain, rel=1e-8)
         assert tree.mean_variance[node] == pytest.approx(ref.mean_variance, rel=1e-8)
     tree.release(model)
+
+
+def test_edges_do_not_jump_over_a_thin_wall() -> None:
+    # A 10-unit wall at x in [245, 255]: a check at the end point and the midpoint of a
+    # 100-unit edge would let edges hop over it.
+    def water(x: float, y: float) -> bool:
+        return not 245.0 <= x <= 255.0
+
+    tree = grow_tree(_model(), (200.0, 250.0, 0.0), bounds=BOUNDS, t_end=30.0,
+                     rng=np.random.default_rng(5), settings=_settings(max_iterations=80),
+                     is_valid=water)
+    assert tree.size > 5
+    for child in range(1, tree.size):
+        a, b = tree.xyt[tree.parents[child], :2], tree.xyt[child, :2]
+        assert (a[0] < 245.0) == (b[0] < 245.0), (a, b)

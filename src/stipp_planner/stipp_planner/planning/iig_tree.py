@@ -341,14 +341,18 @@ class _Grower:
                 if np.min(gap) < max(self.s.min_child_separation, 1e-9):
                     continue
             tried.append(x_new)
-            if self.is_valid is not None:
-                mid = 0.5 * (self.xyt[parent, :2] + x_new)
-                if not (self.is_valid(float(x_new[0]), float(x_new[1]))
-                        and self.is_valid(float(mid[0]), float(mid[1]))):
-                    continue
+            if self.is_valid is not None and not self._edge_is_valid(self.xyt[parent, :2], x_new):
+                continue
             self._extend(parent, x_new)
             if self.cand is not None and len(tried) >= self._n_reachable(self.cand, parent, reach):
                 self.closed[parent] = True  # every candidate was tried from this node
+
+    def _edge_is_valid(self, a: np.ndarray, b: np.ndarray) -> bool:
+        # Points every 1/16 of a full step: a 330 km ocean edge is checked every ~21 km, finer
+        # than the rasters' cells, so an edge cannot jump over an island.
+        n = max(2, int(np.ceil(16.0 * np.hypot(*(b - a)) / self.s.step_length)))
+        points = a[None, :] + np.linspace(1.0 / n, 1.0, n)[:, None] * (b - a)[None, :]
+        return all(self.is_valid(float(x), float(y)) for x, y in points)  # type: ignore[misc]
 
     def _n_reachable(self, cand: np.ndarray, node: int, reach: float) -> int:
         d = np.hypot(*(cand - self.xyt[node, :2]).T)
@@ -465,7 +469,7 @@ def grow_tree(
         candidate_xy: Optional finite set of sampling locations, shape ``(k, 2)``; space is
             then sampled from it instead of uniformly (the pruning bound is then exact).
         is_valid: Optional predicate ``(x, y) -> bool`` (e.g. water, not land); children whose
-            end point or edge midpoint is invalid are not added.
+            edge has an invalid point (checked every 1/16 of a full step) are not added.
         clock: Wall clock [s] for the wall-time cap.
 
     Returns:

@@ -129,6 +129,11 @@ class TreePlanner:
             iterations=self.config.adaptive_iterations,
         )
 
+    def _select(self, tree: PlanningTree) -> list[int]:
+        return select_path(tree.parents, tree.information,
+                           length_fraction=self.config.path_length_fraction,
+                           similarity=self.config.path_similarity)
+
     def plan(self, state: SurveyState) -> np.ndarray:
         """Plan waypoints from ``state`` (see :class:`~.receding_horizon.WaypointSource`).
 
@@ -149,15 +154,27 @@ class TreePlanner:
             noise_variance=hyper.noise_variance,
         )
         t_end = min(state.t + cfg.planning_horizon, state.t_max)
+        settings = TreeSettings.from_config(cfg)
         tree = grow_tree(
             model, (state.x, state.y, state.t), bounds=state.bounds, t_end=t_end, rng=self.rng,
-            settings=TreeSettings.from_config(cfg), max_distance=state.remaining_distance,
+            settings=settings, max_distance=state.remaining_distance,
             is_valid=self.is_valid, clock=time.perf_counter,
         )
-        path = select_path(
-            tree.parents, tree.information, length_fraction=cfg.path_length_fraction,
-            similarity=cfg.path_similarity,
-        )
+        path = self._select(tree)
+        wanted = min(cfg.steps_per_replan,
+                     int(np.floor((t_end - state.t) / cfg.sampling_interval + 1e-9)))
+        if len(path) - 1 < wanted and tree.stop_reason in ("variance_threshold", "ric"):
+            # The map already meets the rule: it ends planning, not the survey. Grow on the
+            # caps alone so the plan covers at least the replanning interval.
+            tree.release(model)
+            tree = grow_tree(
+                model, (state.x, state.y, state.t), bounds=state.bounds, t_end=t_end,
+                rng=self.rng, max_distance=state.remaining_distance, is_valid=self.is_valid,
+                settings=dataclasses.replace(settings, variance_threshold=None,
+                                             ric_threshold=None),
+                clock=time.perf_counter,
+            )
+            path = self._select(tree)
         leaf = path[-1]
         self.last_report = PlanReport(
             tree_size=tree.size, iterations=tree.iterations, stop_reason=tree.stop_reason,
