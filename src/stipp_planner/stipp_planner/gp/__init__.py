@@ -13,11 +13,15 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
-from stipp_planner.gp.information import BranchState, InformationModel
 from stipp_planner.gp.kernels import SeparableKernel
 from stipp_planner.gp.posterior import SpatioTemporalGP
+
+if TYPE_CHECKING:
+    from stipp_planner.gp.information import BranchState, InformationModel
 
 __all__ = [
     "BranchState",
@@ -27,3 +31,13 @@ __all__ = [
     "SeparableKernel",
     "SpatioTemporalGP",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    # information.py loads torch (~2.5 s): only pay for it when the planner needs it, not in
+    # evaluate, the mapper or the recorder.
+    if name in ("BranchState", "InformationModel"):
+        from stipp_planner.gp import information
+
+        return getattr(information, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
