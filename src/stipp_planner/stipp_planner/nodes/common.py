@@ -134,6 +134,18 @@ class SampleGate:
         return (float(x), float(y), int(round(stamp * 1e9)))
 
 
+def parameter_values(node: Any, changes: list[Any] | None = None) -> dict[str, Any]:
+    """Every declared parameter of ``node`` by name, with the pending ``changes`` applied.
+
+    On-set-parameters callbacks validate the whole would-be set, so cross-parameter rules see
+    the new values together with the unchanged ones.
+    """
+    values = {n: p.value for n, p in node.get_parameters_by_prefix("").items()}
+    for p in changes or []:
+        values[p.name] = p.value
+    return values
+
+
 def land_mask(name: str) -> Any:
     """The ``(x, y) -> bool`` water predicate a ``land_mask`` parameter names.
 

@@ -31,7 +31,7 @@ from rclpy.parameter import Parameter
 from stipp_field_sim import ros_io
 from stipp_msgs.msg import PlannerStatus
 from stipp_planner.errors import ConfigError, InvalidInputError
-from stipp_planner.nodes.common import diagnostic_array, run_or_exit
+from stipp_planner.nodes.common import diagnostic_array, parameter_values, run_or_exit
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.coverage import COVERAGE_PATTERNS
 from stipp_planner.planning.planners import CoveragePlanner
@@ -129,10 +129,7 @@ class CoverageNode(Node):
         )
 
     def _values(self, changes: list[Parameter] | None = None) -> dict[str, Any]:
-        values = {n: p.value for n, p in self.get_parameters_by_prefix("").items()}
-        for p in changes or []:
-            values[p.name] = p.value
-        return values
+        return parameter_values(self, changes)
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         try:

@@ -63,6 +63,7 @@ from stipp_planner.nodes.common import (
     diagnostic_array,
     hyperparameters_msg,
     land_mask,
+    parameter_values,
     run_or_exit,
     sim_clock_unset,
 )
@@ -201,10 +202,7 @@ class MapperNode(Node):
     # Parameters -----------------------------------------------------------------------
 
     def _values(self, changes: list[Parameter] | None = None) -> dict[str, Any]:
-        values = {n: p.value for n, p in self.get_parameters_by_prefix("").items()}
-        for p in changes or []:
-            values[p.name] = p.value
-        return values
+        return parameter_values(self, changes)
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         values = self._values(params)
