@@ -181,15 +181,21 @@ def sim_clock_unset(node: object) -> bool:
 class EarlySamples:
     """Samples held back while the simulated clock is not running yet (:func:`sim_clock_unset`).
 
+    They are held until the clock runs, however long that takes: judged against a clock that
+    reads 0 they would all be rejected as "in the future", and the durable history of
+    ``samples`` is delivered only once. (A restarted node can wait many seconds for its first
+    ``/clock`` while the simulator is paused or DDS is still matching.)
+
     Args:
-        max_wait: Wall time after which held samples are released anyway [s].
-        max_size: Held samples after which they are released anyway.
+        max_wait: Wall time after which :meth:`overdue` reports the wait [s].
+        max_size: Most samples held; beyond it the oldest are dropped and counted.
     """
 
     def __init__(self, max_wait: float = 10.0, max_size: int = 100_000) -> None:
         self.max_wait, self.max_size = max_wait, max_size
         self._held: list[object] = []
         self._since: float | None = None
+        self.dropped = 0
 
     def hold(self, msg: object) -> None:
         """Keep ``msg`` for later."""
@@ -198,15 +204,24 @@ class EarlySamples:
         if self._since is None:
             self._since = time.monotonic()
         self._held.append(msg)
+        if len(self._held) > self.max_size:
+            del self._held[0]
+            self.dropped += 1
 
-    def release(self, clock_unset: bool) -> list[object]:
-        """The held messages, in arrival order, once the clock runs (or the wait ran out)."""
+    def __len__(self) -> int:
+        return len(self._held)
+
+    def overdue(self) -> float:
+        """Seconds held beyond ``max_wait`` (0 if none or not yet)."""
         import time
 
-        if not self._held:
-            return []
-        waited = time.monotonic() - (self._since or time.monotonic())
-        if clock_unset and waited < self.max_wait and len(self._held) < self.max_size:
+        if self._since is None:
+            return 0.0
+        return max(0.0, time.monotonic() - self._since - self.max_wait)
+
+    def release(self, clock_unset: bool) -> list[object]:
+        """The held messages, in arrival order, once the clock runs."""
+        if not self._held or clock_unset:
             return []
         held, self._held, self._since = self._held, [], None
         return held

@@ -295,6 +295,11 @@ class MapperNode(Node):
         self._apply_parameter_changes()
         for msg in self._early.release(sim_clock_unset(self)):
             self._on_sample(msg, replayed=True)
+        if self._early.overdue() > 0:
+            self.get_logger().warn(
+                f"use_sim_time is true but /clock has not run for "
+                f"{self._early.overdue() + self._early.max_wait:.0f} s: holding "
+                f"{len(self._early)} samples until it does", throttle_duration_sec=10.0)
         if not self._pending:
             return
         queued, self._pending = self._pending, []
@@ -359,6 +364,7 @@ class MapperNode(Node):
         counts["gp_observations"] = self._gp.n_observations
         counts["refit_failures"] = self._refit_failures
         counts["pending"] = len(self._pending)
+        counts["held_for_clock"] = len(self._early)
         for key, values in (("update_latency_ms", self._latency),
                             ("update_compute_ms_per_sample", self._compute)):
             p50, p99 = (np.percentile(values, [50, 99]) * 1e3 if values else (math.nan,) * 2)
