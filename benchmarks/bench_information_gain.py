@@ -152,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reps", type=int, default=None, help="interleaved repetitions")
     p.add_argument("--reference", type=int, default=3, help="candidates checked vs dense")
     p.add_argument("--love-dtypes", default="float32,float64")
+    p.add_argument("--ns", default=None,
+                   help="comma-separated n values (default 20,50,100,200; --quick 20,100)")
     p.add_argument("--tree-nodes", type=int, default=2000)
     p.add_argument("--tree-only", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -164,6 +166,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.reps is None:
         args.reps = 9 if args.quick else 12
     ns = (20, 100) if args.quick else (20, 50, 100, 200)
+    if args.ns:
+        ns = tuple(int(v) for v in args.ns.split(",") if v)
     pairs = ((30.0, 20.0), (100.0, 100.0)) if args.quick else (
         (30.0, 20.0), (30.0, 100.0), (100.0, 20.0), (100.0, 100.0))
 

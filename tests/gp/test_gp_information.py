@@ -6,6 +6,7 @@ import gc
 
 import numpy as np
 import pytest
+import torch
 
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.gp.grid import QueryGrid
@@ -92,6 +93,35 @@ def test_batched_equals_one_at_a_time() -> None:
     ga = a.gains(a.root(), cand)
     gb = np.array([b.gains(b.root(), c[None, :])[0] for c in cand])
     np.testing.assert_allclose(ga, gb, rtol=1e-12)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_sliced_grid_and_worker_threads_match_dense(threads: int) -> None:
+    # 18 x 20 = 360 spatial cells: two slices of the grid even on one thread; with two torch
+    # threads each slice runs on a worker thread. Odd batch counts exercise the padding.
+    grid = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 60.0), nx=20, ny=18, nt=7)
+    hyper = HYPERS["m32-rbf"]
+    rng = np.random.default_rng(27)
+    past = _points(rng, 12, (0.0, 30.0))
+    cand = _points(rng, 7, (30.0, 60.0))
+    pts = grid.points()
+    caller = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        model = InformationModel(hyper, past, grid, batch_size=3)
+        ref = [dense_information_gain(hyper, past, c[None, :], pts) for c in cand]
+        np.testing.assert_allclose(model.gains(model.root(), cand), ref, rtol=1e-10)
+        child = model.extend(model.root(), cand)[4]
+        grand = model.extend(child, cand[:1])[0]
+        v = dense_variance(hyper, np.vstack([past, cand[4], cand[0]]), pts)
+        np.testing.assert_allclose(model.variance(grand).ravel(), v, rtol=1e-10, atol=1e-14)
+        model.release(child)
+        v_child = dense_variance(hyper, np.vstack([past, cand[4]]), pts)
+        np.testing.assert_allclose(model.variance(child).ravel(), v_child, rtol=1e-10,
+                                   atol=1e-14)
+        assert torch.get_num_threads() == threads  # the caller's count is left as it was
+    finally:
+        torch.set_num_threads(caller)
 
 
 def test_evicted_and_released_nodes_are_recomputed_exactly() -> None:

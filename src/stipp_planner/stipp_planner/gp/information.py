@@ -27,10 +27,16 @@ How it is computed exactly and fast (backend ``"exact"``):
   for each batch of candidates; the basis is rebuilt if a time falls outside its range). This is a
   rank-revealing factorisation, not an approximation at the accuracy that matters: RBF time
   kernels need r = 21 (l_t = 20) or 9 (l_t = 100) of 50 steps; Matern ones stay full rank.
-- Candidates are processed in batches, all matrix products and the final reduction run in torch
-  float64 (MKL, intra-op threads as set by the caller with ``torch.set_num_threads``), into
-  preallocated buffers. The reduction takes one log per spatial cell of the product over time of
-  the variance ratios, with the time axis split into groups when the product could underflow.
+- Candidates are processed in batches of ``B``; all matrix products and the final reduction run
+  in torch float64 into preallocated buffers. Per batch, one ``(r B x K)(K x w)`` product (left
+  factor built once per call for all batches, the candidates' own terms as a block-diagonal
+  part of it) and one ``(nt x r)(r x B w)`` product give the grid rows. The spatial columns are
+  cut into slices of at most 320 cells (narrow products run faster) and the slices are shared
+  among worker threads, one per torch thread of the caller (``torch.set_num_threads``), each
+  running single-threaded: one synchronisation per call instead of one per operation, and
+  nothing spins on a busy core. The reduction takes one log per spatial cell of the product
+  over time of the variance ratios, with the time axis split into groups when the product
+  could underflow.
 
 Memory: a node keeps only its point, its new row of :math:`L^{-1}` and its grid factor rows
 (about 6 kB at n = 100); the grid variances (float64, ``m`` values = 250 kB at m = 31,250) live in
@@ -46,8 +52,13 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
+import threading
 import weakref
 from collections import OrderedDict
+from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -67,8 +78,13 @@ __all__ = ["BACKENDS", "BranchState", "InformationModel", "build_time_basis"]
 BACKENDS: tuple[str, ...] = ("exact", "love")
 #: Largest projection residual of a temporal-factor row accepted by the time basis.
 TIME_BASIS_TOLERANCE = 1e-13
-#: Target size of one batch's grid buffer [bytes] (16 candidates at m = 31,250).
-_BATCH_BYTES = 4 * 2**20
+#: Target size of one batch's grid buffer [bytes] (4 candidates at m = 31,250).
+_BATCH_BYTES = 2**20
+#: Most worker threads (spatial slices) of the exact path; the caller's torch thread count
+#: (``torch.set_num_threads``) chooses how many are used.
+_MAX_WORKERS = 8
+#: Widest spatial slice of one matrix product [grid cells] (25 x 25 grids: two slices).
+_SLICE_COLUMNS = 320
 #: Log of the smallest product of variance ratios allowed before splitting the time axis.
 _LOG_UNDERFLOW = -700.0
 _DTYPE = torch.float64
@@ -207,7 +223,7 @@ class InformationModel:
             ``hyper.noise_variance`` [field units^2].
         cache_bytes: Budget of the LRU cache of node grid variances [bytes]; evicted nodes are
             recomputed exactly when needed.
-        batch_size: Candidates per batched product (``None``: about 2 MB of grid buffer).
+        batch_size: Candidates per batched product (``None``: about 1 MB of grid buffer).
         love_dtype: ``"float32"`` (GPyTorch's default, as in the paper) or ``"float64"``; only
             for ``backend="love"``.
 
@@ -276,6 +292,8 @@ class InformationModel:
         self._cache = _LRUCache(cache_bytes)
         self._keys = itertools.count(1)
         self._batch = batch_size or max(1, _BATCH_BYTES // (8 * grid.size))
+        self._n_workers = 1
+        self._thread_depth = 0
 
         if backend == "love":
             from stipp_planner.gp.gpytorch_model import LoveVarianceBackend
@@ -284,7 +302,8 @@ class InformationModel:
             u_root = self._love_u(self._x_past)
         else:
             self._love = None
-            u_root = self._setup_exact()
+            with self._threads():
+                u_root = self._setup_exact()
         self._root_entry = _Entry(u_root, float(u_root.min()))
         self._root = BranchState(
             0, None, 0.0, self._s2 * float(u_root.mean()), None, key=0, owner=id(self)
@@ -442,20 +461,22 @@ class InformationModel:
             return self.root_mean_variance
         if self._love is not None:
             return self._s2 * float(self._love_u(np.vstack([self._x_past, planned])).mean())
-        rows: list[torch.Tensor] = []
-        ks_rows: list[torch.Tensor] = []
-        kt_rows: list[torch.Tensor] = []
-        x_a = self._x_past
-        linv = self._linv_root
-        for p in planned:
-            row, ks_row, kt_row = self._new_rows(linv, x_a, p[None, :])
-            rows.append(row[:, 0])
-            ks_rows.append(ks_row[0])
-            kt_rows.append(kt_row[0])
-            linv = _append_row(linv, row[:, 0])
-            x_a = np.vstack([x_a, p[None, :]])
-        u = self._root_entry.u.clone()
-        self._subtract_rows(u, rows, torch.stack(ks_rows), torch.stack(kt_rows))
+        with self._threads():
+            rows: list[torch.Tensor] = []
+            ks_rows: list[torch.Tensor] = []
+            kt_rows: list[torch.Tensor] = []
+            x_a = self._x_past
+            linv = self._linv_root
+            self._ensure_basis(planned[:, 2])
+            for p in planned:
+                row, ks_row, kt_row = self._new_rows(linv, x_a, p[None, :])
+                rows.append(row[:, 0])
+                ks_rows.append(ks_row[0])
+                kt_rows.append(kt_row[0])
+                linv = _append_row(linv, row[:, 0])
+                x_a = np.vstack([x_a, p[None, :]])
+            u = self._root_entry.u.clone()
+            self._subtract_rows(u, rows, torch.stack(ks_rows), torch.stack(kt_rows))
         return self._s2 * float(u.mean())
 
     # ------------------------------------------------------------------ exact backend
@@ -487,9 +508,7 @@ class InformationModel:
         self._basis = None if basis is None else torch.from_numpy(basis)
         self._r = self._nt if basis is None else basis.shape[1]
         self._f_past = self._project_t(self._kt_past)
-        b, r = self._batch, self._r
-        self._mbuf = torch.empty((b * r, self._ns), dtype=_DTYPE)
-        self._cbuf = torch.empty((b, self._nt, self._ns), dtype=_DTYPE)
+        self._workspaces: dict[int, list[_Workspace]] = {}
 
     def _project_t(self, kt_rows: torch.Tensor) -> torch.Tensor:
         return kt_rows if self._basis is None else kt_rows @ self._basis
@@ -504,6 +523,28 @@ class InformationModel:
         self._set_basis(
             build_time_basis(self._kernel, self._grid.ts, self._time_range, self._n + 10)
         )
+
+    def _spaces(self, n_rows: int) -> tuple[list[_Workspace], int]:
+        """Workspaces of the spatial slices fit for ``n_rows`` factor rows, and the workers.
+
+        The grid's spatial columns are cut into slices of at most ``_SLICE_COLUMNS`` (narrow
+        matrix products run faster) and at least one per worker thread; the caller's torch
+        thread count chooses the number of workers.
+        """
+        workers = max(1, min(self._n_workers, _MAX_WORKERS, self._ns // 64))
+        n_slices = max(workers, -(-self._ns // _SLICE_COLUMNS))
+        spaces = self._workspaces.get(n_slices)
+        if spaces is None:
+            edges = np.linspace(0, self._ns, n_slices + 1).round().astype(int)
+            spaces = [
+                _Workspace(self._ks_past, self._r, int(edges[i]), int(edges[i + 1]),
+                           self._nt, self._batch)
+                for i in range(n_slices)
+            ]
+            self._workspaces[n_slices] = spaces
+        for ws in spaces:
+            ws.reserve(n_rows + self._batch)
+        return spaces, workers
 
     def _branch_data(
         self, state: BranchState
@@ -545,40 +586,67 @@ class InformationModel:
         kt = torch.from_numpy(self._kernel.temporal(cand[:, 2], self._grid.ts))
         return rows, ks, kt
 
-    def _grid_rows(
+    def _lefts(
         self,
-        lam: torch.Tensor,
-        ks_b: torch.Tensor | None,
-        f_b: torch.Tensor | None,
-        cand: tuple[torch.Tensor, torch.Tensor, torch.Tensor] | None,
+        lam_t: torch.Tensor,
+        f_a: torch.Tensor,
+        own: torch.Tensor | None,
+        be: int,
     ) -> torch.Tensor:
-        r"""``C[b] = sigma * sum_a lam[a, b] Ks[a] (x) Kt[a]`` for one batch, shape (B, nt, n_s).
+        r"""Left factors of every batch: ``L[c, k, b, a] = F[a, k] lam_t[c B + b, a]``.
+
+        Built once per call for all batches and shared by the spatial slices.
 
         Args:
-            lam: Coefficients over the past rows then the branch rows, shape ``(n + d, B)``
+            lam_t: Coefficients over A of each (padded) candidate, shape ``(C B, n_A)``
                 (already multiplied by sigma).
-            ks_b: Branch spatial rows ``(d, n_s)`` or ``None``.
-            f_b: Branch projected temporal rows ``(d, r)`` or ``None``.
-            cand: Optional own term of each batch column: ``(coef (B,), ks (B, n_s), f (B, r))``.
+            f_a: Projected temporal factor rows of A, shape ``(n_A, r)``.
+            own: Own term of each candidate, ``coef * f_c`` of shape ``(C B, r)``, placed in
+                column ``n_A + b`` (block-diagonal over a batch); ``None`` for no own term.
+            be: Candidates per batch ``B``.
+
+        Returns:
+            Shape ``(C, r, B, n_A + B)`` (or ``n_A`` columns without own term), contiguous.
         """
-        n, r, ns = self._n, self._r, self._ns
-        b = lam.shape[1]
-        m = self._mbuf[: b * r]
-        left = (lam[:n].T[:, None, :] * self._f_past.T[None, :, :]).reshape(b * r, n)
-        torch.mm(left, self._ks_past, out=m)
-        if ks_b is not None and f_b is not None:
-            d = ks_b.shape[0]
-            left_b = (lam[n:].T[:, None, :] * f_b.T[None, :, :]).reshape(b * r, d)
-            m.addmm_(left_b, ks_b)
-        m3 = m.view(b, r, ns)
-        if cand is not None:
-            coef, ks_c, f_c = cand
-            m3.addcmul_((coef[:, None] * f_c)[:, :, None], ks_c[:, None, :])
-        if self._basis is None:
-            return m3
-        out = self._cbuf[:b]
-        torch.bmm(self._basis.expand(b, self._nt, r), m3, out=out)
-        return out
+        n_a, r = f_a.shape
+        chunks = lam_t.shape[0] // be
+        kk = n_a + (be if own is not None else 0)
+        left = torch.empty((chunks, r, be, kk), dtype=_DTYPE)
+        torch.mul(f_a.T[None, :, None, :], lam_t.view(chunks, 1, be, n_a),
+                  out=left[..., :n_a])
+        if own is not None:
+            left[..., n_a:].zero_()
+            torch.diagonal(left[..., n_a:], dim1=2, dim2=3).copy_(
+                own.view(chunks, be, r).transpose(1, 2)
+            )
+        return left
+
+    def _chunk_grid_rows(self, ws: _Workspace, left: torch.Tensor) -> torch.Tensor:
+        r"""``C[:, b] = sum_a L[k, b, a] V[:, k] (x) Ks[a]`` on one slice, shape ``(nt, B, w)``.
+
+        One matrix product ``(r B x K)(K x w)`` gives the projected factor ``M`` (rows ordered
+        time-basis index first, so ``M`` is also ``(r, B w)``), and one ``(nt x r)(r x B w)``
+        product expands it to the grid.
+
+        Args:
+            ws: The slice's workspace; its first ``K`` spatial factor rows must be loaded
+                (past rows, branch rows, then the batch's own rows, if any).
+            left: The batch's left factor (see :meth:`_lefts`), shape ``(r, B, K)``.
+        """
+        r, b, kk = left.shape
+        nt, w = self._nt, ws.width
+        if self._basis is None:  # r == nt: the product is the grid rows already
+            c = ws.cbuf[: nt * b * w].view(r * b, w)
+            torch.mm(left.view(r * b, kk), ws.right[:kk], out=c)
+            return c.view(nt, b, w)
+        m = ws.mbuf[: r * b * w].view(r * b, w)
+        torch.mm(left.view(r * b, kk), ws.right[:kk], out=m)
+        c = ws.cbuf[: nt * b * w].view(nt, b * w)
+        torch.mm(self._basis, m.view(r, b * w), out=c)
+        return c.view(nt, b, w)
+
+    def _f_rows(self, f_b: torch.Tensor | None) -> torch.Tensor:
+        return self._f_past if f_b is None else torch.cat([self._f_past, f_b])
 
     def _subtract_rows(
         self,
@@ -588,19 +656,26 @@ class InformationModel:
         kt_b: torch.Tensor | None,
     ) -> None:
         """``u -= sum_k C_k^2`` for the given ``L^{-1}`` rows (each over a prefix of A)."""
-        n_rows = self._n
-        if ks_b is not None:
-            n_rows += ks_b.shape[0]
+        n_rows = self._n + (0 if ks_b is None else ks_b.shape[0])
         f_b = None if kt_b is None else self._project_t(kt_b)
-        sigma = math.sqrt(self._s2)
-        for b0 in range(0, len(rows), self._batch):
-            chunk = rows[b0 : b0 + self._batch]
-            lam = torch.zeros((n_rows, len(chunk)), dtype=_DTYPE)
-            for j, row in enumerate(chunk):
-                lam[: row.numel(), j] = row * sigma
-            c = self._grid_rows(lam, ks_b, f_b, None)
-            for j in range(len(chunk)):
-                u.addcmul_(c[j], c[j], value=-1.0)
+        k = len(rows)
+        chunks = -(-k // self._batch)
+        be = -(-k // chunks)
+        lam_t = torch.zeros((chunks * be, n_rows), dtype=_DTYPE)
+        for j, row in enumerate(rows):
+            lam_t[j, : row.numel()] = row
+        lam_t.mul_(math.sqrt(self._s2))
+        left = self._lefts(lam_t, self._f_rows(f_b), None, be)
+        spaces, workers = self._spaces(n_rows)
+
+        def job(ws: _Workspace) -> None:
+            ws.load_branch(self._n, ks_b)
+            u_w = u[:, ws.i0 : ws.i1]
+            for ci in range(chunks):
+                c = self._chunk_grid_rows(ws, left[ci])
+                u_w.sub_(c.square_().sum(dim=1))
+
+        _run(job, spaces, workers)
 
     def _evaluate_exact(
         self, parent: BranchState, cand: np.ndarray, keep: bool
@@ -614,10 +689,22 @@ class InformationModel:
         entry = self._node_u(parent)
         u_par, u_min = entry.u, entry.u_min
         linv, x_a, ks_b, kt_b = self._branch_data(parent)
+        nd = x_a.shape[0]
         f_b = None if kt_b is None else self._project_t(kt_b)
         rows, ks_c, kt_c = self._new_rows(linv, x_a, cand)
         f_c = self._project_t(kt_c)
+        # Balanced batches of be candidates (the last padded with zero coefficients).
+        chunks = -(-k // self._batch)
+        be = -(-k // chunks)
+        kp = chunks * be
         sigma = math.sqrt(self._s2)
+        lam_t = torch.zeros((kp, nd), dtype=_DTYPE)
+        torch.mul(rows[:-1].T, sigma, out=lam_t[:k])
+        own = torch.zeros((kp, self._r), dtype=_DTYPE)
+        torch.mul(f_c, (rows[-1] * sigma)[:, None], out=own[:k])
+        left = self._lefts(lam_t, self._f_rows(f_b), own, be)
+        if kp > k:
+            ks_c = torch.cat([ks_c, torch.zeros((kp - k, self._ns), dtype=_DTYPE)])
         # Lower bound of every new variance ratio (Cauchy-Schwarz): sigma_n^2 / s.
         rho_min = float(rows[-1].min() ** 2) * self._noise
         log_low = math.log(max(u_min * rho_min, 1e-300))
@@ -625,31 +712,48 @@ class InformationModel:
             1, int(_LOG_UNDERFLOW / log_low)
         )
         p_old = entry.products(group)  # (G, n_s)
+        n_groups = p_old.shape[0]
         floor = 0.5 * u_min * rho_min if rho_min < 1e-6 else None
-        for b0 in range(0, k, self._batch):
-            b1 = min(k, b0 + self._batch)
-            lam = rows[:-1, b0:b1] * sigma
-            coef = rows[-1, b0:b1] * sigma
-            c = self._grid_rows(lam, ks_b, f_b, (coef, ks_c[b0:b1], f_c[b0:b1]))
-            # In place (u - c^2 into c's buffer): halves the working set of the batch.
-            out = torch.addcmul(u_par, c, c, value=-1.0, out=c)
-            if floor is not None:
-                out.clamp_min_(floor)
-            p_new = _group_products(out, group)  # (B, G, n_s)
-            p_keep = p_new.clone() if keep else None
-            p_new.div_(p_old)
-            gains[b0:b1] = (-0.5 * p_new.log_().sum(dim=(1, 2))).numpy()
+        u_kids = [torch.empty_like(u_par) for _ in range(k)] if keep else []
+        p_kids = [torch.empty_like(p_old) for _ in range(k)] if keep else []
+        spaces, workers = self._spaces(nd)
+        parts = torch.empty((len(spaces), k), dtype=_DTYPE)
+        kk = nd + be
+
+        def job(ws: _Workspace) -> None:
+            ws.load_branch(self._n, ks_b)
+            i0, i1 = ws.i0, ws.i1
+            u_w = u_par[:, None, i0:i1]
+            prods = torch.empty((n_groups, kp, ws.width), dtype=_DTYPE)
+            for ci in range(chunks):
+                b0, b1 = ci * be, (ci + 1) * be
+                ws.right[nd:kk].copy_(ks_c[b0:b1, i0:i1])
+                c = self._chunk_grid_rows(ws, left[ci])
+                out = torch.addcmul(u_w, c, c, value=-1.0, out=c)  # u - c^2, in place
+                if floor is not None:
+                    out.clamp_min_(floor)
+                _group_products(out, group, prods[:, b0:b1])
+                if keep:
+                    for j in range(b0, min(b1, k)):
+                        u_kids[j][:, i0:i1].copy_(out[:, j - b0])
             if keep:
-                for j in range(b1 - b0):
-                    i = b0 + j
-                    u_child = out[j].clone()
-                    extra = {
-                        "linv_row": rows[:, i].clone(),
-                        "ks_row": ks_c[i].clone(),
-                        "kt_row": kt_c[i].clone(),
-                    }
-                    prods = (group, p_keep[j])  # type: ignore[index]
-                    payload.append((_Entry(u_child, float(u_child.min()), prods), extra))
+                for j in range(k):
+                    p_kids[j][:, i0:i1].copy_(prods[:, j])
+            prods.div_(p_old[:, None, i0:i1])
+            torch.sum(prods[:, :k].log_(), dim=(0, 2), out=parts[spaces.index(ws)])
+
+        _run(job, spaces, workers)
+        gains[:] = (-0.5 * parts.sum(dim=0)).numpy()
+        if keep:
+            for i in range(k):
+                extra = {
+                    "linv_row": rows[:, i].clone(),
+                    "ks_row": ks_c[i].clone(),
+                    "kt_row": kt_c[i].clone(),
+                }
+                u_child = u_kids[i]
+                payload.append((_Entry(u_child, float(u_child.min()), (group, p_kids[i])),
+                                extra))
         np.maximum(gains, 0.0, out=gains)
         return gains, payload
 
@@ -696,7 +800,35 @@ class InformationModel:
     ) -> tuple[np.ndarray, list[Any]]:
         if self._love is not None:
             return self._evaluate_love(parent, cand, keep)
-        return self._evaluate_exact(parent, cand, keep)
+        with self._threads():
+            return self._evaluate_exact(parent, cand, keep)
+
+    @contextmanager
+    def _threads(self) -> Iterator[None]:
+        """Run the exact path's own torch ops on one thread; its workers are the parallelism.
+
+        The number of worker threads is the caller's torch thread count (read on entry). An
+        idle intra-op (OpenMP) team spins for a while after each parallel region, which would
+        compete with the workers for the cores, so the caller's team is not used meanwhile.
+        """
+        if self._thread_depth:
+            self._thread_depth += 1
+            try:
+                yield
+            finally:
+                self._thread_depth -= 1
+            return
+        caller = torch.get_num_threads()
+        self._n_workers = caller
+        self._thread_depth = 1
+        if caller > 1:
+            torch.set_num_threads(1)
+        try:
+            yield
+        finally:
+            self._thread_depth = 0
+            if caller > 1:
+                torch.set_num_threads(caller)
 
     def _check_state(self, state: object) -> None:
         if not isinstance(state, BranchState) or state._owner != id(self):
@@ -715,7 +847,8 @@ class InformationModel:
         if self._love is not None:
             u = self._love_u(np.vstack([self._x_past, state.planned_points()]))
         else:
-            u = self._recompute_exact(state)
+            with self._threads():
+                u = self._recompute_exact(state)
         entry = _Entry(u, float(u.min()))
         self._cache.put(state._key, entry)
         return entry
@@ -736,7 +869,7 @@ class _Entry:
     def products(self, group: int) -> torch.Tensor:
         """Products of ``u`` over time in groups of ``group`` steps, shape ``(G, n_s)``."""
         if self._prods is None or self._prods[0] != group:
-            self._prods = (group, _group_products(self.u[None], group)[0])
+            self._prods = (group, _group_products(self.u[:, None, :], group)[:, 0, :])
         return self._prods[1]
 
     @property
@@ -786,9 +919,93 @@ def _append_row(linv: torch.Tensor, row: torch.Tensor) -> torch.Tensor:
     return out
 
 
-def _group_products(u: torch.Tensor, group: int) -> torch.Tensor:
-    """Products over time in groups: ``u (B, nt, n_s) -> (B, G, n_s)``."""
-    nt = u.shape[1]
-    if group >= nt:
-        return u.prod(dim=1, keepdim=True)
-    return torch.stack([u[:, j : j + group].prod(dim=1) for j in range(0, nt, group)], dim=1)
+def _group_products(
+    u: torch.Tensor, group: int, out: torch.Tensor | None = None
+) -> torch.Tensor:
+    """Products over time in groups: ``u (nt, B, w) -> (G, B, w)`` (into ``out`` if given)."""
+    nt = u.shape[0]
+    if out is None:
+        out = torch.empty((-(-nt // group), *u.shape[1:]), dtype=u.dtype)
+    for g, j in enumerate(range(0, nt, group)):
+        torch.prod(u[j : j + group], dim=0, out=out[g])
+    return out
+
+
+class _Workspace:
+    """Buffers of one spatial slice ``[i0, i1)`` of the exact path (one worker at a time).
+
+    ``right`` holds spatial factor rows (this slice's columns): the past observations' first,
+    then the branch's, then a batch's candidates'.
+    """
+
+    __slots__ = ("_ks_past", "b", "cbuf", "i0", "i1", "mbuf", "right", "rows", "width")
+
+    def __init__(self, ks_past: torch.Tensor, r: int, i0: int, i1: int, nt: int, b: int) -> None:
+        self._ks_past = ks_past
+        self.i0, self.i1, self.width, self.b = i0, i1, i1 - i0, b
+        self.mbuf = torch.empty(r * b * self.width, dtype=_DTYPE)
+        self.cbuf = torch.empty(nt * b * self.width, dtype=_DTYPE)
+        self.rows = 0
+        self.reserve(ks_past.shape[0] + b)
+
+    def reserve(self, rows: int) -> None:
+        """Make room for ``rows`` factor rows (the past rows are copied in once)."""
+        if rows <= self.rows:
+            return
+        rows += 16  # a branch grows one row at a time
+        n = self._ks_past.shape[0]
+        self.right = torch.empty((rows, self.width), dtype=_DTYPE)
+        self.right[:n].copy_(self._ks_past[:, self.i0 : self.i1])
+        self.rows = rows
+
+    def load_branch(self, n: int, ks_b: torch.Tensor | None) -> None:
+        """Copy a branch's spatial rows after the ``n`` past rows."""
+        if ks_b is not None:
+            self.right[n : n + ks_b.shape[0]].copy_(ks_b[:, self.i0 : self.i1])
+
+
+_POOL: tuple[int, int, ThreadPoolExecutor] | None = None
+_POOL_LOCK = threading.Lock()
+
+
+def _worker_init() -> None:
+    # Each worker runs its torch ops (and MKL) on one thread: the slices are the parallelism.
+    # torch initialises a thread's count lazily from a process-wide default (which the caller
+    # restores afterwards): get_num_threads() does that initialisation now, with 1.
+    torch.set_num_threads(1)
+    torch.get_num_threads()
+
+
+def _pool(workers: int) -> ThreadPoolExecutor:
+    """A process-wide pool of single-threaded torch workers (rebuilt after a fork)."""
+    global _POOL
+    with _POOL_LOCK:
+        pid = os.getpid()
+        if _POOL is None or _POOL[0] != pid or _POOL[1] < workers:
+            caller = torch.get_num_threads()
+            pool = ThreadPoolExecutor(workers, "stipp-gp", initializer=_worker_init)
+            barrier = threading.Barrier(workers)
+            for f in [pool.submit(barrier.wait) for _ in range(workers)]:
+                f.result()
+            # torch.set_num_threads in a worker also sets the default of threads created later;
+            # restore the caller's value (the workers keep theirs).
+            torch.set_num_threads(caller)
+            if _POOL is not None and _POOL[0] == pid:
+                _POOL[2].shutdown(wait=False)
+            _POOL = (pid, workers, pool)
+        return _POOL[2]
+
+
+def _run(job: Callable[[_Workspace], None], spaces: list[_Workspace], workers: int) -> None:
+    """Run ``job`` on every slice: inline for one worker, else slices shared among workers."""
+    if workers == 1:
+        for ws in spaces:
+            job(ws)
+        return
+
+    def many(group: list[_Workspace]) -> None:
+        for ws in group:
+            job(ws)
+
+    for f in [_pool(workers).submit(many, spaces[w::workers]) for w in range(workers)]:
+        f.result()
