@@ -210,7 +210,11 @@ def test_bad_mapper_parameter_update(mappers: dict[str, Mapper], name: str, valu
     ("planner", "stipp_planner", {"varianse_threshold": 0.2},
      "cannot start: unknown parameter 'varianse_threshold' (did you mean "
      "'variance_threshold'?) for node 'planner'"),
-], ids=["mapper-unknown", "mapper-mistyped", "mapper-range", "planner-unknown"])
+    ("field_sim", "stipp_field_sim", {"sampling_intervall": 5.0},
+     "cannot start: unknown parameter 'sampling_intervall' (did you mean "
+     "'sampling_interval'?) for node 'field_sim'"),
+], ids=["mapper-unknown", "mapper-mistyped", "mapper-range", "planner-unknown",
+        "field_sim-unknown"])
 def test_params_file_with_bad_keys_exits_2(tmp_path: Path, node: str, package: str,
                                            values: dict, want: str) -> None:
     params = write_params(tmp_path / f"{node}.yaml", node, **values)

@@ -496,13 +496,7 @@ def main(args: list[str] | None = None) -> None:
         nodes.append(FieldSimNode())
         return nodes[-1]
 
-    try:
-        ros_io.run_node(make, args)
-    except StippError as exc:
-        import rclpy.logging
-
-        rclpy.logging.get_logger("field_sim").fatal(f"cannot start: {exc}")
-        sys.exit(2)
+    ros_io.run_or_exit(make, "field_sim", args)
     if nodes and nodes[0].exit_code:
         sys.exit(nodes[0].exit_code)
 

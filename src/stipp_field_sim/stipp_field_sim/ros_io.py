@@ -23,6 +23,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from stipp_field_sim.errors import ConfigError, StippError
 from stipp_field_sim.sensor import Sample
 from stipp_msgs.msg import FieldGrid
 from stipp_msgs.msg import Sample as SampleMsg
@@ -209,3 +210,60 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def unknown_parameter_overrides(node: Any) -> str:
+    """Why the node's parameter overrides name parameters it does not declare ('' if none).
+
+    rclpy silently ignores an override (``--params-file`` section or ``-p``) of an undeclared
+    parameter, so a typo such as ``spatial_lenghtscale`` would leave the default in force.
+    ``qos_overrides.*`` entries are left to rclpy.
+    """
+    import difflib
+
+    overrides = getattr(node, "_parameter_overrides", {})
+    unknown = sorted(n for n in overrides
+                     if not n.startswith("qos_overrides.") and not node.has_parameter(n))
+    if not unknown:
+        return ""
+    declared = sorted(node.get_parameters_by_prefix("").keys())
+    hints = []
+    for n in unknown:
+        close = difflib.get_close_matches(n, declared, n=1)
+        hints.append(f"{n!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    return (f"unknown parameter{'s' if len(unknown) > 1 else ''} {', '.join(hints)} for node "
+            f"{node.get_name()!r}: a params-file section or -p override that applies to this "
+            "node may only set its declared parameters")
+
+
+def run_or_exit(make_node: Callable[[], Any], name: str, args: list[str] | None = None) -> None:
+    """Run a node like :func:`run_node`, exiting 2 if it cannot start.
+
+    A node whose parameters are invalid (a params file or ``-p`` argument) logs why and exits
+    with code 2 instead of printing a traceback.
+    """
+    import sys
+
+    import rclpy.logging
+    from rclpy._rclpy_pybind11 import RCLError
+    from rclpy.exceptions import ParameterException
+
+    def make_checked() -> Any:
+        node = make_node()
+        unknown = unknown_parameter_overrides(node)
+        if unknown:
+            node.destroy_node()
+            raise ConfigError(unknown)
+        return node
+
+    try:
+        run_node(make_checked, args)
+    except (StippError, ParameterException) as exc:
+        # ParameterException: a params file or -p value of the wrong type or out of range.
+        rclpy.logging.get_logger(name).fatal(f"cannot start: {exc}")
+        sys.exit(2)
+    except RCLError as exc:
+        # Ctrl-C while the node was still being built shuts the context down under it: that
+        # is an interrupted start, not a failure.
+        if "context is invalid" not in str(exc):
+            raise

@@ -19,7 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from stipp_planner.errors import InvalidInputError, StippError
+from stipp_planner.errors import InvalidInputError
 
 #: Every reason a sample can be rejected for, in the order the checks run.
 SAMPLE_REJECT_REASONS: tuple[str, ...] = (
@@ -266,62 +266,3 @@ def hyperparameters_msg(hyper: object, stamp: object) -> object:
                  "outputscale", "noise_variance"):
         setattr(msg, name, float(getattr(hyper, name)))
     return msg
-
-
-def unknown_parameter_overrides(node: Any) -> str:
-    """Why the node's parameter overrides name parameters it does not declare ('' if none).
-
-    rclpy silently ignores an override (``--params-file`` section or ``-p``) of an undeclared
-    parameter, so a typo such as ``spatial_lenghtscale`` would leave the default in force.
-    ``qos_overrides.*`` entries are left to rclpy.
-    """
-    import difflib
-
-    overrides = getattr(node, "_parameter_overrides", {})
-    unknown = sorted(n for n in overrides
-                     if not n.startswith("qos_overrides.") and not node.has_parameter(n))
-    if not unknown:
-        return ""
-    declared = sorted(node.get_parameters_by_prefix("").keys())
-    hints = []
-    for n in unknown:
-        close = difflib.get_close_matches(n, declared, n=1)
-        hints.append(f"{n!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
-    return (f"unknown parameter{'s' if len(unknown) > 1 else ''} {', '.join(hints)} for node "
-            f"{node.get_name()!r}: a params-file section or -p override that applies to this "
-            "node may only set its declared parameters")
-
-
-def run_or_exit(make_node: Callable[[], Any], name: str, args: list[str] | None = None) -> None:
-    """Run a node like :func:`stipp_field_sim.ros_io.run_node`, exiting 2 if it cannot start.
-
-    A node whose parameters are invalid (a params file or ``-p`` argument) logs why and exits
-    with code 2 instead of printing a traceback.
-    """
-    import sys
-
-    import rclpy.logging
-    from rclpy._rclpy_pybind11 import RCLError
-    from rclpy.exceptions import ParameterException
-
-    from stipp_field_sim import ros_io
-
-    def make_checked() -> Any:
-        node = make_node()
-        unknown = unknown_parameter_overrides(node)
-        if unknown:
-            node.destroy_node()
-            raise InvalidInputError(unknown)
-        return node
-
-    try:
-        ros_io.run_node(make_checked, args)
-    except (StippError, ParameterException) as exc:
-        # ParameterException: a params file or -p value of the wrong type or out of range.
-        rclpy.logging.get_logger(name).fatal(f"cannot start: {exc}")
-        sys.exit(2)
-    except RCLError as exc:
-        # Ctrl-C while the node was still being built shuts the context down under it: that
-        # is an interrupted start, not a failure.
-        if "context is invalid" not in str(exc):
-            raise

@@ -31,7 +31,7 @@ from rclpy.parameter import Parameter
 from stipp_field_sim import ros_io
 from stipp_msgs.msg import PlannerStatus
 from stipp_planner.errors import ConfigError, InvalidInputError
-from stipp_planner.nodes.common import diagnostic_array, parameter_values, run_or_exit
+from stipp_planner.nodes.common import diagnostic_array, parameter_values
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.coverage import COVERAGE_PATTERNS
 from stipp_planner.planning.planners import CoveragePlanner
@@ -218,7 +218,7 @@ class CoverageNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run stipp_planner coverage``."""
-    run_or_exit(CoverageNode, "coverage", args)
+    ros_io.run_or_exit(CoverageNode, "coverage", args)
 
 
 if __name__ == "__main__":

@@ -64,7 +64,6 @@ from stipp_planner.nodes.common import (
     hyperparameters_msg,
     land_mask,
     parameter_values,
-    run_or_exit,
     sim_clock_unset,
 )
 
@@ -460,7 +459,7 @@ def _policy(values: dict[str, Any]) -> BoundedPolicy:
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run stipp_planner mapper``."""
-    run_or_exit(MapperNode, "mapper", args)
+    ros_io.run_or_exit(MapperNode, "mapper", args)
 
 
 if __name__ == "__main__":

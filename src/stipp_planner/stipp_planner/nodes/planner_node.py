@@ -59,7 +59,6 @@ from stipp_planner.nodes.common import (
     diagnostic_array,
     land_mask,
     parameter_values,
-    run_or_exit,
     sim_clock_unset,
 )
 from stipp_planner.planning.config import PlannerConfig
@@ -583,7 +582,7 @@ class PlannerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run stipp_planner planner``."""
-    run_or_exit(PlannerNode, "planner", args)
+    ros_io.run_or_exit(PlannerNode, "planner", args)
 
 
 if __name__ == "__main__":

@@ -45,7 +45,6 @@ from stipp_msgs.msg import (
 )
 from stipp_planner.bag import BagWriter, QosSpec, next_split_path
 from stipp_planner.errors import ConfigError, StippError
-from stipp_planner.nodes.common import run_or_exit
 
 __all__ = ["STREAMS", "RecorderNode", "main", "qos_spec"]
 
@@ -209,7 +208,7 @@ class RecorderNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run stipp_planner recorder``; exits 2 (one logged line) on a bad configuration."""
-    run_or_exit(RecorderNode, "recorder", args)
+    ros_io.run_or_exit(RecorderNode, "recorder", args)
 
 
 if __name__ == "__main__":

@@ -29,7 +29,6 @@ from stipp_field_sim import ros_io
 from stipp_planner.bag import BagReader
 from stipp_planner.bag.survey import SURVEY_TOPICS, stamp_seconds, survey_topics
 from stipp_planner.errors import ConfigError, StippError
-from stipp_planner.nodes.common import run_or_exit
 from stipp_planner.nodes.recorder_node import STREAMS
 
 __all__ = ["ReplayNode", "load_replay", "main"]
@@ -219,7 +218,7 @@ class ReplayNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """``ros2 run stipp_planner replay --ros-args -p bag:=<bag>``; exits 2 on a bad bag."""
-    run_or_exit(ReplayNode, "replay", args)
+    ros_io.run_or_exit(ReplayNode, "replay", args)
 
 
 if __name__ == "__main__":
