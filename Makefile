@@ -24,6 +24,8 @@ bench: setup  ## all benchmarks (minutes; medians and ratios)
 	@$(RUN) python benchmarks/bench_information_gain.py
 	@$(RUN) python benchmarks/bench_advection_diffusion.py
 	@$(RUN) python benchmarks/bench_planner.py
+	@$(RUN) python benchmarks/bench_bounded_gp.py
+	@$(RUN) python benchmarks/bench_mapper_load.py --duration 60
 
 lock:  ## regenerate requirements.lock from requirements.in in a scratch venv
 	rm -rf /tmp/stipp-lock-venv && python3.11 -m venv /tmp/stipp-lock-venv
