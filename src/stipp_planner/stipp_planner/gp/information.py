@@ -41,7 +41,9 @@ How it is computed exactly and fast (backend ``"exact"``):
 Memory: a node keeps only its point, its new row of :math:`L^{-1}` and its grid factor rows
 (about 6 kB at n = 100); the grid variances (float64, ``m`` values = 250 kB at m = 31,250) live in
 an LRU cache of ``cache_bytes`` (default 256 MiB). An evicted node's variance is recomputed
-exactly from its nearest cached ancestor in one batched pass over the branch rows. A 2,000-node
+exactly from its nearest cached ancestor in one batched pass over the branch rows. The
+branch data a node's children need (:math:`L^{-1}` of its set A and the factor rows) are kept
+for the 64 most recently used nodes; a child's are its parent's plus one row. A 2,000-node
 tree at m = 31,250 thus fits in 512 MB while every number stays float64-exact.
 
 Backend ``"love"`` evaluates the same quantities with GPyTorch's LOVE (``fast_pred_var``), as the
@@ -85,6 +87,8 @@ _BATCH_BYTES = 2**20
 _MAX_WORKERS = 8
 #: Widest spatial slice of one matrix product [grid cells] (25 x 25 grids: two slices).
 _SLICE_COLUMNS = 320
+#: Nodes whose branch data (L^{-1} of A, factor rows) are kept for reuse.
+_BRANCH_CACHE = 64
 #: Log of the smallest product of variance ratios allowed before splitting the time axis.
 _LOG_UNDERFLOW = -700.0
 _DTYPE = torch.float64
@@ -476,7 +480,8 @@ class InformationModel:
                 linv = _append_row(linv, row[:, 0])
                 x_a = np.vstack([x_a, p[None, :]])
             u = self._root_entry.u.clone()
-            self._subtract_rows(u, rows, torch.stack(ks_rows), torch.stack(kt_rows))
+            f_a = torch.cat([self._f_past, self._project_t(torch.stack(kt_rows))])
+            self._subtract_rows(u, rows, torch.stack(ks_rows), f_a)
         return self._s2 * float(u.mean())
 
     # ------------------------------------------------------------------ exact backend
@@ -499,7 +504,7 @@ class InformationModel:
         u = torch.ones((self._nt, self._ns), dtype=_DTYPE)
         if n:
             rows = [self._linv_root[k, : k + 1] for k in range(n)]
-            self._subtract_rows(u, rows, None, None)
+            self._subtract_rows(u, rows, None, self._f_past)
         return u
 
     def _set_basis(self, basis: np.ndarray | None) -> None:
@@ -509,6 +514,8 @@ class InformationModel:
         self._r = self._nt if basis is None else basis.shape[1]
         self._f_past = self._project_t(self._kt_past)
         self._workspaces: dict[int, list[_Workspace]] = {}
+        # Branch data depends on the basis (projected rows): start afresh.
+        self._branch_cache: OrderedDict[int, tuple[Any, ...]] = OrderedDict()
 
     def _project_t(self, kt_rows: torch.Tensor) -> torch.Tensor:
         return kt_rows if self._basis is None else kt_rows @ self._basis
@@ -524,15 +531,18 @@ class InformationModel:
             build_time_basis(self._kernel, self._grid.ts, self._time_range, self._n + 10)
         )
 
-    def _spaces(self, n_rows: int) -> tuple[list[_Workspace], int]:
+    def _spaces(self, n_rows: int, k: int) -> tuple[list[_Workspace], int]:
         """Workspaces of the spatial slices fit for ``n_rows`` factor rows, and the workers.
 
         The grid's spatial columns are cut into slices of at most ``_SLICE_COLUMNS`` (narrow
         matrix products run faster) and at least one per worker thread; the caller's torch
-        thread count chooses the number of workers.
+        thread count chooses the number of workers. A few candidates (``k``) on one thread
+        use one slice: their products are small and each slice costs fixed overhead.
         """
         workers = max(1, min(self._n_workers, _MAX_WORKERS, self._ns // 64))
         n_slices = max(workers, -(-self._ns // _SLICE_COLUMNS))
+        if workers == 1 and k <= 2:
+            n_slices = 1
         spaces = self._workspaces.get(n_slices)
         if spaces is None:
             edges = np.linspace(0, self._ns, n_slices + 1).round().astype(int)
@@ -548,20 +558,45 @@ class InformationModel:
 
     def _branch_data(
         self, state: BranchState
-    ) -> tuple[torch.Tensor, np.ndarray, torch.Tensor | None, torch.Tensor | None]:
-        """``L^{-1}``, inputs and grid factor rows of the planned part of a node's set A."""
-        nodes = state.branch()
-        d, n = len(nodes), self._n
-        if d == 0:
-            return self._linv_root, self._x_past, None, None
-        linv = torch.zeros((n + d, n + d), dtype=_DTYPE)
-        linv[:n, :n] = self._linv_root
-        for k, node in enumerate(nodes):
-            linv[n + k, : n + k + 1] = node._linv_row
-        x_a = np.vstack([self._x_past, np.array([s.point for s in nodes])])
-        ks_b = torch.stack([s._ks_row for s in nodes])
-        kt_b = torch.stack([s._kt_row for s in nodes])
-        return linv, x_a, ks_b, kt_b
+    ) -> tuple[torch.Tensor, np.ndarray, torch.Tensor | None, torch.Tensor | None, torch.Tensor]:
+        """``L^{-1}``, inputs, grid factor rows and projected temporal rows of a node's set A.
+
+        Returns:
+            ``(L^{-1} (n_A, n_A), X_A (n_A, 3), Ks_branch (d, n_s) | None,
+            Kt_branch (d, nt) | None, F_A (n_A, r))``. Kept for the most recently used nodes
+            (a child's is its parent's plus one row).
+        """
+        if state.parent is None:
+            return self._linv_root, self._x_past, None, None, self._f_past
+        # Walk up to the nearest node with cached data (or the root), then build down.
+        todo: list[BranchState] = []
+        node: BranchState = state
+        while node.parent is not None and node._key not in self._branch_cache:
+            todo.append(node)
+            node = node.parent
+        if node.parent is None:
+            data = (self._linv_root, self._x_past, None, None, self._f_past)
+        else:
+            self._branch_cache.move_to_end(node._key)
+            data = self._branch_cache[node._key]
+        for node in reversed(todo):
+            linv_p, x_p, ks_p, kt_p, f_p = data
+            m = linv_p.shape[0]
+            linv = torch.zeros((m + 1, m + 1), dtype=_DTYPE)
+            linv[:m, :m] = linv_p
+            linv[m] = node._linv_row
+            ks_row, kt_row = node._ks_row[None, :], node._kt_row[None, :]
+            data = (
+                linv,
+                np.vstack([x_p, node.point[None, :]]),
+                ks_row if ks_p is None else torch.cat([ks_p, ks_row]),
+                kt_row if kt_p is None else torch.cat([kt_p, kt_row]),
+                torch.cat([f_p, self._project_t(kt_row)]),
+            )
+            self._branch_cache[node._key] = data
+            if len(self._branch_cache) > _BRANCH_CACHE:
+                self._branch_cache.popitem(last=False)
+        return data
 
     def _new_rows(
         self, linv: torch.Tensor, x_a: np.ndarray, cand: np.ndarray
@@ -645,19 +680,18 @@ class InformationModel:
         torch.mm(self._basis, m.view(r, b * w), out=c)
         return c.view(nt, b, w)
 
-    def _f_rows(self, f_b: torch.Tensor | None) -> torch.Tensor:
-        return self._f_past if f_b is None else torch.cat([self._f_past, f_b])
-
     def _subtract_rows(
         self,
         u: torch.Tensor,
         rows: list[torch.Tensor],
         ks_b: torch.Tensor | None,
-        kt_b: torch.Tensor | None,
+        f_a: torch.Tensor,
     ) -> None:
-        """``u -= sum_k C_k^2`` for the given ``L^{-1}`` rows (each over a prefix of A)."""
-        n_rows = self._n + (0 if ks_b is None else ks_b.shape[0])
-        f_b = None if kt_b is None else self._project_t(kt_b)
+        """``u -= sum_k C_k^2`` for the given ``L^{-1}`` rows (each over a prefix of A).
+
+        ``ks_b`` are the branch's spatial rows, ``f_a`` the projected temporal rows of all A.
+        """
+        n_rows = f_a.shape[0]
         k = len(rows)
         chunks = -(-k // self._batch)
         be = -(-k // chunks)
@@ -665,8 +699,8 @@ class InformationModel:
         for j, row in enumerate(rows):
             lam_t[j, : row.numel()] = row
         lam_t.mul_(math.sqrt(self._s2))
-        left = self._lefts(lam_t, self._f_rows(f_b), None, be)
-        spaces, workers = self._spaces(n_rows)
+        left = self._lefts(lam_t, f_a, None, be)
+        spaces, workers = self._spaces(n_rows, len(rows))
 
         def job(ws: _Workspace) -> None:
             ws.load_branch(self._n, ks_b)
@@ -688,9 +722,8 @@ class InformationModel:
         self._ensure_basis(cand[:, 2])
         entry = self._node_u(parent)
         u_par, u_min = entry.u, entry.u_min
-        linv, x_a, ks_b, kt_b = self._branch_data(parent)
+        linv, x_a, ks_b, _, f_a = self._branch_data(parent)
         nd = x_a.shape[0]
-        f_b = None if kt_b is None else self._project_t(kt_b)
         rows, ks_c, kt_c = self._new_rows(linv, x_a, cand)
         f_c = self._project_t(kt_c)
         # Balanced batches of be candidates (the last padded with zero coefficients).
@@ -702,7 +735,7 @@ class InformationModel:
         torch.mul(rows[:-1].T, sigma, out=lam_t[:k])
         own = torch.zeros((kp, self._r), dtype=_DTYPE)
         torch.mul(f_c, (rows[-1] * sigma)[:, None], out=own[:k])
-        left = self._lefts(lam_t, self._f_rows(f_b), own, be)
+        left = self._lefts(lam_t, f_a, own, be)
         if kp > k:
             ks_c = torch.cat([ks_c, torch.zeros((kp - k, self._ns), dtype=_DTYPE)])
         # Lower bound of every new variance ratio (Cauchy-Schwarz): sigma_n^2 / s.
@@ -716,7 +749,7 @@ class InformationModel:
         floor = 0.5 * u_min * rho_min if rho_min < 1e-6 else None
         u_kids = [torch.empty_like(u_par) for _ in range(k)] if keep else []
         p_kids = [torch.empty_like(p_old) for _ in range(k)] if keep else []
-        spaces, workers = self._spaces(nd)
+        spaces, workers = self._spaces(nd, k)
         parts = torch.empty((len(spaces), k), dtype=_DTYPE)
         kk = nd + be
 
@@ -729,11 +762,14 @@ class InformationModel:
                 b0, b1 = ci * be, (ci + 1) * be
                 ws.right[nd:kk].copy_(ks_c[b0:b1, i0:i1])
                 c = self._chunk_grid_rows(ws, left[ci])
-                out = torch.addcmul(u_w, c, c, value=-1.0, out=c)  # u - c^2, in place
+                # u - c^2 in place (or straight into the child's variance, one per batch).
+                direct = keep and be == 1
+                target = u_kids[b0][:, None, i0:i1] if direct else c
+                out = torch.addcmul(u_w, c, c, value=-1.0, out=target)
                 if floor is not None:
                     out.clamp_min_(floor)
                 _group_products(out, group, prods[:, b0:b1])
-                if keep:
+                if keep and not direct:
                     for j in range(b0, min(b1, k)):
                         u_kids[j][:, i0:i1].copy_(out[:, j - b0])
             if keep:
@@ -751,9 +787,7 @@ class InformationModel:
                     "ks_row": ks_c[i].clone(),
                     "kt_row": kt_c[i].clone(),
                 }
-                u_child = u_kids[i]
-                payload.append((_Entry(u_child, float(u_child.min()), (group, p_kids[i])),
-                                extra))
+                payload.append((_Entry(u_kids[i], None, (group, p_kids[i])), extra))
         np.maximum(gains, 0.0, out=gains)
         return gains, payload
 
@@ -767,8 +801,8 @@ class InformationModel:
                 start, u0 = idx + 1, entry.u
                 break
         u = u0.clone()
-        _, _, ks_b, kt_b = self._branch_data(state)
-        self._subtract_rows(u, [s._linv_row for s in nodes[start:]], ks_b, kt_b)
+        _, _, ks_b, _, f_a = self._branch_data(state)
+        self._subtract_rows(u, [s._linv_row for s in nodes[start:]], ks_b, f_a)
         return u
 
     # ------------------------------------------------------------------ LOVE backend
@@ -790,7 +824,7 @@ class InformationModel:
             u = self._love_u(np.vstack([x_a, cand[i : i + 1]]))
             gains[i] = max(0.0, 0.5 * float(log_par - torch.log(u).sum()))
             if keep:
-                payload.append((_Entry(u, float(u.min())), {}))
+                payload.append((_Entry(u), {}))
         return gains, payload
 
     # ------------------------------------------------------------------ shared machinery
@@ -849,7 +883,7 @@ class InformationModel:
         else:
             with self._threads():
                 u = self._recompute_exact(state)
-        entry = _Entry(u, float(u.min()))
+        entry = _Entry(u)
         self._cache.put(state._key, entry)
         return entry
 
@@ -857,14 +891,22 @@ class InformationModel:
 class _Entry:
     """Cached grid variance of a node: normalised ``u = v / sigma^2`` and derived values."""
 
-    __slots__ = ("_prods", "u", "u_min")
+    __slots__ = ("_prods", "_u_min", "u")
 
     def __init__(
-        self, u: torch.Tensor, u_min: float, prods: tuple[int, torch.Tensor] | None = None
+        self, u: torch.Tensor, u_min: float | None = None,
+        prods: tuple[int, torch.Tensor] | None = None,
     ) -> None:
         self.u = u
-        self.u_min = u_min
+        self._u_min = u_min
         self._prods = prods
+
+    @property
+    def u_min(self) -> float:
+        """Smallest grid value of ``u`` (computed on first use)."""
+        if self._u_min is None:
+            self._u_min = float(self.u.min())
+        return self._u_min
 
     def products(self, group: int) -> torch.Tensor:
         """Products of ``u`` over time in groups of ``group`` steps, shape ``(G, n_s)``."""
