@@ -130,3 +130,16 @@ def test_a_map_already_below_the_threshold_still_gets_a_plan() -> None:
     assert waypoints.shape[0] >= cfg.steps_per_replan
     assert planner.last_report is not None
     assert planner.last_report.stop_reason not in ("variance_threshold", "ric")
+
+
+def test_variance_threshold_scales_with_the_prior_variance() -> None:
+    from stipp_planner.gp.hyperparameters import GPHyperparameters
+
+    cfg = PlannerConfig(variance_threshold=0.15)
+    planner = make_planner("IIG-ST", cfg, np.random.default_rng(0), bounds=BOUNDS)
+    hyper = GPHyperparameters(spatial_lengthscale=30.0, temporal_lengthscale=20.0)
+    assert planner.tree_settings(hyper).variance_threshold == pytest.approx(0.15)
+    shrunk = planner.tree_settings(hyper.replace(outputscale=0.1))
+    assert shrunk.variance_threshold == pytest.approx(0.015)
+    assert make_planner("IIG-ST", cfg.replace(stop_rules=()), np.random.default_rng(0),
+                        bounds=BOUNDS).tree_settings(hyper).variance_threshold is None

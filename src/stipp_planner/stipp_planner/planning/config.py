@@ -55,8 +55,9 @@ class PlannerConfig:
         t_max: Mission end time [time units] (paper: 100).
         max_distance: Distance budget of the whole survey [map units] (paper: none, ``inf``).
         planning_horizon: How far ahead in time the tree plans [time units].
-        variance_threshold: Predicted mean posterior variance at which planning stops
-            (paper: 0.15, eq. 11).
+        variance_threshold: Predicted mean posterior variance at which planning stops, as a
+            fraction of the prior variance (the outputscale; paper: 0.15 with outputscale 1,
+            eq. 11).
         ric_threshold: IIG's relative-information-contribution threshold (Jadidi et al. 2019,
             eq. 15) below which planning stops.
         ric_window: Number of recent RIC values averaged by the RIC rule (IIG reference: 30).

@@ -129,6 +129,19 @@ class TreePlanner:
             iterations=self.config.adaptive_iterations,
         )
 
+    def tree_settings(self, hyper: GPHyperparameters) -> TreeSettings:
+        """Growth settings for a plan under ``hyper``.
+
+        The variance threshold is a fraction of the prior variance (paper: 0.15 with
+        outputscale 1), so a refit that shrinks the outputscale cannot meet it with an
+        uninformed map.
+        """
+        settings = TreeSettings.from_config(self.config)
+        if settings.variance_threshold is None:
+            return settings
+        return dataclasses.replace(
+            settings, variance_threshold=settings.variance_threshold * hyper.outputscale)
+
     def _select(self, tree: PlanningTree) -> list[int]:
         return select_path(tree.parents, tree.information,
                            length_fraction=self.config.path_length_fraction,
@@ -154,7 +167,7 @@ class TreePlanner:
             noise_variance=hyper.noise_variance,
         )
         t_end = min(state.t + cfg.planning_horizon, state.t_max)
-        settings = TreeSettings.from_config(cfg)
+        settings = self.tree_settings(hyper)
         tree = grow_tree(
             model, (state.x, state.y, state.t), bounds=state.bounds, t_end=t_end, rng=self.rng,
             settings=settings, max_distance=state.remaining_distance,
