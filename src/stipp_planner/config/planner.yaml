@@ -23,7 +23,7 @@
     max_distance: .inf
     planning_horizon: 30.0
     stop_rules: [variance_threshold]
-    variance_threshold: 0.15        # in (0, 1] (eq. 11)
+    variance_threshold: 0.15        # x outputscale, in (0, 1] (eq. 11)
     ric_threshold: 0.001
     ric_window: 30
     max_iterations: 120

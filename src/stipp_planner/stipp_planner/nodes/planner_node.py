@@ -83,7 +83,8 @@ _CONFIG_PARAMS: dict[str, tuple[str, float | None, float | None]] = {
                      1e-9, math.inf),
     "planning_horizon": ("how far ahead one plan looks [s]", 1e-6, 1e12),
     "variance_threshold": ("stop growing when the predicted mean posterior variance reaches "
-                           "this, in (0, 1] (paper: 0.15, eq. 11)", 0.0, 1.0),
+                           "this fraction of the prior variance (outputscale), in (0, 1] "
+                           "(paper: 0.15, eq. 11)", 0.0, 1.0),
     "ric_threshold": ("IIG relative-information-contribution threshold [-]", 0.0, 1e9),
     "ric_window": ("RIC values averaged [-]", 1, 1_000_000),
     "stop_rules": ("optional stopping rules, a subset of [variance_threshold, ric]", None, None),
