@@ -123,19 +123,25 @@ def build_time_basis(
     all_t = np.concatenate([ts, np.asarray(times, dtype=np.float64).reshape(-1)])
     lo, hi = float(all_t.min()), float(all_t.max())
     dense = np.concatenate([np.linspace(lo, hi, 40 * nt + 1), all_t])
+    if kernel.hyper.temporal_kernel == "none":  # k_t = 1: rows are constant, rank one
+        return None if n_rows * nt <= n_rows + nt else np.full((nt, 1), 1.0 / math.sqrt(nt))
     rows = kernel.temporal(dense, ts)
-    vt = np.linalg.svd(rows, full_matrices=False)[2]
+    # Ranks worth using: r (n + nt) < n nt.
+    r_max = min(nt - 1, (n_rows * nt - 1) // (n_rows + nt))
+    if r_max < 1:
+        return None
+    _, sv, vt = np.linalg.svd(rows, full_matrices=False)
+    # The largest row residual at rank r is at least s_r / sqrt(N) (the residual's Frobenius
+    # norm is sqrt(sum_{k >= r} s_k^2)), so smaller ranks cannot pass: start there.
+    floor = tolerance * math.sqrt(rows.shape[0])
+    r_lo = int(np.argmax(np.append(sv[1:], 0.0) <= floor)) + 1
     # Smallest rank whose explicitly computed projection residual meets the tolerance.
-    rank = nt
-    for r in range(1, nt):
+    for r in range(r_lo, r_max + 1):
         v = vt[:r].T
         resid = rows - (rows @ v) @ v.T
         if float(np.sqrt(np.einsum("ij,ij->i", resid, resid).max())) <= tolerance:
-            rank = r
-            break
-    if rank >= nt or rank * (n_rows + nt) >= n_rows * nt:
-        return None
-    return np.ascontiguousarray(vt[:rank].T)
+            return np.ascontiguousarray(vt[:r].T)
+    return None
 
 
 class BranchState:
