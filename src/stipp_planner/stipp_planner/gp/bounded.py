@@ -70,11 +70,10 @@ import numpy as np
 import scipy.linalg
 
 from stipp_planner.errors import InvalidInputError
-from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.kernels import SeparableKernel, matern_correlation
 from stipp_planner.gp.linalg import cholesky_with_jitter
-from stipp_planner.gp.posterior import grid_variance_from_factor
+from stipp_planner.gp.posterior import PosteriorPredictions
 from stipp_planner.gp.validation import as_noise, as_points, as_values
 
 __all__ = [
@@ -239,7 +238,7 @@ class _Cell:
     w: list[float] = field(default_factory=list)
 
 
-class BoundedSpatioTemporalGP:
+class BoundedSpatioTemporalGP(PosteriorPredictions):
     """GP posterior over ``(x, y, t)`` with bounded memory and update cost (module docstring).
 
     Same prediction interface as :class:`~stipp_planner.gp.posterior.SpatioTemporalGP`.
@@ -503,49 +502,11 @@ class BoundedSpatioTemporalGP:
             self._alpha = self._factor.solve(self.y - self._mean)
         return self._alpha
 
-    def predict(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: N803
-        """Posterior mean and variance of the latent field at arbitrary points.
+    def _training_inputs(self) -> np.ndarray:
+        return self.X
 
-        Args:
-            X: Query points, shape ``(p, 3)``, columns ``x, y, t``.
-
-        Returns:
-            ``(mean, variance)``, each shape ``(p,)`` [field units, field units^2].
-
-        Raises:
-            InvalidInputError: On a wrong shape or NaN/inf.
-        """
-        xq = as_points(X, "X")
-        if self.n_observations == 0:
-            return np.full(xq.shape[0], self._mean), self._kernel.diag(xq)
-        cross = self._kernel(self.X, xq)
-        mean = self._mean + cross.T @ self._weights
-        q = self._factor.solve_lower(cross)
-        var = self._kernel.diag(xq) - np.einsum("ap,ap->p", q, q)
-        return mean, np.maximum(var, 0.0)
-
-    def predict_grid(self, grid: QueryGrid) -> tuple[np.ndarray, np.ndarray]:
-        """Posterior mean and variance on a product grid (Kronecker structure).
-
-        Args:
-            grid: The query grid.
-
-        Returns:
-            ``(mean, variance)``, each shape ``(nt, ny, nx)``.
-
-        Raises:
-            InvalidInputError: If ``grid`` is not a :class:`QueryGrid`.
-        """
-        if not isinstance(grid, QueryGrid):
-            raise InvalidInputError(
-                f"predict_grid: expected a QueryGrid, received {type(grid).__name__}")
-        s2 = self._hyper.outputscale
-        if self.n_observations == 0:
-            return np.full(grid.shape, self._mean), np.full(grid.shape, s2)
-        ks, kt = self._kernel.grid_factors(self.X, grid)
-        mean = self._mean + s2 * (kt.T @ (self._weights[:, None] * ks))
-        var = grid_variance_from_factor(self._factor.solve_lower, ks, kt, s2)
-        return mean.reshape(grid.shape), np.maximum(var, 0.0).reshape(grid.shape)
+    def _solve_lower(self, b: np.ndarray) -> np.ndarray:
+        return self._factor.solve_lower(b)
 
     def summary(self) -> dict[str, Any]:
         """Counters and sizes for diagnostics: absorbed, merged, expired, capped, kept, window."""

@@ -70,7 +70,77 @@ def grid_variance_from_factor(
     return out
 
 
-class SpatioTemporalGP:
+class PosteriorPredictions:
+    """Predictions of an exact GP posterior held as a Cholesky factor and weights.
+
+    Shared by :class:`SpatioTemporalGP` and
+    :class:`~stipp_planner.gp.bounded.BoundedSpatioTemporalGP`, which differ only in which
+    observations they keep. Subclasses provide ``_kernel``, ``_hyper``, ``_mean``,
+    ``_weights`` (``A^{-1} (y - m)``), ``n_observations``, :meth:`_training_inputs` and
+    :meth:`_solve_lower` (``L^{-1} b``).
+    """
+
+    _kernel: SeparableKernel
+    _hyper: GPHyperparameters
+    _mean: float
+    _weights: np.ndarray
+    n_observations: int
+
+    def _training_inputs(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _solve_lower(self, b: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def predict(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: N803
+        """Posterior mean and variance of the latent field at arbitrary points.
+
+        Args:
+            X: Query points, shape ``(p, 3)``, columns ``x, y, t``.
+
+        Returns:
+            ``(mean, variance)``, each shape ``(p,)`` [field units, field units^2]; the variance
+            is of the latent field f (add the noise variance for a new reading).
+
+        Raises:
+            InvalidInputError: On a wrong shape or NaN/inf.
+        """
+        xq = as_points(X, "X")
+        if self.n_observations == 0:
+            return np.full(xq.shape[0], self._mean), self._kernel.diag(xq)
+        cross = self._kernel(self._training_inputs(), xq)
+        mean = self._mean + cross.T @ self._weights
+        q = self._solve_lower(cross)
+        var = self._kernel.diag(xq) - np.einsum("ap,ap->p", q, q)
+        return mean, np.maximum(var, 0.0)
+
+    def predict_grid(self, grid: QueryGrid) -> tuple[np.ndarray, np.ndarray]:
+        """Posterior mean and variance on a product grid, using its Kronecker structure.
+
+        Args:
+            grid: The query grid.
+
+        Returns:
+            ``(mean, variance)``, each shape ``(nt, ny, nx)``.
+
+        Raises:
+            InvalidInputError: If ``grid`` is not a :class:`QueryGrid`.
+        """
+        if not isinstance(grid, QueryGrid):
+            raise InvalidInputError(
+                f"predict_grid: expected a QueryGrid, received {type(grid).__name__}"
+            )
+        s2 = self._hyper.outputscale
+        if self.n_observations == 0:
+            return np.full(grid.shape, self._mean), np.full(grid.shape, s2)
+        ks, kt = self._kernel.grid_factors(self._training_inputs(), grid)
+        mean = self._mean + s2 * (kt.T @ (self._weights[:, None] * ks))
+        var = grid_variance_from_factor(self._solve_lower, ks, kt, s2)
+        return mean.reshape(grid.shape), np.maximum(var, 0.0).reshape(grid.shape)
+
+
+
+class SpatioTemporalGP(PosteriorPredictions):
     """Exact GP regression of a field over ``(x, y, t)`` with incremental updates.
 
     Args:
@@ -183,51 +253,11 @@ class SpatioTemporalGP:
             self._alpha = self._chol.solve(self._y - self._mean)
         return self._alpha
 
-    def predict(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: N803
-        """Posterior mean and variance of the latent field at arbitrary points.
+    def _training_inputs(self) -> np.ndarray:
+        return self._x
 
-        Args:
-            X: Query points, shape ``(p, 3)``, columns ``x, y, t``.
-
-        Returns:
-            ``(mean, variance)``, each shape ``(p,)`` [field units, field units^2]; the variance
-            is of the latent field f (add the noise variance for a new reading).
-
-        Raises:
-            InvalidInputError: On a wrong shape or NaN/inf.
-        """
-        xq = as_points(X, "X")
-        if self.n_observations == 0:
-            return np.full(xq.shape[0], self._mean), self._kernel.diag(xq)
-        cross = self._kernel(self._x, xq)
-        mean = self._mean + cross.T @ self._weights
-        q = self._chol.solve_lower(cross)
-        var = self._kernel.diag(xq) - np.einsum("ap,ap->p", q, q)
-        return mean, np.maximum(var, 0.0)
-
-    def predict_grid(self, grid: QueryGrid) -> tuple[np.ndarray, np.ndarray]:
-        """Posterior mean and variance on a product grid, using its Kronecker structure.
-
-        Args:
-            grid: The query grid.
-
-        Returns:
-            ``(mean, variance)``, each shape ``(nt, ny, nx)``.
-
-        Raises:
-            InvalidInputError: If ``grid`` is not a :class:`QueryGrid`.
-        """
-        if not isinstance(grid, QueryGrid):
-            raise InvalidInputError(
-                f"predict_grid: expected a QueryGrid, received {type(grid).__name__}"
-            )
-        s2 = self._hyper.outputscale
-        if self.n_observations == 0:
-            return np.full(grid.shape, self._mean), np.full(grid.shape, s2)
-        ks, kt = self._kernel.grid_factors(self._x, grid)
-        mean = self._mean + s2 * (kt.T @ (self._weights[:, None] * ks))
-        var = grid_variance_from_factor(self._chol.solve_lower, ks, kt, s2)
-        return mean.reshape(grid.shape), np.maximum(var, 0.0).reshape(grid.shape)
+    def _solve_lower(self, b: np.ndarray) -> np.ndarray:
+        return self._chol.solve_lower(b)
 
     def log_marginal_likelihood(self) -> float:
         """Log marginal likelihood ``log p(y | X, theta)`` of the observations [nats].
