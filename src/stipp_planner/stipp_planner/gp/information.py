@@ -80,8 +80,8 @@ __all__ = ["BACKENDS", "BranchState", "InformationModel", "build_time_basis"]
 BACKENDS: tuple[str, ...] = ("exact", "love")
 #: Largest projection residual of a temporal-factor row accepted by the time basis.
 TIME_BASIS_TOLERANCE = 1e-13
-#: Target size of one batch's grid buffer [bytes] (4 candidates at m = 31,250).
-_BATCH_BYTES = 2**20
+#: Target size of one batch's grid buffer [bytes] (8 candidates at m = 31,250).
+_BATCH_BYTES = 2 * 2**20
 #: Most worker threads (spatial slices) of the exact path; the caller's torch thread count
 #: (``torch.set_num_threads``) chooses how many are used.
 _MAX_WORKERS = 8
@@ -233,7 +233,7 @@ class InformationModel:
             ``hyper.noise_variance`` [field units^2].
         cache_bytes: Budget of the LRU cache of node grid variances [bytes]; evicted nodes are
             recomputed exactly when needed.
-        batch_size: Candidates per batched product (``None``: about 1 MB of grid buffer).
+        batch_size: Candidates per batched product (``None``: about 2 MB of grid buffer).
         love_dtype: ``"float32"`` (GPyTorch's default, as in the paper) or ``"float64"``; only
             for ``backend="love"``.
 
