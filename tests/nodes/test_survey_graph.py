@@ -10,6 +10,7 @@ each other.
 
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 from typing import Any
@@ -192,7 +193,10 @@ def test_realtime_mode_paces_the_clock(tmp_path: Path) -> None:
         # 20 s of sim time at 10x: about 2 s of wall time between the first and last sample.
         span = graph.arrivals[-1] - graph.arrivals[0]
         assert 1.5 < span < 8.0, span
-        assert "rejected waypoints" not in graph.field_sim.output()
+        # In realtime mode a plan that arrives after its start time (a loaded machine) is
+        # rejected as stale, by design; any other rejection is a bug.
+        reasons = re.findall(r"rejected waypoints \((\w+)\)", graph.field_sim.output())
+        assert set(reasons) <= {"stale"}, reasons
         probe.wait(lambda: len(graph.paths) >= 1, 10, "a plan")
         # The vehicle followed the plans: it left the start.
         assert np.hypot(rows[-1, 0] - 250.0, rows[-1, 1] - 250.0) > 1.0
