@@ -84,7 +84,7 @@ def run_case(
                     for i in range(n_ref)])
 
     t_setup = time.perf_counter()
-    exact = InformationModel(hyper, past, grid)
+    exact = InformationModel(hyper, past, grid, workers=args.workers)
     t_setup = time.perf_counter() - t_setup
     root = exact.root()
     loves = {dt: InformationModel(hyper, past, grid, backend="love", love_dtype=dt)
@@ -148,6 +148,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--quick", action="store_true", help="n in {20, 100}, two (ls, lt) pairs")
     p.add_argument("--threads", type=int, default=2, help="torch intra-op threads (default 2)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="exact path: single-threaded worker threads instead of intra-op threads")
     p.add_argument("--candidates", type=int, default=64, help="candidates per exact batch call")
     p.add_argument("--reps", type=int, default=None, help="interleaved repetitions")
     p.add_argument("--reference", type=int, default=3, help="candidates checked vs dense")
@@ -177,8 +179,9 @@ def main(argv: list[str] | None = None) -> int:
           f"({grid.ny} x {grid.nx} x {grid.nt}), Matern-3/2 x RBF, noise 0.01")
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cpus; "
           f"python {platform.python_version()}, torch {torch.__version__}, numpy {np.__version__}")
-    print(f"# threads: torch intra-op {torch.get_num_threads()} (exact and LOVE); OpenBLAS "
-          "(numpy/scipy) 1, used only for the untimed dense reference and setup")
+    print(f"# threads: torch intra-op {torch.get_num_threads()} (exact and LOVE); exact-path "
+          f"workers {args.workers or 'none (intra-op)'}; OpenBLAS (numpy/scipy) 1, used only "
+          "for the untimed dense reference and setup")
     print("# exact: batched gains of", args.candidates, "candidates per call; LOVE: one candidate "
           "per call (set_train_data + fast_pred_var, diagonal test covariance); medians of",
           args.reps, "interleaved repetitions")

@@ -95,10 +95,10 @@ def test_batched_equals_one_at_a_time() -> None:
     np.testing.assert_allclose(ga, gb, rtol=1e-12)
 
 
-@pytest.mark.parametrize("threads", [1, 2])
-def test_sliced_grid_and_worker_threads_match_dense(threads: int) -> None:
-    # 18 x 20 = 360 spatial cells: two slices of the grid even on one thread; with two torch
-    # threads each slice runs on a worker thread. Odd batch counts exercise the padding.
+@pytest.mark.parametrize("threads,workers", [(1, None), (2, None), (1, 2), (2, 2)])
+def test_sliced_grid_and_worker_threads_match_dense(threads: int, workers: int | None) -> None:
+    # 18 x 20 = 360 spatial cells: two slices of the grid even on one thread; with workers=2
+    # each slice runs on a worker thread. Odd batch counts exercise the padding.
     grid = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 60.0), nx=20, ny=18, nt=7)
     hyper = HYPERS["m32-rbf"]
     rng = np.random.default_rng(27)
@@ -108,7 +108,7 @@ def test_sliced_grid_and_worker_threads_match_dense(threads: int) -> None:
     caller = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:
-        model = InformationModel(hyper, past, grid, batch_size=3)
+        model = InformationModel(hyper, past, grid, batch_size=3, workers=workers)
         ref = [dense_information_gain(hyper, past, c[None, :], pts) for c in cand]
         np.testing.assert_allclose(model.gains(model.root(), cand), ref, rtol=1e-10)
         child = model.extend(model.root(), cand)[4]
@@ -233,6 +233,9 @@ def test_error_paths() -> None:
         InformationModel(None, past, GRID)  # type: ignore[arg-type]
     with pytest.raises(InvalidInputError, match="expected cache_bytes a non-negative int"):
         InformationModel(hyper, past, GRID, cache_bytes=-1)
+    with pytest.raises(InvalidInputError, match="expected workers a positive int or None, "
+                       "received 0"):
+        InformationModel(hyper, past, GRID, workers=0)
     with pytest.raises(InvalidInputError, match="expected dtype in"):
         InformationModel(hyper, past, GRID, backend="love", love_dtype="float16")
     with pytest.raises(InvalidInputError, match=r"planned_X: expected an array of shape"):

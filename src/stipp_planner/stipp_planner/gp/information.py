@@ -31,12 +31,13 @@ How it is computed exactly and fast (backend ``"exact"``):
   in torch float64 into preallocated buffers. Per batch, one ``(r B x K)(K x w)`` product (left
   factor built once per call for all batches, the candidates' own terms as a block-diagonal
   part of it) and one ``(nt x r)(r x B w)`` product give the grid rows. The spatial columns are
-  cut into slices of at most 320 cells (narrow products run faster) and the slices are shared
-  among worker threads, one per torch thread of the caller (``torch.set_num_threads``), each
-  running single-threaded: one synchronisation per call instead of one per operation, and
-  nothing spins on a busy core. The reduction takes one log per spatial cell of the product
-  over time of the variance ratios, with the time axis split into groups when the product
-  could underflow.
+  cut into slices of at most 320 cells (narrow products run faster). By default every
+  operation runs on the caller's intra-op threads (``torch.set_num_threads``); with
+  ``workers=k`` the slices are shared among ``k`` single-threaded worker threads instead (one
+  synchronisation per call instead of one per operation, nothing spinning on a busy core: far
+  better when other processes load the cores, 20-30% slower on an idle machine). The
+  reduction takes one log per spatial cell of the product over time of the variance ratios,
+  with the time axis split into groups when the product could underflow.
 
 Memory: a node keeps only its point, its new row of :math:`L^{-1}` and its grid factor rows
 (about 6 kB at n = 100); the grid variances (float64, ``m`` values = 250 kB at m = 31,250) live in
@@ -236,6 +237,9 @@ class InformationModel:
         batch_size: Candidates per batched product (``None``: about 2 MB of grid buffer).
         love_dtype: ``"float32"`` (GPyTorch's default, as in the paper) or ``"float64"``; only
             for ``backend="love"``.
+        workers: ``None`` (default): the exact path uses the caller's torch intra-op threads;
+            an int ``>= 2``: that many single-threaded worker threads instead (more robust
+            when other processes load the cores; see the module docstring).
 
     Raises:
         InvalidInputError: On a wrong argument type, shape or value, or an unknown backend.
@@ -253,6 +257,7 @@ class InformationModel:
         cache_bytes: int = 256 * 2**20,
         batch_size: int | None = None,
         love_dtype: str = "float32",
+        workers: int | None = None,
     ) -> None:
         if not isinstance(hyper, GPHyperparameters):
             raise InvalidInputError(
@@ -302,6 +307,14 @@ class InformationModel:
         self._cache = _LRUCache(cache_bytes)
         self._keys = itertools.count(1)
         self._batch = batch_size or max(1, _BATCH_BYTES // (8 * grid.size))
+        if workers is not None and (
+            isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+        ):
+            raise InvalidInputError(
+                f"InformationModel: expected workers a positive int or None, received "
+                f"{workers!r}"
+            )
+        self._workers = workers
         self._n_workers = 1
         self._thread_depth = 0
 
@@ -655,7 +668,9 @@ class InformationModel:
         left = torch.empty((chunks, r, be, kk), dtype=_DTYPE)
         torch.mul(f_a.T[None, :, None, :], lam_t.view(chunks, 1, be, n_a),
                   out=left[..., :n_a])
-        if own is not None:
+        if own is not None and be == 1:
+            left[..., n_a].copy_(own.view(chunks, r, 1))
+        elif own is not None:
             left[..., n_a:].zero_()
             torch.diagonal(left[..., n_a:], dim1=2, dim2=3).copy_(
                 own.view(chunks, be, r).transpose(1, 2)
@@ -737,10 +752,14 @@ class InformationModel:
         be = -(-k // chunks)
         kp = chunks * be
         sigma = math.sqrt(self._s2)
-        lam_t = torch.zeros((kp, nd), dtype=_DTYPE)
-        torch.mul(rows[:-1].T, sigma, out=lam_t[:k])
-        own = torch.zeros((kp, self._r), dtype=_DTYPE)
-        torch.mul(f_c, (rows[-1] * sigma)[:, None], out=own[:k])
+        if kp == k:
+            lam_t = rows[:-1].T * sigma
+            own = f_c * (rows[-1] * sigma)[:, None]
+        else:
+            lam_t = torch.zeros((kp, nd), dtype=_DTYPE)
+            torch.mul(rows[:-1].T, sigma, out=lam_t[:k])
+            own = torch.zeros((kp, self._r), dtype=_DTYPE)
+            torch.mul(f_c, (rows[-1] * sigma)[:, None], out=own[:k])
         left = self._lefts(lam_t, f_a, own, be)
         if kp > k:
             ks_c = torch.cat([ks_c, torch.zeros((kp - k, self._ns), dtype=_DTYPE)])
@@ -785,7 +804,8 @@ class InformationModel:
             torch.sum(prods[:, :k].log_(), dim=(0, 2), out=parts[spaces.index(ws)])
 
         _run(job, spaces, workers)
-        gains[:] = (-0.5 * parts.sum(dim=0)).numpy()
+        gains[:] = (parts[0] if len(spaces) == 1 else parts.sum(dim=0)).numpy()
+        gains *= -0.5
         if keep:
             for i in range(k):
                 extra = {
@@ -845,13 +865,17 @@ class InformationModel:
 
     @contextmanager
     def _threads(self) -> Iterator[None]:
-        """Run the exact path's own torch ops on one thread; its workers are the parallelism.
+        """Choose how the exact path runs in parallel for the duration of one public call.
 
-        The number of worker threads is the caller's torch thread count (read on entry). An
-        idle intra-op (OpenMP) team spins for a while after each parallel region, which would
-        compete with the workers for the cores, so the caller's team is not used meanwhile.
+        ``workers=None`` (default): the slices run one after another in the caller's thread,
+        each operation on the caller's intra-op threads (``torch.set_num_threads``); fastest on
+        an idle machine. ``workers=k``: ``k`` single-threaded worker threads share the slices
+        (one synchronisation per call instead of one per operation), and the caller's intra-op
+        team is not used meanwhile (an idle OpenMP team spins and would compete with them);
+        several times faster than intra-op threads when other processes keep the cores busy,
+        about 20-30% slower on an idle machine (measured at m = 31,250, n = 100).
         """
-        if self._thread_depth:
+        if self._thread_depth or self._workers is None or self._workers < 2:
             self._thread_depth += 1
             try:
                 yield
@@ -859,7 +883,7 @@ class InformationModel:
                 self._thread_depth -= 1
             return
         caller = torch.get_num_threads()
-        self._n_workers = caller
+        self._n_workers = self._workers
         self._thread_depth = 1
         if caller > 1:
             torch.set_num_threads(1)
@@ -867,6 +891,7 @@ class InformationModel:
             yield
         finally:
             self._thread_depth = 0
+            self._n_workers = 1
             if caller > 1:
                 torch.set_num_threads(caller)
 
