@@ -185,14 +185,15 @@ def test_two_namespaces_do_not_cross_talk(tmp_path: Path) -> None:
 def test_realtime_mode_paces_the_clock(tmp_path: Path) -> None:
     probe = Probe("realtime_probe")
     graph = Graph(probe, tmp_path, "survey_realtime", 4, (250.0, 250.0), remap_clock=False,
-                  clock_mode="realtime", realtime_factor=10.0)
+                  clock_mode="realtime", realtime_factor=2.0)
     try:
         run_graphs(probe, [graph])
         rows = sample_rows(graph)
         np.testing.assert_array_equal(rows[:, 2], [0.0, 5.0, 10.0, 15.0, 20.0])
-        # 20 s of sim time at 10x: about 2 s of wall time between the first and last sample.
+        # 20 s of sim time at 2x: about 10 s of wall time between the first and last sample.
+        # (At 10x a loaded machine plans slower than the 0.5 s wall before the first waypoint.)
         span = graph.arrivals[-1] - graph.arrivals[0]
-        assert 1.5 < span < 8.0, span
+        assert 7.5 < span < 30.0, span
         # In realtime mode a plan that arrives after its start time (a loaded machine) is
         # rejected as stale, by design; any other rejection is a bug.
         reasons = re.findall(r"rejected waypoints \((\w+)\)", graph.field_sim.output())
