@@ -84,7 +84,8 @@ def run_case(
                     for i in range(n_ref)])
 
     t_setup = time.perf_counter()
-    exact = InformationModel(hyper, past, grid, workers=args.workers)
+    kw = {} if args.workers is None else {"workers": args.workers}
+    exact = InformationModel(hyper, past, grid, **kw)
     t_setup = time.perf_counter() - t_setup
     root = exact.root()
     loves = {dt: InformationModel(hyper, past, grid, backend="love", love_dtype=dt)
