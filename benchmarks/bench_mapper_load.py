@@ -94,7 +94,8 @@ def run_mode(mode: str, args: argparse.Namespace, probe: object, tmp: Path) -> d
     params = tmp / f"{ns}.yaml"
     params.write_text(f"/**/mapper:\n  ros__parameters:\n    mission_start: {t0}\n"
                       f"    bounded: {'true' if mode == 'bounded' else 'false'}\n"
-                      "    training_set_period: 5.0\n")
+                      "    training_set_period: 5.0\n"
+                      f"    update_period: {args.update_period}\n")
     log = open(tmp / f"{ns}.log", "w")  # noqa: SIM115
     env = {**os.environ, "OMP_NUM_THREADS": str(args.threads),
            "OPENBLAS_NUM_THREADS": str(args.threads)}
@@ -166,6 +167,8 @@ def main() -> None:
     p.add_argument("--rate", type=float, default=1000.0, help="samples per second")
     p.add_argument("--modes", default="bounded,exact", help="bounded,exact (in this order)")
     p.add_argument("--threads", type=int, default=1, help="BLAS threads of the mapper")
+    p.add_argument("--update-period", type=float, default=0.01,
+                   help="the mapper's update_period: samples are batched this long [s]")
     p.add_argument("--max-lag", type=float, default=10.0, help="stop when this far behind [s]")
     p.add_argument("--max-rss-mb", type=float, default=3000.0, help="stop above this RSS [MB]")
     p.add_argument("--publish", default=None, help=argparse.SUPPRESS)
@@ -208,7 +211,8 @@ def main() -> None:
         if res["stopped"]:
             print(f"           stopped: {res['stopped']}")
     print("  (latencies: medians over the run of the mapper's rolling p50/p99 of the last 10,000 "
-          "samples; arrival -> in the GP, includes the 50 ms batching period)")
+          f"samples; arrival -> in the GP, includes the {args.update_period * 1e3:g} ms "
+          "batching period)")
     if "bounded" in summary and "exact" in summary:
         b, e = summary["bounded"], summary["exact"]
         print(f"  ratios bounded/exact: latency p50 {b['p50'] / e['p50']:.3f}, p99 "

@@ -22,7 +22,7 @@
     grid_ny: 25
     posterior_period: 1.0           # [s wall] throttle of `posterior`
     training_set_period: 1.0        # [s wall] throttle of `training_set`
-    update_period: 0.05             # [s wall] block updates of the GP
+    update_period: 0.01             # [s wall] block updates of the GP (p99 19 ms at 1 kHz)
     refit_period: 0.0               # [s] online refits; 0 = off
     refit_iterations: 30
     refit_min_samples: 5

@@ -134,7 +134,7 @@ class MapperNode(Node):
           0.01, 1e6)
         d(self, "training_set_period", 1.0,
           "least wall time between two training_set messages [s]", 0.01, 1e6)
-        d(self, "update_period", 0.05, "wall time between two GP block updates [s]", 0.001, 10.0)
+        d(self, "update_period", 0.01, "wall time between two GP block updates [s]", 0.001, 10.0)
         d(self, "refit_period", 0.0,
           "ROS time between online hyperparameter refits [s]; 0 disables them", 0.0, 1e9)
         d(self, "refit_iterations", 30, "optimiser iterations per refit", 1, 100_000)
