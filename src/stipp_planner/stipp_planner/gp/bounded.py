@@ -293,19 +293,9 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
     # Properties --------------------------------------------------------------------------
 
     @property
-    def hyper(self) -> GPHyperparameters:
-        """Hyperparameters (read-only)."""
-        return self._hyper
-
-    @property
     def policy(self) -> BoundedPolicy:
         """The bounded-cost policy (read-only)."""
         return self._policy
-
-    @property
-    def mean(self) -> float:
-        """Constant prior mean [field units]."""
-        return self._mean
 
     @property
     def X(self) -> np.ndarray:  # noqa: N802 - the conventional name of the design matrix

@@ -86,6 +86,16 @@ class PosteriorPredictions:
     _weights: np.ndarray
     n_observations: int
 
+    @property
+    def hyper(self) -> GPHyperparameters:
+        """Hyperparameters (read-only)."""
+        return self._hyper
+
+    @property
+    def mean(self) -> float:
+        """Constant prior mean [field units]."""
+        return self._mean
+
     def _training_inputs(self) -> np.ndarray:
         raise NotImplementedError
 
@@ -171,19 +181,9 @@ class SpatioTemporalGP(PosteriorPredictions):
         self._alpha: np.ndarray | None = None
 
     @property
-    def hyper(self) -> GPHyperparameters:
-        """Hyperparameters (read-only)."""
-        return self._hyper
-
-    @property
     def kernel(self) -> SeparableKernel:
         """The separable prior kernel."""
         return self._kernel
-
-    @property
-    def mean(self) -> float:
-        """Constant prior mean [field units]."""
-        return self._mean
 
     @property
     def X(self) -> np.ndarray:  # noqa: N802 - the conventional name of the design matrix
