@@ -486,17 +486,8 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
 
     # Predictions -------------------------------------------------------------------------
 
-    @property
-    def _weights(self) -> np.ndarray:
-        if self._alpha is None:
-            self._alpha = self._factor.solve(self.y - self._mean)
-        return self._alpha
-
-    def _training_inputs(self) -> np.ndarray:
-        return self.X
-
-    def _solve_lower(self, b: np.ndarray) -> np.ndarray:
-        return self._factor.solve_lower(b)
+    def _factorization(self) -> _Factor:
+        return self._factor
 
     def summary(self) -> dict[str, Any]:
         """Counters and sizes for diagnostics: absorbed, merged, expired, capped, kept, window."""

@@ -22,6 +22,7 @@ Use this class for the map estimate (mean and variance of the field); use
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -75,16 +76,18 @@ class PosteriorPredictions:
 
     Shared by :class:`SpatioTemporalGP` and
     :class:`~stipp_planner.gp.bounded.BoundedSpatioTemporalGP`, which differ only in which
-    observations they keep. Subclasses provide ``_kernel``, ``_hyper``, ``_mean``,
-    ``_weights`` (``A^{-1} (y - m)``), ``n_observations``, :meth:`_training_inputs` and
-    :meth:`_solve_lower` (``L^{-1} b``).
+    observations they keep. Subclasses provide ``_kernel``, ``_hyper``, ``_mean``, ``X``, ``y``,
+    ``n_observations``, :meth:`_factorization`, and reset ``_alpha`` (the cached weights
+    ``A^{-1} (y - m)``) to ``None`` whenever their observations change.
     """
 
     _kernel: SeparableKernel
     _hyper: GPHyperparameters
     _mean: float
-    _weights: np.ndarray
+    _alpha: np.ndarray | None
     n_observations: int
+    X: np.ndarray
+    y: np.ndarray
 
     @property
     def hyper(self) -> GPHyperparameters:
@@ -96,11 +99,21 @@ class PosteriorPredictions:
         """Constant prior mean [field units]."""
         return self._mean
 
-    def _training_inputs(self) -> np.ndarray:
+    def _factorization(self) -> Any:
+        """The Cholesky factor of ``K(X, X) + noise`` (has ``solve`` and ``solve_lower``)."""
         raise NotImplementedError
 
+    @property
+    def _weights(self) -> np.ndarray:
+        if self._alpha is None:
+            self._alpha = self._factorization().solve(self.y - self._mean)
+        return self._alpha
+
+    def _training_inputs(self) -> np.ndarray:
+        return self.X
+
     def _solve_lower(self, b: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+        return self._factorization().solve_lower(b)
 
     def predict(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: N803
         """Posterior mean and variance of the latent field at arbitrary points.
@@ -247,17 +260,8 @@ class SpatioTemporalGP(PosteriorPredictions):
         self._noise = np.concatenate([self._noise, noise])
         self._alpha = None
 
-    @property
-    def _weights(self) -> np.ndarray:
-        if self._alpha is None:
-            self._alpha = self._chol.solve(self._y - self._mean)
-        return self._alpha
-
-    def _training_inputs(self) -> np.ndarray:
-        return self._x
-
-    def _solve_lower(self, b: np.ndarray) -> np.ndarray:
-        return self._chol.solve_lower(b)
+    def _factorization(self) -> IncrementalCholesky:
+        return self._chol
 
     def log_marginal_likelihood(self) -> float:
         """Log marginal likelihood ``log p(y | X, theta)`` of the observations [nats].
