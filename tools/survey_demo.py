@@ -23,6 +23,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTALL = ROOT / "install"
+#: Streams of the planner and the mapper, which the recorder must have before they are stopped.
+LIVE_STREAMS = ("/waypoints", "/goal_pose", "/planner/status", "/posterior",
+                "/gp/hyperparameters")
 
 
 def exe(package: str, name: str) -> Path:
@@ -57,6 +60,22 @@ class Graph:
             if code is not None:
                 raise RuntimeError(f"{name} exited early with code {code}; see "
                                    f"{self.log_dir / (name + '.log')}")
+
+    def wait_recorded(self, topics: tuple[str, ...], timeout: float) -> None:
+        """Wait until the recorder logged the first message of each topic (warn on timeout)."""
+        log = self.log_dir / "recorder.log"
+        end = time.monotonic() + timeout
+        while True:
+            text = log.read_text(errors="replace")
+            missing = [t for t in topics if f"first message on {t}" not in text]
+            if not missing:
+                return
+            self.check_alive("recorder")
+            if time.monotonic() > end:
+                print(f"[survey] warning: after {timeout:.0f} s the recorder still has no "
+                      f"message on {', '.join(missing)}", file=sys.stderr)
+                return
+            time.sleep(0.2)
 
     def stop(self, name: str, timeout: float = 20.0) -> int:
         """Ctrl-C one process and wait; SIGKILL its group if it hangs. Returns its exit code."""
@@ -126,7 +145,9 @@ def main(argv: list[str] | None = None) -> int:
             raise RuntimeError(f"field_sim failed (code {graph.procs['field_sim'].returncode}); "
                                f"see {log_dir / 'field_sim.log'}")
         survey_s = time.monotonic() - start
-        time.sleep(1.0)  # let the recorder take the last latched messages off the wire
+        # The planner's and mapper's streams are durable: stop them only once the recorder has
+        # them (it logs each topic's first message), however late discovery matched them.
+        graph.wait_recorded(LIVE_STREAMS, timeout=30.0)
         for name in ("planner", "mapper", "recorder"):
             code = graph.stop(name)
             if code not in (0, None):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,7 @@ KERNEL = dict(spatial_lengthscale=30.0, temporal_lengthscale=20.0, outputscale=1
               noise_variance=0.01)
 RECORDED = ("samples", "vehicle/pose", "ground_truth", "waypoints", "goal_pose", "posterior",
             "gp/hyperparameters", "planner/status", "survey/config")
+FIELD_SIM_STREAMS = ("samples", "vehicle/pose", "ground_truth", "survey/config")
 
 
 def test_recorded_survey_evaluates_to_the_headless_metrics(tmp_path: Path) -> None:
@@ -42,20 +44,32 @@ def test_recorded_survey_evaluates_to_the_headless_metrics(tmp_path: Path) -> No
                                   **KERNEL)
     mapper_params = write_params(tmp_path / "mapper.yaml", "mapper", use_sim_time=True,
                                  **KERNEL)
-    procs = [
-        start_node("stipp_planner", "recorder", tmp_path, ns,
-                   extra=[*sim, "-p", f"bag_dir:={tmp_path}", "-p", "bag_name:=survey"]),
-        start_node("stipp_planner", "mapper", tmp_path, ns, mapper_params),
-        start_node("stipp_planner", "planner", tmp_path, ns, planner_params),
-    ]
+    recorder = start_node("stipp_planner", "recorder", tmp_path, ns,
+                          extra=[*sim, "-p", f"bag_dir:={tmp_path}", "-p", "bag_name:=survey"])
+    # field_sim first: it publishes t = 0 and waits for a planner. Its publishers must have
+    # matched the recorder before it exits with the survey, so the test waits for that; the
+    # planner's and mapper's only need to before they are stopped (all streams are durable).
     field_sim = start_node("stipp_field_sim", "field_sim", tmp_path, ns, field_params)
+    procs = [recorder]
     try:
+        def recorded(topics: tuple[str, ...]) -> Callable[[], bool]:
+            def check() -> bool:
+                assert recorder.alive(), recorder.output()
+                out = recorder.output()
+                return all(f"first message on /{ns}/{t}" in out for t in topics)
+            return check
+
+        wait_for(recorded(FIELD_SIM_STREAMS), 60, "the recorder to match field_sim")
+        procs += [start_node("stipp_planner", "mapper", tmp_path, ns, mapper_params),
+                  start_node("stipp_planner", "planner", tmp_path, ns, planner_params)]
+
         def done() -> bool:
             for p in procs:
                 assert p.alive(), p.output()
             return not field_sim.alive()
         wait_for(done, 150, "the survey to complete")
         assert field_sim.popen.returncode == 0, field_sim.output()
+        wait_for(recorded(RECORDED), 60, "the recorder to match the planner and the mapper")
         for p in reversed(procs):
             assert p.interrupt() == 0, p.output()
     finally:

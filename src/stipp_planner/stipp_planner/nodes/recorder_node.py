@@ -13,6 +13,9 @@ evaluate <bag_dir>/<bag_name>`` merges them. Chunks are closed and flushed at le
 ``flush_interval`` seconds of wall time, so a recorder killed with SIGKILL loses at most that
 much; SIGINT and SIGTERM close the bag cleanly (summary and ``metadata.yaml``).
 
+The first message of each topic is logged (``first message on <topic>``): DDS discovery takes
+up to a few seconds, and a publisher that exits before the recorder matched it is not recorded,
+so an orchestrator stops the graph only once those lines are in (``tools/survey_demo.py``).
 A recorder that received nothing removes its empty split on exit. Log times are ROS time
 (``/clock`` under ``use_sim_time``), as ``ros2 bag record --use-sim-time`` does.
 """
@@ -161,6 +164,10 @@ class RecorderNode(Node):
                                     throttle_duration_sec=5.0)
             return
         self._counts[topic] += 1
+        if self._counts[topic] == 1:
+            # One line per topic: tells an operator (and a test) that a stream's publisher
+            # matched and its history arrived, since DDS discovery takes up to a few seconds.
+            self.get_logger().info(f"first message on {topic}")
 
     def _flush(self) -> None:
         if self._bag is None:
