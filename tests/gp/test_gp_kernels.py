@@ -93,3 +93,17 @@ def test_grid_factors_are_the_kronecker_factors_of_the_cross_covariance() -> Non
     ks, kt = kern.grid_factors(x, grid)
     full = kern(x, grid.points()).reshape(6, grid.nt, grid.n_spatial)
     np.testing.assert_allclose(1.7 * kt[:, :, None] * ks[:, None, :], full, rtol=1e-13)
+
+
+@pytest.mark.parametrize("kind", [dict(spatial_nu=0.5), dict(spatial_nu=1.5),
+                                  dict(spatial_nu=2.5), dict(spatial_kernel="rbf")])
+def test_grid_spatial_factor_matches_the_pointwise_kernel(kind: dict) -> None:
+    # spatial_to_grid computes in place from the grid's product structure: same values as the
+    # pointwise kernel on the grid's cells, for every spatial kernel.
+    rng = np.random.default_rng(5)
+    grid = QueryGrid.regular((0, 90, 0, 60), (0, 20), nx=6, ny=4, nt=2)
+    kern = SeparableKernel(GPHyperparameters(25.0, 8.0, **kind))
+    a = rng.uniform(-10, 100, (7, 2))
+    cells = np.column_stack([np.tile(grid.xs, grid.ny), np.repeat(grid.ys, grid.nx)])
+    np.testing.assert_allclose(kern.spatial_to_grid(a, grid.xs, grid.ys), kern.spatial(a, cells),
+                               rtol=1e-14, atol=1e-16)

@@ -666,7 +666,8 @@ class InformationModel:
         chunks = lam_t.shape[0] // be
         kk = n_a + (be if own is not None else 0)
         left = torch.empty((chunks, r, be, kk), dtype=_DTYPE)
-        torch.mul(f_a.T[None, :, None, :], lam_t.view(chunks, 1, be, n_a),
+        # Both factors contiguous along a: a strided broadcast runs several times slower.
+        torch.mul(f_a.T.contiguous()[None, :, None, :], lam_t.view(chunks, 1, be, n_a),
                   out=left[..., :n_a])
         if own is not None and be == 1:
             left[..., n_a].copy_(own.view(chunks, r, 1))

@@ -147,8 +147,37 @@ class SeparableKernel:
         """
         dx = a[:, 0, None] - xs[None, :]
         dy = a[:, 1, None] - ys[None, :]
-        d2 = (dy * dy)[:, :, None] + (dx * dx)[:, None, :]
-        return self._spatial_from_distance(np.sqrt(d2)).reshape(a.shape[0], xs.size * ys.size)
+        # In place in one output and one scratch buffer: the planner calls this for every
+        # batch of candidates, and each fresh temporary of this size costs page faults.
+        out = np.empty((a.shape[0], ys.size, xs.size))
+        np.add((dy * dy)[:, :, None], (dx * dx)[:, None, :], out=out)
+        np.sqrt(out, out=out)
+        out /= self.hyper.spatial_lengthscale
+        return self._correlation_in_place(out).reshape(a.shape[0], xs.size * ys.size)
+
+    def _correlation_in_place(self, r: np.ndarray) -> np.ndarray:
+        """The spatial correlation at scaled distances ``r``, overwriting ``r`` (returned)."""
+        h = self.hyper
+        if h.spatial_kernel == "rbf":
+            r *= r
+            r *= -0.5
+            return np.exp(r, out=r)
+        if h.spatial_nu == 0.5:
+            r *= -1.0
+            return np.exp(r, out=r)
+        r *= _SQRT3 if h.spatial_nu == 1.5 else _SQRT5
+        e = np.negative(r)
+        np.exp(e, out=e)
+        if h.spatial_nu == 1.5:  # (1 + a) exp(-a)
+            r += 1.0
+        else:  # (1 + a + a^2 / 3) exp(-a)
+            poly = r * r
+            poly /= 3.0
+            poly += r
+            poly += 1.0
+            r = poly
+        r *= e
+        return r
 
     def temporal(self, ta: np.ndarray, tb: np.ndarray) -> np.ndarray:
         """Temporal correlation factor k_t (all ones for ``temporal_kernel="none"``).
