@@ -18,7 +18,7 @@ across land, times going backwards, a wrong frame or a stale stamp is rejected w
 reason and the previous plan is kept.
 
 Before ``t = 0`` advances it waits (at most ``planner_wait_timeout`` s) for a ``waypoints``
-publisher, in both clock modes. Clock modes (``notes/graph.md``, lockstep protocol):
+publisher, in both clock modes. Clock modes (``docs/graph.md``, lockstep protocol):
 
 * ``lockstep``: at every replanning instant ``t_k`` it waits (at most ``lockstep_timeout`` s of
   wall time) for a Path stamped ``t_k``, then

@@ -1,7 +1,7 @@
 r"""A recorded survey as arrays: samples, ground truth, kernel, configuration, path.
 
 ROS-free (no rclpy): decodes a :class:`~stipp_planner.bag.reader.BagReader`'s stipp topics
-(issue 7's node graph, ``notes/graph.md``) into what the offline evaluation of Booth & Carpin,
+(issue 7's node graph, ``docs/graph.md``) into what the offline evaluation of Booth & Carpin,
 Section V needs: the samples ``(x, y, t, value)`` with their noise variances, the ground-truth
 snapshots on the evaluation grid, the survey's spatiotemporal kernel (eq. 7) and the vehicle's
 path. Topics are found by name suffix and type in any namespace (``/samples``,

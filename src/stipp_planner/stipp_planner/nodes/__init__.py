@@ -1,7 +1,7 @@
 """ROS 2 nodes of stipp_planner: thin wrappers that convert messages and call the core.
 
 Booth & Carpin, Methods (receding-horizon planning, Sec. "Path selection and planning") run as a
-node graph; the node-graph contract is ``notes/graph.md`` (topics, QoS, lockstep protocol).
+node graph; the node-graph contract is ``docs/graph.md`` (topics, QoS, lockstep protocol).
 
 * :mod:`~stipp_planner.nodes.mapper_node` (``mapper``): the spatiotemporal posterior from
   ``samples``; publishes ``posterior``, ``gp/hyperparameters``, ``training_set``; serves

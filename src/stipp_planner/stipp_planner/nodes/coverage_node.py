@@ -7,7 +7,7 @@ in the ocean; a lawnmower is the textbook survey. The pattern comes from
 :mod:`stipp_planner.planning.coverage`, through
 :class:`~stipp_planner.planning.planners.CoveragePlanner`.
 
-Same topics and protocol as ``planner`` (``notes/graph.md``): at every replanning instant
+Same topics and protocol as ``planner`` (``docs/graph.md``): at every replanning instant
 ``t_k`` (survey time), once a pose stamped ``>= t_k`` arrived, it publishes the pattern's
 waypoints still ahead on ``waypoints`` (header.stamp = ``t_k``), the next one on ``goal_pose``
 and a ``planner/status``. The pattern starts at its first waypoint at ``t = 0``: start the

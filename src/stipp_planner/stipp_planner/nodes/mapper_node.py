@@ -4,7 +4,7 @@ Booth & Carpin, Methods A-B (eq. 4-7): the field is a GP over ``(x, y, t)`` with
 kernel ``sigma^2 k_s k_t``; the map is its posterior given every sample so far
 (:class:`~stipp_planner.gp.posterior.SpatioTemporalGP`, exact, updated incrementally).
 
-Topics and services (relative names, ``notes/graph.md``):
+Topics and services (relative names, ``docs/graph.md``):
 
 * subscribes ``samples`` (stipp_msgs/Sample, reliable + transient local: a late or restarted
   mapper receives what it missed); every sample passes the

@@ -7,7 +7,7 @@ far, selects a path by vote and hands the first waypoints to the vehicle. This n
 executable a vehicle runs (``ros2 run stipp_planner planner``): it needs only ``samples``
 (stipp_msgs/Sample) and ``vehicle/pose`` (PoseStamped), from a robot or from ``field_sim``.
 
-Protocol (``notes/graph.md``): the replanning instants are ``t_k = k * replanning_interval`` of
+Protocol (``docs/graph.md``): the replanning instants are ``t_k = k * replanning_interval`` of
 survey time (ROS time minus ``mission_start``). At ``t_k`` the node waits for a pose stamped
 ``>= t_k`` and a sample stamped ``>= t_k`` (at most ``sample_wait_timeout`` s of wall time for
 the sample), runs the planner from :mod:`stipp_planner.planning.planners` with the random

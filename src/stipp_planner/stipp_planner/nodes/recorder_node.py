@@ -2,7 +2,7 @@
 
 Booth & Carpin evaluate the final map offline (Section V); on a robot that means recording the
 survey. This node subscribes with ``raw=True`` (the CDR bytes are written unchanged, nothing
-is re-serialized) to the survey topics of ``notes/graph.md`` with the QoS each stream is
+is re-serialized) to the survey topics of ``docs/graph.md`` with the QoS each stream is
 published with (``stipp_field_sim.ros_io``), so latched and transient-local history
 (``survey/config``, every sample so far) reaches a recorder started late or restarted.
 
