@@ -122,14 +122,16 @@ def test_adaptive_refits_warm_started_once_enough_samples() -> None:
 
 
 def test_a_map_already_below_the_threshold_still_gets_a_plan() -> None:
-    # Threshold 1.0 is met by the prior itself: the rule ends planning, not the survey.
-    cfg = PlannerConfig(variance_threshold=1.0, max_iterations=15, grid_nx=6, grid_ny=6,
+    # Threshold 1.0 is met by the prior itself: the rule ends planning only once a branch
+    # covers the replanning interval, so the plan still does.
+    cfg = PlannerConfig(variance_threshold=1.0, max_iterations=200, grid_nx=6, grid_ny=6,
                         grid_nt=5)
     planner = make_planner("IIG-ST", cfg, np.random.default_rng(0), bounds=BOUNDS)
     waypoints = planner.plan(_state())
     assert waypoints.shape[0] >= cfg.steps_per_replan
     assert planner.last_report is not None
-    assert planner.last_report.stop_reason not in ("variance_threshold", "ric")
+    assert planner.last_report.stop_reason == "variance_threshold"
+    assert planner.last_report.iterations < cfg.max_iterations
 
 
 def test_variance_threshold_scales_with_the_prior_variance() -> None:

@@ -52,6 +52,19 @@ def test_criteria_order_and_each_rule_fires() -> None:
                                  "max_wall_time"}
 
 
+def test_information_rules_wait_for_the_minimum_depth() -> None:
+    ric = RICRule(0.1, window=1)
+    ric.record(1.0, 1.0, 1)
+    crit = StoppingCriteria(10, 1.0, variance_threshold=0.15, ric=ric, min_depth=2)
+    assert crit.reason(_progress(best_mean_variance=0.0, max_depth=1)) is None
+    assert crit.reason(_progress(best_mean_variance=0.9, max_depth=2)) == "ric"
+    assert crit.reason(_progress(best_mean_variance=0.0, max_depth=2)) == "variance_threshold"
+    # The caps do not wait.
+    assert crit.reason(_progress(max_depth=0, iterations=10)) == "max_iterations"
+    with pytest.raises(InvalidInputError, match="min_depth must be >= 0, got -1"):
+        StoppingCriteria(10, 1.0, min_depth=-1)
+
+
 def test_disabled_rules_do_not_fire() -> None:
     crit = StoppingCriteria(10, 1.0)
     assert crit.reason(_progress(best_mean_variance=0.0)) is None

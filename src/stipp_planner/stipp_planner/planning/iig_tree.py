@@ -100,6 +100,8 @@ class TreeSettings:
         variance_threshold: Mean-variance stopping threshold or ``None``.
         ric_threshold: RIC stopping threshold or ``None``.
         ric_window: RIC averaging window.
+        min_plan_depth: Depth a branch must reach before the variance and RIC rules may stop
+            the growth (the planner sets the replanning interval's number of samples).
     """
 
     step_length: float = 100.0
@@ -114,6 +116,7 @@ class TreeSettings:
     variance_threshold: float | None = 0.15
     ric_threshold: float | None = None
     ric_window: int = 30
+    min_plan_depth: int = 0
 
     @classmethod
     def from_config(cls, config: PlannerConfig) -> TreeSettings:
@@ -239,6 +242,7 @@ class _Grower:
         self.cost = np.empty(capacity)
         self.info = np.empty(capacity)
         self.mvar = np.empty(capacity)
+        self.depth = np.empty(capacity, dtype=np.int64)
         self.closed = np.zeros(capacity, dtype=bool)
         self.states: list[Any] = []
         self.children: list[list[int]] = []
@@ -262,7 +266,7 @@ class _Grower:
         if self.n == self.xyt.shape[0]:
             grow = self.xyt.shape[0]
             self.xyt = np.concatenate([self.xyt, np.empty((grow, 3))])
-            for name in ("parents", "cost", "info", "mvar"):
+            for name in ("parents", "cost", "info", "mvar", "depth"):
                 arr = getattr(self, name)
                 setattr(self, name, np.concatenate([arr, np.empty(grow, dtype=arr.dtype)]))
             self.closed = np.concatenate([self.closed, np.zeros(grow, dtype=bool)])
@@ -272,6 +276,7 @@ class _Grower:
         self.cost[i] = cost
         self.info[i] = float(state.gain)
         self.mvar[i] = float(state.mean_variance)
+        self.depth[i] = 0 if parent < 0 else self.depth[parent] + 1
         self.closed[i] = closed
         self.states.append(state)
         self.children.append([])
@@ -382,6 +387,7 @@ class _Grower:
         return TreeProgress(
             iterations=iterations, n_nodes=n, open_nodes=open_nodes, wall_time=wall_time,
             best_mean_variance=float(np.min(self.mvar[:n])),
+            max_depth=int(self.depth[:n].max()),
         )
 
     def result(self, stop_reason: str, iterations: int, wall_time: float) -> PlanningTree:
@@ -486,6 +492,7 @@ def grow_tree(
            if settings.ric_threshold is not None else None)
     criteria = StoppingCriteria(
         settings.max_iterations, settings.max_wall_time, settings.variance_threshold, ric,
+        min_depth=settings.min_plan_depth,
     )
     grower = _Grower(model, root, b, float(t_end), rng, settings, float(max_distance), cand,
                      is_valid, ric)

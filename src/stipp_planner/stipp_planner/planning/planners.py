@@ -167,27 +167,18 @@ class TreePlanner:
             noise_variance=hyper.noise_variance,
         )
         t_end = min(state.t + cfg.planning_horizon, state.t_max)
-        settings = self.tree_settings(hyper)
+        # A map that already meets the variance or RIC rule ends the need for information,
+        # not the plan: the rules may stop the tree only once a branch covers the
+        # replanning interval.
+        wanted = min(cfg.steps_per_replan,
+                     int(np.floor((t_end - state.t) / cfg.sampling_interval + 1e-9)))
+        settings = dataclasses.replace(self.tree_settings(hyper), min_plan_depth=wanted)
         tree = grow_tree(
             model, (state.x, state.y, state.t), bounds=state.bounds, t_end=t_end, rng=self.rng,
             settings=settings, max_distance=state.remaining_distance,
             is_valid=self.is_valid, clock=time.perf_counter,
         )
         path = self._select(tree)
-        wanted = min(cfg.steps_per_replan,
-                     int(np.floor((t_end - state.t) / cfg.sampling_interval + 1e-9)))
-        if len(path) - 1 < wanted and tree.stop_reason in ("variance_threshold", "ric"):
-            # The map already meets the rule: it ends planning, not the survey. Grow on the
-            # caps alone so the plan covers at least the replanning interval.
-            tree.release(model)
-            tree = grow_tree(
-                model, (state.x, state.y, state.t), bounds=state.bounds, t_end=t_end,
-                rng=self.rng, max_distance=state.remaining_distance, is_valid=self.is_valid,
-                settings=dataclasses.replace(settings, variance_threshold=None,
-                                             ric_threshold=None),
-                clock=time.perf_counter,
-            )
-            path = self._select(tree)
         leaf = path[-1]
         self.last_report = PlanReport(
             tree_size=tree.size, iterations=tree.iterations, stop_reason=tree.stop_reason,

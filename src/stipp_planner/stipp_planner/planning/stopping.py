@@ -40,6 +40,7 @@ class TreeProgress:
         open_nodes: Nodes that can still be extended within the budget.
         wall_time: Time since planning started [s].
         best_mean_variance: Smallest predicted mean posterior variance of any branch.
+        max_depth: Depth of the deepest node (planned observations on its branch).
     """
 
     iterations: int
@@ -47,6 +48,7 @@ class TreeProgress:
     open_nodes: int
     wall_time: float
     best_mean_variance: float
+    max_depth: int = 0
 
 
 class RICRule:
@@ -105,6 +107,9 @@ class StoppingCriteria:
         max_wall_time: Wall-time cap [s] (always on, ``> 0``).
         variance_threshold: Predicted mean variance threshold, or ``None`` to disable.
         ric: RIC rule, or ``None`` to disable.
+        min_depth: The variance and RIC rules may stop the growth only once a branch is this
+            deep: a map that already meets them ends the survey's need for information, not
+            the plan, which must still cover the replanning interval (``>= 0``).
 
     Raises:
         InvalidInputError: If a cap is not positive or the threshold is negative.
@@ -116,6 +121,7 @@ class StoppingCriteria:
         max_wall_time: float,
         variance_threshold: float | None = None,
         ric: RICRule | None = None,
+        min_depth: int = 0,
     ) -> None:
         if max_iterations < 1:
             raise InvalidInputError(f"max_iterations must be >= 1, got {max_iterations}")
@@ -127,15 +133,19 @@ class StoppingCriteria:
             )
         self.max_iterations = int(max_iterations)
         self.max_wall_time = float(max_wall_time)
+        if min_depth < 0:
+            raise InvalidInputError(f"min_depth must be >= 0, got {min_depth}")
         self.variance_threshold = variance_threshold
         self.ric = ric
+        self.min_depth = int(min_depth)
 
     def reason(self, progress: TreeProgress) -> str | None:
         """The first rule (in :data:`STOP_REASONS` order) that says stop, else ``None``."""
-        if (self.variance_threshold is not None
+        armed = progress.max_depth >= self.min_depth
+        if (armed and self.variance_threshold is not None
                 and progress.best_mean_variance <= self.variance_threshold):
             return "variance_threshold"
-        if self.ric is not None and self.ric.fired():
+        if armed and self.ric is not None and self.ric.fired():
             return "ric"
         if progress.open_nodes == 0:
             return "budget"
