@@ -195,12 +195,13 @@ def _truth(scenario: str, t_max: float, nx: int, ny: int, nt: int) -> np.ndarray
 class SafeWater:
     """Positions at least ``buffer`` away from land: a point predicate that keeps legs dry.
 
-    The tree planner checks a new edge at its end point and midpoint only
-    (``iig_tree``), while the vehicle rejects any leg that crosses a masked cell. Every point
-    of a leg of length at most ``4 * buffer`` lies within ``buffer`` of one of its three
-    checked points, so if those are farther than ``buffer`` from land the whole leg is on
-    water. Distances come from a Euclidean distance transform of the land mask sampled on a
-    raster of ``resolution`` [map units].
+    The tree planner checks a new edge at points 1/16 of a full step apart (``iig_tree``),
+    while the vehicle rejects any leg that crosses a masked cell. With ``buffer = step / 4``
+    (as the suites use) every point of an edge is within ``step / 32`` of a checked point, so
+    if those are farther than ``buffer`` from land the whole leg is on water whatever the
+    raster's resolution (the buffer is larger than that needs; the suites' results were
+    measured with it). Distances come from a Euclidean distance transform of the land mask
+    sampled on a raster of ``resolution`` [map units].
 
     Args:
         field_: The field (its ``is_valid`` gives the mask).
