@@ -117,7 +117,7 @@ def test_burst_of_10000_mostly_bad_samples(mappers: dict[str, Mapper]) -> None:
     n_kind = [len(range(k, 9990, 4)) for k in range(4)]
     m.wait_counts({"accepted": 10, "samples_in_gp": 10, "duplicate": n_kind[0],
                    "non_finite": n_kind[1], "out_of_domain": n_kind[2],
-                   "stamp_in_future": n_kind[3]})
+                   "stamp_in_future": n_kind[3]}, timeout=300.0)  # 8 s when quiet
     elapsed = time.monotonic() - tic
     assert m.proc.alive()
     oracle = SpatioTemporalGP(HYPER)
@@ -147,7 +147,8 @@ def test_burst_of_10000_good_samples_into_the_bounded_mapper(mappers: dict[str, 
     tic = time.monotonic()
     for row in zip(x, y, t, v, strict=True):
         m.pub.publish(m.msg(*row))
-    m.wait_counts({"accepted": 10_000, "samples_in_gp": 10_000, "pending": 0})
+    # 8 s on a quiet machine; the timeout is for a loaded one (the test is about the answer).
+    m.wait_counts({"accepted": 10_000, "samples_in_gp": 10_000, "pending": 0}, timeout=300.0)
     elapsed = time.monotonic() - tic
     answer = m.query(QUERY)
     assert answer.error == "" and m.proc.alive()
