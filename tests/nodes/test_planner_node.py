@@ -40,16 +40,16 @@ PARAMS = dict(
 class Robot:
     """The test's side: probe node, publishers of pose and samples, recorded outputs."""
 
-    def __init__(self, probe: Probe, planner: Process) -> None:
+    def __init__(self, probe: Probe, planner: Process, ns: str = NS) -> None:
         self.probe, self.planner = probe, planner
         node = probe.node
-        self.pub_pose = node.create_publisher(PoseStamped, f"/{NS}/vehicle/pose",
+        self.pub_pose = node.create_publisher(PoseStamped, f"/{ns}/vehicle/pose",
                                               ros_io.QOS_POSE)
-        self.pub_sample = node.create_publisher(SampleMsg, f"/{NS}/samples", ros_io.QOS_SAMPLES)
-        self.paths = probe.record(PathMsg, f"/{NS}/waypoints", ros_io.QOS_LATCHED)
-        self.goals = probe.record(PoseStamped, f"/{NS}/goal_pose", ros_io.QOS_LATCHED)
-        self.trees = probe.record(MarkerArray, f"/{NS}/planner/tree", ros_io.QOS_LATCHED)
-        self.status = probe.record(PlannerStatus, f"/{NS}/planner/status", ros_io.QOS_HISTORY)
+        self.pub_sample = node.create_publisher(SampleMsg, f"/{ns}/samples", ros_io.QOS_SAMPLES)
+        self.paths = probe.record(PathMsg, f"/{ns}/waypoints", ros_io.QOS_LATCHED)
+        self.goals = probe.record(PoseStamped, f"/{ns}/goal_pose", ros_io.QOS_LATCHED)
+        self.trees = probe.record(MarkerArray, f"/{ns}/planner/tree", ros_io.QOS_LATCHED)
+        self.status = probe.record(PlannerStatus, f"/{ns}/planner/status", ros_io.QOS_HISTORY)
         from diagnostic_msgs.msg import DiagnosticArray
 
         self.diag = probe.record(DiagnosticArray, "/diagnostics", 10)
@@ -222,6 +222,28 @@ def test_holds_last_plan_when_samples_stop(robot: Robot) -> None:
     robot.probe.wait(lambda: "resuming replanning" in robot.planner.output(), 5, "the resume log")
     assert robot.planner.alive()
     assert "Traceback" not in robot.planner.output()
+
+
+def test_long_mission_keeps_the_newest_samples(robot: Robot,
+                                               tmp_path_factory: pytest.TempPathFactory) -> None:
+    # max_planning_samples = 5: once it holds 10 the planner keeps the newest 5, and plans.
+    ns = "planner_cap"
+    tmp = tmp_path_factory.mktemp("planner_cap")
+    params = write_params(tmp / "planner.yaml", "planner", **{**PARAMS, "planner": "IIG-ST"},
+                          max_planning_samples=5)
+    planner = start_node("stipp_planner", "planner", tmp, ns, params)
+    try:
+        robot = Robot(robot.probe, planner, ns)  # one rclpy context per process: same probe
+        robot.send(50.0, 50.0, 0.0, [(10.0 + 7.0 * i, 20.0 + 5.0 * i, 0.0) for i in range(12)])
+        check_path(survey_rows(robot, robot.path_at(0.0)), (50.0, 50.0, 0.0), 20.0, BOUNDS,
+                   20.0, 1.0)
+        robot.probe.wait(lambda: diagnostics_values(robot.diag, f"/{ns}/planner: samples")
+                         .get("accepted") == "12", 10, "12 accepted samples on /diagnostics")
+        counts = diagnostics_values(robot.diag, f"/{ns}/planner: samples")
+        assert counts["samples_in_training_set"] == "7" and counts["samples_trimmed"] == "5"
+        assert "kept the newest 5 samples for planning" in planner.output()
+    finally:
+        planner.interrupt()
 
 
 def test_invalid_params_file_exits_with_a_reason(tmp_path_factory: pytest.TempPathFactory) -> None:

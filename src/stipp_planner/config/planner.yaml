@@ -48,3 +48,5 @@
     backend: exact
     adaptive_iterations: 30
     adaptive_min_samples: 5
+    max_planning_samples: 2000      # long missions: a plan uses at most the newest 2,000
+    planning_window_epsilon: 0.0    # in (0, 1): also drop samples less correlated in time

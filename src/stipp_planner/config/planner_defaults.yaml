@@ -48,6 +48,11 @@ backend: exact               # exact | love
 adaptive_iterations: 30
 adaptive_min_samples: 5
 
+# Long missions: one replanning uses at most the newest 2,000 observations; a window
+# epsilon in (0, 1) also leaves out those less correlated in time than that (0: off).
+max_planning_samples: 2000
+planning_window_epsilon: 0.0
+
 # Coverage baselines: budget equal to the informed planners' median (paper: 21 obs, 1,610 units).
 coverage_observations: 21
 coverage_path_length: 1610.0

@@ -113,6 +113,12 @@ _CONFIG_PARAMS: dict[str, tuple[str, float | None, float | None]] = {
     "backend": ("information backend: exact | love", None, None),
     "adaptive_iterations": ("optimiser iterations per refit (IIG-ST-adaptive) [-]", 0, 100_000),
     "adaptive_min_samples": ("samples needed before IIG-ST-adaptive refits [-]", 0, 100_000_000),
+    "max_planning_samples": ("most past observations one replanning uses, the newest: bounds "
+                             "a plan's cost and the node's memory on long missions [-]",
+                             1, 100_000_000),
+    "planning_window_epsilon": ("0: plan with observations of every time; in (0, 1): leave out "
+                                "those whose temporal correlation with the newest is below it "
+                                "[-]", 0.0, 0.999999),
 }
 
 
@@ -217,6 +223,7 @@ class PlannerNode(Node):
         self._jumped: list[_Pose] = []
         self._X: list[tuple[float, float, float]] = []
         self._y: list[float] = []
+        self._samples_trimmed = 0
         self._latest_sample_t = -math.inf
         self._last_sample_wall: float | None = None
         self._pose: _Pose | None = None
@@ -318,6 +325,18 @@ class PlannerNode(Node):
         t = self._survey_time(stamp)
         self._X.append((msg.x, msg.y, t))
         self._y.append(msg.value)
+        cap = self._config.max_planning_samples
+        if len(self._y) >= 2 * cap:
+            # A plan uses at most the newest `cap` (planning.sample_window): keep only those,
+            # once per `cap` samples, so a long mission's memory stays bounded.
+            order = sorted(range(len(self._y)), key=lambda i: self._X[i][2])[-cap:]
+            order.sort()
+            self._samples_trimmed += len(self._y) - cap
+            self._X = [self._X[i] for i in order]
+            self._y = [self._y[i] for i in order]
+            self.get_logger().info(
+                f"kept the newest {cap} samples for planning ({self._samples_trimmed} older "
+                "ones dropped so far; max_planning_samples)", throttle_duration_sec=60.0)
         self._latest_sample_t = max(self._latest_sample_t, t)
         self._last_sample_wall = time.monotonic()
         if self._holding:
@@ -571,6 +590,7 @@ class PlannerNode(Node):
     def _publish_diagnostics(self) -> None:
         counts = dict(self._gate.counts)
         counts["samples_in_training_set"] = len(self._y)
+        counts["samples_trimmed"] = self._samples_trimmed
         counts["holding_last_plan"] = str(self._holding).lower()
         self._pub_diag.publish(diagnostic_array(
             f"{self.get_fully_qualified_name()}: samples", self.get_fully_qualified_name(),

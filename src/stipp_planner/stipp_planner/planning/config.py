@@ -88,6 +88,11 @@ class PlannerConfig:
         backend: Information backend, ``"exact"`` or ``"love"``.
         adaptive_iterations: Optimiser iterations per refit in ``IIG-ST-adaptive``.
         adaptive_min_samples: Samples needed before ``IIG-ST-adaptive`` refits.
+        max_planning_samples: Most past observations one replanning uses, the newest
+            (:mod:`~stipp_planner.planning.sample_window`); bounds the cost of a plan on long
+            missions (the paper's surveys have 21).
+        planning_window_epsilon: ``0`` plans with observations of every time; in ``(0, 1)``,
+            leaves out those whose temporal correlation with the newest is below it.
         coverage_observations: Observation budget of the coverage baselines (paper: 21).
         coverage_path_length: Path-length budget of the coverage baselines [map units]
             (paper: 1,610).
@@ -127,6 +132,8 @@ class PlannerConfig:
     backend: str = "exact"
     adaptive_iterations: int = 30
     adaptive_min_samples: int = 5
+    max_planning_samples: int = 2000
+    planning_window_epsilon: float = 0.0
     coverage_observations: int = 21
     coverage_path_length: float = 1610.0
     start: tuple[float, float] | None = field(default=None)
@@ -145,6 +152,7 @@ class PlannerConfig:
             "max_near", "spatial_lengthscale", "temporal_lengthscale", "outputscale",
             "noise_variance", "spatial_nu", "grid_nx", "grid_ny", "grid_nt",
             "coverage_observations", "coverage_path_length", "bound_lattice",
+            "max_planning_samples",
         )
         for name in positive:
             if not getattr(self, name) > 0:
@@ -153,6 +161,9 @@ class PlannerConfig:
                      "adaptive_iterations", "adaptive_min_samples"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if not 0.0 <= self.planning_window_epsilon < 1.0:
+            raise ConfigError("planning_window_epsilon must be in [0, 1) (0: no window), got "
+                              f"{self.planning_window_epsilon!r}")
         for name in ("path_length_fraction", "path_similarity"):
             if not 0.0 <= getattr(self, name) < 1.0:
                 raise ConfigError(f"{name} must be in [0, 1), got {getattr(self, name)!r}")

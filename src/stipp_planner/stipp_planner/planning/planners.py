@@ -19,6 +19,7 @@ Each is a :class:`~stipp_planner.planning.receding_horizon.WaypointSource`;
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -118,6 +119,21 @@ class TreePlanner:
             )
         return self.grid
 
+    def _bounded(self, state: SurveyState) -> SurveyState:
+        """The state with the past observations this plan uses (long-mission bound)."""
+        from stipp_planner.gp.bounded import temporal_window
+        from stipp_planner.planning.sample_window import planning_samples
+
+        cfg = self.config
+        eps = cfg.planning_window_epsilon
+        window = (temporal_window(self.planning_hyperparameters(), eps) if eps > 0
+                  else math.inf)
+        X, y = planning_samples(state.samples_X, state.samples_y,  # noqa: N806
+                                cfg.max_planning_samples, window)
+        if X is state.samples_X:
+            return state
+        return dataclasses.replace(state, samples_X=X, samples_y=y)
+
     def _refit(self, state: SurveyState) -> None:
         if state.samples_y.shape[0] < max(self.config.adaptive_min_samples, 2):
             return
@@ -159,6 +175,7 @@ class TreePlanner:
         if self.seed is not None:
             k = round(state.t / cfg.replanning_interval)
             self.rng = np.random.default_rng([self.seed, k])
+        state = self._bounded(state)
         if self.adaptive:
             self._refit(state)
         hyper = self.planning_hyperparameters()
