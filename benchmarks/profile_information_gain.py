@@ -1,0 +1,104 @@
+"""Where the exact information gain spends its time: a per-stage breakdown (issue #3).
+
+Companion of ``bench_information_gain.py`` for whoever works on the exact path's speed. It runs
+``InformationModel.gains`` on a batch of candidates at m = 31,250 (25 x 25 x 50) and n past
+observations, with timers around the model's internal stages, and prints the median time per
+candidate of each stage (the stages nest: ``_run`` holds the grid products and reductions,
+``_chunk_grid_rows`` the two matrix products, ``_group_products`` the products over time).
+The remainder of ``_run`` is the in-place variance update, the copies and the logs. Also: the
+flop count of the two matrix products per candidate, and one-thread vs two-thread totals.
+
+Run from the workspace root:
+
+    tools/run.sh python benchmarks/profile_information_gain.py [--n 100] [--ls 100 --lt 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import os
+import statistics
+import sys
+import time
+
+import numpy as np
+import torch
+from threadpoolctl import threadpool_limits
+
+from stipp_planner.gp import information
+from stipp_planner.gp.grid import QueryGrid
+from stipp_planner.gp.hyperparameters import GPHyperparameters
+
+STAGES = ("_new_rows", "_lefts", "_run", "_chunk_grid_rows", "_group_products")
+
+
+def _timed(acc: dict[str, float], name: str, fn):  # noqa: ANN001, ANN202
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            acc[name] = acc.get(name, 0.0) + time.perf_counter() - t0
+    return wrapper
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the per-stage table."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--n", type=int, default=100, help="past observations")
+    p.add_argument("--ls", type=float, default=100.0)
+    p.add_argument("--lt", type=float, default=20.0)
+    p.add_argument("--candidates", type=int, default=64)
+    p.add_argument("--reps", type=int, default=30)
+    args = p.parse_args(argv)
+    grid = QueryGrid.regular((0.0, 500.0, 0.0, 500.0), (0.0, 100.0), nx=25, ny=25, nt=50)
+    rng = np.random.default_rng(1)
+    n, k = args.n, args.candidates
+    past = np.column_stack([rng.uniform(0, 500, n), rng.uniform(0, 500, n),
+                            rng.uniform(0, 50, n)])
+    cand = np.column_stack([rng.uniform(0, 500, k), rng.uniform(0, 500, k),
+                            rng.uniform(50, 100, k)])
+    print(f"# exact information gain, m = {grid.size}, n = {n}, l_s = {args.ls:g}, "
+          f"l_t = {args.lt:g}, {k} candidates per call, medians of {args.reps} calls; "
+          f"{os.cpu_count()} cpus, load {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    with threadpool_limits(limits=1, user_api="blas"):
+        for threads in (2, 1):
+            torch.set_num_threads(threads)
+            model = information.InformationModel(GPHyperparameters(args.ls, args.lt), past,
+                                                 grid)
+            acc: dict[str, float] = {}
+            for name in STAGES:
+                owner = model if hasattr(model, name) else information
+                setattr(owner, name, _timed(acc, name, getattr(owner, name)))
+            try:
+                root = model.root()
+                for _ in range(3):
+                    model.gains(root, cand)
+                totals, stages = [], {s: [] for s in STAGES}
+                for _ in range(args.reps):
+                    acc.clear()
+                    t0 = time.perf_counter()
+                    model.gains(root, cand)
+                    totals.append(time.perf_counter() - t0)
+                    for s in STAGES:
+                        stages[s].append(acc.get(s, 0.0))
+            finally:
+                for name in STAGES:  # undo the module-level wrapper
+                    if name in vars(information) and hasattr(information.__dict__[name],
+                                                             "__wrapped__"):
+                        setattr(information, name, information.__dict__[name].__wrapped__)
+            r, nd, ns, nt = model.time_rank, n + model._batch, grid.n_spatial, grid.nt
+            mflop = (2 * r * nd * ns + 2 * nt * r * ns) / 1e6
+            us = 1e6 / k
+            print(f"torch threads {threads}: total {statistics.median(totals) * us:.1f} "
+                  f"us/candidate (time rank r = {r}; the two products: {mflop:.2f} Mflop "
+                  "per candidate)")
+            for s in STAGES:
+                print(f"  {s:>18} {statistics.median(stages[s]) * us:7.1f} us/candidate")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
