@@ -126,11 +126,16 @@ def survey_messages(ts: Typestore | None = None, n_samples: int = 21, nt: int = 
     samples, noise = sample_array(n_samples)
     sv = Survey(samples, noise, g, truth, HYPER)
     events: list[tuple[float, str, object]] = []
-    params = {"mapper": {"ros__parameters": HYPER.to_dict() | {"prior_mean": 0.0}},
-              "field_sim": {"ros__parameters": {"seed": 7, "t_max": T_MAX}}}
+    # As the graph records it: field_sim's message names the survey; the mapper latches its
+    # own parameters on the same topic.
+    field_params = {"field_sim": {"ros__parameters": {"seed": 7, "t_max": T_MAX}}}
+    mapper_params = {"mapper": {"ros__parameters": HYPER.to_dict() | {"prior_mean": 0.0}}}
     events.append((0.0, "/survey/config", T["stipp_msgs/msg/SurveyConfig"](
         header=_header(ts, 0.0), scenario="synthetic", planner="IIG-ST", seed=7,
-        parameters_yaml=yaml.safe_dump(params))))
+        parameters_yaml=yaml.safe_dump(field_params))))
+    events.append((0.0, "/survey/config", T["stipp_msgs/msg/SurveyConfig"](
+        header=_header(ts, 0.0), scenario="", planner="", seed=0,
+        parameters_yaml=yaml.safe_dump(mapper_params))))
     if with_hyper:
         events.append((0.0, "/gp/hyperparameters", T["stipp_msgs/msg/GPHyperparameters"](
             header=_header(ts, 0.0), spatial_kernel="matern", spatial_nu=1.5,

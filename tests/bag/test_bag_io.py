@@ -214,6 +214,8 @@ def test_load_survey_arrays(bag: Path, survey) -> None:
     assert rec.bounds == (0.0, 500.0, 0.0, 500.0) and rec.grid_shape == (25, 25)
     assert rec.hyperparameters == survey.hyper  # temporal_nu 0 (ignored for rbf) -> default
     assert rec.config["scenario"] == "synthetic" and rec.config["seed"] == 7
+    assert rec.config["planner"] == "IIG-ST"
+    assert set(rec.config["parameters"]) == {"field_sim", "mapper"}  # merged by node
     assert rec.config_hyperparameters()["spatial_lengthscale"] == 100.0
     assert rec.config_value("prior_mean") == 0.0
     np.testing.assert_allclose(rec.poses[:, :2], survey.samples[:, :2])
@@ -355,3 +357,30 @@ def test_writer_errors(tmp_path: Path) -> None:
             w.add_topic("/y", "std_msgs/msg/String", QosSpec(reliability="sometimes"))
     with pytest.raises(DataError, match="is closed"):
         w.write("/x", 0, b"")
+
+
+def test_survey_config_messages_merge_by_node() -> None:
+    from types import SimpleNamespace
+
+    from stipp_planner.bag.survey import _merged_config
+
+    def msg(scenario: str, planner: str, seed: int, doc: str) -> SimpleNamespace:
+        return SimpleNamespace(scenario=scenario, planner=planner, seed=seed,
+                               parameters_yaml=doc)
+
+    notes: list[str] = []
+    merged = _merged_config([
+        msg("", "IIG", 4, "planner: {ros__parameters: {max_iterations: 10}}\n"),
+        msg("ocean", "", 9, "field_sim: {ros__parameters: {t_max: 182.0}}\n"),
+        msg("", "", 0, "mapper: [unclosed\n"),
+        msg("", "IIG", 4, "planner: {ros__parameters: {max_iterations: 20}}\n"),
+    ], notes)
+    assert merged is not None
+    assert (merged["scenario"], merged["planner"], merged["seed"]) == ("ocean", "IIG", 9)
+    assert merged["parameters"] == {"planner": {"ros__parameters": {"max_iterations": 20}},
+                                    "field_sim": {"ros__parameters": {"t_max": 182.0}}}
+    assert len(notes) == 1 and "does not parse" in notes[0]
+    # Without field_sim's message the others name what they can.
+    alone = _merged_config([msg("", "circle", 0, "")], [])
+    assert alone == {"scenario": "", "planner": "circle", "seed": 0, "parameters": None}
+    assert _merged_config([], []) is None

@@ -65,7 +65,10 @@ def test_bag_metrics_equal_the_direct_computation(tmp_path: Path, bag: Path, sur
     assert doc["metrics"]["grid_shape"] == [50, 25, 25]
     assert doc["hyperparameters_source"] == "recorded gp/hyperparameters"
     assert doc["metrics"]["hyperparameters"] == HYPER.to_dict()
-    assert doc["config"] == {"scenario": "synthetic", "planner": "IIG-ST", "seed": 7}
+    config = doc["config"]
+    assert (config["scenario"], config["planner"], config["seed"]) == ("synthetic", "IIG-ST", 7)
+    assert config["parameters"]["mapper"]["ros__parameters"]["prior_mean"] == 0.0
+    assert config["parameters"]["field_sim"]["ros__parameters"]["seed"] == 7
     assert f"RMSE t_max {want['rmse_t_max']:.6g}" in stdout
     png = (tmp_path / "r.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000

@@ -141,12 +141,21 @@ def test_lockstep_survey_repeats_the_headless_runner(tmp_path: Path) -> None:
             assert msg.field_time == te and list(msg.variance) == []
             mean, _, _ = ros_io.field_grid_arrays(msg)
             np.testing.assert_allclose(mean, field.snapshot(te, 10, 10), rtol=1e-6, atol=1e-6)
-        probe.wait(lambda: bool(graph.config), 10, "survey/config")
-        config = graph.config[-1]
+        # survey/config: field_sim's message names the survey; the planner latches its own
+        # parameters on the same topic.
+        probe.wait(lambda: any(c.scenario for c in graph.config)
+                   and any(c.planner and not c.scenario for c in graph.config), 10,
+                   "survey/config from field_sim and from the planner")
+        config = next(c for c in graph.config if c.scenario)
         assert (config.scenario, config.planner, config.seed) == ("advection_diffusion",
                                                                  "IIG-ST", seed)
         recorded = yaml.safe_load(config.parameters_yaml)["field_sim"]["ros__parameters"]
         assert recorded["t_max"] == T_MAX and recorded["start_x"] == start[0]
+        own = next(c for c in graph.config if not c.scenario)
+        assert (own.planner, own.seed) == ("IIG-ST", seed)
+        planner_params = yaml.safe_load(own.parameters_yaml)["planner"]["ros__parameters"]
+        assert planner_params["max_iterations"] == PLANNER["max_iterations"]
+        assert planner_params["seed"] == seed
     finally:
         graph.stop()
         probe.close()

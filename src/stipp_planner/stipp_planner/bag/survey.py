@@ -263,16 +263,7 @@ def load_survey(bag: BagReader, namespace: str | None = None) -> SurveyRecording
     hyper = None
     if decoded.get("hyperparameters"):
         hyper = hyperparameters_from_msg(decoded["hyperparameters"][-1])
-    config = None
-    if decoded.get("config"):
-        c = decoded["config"][-1]
-        try:
-            params = yaml.safe_load(c.parameters_yaml) if c.parameters_yaml else None
-        except yaml.YAMLError as exc:
-            params = None
-            notes.append(f"survey/config's parameters_yaml does not parse ({exc}); ignored")
-        config = {"scenario": c.scenario, "planner": c.planner, "seed": int(c.seed),
-                  "parameters": params}
+    config = _merged_config(decoded.get("config", []), notes)
     poses = np.array([[p.pose.position.x, p.pose.position.y,
                        stamp_seconds(p.header.stamp) - mission_start]
                       for p in decoded.get("pose", [])], dtype=float).reshape(-1, 3)
@@ -289,6 +280,31 @@ def load_survey(bag: BagReader, namespace: str | None = None) -> SurveyRecording
         truth_times=truth_times, bounds=bounds, grid_shape=grid_shape, hyperparameters=hyper,
         config=config, poses=poses, waypoints=waypoints,
         frame_id=next(iter(frame_ids)) if len(frame_ids) == 1 else "map", notes=notes)
+
+
+def _merged_config(msgs: list[Any], notes: list[str]) -> dict[str, Any] | None:
+    """One survey configuration from every node's ``survey/config`` message.
+
+    field_sim's message (the one naming a scenario) gives scenario, planner and seed; other
+    nodes' fill in what it leaves empty. The parameter documents are merged by node name, a
+    node's later message replacing its earlier one.
+    """
+    if not msgs:
+        return None
+    params: dict[str, Any] | None = None
+    for c in msgs:
+        try:
+            doc = yaml.safe_load(c.parameters_yaml) if c.parameters_yaml else None
+        except yaml.YAMLError as exc:
+            notes.append(f"survey/config's parameters_yaml does not parse ({exc}); ignored")
+            continue
+        if isinstance(doc, dict):
+            params = {**(params or {}), **doc}
+    survey = [c for c in msgs if c.scenario]
+    main = survey[-1] if survey else msgs[-1]
+    planner = main.planner or next((c.planner for c in reversed(msgs) if c.planner), "")
+    seed = int(main.seed) if survey else next((int(c.seed) for c in reversed(msgs) if c.seed), 0)
+    return {"scenario": main.scenario, "planner": planner, "seed": seed, "parameters": params}
 
 
 def _grid_geometry(msg: Any) -> tuple[float, float, float, float]:

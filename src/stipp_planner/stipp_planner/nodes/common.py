@@ -266,3 +266,49 @@ def hyperparameters_msg(hyper: object, stamp: object) -> object:
                  "outputscale", "noise_variance"):
         setattr(msg, name, float(getattr(hyper, name)))
     return msg
+
+
+class ConfigPublisher:
+    """A node's own parameters, latched on ``survey/config`` (``docs/graph.md``).
+
+    ``SurveyConfig.parameters_yaml`` is to hold every parameter of every node, so a recording
+    describes its whole survey. field_sim publishes the survey's (scenario, seed, its own
+    parameters); the mapper, planner and coverage nodes each publish theirs the same way, as a
+    params-file document ``{<node name>: {ros__parameters: {...}}}``, again after every accepted
+    parameter change. Each publisher's last message is latched, so a recorder gets one per node;
+    :func:`stipp_planner.bag.survey.load_survey` merges them.
+
+    Args:
+        node: The node (its parameters are read on every publish).
+        planner_param: The parameter whose value is ``SurveyConfig.planner`` (the planner or
+            pattern in use), or ``None`` for ``""``.
+        seed_param: The parameter whose value is ``SurveyConfig.seed``, or ``None`` for 0.
+    """
+
+    def __init__(self, node: Any, planner_param: str | None = None,
+                 seed_param: str | None = None) -> None:
+        from stipp_field_sim import ros_io
+        from stipp_msgs.msg import SurveyConfig
+
+        self._node, self._planner, self._seed = node, planner_param, seed_param
+        self._msg_type = SurveyConfig
+        self._pub = node.create_publisher(SurveyConfig, ros_io.TOPIC_SURVEY_CONFIG,
+                                          ros_io.QOS_LATCHED)
+        node.add_post_set_parameters_callback(lambda _params: self.publish())
+
+    def publish(self) -> None:
+        """Publish the node's current parameters."""
+        import yaml
+
+        values = parameter_values(self._node)
+        msg = self._msg_type()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        msg.planner = str(values[self._planner]) if self._planner else ""
+        msg.seed = int(values[self._seed]) if self._seed else 0
+        plain = {}
+        for name, value in sorted(values.items()):
+            plain[name] = value.tolist() if hasattr(value, "tolist") else (
+                list(value) if isinstance(value, (list, tuple)) else value)
+        msg.parameters_yaml = yaml.safe_dump(
+            {self._node.get_name(): {"ros__parameters": plain}}, sort_keys=True)
+        self._pub.publish(msg)

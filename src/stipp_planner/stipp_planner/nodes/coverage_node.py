@@ -31,7 +31,7 @@ from rclpy.parameter import Parameter
 from stipp_field_sim import ros_io
 from stipp_msgs.msg import PlannerStatus
 from stipp_planner.errors import ConfigError, InvalidInputError
-from stipp_planner.nodes.common import diagnostic_array, parameter_values
+from stipp_planner.nodes.common import ConfigPublisher, diagnostic_array, parameter_values
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.coverage import COVERAGE_PATTERNS
 from stipp_planner.planning.planners import CoveragePlanner
@@ -119,6 +119,7 @@ class CoverageNode(Node):
         from diagnostic_msgs.msg import DiagnosticArray
 
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        ConfigPublisher(self, planner_param="pattern").publish()
         self.create_subscription(PoseStamped, ros_io.TOPIC_POSE, self._on_pose, ros_io.QOS_POSE)
         self.create_timer(0.05, self._tick, clock=self._wall)
         self.create_timer(1.0, self._publish_diagnostics, clock=self._wall)

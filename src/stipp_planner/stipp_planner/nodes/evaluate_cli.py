@@ -166,8 +166,8 @@ def evaluate_bag(bags: Sequence[str | os.PathLike[str]], *, namespace: str | Non
             "hyperparameters_source": source, "prior_mean": prior_mean,
             "per_sample_noise": noise is not None, "notes": notes,
             "bounds": None if b is None else [float(v) for v in b],
-            "config": None if rec.config is None else {
-                k: rec.config[k] for k in ("scenario", "planner", "seed")},
+            # scenario, planner, seed, and every recorded node's parameters (a params file)
+            "config": rec.config,
             "bytes_lost": reader.bytes_lost,
             "files": [str(f) for f in reader.files]}
     return metrics, rec, info

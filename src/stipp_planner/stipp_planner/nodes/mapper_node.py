@@ -58,6 +58,7 @@ from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.posterior import SpatioTemporalGP
 from stipp_planner.nodes.common import (
+    ConfigPublisher,
     EarlySamples,
     SampleGate,
     diagnostic_array,
@@ -181,6 +182,7 @@ class MapperNode(Node):
         self._pub_training = self.create_publisher(SampleArray, ros_io.TOPIC_TRAINING_SET,
                                                    ros_io.QOS_LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        ConfigPublisher(self).publish()
         self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES, self._on_sample,
                                  ros_io.QOS_SAMPLES)
         self.create_service(QueryPosterior, ros_io.SERVICE_QUERY_POSTERIOR, self._on_query)

@@ -54,6 +54,7 @@ from stipp_msgs.msg import PlannerStatus
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.errors import ConfigError, InvalidInputError, StippError
 from stipp_planner.nodes.common import (
+    ConfigPublisher,
     EarlySamples,
     SampleGate,
     diagnostic_array,
@@ -250,6 +251,7 @@ class PlannerNode(Node):
         from diagnostic_msgs.msg import DiagnosticArray
 
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        ConfigPublisher(self, planner_param="planner", seed_param="seed").publish()
         self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES, self._on_sample,
                                  ros_io.QOS_SAMPLES)
         self.create_subscription(PoseStamped, ros_io.TOPIC_POSE, self._on_pose, ros_io.QOS_POSE)
