@@ -12,6 +12,7 @@ import math
 from collections.abc import Iterator
 
 import pytest
+import yaml
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
 from node_harness import Probe, check_path, diagnostics_values, path_rows, start_node, write_params
@@ -20,7 +21,7 @@ from visualization_msgs.msg import MarkerArray
 
 from stipp_field_sim import ros_io
 from stipp_field_sim.sensor import Sample
-from stipp_msgs.msg import PlannerStatus
+from stipp_msgs.msg import PlannerStatus, SurveyConfig
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.planning.stopping import STOP_REASONS
 
@@ -50,6 +51,7 @@ class Robot:
         self.goals = probe.record(PoseStamped, f"/{ns}/goal_pose", ros_io.QOS_LATCHED)
         self.trees = probe.record(MarkerArray, f"/{ns}/planner/tree", ros_io.QOS_LATCHED)
         self.status = probe.record(PlannerStatus, f"/{ns}/planner/status", ros_io.QOS_HISTORY)
+        self.config = probe.record(SurveyConfig, f"/{ns}/survey/config", ros_io.QOS_LATCHED)
         from diagnostic_msgs.msg import DiagnosticArray
 
         self.diag = probe.record(DiagnosticArray, "/diagnostics", 10)
@@ -176,6 +178,8 @@ BAD_VALUES = [
      "replanning_interval must be a positive multiple of sampling_interval"),
     ("bounds", [0.0, -1.0, 0.0, 100.0], "bounds must be [xmin, xmax, ymin, ymax] with min < max"),
     ("max_iterations", "many", "Wrong parameter type, expected 'Type.INTEGER' got 'Type.STRING'"),
+    ("max_planning_samples", 0, "Parameter max_planning_samples out of range"),
+    ("planning_window_epsilon", 1.0, "Parameter planning_window_epsilon out of range"),
 ]
 
 
@@ -195,6 +199,13 @@ def test_good_parameter_accepted(robot: Robot) -> None:
     result = robot.probe.set_parameter(FQN, "variance_threshold", 0.2)
     assert result.successful, result.reason
     assert robot.probe.get_parameter(FQN, "variance_threshold") == 0.2
+
+    # The planner latches its parameters on survey/config again after the change.
+    def recorded() -> bool:
+        docs = [yaml.safe_load(c.parameters_yaml) for c in robot.config]
+        return any(d["planner"]["ros__parameters"]["variance_threshold"] == 0.2 for d in docs)
+    robot.probe.wait(recorded, 10, "survey/config with variance_threshold 0.2")
+    assert robot.config[-1].planner == "IIG-ST" and robot.config[-1].seed == PARAMS["seed"]
     # Takes effect at the next replanning (checked in the next test).
     assert robot.probe.set_parameter(FQN, "planner", "IIG-ST-adaptive").successful
 
