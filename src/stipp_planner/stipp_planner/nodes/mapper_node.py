@@ -314,8 +314,15 @@ class MapperNode(Node):
         done = time.monotonic()
         self._compute.extend([(done - tic) / len(batch)] * len(batch))
         self._latency.extend(done - arrived for _, arrived in queued)
+        first = self._data_version == 0
         self._accepted.extend(batch)
         self._data_version += 1
+        # An operator replaying a bag or starting a robot wants to see data arrive.
+        n_gp = self._gate.counts["accepted"]
+        if first:
+            self.get_logger().info(f"first samples in the GP ({len(batch)})")
+        else:
+            self.get_logger().info(f"{n_gp} samples accepted so far", throttle_duration_sec=10.0)
         cut = getattr(self._gp, "t_cut", -math.inf)
         if cut > self._t_cut:  # bounded: keep only the window of raw samples and their keys
             self._t_cut = cut
