@@ -46,42 +46,56 @@ _SQRT3 = float(np.sqrt(3.0))
 _SQRT5 = float(np.sqrt(5.0))
 
 
-def matern_correlation(r: np.ndarray, nu: float) -> np.ndarray:
+def matern_correlation(r: np.ndarray, nu: float, out: np.ndarray | None = None) -> np.ndarray:
     """Matern correlation at scaled distance ``r = d / l`` (closed forms of eq. 8).
 
     Args:
         r: Non-negative scaled distances, any shape [dimensionless].
         nu: Smoothness, one of 0.5, 1.5, 2.5.
+        out: Optional float64 buffer of ``r``'s shape for the result (may be ``r`` itself):
+            the planner's large grid factors are computed without temporaries.
 
     Returns:
-        Correlations in (0, 1], same shape as ``r``.
+        Correlations in (0, 1], same shape as ``r`` (``out`` when given).
 
     Raises:
         InvalidInputError: If ``nu`` has no closed form here.
     """
     r = np.asarray(r, dtype=np.float64)
     if nu == 0.5:
-        return np.exp(-r)
+        return np.exp(np.negative(r, out=out), out=out)
     if nu == 1.5:
-        a = _SQRT3 * r
-        return (1.0 + a) * np.exp(-a)
+        a = np.multiply(r, _SQRT3, out=out)
+        e = np.exp(-a)
+        a += 1.0  # (1 + a) exp(-a)
+        a *= e
+        return a
     if nu == 2.5:
-        a = _SQRT5 * r
-        return (1.0 + a + a * a / 3.0) * np.exp(-a)
+        a = np.multiply(r, _SQRT5, out=out)
+        e = np.exp(-a)
+        square = a * a
+        square /= 3.0
+        a += 1.0  # (1 + a + a^2 / 3) exp(-a)
+        a += square
+        a *= e
+        return a
     raise InvalidInputError(f"matern_correlation: expected nu in {MATERN_NUS}, received {nu!r}")
 
 
-def rbf_correlation(r: np.ndarray) -> np.ndarray:
+def rbf_correlation(r: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """RBF (squared-exponential) correlation ``exp(-r^2 / 2)`` at scaled distance ``r = d / l``.
 
     Args:
         r: Scaled distances, any shape [dimensionless].
+        out: Optional float64 buffer of ``r``'s shape for the result (may be ``r`` itself).
 
     Returns:
-        Correlations in (0, 1], same shape as ``r``.
+        Correlations in (0, 1], same shape as ``r`` (``out`` when given).
     """
     r = np.asarray(r, dtype=np.float64)
-    return np.exp(-0.5 * r * r)
+    square = np.multiply(r, r, out=out)
+    square *= -0.5
+    return np.exp(square, out=out)
 
 
 def spatial_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -113,12 +127,12 @@ class SeparableKernel:
             )
         self.hyper = hyper
 
-    def _spatial_from_distance(self, d: np.ndarray) -> np.ndarray:
+    def _spatial_from_distance(self, d: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         h = self.hyper
-        r = d / h.spatial_lengthscale
+        r = np.divide(d, h.spatial_lengthscale, out=out)
         if h.spatial_kernel == "rbf":
-            return rbf_correlation(r)
-        return matern_correlation(r, h.spatial_nu)
+            return rbf_correlation(r, out=r)
+        return matern_correlation(r, h.spatial_nu, out=r)
 
     def spatial(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Spatial correlation factor k_s between 2-D points.
@@ -147,37 +161,12 @@ class SeparableKernel:
         """
         dx = a[:, 0, None] - xs[None, :]
         dy = a[:, 1, None] - ys[None, :]
-        # In place in one output and one scratch buffer: the planner calls this for every
-        # batch of candidates, and each fresh temporary of this size costs page faults.
+        # In place in one output buffer: the planner calls this for every batch of candidates,
+        # and each fresh temporary of this size costs page faults.
         out = np.empty((a.shape[0], ys.size, xs.size))
         np.add((dy * dy)[:, :, None], (dx * dx)[:, None, :], out=out)
         np.sqrt(out, out=out)
-        out /= self.hyper.spatial_lengthscale
-        return self._correlation_in_place(out).reshape(a.shape[0], xs.size * ys.size)
-
-    def _correlation_in_place(self, r: np.ndarray) -> np.ndarray:
-        """The spatial correlation at scaled distances ``r``, overwriting ``r`` (returned)."""
-        h = self.hyper
-        if h.spatial_kernel == "rbf":
-            r *= r
-            r *= -0.5
-            return np.exp(r, out=r)
-        if h.spatial_nu == 0.5:
-            r *= -1.0
-            return np.exp(r, out=r)
-        r *= _SQRT3 if h.spatial_nu == 1.5 else _SQRT5
-        e = np.negative(r)
-        np.exp(e, out=e)
-        if h.spatial_nu == 1.5:  # (1 + a) exp(-a)
-            r += 1.0
-        else:  # (1 + a + a^2 / 3) exp(-a)
-            poly = r * r
-            poly /= 3.0
-            poly += r
-            poly += 1.0
-            r = poly
-        r *= e
-        return r
+        return self._spatial_from_distance(out, out=out).reshape(a.shape[0], xs.size * ys.size)
 
     def temporal(self, ta: np.ndarray, tb: np.ndarray) -> np.ndarray:
         """Temporal correlation factor k_t (all ones for ``temporal_kernel="none"``).
