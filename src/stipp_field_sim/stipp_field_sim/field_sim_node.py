@@ -39,7 +39,6 @@ import time
 from typing import Any
 
 import numpy as np
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
@@ -294,12 +293,9 @@ class FieldSimNode(Node):
         msg.scenario = v["scenario"]
         msg.planner = v["planner"]
         msg.seed = int(v["seed"])
-        plain = {k: (list(x) if isinstance(x, (list, tuple)) or hasattr(x, "tolist") else x)
-                 for k, x in sorted(v.items())}
         assert self._field is not None  # noqa: S101 - set by _load
-        plain["domain_bounds"] = [float(b) for b in self._field.bounds]
-        msg.parameters_yaml = yaml.safe_dump({self.get_name(): {"ros__parameters": plain}},
-                                             sort_keys=True)
+        msg.parameters_yaml = ros_io.parameters_yaml(
+            self.get_name(), {**v, "domain_bounds": [float(b) for b in self._field.bounds]})
         self._pub_config.publish(msg)
 
     # Outputs --------------------------------------------------------------------------

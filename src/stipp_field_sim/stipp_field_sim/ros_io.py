@@ -193,6 +193,19 @@ def declare(node: Node, name: str, default: Any, description: str,
     return node.declare_parameter(name, default, desc).value
 
 
+def parameters_yaml(node_name: str, values: dict[str, Any]) -> str:
+    """A node's parameters as a params-file document, ``{node_name: {ros__parameters: ...}}``.
+
+    What every node latches in ``SurveyConfig.parameters_yaml`` (``docs/graph.md``). Arrays and
+    tuples become lists of plain Python values; keys are sorted.
+    """
+    import yaml
+
+    plain = {k: (v.tolist() if hasattr(v, "tolist") else list(v) if isinstance(v, (list, tuple))
+                 else v) for k, v in sorted(values.items())}
+    return yaml.safe_dump({node_name: {"ros__parameters": plain}}, sort_keys=True)
+
+
 def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> None:
     """The standard Jazzy ``main()``: init, spin, and shut down cleanly on Ctrl-C or SIGTERM."""
     import rclpy

@@ -298,17 +298,12 @@ class ConfigPublisher:
 
     def publish(self) -> None:
         """Publish the node's current parameters."""
-        import yaml
+        from stipp_field_sim import ros_io
 
         values = parameter_values(self._node)
         msg = self._msg_type()
         msg.header.stamp = self._node.get_clock().now().to_msg()
         msg.planner = str(values[self._planner]) if self._planner else ""
         msg.seed = int(values[self._seed]) if self._seed else 0
-        plain = {}
-        for name, value in sorted(values.items()):
-            plain[name] = value.tolist() if hasattr(value, "tolist") else (
-                list(value) if isinstance(value, (list, tuple)) else value)
-        msg.parameters_yaml = yaml.safe_dump(
-            {self._node.get_name(): {"ros__parameters": plain}}, sort_keys=True)
+        msg.parameters_yaml = ros_io.parameters_yaml(self._node.get_name(), values)
         self._pub.publish(msg)
