@@ -65,6 +65,7 @@ from stipp_planner.nodes.common import (
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
 from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
+from stipp_planner.planning.sample_window import planning_samples
 
 __all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main"]
 
@@ -330,12 +331,12 @@ class PlannerNode(Node):
         cap = self._config.max_planning_samples
         if len(self._y) >= 2 * cap:
             # A plan uses at most the newest `cap` (planning.sample_window): keep only those,
-            # once per `cap` samples, so a long mission's memory stays bounded.
-            order = sorted(range(len(self._y)), key=lambda i: self._X[i][2])[-cap:]
-            order.sort()
+            # chosen by the same rule, once per `cap` samples, so memory stays bounded.
+            X, y = planning_samples(np.asarray(self._X, dtype=float),  # noqa: N806
+                                    np.asarray(self._y, dtype=float), cap)
             self._samples_trimmed += len(self._y) - cap
-            self._X = [self._X[i] for i in order]
-            self._y = [self._y[i] for i in order]
+            self._X = [tuple(row) for row in X.tolist()]
+            self._y = y.tolist()
             self.get_logger().info(
                 f"kept the newest {cap} samples for planning ({self._samples_trimmed} older "
                 "ones dropped so far; max_planning_samples)", throttle_duration_sec=60.0)
