@@ -208,6 +208,23 @@ class EarlySamples:
             del self._held[0]
             self.dropped += 1
 
+    def hold_if_early(self, node: object, gate: SampleGate, msg: object) -> bool:
+        """Hold ``msg`` if ``node``'s clock is unset and ``gate`` would call it future.
+
+        The shared first step of every node's sample callback; returns whether it was held.
+        """
+        from stipp_field_sim import ros_io
+
+        if not sim_clock_unset(node):
+            return False
+        stamp = ros_io.stamp_to_seconds(msg.header.stamp)
+        early = gate.check(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
+                           msg.header.frame_id, 0.0)
+        if early is None or early[0] != "stamp_in_future":
+            return False
+        self.hold(msg)
+        return True
+
     def __len__(self) -> int:
         return len(self._held)
 

@@ -312,12 +312,8 @@ class PlannerNode(Node):
 
     def _on_sample(self, msg: SampleMsg, replayed: bool = False) -> None:
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
-        if not replayed and sim_clock_unset(self):
-            early = self._gate.check(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
-                                     msg.header.frame_id, 0.0)
-            if early is not None and early[0] == "stamp_in_future":
-                self._early.hold(msg)
-                return
+        if not replayed and self._early.hold_if_early(self, self._gate, msg):
+            return
         verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
                                    msg.header.frame_id, self._now())
         self._diag_dirty = True
