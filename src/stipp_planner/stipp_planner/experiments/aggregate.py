@@ -82,6 +82,17 @@ def _number(row: dict[str, str], name: str) -> float:
         ) from exc
 
 
+def _mean_std(group: list[dict[str, str]], metrics: Sequence[str]
+              ) -> tuple[dict[str, float], dict[str, float]]:
+    """Mean and sample std (NaN for one row) of each metric over a group of CSV rows."""
+    mean, std = {}, {}
+    for m in metrics:
+        values = np.array([_number(r, m) for r in group], dtype=float)
+        mean[m] = float(values.mean())
+        std[m] = float(values.std(ddof=1)) if values.size > 1 else math.nan
+    return mean, std
+
+
 def _order(planner: str) -> int:
     return PLANNER_ORDER.index(planner) if planner in PLANNER_ORDER else len(PLANNER_ORDER)
 
@@ -121,11 +132,7 @@ def aggregate(
     out = []
     for key in sorted(groups, key=lambda k: (k[0], _order(k[1]), k[1], k[2], k[3])):
         group = groups[key]
-        mean, std = {}, {}
-        for m in metrics:
-            values = np.array([_number(r, m) for r in group], dtype=float)
-            mean[m] = float(values.mean())
-            std[m] = float(values.std(ddof=1)) if values.size > 1 else math.nan
+        mean, std = _mean_std(group, metrics)
         out.append(TableRow(scenario=key[0], planner=key[1], spatial_lengthscale=key[2],
                             temporal_lengthscale=key[3], in_table=in_table[key],
                             n=len(group), mean=mean, std=std))
@@ -210,11 +217,7 @@ def survey_statistics(rows: Iterable[dict[str, str]]) -> list[TableRow]:
     out = []
     for key in sorted(groups, key=lambda k: (k[0], _order(k[1]), k[1])):
         group = groups[key]
-        mean, std = {}, {}
-        for m in metrics:
-            values = np.array([_number(r, m) for r in group], dtype=float)
-            mean[m] = float(values.mean())
-            std[m] = float(values.std(ddof=1)) if values.size > 1 else math.nan
+        mean, std = _mean_std(group, metrics)
         out.append(TableRow(scenario=key[0], planner=key[1], spatial_lengthscale=math.nan,
                             temporal_lengthscale=math.nan, in_table=True, n=len(group),
                             mean=mean, std=std))
