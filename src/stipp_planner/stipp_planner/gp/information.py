@@ -600,10 +600,7 @@ class InformationModel:
             data = self._branch_cache[node._key]
         for node in reversed(todo):
             linv_p, x_p, ks_p, kt_p, f_p = data
-            m = linv_p.shape[0]
-            linv = torch.zeros((m + 1, m + 1), dtype=_DTYPE)
-            linv[:m, :m] = linv_p
-            linv[m] = node._linv_row
+            linv = _append_row(linv_p, node._linv_row)
             ks_row, kt_row = node._ks_row[None, :], node._kt_row[None, :]
             data = (
                 linv,
