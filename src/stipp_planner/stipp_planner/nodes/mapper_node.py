@@ -308,9 +308,9 @@ class MapperNode(Node):
             self.get_logger().error(f"could not add {len(batch)} samples to the GP: {exc}")
             return
         done = time.monotonic()
+        first = not self._latency  # nothing reached the GP before this batch
         self._compute.extend([(done - tic) / len(batch)] * len(batch))
         self._latency.extend(done - arrived for _, arrived in queued)
-        first = self._data_version == 0
         self._accepted.extend(batch)
         self._data_version += 1
         # An operator replaying a bag or starting a robot wants to see data arrive.
