@@ -1,10 +1,24 @@
 """ament_python build of stipp_planner (laid out for ``ros2 run`` / ``ros2 launch``)."""
 
+import os
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE = "stipp_planner"
+
+# The fused kernel of the exact information gain (stipp_planner.gp.native), loaded by ctypes.
+# Built for the CPU it is built on unless STIPP_KERNEL_CFLAGS says otherwise; optional: without
+# a C++ compiler the package still builds and the gain runs as torch operations.
+EXACT_GAIN = Extension(
+    f"{PACKAGE}.gp._exact_gain",
+    sources=["csrc/exact_gain.cpp"],
+    language="c++",
+    extra_compile_args=["-O3", "-std=c++17", "-fopenmp",
+                        *os.environ.get("STIPP_KERNEL_CFLAGS", "-march=native").split()],
+    extra_link_args=["-fopenmp"],
+    optional=True,
+)
 
 setup(
     name=PACKAGE,
@@ -17,8 +31,9 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
     ],
+    ext_modules=[EXACT_GAIN],
     install_requires=["setuptools"],
-    zip_safe=True,
+    zip_safe=False,
     maintainer="stipp developers",
     maintainer_email="stipp@example.org",
     description="Spatiotemporal informative path planning (IIG-ST) for robots.",

@@ -69,16 +69,22 @@ import scipy.linalg
 import torch
 
 from stipp_planner.errors import InvalidInputError
+from stipp_planner.gp import native
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.kernels import SeparableKernel
 from stipp_planner.gp.linalg import cholesky_with_jitter
 from stipp_planner.gp.validation import as_points
 
-__all__ = ["BACKENDS", "BranchState", "InformationModel", "build_time_basis"]
+__all__ = ["BACKENDS", "KERNELS", "BranchState", "InformationModel", "build_time_basis"]
 
 #: Variance backends of :class:`InformationModel`.
 BACKENDS: tuple[str, ...] = ("exact", "love")
+#: Evaluation kernels of the exact backend (see :mod:`~stipp_planner.gp.native`).
+KERNELS: tuple[str, ...] = ("auto", "compiled", "torch")
+#: Work of one call [flop] below which the compiled kernel runs on one thread (starting a
+#: thread costs about as much as this on a 2-core VM).
+_NATIVE_THREAD_FLOPS = 4e6
 #: Largest projection residual of a temporal-factor row accepted by the time basis.
 TIME_BASIS_TOLERANCE = 1e-13
 #: Target size of one batch's grid buffer [bytes] (8 candidates at m = 31,250).
@@ -240,6 +246,10 @@ class InformationModel:
         workers: ``None`` (default): the exact path uses the caller's torch intra-op threads;
             an int ``>= 2``: that many single-threaded worker threads instead (more robust
             when other processes load the cores; see the module docstring).
+        kernel: How the exact path evaluates candidates: ``"auto"`` (default) the compiled
+            kernel (:mod:`~stipp_planner.gp.native`) when it is built and the time basis fits
+            it, else torch operations; ``"torch"`` always torch; ``"compiled"`` the compiled
+            kernel or an error.
 
     Raises:
         InvalidInputError: On a wrong argument type, shape or value, or an unknown backend.
@@ -258,6 +268,7 @@ class InformationModel:
         batch_size: int | None = None,
         love_dtype: str = "float32",
         workers: int | None = None,
+        kernel: str = "auto",
     ) -> None:
         if not isinstance(hyper, GPHyperparameters):
             raise InvalidInputError(
@@ -317,6 +328,16 @@ class InformationModel:
         self._workers = workers
         self._n_workers = 1
         self._thread_depth = 0
+        if kernel not in KERNELS:
+            raise InvalidInputError(
+                f"InformationModel: expected kernel in {list(KERNELS)}, received {kernel!r}"
+            )
+        if kernel == "compiled" and not native.available():
+            raise InvalidInputError(
+                f"InformationModel: kernel='compiled' but the compiled kernel is "
+                f"{native.load_error()}"
+            )
+        self._kernel_choice = kernel
 
         if backend == "love":
             from stipp_planner.gp.gpytorch_model import LoveVarianceBackend
@@ -353,6 +374,13 @@ class InformationModel:
     def noise_variance(self) -> float:
         """Noise variance of past and planned observations [field units^2]."""
         return self._noise
+
+    @property
+    def kernel(self) -> str:
+        """What evaluates candidates now: ``"compiled"``, ``"torch"`` or ``"love"``."""
+        if self._love is not None:
+            return "love"
+        return "compiled" if self._use_native() else "torch"
 
     @property
     def time_rank(self) -> int:
@@ -745,6 +773,18 @@ class InformationModel:
         nd = x_a.shape[0]
         rows, ks_c, kt_c = self._new_rows(linv, x_a, cand)
         f_c = self._project_t(kt_c)
+        # Lower bound of every new variance ratio (Cauchy-Schwarz): sigma_n^2 / s.
+        rho_min = float(rows[-1].min() ** 2) * self._noise
+        log_low = math.log(max(u_min * rho_min, 1e-300))
+        group = self._nt if log_low * self._nt > _LOG_UNDERFLOW else max(
+            1, int(_LOG_UNDERFLOW / log_low)
+        )
+        floor = 0.5 * u_min * rho_min if rho_min < 1e-6 else None
+        p_old = entry.products(group)  # (G, n_s)
+        if self._use_native():
+            return self._evaluate_native(
+                u_par, p_old, rows, ks_b, f_a, ks_c, kt_c, f_c, group, floor, keep
+            )
         # Balanced batches of be candidates (the last padded with zero coefficients).
         chunks = -(-k // self._batch)
         be = -(-k // chunks)
@@ -761,15 +801,7 @@ class InformationModel:
         left = self._lefts(lam_t, f_a, own, be)
         if kp > k:
             ks_c = torch.cat([ks_c, torch.zeros((kp - k, self._ns), dtype=_DTYPE)])
-        # Lower bound of every new variance ratio (Cauchy-Schwarz): sigma_n^2 / s.
-        rho_min = float(rows[-1].min() ** 2) * self._noise
-        log_low = math.log(max(u_min * rho_min, 1e-300))
-        group = self._nt if log_low * self._nt > _LOG_UNDERFLOW else max(
-            1, int(_LOG_UNDERFLOW / log_low)
-        )
-        p_old = entry.products(group)  # (G, n_s)
         n_groups = p_old.shape[0]
-        floor = 0.5 * u_min * rho_min if rho_min < 1e-6 else None
         u_kids = [torch.empty_like(u_par) for _ in range(k)] if keep else []
         p_kids = [torch.empty_like(p_old) for _ in range(k)] if keep else []
         spaces, workers = self._spaces(nd, k)
@@ -812,6 +844,54 @@ class InformationModel:
                     "kt_row": kt_c[i].clone(),
                 }
                 payload.append((_Entry(u_kids[i], None, (group, p_kids[i])), extra))
+        np.maximum(gains, 0.0, out=gains)
+        return gains, payload
+
+    def _use_native(self) -> bool:
+        return (
+            self._kernel_choice != "torch"
+            and self._basis is not None
+            and self._r <= native.max_rank()
+        )
+
+    def _evaluate_native(
+        self,
+        u_par: torch.Tensor,
+        p_old: torch.Tensor,
+        rows: torch.Tensor,
+        ks_b: torch.Tensor | None,
+        f_a: torch.Tensor,
+        ks_c: torch.Tensor,
+        kt_c: torch.Tensor,
+        f_c: torch.Tensor,
+        group: int,
+        floor: float | None,
+        keep: bool,
+    ) -> tuple[np.ndarray, list[Any]]:
+        """Gains through the compiled kernel (the torch path's arithmetic, fused)."""
+        k, nd = rows.shape[1], rows.shape[0] - 1
+        sigma = math.sqrt(self._s2)
+        flops = 2.0 * k * self._ns * self._r * (nd + self._nt)
+        threads = self._workers if self._workers is not None else torch.get_num_threads()
+        if flops < _NATIVE_THREAD_FLOPS:
+            threads = 1
+        u_kids = [torch.empty_like(u_par) for _ in range(k)] if keep else None
+        prods = native.exact_gain_products(
+            ks_past=self._ks_past, ks_branch=ks_b, f_a=f_a,
+            lam=(rows[:-1].T * sigma).contiguous(), ks_c=ks_c, f_c=f_c.contiguous(),
+            coef=(rows[-1] * sigma).contiguous(), basis=self._basis, u=u_par, floor=floor,
+            group=group, u_kids=u_kids, threads=threads,
+        )
+        payload: list[Any] = []
+        if keep:
+            assert u_kids is not None  # noqa: S101 - set above when keep
+            for i in range(k):
+                extra = {"linv_row": rows[:, i].clone(), "ks_row": ks_c[i].clone(),
+                         "kt_row": kt_c[i].clone()}
+                p_kid = prods[i] if k == 1 else prods[i].clone()
+                payload.append((_Entry(u_kids[i], None, (group, p_kid)), extra))
+        ratio = torch.div(prods, p_old[None])
+        gains = ratio.log_().sum(dim=(1, 2)).numpy() * -0.5
         np.maximum(gains, 0.0, out=gains)
         return gains, payload
 

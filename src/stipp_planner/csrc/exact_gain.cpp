@@ -1,0 +1,171 @@
+// Fused kernel of the exact information gain (stipp_planner.gp.information, backend "exact").
+//
+// Booth & Carpin, Methods E, eq. 9-10 and Algorithm 1. For each candidate b and each spatial
+// cell i of the query grid it computes, for every grid time t,
+//
+//   M[k]    = sum_a F[a, k] lam[b, a] Ks[a, i] + f_c[b, k] coef[b] ks_c[b, i]   (first product)
+//   c[t]    = sum_k V[t, k] M[k]                                               (second product)
+//   x[t]    = max(u[t, i] - c[t]^2, floor)          (the candidate's new normalised variance)
+//   P[g, i] = prod over the t of group g of x[t]    (the log is taken by the caller)
+//
+// i.e. the same arithmetic as the torch path of InformationModel._evaluate_exact, in one pass:
+// M stays in registers (8 spatial cells per vector), nothing of size r x B x n_s or nt x B x n_s
+// is written to memory, and the work of one call is shared by one OpenMP team with one join per
+// call (no interpreter lock between the steps). Plain C ABI, loaded by ctypes.
+//
+// Layouts (row-major, float64): the spatial rows of A in two parts, ks_past (n_past, ns) and
+// ks_branch (nd - n_past, ns); f_a (nd, R), lam (k, nd), ks_c (k, ns), f_c (k, R), coef (k),
+// basis (nt, R), u (nt, ns); outputs prods (k, G, ns), G = ceil(nt / group), and optionally
+// one (nt, ns) array per candidate, u_kids[b].
+#include <omp.h>
+
+#include <cstring>
+
+namespace {
+
+typedef double v8 __attribute__((vector_size(64)));
+
+// The accumulators must live in registers: unroll every loop over the rank and the time rows.
+#define UNROLL _Pragma("GCC unroll 32")
+
+template <typename V>
+inline V load(const double *p) {
+  V x;
+  std::memcpy(&x, p, sizeof(V));
+  return x;
+}
+
+template <typename V>
+inline void store(double *p, V x) {
+  std::memcpy(p, &x, sizeof(V));
+}
+
+struct Args {
+  long n_past, nd, nt, ns, k, group;
+  const double *ks_past, *ks_branch, *f_a, *lam, *ks_c, *f_c, *coef, *basis, *u;
+  double floor_;
+  double *prods;
+  double *const *u_kids;
+};
+
+// One candidate b on the W = sizeof(V) / 8 spatial cells starting at column i.
+template <int R, typename V>
+void cells(const Args &a, long i, long b) {
+  constexpr int T = R <= 22 ? 8 : 4;  // time rows per step: independent FMA chains
+  V acc[R];
+  UNROLL for (int k = 0; k < R; ++k) acc[k] = V{};
+  const double *lam = a.lam + b * a.nd;
+  for (long j = 0; j < a.n_past; ++j) {  // past observations' rows
+    const V y = load<V>(a.ks_past + j * a.ns + i) * lam[j];
+    const double *fj = a.f_a + j * R;
+    UNROLL for (int k = 0; k < R; ++k) acc[k] += y * fj[k];
+  }
+  for (long j = a.n_past; j < a.nd; ++j) {  // the branch's planned observations' rows
+    const V y = load<V>(a.ks_branch + (j - a.n_past) * a.ns + i) * lam[j];
+    const double *fj = a.f_a + j * R;
+    UNROLL for (int k = 0; k < R; ++k) acc[k] += y * fj[k];
+  }
+  {
+    const V y = load<V>(a.ks_c + b * a.ns + i) * a.coef[b];
+    const double *fj = a.f_c + b * R;
+    UNROLL for (int k = 0; k < R; ++k) acc[k] += y * fj[k];
+  }
+  const V fl = V{} + a.floor_;
+  const long n_groups = (a.nt + a.group - 1) / a.group;
+  double *pb = a.prods + b * n_groups * a.ns + i;
+  double *ub = a.u_kids ? a.u_kids[b] + i : nullptr;
+  for (long g = 0; g < n_groups; ++g) {
+    const long t1 = (g + 1) * a.group < a.nt ? (g + 1) * a.group : a.nt;
+    V p = V{} + 1.0;
+    long t = g * a.group;
+    for (; t + T <= t1; t += T) {
+      V c[T];
+      const double *bt = a.basis + t * R;
+      UNROLL for (int s = 0; s < T; ++s) c[s] = acc[0] * bt[s * R];
+      UNROLL for (int k = 1; k < R; ++k)
+        UNROLL for (int s = 0; s < T; ++s) c[s] += acc[k] * bt[s * R + k];
+      UNROLL for (int s = 0; s < T; ++s) {
+        V x = load<V>(a.u + (t + s) * a.ns + i) - c[s] * c[s];
+        x = x > fl ? x : fl;
+        if (ub) store(ub + (t + s) * a.ns, x);
+        c[s] = x;
+      }
+      UNROLL for (int s = 0; s < T; s += 2) p *= c[s] * c[s + 1];
+    }
+    for (; t < t1; ++t) {
+      const double *bt = a.basis + t * R;
+      V c = acc[0] * bt[0];
+      UNROLL for (int k = 1; k < R; ++k) c += acc[k] * bt[k];
+      V x = load<V>(a.u + t * a.ns + i) - c * c;
+      x = x > fl ? x : fl;
+      if (ub) store(ub + t * a.ns, x);
+      p *= x;
+    }
+    store(pb + g * a.ns, p);
+  }
+}
+
+// Columns [i0, i1) for every candidate: full vectors of 8 cells, then single cells.
+template <int R>
+void columns(const Args &a, long i0, long i1) {
+  long i = i0;
+  for (; i + 8 <= i1; i += 8)
+    for (long b = 0; b < a.k; ++b) cells<R, v8>(a, i, b);
+  for (; i < i1; ++i)
+    for (long b = 0; b < a.k; ++b) cells<R, double>(a, i, b);
+}
+
+// The spatial columns are shared among an OpenMP team. Loaded into a process that has imported
+// torch, libgomp.so.1 is torch's own (same soname): the team is torch's intra-op team, whose
+// threads are still spinning from the last torch operation, so nothing competes for the cores.
+template <int R>
+void run(const Args &a, int n_threads) {
+  const long tiles = a.ns / 8;
+  if (n_threads > tiles) n_threads = tiles > 0 ? static_cast<int>(tiles) : 1;
+  if (n_threads <= 1) {
+    columns<R>(a, 0, a.ns);
+    return;
+  }
+#pragma omp parallel num_threads(n_threads)
+  {
+    const int w = omp_get_thread_num(), n = omp_get_num_threads();
+    const long i0 = 8 * (tiles * w / n);
+    const long i1 = w + 1 == n ? a.ns : 8 * (tiles * (w + 1) / n);
+    columns<R>(a, i0, i1);
+  }
+}
+
+typedef void (*run_fn)(const Args &, int);
+
+template <int... Rs>
+struct Table {
+  static constexpr run_fn fns[] = {nullptr, run<Rs>...};
+};
+
+using Kernels = Table<1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
+                      22, 23, 24>;
+
+}  // namespace
+
+extern "C" {
+
+// Largest time rank r the kernel is compiled for (registers: r accumulators plus 8 time rows).
+int stipp_exact_gain_max_rank(void) { return 24; }
+
+// Returns 0 on success, 1 on an unsupported rank or invalid sizes (nothing is written then).
+int stipp_exact_gain_products(long r, long n_past, long nd, long nt, long ns, long k,
+                              long group, const double *ks_past, const double *ks_branch,
+                              const double *f_a, const double *lam,
+                              const double *ks_c, const double *f_c, const double *coef,
+                              const double *basis, const double *u, double floor_,
+                              double *prods, double *const *u_kids, int n_threads) {
+  if (r < 1 || r > stipp_exact_gain_max_rank() || n_past < 0 || nd < n_past || nt < 1 ||
+      ns < 1 || k < 0 || group < 1)
+    return 1;
+  const Args a{n_past, nd, nt, ns, k, group, ks_past, ks_branch, f_a, lam, ks_c, f_c,
+               coef, basis, u, floor_, prods, u_kids};
+  Kernels::fns[r](a, n_threads < 1 ? 1 : n_threads);
+  return 0;
+}
+
+}  // extern "C"

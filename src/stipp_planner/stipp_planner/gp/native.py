@@ -1,0 +1,147 @@
+"""The compiled kernel of the exact information gain (``csrc/exact_gain.cpp``), through ctypes.
+
+Booth & Carpin, Methods E (eq. 10): per candidate, the grid rows of the rank-one update, the
+new variances and their products over time, fused in one pass over the grid (see the C++
+source for the arithmetic). :class:`~stipp_planner.gp.information.InformationModel` uses it when
+it is built and the time basis has rank at most :func:`max_rank`; otherwise, or with
+``STIPP_GP_KERNEL=torch`` in the environment, it runs the same arithmetic as torch operations.
+The two agree to rounding (``tests/gp/test_native_kernel.py``).
+
+The library is an extension of the ``stipp_planner`` package (``setup.py``), built by
+``colcon build`` for the CPU it is built on (``-march=native``; set ``STIPP_KERNEL_CFLAGS`` to
+build for another). It has a plain C interface, so it needs no Python headers at run time.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.machinery
+import os
+from pathlib import Path
+
+import torch
+
+__all__ = ["available", "exact_gain_products", "load_error", "max_rank"]
+
+_LIB: ctypes.CDLL | None = None
+_ERROR: str | None = None
+_P = ctypes.c_void_p
+_L = ctypes.c_long
+
+
+def _load() -> ctypes.CDLL | None:
+    global _LIB, _ERROR
+    if _LIB is not None or _ERROR is not None:
+        return _LIB
+    if os.environ.get("STIPP_GP_KERNEL", "").strip().lower() == "torch":
+        _ERROR = "disabled by STIPP_GP_KERNEL=torch"
+        return None
+    here = Path(__file__).resolve().parent
+    found = [here / f"_exact_gain{s}" for s in importlib.machinery.EXTENSION_SUFFIXES]
+    found = [p for p in found if p.is_file()]
+    if not found:
+        _ERROR = f"not built (no _exact_gain extension in {here})"
+        return None
+    try:
+        lib = ctypes.CDLL(str(found[0]))
+        lib.stipp_exact_gain_max_rank.restype = ctypes.c_int
+        lib.stipp_exact_gain_products.restype = ctypes.c_int
+        lib.stipp_exact_gain_products.argtypes = [
+            _L, _L, _L, _L, _L, _L, _L,  # r, n_past, nd, nt, ns, k, group
+            _P, _P, _P, _P, _P, _P, _P, _P, _P,  # ks_past ... u
+            ctypes.c_double, _P, _P, ctypes.c_int,  # floor, prods, u_kids, threads
+        ]
+    except (OSError, AttributeError) as exc:
+        _ERROR = f"could not load {found[0].name}: {exc}"
+        return None
+    _LIB = lib
+    return lib
+
+
+def available() -> bool:
+    """Whether the compiled kernel is loaded (see :func:`load_error` when not)."""
+    return _load() is not None
+
+
+def load_error() -> str | None:
+    """Why the kernel is not available, or ``None`` when it is."""
+    _load()
+    return _ERROR
+
+
+def max_rank() -> int:
+    """Largest time-basis rank the kernel handles (0 when it is not available)."""
+    lib = _load()
+    return 0 if lib is None else int(lib.stipp_exact_gain_max_rank())
+
+
+def _ptr(t: torch.Tensor | None, name: str) -> int | None:
+    if t is None:
+        return None
+    if t.dtype != torch.float64 or not t.is_contiguous():
+        raise ValueError(f"exact_gain_products: {name} must be contiguous float64")
+    return t.data_ptr()
+
+
+def exact_gain_products(
+    *,
+    ks_past: torch.Tensor,
+    ks_branch: torch.Tensor | None,
+    f_a: torch.Tensor,
+    lam: torch.Tensor,
+    ks_c: torch.Tensor,
+    f_c: torch.Tensor,
+    coef: torch.Tensor,
+    basis: torch.Tensor,
+    u: torch.Tensor,
+    floor: float | None,
+    group: int,
+    u_kids: list[torch.Tensor] | None,
+    threads: int,
+) -> torch.Tensor:
+    """Products over time of each candidate's new normalised grid variances.
+
+    Args:
+        ks_past: Spatial grid-factor rows of the past observations, ``(n, ns)``.
+        ks_branch: Those of the branch's planned observations, ``(d, ns)``, or ``None``.
+        f_a: Projected temporal rows of ``A`` (past then branch), ``(n + d, r)``.
+        lam: Coefficients over ``A`` of each candidate, ``(k, n + d)`` (times sigma).
+        ks_c: The candidates' spatial rows, ``(k, ns)``.
+        f_c: Their projected temporal rows, ``(k, r)``.
+        coef: Their own coefficients, ``(k,)`` (times sigma).
+        basis: Orthonormal time basis ``(nt, r)``.
+        u: The parent's normalised grid variance ``(nt, ns)``.
+        floor: Lower clamp of the new variances, or ``None``.
+        group: Time steps per product group.
+        u_kids: ``k`` arrays ``(nt, ns)`` that receive the new variances, or ``None``.
+        threads: Threads to share the spatial columns among.
+
+    Returns:
+        ``(k, G, ns)`` products, ``G = ceil(nt / group)``.
+
+    Raises:
+        RuntimeError: If the kernel is not available or rejects the sizes.
+    """
+    lib = _load()
+    if lib is None:
+        raise RuntimeError(f"exact-gain kernel unavailable: {_ERROR}")
+    nt, ns = u.shape
+    k, nd = lam.shape
+    n_past, r = ks_past.shape[0], basis.shape[1]
+    n_groups = -(-nt // group)
+    prods = torch.empty((k, n_groups, ns), dtype=torch.float64)
+    kids = None
+    if u_kids is not None:
+        for t in u_kids:
+            _ptr(t, "u_kids")
+        kids = (ctypes.c_void_p * k)(*[t.data_ptr() for t in u_kids])
+    status = lib.stipp_exact_gain_products(
+        r, n_past, nd, nt, ns, k, group,
+        _ptr(ks_past, "ks_past"), _ptr(ks_branch, "ks_branch"), _ptr(f_a, "f_a"),
+        _ptr(lam, "lam"), _ptr(ks_c, "ks_c"), _ptr(f_c, "f_c"), _ptr(coef, "coef"),
+        _ptr(basis, "basis"), _ptr(u, "u"),
+        -float("inf") if floor is None else float(floor), prods.data_ptr(), kids, int(threads),
+    )
+    if status != 0:
+        raise RuntimeError(f"exact-gain kernel rejected r={r}, nd={nd}, nt={nt}, ns={ns}")
+    return prods
