@@ -28,13 +28,14 @@ def _points(rng: np.random.Generator, k: int, t: tuple[float, float]) -> np.ndar
     return np.column_stack([rng.uniform(0, 200, k), rng.uniform(0, 160, k), rng.uniform(*t, k)])
 
 
+@pytest.mark.parametrize("kernel", ["compiled", "torch"])
 @pytest.mark.parametrize("name", list(HYPERS))
-def test_root_variance_and_gains_match_dense(name: str) -> None:
+def test_root_variance_and_gains_match_dense(name: str, kernel: str) -> None:
     hyper = HYPERS[name]
     rng = np.random.default_rng(20)
     past = _points(rng, 30, (0.0, 30.0))
     cand = _points(rng, 11, (30.0, 60.0))
-    model = InformationModel(hyper, past, GRID, batch_size=4)
+    model = InformationModel(hyper, past, GRID, batch_size=4, kernel=kernel)
     root = model.root()
     pts = GRID.points()
     v0 = dense_variance(hyper, past, pts)
@@ -54,12 +55,13 @@ def test_time_basis_is_used_and_full_rank_for_matern_time() -> None:
     assert InformationModel(HYPERS["m12-mat"], past, GRID).time_rank == GRID.nt
 
 
+@pytest.mark.parametrize("kernel", ["compiled", "torch"])
 @pytest.mark.parametrize("name", ["m32-rbf", "iig", "m12-mat"])
-def test_branch_states_match_from_scratch(name: str) -> None:
+def test_branch_states_match_from_scratch(name: str, kernel: str) -> None:
     hyper = HYPERS[name]
     rng = np.random.default_rng(22)
     past = _points(rng, 20, (0.0, 30.0))
-    model = InformationModel(hyper, past, GRID)
+    model = InformationModel(hyper, past, GRID, kernel=kernel)
     pts = GRID.points()
     v_root = dense_variance(hyper, past, pts)
     state = model.root()
@@ -89,14 +91,17 @@ def test_batched_equals_one_at_a_time() -> None:
     past = _points(rng, 25, (0.0, 30.0))
     cand = _points(rng, 13, (20.0, 60.0))
     a = InformationModel(HYPERS["m32-rbf"], past, GRID, batch_size=16)
-    b = InformationModel(HYPERS["m32-rbf"], past, GRID, batch_size=1)
+    b = InformationModel(HYPERS["m32-rbf"], past, GRID, batch_size=1, kernel="torch")
     ga = a.gains(a.root(), cand)
     gb = np.array([b.gains(b.root(), c[None, :])[0] for c in cand])
     np.testing.assert_allclose(ga, gb, rtol=1e-12)
 
 
+@pytest.mark.parametrize("kernel", ["compiled", "torch"])
 @pytest.mark.parametrize("threads,workers", [(1, None), (2, None), (1, 2), (2, 2)])
-def test_sliced_grid_and_worker_threads_match_dense(threads: int, workers: int | None) -> None:
+def test_sliced_grid_and_worker_threads_match_dense(
+    threads: int, workers: int | None, kernel: str
+) -> None:
     # 18 x 20 = 360 spatial cells: two slices of the grid even on one thread; with workers=2
     # each slice runs on a worker thread. Odd batch counts exercise the padding.
     grid = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 60.0), nx=20, ny=18, nt=7)
@@ -108,7 +113,8 @@ def test_sliced_grid_and_worker_threads_match_dense(threads: int, workers: int |
     caller = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:
-        model = InformationModel(hyper, past, grid, batch_size=3, workers=workers)
+        model = InformationModel(hyper, past, grid, batch_size=3, workers=workers,
+                                 kernel=kernel)
         ref = [dense_information_gain(hyper, past, c[None, :], pts) for c in cand]
         np.testing.assert_allclose(model.gains(model.root(), cand), ref, rtol=1e-10)
         child = model.extend(model.root(), cand)[4]

@@ -107,6 +107,8 @@ def build_time_basis(
     times: np.ndarray,
     n_rows: int,
     tolerance: float = TIME_BASIS_TOLERANCE,
+    *,
+    any_smaller: bool = False,
 ) -> np.ndarray | None:
     """Orthonormal basis of the temporal factor rows ``k_t(t, ts)`` for t in a range.
 
@@ -121,20 +123,23 @@ def build_time_basis(
         n_rows: Typical number of rows multiplied per candidate (observations + branch), used to
             decide whether the compressed form is cheaper than the full one.
         tolerance: Largest accepted row residual (2-norm; rows have entries in [0, 1]).
+        any_smaller: Accept any rank below ``nt`` (the compiled kernel's cost, ``r (n + nt)``
+            against ``nt (n + nt)``), not only those cheaper than the full-rank torch form.
 
     Returns:
         ``V`` of shape ``(nt, r)`` with orthonormal columns, or ``None`` when the full-rank form
-        is cheaper (``r (n + nt) >= n nt``).
+        is cheaper (``r (n + nt) >= n nt``, or ``r = nt`` with ``any_smaller``).
     """
     nt = ts.size
     all_t = np.concatenate([ts, np.asarray(times, dtype=np.float64).reshape(-1)])
     lo, hi = float(all_t.min()), float(all_t.max())
     dense = np.concatenate([np.linspace(lo, hi, 40 * nt + 1), all_t])
     if kernel.hyper.temporal_kernel == "none":  # k_t = 1: rows are constant, rank one
-        return None if n_rows * nt <= n_rows + nt else np.full((nt, 1), 1.0 / math.sqrt(nt))
+        worth = nt > 1 if any_smaller else n_rows * nt > n_rows + nt
+        return np.full((nt, 1), 1.0 / math.sqrt(nt)) if worth else None
     rows = kernel.temporal(dense, ts)
     # Ranks worth using: r (n + nt) < n nt.
-    r_max = min(nt - 1, (n_rows * nt - 1) // (n_rows + nt))
+    r_max = nt - 1 if any_smaller else min(nt - 1, (n_rows * nt - 1) // (n_rows + nt))
     if r_max < 1:
         return None
     _, sv, vt = np.linalg.svd(rows, full_matrices=False)
@@ -338,6 +343,7 @@ class InformationModel:
                 f"{native.load_error()}"
             )
         self._kernel_choice = kernel
+        self._identity: torch.Tensor | None = None
 
         if backend == "love":
             from stipp_planner.gp.gpytorch_model import LoveVarianceBackend
@@ -546,7 +552,8 @@ class InformationModel:
         self._ks_past = torch.from_numpy(np.ascontiguousarray(ks))
         self._kt_past = torch.from_numpy(np.ascontiguousarray(kt))
         self._time_range = np.concatenate([self._grid.ts, x[:, 2]])
-        self._set_basis(build_time_basis(self._kernel, self._grid.ts, x[:, 2], max(n, 1) + 10))
+        self._set_basis(build_time_basis(self._kernel, self._grid.ts, x[:, 2], max(n, 1) + 10,
+                                         any_smaller=self._native_wanted()))
         # Root variance u = 1 - sum_k row_k^2, the rows of L^{-1} k(X, grid) / sigma.
         u = torch.ones((self._nt, self._ns), dtype=_DTYPE)
         if n:
@@ -575,7 +582,8 @@ class InformationModel:
             return
         self._time_range = np.concatenate([self._time_range, times])
         self._set_basis(
-            build_time_basis(self._kernel, self._grid.ts, self._time_range, self._n + 10)
+            build_time_basis(self._kernel, self._grid.ts, self._time_range, self._n + 10,
+                             any_smaller=self._native_wanted())
         )
 
     def _spaces(self, n_rows: int, k: int) -> tuple[list[_Workspace], int]:
@@ -847,12 +855,19 @@ class InformationModel:
         np.maximum(gains, 0.0, out=gains)
         return gains, payload
 
+    def _native_wanted(self) -> bool:
+        return self._kernel_choice != "torch" and native.available()
+
     def _use_native(self) -> bool:
-        return (
-            self._kernel_choice != "torch"
-            and self._basis is not None
-            and self._r <= native.max_rank()
-        )
+        # A full-rank time factor goes to the kernel with an identity basis (r = nt).
+        return self._native_wanted() and self._r <= native.max_rank()
+
+    def _kernel_basis(self) -> torch.Tensor:
+        if self._basis is not None:
+            return self._basis
+        if self._identity is None or self._identity.shape[0] != self._nt:
+            self._identity = torch.eye(self._nt, dtype=_DTYPE)
+        return self._identity
 
     def _evaluate_native(
         self,
@@ -879,7 +894,7 @@ class InformationModel:
         prods = native.exact_gain_products(
             ks_past=self._ks_past, ks_branch=ks_b, f_a=f_a,
             lam=(rows[:-1].T * sigma).contiguous(), ks_c=ks_c, f_c=f_c.contiguous(),
-            coef=(rows[-1] * sigma).contiguous(), basis=self._basis, u=u_par, floor=floor,
+            coef=(rows[-1] * sigma).contiguous(), basis=self._kernel_basis(), u=u_par, floor=floor,
             group=group, u_kids=u_kids, threads=threads,
         )
         payload: list[Any] = []

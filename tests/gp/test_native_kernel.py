@@ -1,0 +1,183 @@
+"""The compiled exact-gain kernel (gp.native) against the torch path and the dense reference."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from stipp_planner.errors import InvalidInputError
+from stipp_planner.gp import information, native
+from stipp_planner.gp.grid import QueryGrid
+from stipp_planner.gp.hyperparameters import GPHyperparameters
+from stipp_planner.gp.information import InformationModel
+from stipp_planner.gp.reference import dense_information_gain, dense_variance
+
+# 7 x 5 = 35 spatial cells: four vectors of 8 cells and three single cells.
+GRID = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 60.0), nx=7, ny=5, nt=12)
+HYPERS = {
+    "m32-rbf": GPHyperparameters(30.0, 20.0),
+    "m32-rbf-long": GPHyperparameters(100.0, 100.0, outputscale=1.7, noise_variance=0.05),
+    "rbf-rbf": GPHyperparameters(60.0, 8.0, spatial_kernel="rbf"),
+    "m12-mat": GPHyperparameters(40.0, 15.0, spatial_nu=0.5, temporal_kernel="matern"),
+    "iig": GPHyperparameters(30.0, 20.0).spatial_only(),
+}
+
+
+def _points(rng: np.random.Generator, k: int, t: tuple[float, float]) -> np.ndarray:
+    return np.column_stack([rng.uniform(0, 200, k), rng.uniform(0, 160, k), rng.uniform(*t, k)])
+
+
+def test_kernel_is_built_and_chosen_by_default() -> None:
+    # The workspace build compiles it (setup.py); a silent fallback would hide a broken build.
+    assert native.available(), native.load_error()
+    assert native.load_error() is None
+    assert native.max_rank() == 24
+    past = _points(np.random.default_rng(1), 10, (0.0, 30.0))
+    model = InformationModel(HYPERS["m32-rbf"], past, GRID)
+    assert model.kernel == "compiled"
+    assert InformationModel(HYPERS["m32-rbf"], past, GRID, kernel="torch").kernel == "torch"
+
+
+@pytest.mark.parametrize("name", list(HYPERS))
+def test_compiled_matches_torch_and_dense(name: str) -> None:
+    hyper = HYPERS[name]
+    rng = np.random.default_rng(2)
+    past = _points(rng, 25, (0.0, 30.0))
+    cand = _points(rng, 9, (30.0, 60.0))
+    pts = GRID.points()
+    comp = InformationModel(hyper, past, GRID, kernel="compiled")
+    ref_model = InformationModel(hyper, past, GRID, kernel="torch")
+    assert comp.kernel == "compiled"
+    ref = [dense_information_gain(hyper, past, c[None, :], pts) for c in cand]
+    g = comp.gains(comp.root(), cand)
+    np.testing.assert_allclose(g, ref, rtol=1e-10)
+    np.testing.assert_allclose(g, ref_model.gains(ref_model.root(), cand), rtol=1e-12)
+    # Along a branch: one-candidate extends (the planner's call), then several at once.
+    state, other, planned = comp.root(), ref_model.root(), []
+    for depth in range(3):
+        (state,) = comp.extend(state, cand[depth : depth + 1])
+        (other,) = ref_model.extend(other, cand[depth : depth + 1])
+        planned.append(cand[depth])
+        v = dense_variance(hyper, np.vstack([past, planned]), pts)
+        np.testing.assert_allclose(comp.variance(state).ravel(), v, rtol=1e-10, atol=1e-14)
+        assert state.gain == pytest.approx(other.gain, rel=1e-12)
+        assert state.mean_variance == pytest.approx(other.mean_variance, rel=1e-12)
+    kids = comp.extend(state, cand[3:])
+    ref_kids = ref_model.extend(other, cand[3:])
+    for i, (kid, ref_kid) in enumerate(zip(kids, ref_kids, strict=True)):
+        assert kid.gain == pytest.approx(ref_kid.gain, rel=1e-12)
+        v = dense_variance(hyper, np.vstack([past, planned, cand[3 + i]]), pts)
+        np.testing.assert_allclose(comp.variance(kid).ravel(), v, rtol=1e-10, atol=1e-14)
+    # A grandchild of a multi-candidate extend uses that child's cached time products.
+    grand = comp.extend(kids[2], cand[:2])
+    ref_grand = ref_model.extend(ref_kids[2], cand[:2])
+    np.testing.assert_allclose([s.gain for s in grand], [s.gain for s in ref_grand], rtol=1e-12)
+
+
+@pytest.mark.parametrize("threads,workers", [(2, None), (1, 2)])
+def test_threads_share_columns_to_rounding(
+    monkeypatch: pytest.MonkeyPatch, threads: int, workers: int | None
+) -> None:
+    grid = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 60.0), nx=21, ny=9, nt=10)
+    hyper = HYPERS["m32-rbf"]
+    rng = np.random.default_rng(3)
+    past = _points(rng, 20, (0.0, 30.0))
+    cand = _points(rng, 6, (30.0, 60.0))
+    caller = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        single = InformationModel(hyper, past, grid)
+        g1 = single.gains(single.root(), cand)
+        kid1 = single.extend(single.root(), cand[2:3])[0]
+        monkeypatch.setattr(information, "_NATIVE_THREAD_FLOPS", 0.0)  # always split
+        torch.set_num_threads(threads)
+        multi = InformationModel(hyper, past, grid, workers=workers)
+        # The root variance comes from torch products, whose rounding may follow the threads;
+        # the kernel's own arithmetic per cell does not.
+        np.testing.assert_allclose(multi.variance(multi.root()), single.variance(single.root()),
+                                   rtol=1e-14)
+        np.testing.assert_allclose(multi.gains(multi.root(), cand), g1, rtol=1e-13)
+        kid2 = multi.extend(multi.root(), cand[2:3])[0]
+        assert kid2.gain == pytest.approx(kid1.gain, rel=1e-13)
+        np.testing.assert_allclose(multi.variance(kid2), single.variance(kid1), rtol=1e-14)
+        assert torch.get_num_threads() == threads
+    finally:
+        torch.set_num_threads(caller)
+
+
+def test_underflow_groups_and_variance_floor_match_torch() -> None:
+    # Tiny noise and repeated readings: the variance ratios get so small that the product over
+    # 40 time steps would underflow (time split into groups) and the floor clamps apply.
+    grid = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 60.0), nx=6, ny=5, nt=40)
+    hyper = GPHyperparameters(80.0, 40.0, noise_variance=1e-10)
+    rng = np.random.default_rng(4)
+    base = _points(rng, 6, (0.0, 60.0))
+    past = np.vstack([base, base + 1e-3])
+    cand = np.vstack([base[:3] + 2e-3, _points(rng, 4, (0.0, 60.0))])
+    comp = InformationModel(hyper, past, grid, kernel="compiled")
+    tor = InformationModel(hyper, past, grid, kernel="torch")
+    u_min = float(comp.variance(comp.root()).min()) / hyper.outputscale
+    assert np.log(u_min * hyper.noise_variance) * grid.nt < information._LOG_UNDERFLOW
+    np.testing.assert_allclose(comp.gains(comp.root(), cand), tor.gains(tor.root(), cand),
+                               rtol=1e-9)
+    a = comp.extend(comp.root(), cand[5:6])[0]
+    b = tor.extend(tor.root(), cand[5:6])[0]
+    # cand[5] again at its own child: a gain of about 1e-8 nats, equal to cancellation noise.
+    np.testing.assert_allclose(comp.gains(a, cand), tor.gains(b, cand), rtol=1e-9, atol=1e-12)
+
+
+def test_torch_path_when_the_time_rank_exceeds_the_kernel() -> None:
+    past = _points(np.random.default_rng(5), 10, (0.0, 30.0))
+    matern_time = GPHyperparameters(40.0, 15.0, temporal_kernel="matern")  # full rank
+    # Full rank r = nt: the kernel takes it (identity basis) up to nt = 24 time steps.
+    assert InformationModel(matern_time, past, GRID).kernel == "compiled"
+    grid_30 = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 60.0), nx=4, ny=3, nt=30)
+    assert InformationModel(matern_time, past, grid_30).kernel == "torch"
+    long_grid = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 200.0), nx=4, ny=3, nt=120)
+    model = InformationModel(GPHyperparameters(30.0, 3.0), past, long_grid)
+    assert model.time_rank > native.max_rank()
+    assert model.kernel == "torch"
+    with pytest.raises(InvalidInputError, match="kernel"):
+        InformationModel(HYPERS["m32-rbf"], past, GRID, kernel="fortran")
+
+
+def test_disabled_by_environment_falls_back_or_refuses() -> None:
+    code = (
+        "import numpy as np\n"
+        "from stipp_planner.errors import InvalidInputError\n"
+        "from stipp_planner.gp import native\n"
+        "from stipp_planner.gp.grid import QueryGrid\n"
+        "from stipp_planner.gp.hyperparameters import GPHyperparameters\n"
+        "from stipp_planner.gp.information import InformationModel\n"
+        "g = QueryGrid.regular((0, 100, 0, 100), (0, 10), nx=3, ny=3, nt=4)\n"
+        "h, x = GPHyperparameters(30.0, 5.0), np.array([[1.0, 2.0, 3.0]])\n"
+        "assert not native.available() and 'STIPP_GP_KERNEL' in native.load_error()\n"
+        "m = InformationModel(h, x, g)\n"
+        "assert m.kernel == 'torch' and m.gains(m.root(), x + 5.0)[0] > 0\n"
+        "try:\n"
+        "    InformationModel(h, x, g, kernel='compiled')\n"
+        "except InvalidInputError as e:\n"
+        "    print('refused:', e)\n"
+    )
+    env = dict(os.environ, STIPP_GP_KERNEL="torch")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=120, check=True)
+    assert "refused:" in out.stdout and "STIPP_GP_KERNEL=torch" in out.stdout
+
+
+def test_kernel_inputs_are_checked() -> None:
+    a = torch.zeros((4, 3), dtype=torch.float64)
+    kw = dict(ks_past=a, ks_branch=None, f_a=a, lam=a, ks_c=a, f_c=a, coef=a[0], basis=a,
+              u=a, floor=None, group=1, u_kids=None, threads=1)
+    with pytest.raises(ValueError, match="contiguous float64"):
+        native.exact_gain_products(**{**kw, "lam": a.T})
+    with pytest.raises(ValueError, match="contiguous float64"):
+        native.exact_gain_products(**{**kw, "u": a.float()})
+    big = torch.zeros((4, 30), dtype=torch.float64)  # rank 30 > 24
+    with pytest.raises(RuntimeError, match="rejected"):
+        native.exact_gain_products(**{**kw, "basis": big})
