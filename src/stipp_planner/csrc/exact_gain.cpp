@@ -20,6 +20,7 @@
 #include <omp.h>
 
 #include <cstring>
+#include <vector>
 
 namespace {
 
@@ -48,20 +49,28 @@ struct Args {
   double *const *u_kids;
 };
 
+// Where the rows of the columns being evaluated are: in the caller's arrays (row stride ns) or
+// in a packed copy of one vector's columns (row stride 8, contiguous: a strided walk over the
+// caller's rows touches a new page per row, and the TLB misses cost as much as the FMAs).
+struct Cols {
+  const double *ks_past, *ks_branch, *u;
+  long ld;
+};
+
 // One candidate b on the W = sizeof(V) / 8 spatial cells starting at column i.
 template <int R, typename V>
-void cells(const Args &a, long i, long b) {
+void cells(const Args &a, const Cols &cols, long i, long b) {
   constexpr int T = R <= 22 ? 8 : 4;  // time rows per step: independent FMA chains
   V acc[R];
   UNROLL for (int k = 0; k < R; ++k) acc[k] = V{};
   const double *lam = a.lam + b * a.nd;
   for (long j = 0; j < a.n_past; ++j) {  // past observations' rows
-    const V y = load<V>(a.ks_past + j * a.ns + i) * lam[j];
+    const V y = load<V>(cols.ks_past + j * cols.ld) * lam[j];
     const double *fj = a.f_a + j * R;
     UNROLL for (int k = 0; k < R; ++k) acc[k] += y * fj[k];
   }
   for (long j = a.n_past; j < a.nd; ++j) {  // the branch's planned observations' rows
-    const V y = load<V>(a.ks_branch + (j - a.n_past) * a.ns + i) * lam[j];
+    const V y = load<V>(cols.ks_branch + (j - a.n_past) * cols.ld) * lam[j];
     const double *fj = a.f_a + j * R;
     UNROLL for (int k = 0; k < R; ++k) acc[k] += y * fj[k];
   }
@@ -85,7 +94,7 @@ void cells(const Args &a, long i, long b) {
       UNROLL for (int k = 1; k < R; ++k)
         UNROLL for (int s = 0; s < T; ++s) c[s] += acc[k] * bt[s * R + k];
       UNROLL for (int s = 0; s < T; ++s) {
-        V x = load<V>(a.u + (t + s) * a.ns + i) - c[s] * c[s];
+        V x = load<V>(cols.u + (t + s) * cols.ld) - c[s] * c[s];
         x = x > fl ? x : fl;
         if (ub) store(ub + (t + s) * a.ns, x);
         c[s] = x;
@@ -96,7 +105,7 @@ void cells(const Args &a, long i, long b) {
       const double *bt = a.basis + t * R;
       V c = acc[0] * bt[0];
       UNROLL for (int k = 1; k < R; ++k) c += acc[k] * bt[k];
-      V x = load<V>(a.u + t * a.ns + i) - c * c;
+      V x = load<V>(cols.u + t * cols.ld) - c * c;
       x = x > fl ? x : fl;
       if (ub) store(ub + t * a.ns, x);
       p *= x;
@@ -108,11 +117,25 @@ void cells(const Args &a, long i, long b) {
 // Columns [i0, i1) for every candidate: full vectors of 8 cells, then single cells.
 template <int R>
 void columns(const Args &a, long i0, long i1) {
+  const bool pack = a.k >= 2;  // one candidate reads each row once: nothing to gain
+  std::vector<double> packed(pack ? (a.nd + a.nt) * 8 : 0);
   long i = i0;
-  for (; i + 8 <= i1; i += 8)
-    for (long b = 0; b < a.k; ++b) cells<R, v8>(a, i, b);
-  for (; i < i1; ++i)
-    for (long b = 0; b < a.k; ++b) cells<R, double>(a, i, b);
+  for (; i + 8 <= i1; i += 8) {
+    Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i, a.ns};
+    if (pack) {
+      double *p = packed.data();
+      for (long j = 0; j < a.n_past; ++j) std::memcpy(p + 8 * j, cols.ks_past + j * a.ns, 64);
+      for (long j = a.n_past; j < a.nd; ++j)
+        std::memcpy(p + 8 * j, cols.ks_branch + (j - a.n_past) * a.ns, 64);
+      for (long t = 0; t < a.nt; ++t) std::memcpy(p + 8 * (a.nd + t), cols.u + t * a.ns, 64);
+      cols = Cols{p, p + 8 * a.n_past, p + 8 * a.nd, 8};
+    }
+    for (long b = 0; b < a.k; ++b) cells<R, v8>(a, cols, i, b);
+  }
+  for (; i < i1; ++i) {
+    const Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i, a.ns};
+    for (long b = 0; b < a.k; ++b) cells<R, double>(a, cols, i, b);
+  }
 }
 
 // The spatial columns are shared among an OpenMP team. Loaded into a process that has imported
