@@ -6,7 +6,9 @@ used GPyTorch's LOVE on a CPU. This script measures, side by side in one run and
 repetition by repetition (so both see the same machine load):
 
 - exact: ``InformationModel(backend="exact").gains(root, candidates)`` on a batch of candidates
-  (rank-one Kronecker updates, float64), time per candidate;
+  (rank-one Kronecker updates, float64), time per candidate, with the compiled kernel
+  (``stipp_planner.gp.native``, the default when it is built) and, as a second column, with the
+  torch-operations fallback (``kernel="torch"``);
 - LOVE: ``InformationModel(backend="love")``: per candidate ``set_train_data(X + z)`` then a
   ``fast_pred_var`` prediction at all grid points, in float32 (GPyTorch's default, the paper's
   setting) and float64. LOVE runs in the fixed form that computes only the diagonal of the
@@ -36,6 +38,7 @@ import numpy as np
 import torch
 from threadpoolctl import threadpool_limits
 
+from stipp_planner.gp import native
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.information import InformationModel
@@ -88,18 +91,23 @@ def run_case(
     exact = InformationModel(hyper, past, grid, **kw)
     t_setup = time.perf_counter() - t_setup
     root = exact.root()
+    fallback = InformationModel(hyper, past, grid, kernel="torch", **kw)
+    root_fb = fallback.root()
     loves = {dt: InformationModel(hyper, past, grid, backend="love", love_dtype=dt)
              for dt in args.love_dtypes}
     for _ in range(3):  # warm-up: allocator, MKL/OpenMP thread pools, caches
         exact.gains(root, cand)
+        fallback.gains(root_fb, cand)
     for model in loves.values():
         model.gains(model.root(), cand[:1])
 
     t_exact: list[float] = []
+    t_fallback: list[float] = []
     t_love: dict[str, list[float]] = {dt: [] for dt in loves}
     g_love: dict[str, np.ndarray] = {dt: np.zeros(n_ref) for dt in loves}
     for rep in range(args.reps):
         t_exact.append(_time(lambda: exact.gains(root, cand)) / cand.shape[0])
+        t_fallback.append(_time(lambda: fallback.gains(root_fb, cand)) / cand.shape[0])
         j = rep % n_ref
         for dt, model in loves.items():
             r = model.root()
@@ -108,10 +116,14 @@ def run_case(
             t_love[dt].append(time.perf_counter() - t0)
             g_love[dt][j] = g[0]
     g_exact = exact.gains(root, cand[:n_ref])
+    g_fallback = fallback.gains(root_fb, cand[:n_ref])
     out = {
         "n": n, "ls": ls, "lt": lt, "rank": exact.time_rank, "setup_ms": 1e3 * t_setup,
+        "kernel": exact.kernel,
         "exact_us": 1e6 * statistics.median(t_exact),
+        "torch_us": 1e6 * statistics.median(t_fallback),
         "err_exact": float(np.max(np.abs(g_exact - ref) / np.abs(ref))),
+        "err_torch": float(np.max(np.abs(g_fallback - ref) / np.abs(ref))),
     }
     for dt in loves:
         out[f"love_{dt}_ms"] = 1e3 * statistics.median(t_love[dt])
@@ -183,14 +195,17 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# threads: torch intra-op {torch.get_num_threads()} (exact and LOVE); exact-path "
           f"workers {args.workers or 'none (intra-op)'}; OpenBLAS (numpy/scipy) 1, used only "
           "for the untimed dense reference and setup")
-    print("# exact: batched gains of", args.candidates, "candidates per call; LOVE: one candidate "
-          "per call (set_train_data + fast_pred_var, diagonal test covariance); medians of",
-          args.reps, "interleaved repetitions")
+    print("# exact: batched gains of", args.candidates, "candidates per call, compiled kernel "
+          f"({'built' if native.available() else native.load_error()}; 'torch us' is the "
+          "torch-operations fallback); LOVE: one candidate per call (set_train_data + "
+          "fast_pred_var, diagonal test covariance); medians of", args.reps,
+          "interleaved repetitions")
     print(f"# load average at start: {_load()}")
-    head = f"{'n':>4} {'ls':>5} {'lt':>5} {'r':>3} {'exact us':>9}"
+    head = f"{'n':>4} {'ls':>5} {'lt':>5} {'r':>3} {'exact us':>9} {'torch us':>9}"
     for dt in args.love_dtypes:
         head += f" {'LOVE ' + dt[-2:] + ' ms':>11} {'ratio':>7}"
-    head += f" {'err exact':>9}" + "".join(f" {'err L' + dt[-2:]:>9}" for dt in args.love_dtypes)
+    head += f" {'err exact':>9} {'err torch':>9}"
+    head += "".join(f" {'err L' + dt[-2:]:>9}" for dt in args.love_dtypes)
     head += f" {'setup ms':>8}"
     print(head)
     rows = []
@@ -201,11 +216,12 @@ def main(argv: list[str] | None = None) -> int:
                 seed += 1
                 r = run_case(n, ls, lt, grid, args, seed)
                 rows.append(r)
-                line = f"{n:>4} {ls:>5.0f} {lt:>5.0f} {r['rank']:>3} {r['exact_us']:>9.1f}"
+                line = (f"{n:>4} {ls:>5.0f} {lt:>5.0f} {r['rank']:>3} {r['exact_us']:>9.1f} "
+                        f"{r['torch_us']:>9.1f}")
                 for dt in args.love_dtypes:
                     ms = r[f"love_{dt}_ms"]
                     line += f" {ms:>11.2f} {1e3 * ms / r['exact_us']:>7.0f}"
-                line += f" {r['err_exact']:>9.1e}"
+                line += f" {r['err_exact']:>9.1e} {r['err_torch']:>9.1e}"
                 line += "".join(f" {r[f'err_{dt}']:>9.1e}" for dt in args.love_dtypes)
                 line += f" {r['setup_ms']:>8.1f}"
                 print(line, flush=True)
@@ -229,9 +245,11 @@ def main(argv: list[str] | None = None) -> int:
     worst_us = max(r["exact_us"] for r in at100)
     worst_ratio = min(1e3 * r[f"love_{fast}_ms"] / r["exact_us"] for r in at100) \
         if args.love_dtypes else float("nan")
-    worst_err = max(r["err_exact"] for r in rows)
+    worst_err = max(max(r["err_exact"], r["err_torch"]) for r in rows)
+    kernels = sorted({r["kernel"] for r in rows})
     ok = worst_us <= TARGET_US and worst_ratio >= TARGET_RATIO and worst_err <= TARGET_ERR
     mem_ok = mem is None or mem["rss_mb"] <= 512
+    print(f"# exact path kernel used: {', '.join(kernels)}")
     print(f"# target at n = 100: <= {TARGET_US:.0f} us/candidate -> worst {worst_us:.1f}; "
           f">= {TARGET_RATIO:.0f}x LOVE {fast} -> worst {worst_ratio:.0f}x; rel. error <= "
           f"{TARGET_ERR:g} -> worst (all n) {worst_err:.1e}; tree <= 512 MB -> "
