@@ -13,6 +13,8 @@
 // is written to memory, and the work of one call is shared by one OpenMP team with one join per
 // call (no interpreter lock between the steps). Plain C ABI, loaded by ctypes.
 //
+// Threads do not change the result: each cell's arithmetic is the same whichever thread does it.
+//
 // Layouts (row-major, float64): the spatial rows of A in two parts, ks_past (n_past, ns) and
 // ks_branch (nd - n_past, ns); f_a (nd, R), lam (k, nd), ks_c (k, ns), f_c (k, R), coef (k),
 // basis (nt, R), u (nt, ns); outputs prods (k, G, ns), G = ceil(nt / group), and optionally
@@ -114,47 +116,54 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
   }
 }
 
-// Columns [i0, i1) for every candidate: full vectors of 8 cells, then single cells.
+// The 8 columns from i for every candidate. With several candidates the columns' rows are
+// first packed into `packed` ((nd + nt) x 8), where they stay in L1 for all candidates.
 template <int R>
-void columns(const Args &a, long i0, long i1) {
-  const bool pack = a.k >= 2;  // one candidate reads each row once: nothing to gain
-  std::vector<double> packed(pack ? (a.nd + a.nt) * 8 : 0);
-  long i = i0;
-  for (; i + 8 <= i1; i += 8) {
-    Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i, a.ns};
-    if (pack) {
-      double *p = packed.data();
-      for (long j = 0; j < a.n_past; ++j) std::memcpy(p + 8 * j, cols.ks_past + j * a.ns, 64);
-      for (long j = a.n_past; j < a.nd; ++j)
-        std::memcpy(p + 8 * j, cols.ks_branch + (j - a.n_past) * a.ns, 64);
-      for (long t = 0; t < a.nt; ++t) std::memcpy(p + 8 * (a.nd + t), cols.u + t * a.ns, 64);
-      cols = Cols{p, p + 8 * a.n_past, p + 8 * a.nd, 8};
-    }
-    for (long b = 0; b < a.k; ++b) cells<R, v8>(a, cols, i, b);
+void vector_columns(const Args &a, long i, double *packed) {
+  Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i, a.ns};
+  if (a.k >= 2) {  // one candidate reads each row once: nothing to gain
+    double *p = packed;
+    for (long j = 0; j < a.n_past; ++j) std::memcpy(p + 8 * j, cols.ks_past + j * a.ns, 64);
+    for (long j = a.n_past; j < a.nd; ++j)
+      std::memcpy(p + 8 * j, cols.ks_branch + (j - a.n_past) * a.ns, 64);
+    for (long t = 0; t < a.nt; ++t) std::memcpy(p + 8 * (a.nd + t), cols.u + t * a.ns, 64);
+    cols = Cols{p, p + 8 * a.n_past, p + 8 * a.nd, 8};
   }
-  for (; i < i1; ++i) {
+  for (long b = 0; b < a.k; ++b) cells<R, v8>(a, cols, i, b);
+}
+
+// The last ns % 8 columns, one cell at a time.
+template <int R>
+void tail_columns(const Args &a) {
+  for (long i = a.ns - a.ns % 8; i < a.ns; ++i) {
     const Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i, a.ns};
     for (long b = 0; b < a.k; ++b) cells<R, double>(a, cols, i, b);
   }
 }
 
-// The spatial columns are shared among an OpenMP team. Loaded into a process that has imported
-// torch, libgomp.so.1 is torch's own (same soname): the team is torch's intra-op team, whose
-// threads are still spinning from the last torch operation, so nothing competes for the cores.
+// The vectors of columns are shared dynamically among an OpenMP team: on a machine where
+// another process holds one core, the other thread takes more of the work. Loaded into a process
+// that has imported torch, libgomp.so.1 is torch's own (same soname), so the team is torch's
+// intra-op team, whose threads are still spinning from the last torch operation: nothing
+// competes for the cores.
 template <int R>
 void run(const Args &a, int n_threads) {
-  const long tiles = a.ns / 8;
-  if (n_threads > tiles) n_threads = tiles > 0 ? static_cast<int>(tiles) : 1;
+  const long vectors = a.ns / 8;
+  if (n_threads > vectors) n_threads = vectors > 1 ? static_cast<int>(vectors) : 1;
+  const std::size_t packed_size = static_cast<std::size_t>(a.nd + a.nt) * 8;
   if (n_threads <= 1) {
-    columns<R>(a, 0, a.ns);
+    std::vector<double> packed(packed_size);
+    for (long v = 0; v < vectors; ++v) vector_columns<R>(a, 8 * v, packed.data());
+    tail_columns<R>(a);
     return;
   }
 #pragma omp parallel num_threads(n_threads)
   {
-    const int w = omp_get_thread_num(), n = omp_get_num_threads();
-    const long i0 = 8 * (tiles * w / n);
-    const long i1 = w + 1 == n ? a.ns : 8 * (tiles * (w + 1) / n);
-    columns<R>(a, i0, i1);
+    std::vector<double> packed(packed_size);
+#pragma omp for schedule(dynamic, 2) nowait
+    for (long v = 0; v < vectors; ++v) vector_columns<R>(a, 8 * v, packed.data());
+#pragma omp single nowait
+    tail_columns<R>(a);
   }
 }
 
