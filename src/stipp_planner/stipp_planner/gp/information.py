@@ -782,7 +782,7 @@ class InformationModel:
         rows, ks_c, kt_c = self._new_rows(linv, x_a, cand)
         f_c = self._project_t(kt_c)
         # Lower bound of every new variance ratio (Cauchy-Schwarz): sigma_n^2 / s.
-        rho_min = float(rows[-1].min() ** 2) * self._noise
+        rho_min = float(rows[-1].min()) ** 2 * self._noise
         log_low = math.log(max(u_min * rho_min, 1e-300))
         group = self._nt if log_low * self._nt > _LOG_UNDERFLOW else max(
             1, int(_LOG_UNDERFLOW / log_low)
@@ -905,7 +905,7 @@ class InformationModel:
                          "kt_row": kt_c[i].clone()}
                 p_kid = prods[i] if k == 1 else prods[i].clone()
                 payload.append((_Entry(u_kids[i], None, (group, p_kid)), extra))
-        ratio = torch.div(prods, p_old[None])
+        ratio = torch.div(prods, p_old[None], out=None if keep else prods)
         gains = ratio.log_().sum(dim=(1, 2)).numpy() * -0.5
         np.maximum(gains, 0.0, out=gains)
         return gains, payload
