@@ -3,7 +3,9 @@
 Booth & Carpin, Methods E and Algorithm 1: IIG-ST evaluates eq. 10 (sum over the 25 x 25 x 50 =
 31,250 query points of the marginal log-variance reduction) for every candidate node; the paper
 used GPyTorch's LOVE on a CPU. This script measures, side by side in one run and interleaved
-repetition by repetition (so both see the same machine load):
+repetition by repetition (so both see the same machine load; within a repetition each method
+runs twice and its second call is timed, so it does not pay for refilling the caches the other
+method just evicted: a planner calls one method back to back):
 
 - exact: ``InformationModel(backend="exact").gains(root, candidates)`` on a batch of candidates
   (rank-one Kronecker updates, float64), time per candidate, with the compiled kernel
@@ -105,15 +107,20 @@ def run_case(
     t_fallback: list[float] = []
     t_love: dict[str, list[float]] = {dt: [] for dt in loves}
     g_love: dict[str, np.ndarray] = {dt: np.zeros(n_ref) for dt in loves}
+    def warm_time(fn):  # noqa: ANN001, ANN202
+        fn()
+        t0 = time.perf_counter()
+        out = fn()
+        return time.perf_counter() - t0, out
+
     for rep in range(args.reps):
-        t_exact.append(_time(lambda: exact.gains(root, cand)) / cand.shape[0])
-        t_fallback.append(_time(lambda: fallback.gains(root_fb, cand)) / cand.shape[0])
+        t_exact.append(warm_time(lambda: exact.gains(root, cand))[0] / cand.shape[0])
+        t_fallback.append(warm_time(lambda: fallback.gains(root_fb, cand))[0] / cand.shape[0])
         j = rep % n_ref
         for dt, model in loves.items():
             r = model.root()
-            t0 = time.perf_counter()
-            g = model.gains(r, cand[j : j + 1])
-            t_love[dt].append(time.perf_counter() - t0)
+            dt_s, g = warm_time(lambda: model.gains(r, cand[j : j + 1]))  # noqa: B023
+            t_love[dt].append(dt_s)
             g_love[dt][j] = g[0]
     g_exact = exact.gains(root, cand[:n_ref])
     g_fallback = fallback.gains(root_fb, cand[:n_ref])
@@ -199,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
           f"({'built' if native.available() else native.load_error()}; 'torch us' is the "
           "torch-operations fallback); LOVE: one candidate per call (set_train_data + "
           "fast_pred_var, diagonal test covariance); medians of", args.reps,
-          "interleaved repetitions")
+          "interleaved repetitions, each method's second call of a repetition timed")
     print(f"# load average at start: {_load()}")
     head = f"{'n':>4} {'ls':>5} {'lt':>5} {'r':>3} {'exact us':>9} {'torch us':>9}"
     for dt in args.love_dtypes:

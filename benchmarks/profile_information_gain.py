@@ -3,14 +3,20 @@
 Companion of ``bench_information_gain.py`` for whoever works on the exact path's speed. It runs
 ``InformationModel.gains`` on a batch of candidates at m = 31,250 (25 x 25 x 50) and n past
 observations, with timers around the model's internal stages, and prints the median time per
-candidate of each stage (the stages nest: ``_run`` holds the grid products and reductions,
-``_chunk_grid_rows`` the two matrix products, ``_group_products`` the products over time).
-The remainder of ``_run`` is the in-place variance update, the copies and the logs. Also: the
-flop count of the two matrix products per candidate, and one-thread vs two-thread totals.
+candidate of each stage, with two threads and with one.
+
+- ``--kernel compiled`` (default): ``_new_rows`` (the candidates' kernel rows and new rows of
+  ``L^{-1}``), ``_evaluate_native`` (the rest), of which ``exact_gain_products`` is the compiled
+  kernel (both products, the variance update and the products over time, fused), with its
+  flop rate;
+- ``--kernel torch``: the stages of the torch fallback, which nest: ``_run`` holds the grid
+  products and reductions, ``_chunk_grid_rows`` the two matrix products, ``_group_products``
+  the products over time; the remainder of ``_run`` is the in-place variance update, the
+  copies and the logs.
 
 Run from the workspace root:
 
-    tools/run.sh python benchmarks/profile_information_gain.py [--n 100] [--ls 100 --lt 20]
+    tools/run.sh python benchmarks/profile_information_gain.py [--kernel torch] [--n 100]
 """
 
 from __future__ import annotations
@@ -26,11 +32,14 @@ import numpy as np
 import torch
 from threadpoolctl import threadpool_limits
 
-from stipp_planner.gp import information
+from stipp_planner.gp import information, native
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 
-STAGES = ("_new_rows", "_lefts", "_run", "_chunk_grid_rows", "_group_products")
+STAGES = {
+    "compiled": ("_new_rows", "_evaluate_native", "exact_gain_products"),
+    "torch": ("_new_rows", "_lefts", "_run", "_chunk_grid_rows", "_group_products"),
+}
 
 
 def _timed(acc: dict[str, float], name: str, fn):  # noqa: ANN001, ANN202
@@ -52,7 +61,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--lt", type=float, default=20.0)
     p.add_argument("--candidates", type=int, default=64)
     p.add_argument("--reps", type=int, default=30)
+    p.add_argument("--kernel", choices=sorted(STAGES), default="compiled")
     args = p.parse_args(argv)
+    stage_names = STAGES[args.kernel]
     grid = QueryGrid.regular((0.0, 500.0, 0.0, 500.0), (0.0, 100.0), nx=25, ny=25, nt=50)
     rng = np.random.default_rng(1)
     n, k = args.n, args.candidates
@@ -67,36 +78,42 @@ def main(argv: list[str] | None = None) -> int:
         for threads in (2, 1):
             torch.set_num_threads(threads)
             model = information.InformationModel(GPHyperparameters(args.ls, args.lt), past,
-                                                 grid)
+                                                 grid, kernel=args.kernel)
             acc: dict[str, float] = {}
-            for name in STAGES:
-                owner = model if hasattr(model, name) else information
+            for name in stage_names:
+                owner = model if hasattr(model, name) else (
+                    native if hasattr(native, name) else information)
                 setattr(owner, name, _timed(acc, name, getattr(owner, name)))
             try:
                 root = model.root()
                 for _ in range(3):
                     model.gains(root, cand)
-                totals, stages = [], {s: [] for s in STAGES}
+                totals, stages = [], {s: [] for s in stage_names}
                 for _ in range(args.reps):
                     acc.clear()
                     t0 = time.perf_counter()
                     model.gains(root, cand)
                     totals.append(time.perf_counter() - t0)
-                    for s in STAGES:
+                    for s in stage_names:
                         stages[s].append(acc.get(s, 0.0))
             finally:
-                for name in STAGES:  # undo the module-level wrapper
-                    if name in vars(information) and hasattr(information.__dict__[name],
-                                                             "__wrapped__"):
-                        setattr(information, name, information.__dict__[name].__wrapped__)
-            r, nd, ns, nt = model.time_rank, n + model._batch, grid.n_spatial, grid.nt
+                for name in stage_names:  # undo the module-level wrappers
+                    for module in (information, native):
+                        fn = vars(module).get(name)
+                        if fn is not None and hasattr(fn, "__wrapped__"):
+                            setattr(module, name, fn.__wrapped__)
+            # The torch path pads each batch with its candidates' own rows (block diagonal).
+            r, ns, nt = model.time_rank, grid.n_spatial, grid.nt
+            nd = n + (model._batch if args.kernel == "torch" else 1)
             mflop = (2 * r * nd * ns + 2 * nt * r * ns) / 1e6
             us = 1e6 / k
-            print(f"torch threads {threads}: total {statistics.median(totals) * us:.1f} "
-                  f"us/candidate (time rank r = {r}; the two products: {mflop:.2f} Mflop "
-                  "per candidate)")
-            for s in STAGES:
-                print(f"  {s:>18} {statistics.median(stages[s]) * us:7.1f} us/candidate")
+            print(f"{args.kernel} kernel ({model.kernel}), torch threads {threads}: total "
+                  f"{statistics.median(totals) * us:.1f} us/candidate (time rank r = {r}; the "
+                  f"two products: {mflop:.2f} Mflop per candidate)")
+            for s in stage_names:
+                t = statistics.median(stages[s]) * us
+                rate = f" ({mflop / t * 1e3:.0f} GF/s)" if s == "exact_gain_products" else ""
+                print(f"  {s:>20} {t:7.1f} us/candidate{rate}")
     return 0
 
 
