@@ -27,6 +27,16 @@ How it is computed exactly and fast (backend ``"exact"``):
   for each batch of candidates; the basis is rebuilt if a time falls outside its range). This is a
   rank-revealing factorisation, not an approximation at the accuracy that matters: RBF time
   kernels need r = 21 (l_t = 20) or 9 (l_t = 100) of 50 steps; Matern ones stay full rank.
+- By default (``kernel="auto"``) the candidates go through a compiled kernel
+  (:mod:`~stipp_planner.gp.native`, ``csrc/exact_gain.cpp``) when it is built and ``r <= 24``:
+  for 8 grid cells and one candidate at a time it forms the ``r`` projected factors in
+  registers, expands them over time, updates the variances and multiplies them over time, all
+  in one pass; each 8 cells' factor rows are first packed contiguously, and the cells are shared
+  dynamically by torch's own OpenMP team (``torch.set_num_threads``, or ``workers``). Per
+  candidate at n = 100, m = 31,250 it is about 1.8x faster than the torch operations below
+  (``benchmarks/bench_information_gain.py``, which measures both side by side), which
+  remain the fallback (``kernel="torch"``, or ``STIPP_GP_KERNEL=torch``) and do the same
+  arithmetic. The rest of this list describes that fallback.
 - Candidates are processed in batches of ``B``; all matrix products and the final reduction run
   in torch float64 into preallocated buffers. Per batch, one ``(r B x K)(K x w)`` product (left
   factor built once per call for all batches, the candidates' own terms as a block-diagonal
