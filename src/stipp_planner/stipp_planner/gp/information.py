@@ -33,7 +33,7 @@ How it is computed exactly and fast (backend ``"exact"``):
   registers, expands them over time, updates the variances and multiplies them over time, all
   in one pass; each 8 cells' factor rows are first packed contiguously, and the cells are shared
   dynamically by torch's own OpenMP team (``torch.set_num_threads``, or ``workers``). Per
-  candidate at n = 100, m = 31,250 it is about 1.8x faster than the torch operations below
+  candidate at n = 100, m = 31,250 it is 1.75-2.3x faster than the torch operations below
   (``benchmarks/bench_information_gain.py``, which measures both side by side), which
   remain the fallback (``kernel="torch"``, or ``STIPP_GP_KERNEL=torch``) and do the same
   arithmetic. The rest of this list describes that fallback.
