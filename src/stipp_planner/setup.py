@@ -12,7 +12,8 @@ PACKAGE = "stipp_planner"
 # a C++ compiler the package still builds and the gain runs as torch operations.
 EXACT_GAIN = Extension(
     f"{PACKAGE}.gp._exact_gain",
-    sources=["csrc/exact_gain.cpp"],
+    # Absolute: colcon's --symlink-install runs setup.py from the build directory.
+    sources=[os.path.join(os.path.dirname(os.path.realpath(__file__)), "csrc", "exact_gain.cpp")],
     language="c++",
     extra_compile_args=["-O3", "-std=c++17", "-fopenmp",
                         *os.environ.get("STIPP_KERNEL_CFLAGS", "-march=native").split()],
