@@ -92,9 +92,10 @@ __all__ = ["BACKENDS", "KERNELS", "BranchState", "InformationModel", "build_time
 BACKENDS: tuple[str, ...] = ("exact", "love")
 #: Evaluation kernels of the exact backend (see :mod:`~stipp_planner.gp.native`).
 KERNELS: tuple[str, ...] = ("auto", "compiled", "torch")
-#: Work of one call [flop] below which the compiled kernel runs on one thread (starting a
-#: thread costs about as much as this on a 2-core VM).
-_NATIVE_THREAD_FLOPS = 4e6
+#: Work of one call [flop] below which the compiled kernel runs on one thread. Measured for one
+#: candidate on this 2-core VM: two threads took 58 instead of 66 us at 1.7 Mflop, 88 instead of
+#: 125 us at 3.6 Mflop.
+_NATIVE_THREAD_FLOPS = 1e6
 #: Largest projection residual of a temporal-factor row accepted by the time basis.
 TIME_BASIS_TOLERANCE = 1e-13
 #: Target size of one batch's grid buffer [bytes] (8 candidates at m = 31,250).
@@ -855,13 +856,7 @@ class InformationModel:
         gains[:] = (parts[0] if len(spaces) == 1 else parts.sum(dim=0)).numpy()
         gains *= -0.5
         if keep:
-            for i in range(k):
-                extra = {
-                    "linv_row": rows[:, i].clone(),
-                    "ks_row": ks_c[i].clone(),
-                    "kt_row": kt_c[i].clone(),
-                }
-                payload.append((_Entry(u_kids[i], None, (group, p_kids[i])), extra))
+            payload = [_child(u_kids[i], group, p_kids[i], rows, ks_c, kt_c, i) for i in range(k)]
         np.maximum(gains, 0.0, out=gains)
         return gains, payload
 
@@ -910,11 +905,11 @@ class InformationModel:
         payload: list[Any] = []
         if keep:
             assert u_kids is not None  # noqa: S101 - set above when keep
-            for i in range(k):
-                extra = {"linv_row": rows[:, i].clone(), "ks_row": ks_c[i].clone(),
-                         "kt_row": kt_c[i].clone()}
-                p_kid = prods[i] if k == 1 else prods[i].clone()
-                payload.append((_Entry(u_kids[i], None, (group, p_kid)), extra))
+            payload = [
+                _child(u_kids[i], group, prods[i] if k == 1 else prods[i].clone(), rows, ks_c,
+                       kt_c, i)
+                for i in range(k)
+            ]
         ratio = torch.div(prods, p_old[None], out=None if keep else prods)
         gains = ratio.log_().sum(dim=(1, 2)).numpy() * -0.5
         np.maximum(gains, 0.0, out=gains)
@@ -1085,6 +1080,16 @@ class _LRUCache:
         entry = self._data.pop(key, None)
         if entry is not None:
             self.nbytes -= entry.nbytes
+
+
+def _child(
+    u: torch.Tensor, group: int, prods: torch.Tensor, rows: torch.Tensor, ks_c: torch.Tensor,
+    kt_c: torch.Tensor, i: int,
+) -> tuple[_Entry, dict[str, torch.Tensor]]:
+    """Candidate ``i``'s cache entry and the rows its node keeps (see :class:`BranchState`)."""
+    extra = {"linv_row": rows[:, i].clone(), "ks_row": ks_c[i].clone(),
+             "kt_row": kt_c[i].clone()}
+    return _Entry(u, None, (group, prods)), extra
 
 
 def _append_row(linv: torch.Tensor, row: torch.Tensor) -> torch.Tensor:
