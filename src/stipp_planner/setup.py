@@ -15,7 +15,7 @@ EXACT_GAIN = Extension(
     # Absolute: colcon's --symlink-install runs setup.py from the build directory.
     sources=[os.path.join(os.path.dirname(os.path.realpath(__file__)), "csrc", "exact_gain.cpp")],
     language="c++",
-    extra_compile_args=["-O3", "-std=c++17", "-fopenmp",
+    extra_compile_args=["-O3", "-std=c++17", "-fopenmp", "-Wno-psabi",
                         *os.environ.get("STIPP_KERNEL_CFLAGS", "-march=native").split()],
     extra_link_args=["-fopenmp"],
     optional=True,

@@ -32,14 +32,22 @@ def _points(rng: np.random.Generator, k: int, t: tuple[float, float]) -> np.ndar
     return np.column_stack([rng.uniform(0, 200, k), rng.uniform(0, 160, k), rng.uniform(*t, k)])
 
 
+def _expected_kernel(model: InformationModel) -> str:
+    # Ranks above what the build's registers hold go to torch (24 with AVX-512, 10 with AVX2).
+    return "compiled" if model.time_rank <= native.max_rank() else "torch"
+
+
 def test_kernel_is_built_and_chosen_by_default() -> None:
     # The workspace build compiles it (setup.py); a silent fallback would hide a broken build.
     assert native.available(), native.load_error()
     assert native.load_error() is None
-    assert native.max_rank() == 24
+    # What fits in registers: r accumulators and 4 time rows (32 zmm with AVX-512, 16 with AVX2);
+    # on other instruction sets the kernel is not faster than torch and takes no rank.
+    isa = native.compiled_for().split()
+    assert native.max_rank() == (24 if "avx512f" in isa else 10 if "avx2" in isa else 0)
     past = _points(np.random.default_rng(1), 10, (0.0, 30.0))
-    model = InformationModel(HYPERS["m32-rbf"], past, GRID)
-    assert model.kernel == "compiled"
+    model = InformationModel(HYPERS["m32-rbf-long"], past, GRID)  # time rank 7
+    assert model.kernel == ("compiled" if native.max_rank() else "torch")
     assert InformationModel(HYPERS["m32-rbf"], past, GRID, kernel="torch").kernel == "torch"
 
 
@@ -52,7 +60,7 @@ def test_compiled_matches_torch_and_dense(name: str) -> None:
     pts = GRID.points()
     comp = InformationModel(hyper, past, GRID, kernel="compiled")
     ref_model = InformationModel(hyper, past, GRID, kernel="torch")
-    assert comp.kernel == "compiled"
+    assert comp.kernel == _expected_kernel(comp)
     ref = [dense_information_gain(hyper, past, c[None, :], pts) for c in cand]
     g = comp.gains(comp.root(), cand)
     np.testing.assert_allclose(g, ref, rtol=1e-10)
@@ -134,8 +142,10 @@ def test_underflow_groups_and_variance_floor_match_torch() -> None:
 def test_torch_path_when_the_time_rank_exceeds_the_kernel() -> None:
     past = _points(np.random.default_rng(5), 10, (0.0, 30.0))
     matern_time = GPHyperparameters(40.0, 15.0, temporal_kernel="matern")  # full rank
-    # Full rank r = nt: the kernel takes it (identity basis) up to nt = 24 time steps.
-    assert InformationModel(matern_time, past, GRID).kernel == "compiled"
+    # Full rank r = nt: the kernel takes it (identity basis) up to its largest rank.
+    full_rank = InformationModel(matern_time, past, GRID)
+    assert full_rank.time_rank == GRID.nt
+    assert full_rank.kernel == _expected_kernel(full_rank)
     grid_30 = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 60.0), nx=4, ny=3, nt=30)
     assert InformationModel(matern_time, past, grid_30).kernel == "torch"
     long_grid = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 200.0), nx=4, ny=3, nt=120)
@@ -181,3 +191,20 @@ def test_kernel_inputs_are_checked() -> None:
     big = torch.zeros((4, 30), dtype=torch.float64)  # rank 30 > 24
     with pytest.raises(RuntimeError, match="rejected"):
         native.exact_gain_products(**{**kw, "basis": big})
+
+
+def test_a_build_for_another_cpu_is_refused_not_run() -> None:
+    # -march=native builds for the build machine; on a CPU without those instructions the
+    # kernel would die of SIGILL, so the loader asks the library first (compiled for baseline).
+    assert native.cpu_mismatch(native._load()) is None
+
+    class OtherCpu:
+        def stipp_exact_gain_cpu_ok(self) -> int:
+            return 0
+
+        def stipp_exact_gain_isa(self) -> bytes:
+            return b"avx512f avx2 fma "
+
+    why = native.cpu_mismatch(OtherCpu())
+    assert why is not None
+    assert "avx512f avx2 fma" in why and "STIPP_KERNEL_CFLAGS" in why

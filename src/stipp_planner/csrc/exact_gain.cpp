@@ -9,7 +9,7 @@
 //   P[g, i] = prod over the t of group g of x[t]    (the log is taken by the caller)
 //
 // i.e. the same arithmetic as the torch path of InformationModel._evaluate_exact, in one pass:
-// M stays in registers (8 spatial cells per vector), nothing of size r x B x n_s or nt x B x n_s
+// M stays in registers (W spatial cells per vector, 8 with AVX-512), nothing of size r x B x n_s or nt x B x n_s
 // is written to memory, and the work of one call is shared by one OpenMP team with one join per
 // call (no interpreter lock between the steps). Plain C ABI, loaded by ctypes.
 //
@@ -26,7 +26,21 @@
 
 namespace {
 
-typedef double v8 __attribute__((vector_size(64)));
+// The vector width and the register file decide how large a rank fits in registers: r
+// accumulators plus T time rows at a time (r + 4 + 2 temporaries). A rank that does not fit is
+// left to the torch path: an AVX2 build with 8-double vectors spilled and ran 8x slower. On
+// other instruction sets the kernel takes no rank at all (kMaxRank 0): a baseline x86-64 (SSE2)
+// build took 161 us per candidate at r = 9 where torch's vectorised operations take about 70.
+#if defined(__AVX512F__)
+constexpr int kVectorBytes = 64, kMaxRank = 24;  // 32 zmm registers
+#elif defined(__AVX2__) && defined(__FMA__)
+constexpr int kVectorBytes = 32, kMaxRank = 10;  // 16 ymm registers
+#else
+constexpr int kVectorBytes = 16, kMaxRank = 0;
+#endif
+constexpr int kRegisters = kVectorBytes == 64 ? 32 : 16;
+constexpr int W = kVectorBytes / 8;  // cells per vector
+typedef double vec __attribute__((vector_size(kVectorBytes)));
 
 // The accumulators must live in registers: unroll every loop over the rank and the time rows.
 #define UNROLL _Pragma("GCC unroll 32")
@@ -59,10 +73,10 @@ struct Cols {
   long ld;
 };
 
-// One candidate b on the W = sizeof(V) / 8 spatial cells starting at column i.
+// One candidate b on the sizeof(V) / 8 spatial cells starting at column i.
 template <int R, typename V>
 void cells(const Args &a, const Cols &cols, long i, long b) {
-  constexpr int T = R <= 22 ? 8 : 4;  // time rows per step: independent FMA chains
+  constexpr int T = R + 10 <= kRegisters ? 8 : 4;  // time rows per step: independent FMA chains
   V acc[R];
   UNROLL for (int k = 0; k < R; ++k) acc[k] = V{};
   const double *lam = a.lam + b * a.nd;
@@ -116,26 +130,28 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
   }
 }
 
-// The 8 columns from i for every candidate. With several candidates the columns' rows are
-// first packed into `packed` ((nd + nt) x 8), where they stay in L1 for all candidates.
+// The W columns from i for every candidate. With several candidates the columns' rows are
+// first packed into `packed` ((nd + nt) x W), where they stay in L1 for all candidates.
 template <int R>
 void vector_columns(const Args &a, long i, double *packed) {
   Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i, a.ns};
   if (a.k >= 2) {  // one candidate reads each row once: nothing to gain
     double *p = packed;
-    for (long j = 0; j < a.n_past; ++j) std::memcpy(p + 8 * j, cols.ks_past + j * a.ns, 64);
+    for (long j = 0; j < a.n_past; ++j)
+      std::memcpy(p + W * j, cols.ks_past + j * a.ns, kVectorBytes);
     for (long j = a.n_past; j < a.nd; ++j)
-      std::memcpy(p + 8 * j, cols.ks_branch + (j - a.n_past) * a.ns, 64);
-    for (long t = 0; t < a.nt; ++t) std::memcpy(p + 8 * (a.nd + t), cols.u + t * a.ns, 64);
-    cols = Cols{p, p + 8 * a.n_past, p + 8 * a.nd, 8};
+      std::memcpy(p + W * j, cols.ks_branch + (j - a.n_past) * a.ns, kVectorBytes);
+    for (long t = 0; t < a.nt; ++t)
+      std::memcpy(p + W * (a.nd + t), cols.u + t * a.ns, kVectorBytes);
+    cols = Cols{p, p + W * a.n_past, p + W * a.nd, W};
   }
-  for (long b = 0; b < a.k; ++b) cells<R, v8>(a, cols, i, b);
+  for (long b = 0; b < a.k; ++b) cells<R, vec>(a, cols, i, b);
 }
 
-// The last ns % 8 columns, one cell at a time.
+// The last ns % W columns, one cell at a time.
 template <int R>
 void tail_columns(const Args &a) {
-  for (long i = a.ns - a.ns % 8; i < a.ns; ++i) {
+  for (long i = a.ns - a.ns % W; i < a.ns; ++i) {
     const Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i, a.ns};
     for (long b = 0; b < a.k; ++b) cells<R, double>(a, cols, i, b);
   }
@@ -148,12 +164,12 @@ void tail_columns(const Args &a) {
 // competes for the cores.
 template <int R>
 void run(const Args &a, int n_threads) {
-  const long vectors = a.ns / 8;
+  const long vectors = a.ns / W;
   if (n_threads > vectors) n_threads = vectors > 1 ? static_cast<int>(vectors) : 1;
-  const std::size_t packed_size = static_cast<std::size_t>(a.nd + a.nt) * 8;
+  const std::size_t packed_size = static_cast<std::size_t>(a.nd + a.nt) * W;
   if (n_threads <= 1) {
     std::vector<double> packed(packed_size);
-    for (long v = 0; v < vectors; ++v) vector_columns<R>(a, 8 * v, packed.data());
+    for (long v = 0; v < vectors; ++v) vector_columns<R>(a, W * v, packed.data());
     tail_columns<R>(a);
     return;
   }
@@ -161,7 +177,7 @@ void run(const Args &a, int n_threads) {
   {
     std::vector<double> packed(packed_size);
 #pragma omp for schedule(dynamic, 2) nowait
-    for (long v = 0; v < vectors; ++v) vector_columns<R>(a, 8 * v, packed.data());
+    for (long v = 0; v < vectors; ++v) vector_columns<R>(a, W * v, packed.data());
 #pragma omp single nowait
     tail_columns<R>(a);
   }
@@ -176,13 +192,54 @@ struct Table {
 
 using Kernels = Table<1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
                       22, 23, 24>;
+static_assert(sizeof(Kernels::fns) / sizeof(run_fn) == kMaxRank + 1 || kMaxRank < 24,
+              "a kernel for every rank up to kMaxRank");
 
 }  // namespace
 
 extern "C" {
 
-// Largest time rank r the kernel is compiled for (registers: r accumulators plus 8 time rows).
-int stipp_exact_gain_max_rank(void) { return 24; }
+// The instruction sets this library was compiled for, as a space-separated list.
+const char *stipp_exact_gain_isa(void) {
+  return ""
+#ifdef __AVX512F__
+         "avx512f "
+#endif
+#ifdef __AVX2__
+         "avx2 "
+#endif
+#ifdef __FMA__
+         "fma "
+#endif
+#ifdef __ARM_NEON
+         "neon "
+#endif
+         "";
+}
+
+// 1 if this CPU has every instruction set the library was compiled for (-march=native builds
+// for the build machine: a robot with an older CPU than its build host would die of SIGILL).
+// Compiled for the baseline ISA so that it runs anywhere.
+#if defined(__x86_64__)
+__attribute__((target("arch=x86-64"))) int stipp_exact_gain_cpu_ok(void) {
+  __builtin_cpu_init();
+#ifdef __AVX512F__
+  if (!__builtin_cpu_supports("avx512f")) return 0;
+#endif
+#ifdef __AVX2__
+  if (!__builtin_cpu_supports("avx2")) return 0;
+#endif
+#ifdef __FMA__
+  if (!__builtin_cpu_supports("fma")) return 0;
+#endif
+  return 1;
+}
+#else
+int stipp_exact_gain_cpu_ok(void) { return 1; }
+#endif
+
+// Largest time rank r the kernel handles (kMaxRank: what fits in this build's registers).
+int stipp_exact_gain_max_rank(void) { return kMaxRank; }
 
 // Returns 0 on success, 1 on an unsupported rank or invalid sizes (nothing is written then).
 int stipp_exact_gain_products(long r, long n_past, long nd, long nt, long ns, long k,

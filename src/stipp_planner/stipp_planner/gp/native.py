@@ -10,6 +10,10 @@ The two agree to rounding (``tests/gp/test_native_kernel.py``).
 The library is an extension of the ``stipp_planner`` package (``setup.py``), built by
 ``colcon build`` for the CPU it is built on (``-march=native``; set ``STIPP_KERNEL_CFLAGS`` to
 build for another). It has a plain C interface, so it needs no Python headers at run time.
+What it takes depends on the instruction set it was built for (:func:`compiled_for`): ranks up
+to 24 with AVX-512, up to 10 with AVX2 + FMA (16 registers), none elsewhere (there it is not
+faster than torch). A library built for instructions this CPU lacks is refused at load time
+(:func:`cpu_mismatch`) instead of crashing the process.
 """
 
 from __future__ import annotations
@@ -18,10 +22,12 @@ import ctypes
 import importlib.machinery
 import os
 from pathlib import Path
+from typing import Any
 
 import torch
 
-__all__ = ["available", "exact_gain_products", "load_error", "max_rank"]
+__all__ = ["available", "compiled_for", "cpu_mismatch", "exact_gain_products", "load_error",
+           "max_rank"]
 
 _LIB: ctypes.CDLL | None = None
 _ERROR: str | None = None
@@ -44,6 +50,8 @@ def _load() -> ctypes.CDLL | None:
         return None
     try:
         lib = ctypes.CDLL(str(found[0]))
+        lib.stipp_exact_gain_isa.restype = ctypes.c_char_p
+        lib.stipp_exact_gain_cpu_ok.restype = ctypes.c_int
         lib.stipp_exact_gain_max_rank.restype = ctypes.c_int
         lib.stipp_exact_gain_products.restype = ctypes.c_int
         lib.stipp_exact_gain_products.argtypes = [
@@ -54,8 +62,23 @@ def _load() -> ctypes.CDLL | None:
     except (OSError, AttributeError) as exc:
         _ERROR = f"could not load {found[0].name}: {exc}"
         return None
-    _LIB = lib
-    return lib
+    _ERROR = cpu_mismatch(lib)
+    if _ERROR is None:
+        _LIB = lib
+    return _LIB
+
+
+def cpu_mismatch(lib: Any) -> str | None:
+    """Why this CPU cannot run the loaded library's code, or ``None`` when it can.
+
+    The library is built for the build machine (``-march=native``); calling its kernel on a CPU
+    without those instructions would kill the process (SIGILL), so it is checked first.
+    """
+    if int(lib.stipp_exact_gain_cpu_ok()) == 1:
+        return None
+    isa = lib.stipp_exact_gain_isa().decode().strip() or "?"
+    return (f"built for instructions this CPU lacks ({isa}); rebuild it on this machine "
+            "(colcon build) or set STIPP_KERNEL_CFLAGS, e.g. -march=x86-64-v3")
 
 
 def available() -> bool:
@@ -67,6 +90,12 @@ def load_error() -> str | None:
     """Why the kernel is not available, or ``None`` when it is."""
     _load()
     return _ERROR
+
+
+def compiled_for() -> str:
+    """Instruction sets the loaded kernel was compiled for (empty when it is not loaded)."""
+    lib = _load()
+    return "" if lib is None else lib.stipp_exact_gain_isa().decode().strip()
 
 
 def max_rank() -> int:
