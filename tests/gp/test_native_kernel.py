@@ -208,3 +208,20 @@ def test_a_build_for_another_cpu_is_refused_not_run() -> None:
     why = native.cpu_mismatch(OtherCpu())
     assert why is not None
     assert "avx512f avx2 fma" in why and "STIPP_KERNEL_CFLAGS" in why
+
+
+@pytest.mark.parametrize("nx,ny,nt", [(2, 3, 5), (1, 1, 3), (9, 1, 1)])
+def test_grids_narrower_than_a_vector_and_single_times(nx: int, ny: int, nt: int) -> None:
+    grid = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 60.0), nx=nx, ny=ny, nt=nt)
+    hyper = HYPERS["m32-rbf"]
+    rng = np.random.default_rng(6)
+    past = _points(rng, 8, (0.0, 30.0))
+    cand = _points(rng, 3, (0.0, 60.0))
+    model = InformationModel(hyper, past, grid, kernel="compiled")
+    assert model.kernel == _expected_kernel(model) == ("compiled" if native.max_rank() else "torch")
+    pts = grid.points()
+    ref = [dense_information_gain(hyper, past, c[None, :], pts) for c in cand]
+    np.testing.assert_allclose(model.gains(model.root(), cand), ref, rtol=1e-10)
+    kid = model.extend(model.root(), cand[1:2])[0]
+    v = dense_variance(hyper, np.vstack([past, cand[1]]), pts)
+    np.testing.assert_allclose(model.variance(kid).ravel(), v, rtol=1e-10, atol=1e-14)
