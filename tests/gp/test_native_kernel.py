@@ -218,7 +218,8 @@ def test_grids_narrower_than_a_vector_and_single_times(nx: int, ny: int, nt: int
     past = _points(rng, 8, (0.0, 30.0))
     cand = _points(rng, 3, (0.0, 60.0))
     model = InformationModel(hyper, past, grid, kernel="compiled")
-    assert model.kernel == _expected_kernel(model) == ("compiled" if native.max_rank() else "torch")
+    expected = "compiled" if native.max_rank() else "torch"
+    assert model.kernel == _expected_kernel(model) == expected
     pts = grid.points()
     ref = [dense_information_gain(hyper, past, c[None, :], pts) for c in cand]
     np.testing.assert_allclose(model.gains(model.root(), cand), ref, rtol=1e-10)
