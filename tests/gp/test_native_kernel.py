@@ -41,6 +41,7 @@ def test_kernel_is_built_and_chosen_by_default() -> None:
     # The workspace build compiles it (setup.py); a silent fallback would hide a broken build.
     assert native.available(), native.load_error()
     assert native.load_error() is None
+    assert native.describe().startswith(f"compiled kernel ({native.compiled_for()}")
     # What fits in registers: r accumulators and 4 time rows (32 zmm with AVX-512, 16 with AVX2);
     # on other instruction sets the kernel is not faster than torch and takes no rank.
     isa = native.compiled_for().split()
@@ -167,6 +168,7 @@ def test_disabled_by_environment_falls_back_or_refuses() -> None:
         "g = QueryGrid.regular((0, 100, 0, 100), (0, 10), nx=3, ny=3, nt=4)\n"
         "h, x = GPHyperparameters(30.0, 5.0), np.array([[1.0, 2.0, 3.0]])\n"
         "assert not native.available() and 'STIPP_GP_KERNEL' in native.load_error()\n"
+        "assert native.describe().startswith('torch operations (compiled kernel disabled')\n"
         "m = InformationModel(h, x, g)\n"
         "assert m.kernel == 'torch' and m.gains(m.root(), x + 5.0)[0] > 0\n"
         "try:\n"

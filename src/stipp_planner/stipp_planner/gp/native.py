@@ -26,8 +26,8 @@ from typing import Any
 
 import torch
 
-__all__ = ["available", "compiled_for", "cpu_mismatch", "exact_gain_products", "load_error",
-           "max_rank"]
+__all__ = ["available", "compiled_for", "cpu_mismatch", "describe", "exact_gain_products",
+           "load_error", "max_rank"]
 
 _LIB: ctypes.CDLL | None = None
 _ERROR: str | None = None
@@ -90,6 +90,14 @@ def load_error() -> str | None:
     """Why the kernel is not available, or ``None`` when it is."""
     _load()
     return _ERROR
+
+
+def describe() -> str:
+    """One line for logs: which path the exact gain takes, and why when it is not compiled."""
+    if not available():
+        return f"torch operations (compiled kernel {load_error()})"
+    return (f"compiled kernel ({compiled_for() or 'baseline ISA'}; time ranks <= {max_rank()}, "
+            "larger ones as torch operations)")
 
 
 def compiled_for() -> str:

@@ -261,6 +261,9 @@ class PlannerNode(Node):
         self.get_logger().info(
             f"planner {self._config_summary()} ready; waiting for samples and vehicle/pose"
         )
+        from stipp_planner.gp import native  # loads torch, which the first plan needs anyway
+
+        self.get_logger().info(f"information gain: {native.describe()}")
 
     # Parameters -----------------------------------------------------------------------
 
