@@ -228,3 +228,32 @@ def test_grids_narrower_than_a_vector_and_single_times(nx: int, ny: int, nt: int
     kid = model.extend(model.root(), cand[1:2])[0]
     v = dense_variance(hyper, np.vstack([past, cand[1]]), pts)
     np.testing.assert_allclose(model.variance(kid).ravel(), v, rtol=1e-10, atol=1e-14)
+
+
+@pytest.mark.parametrize("k", [1, 3])
+def test_packed_past_rows_change_nothing(k: int) -> None:
+    # The past rows packed per vector of columns (pack_columns) are the same numbers read in
+    # the same order: bit-identical products, for one candidate (strided reads otherwise) and
+    # several (packed per call otherwise).
+    nd, nt, ns, r = 13, 6, 37, 4
+    if native.max_rank() < r:
+        pytest.skip("this build's kernel takes no rank (not an AVX2 or AVX-512 build)")
+    g = torch.Generator().manual_seed(7)
+
+    def rand(*shape: int) -> torch.Tensor:
+        return torch.rand(*shape, dtype=torch.float64, generator=g)
+
+    ks_past = rand(nd - 2, ns)
+    kw = dict(ks_past=ks_past, ks_branch=rand(2, ns), f_a=rand(nd, r) * 0.3,
+              lam=rand(k, nd) * 0.1, ks_c=rand(k, ns), f_c=rand(k, r) * 0.3, coef=rand(k),
+              basis=torch.linalg.qr(rand(nt, r))[0].contiguous(), u=rand(nt, ns) * 0.5 + 0.5,
+              floor=None, group=4, threads=2)
+    kids_a = [torch.empty(nt, ns, dtype=torch.float64) for _ in range(k)]
+    kids_b = [torch.empty(nt, ns, dtype=torch.float64) for _ in range(k)]
+    plain = native.exact_gain_products(**kw, u_kids=kids_a)
+    tiles = native.pack_columns(ks_past)
+    assert tiles.shape == (ns // native.vector_cells(), nd - 2, native.vector_cells())
+    packed = native.exact_gain_products(**kw, ks_past_tiles=tiles, u_kids=kids_b)
+    np.testing.assert_array_equal(packed.numpy(), plain.numpy())
+    for a, b in zip(kids_a, kids_b, strict=True):
+        np.testing.assert_array_equal(a.numpy(), b.numpy())

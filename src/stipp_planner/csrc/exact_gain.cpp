@@ -16,7 +16,8 @@
 // Threads do not change the result: each cell's arithmetic is the same whichever thread does it.
 //
 // Layouts (row-major, float64): the spatial rows of A in two parts, ks_past (n_past, ns) and
-// ks_branch (nd - n_past, ns); f_a (nd, R), lam (k, nd), ks_c (k, ns), f_c (k, R), coef (k),
+// ks_branch (nd - n_past, ns); optionally ks_past_tiles (ns / W, n_past, W), the same past rows
+// packed per vector of W columns (stipp_exact_gain_vector_cells()); f_a (nd, R), lam (k, nd), ks_c (k, ns), f_c (k, R), coef (k),
 // basis (nt, R), u (nt, ns); outputs prods (k, G, ns), G = ceil(nt / group), and optionally
 // one (nt, ns) array per candidate, u_kids[b].
 #include <omp.h>
@@ -59,18 +60,20 @@ inline void store(double *p, V x) {
 
 struct Args {
   long n_past, nd, nt, ns, k, group;
-  const double *ks_past, *ks_branch, *f_a, *lam, *ks_c, *f_c, *coef, *basis, *u;
+  const double *ks_past, *ks_past_tiles, *ks_branch, *f_a, *lam, *ks_c, *f_c, *coef, *basis, *u;
   double floor_;
   double *prods;
   double *const *u_kids;
 };
 
-// Where the rows of the columns being evaluated are: in the caller's arrays (row stride ns) or
-// in a packed copy of one vector's columns (row stride 8, contiguous: a strided walk over the
-// caller's rows touches a new page per row, and the TLB misses cost as much as the FMAs).
+// Where the rows of the columns being evaluated are, with their row strides: in the caller's
+// arrays (stride ns), or packed contiguously per vector of columns (stride W). A strided walk
+// over the caller's rows touches a new page per row, and the TLB misses cost as much as the
+// FMAs: the past observations' rows come packed once per model (ks_past_tiles, (ns / W, n_past,
+// W)), and with several candidates the others are packed per vector before use.
 struct Cols {
   const double *ks_past, *ks_branch, *u;
-  long ld;
+  long ld_past, ld_branch, ld_u;
 };
 
 // One candidate b on the sizeof(V) / 8 spatial cells starting at column i.
@@ -81,12 +84,12 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
   UNROLL for (int k = 0; k < R; ++k) acc[k] = V{};
   const double *lam = a.lam + b * a.nd;
   for (long j = 0; j < a.n_past; ++j) {  // past observations' rows
-    const V y = load<V>(cols.ks_past + j * cols.ld) * lam[j];
+    const V y = load<V>(cols.ks_past + j * cols.ld_past) * lam[j];
     const double *fj = a.f_a + j * R;
     UNROLL for (int k = 0; k < R; ++k) acc[k] += y * fj[k];
   }
   for (long j = a.n_past; j < a.nd; ++j) {  // the branch's planned observations' rows
-    const V y = load<V>(cols.ks_branch + (j - a.n_past) * cols.ld) * lam[j];
+    const V y = load<V>(cols.ks_branch + (j - a.n_past) * cols.ld_branch) * lam[j];
     const double *fj = a.f_a + j * R;
     UNROLL for (int k = 0; k < R; ++k) acc[k] += y * fj[k];
   }
@@ -110,7 +113,7 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
       UNROLL for (int k = 1; k < R; ++k)
         UNROLL for (int s = 0; s < T; ++s) c[s] += acc[k] * bt[s * R + k];
       UNROLL for (int s = 0; s < T; ++s) {
-        V x = load<V>(cols.u + (t + s) * cols.ld) - c[s] * c[s];
+        V x = load<V>(cols.u + (t + s) * cols.ld_u) - c[s] * c[s];
         x = x > fl ? x : fl;
         if (ub) store(ub + (t + s) * a.ns, x);
         c[s] = x;
@@ -121,7 +124,7 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
       const double *bt = a.basis + t * R;
       V c = acc[0] * bt[0];
       UNROLL for (int k = 1; k < R; ++k) c += acc[k] * bt[k];
-      V x = load<V>(cols.u + t * cols.ld) - c * c;
+      V x = load<V>(cols.u + t * cols.ld_u) - c * c;
       x = x > fl ? x : fl;
       if (ub) store(ub + t * a.ns, x);
       p *= x;
@@ -134,16 +137,26 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
 // first packed into `packed` ((nd + nt) x W), where they stay in L1 for all candidates.
 template <int R>
 void vector_columns(const Args &a, long i, double *packed) {
-  Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i, a.ns};
+  Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i, a.ns, a.ns, a.ns};
+  if (a.ks_past_tiles) {
+    cols.ks_past = a.ks_past_tiles + (i / W) * a.n_past * W;
+    cols.ld_past = W;
+  }
   if (a.k >= 2) {  // one candidate reads each row once: nothing to gain
     double *p = packed;
-    for (long j = 0; j < a.n_past; ++j)
-      std::memcpy(p + W * j, cols.ks_past + j * a.ns, kVectorBytes);
+    if (!a.ks_past_tiles) {
+      for (long j = 0; j < a.n_past; ++j)
+        std::memcpy(p + W * j, cols.ks_past + j * a.ns, kVectorBytes);
+      cols.ks_past = p;
+      cols.ld_past = W;
+    }
     for (long j = a.n_past; j < a.nd; ++j)
       std::memcpy(p + W * j, cols.ks_branch + (j - a.n_past) * a.ns, kVectorBytes);
     for (long t = 0; t < a.nt; ++t)
       std::memcpy(p + W * (a.nd + t), cols.u + t * a.ns, kVectorBytes);
-    cols = Cols{p, p + W * a.n_past, p + W * a.nd, W};
+    cols.ks_branch = p + W * a.n_past;
+    cols.u = p + W * a.nd;
+    cols.ld_branch = cols.ld_u = W;
   }
   for (long b = 0; b < a.k; ++b) cells<R, vec>(a, cols, i, b);
 }
@@ -152,7 +165,8 @@ void vector_columns(const Args &a, long i, double *packed) {
 template <int R>
 void tail_columns(const Args &a) {
   for (long i = a.ns - a.ns % W; i < a.ns; ++i) {
-    const Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i, a.ns};
+    const Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i,
+                    a.ns, a.ns, a.ns};
     for (long b = 0; b < a.k; ++b) cells<R, double>(a, cols, i, b);
   }
 }
@@ -238,12 +252,16 @@ __attribute__((target("arch=x86-64"))) int stipp_exact_gain_cpu_ok(void) {
 int stipp_exact_gain_cpu_ok(void) { return 1; }
 #endif
 
+// Grid cells per vector, W: the column width of ks_past_tiles.
+int stipp_exact_gain_vector_cells(void) { return W; }
+
 // Largest time rank r the kernel handles (kMaxRank: what fits in this build's registers).
 int stipp_exact_gain_max_rank(void) { return kMaxRank; }
 
 // Returns 0 on success, 1 on an unsupported rank or invalid sizes (nothing is written then).
 int stipp_exact_gain_products(long r, long n_past, long nd, long nt, long ns, long k,
-                              long group, const double *ks_past, const double *ks_branch,
+                              long group, const double *ks_past,
+                              const double *ks_past_tiles, const double *ks_branch,
                               const double *f_a, const double *lam,
                               const double *ks_c, const double *f_c, const double *coef,
                               const double *basis, const double *u, double floor_,
@@ -251,8 +269,8 @@ int stipp_exact_gain_products(long r, long n_past, long nd, long nt, long ns, lo
   if (r < 1 || r > stipp_exact_gain_max_rank() || n_past < 0 || nd < n_past || nt < 1 ||
       ns < 1 || k < 0 || group < 1)
     return 1;
-  const Args a{n_past, nd, nt, ns, k, group, ks_past, ks_branch, f_a, lam, ks_c, f_c,
-               coef, basis, u, floor_, prods, u_kids};
+  const Args a{n_past, nd, nt, ns, k, group, ks_past, ks_past_tiles, ks_branch, f_a, lam, ks_c,
+               f_c, coef, basis, u, floor_, prods, u_kids};
   Kernels::fns[r](a, n_threads < 1 ? 1 : n_threads);
   return 0;
 }

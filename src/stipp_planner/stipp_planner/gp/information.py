@@ -562,6 +562,9 @@ class InformationModel:
         ks, kt = self._kernel.grid_factors(x, self._grid)
         self._ks_past = torch.from_numpy(np.ascontiguousarray(ks))
         self._kt_past = torch.from_numpy(np.ascontiguousarray(kt))
+        # The compiled kernel reads the past rows per vector of columns: packed once, they are
+        # contiguous (a single candidate at n = 1000 ran at 40 GF/s on the strided rows).
+        self._ks_past_tiles = native.pack_columns(self._ks_past) if self._native_wanted() else None
         self._time_range = np.concatenate([self._grid.ts, x[:, 2]])
         self._set_basis(build_time_basis(self._kernel, self._grid.ts, x[:, 2], max(n, 1) + 10,
                                          any_smaller=self._native_wanted()))
@@ -897,7 +900,7 @@ class InformationModel:
             threads = 1
         u_kids = [torch.empty_like(u_par) for _ in range(k)] if keep else None
         prods = native.exact_gain_products(
-            ks_past=self._ks_past, ks_branch=ks_b, f_a=f_a,
+            ks_past=self._ks_past, ks_past_tiles=self._ks_past_tiles, ks_branch=ks_b, f_a=f_a,
             lam=(rows[:-1].T * sigma).contiguous(), ks_c=ks_c, f_c=f_c.contiguous(),
             coef=(rows[-1] * sigma).contiguous(), basis=self._kernel_basis(), u=u_par, floor=floor,
             group=group, u_kids=u_kids, threads=threads,

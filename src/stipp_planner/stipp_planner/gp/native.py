@@ -27,7 +27,7 @@ from typing import Any
 import torch
 
 __all__ = ["available", "compiled_for", "cpu_mismatch", "describe", "exact_gain_products",
-           "load_error", "max_rank"]
+           "load_error", "max_rank", "pack_columns", "vector_cells"]
 
 _LIB: ctypes.CDLL | None = None
 _ERROR: str | None = None
@@ -53,10 +53,11 @@ def _load() -> ctypes.CDLL | None:
         lib.stipp_exact_gain_isa.restype = ctypes.c_char_p
         lib.stipp_exact_gain_cpu_ok.restype = ctypes.c_int
         lib.stipp_exact_gain_max_rank.restype = ctypes.c_int
+        lib.stipp_exact_gain_vector_cells.restype = ctypes.c_int
         lib.stipp_exact_gain_products.restype = ctypes.c_int
         lib.stipp_exact_gain_products.argtypes = [
             _L, _L, _L, _L, _L, _L, _L,  # r, n_past, nd, nt, ns, k, group
-            _P, _P, _P, _P, _P, _P, _P, _P, _P,  # ks_past ... u
+            _P, _P, _P, _P, _P, _P, _P, _P, _P, _P,  # ks_past, ks_past_tiles, ... u
             ctypes.c_double, _P, _P, ctypes.c_int,  # floor, prods, u_kids, threads
         ]
     except (OSError, AttributeError) as exc:
@@ -106,6 +107,26 @@ def compiled_for() -> str:
     return "" if lib is None else lib.stipp_exact_gain_isa().decode().strip()
 
 
+def vector_cells() -> int:
+    """Grid cells per vector of the kernel (the column width of ``ks_past_tiles``; 0 if absent)."""
+    lib = _load()
+    return 0 if lib is None else int(lib.stipp_exact_gain_vector_cells())
+
+
+def pack_columns(rows: torch.Tensor) -> torch.Tensor | None:
+    """Rows ``(n, ns)`` packed per vector of columns, ``(ns // W, n, W)``, for ``ks_past_tiles``.
+
+    The kernel reads a vector of columns row after row; in this layout those reads are
+    contiguous instead of one page apart. ``None`` when the kernel is not available.
+    """
+    w = vector_cells()
+    if w == 0:
+        return None
+    n, ns = rows.shape
+    full = (ns // w) * w
+    return rows[:, :full].reshape(n, ns // w, w).permute(1, 0, 2).contiguous()
+
+
 def max_rank() -> int:
     """Largest time-basis rank the kernel handles (0 when it is not available)."""
     lib = _load()
@@ -123,6 +144,7 @@ def _ptr(t: torch.Tensor | None, name: str) -> int | None:
 def exact_gain_products(
     *,
     ks_past: torch.Tensor,
+    ks_past_tiles: torch.Tensor | None = None,
     ks_branch: torch.Tensor | None,
     f_a: torch.Tensor,
     lam: torch.Tensor,
@@ -140,6 +162,7 @@ def exact_gain_products(
 
     Args:
         ks_past: Spatial grid-factor rows of the past observations, ``(n, ns)``.
+        ks_past_tiles: The same rows as :func:`pack_columns` makes them, or ``None``.
         ks_branch: Those of the branch's planned observations, ``(d, ns)``, or ``None``.
         f_a: Projected temporal rows of ``A`` (past then branch), ``(n + d, r)``.
         lam: Coefficients over ``A`` of each candidate, ``(k, n + d)`` (times sigma).
@@ -174,7 +197,8 @@ def exact_gain_products(
         kids = (ctypes.c_void_p * k)(*[t.data_ptr() for t in u_kids])
     status = lib.stipp_exact_gain_products(
         r, n_past, nd, nt, ns, k, group,
-        _ptr(ks_past, "ks_past"), _ptr(ks_branch, "ks_branch"), _ptr(f_a, "f_a"),
+        _ptr(ks_past, "ks_past"), _ptr(ks_past_tiles, "ks_past_tiles"),
+        _ptr(ks_branch, "ks_branch"), _ptr(f_a, "f_a"),
         _ptr(lam, "lam"), _ptr(ks_c, "ks_c"), _ptr(f_c, "f_c"), _ptr(coef, "coef"),
         _ptr(basis, "basis"), _ptr(u, "u"),
         -float("inf") if floor is None else float(floor), prods.data_ptr(), kids, int(threads),
