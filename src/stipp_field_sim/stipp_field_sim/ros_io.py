@@ -263,7 +263,11 @@ def run_or_exit(make_node: Callable[[], Any], name: str, args: list[str] | None 
 
     def make_checked() -> Any:
         node = make_node()
-        unknown = unknown_parameter_overrides(node)
+        try:
+            unknown = unknown_parameter_overrides(node)
+        except BaseException:  # Ctrl-C right after the node was built: still tear it down
+            node.destroy_node()
+            raise
         if unknown:
             node.destroy_node()
             raise ConfigError(unknown)

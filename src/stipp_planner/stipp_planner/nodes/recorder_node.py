@@ -134,6 +134,9 @@ class RecorderNode(Node):
             flush_interval=values["flush_interval"], fsync=values["fsync"])
         self._counts: dict[str, int] = {}
         self._subs = []
+        self._topic_of: dict[str, str] = {}
+        # Ctrl-C can land anywhere in here (a KeyboardInterrupt between two statements): leave
+        # no stray split behind, whatever step it interrupts.
         try:
             for stream in dict.fromkeys(streams):
                 msg_cls, msgtype, qos = STREAMS[stream]
@@ -143,15 +146,15 @@ class RecorderNode(Node):
                 self._bag.add_topic(sub.topic_name, msgtype, qos_spec(qos))
                 self._subs.append((stream, sub.topic_name))
                 self._counts[sub.topic_name] = 0
-        except BaseException:  # e.g. Ctrl-C during start-up: leave no stray split behind
+            self._topic_of = dict(self._subs)
+            wall = Clock(clock_type=ClockType.STEADY_TIME)
+            self.create_timer(values["flush_interval"], self._flush, clock=wall)
+            self.get_logger().info(
+                f"recording {len(self._subs)} topics ({', '.join(t for _, t in self._subs)}) "
+                f"into {self.bag_path}, flushed every {values['flush_interval']:g} s")
+        except BaseException:
             self.close()
             raise
-        self._topic_of = dict(self._subs)
-        wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(values["flush_interval"], self._flush, clock=wall)
-        self.get_logger().info(
-            f"recording {len(self._subs)} topics ({', '.join(t for _, t in self._subs)}) into "
-            f"{self.bag_path}, flushed every {values['flush_interval']:g} s")
 
     def _on_message(self, stream: str, data: bytes) -> None:
         if self._bag is None:
