@@ -31,12 +31,15 @@ __all__ = ["available", "compiled_for", "cpu_mismatch", "describe", "exact_gain_
 
 _LIB: ctypes.CDLL | None = None
 _ERROR: str | None = None
+# The build's constants, read once at load: max_rank() is asked on every evaluation.
+_MAX_RANK = 0
+_VECTOR_CELLS = 0
 _P = ctypes.c_void_p
 _L = ctypes.c_long
 
 
 def _load() -> ctypes.CDLL | None:
-    global _LIB, _ERROR
+    global _LIB, _ERROR, _MAX_RANK, _VECTOR_CELLS
     if _LIB is not None or _ERROR is not None:
         return _LIB
     if os.environ.get("STIPP_GP_KERNEL", "").strip().lower() == "torch":
@@ -66,6 +69,8 @@ def _load() -> ctypes.CDLL | None:
     _ERROR = cpu_mismatch(lib)
     if _ERROR is None:
         _LIB = lib
+        _MAX_RANK = int(lib.stipp_exact_gain_max_rank())
+        _VECTOR_CELLS = int(lib.stipp_exact_gain_vector_cells())
     return _LIB
 
 
@@ -109,8 +114,8 @@ def compiled_for() -> str:
 
 def vector_cells() -> int:
     """Grid cells per vector of the kernel (the column width of ``ks_past_tiles``; 0 if absent)."""
-    lib = _load()
-    return 0 if lib is None else int(lib.stipp_exact_gain_vector_cells())
+    _load()
+    return _VECTOR_CELLS
 
 
 def pack_columns(rows: torch.Tensor) -> torch.Tensor | None:
@@ -129,8 +134,8 @@ def pack_columns(rows: torch.Tensor) -> torch.Tensor | None:
 
 def max_rank() -> int:
     """Largest time-basis rank the kernel handles (0 when it is not available)."""
-    lib = _load()
-    return 0 if lib is None else int(lib.stipp_exact_gain_max_rank())
+    _load()
+    return _MAX_RANK
 
 
 def _ptr(t: torch.Tensor | None, name: str) -> int | None:
