@@ -28,11 +28,13 @@ How it is computed exactly and fast (backend ``"exact"``):
   rank-revealing factorisation, not an approximation at the accuracy that matters: RBF time
   kernels need r = 21 (l_t = 20) or 9 (l_t = 100) of 50 steps; Matern ones stay full rank.
 - By default (``kernel="auto"``) the candidates go through a compiled kernel
-  (:mod:`~stipp_planner.gp.native`, ``csrc/exact_gain.cpp``) when it is built and ``r <= 24``:
-  for 8 grid cells and one candidate at a time it forms the ``r`` projected factors in
+  (:mod:`~stipp_planner.gp.native`, ``csrc/exact_gain.cpp``) when it is built and ``r`` is at
+  most ``native.max_rank()`` (24 with AVX-512, 10 with AVX2): for one vector of grid cells (8
+  with AVX-512) and one candidate at a time it forms the ``r`` projected factors in
   registers, expands them over time, updates the variances and multiplies them over time, all
-  in one pass; each 8 cells' factor rows are first packed contiguously, and the cells are shared
-  dynamically by torch's own OpenMP team (``torch.set_num_threads``, or ``workers``). Per
+  in one pass; each vector's factor rows are read packed contiguously (the past observations'
+  packed once per model), and the vectors are shared dynamically by torch's own OpenMP team
+  (``torch.set_num_threads``, or ``workers``). Per
   candidate at n = 100, m = 31,250 it is 1.75-2.3x faster than the torch operations below
   (``benchmarks/bench_information_gain.py``, which measures both side by side), which
   remain the fallback (``kernel="torch"``, or ``STIPP_GP_KERNEL=torch``) and do the same
