@@ -58,6 +58,10 @@ class Robot:
         probe.wait(lambda: self.pub_pose.get_subscription_count() > 0
                    and self.pub_sample.get_subscription_count() > 0, 30,
                    "the planner's subscriptions", (planner,))
+        # It joins the mission at the replanning instant it is at when it starts spinning: wait
+        # for that (the 'ready' line is its last before spin) before the mission clock starts.
+        probe.wait(lambda: "ready; waiting for samples" in planner.output(), 30,
+                   "the planner's 'ready' log", (planner,))
         # The mission starts now; an integral start keeps t_k = T0 + 2k exact in float seconds.
         self.t0 = float(math.floor(node.get_clock().now().nanoseconds * 1e-9))
 

@@ -241,6 +241,11 @@ class PlannerNode(Node):
         self._planner_key: tuple[Any, ...] | None = None
         self._diag_dirty = True
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        # Load torch and the compiled gain now, before the subscriptions exist: a node that
+        # took seconds to start spinning after subscribing would join the mission late.
+        from stipp_planner.gp import native
+
+        self.get_logger().info(f"information gain: {native.describe()}")
 
         self._pub_path = self.create_publisher(Path, ros_io.TOPIC_WAYPOINTS, ros_io.QOS_LATCHED)
         self._pub_goal = self.create_publisher(PoseStamped, ros_io.TOPIC_GOAL,
@@ -261,9 +266,6 @@ class PlannerNode(Node):
         self.get_logger().info(
             f"planner {self._config_summary()} ready; waiting for samples and vehicle/pose"
         )
-        from stipp_planner.gp import native  # loads torch, which the first plan needs anyway
-
-        self.get_logger().info(f"information gain: {native.describe()}")
 
     # Parameters -----------------------------------------------------------------------
 
