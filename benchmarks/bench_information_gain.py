@@ -80,7 +80,8 @@ def run_case(
 ) -> dict:
     """Measure one (n, l_s, l_t) configuration."""
     rng = np.random.default_rng(seed)
-    hyper = GPHyperparameters(ls, lt)  # Matern-3/2 x RBF, outputscale 1, noise 0.01
+    # Matern-3/2 in space, RBF (or --temporal-kernel) in time, outputscale 1, noise 0.01
+    hyper = GPHyperparameters(ls, lt, temporal_kernel=args.temporal_kernel)
     past = _observations(rng, n, (0.0, 50.0))
     cand = _observations(rng, args.candidates, (50.0, 100.0))
     n_ref = args.reference
@@ -176,6 +177,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--love-dtypes", default="float32,float64")
     p.add_argument("--ns", default=None,
                    help="comma-separated n values (default 20,50,100,200; --quick 20,100)")
+    p.add_argument("--pairs", default=None,
+                   help="comma-separated ls:lt pairs (default the four of the target)")
+    p.add_argument("--temporal-kernel", choices=("rbf", "matern"), default="rbf",
+                   help="time kernel (matern: full time rank, the kernel's chunked form)")
     p.add_argument("--tree-nodes", type=int, default=2000)
     p.add_argument("--tree-only", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -192,11 +197,14 @@ def main(argv: list[str] | None = None) -> int:
         ns = tuple(int(v) for v in args.ns.split(",") if v)
     pairs = ((30.0, 20.0), (100.0, 100.0)) if args.quick else (
         (30.0, 20.0), (30.0, 100.0), (100.0, 20.0), (100.0, 100.0))
+    if args.pairs:
+        pairs = tuple(tuple(float(v) for v in pair.split(":")) for pair in args.pairs.split(","))
 
     torch.set_num_threads(args.threads)
     grid = QueryGrid.regular(BOUNDS, T_RANGE, nx=25, ny=25, nt=50)
     print(f"# information gain per candidate, m = {grid.size} query points "
-          f"({grid.ny} x {grid.nx} x {grid.nt}), Matern-3/2 x RBF, noise 0.01")
+          f"({grid.ny} x {grid.nx} x {grid.nt}), Matern-3/2 x {args.temporal_kernel}, "
+          "noise 0.01")
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cpus; "
           f"python {platform.python_version()}, torch {torch.__version__}, numpy {np.__version__}")
     print(f"# threads: torch intra-op {torch.get_num_threads()} (exact and LOVE); exact-path "
@@ -248,15 +256,19 @@ def main(argv: list[str] | None = None) -> int:
               f"nodes' variances), {mem['grow_ms_per_node']:.2f} ms per node (single extend), "
               f"recompute of an evicted node {mem['recompute_ms']:.1f} ms")
     at100 = [r for r in rows if r["n"] == 100]
+    kernels = sorted({r["kernel"] for r in rows})
+    print(f"# exact path kernel used: {', '.join(kernels)}")
+    if not at100 or not args.love_dtypes or args.pairs or args.temporal_kernel != "rbf":
+        # The target is stated at n = 100, for the four (ls, lt) pairs, RBF time, against LOVE.
+        print("# target not evaluated: it is stated at n = 100 for the default (ls, lt) pairs, "
+              "RBF time, against LOVE")
+        return 0
     fast = args.love_dtypes[0]
     worst_us = max(r["exact_us"] for r in at100)
-    worst_ratio = min(1e3 * r[f"love_{fast}_ms"] / r["exact_us"] for r in at100) \
-        if args.love_dtypes else float("nan")
+    worst_ratio = min(1e3 * r[f"love_{fast}_ms"] / r["exact_us"] for r in at100)
     worst_err = max(max(r["err_exact"], r["err_torch"]) for r in rows)
-    kernels = sorted({r["kernel"] for r in rows})
     ok = worst_us <= TARGET_US and worst_ratio >= TARGET_RATIO and worst_err <= TARGET_ERR
     mem_ok = mem is None or mem["rss_mb"] <= 512
-    print(f"# exact path kernel used: {', '.join(kernels)}")
     print(f"# target at n = 100: <= {TARGET_US:.0f} us/candidate -> worst {worst_us:.1f}; "
           f">= {TARGET_RATIO:.0f}x LOVE {fast} -> worst {worst_ratio:.0f}x; rel. error <= "
           f"{TARGET_ERR:g} -> worst (all n) {worst_err:.1e}; tree <= 512 MB -> "

@@ -33,19 +33,55 @@ def _points(rng: np.random.Generator, k: int, t: tuple[float, float]) -> np.ndar
 
 
 def _expected_kernel(model: InformationModel) -> str:
-    # Ranks above what the build's registers hold go to torch (24 with AVX-512, 10 with AVX2).
-    return "compiled" if model.time_rank <= native.max_rank() else "torch"
+    # Every rank goes to the kernel when it takes any (AVX2 + FMA or AVX-512 builds).
+    return "compiled" if native.usable() else "torch"
+
+
+def _rand(g: torch.Generator, *shape: int) -> torch.Tensor:
+    return torch.rand(*shape, dtype=torch.float64, generator=g)
+
+
+def _kernel_inputs(g: torch.Generator, *, k: int, nd: int, n_past: int, nt: int, ns: int,
+                   r: int | None) -> dict:
+    """Random kernel inputs; ``r=None``: the identity basis (rank nt)."""
+    rank = nt if r is None else r
+    return dict(
+        ks_past=_rand(g, n_past, ns), ks_branch=_rand(g, nd - n_past, ns) if nd > n_past else None,
+        f_a=_rand(g, nd, rank) * 0.3, lam=_rand(g, k, nd) * 0.1, ks_c=_rand(g, k, ns),
+        f_c=_rand(g, k, rank) * 0.3, coef=_rand(g, k),
+        basis=None if r is None else torch.linalg.qr(_rand(g, nt, r))[0].contiguous(),
+        u=_rand(g, nt, ns) * 0.5 + 0.5)
+
+
+def _products_by_torch(kw: dict, floor: float | None, group: int) -> torch.Tensor:
+    """The kernel's arithmetic (csrc/exact_gain.cpp, header) as plain torch operations."""
+    ks_a = kw["ks_past"] if kw["ks_branch"] is None else torch.cat([kw["ks_past"],
+                                                                     kw["ks_branch"]])
+    m = torch.einsum("ak,ba,ai->bki", kw["f_a"], kw["lam"], ks_a)
+    m += kw["f_c"][:, :, None] * (kw["coef"][:, None] * kw["ks_c"])[:, None, :]
+    c = m if kw["basis"] is None else torch.einsum("tk,bki->bti", kw["basis"], m)
+    x = kw["u"][None] - c * c
+    if floor is not None:
+        x = x.clamp_min(floor)
+    nt = x.shape[1]
+    return torch.stack([x[:, t:t + group].prod(dim=1) for t in range(0, nt, group)], dim=1)
 
 
 def test_kernel_is_built_and_chosen_by_default() -> None:
     # The workspace build compiles it (setup.py); a silent fallback would hide a broken build.
     assert native.available(), native.load_error()
     assert native.load_error() is None
-    assert native.describe().startswith(f"compiled kernel ({native.compiled_for()}")
+    built_for = native.compiled_for() or "baseline ISA"
+    assert native.describe().startswith(
+        f"compiled kernel ({built_for}" if native.usable()
+        else f"torch operations (the compiled kernel, built for {built_for}, is not faster")
     # What fits in registers: r accumulators and 4 time rows (32 zmm with AVX-512, 16 with AVX2);
     # on other instruction sets the kernel is not faster than torch and takes no rank.
     isa = native.compiled_for().split()
     assert native.max_rank() == (24 if "avx512f" in isa else 10 if "avx2" in isa else 0)
+    # Larger ranks in chunks of what leaves room for the time rows' accumulators.
+    assert native.chunk_rank() == (16 if "avx512f" in isa else 8 if "avx2" in isa else 0)
+    assert native.usable() == (native.max_rank() > 0)
     past = _points(np.random.default_rng(1), 10, (0.0, 30.0))
     model = InformationModel(HYPERS["m32-rbf-long"], past, GRID)  # time rank 7
     assert model.kernel == ("compiled" if native.max_rank() else "torch")
@@ -140,21 +176,75 @@ def test_underflow_groups_and_variance_floor_match_torch() -> None:
     np.testing.assert_allclose(comp.gains(a, cand), tor.gains(b, cand), rtol=1e-9, atol=1e-12)
 
 
-def test_torch_path_when_the_time_rank_exceeds_the_kernel() -> None:
-    past = _points(np.random.default_rng(5), 10, (0.0, 30.0))
-    matern_time = GPHyperparameters(40.0, 15.0, temporal_kernel="matern")  # full rank
-    # Full rank r = nt: the kernel takes it (identity basis) up to its largest rank.
-    full_rank = InformationModel(matern_time, past, GRID)
-    assert full_rank.time_rank == GRID.nt
-    assert full_rank.kernel == _expected_kernel(full_rank)
-    grid_30 = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 60.0), nx=4, ny=3, nt=30)
-    assert InformationModel(matern_time, past, grid_30).kernel == "torch"
-    long_grid = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 200.0), nx=4, ny=3, nt=120)
-    model = InformationModel(GPHyperparameters(30.0, 3.0), past, long_grid)
-    assert model.time_rank > native.max_rank()
-    assert model.kernel == "torch"
+@pytest.mark.parametrize("case", ["matern-nt30", "rbf-rank-above-registers"])
+def test_large_and_full_ranks_are_taken_in_chunks(case: str) -> None:
+    # Ranks above the registers' (24 / 10) and the full-rank Matern time factor (identity
+    # basis) go through the chunked form: same gains and variances as torch and the dense model.
+    if case == "matern-nt30":
+        past = _points(np.random.default_rng(5), 10, (0.0, 30.0))
+        hyper = GPHyperparameters(40.0, 15.0, temporal_kernel="matern")
+        grid = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 60.0), nx=5, ny=3, nt=30)
+    else:  # 40 observations: a basis of rank 27 is cheaper than the full 120 (r (n + nt) < n nt)
+        past = _points(np.random.default_rng(5), 40, (0.0, 30.0))
+        hyper = GPHyperparameters(30.0, 25.0)
+        grid = QueryGrid.regular((0.0, 200.0, 0.0, 160.0), (0.0, 200.0), nx=5, ny=3, nt=120)
+    comp = InformationModel(hyper, past, grid, kernel="compiled")
+    tor = InformationModel(hyper, past, grid, kernel="torch")
+    assert comp.kernel == _expected_kernel(comp)
+    if case == "matern-nt30":
+        assert comp.time_rank == grid.nt == 30  # full rank, above 24: chunks of the identity
+    else:
+        assert native.max_rank() < comp.time_rank < grid.nt  # a basis, chunks of it
+        if native.usable():  # and a last, partial chunk
+            assert comp.time_rank % native.chunk_rank() != 0
+    cand = _points(np.random.default_rng(6), 6, (30.0, 60.0))
+    pts = grid.points()
+    ref = [dense_information_gain(hyper, past, c[None, :], pts) for c in cand]
+    np.testing.assert_allclose(comp.gains(comp.root(), cand), ref, rtol=1e-10)
+    np.testing.assert_allclose(comp.gains(comp.root(), cand), tor.gains(tor.root(), cand),
+                               rtol=1e-12)
+    state = comp.root()
+    for depth in range(2):
+        (state,) = comp.extend(state, cand[depth : depth + 1])
+    v = dense_variance(hyper, np.vstack([past, cand[:2]]), pts)
+    np.testing.assert_allclose(comp.variance(state).ravel(), v, rtol=1e-10, atol=1e-14)
+    kids = comp.extend(state, cand[2:])
+    v = dense_variance(hyper, np.vstack([past, cand[:2], cand[5]]), pts)
+    np.testing.assert_allclose(comp.variance(kids[3]).ravel(), v, rtol=1e-10, atol=1e-14)
     with pytest.raises(InvalidInputError, match="kernel"):
         InformationModel(HYPERS["m32-rbf"], past, GRID, kernel="fortran")
+
+
+@pytest.mark.parametrize("r", [None, 3, 16, 37])
+@pytest.mark.parametrize("k", [1, 4])
+def test_kernel_arithmetic_at_any_rank(r: int | None, k: int) -> None:
+    # Every rank (the identity too, r = nt = 45) against the header's formulas in torch: in
+    # registers up to max_rank, in full and partial chunks above it; vector and tail columns.
+    if not native.usable():
+        pytest.skip("this build's kernel takes no rank (not an AVX2 or AVX-512 build)")
+    g = torch.Generator().manual_seed(11)
+    nt, ns = 45, 37
+    kw = _kernel_inputs(g, k=k, nd=14, n_past=11, nt=nt, ns=ns, r=r)
+    for floor, group in [(None, 5), (0.3, nt)]:
+        kids = [torch.empty(nt, ns, dtype=torch.float64) for _ in range(k)]
+        got = native.exact_gain_products(**kw, floor=floor, group=group, u_kids=kids,
+                                         threads=2)
+        want = _products_by_torch(kw, floor, group)
+        np.testing.assert_allclose(got.numpy(), want.numpy(), rtol=1e-13)
+        kids_1 = [torch.empty(nt, ns, dtype=torch.float64) for _ in range(k)]
+        alone = native.exact_gain_products(**kw, floor=floor, group=group, u_kids=kids_1,
+                                           threads=1)
+        np.testing.assert_array_equal(alone.numpy(), got.numpy())  # threads change nothing
+        np.testing.assert_array_equal(kids_1[-1].numpy(), kids[-1].numpy())
+        np.testing.assert_allclose(kids[-1].prod(dim=0).numpy(),
+                                   got[-1].prod(dim=0).numpy(), rtol=1e-13)
+    # A small identity basis given as a matrix (registers) and as None (chunks) agree.
+    if r is None:
+        kw = _kernel_inputs(g, k=k, nd=14, n_past=11, nt=6, ns=ns, r=None)
+        eye = native.exact_gain_products(**{**kw, "basis": torch.eye(6, dtype=torch.float64)},
+                                         floor=None, group=5, u_kids=None, threads=1)
+        chunks = native.exact_gain_products(**kw, floor=None, group=5, u_kids=None, threads=1)
+        np.testing.assert_allclose(eye.numpy(), chunks.numpy(), rtol=1e-14)
 
 
 def test_disabled_by_environment_falls_back_or_refuses() -> None:
@@ -183,16 +273,32 @@ def test_disabled_by_environment_falls_back_or_refuses() -> None:
 
 
 def test_kernel_inputs_are_checked() -> None:
+    # nt = 4 times, ns = 3 cells, k = 2 candidates, nd = n_past = 3 observations, rank 3.
     a = torch.zeros((4, 3), dtype=torch.float64)
-    kw = dict(ks_past=a, ks_branch=None, f_a=a, lam=a, ks_c=a, f_c=a, coef=a[0], basis=a,
+    b, c = a[:3].contiguous(), a[:2].contiguous()
+    kw = dict(ks_past=b, ks_branch=None, f_a=b, lam=c, ks_c=c, f_c=c, coef=a[0, :2], basis=a,
               u=a, floor=None, group=1, u_kids=None, threads=1)
+    if native.usable():
+        assert native.exact_gain_products(**kw).shape == (2, 4, 3)
     with pytest.raises(ValueError, match="contiguous float64"):
-        native.exact_gain_products(**{**kw, "lam": a.T})
+        native.exact_gain_products(**{**kw, "lam": torch.zeros((3, 2), dtype=torch.float64).T})
     with pytest.raises(ValueError, match="contiguous float64"):
         native.exact_gain_products(**{**kw, "u": a.float()})
-    big = torch.zeros((4, 30), dtype=torch.float64)  # rank 30 > 24
-    with pytest.raises(RuntimeError, match="rejected"):
-        native.exact_gain_products(**{**kw, "basis": big})
+    # The kernel reads by the sizes it is given: shapes that do not agree are refused first.
+    with pytest.raises(ValueError, match=r"f_a must have shape \(3, 5\)"):
+        native.exact_gain_products(**{**kw, "basis": torch.zeros((4, 5), dtype=torch.float64)})
+    with pytest.raises(ValueError, match=r"basis must have shape \(4, 3\)"):
+        native.exact_gain_products(**{**kw, "basis": torch.zeros((5, 3), dtype=torch.float64)})
+    with pytest.raises(ValueError, match=r"f_a must have shape \(3, 4\)"):
+        native.exact_gain_products(**{**kw, "basis": None})  # identity: r = nt = 4
+    with pytest.raises(ValueError, match="ks_branch must hold 2 rows"):
+        native.exact_gain_products(**{**kw, "ks_past": a[:1]})
+    with pytest.raises(ValueError, match="2 u_kids expected"):
+        native.exact_gain_products(**{**kw, "u_kids": [a, a, a]})
+    with pytest.raises(ValueError, match="group must be at least 1"):
+        native.exact_gain_products(**{**kw, "group": 0})
+    with pytest.raises(RuntimeError, match="rejected"):  # more past rows than rows of A
+        native.exact_gain_products(**{**kw, "ks_past": a})
 
 
 def test_a_build_for_another_cpu_is_refused_not_run() -> None:

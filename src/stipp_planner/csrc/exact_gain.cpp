@@ -18,8 +18,13 @@
 // Layouts (row-major, float64): the spatial rows of A in two parts, ks_past (n_past, ns) and
 // ks_branch (nd - n_past, ns); optionally ks_past_tiles (ns / W, n_past, W), the same past rows
 // packed per vector of W columns (stipp_exact_gain_vector_cells()); f_a (nd, R), lam (k, nd), ks_c (k, ns), f_c (k, R), coef (k),
-// basis (nt, R), u (nt, ns); outputs prods (k, G, ns), G = ceil(nt / group), and optionally
-// one (nt, ns) array per candidate, u_kids[b].
+// basis (nt, R) or NULL for the identity (R = nt: the full-rank time factor), u (nt, ns);
+// outputs prods (k, G, ns), G = ceil(nt / group), and optionally one (nt, ns) array per
+// candidate, u_kids[b].
+//
+// Ranks up to kMaxRank keep M in registers. Larger ones, and the identity basis, are taken in
+// chunks of kChunk: each chunk's part of M is formed in registers and expanded into c, which
+// waits in a per-thread buffer of nt x W doubles (L1) until the last chunk has been added.
 #include <omp.h>
 
 #include <cstring>
@@ -33,11 +38,11 @@ namespace {
 // other instruction sets the kernel takes no rank at all (kMaxRank 0): a baseline x86-64 (SSE2)
 // build took 161 us per candidate at r = 9 where torch's vectorised operations take about 70.
 #if defined(__AVX512F__)
-constexpr int kVectorBytes = 64, kMaxRank = 24;  // 32 zmm registers
+constexpr int kVectorBytes = 64, kMaxRank = 24, kChunk = 16;  // 32 zmm registers
 #elif defined(__AVX2__) && defined(__FMA__)
-constexpr int kVectorBytes = 32, kMaxRank = 10;  // 16 ymm registers
+constexpr int kVectorBytes = 32, kMaxRank = 10, kChunk = 8;  // 16 ymm registers
 #else
-constexpr int kVectorBytes = 16, kMaxRank = 0;
+constexpr int kVectorBytes = 16, kMaxRank = 0, kChunk = 1;
 #endif
 constexpr int kRegisters = kVectorBytes == 64 ? 32 : 16;
 constexpr int W = kVectorBytes / 8;  // cells per vector
@@ -59,7 +64,7 @@ inline void store(double *p, V x) {
 }
 
 struct Args {
-  long n_past, nd, nt, ns, k, group;
+  long r, n_past, nd, nt, ns, k, group;
   const double *ks_past, *ks_past_tiles, *ks_branch, *f_a, *lam, *ks_c, *f_c, *coef, *basis, *u;
   double floor_;
   double *prods;
@@ -133,8 +138,100 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
   }
 }
 
+// Chunked form, for ranks above kMaxRank or the identity basis. Rank columns k0 .. k0 + C of
+// M for one candidate b on the w = sizeof(V) / 8 cells from i, added into c (nt x w): the
+// first product as in cells(), then c[t] += sum_k V[t, k0 + k] M[k] (c[t] = M[k] for the
+// identity, whose chunks each own C times).
+template <int C, typename V>
+void add_chunk(const Args &a, const Cols &cols, long i, long b, long k0, double *c) {
+  constexpr int w = sizeof(V) / 8;
+  constexpr int T = C + 10 <= kRegisters ? 8 : 4;
+  V acc[C];
+  UNROLL for (int k = 0; k < C; ++k) acc[k] = V{};
+  const double *lam = a.lam + b * a.nd;
+  const double *f = a.f_a + k0;
+  for (long j = 0; j < a.n_past; ++j) {
+    const V y = load<V>(cols.ks_past + j * cols.ld_past) * lam[j];
+    const double *fj = f + j * a.r;
+    UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
+  }
+  for (long j = a.n_past; j < a.nd; ++j) {
+    const V y = load<V>(cols.ks_branch + (j - a.n_past) * cols.ld_branch) * lam[j];
+    const double *fj = f + j * a.r;
+    UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
+  }
+  {
+    const V y = load<V>(a.ks_c + b * a.ns + i) * a.coef[b];
+    const double *fj = a.f_c + b * a.r + k0;
+    UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
+  }
+  if (!a.basis) {
+    UNROLL for (int k = 0; k < C; ++k) store(c + (k0 + k) * w, acc[k]);
+    return;
+  }
+  long t = 0;
+  for (; t + T <= a.nt; t += T) {
+    V ct[T];
+    UNROLL for (int s = 0; s < T; ++s) ct[s] = k0 ? load<V>(c + (t + s) * w) : V{};
+    const double *bt = a.basis + t * a.r + k0;
+    UNROLL for (int k = 0; k < C; ++k)
+      UNROLL for (int s = 0; s < T; ++s) ct[s] += acc[k] * bt[s * a.r + k];
+    UNROLL for (int s = 0; s < T; ++s) store(c + (t + s) * w, ct[s]);
+  }
+  for (; t < a.nt; ++t) {
+    V ct = k0 ? load<V>(c + t * w) : V{};
+    const double *bt = a.basis + t * a.r + k0;
+    UNROLL for (int k = 0; k < C; ++k) ct += acc[k] * bt[k];
+    store(c + t * w, ct);
+  }
+}
+
+template <typename V>
+using chunk_fn = void (*)(const Args &, const Cols &, long, long, long, double *);
+
+template <typename V, int... Cs>
+struct ChunkTable {
+  static constexpr chunk_fn<V> fns[] = {nullptr, add_chunk<Cs, V>...};
+};
+
+// add_chunk<C> for C = 1 .. 16 (the last chunk takes r % kChunk).
+template <typename V>
+using Chunks = ChunkTable<V, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16>;
+static_assert(kChunk <= 16, "a chunk kernel for every remainder");
+
+// One candidate b on the w cells from i, any rank: c from the chunks, then the variances and
+// their products over time as in cells().
+template <typename V>
+void cells_chunked(const Args &a, const Cols &cols, long i, long b, double *c) {
+  constexpr int w = sizeof(V) / 8;
+  long k0 = 0;
+  for (; k0 + kChunk <= a.r; k0 += kChunk) Chunks<V>::fns[kChunk](a, cols, i, b, k0, c);
+  if (k0 < a.r) Chunks<V>::fns[a.r - k0](a, cols, i, b, k0, c);
+  const V fl = V{} + a.floor_;
+  const long n_groups = (a.nt + a.group - 1) / a.group;
+  double *pb = a.prods + b * n_groups * a.ns + i;
+  double *ub = a.u_kids ? a.u_kids[b] + i : nullptr;
+  for (long g = 0; g < n_groups; ++g) {
+    const long t1 = (g + 1) * a.group < a.nt ? (g + 1) * a.group : a.nt;
+    V p0 = V{} + 1.0, p1 = p0;  // two chains: the products' latency, not their count, binds
+    long t = g * a.group;
+    for (; t < t1; ++t) {
+      const V ct = load<V>(c + t * w);
+      V x = load<V>(cols.u + t * cols.ld_u) - ct * ct;
+      x = x > fl ? x : fl;
+      if (ub) store(ub + t * a.ns, x);
+      if (t & 1)
+        p1 *= x;
+      else
+        p0 *= x;
+    }
+    store(pb + g * a.ns, p0 * p1);
+  }
+}
+
 // The W columns from i for every candidate. With several candidates the columns' rows are
-// first packed into `packed` ((nd + nt) x W), where they stay in L1 for all candidates.
+// first packed into `packed` ((nd + nt) x W), where they stay in L1 for all candidates. R = 0:
+// the chunked form, whose c takes nt x W more of `packed`.
 template <int R>
 void vector_columns(const Args &a, long i, double *packed) {
   Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i, a.ns, a.ns, a.ns};
@@ -158,16 +255,27 @@ void vector_columns(const Args &a, long i, double *packed) {
     cols.u = p + W * a.nd;
     cols.ld_branch = cols.ld_u = W;
   }
-  for (long b = 0; b < a.k; ++b) cells<R, vec>(a, cols, i, b);
+  if constexpr (R == 0) {
+    double *c = packed + W * (a.nd + a.nt);
+    for (long b = 0; b < a.k; ++b) cells_chunked<vec>(a, cols, i, b, c);
+  } else {
+    for (long b = 0; b < a.k; ++b) cells<R, vec>(a, cols, i, b);
+  }
 }
 
 // The last ns % W columns, one cell at a time.
 template <int R>
 void tail_columns(const Args &a) {
+  std::vector<double> c(R == 0 ? a.nt : 0);
   for (long i = a.ns - a.ns % W; i < a.ns; ++i) {
     const Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i,
                     a.ns, a.ns, a.ns};
-    for (long b = 0; b < a.k; ++b) cells<R, double>(a, cols, i, b);
+    for (long b = 0; b < a.k; ++b) {
+      if constexpr (R == 0)
+        cells_chunked<double>(a, cols, i, b, c.data());
+      else
+        cells<R, double>(a, cols, i, b);
+    }
   }
 }
 
@@ -180,7 +288,7 @@ template <int R>
 void run(const Args &a, int n_threads) {
   const long vectors = a.ns / W;
   if (n_threads > vectors) n_threads = vectors > 1 ? static_cast<int>(vectors) : 1;
-  const std::size_t packed_size = static_cast<std::size_t>(a.nd + a.nt) * W;
+  const std::size_t packed_size = static_cast<std::size_t>(a.nd + 2 * a.nt) * W;
   if (n_threads <= 1) {
     std::vector<double> packed(packed_size);
     for (long v = 0; v < vectors; ++v) vector_columns<R>(a, W * v, packed.data());
@@ -201,7 +309,7 @@ typedef void (*run_fn)(const Args &, int);
 
 template <int... Rs>
 struct Table {
-  static constexpr run_fn fns[] = {nullptr, run<Rs>...};
+  static constexpr run_fn fns[] = {run<0>, run<Rs>...};  // [0]: the chunked form
 };
 
 using Kernels = Table<1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
@@ -255,10 +363,15 @@ int stipp_exact_gain_cpu_ok(void) { return 1; }
 // Grid cells per vector, W: the column width of ks_past_tiles.
 int stipp_exact_gain_vector_cells(void) { return W; }
 
-// Largest time rank r the kernel handles (kMaxRank: what fits in this build's registers).
+// Largest time rank r the kernel keeps in registers (kMaxRank); larger ones are taken in chunks
+// of stipp_exact_gain_chunk_rank(). 0: this build takes no rank (not faster than torch here).
 int stipp_exact_gain_max_rank(void) { return kMaxRank; }
 
+// Rank columns per chunk of the chunked form (ranks above the register limit, identity basis).
+int stipp_exact_gain_chunk_rank(void) { return kMaxRank > 0 ? kChunk : 0; }
+
 // Returns 0 on success, 1 on an unsupported rank or invalid sizes (nothing is written then).
+// basis NULL: the identity, r = nt.
 int stipp_exact_gain_products(long r, long n_past, long nd, long nt, long ns, long k,
                               long group, const double *ks_past,
                               const double *ks_past_tiles, const double *ks_branch,
@@ -266,12 +379,12 @@ int stipp_exact_gain_products(long r, long n_past, long nd, long nt, long ns, lo
                               const double *ks_c, const double *f_c, const double *coef,
                               const double *basis, const double *u, double floor_,
                               double *prods, double *const *u_kids, int n_threads) {
-  if (r < 1 || r > stipp_exact_gain_max_rank() || n_past < 0 || nd < n_past || nt < 1 ||
+  if (kMaxRank == 0 || r < 1 || (!basis && r != nt) || n_past < 0 || nd < n_past || nt < 1 ||
       ns < 1 || k < 0 || group < 1)
     return 1;
-  const Args a{n_past, nd, nt, ns, k, group, ks_past, ks_past_tiles, ks_branch, f_a, lam, ks_c,
-               f_c, coef, basis, u, floor_, prods, u_kids};
-  Kernels::fns[r](a, n_threads < 1 ? 1 : n_threads);
+  const Args a{r, n_past, nd, nt, ns, k, group, ks_past, ks_past_tiles, ks_branch, f_a, lam,
+               ks_c, f_c, coef, basis, u, floor_, prods, u_kids};
+  Kernels::fns[basis && r <= kMaxRank ? r : 0](a, n_threads < 1 ? 1 : n_threads);
   return 0;
 }
 

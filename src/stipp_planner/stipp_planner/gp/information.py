@@ -28,13 +28,13 @@ How it is computed exactly and fast (backend ``"exact"``):
   rank-revealing factorisation, not an approximation at the accuracy that matters: RBF time
   kernels need r = 21 (l_t = 20) or 9 (l_t = 100) of 50 steps; Matern ones stay full rank.
 - By default (``kernel="auto"``) the candidates go through a compiled kernel
-  (:mod:`~stipp_planner.gp.native`, ``csrc/exact_gain.cpp``) when it is built and ``r`` is at
-  most ``native.max_rank()`` (24 with AVX-512, 10 with AVX2): for one vector of grid cells (8
-  with AVX-512) and one candidate at a time it forms the ``r`` projected factors in
-  registers, expands them over time, updates the variances and multiplies them over time, all
-  in one pass; each vector's factor rows are read packed contiguously (the past observations'
-  packed once per model), and the vectors are shared dynamically by torch's own OpenMP team
-  (``torch.set_num_threads``, or ``workers``). Per
+  (:mod:`~stipp_planner.gp.native`, ``csrc/exact_gain.cpp``) when it is built for AVX2 + FMA or
+  AVX-512: for one vector of grid cells (8 with AVX-512) and one candidate at a time it forms
+  the ``r`` projected factors in registers (up to ``native.max_rank()``, 24 with AVX-512, 10
+  with AVX2; larger ranks and the full-rank factor in chunks), expands them over time, updates
+  the variances and multiplies them over time, all in one pass; each vector's factor rows are
+  read packed contiguously (the past observations' packed once per model), and the vectors are
+  shared dynamically by torch's own OpenMP team (``torch.set_num_threads``, or ``workers``). Per
   candidate at n = 100, m = 31,250 it is 1.75-2.3x faster than the torch operations below
   (``benchmarks/bench_information_gain.py``, which measures both side by side), which
   remain the fallback (``kernel="torch"``, or ``STIPP_GP_KERNEL=torch``) and do the same
@@ -120,8 +120,6 @@ def build_time_basis(
     times: np.ndarray,
     n_rows: int,
     tolerance: float = TIME_BASIS_TOLERANCE,
-    *,
-    any_smaller: bool = False,
 ) -> np.ndarray | None:
     """Orthonormal basis of the temporal factor rows ``k_t(t, ts)`` for t in a range.
 
@@ -136,23 +134,22 @@ def build_time_basis(
         n_rows: Typical number of rows multiplied per candidate (observations + branch), used to
             decide whether the compressed form is cheaper than the full one.
         tolerance: Largest accepted row residual (2-norm; rows have entries in [0, 1]).
-        any_smaller: Accept any rank below ``nt`` (the compiled kernel's cost, ``r (n + nt)``
-            against ``nt (n + nt)``), not only those cheaper than the full-rank torch form.
 
     Returns:
         ``V`` of shape ``(nt, r)`` with orthonormal columns, or ``None`` when the full-rank form
-        is cheaper (``r (n + nt) >= n nt``, or ``r = nt`` with ``any_smaller``).
+        is cheaper (``r (n + nt) >= n nt``; the same for the compiled kernel, whose full-rank
+        form skips the expansion over time).
     """
     nt = ts.size
     all_t = np.concatenate([ts, np.asarray(times, dtype=np.float64).reshape(-1)])
     lo, hi = float(all_t.min()), float(all_t.max())
     dense = np.concatenate([np.linspace(lo, hi, 40 * nt + 1), all_t])
     if kernel.hyper.temporal_kernel == "none":  # k_t = 1: rows are constant, rank one
-        worth = nt > 1 if any_smaller else n_rows * nt > n_rows + nt
+        worth = n_rows * nt > n_rows + nt
         return np.full((nt, 1), 1.0 / math.sqrt(nt)) if worth else None
     rows = kernel.temporal(dense, ts)
     # Ranks worth using: r (n + nt) < n nt.
-    r_max = nt - 1 if any_smaller else min(nt - 1, (n_rows * nt - 1) // (n_rows + nt))
+    r_max = min(nt - 1, (n_rows * nt - 1) // (n_rows + nt))
     if r_max < 1:
         return None
     _, sv, vt = np.linalg.svd(rows, full_matrices=False)
@@ -356,7 +353,6 @@ class InformationModel:
                 f"{native.load_error()}"
             )
         self._kernel_choice = kernel
-        self._identity: torch.Tensor | None = None
 
         if backend == "love":
             from stipp_planner.gp.gpytorch_model import LoveVarianceBackend
@@ -566,10 +562,9 @@ class InformationModel:
         self._kt_past = torch.from_numpy(np.ascontiguousarray(kt))
         # The compiled kernel reads the past rows per vector of columns: packed once, they are
         # contiguous (a single candidate at n = 1000 ran at 40 GF/s on the strided rows).
-        self._ks_past_tiles = native.pack_columns(self._ks_past) if self._native_wanted() else None
+        self._ks_past_tiles = native.pack_columns(self._ks_past) if self._use_native() else None
         self._time_range = np.concatenate([self._grid.ts, x[:, 2]])
-        self._set_basis(build_time_basis(self._kernel, self._grid.ts, x[:, 2], max(n, 1) + 10,
-                                         any_smaller=self._native_wanted()))
+        self._set_basis(build_time_basis(self._kernel, self._grid.ts, x[:, 2], max(n, 1) + 10))
         # Root variance u = 1 - sum_k row_k^2, the rows of L^{-1} k(X, grid) / sigma.
         u = torch.ones((self._nt, self._ns), dtype=_DTYPE)
         if n:
@@ -598,8 +593,7 @@ class InformationModel:
             return
         self._time_range = np.concatenate([self._time_range, times])
         self._set_basis(
-            build_time_basis(self._kernel, self._grid.ts, self._time_range, self._n + 10,
-                             any_smaller=self._native_wanted())
+            build_time_basis(self._kernel, self._grid.ts, self._time_range, self._n + 10)
         )
 
     def _spaces(self, n_rows: int, k: int) -> tuple[list[_Workspace], int]:
@@ -865,19 +859,9 @@ class InformationModel:
         np.maximum(gains, 0.0, out=gains)
         return gains, payload
 
-    def _native_wanted(self) -> bool:
-        return self._kernel_choice != "torch" and native.available()
-
     def _use_native(self) -> bool:
-        # A full-rank time factor goes to the kernel with an identity basis (r = nt).
-        return self._native_wanted() and self._r <= native.max_rank()
-
-    def _kernel_basis(self) -> torch.Tensor:
-        if self._basis is not None:
-            return self._basis
-        if self._identity is None or self._identity.shape[0] != self._nt:
-            self._identity = torch.eye(self._nt, dtype=_DTYPE)
-        return self._identity
+        # Any rank: above native.max_rank(), and at full rank (no basis), it works in chunks.
+        return self._kernel_choice != "torch" and native.usable()
 
     def _evaluate_native(
         self,
@@ -896,7 +880,8 @@ class InformationModel:
         """Gains through the compiled kernel (the torch path's arithmetic, fused)."""
         k, nd = rows.shape[1], rows.shape[0] - 1
         sigma = math.sqrt(self._s2)
-        flops = 2.0 * k * self._ns * self._r * (nd + self._nt)
+        per_cell = nd * self._nt if self._basis is None else self._r * (nd + self._nt)
+        flops = 2.0 * k * self._ns * per_cell
         threads = self._workers if self._workers is not None else torch.get_num_threads()
         if flops < _NATIVE_THREAD_FLOPS:
             threads = 1
@@ -904,7 +889,7 @@ class InformationModel:
         prods = native.exact_gain_products(
             ks_past=self._ks_past, ks_past_tiles=self._ks_past_tiles, ks_branch=ks_b, f_a=f_a,
             lam=(rows[:-1].T * sigma).contiguous(), ks_c=ks_c, f_c=f_c.contiguous(),
-            coef=(rows[-1] * sigma).contiguous(), basis=self._kernel_basis(), u=u_par, floor=floor,
+            coef=(rows[-1] * sigma).contiguous(), basis=self._basis, u=u_par, floor=floor,
             group=group, u_kids=u_kids, threads=threads,
         )
         payload: list[Any] = []

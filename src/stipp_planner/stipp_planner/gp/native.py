@@ -2,16 +2,18 @@
 
 Booth & Carpin, Methods E (eq. 10): per candidate, the grid rows of the rank-one update, the
 new variances and their products over time, fused in one pass over the grid (see the C++
-source for the arithmetic). :class:`~stipp_planner.gp.information.InformationModel` uses it when
-it is built and the time basis has rank at most :func:`max_rank`; otherwise, or with
-``STIPP_GP_KERNEL=torch`` in the environment, it runs the same arithmetic as torch operations.
-The two agree to rounding (``tests/gp/test_native_kernel.py``).
+source for the arithmetic). :class:`~stipp_planner.gp.information.InformationModel` uses it
+whenever it is :func:`usable`; otherwise, or with ``STIPP_GP_KERNEL=torch`` in the environment,
+it runs the same arithmetic as torch operations. The two agree to rounding
+(``tests/gp/test_native_kernel.py``).
 
 The library is an extension of the ``stipp_planner`` package (``setup.py``), built by
 ``colcon build`` for the CPU it is built on (``-march=native``; set ``STIPP_KERNEL_CFLAGS`` to
 build for another). It has a plain C interface, so it needs no Python headers at run time.
-What it takes depends on the instruction set it was built for (:func:`compiled_for`): ranks up
-to 24 with AVX-512, up to 10 with AVX2 + FMA (16 registers), none elsewhere (there it is not
+How it runs depends on the instruction set it was built for (:func:`compiled_for`): time ranks
+up to :func:`max_rank` stay in registers (24 with AVX-512, 10 with AVX2 + FMA, 16 registers),
+larger ones and the full-rank (identity) time factor are taken in chunks of
+:func:`chunk_rank` columns (16 and 8). Built for anything else it takes nothing (there it is not
 faster than torch). A library built for instructions this CPU lacks is refused at load time
 (:func:`cpu_mismatch`) instead of crashing the process.
 """
@@ -26,20 +28,22 @@ from typing import Any
 
 import torch
 
-__all__ = ["available", "compiled_for", "cpu_mismatch", "describe", "exact_gain_products",
-           "load_error", "max_rank", "pack_columns", "vector_cells"]
+__all__ = ["available", "chunk_rank", "compiled_for", "cpu_mismatch", "describe",
+           "exact_gain_products", "load_error", "max_rank", "pack_columns", "usable",
+           "vector_cells"]
 
 _LIB: ctypes.CDLL | None = None
 _ERROR: str | None = None
-# The build's constants, read once at load: max_rank() is asked on every evaluation.
+# The build's constants, read once at load: usable() is asked on every evaluation.
 _MAX_RANK = 0
+_CHUNK_RANK = 0
 _VECTOR_CELLS = 0
 _P = ctypes.c_void_p
 _L = ctypes.c_long
 
 
 def _load() -> ctypes.CDLL | None:
-    global _LIB, _ERROR, _MAX_RANK, _VECTOR_CELLS
+    global _LIB, _ERROR, _MAX_RANK, _CHUNK_RANK, _VECTOR_CELLS
     if _LIB is not None or _ERROR is not None:
         return _LIB
     if os.environ.get("STIPP_GP_KERNEL", "").strip().lower() == "torch":
@@ -56,6 +60,7 @@ def _load() -> ctypes.CDLL | None:
         lib.stipp_exact_gain_isa.restype = ctypes.c_char_p
         lib.stipp_exact_gain_cpu_ok.restype = ctypes.c_int
         lib.stipp_exact_gain_max_rank.restype = ctypes.c_int
+        lib.stipp_exact_gain_chunk_rank.restype = ctypes.c_int
         lib.stipp_exact_gain_vector_cells.restype = ctypes.c_int
         lib.stipp_exact_gain_products.restype = ctypes.c_int
         lib.stipp_exact_gain_products.argtypes = [
@@ -70,6 +75,7 @@ def _load() -> ctypes.CDLL | None:
     if _ERROR is None:
         _LIB = lib
         _MAX_RANK = int(lib.stipp_exact_gain_max_rank())
+        _CHUNK_RANK = int(lib.stipp_exact_gain_chunk_rank())
         _VECTOR_CELLS = int(lib.stipp_exact_gain_vector_cells())
     return _LIB
 
@@ -98,12 +104,22 @@ def load_error() -> str | None:
     return _ERROR
 
 
+def usable() -> bool:
+    """Whether the kernel is loaded and takes work (not on builds without AVX2 + FMA)."""
+    _load()
+    return _MAX_RANK > 0
+
+
 def describe() -> str:
     """One line for logs: which path the exact gain takes, and why when it is not compiled."""
     if not available():
         return f"torch operations (compiled kernel {load_error()})"
-    return (f"compiled kernel ({compiled_for() or 'baseline ISA'}; time ranks <= {max_rank()}, "
-            "larger ones as torch operations)")
+    isa = compiled_for() or "baseline ISA"
+    if not usable():
+        return (f"torch operations (the compiled kernel, built for {isa}, is not faster than "
+                "torch without AVX2 + FMA)")
+    return (f"compiled kernel ({isa}; time ranks <= {max_rank()} in registers, larger ones in "
+            f"chunks of {chunk_rank()})")
 
 
 def compiled_for() -> str:
@@ -133,16 +149,26 @@ def pack_columns(rows: torch.Tensor) -> torch.Tensor | None:
 
 
 def max_rank() -> int:
-    """Largest time-basis rank the kernel handles (0 when it is not available)."""
+    """Largest time-basis rank the kernel keeps in registers (0: takes none, or is absent)."""
     _load()
     return _MAX_RANK
 
 
-def _ptr(t: torch.Tensor | None, name: str) -> int | None:
+def chunk_rank() -> int:
+    """Rank columns per chunk for ranks above :func:`max_rank` (0 when the kernel takes none)."""
+    _load()
+    return _CHUNK_RANK
+
+
+def _ptr(t: torch.Tensor | None, name: str, shape: tuple[int, ...] | None = None) -> int | None:
     if t is None:
         return None
     if t.dtype != torch.float64 or not t.is_contiguous():
         raise ValueError(f"exact_gain_products: {name} must be contiguous float64")
+    if shape is not None and tuple(t.shape) != shape:
+        # The kernel reads by these sizes: a wrong shape would read past the end.
+        raise ValueError(f"exact_gain_products: {name} must have shape {shape}, "
+                         f"got {tuple(t.shape)}")
     return t.data_ptr()
 
 
@@ -156,7 +182,7 @@ def exact_gain_products(
     ks_c: torch.Tensor,
     f_c: torch.Tensor,
     coef: torch.Tensor,
-    basis: torch.Tensor,
+    basis: torch.Tensor | None,
     u: torch.Tensor,
     floor: float | None,
     group: int,
@@ -174,7 +200,7 @@ def exact_gain_products(
         ks_c: The candidates' spatial rows, ``(k, ns)``.
         f_c: Their projected temporal rows, ``(k, r)``.
         coef: Their own coefficients, ``(k,)`` (times sigma).
-        basis: Orthonormal time basis ``(nt, r)``.
+        basis: Orthonormal time basis ``(nt, r)``, or ``None`` for the identity (``r = nt``).
         u: The parent's normalised grid variance ``(nt, ns)``.
         floor: Lower clamp of the new variances, or ``None``.
         group: Time steps per product group.
@@ -185,27 +211,40 @@ def exact_gain_products(
         ``(k, G, ns)`` products, ``G = ceil(nt / group)``.
 
     Raises:
+        ValueError: If an array is not contiguous float64 or its shape does not match the others.
         RuntimeError: If the kernel is not available or rejects the sizes.
     """
     lib = _load()
     if lib is None:
         raise RuntimeError(f"exact-gain kernel unavailable: {_ERROR}")
+    if u.ndim != 2 or lam.ndim != 2 or ks_past.ndim != 2:
+        raise ValueError("exact_gain_products: u, lam and ks_past must be matrices")
+    if group < 1:
+        raise ValueError(f"exact_gain_products: group must be at least 1, got {group}")
     nt, ns = u.shape
     k, nd = lam.shape
-    n_past, r = ks_past.shape[0], basis.shape[1]
+    n_past = ks_past.shape[0]
+    r = nt if basis is None else basis.shape[-1]
     n_groups = -(-nt // group)
     prods = torch.empty((k, n_groups, ns), dtype=torch.float64)
     kids = None
     if u_kids is not None:
+        if len(u_kids) != k:
+            raise ValueError(f"exact_gain_products: {k} u_kids expected, got {len(u_kids)}")
         for t in u_kids:
-            _ptr(t, "u_kids")
+            _ptr(t, "u_kids", (nt, ns))
         kids = (ctypes.c_void_p * k)(*[t.data_ptr() for t in u_kids])
+    w = vector_cells()
+    tiles = (ns // w, n_past, w) if w else None
+    branch = ks_branch if ks_branch is None or ks_branch.numel() else None
+    if branch is None and nd > n_past:
+        raise ValueError(f"exact_gain_products: ks_branch must hold {nd - n_past} rows, got none")
     status = lib.stipp_exact_gain_products(
         r, n_past, nd, nt, ns, k, group,
-        _ptr(ks_past, "ks_past"), _ptr(ks_past_tiles, "ks_past_tiles"),
-        _ptr(ks_branch, "ks_branch"), _ptr(f_a, "f_a"),
-        _ptr(lam, "lam"), _ptr(ks_c, "ks_c"), _ptr(f_c, "f_c"), _ptr(coef, "coef"),
-        _ptr(basis, "basis"), _ptr(u, "u"),
+        _ptr(ks_past, "ks_past", (n_past, ns)), _ptr(ks_past_tiles, "ks_past_tiles", tiles),
+        _ptr(branch, "ks_branch", (nd - n_past, ns)), _ptr(f_a, "f_a", (nd, r)),
+        _ptr(lam, "lam"), _ptr(ks_c, "ks_c", (k, ns)), _ptr(f_c, "f_c", (k, r)),
+        _ptr(coef, "coef", (k,)), _ptr(basis, "basis", (nt, r)), _ptr(u, "u"),
         -float("inf") if floor is None else float(floor), prods.data_ptr(), kids, int(threads),
     )
     if status != 0:
