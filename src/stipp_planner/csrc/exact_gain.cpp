@@ -81,28 +81,34 @@ struct Cols {
   long ld_past, ld_branch, ld_u;
 };
 
+// The first product for rank columns k0 .. k0 + C of M: one candidate b on the sizeof(V) / 8
+// spatial cells starting at column i, into acc (rows of f_a and f_c are a.r long).
+template <int C, typename V>
+inline void first_product(const Args &a, const Cols &cols, long i, long b, long k0, V *acc) {
+  UNROLL for (int k = 0; k < C; ++k) acc[k] = V{};
+  const double *lam = a.lam + b * a.nd;
+  const double *f = a.f_a + k0;
+  for (long j = 0; j < a.n_past; ++j) {  // past observations' rows
+    const V y = load<V>(cols.ks_past + j * cols.ld_past) * lam[j];
+    const double *fj = f + j * a.r;
+    UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
+  }
+  for (long j = a.n_past; j < a.nd; ++j) {  // the branch's planned observations' rows
+    const V y = load<V>(cols.ks_branch + (j - a.n_past) * cols.ld_branch) * lam[j];
+    const double *fj = f + j * a.r;
+    UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
+  }
+  const V y = load<V>(a.ks_c + b * a.ns + i) * a.coef[b];
+  const double *fj = a.f_c + b * a.r + k0;
+  UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
+}
+
 // One candidate b on the sizeof(V) / 8 spatial cells starting at column i.
 template <int R, typename V>
 void cells(const Args &a, const Cols &cols, long i, long b) {
   constexpr int T = R + 10 <= kRegisters ? 8 : 4;  // time rows per step: independent FMA chains
   V acc[R];
-  UNROLL for (int k = 0; k < R; ++k) acc[k] = V{};
-  const double *lam = a.lam + b * a.nd;
-  for (long j = 0; j < a.n_past; ++j) {  // past observations' rows
-    const V y = load<V>(cols.ks_past + j * cols.ld_past) * lam[j];
-    const double *fj = a.f_a + j * R;
-    UNROLL for (int k = 0; k < R; ++k) acc[k] += y * fj[k];
-  }
-  for (long j = a.n_past; j < a.nd; ++j) {  // the branch's planned observations' rows
-    const V y = load<V>(cols.ks_branch + (j - a.n_past) * cols.ld_branch) * lam[j];
-    const double *fj = a.f_a + j * R;
-    UNROLL for (int k = 0; k < R; ++k) acc[k] += y * fj[k];
-  }
-  {
-    const V y = load<V>(a.ks_c + b * a.ns + i) * a.coef[b];
-    const double *fj = a.f_c + b * R;
-    UNROLL for (int k = 0; k < R; ++k) acc[k] += y * fj[k];
-  }
+  first_product<R, V>(a, cols, i, b, 0, acc);
   const V fl = V{} + a.floor_;
   const long n_groups = (a.nt + a.group - 1) / a.group;
   double *pb = a.prods + b * n_groups * a.ns + i;
@@ -147,24 +153,7 @@ void add_chunk(const Args &a, const Cols &cols, long i, long b, long k0, double 
   constexpr int w = sizeof(V) / 8;
   constexpr int T = C + 10 <= kRegisters ? 8 : 4;
   V acc[C];
-  UNROLL for (int k = 0; k < C; ++k) acc[k] = V{};
-  const double *lam = a.lam + b * a.nd;
-  const double *f = a.f_a + k0;
-  for (long j = 0; j < a.n_past; ++j) {
-    const V y = load<V>(cols.ks_past + j * cols.ld_past) * lam[j];
-    const double *fj = f + j * a.r;
-    UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
-  }
-  for (long j = a.n_past; j < a.nd; ++j) {
-    const V y = load<V>(cols.ks_branch + (j - a.n_past) * cols.ld_branch) * lam[j];
-    const double *fj = f + j * a.r;
-    UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
-  }
-  {
-    const V y = load<V>(a.ks_c + b * a.ns + i) * a.coef[b];
-    const double *fj = a.f_c + b * a.r + k0;
-    UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
-  }
+  first_product<C, V>(a, cols, i, b, k0, acc);
   if (!a.basis) {
     UNROLL for (int k = 0; k < C; ++k) store(c + (k0 + k) * w, acc[k]);
     return;
