@@ -80,7 +80,7 @@ def test_kernel_is_built_and_chosen_by_default() -> None:
     isa = native.compiled_for().split()
     assert native.max_rank() == (24 if "avx512f" in isa else 10 if "avx2" in isa else 0)
     # Larger ranks in chunks of what leaves room for the time rows' accumulators.
-    assert native.chunk_rank() == (16 if "avx512f" in isa else 8 if "avx2" in isa else 0)
+    assert native.chunk_rank() == (16 if "avx512f" in isa else 10 if "avx2" in isa else 0)
     assert native.usable() == (native.max_rank() > 0)
     past = _points(np.random.default_rng(1), 10, (0.0, 30.0))
     model = InformationModel(HYPERS["m32-rbf-long"], past, GRID)  # time rank 7

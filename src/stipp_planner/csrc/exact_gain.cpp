@@ -33,14 +33,16 @@
 namespace {
 
 // The vector width and the register file decide how large a rank fits in registers: r
-// accumulators plus T time rows at a time (r + 4 + 2 temporaries). A rank that does not fit is
-// left to the torch path: an AVX2 build with 8-double vectors spilled and ran 8x slower. On
-// other instruction sets the kernel takes no rank at all (kMaxRank 0): a baseline x86-64 (SSE2)
+// accumulators plus T time rows at a time (r + 4 + 2 temporaries); an AVX2 build with 8-double
+// vectors spilled and ran 8x slower. Larger ranks go in chunks of kChunk (benchmarks at n = 100,
+// r = 19: AVX2 chunks of 10 took 64-66 us per candidate, of 8 69-71 us, of 6 77-79 us; with
+// AVX-512, chunks of 12, 16 and 24 were within the noise at r = 32 and 50). On other
+// instruction sets the kernel takes no rank at all (kMaxRank 0): a baseline x86-64 (SSE2)
 // build took 161 us per candidate at r = 9 where torch's vectorised operations take about 70.
 #if defined(__AVX512F__)
 constexpr int kVectorBytes = 64, kMaxRank = 24, kChunk = 16;  // 32 zmm registers
 #elif defined(__AVX2__) && defined(__FMA__)
-constexpr int kVectorBytes = 32, kMaxRank = 10, kChunk = 8;  // 16 ymm registers
+constexpr int kVectorBytes = 32, kMaxRank = 10, kChunk = 10;  // 16 ymm registers
 #else
 constexpr int kVectorBytes = 16, kMaxRank = 0, kChunk = 1;
 #endif

@@ -13,7 +13,7 @@ build for another). It has a plain C interface, so it needs no Python headers at
 How it runs depends on the instruction set it was built for (:func:`compiled_for`): time ranks
 up to :func:`max_rank` stay in registers (24 with AVX-512, 10 with AVX2 + FMA, 16 registers),
 larger ones and the full-rank (identity) time factor are taken in chunks of
-:func:`chunk_rank` columns (16 and 8). Built for anything else it takes nothing (there it is not
+:func:`chunk_rank` columns (16 and 10). Built for anything else it takes nothing (there it is not
 faster than torch). A library built for instructions this CPU lacks is refused at load time
 (:func:`cpu_mismatch`) instead of crashing the process.
 """
