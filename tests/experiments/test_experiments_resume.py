@@ -125,3 +125,27 @@ def test_safe_water_keeps_short_legs_off_land() -> None:
     land = np.argwhere(~safe.safe)
     assert land.size and not safe(float(safe.xs[land[0][1]]), float(safe.ys[land[0][0]]))
     assert not safe(b[0] - 1.0, b[2])
+
+
+def test_wall_time_cap_can_be_raised_and_is_part_of_the_definition(tmp_path, capsys) -> None:
+    from stipp_planner.experiments.cli import main
+    from stipp_planner.experiments.suites import get_suite
+
+    suite = get_suite("table1")
+    lifted = suite.with_max_wall_time(600.0)
+    assert {sc.config.max_wall_time for sc in suite.scenarios} == {1.0}
+    assert {sc.config.max_wall_time for sc in lifted.scenarios} == {600.0}
+    # Nothing else changes, and a run directory tells the two apart (resume refuses to mix).
+    assert [sc.config.replace(max_wall_time=1.0) for sc in lifted.scenarios] == [
+        sc.config for sc in suite.scenarios]
+    assert lifted.fingerprint() != suite.fingerprint()
+    (tmp_path / "suite.json").write_text(json.dumps(
+        {"fingerprint": _tiny_suite().fingerprint(), "episodes": 2}))
+    with pytest.raises(ConfigError, match="holds results of a different suite definition"):
+        run_suite(_tiny_suite().with_max_wall_time(5.0), tmp_path, workers=1, progress=False)
+    for bad in (0.0, -1.0, float("nan"), float("inf"), True, "1"):
+        with pytest.raises(ConfigError, match="max_wall_time must be a positive number"):
+            suite.with_max_wall_time(bad)  # type: ignore[arg-type]
+    assert main(["run", "quick", "--max-wall-time", "0", "--out", str(tmp_path / "q")]) == 2
+    assert "max_wall_time must be a positive number of seconds, got 0.0" in capsys.readouterr().err
+    assert not (tmp_path / "q").exists()

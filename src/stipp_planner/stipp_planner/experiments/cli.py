@@ -2,7 +2,8 @@
 
 Usage::
 
-    experiments run SUITE [--episodes N] [--workers N] [--out DIR] [--no-report] [--no-progress]
+    experiments run SUITE [--episodes N] [--workers N] [--max-wall-time S] [--out DIR]
+                          [--no-report] [--no-progress]
     experiments report DIR [--no-figures]
     experiments list
 
@@ -37,6 +38,10 @@ def _parser() -> argparse.ArgumentParser:
                      help="episodes per setting and informed planner (default: the suite's)")
     run.add_argument("--workers", type=int, default=None,
                      help="worker processes (default: the available cores; 1 = in-process)")
+    run.add_argument("--max-wall-time", type=float, default=None, metavar="S",
+                     help="wall-time cap per planning call [s] (default: the suite's, 1 s); a "
+                          "large one leaves only the iteration caps, so results do not depend "
+                          "on the machine's load")
     run.add_argument("--out", type=Path, default=None,
                      help="output directory (default: results/SUITE)")
     run.add_argument("--no-report", action="store_true", help="skip tables and figures")
@@ -82,6 +87,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         suite = get_suite(args.suite)
         if args.episodes is not None:
             suite = suite.with_episodes(args.episodes)
+        if args.max_wall_time is not None:
+            suite = suite.with_max_wall_time(args.max_wall_time)
         out = args.out if args.out is not None else Path("results") / suite.name
         report = run_suite(suite, out, workers=args.workers, progress=not args.no_progress)
         print(f"{suite.name}: {report.computed} computed, {report.skipped} already done, "

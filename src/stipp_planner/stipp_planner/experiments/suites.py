@@ -31,6 +31,7 @@ per scenario and 2 episodes: a smoke run of everything in well under two minutes
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -175,6 +176,25 @@ class Suite:
     def with_episodes(self, episodes: int) -> Suite:
         """Copy with another episode count (validated)."""
         return dataclasses.replace(self, episodes=episodes)
+
+    def with_max_wall_time(self, seconds: float) -> Suite:
+        """Copy whose planning calls have another wall-time cap [s] (every scenario).
+
+        The suites' 1 s cap is a safety net that should not bind; on a loaded or slow machine it
+        can, and then results depend on the load. A larger cap leaves only the iteration caps,
+        so the run reproduces on any machine (slower where the cap used to cut a plan short).
+        It is part of :meth:`fingerprint`: a run directory holds results of one cap only.
+
+        Raises:
+            ConfigError: If ``seconds`` is not a positive finite number.
+        """
+        if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not (
+                math.isfinite(seconds) and seconds > 0):
+            raise ConfigError(f"max_wall_time must be a positive number of seconds, got "
+                              f"{seconds!r}")
+        scenarios = tuple(dataclasses.replace(sc, config=sc.config.replace(
+            max_wall_time=float(seconds))) for sc in self.scenarios)
+        return dataclasses.replace(self, scenarios=scenarios)
 
     def scenario(self, name: str) -> Scenario:
         """The scenario called ``name``.
