@@ -1,8 +1,9 @@
 """Profile: where one IIG-ST replanning call spends its time (cProfile, not a benchmark).
 
 The state and settings of ``bench_planner.py`` (paper grid, mid-survey, packaged defaults), one
-thread. Prints each call's wall time and tree size, then the functions with the most own time
-over all calls. Under cProfile every Python call costs more, so the shares matter, not the totals.
+thread. Prints each call's wall time, tree size and minor page faults, then the functions with
+the most own time over all calls. Under cProfile every Python call costs more, so the shares
+matter, not the totals.
 
 Usage: ``tools/run.sh python benchmarks/profile_planner.py [--calls 5] [--top 25]``
 """
@@ -17,6 +18,7 @@ for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
 import argparse  # noqa: E402
 import cProfile  # noqa: E402
 import pstats  # noqa: E402
+import resource  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -50,11 +52,15 @@ def main() -> int:
     def call(seed: int) -> None:
         planner = TreePlanner("IIG-ST", cfg.hyperparameters(), cfg,
                               np.random.default_rng(seed), grid=grid)
+        faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
         tic = time.perf_counter()
         planner.plan(state)
+        wall = time.perf_counter() - tic
+        # Minor page faults: fresh memory for the nodes' variances (250 kB each at m = 31,250).
+        faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults
         rep = planner.last_report
-        print(f"  call {seed}: {time.perf_counter() - tic:.3f} s, {rep.tree_size} nodes, "
-              f"stop {rep.stop_reason}")
+        print(f"  call {seed}: {wall:.3f} s, {rep.tree_size} nodes, stop {rep.stop_reason}, "
+              f"{faults} minor page faults")
 
     print(f"information gain: {native.describe()}")
     call(999)  # warm-up: imports, caches
