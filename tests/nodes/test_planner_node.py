@@ -107,6 +107,10 @@ def test_plans_like_on_a_robot(robot: Robot) -> None:
     # t_0: the vehicle at the centre, three hand-made readings around it.
     robot.send(50.0, 50.0, 0.0, [(50.0, 50.0, 0.0), (45.0, 50.0, 0.0), (55.0, 52.0, 0.0)])
     first = robot.path_at(0.0)
+    # Torch and the gain kernel load before the node subscribes (its 'ready' line): a node
+    # that loaded them after subscribing would start seconds late and skip t = 0.
+    out = robot.planner.output()
+    assert -1 < out.find("information gain: ") < out.find("ready; waiting for samples"), out
     rows = survey_rows(robot, first)
     length0 = check_path(rows, (50.0, 50.0, 0.0), 20.0, BOUNDS, 20.0, 1.0)
     assert length0 <= 150.0 + 1e-6
