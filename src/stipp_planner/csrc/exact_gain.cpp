@@ -9,16 +9,17 @@
 //   P[g, i] = prod over the t of group g of x[t]    (the log is taken by the caller)
 //
 // i.e. the same arithmetic as the torch path of InformationModel._evaluate_exact, in one pass:
-// M stays in registers (W spatial cells per vector, 8 with AVX-512), nothing of size r x B x n_s or nt x B x n_s
-// is written to memory, and the work of one call is shared by one OpenMP team with one join per
-// call (no interpreter lock between the steps). Plain C ABI, loaded by ctypes.
+// M stays in registers (W spatial cells per vector, 8 with AVX-512), nothing of size r x B x n_s
+// or nt x B x n_s is written to memory, and the work of one call is shared by one OpenMP team
+// with one join per call (no interpreter lock between the steps). Plain C ABI, loaded by ctypes.
 //
 // Threads do not change the result: each cell's arithmetic is the same whichever thread does it.
 //
 // Layouts (row-major, float64): the spatial rows of A in two parts, ks_past (n_past, ns) and
 // ks_branch (nd - n_past, ns); optionally ks_past_tiles (ns / W, n_past, W), the same past rows
-// packed per vector of W columns (stipp_exact_gain_vector_cells()); f_a (nd, R), lam (k, nd), ks_c (k, ns), f_c (k, R), coef (k),
-// basis (nt, R) or NULL for the identity (R = nt: the full-rank time factor), u (nt, ns);
+// packed per vector of W columns (stipp_exact_gain_vector_cells()); f_a (nd, R), lam (k, nd),
+// ks_c (k, ns), f_c (k, R), coef (k), basis (nt, R) or NULL for the identity (R = nt: the
+// full-rank time factor), u (nt, ns);
 // outputs prods (k, G, ns), G = ceil(nt / group), and optionally one (nt, ns) array per
 // candidate, u_kids[b].
 //
