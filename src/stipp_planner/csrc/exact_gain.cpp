@@ -48,6 +48,10 @@ constexpr int kVectorBytes = 32, kMaxRank = 10, kChunk = 10;  // 16 ymm register
 constexpr int kVectorBytes = 16, kMaxRank = 0, kChunk = 1;
 #endif
 constexpr int kRegisters = kVectorBytes == 64 ? 32 : 16;
+
+// Time rows expanded per step next to `accumulators` live vectors: independent FMA chains, as
+// many as the registers left over hold.
+constexpr int time_rows(int accumulators) { return accumulators + 10 <= kRegisters ? 8 : 4; }
 constexpr int W = kVectorBytes / 8;  // cells per vector
 typedef double vec __attribute__((vector_size(kVectorBytes)));
 
@@ -109,7 +113,7 @@ inline void first_product(const Args &a, const Cols &cols, long i, long b, long 
 // One candidate b on the sizeof(V) / 8 spatial cells starting at column i.
 template <int R, typename V>
 void cells(const Args &a, const Cols &cols, long i, long b) {
-  constexpr int T = R + 10 <= kRegisters ? 8 : 4;  // time rows per step: independent FMA chains
+  constexpr int T = time_rows(R);
   V acc[R];
   first_product<R, V>(a, cols, i, b, 0, acc);
   const V fl = V{} + a.floor_;
@@ -154,7 +158,7 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
 template <int C, typename V>
 void add_chunk(const Args &a, const Cols &cols, long i, long b, long k0, double *c) {
   constexpr int w = sizeof(V) / 8;
-  constexpr int T = C + 10 <= kRegisters ? 8 : 4;
+  constexpr int T = time_rows(C);
   V acc[C];
   first_product<C, V>(a, cols, i, b, k0, acc);
   if (!a.basis) {

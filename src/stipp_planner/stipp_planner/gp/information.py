@@ -262,9 +262,10 @@ class InformationModel:
             an int ``>= 2``: that many single-threaded worker threads instead (more robust
             when other processes load the cores; see the module docstring).
         kernel: How the exact path evaluates candidates: ``"auto"`` (default) the compiled
-            kernel (:mod:`~stipp_planner.gp.native`) when it is built and the time basis fits
-            it, else torch operations; ``"torch"`` always torch; ``"compiled"`` the compiled
-            kernel or an error.
+            kernel (:mod:`~stipp_planner.gp.native`) when it is usable (built for AVX2 + FMA
+            or AVX-512; any time rank), else torch operations; ``"torch"`` always torch;
+            ``"compiled"`` like ``"auto"``, but an error when the library is not built or not
+            loadable. :attr:`kernel` says which one runs.
 
     Raises:
         InvalidInputError: On a wrong argument type, shape or value, or an unknown backend.
