@@ -345,15 +345,9 @@ def test_packed_past_rows_change_nothing(k: int) -> None:
     if native.max_rank() < r:
         pytest.skip("this build's kernel takes no rank (not an AVX2 or AVX-512 build)")
     g = torch.Generator().manual_seed(7)
-
-    def rand(*shape: int) -> torch.Tensor:
-        return torch.rand(*shape, dtype=torch.float64, generator=g)
-
-    ks_past = rand(nd - 2, ns)
-    kw = dict(ks_past=ks_past, ks_branch=rand(2, ns), f_a=rand(nd, r) * 0.3,
-              lam=rand(k, nd) * 0.1, ks_c=rand(k, ns), f_c=rand(k, r) * 0.3, coef=rand(k),
-              basis=torch.linalg.qr(rand(nt, r))[0].contiguous(), u=rand(nt, ns) * 0.5 + 0.5,
-              floor=None, group=4, threads=2)
+    kw = dict(_kernel_inputs(g, k=k, nd=nd, n_past=nd - 2, nt=nt, ns=ns, r=r), floor=None,
+              group=4, threads=2)
+    ks_past = kw["ks_past"]
     kids_a = [torch.empty(nt, ns, dtype=torch.float64) for _ in range(k)]
     kids_b = [torch.empty(nt, ns, dtype=torch.float64) for _ in range(k)]
     plain = native.exact_gain_products(**kw, u_kids=kids_a)
