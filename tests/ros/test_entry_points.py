@@ -10,6 +10,7 @@ from __future__ import annotations
 import configparser
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -99,3 +100,37 @@ def test_node_starts_and_stops(package: str, exe: str, tmp_path: Path) -> None:
     finally:
         probe.destroy_node()
         rclpy.try_shutdown()
+
+
+RUN_NODE_PROBE = '''
+import sys
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.node import Node
+from stipp_field_sim import ros_io
+
+def make():
+    node = Node("run_node_probe")
+    if sys.argv[1] == "stopped":
+        rclpy.shutdown()  # as SIGINT / SIGTERM do, under a node that is still being set up
+        node.create_guard_condition(lambda: None)  # RCLError: the context is not valid
+        return node
+    raise RCLError("a failure on a live context")
+
+ros_io.run_node(make)
+print("stopped cleanly")
+'''
+
+
+@pytest.mark.parametrize("case", ["stopped", "live"])
+def test_run_node_takes_a_shut_down_context_as_a_stop(case: str) -> None:
+    # The RCLError rclpy raises when a signal shut the context down under it (in a node's
+    # start-up, or between spin's check and its next wait set) is a stop, exit 0; one on a live
+    # context is a failure and propagates.
+    out = subprocess.run([sys.executable, "-c", RUN_NODE_PROBE, case], capture_output=True,
+                         text=True, timeout=60)
+    if case == "stopped":
+        assert out.returncode == 0 and "stopped cleanly" in out.stdout, out.stderr
+    else:
+        assert out.returncode == 1 and "a failure on a live context" in out.stderr, out.stderr
+        assert "stopped cleanly" not in out.stdout

@@ -209,6 +209,7 @@ def parameters_yaml(node_name: str, values: dict[str, Any]) -> str:
 def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> None:
     """The standard Jazzy ``main()``: init, spin, and shut down cleanly on Ctrl-C or SIGTERM."""
     import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
     from rclpy.executors import ExternalShutdownException
 
     ensure_loopback_discovery()
@@ -219,6 +220,12 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # SIGINT / SIGTERM shut the context down under rclpy: while the node was being built,
+        # or between spin's check of the context and its next wait set ("the given context is
+        # not valid"). That is an ordinary stop; an RCLError on a live context is not.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
@@ -258,7 +265,6 @@ def run_or_exit(make_node: Callable[[], Any], name: str, args: list[str] | None 
     import sys
 
     import rclpy.logging
-    from rclpy._rclpy_pybind11 import RCLError
     from rclpy.exceptions import ParameterException
 
     def make_checked() -> Any:
@@ -279,8 +285,3 @@ def run_or_exit(make_node: Callable[[], Any], name: str, args: list[str] | None 
         # ParameterException: a params file or -p value of the wrong type or out of range.
         rclpy.logging.get_logger(name).fatal(f"cannot start: {exc}")
         sys.exit(2)
-    except RCLError as exc:
-        # Ctrl-C while the node was still being built shuts the context down under it: that
-        # is an interrupted start, not a failure.
-        if "context is invalid" not in str(exc):
-            raise
