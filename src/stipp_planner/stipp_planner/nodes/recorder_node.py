@@ -123,21 +123,23 @@ class RecorderNode(Node):
                               f"{list(STREAMS)}")
         name = values["bag_name"] or datetime.datetime.now().strftime("survey_%Y%m%d_%H%M%S")
         survey_dir = Path(values["bag_dir"]).expanduser() / check_bag_name(name)
-        try:
-            survey_dir.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise ConfigError(f"cannot create the bag folder {survey_dir}: {exc.strerror}"
-                              ) from exc
         self.bag_path = next_split_path(survey_dir, name)
-        self._bag: BagWriter | None = BagWriter(
-            self.bag_path, chunk_bytes=values["chunk_bytes"],
-            flush_interval=values["flush_interval"], fsync=values["fsync"])
+        self._bag: BagWriter | None = None
         self._counts: dict[str, int] = {}
         self._subs = []
         self._topic_of: dict[str, str] = {}
-        # Ctrl-C can land anywhere in here (a KeyboardInterrupt between two statements): leave
-        # no stray split behind, whatever step it interrupts.
+        # Ctrl-C can land anywhere in here (a KeyboardInterrupt between two statements, also
+        # inside BagWriter while it creates the split): leave no stray split behind, whatever
+        # step it interrupts.
         try:
+            try:
+                survey_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise ConfigError(f"cannot create the bag folder {survey_dir}: "
+                                  f"{exc.strerror}") from exc
+            self._bag = BagWriter(
+                self.bag_path, chunk_bytes=values["chunk_bytes"],
+                flush_interval=values["flush_interval"], fsync=values["fsync"])
             for stream in dict.fromkeys(streams):
                 msg_cls, msgtype, qos = STREAMS[stream]
                 sub = self.create_subscription(
@@ -153,6 +155,8 @@ class RecorderNode(Node):
                 f"recording {len(self._subs)} topics ({', '.join(t for _, t in self._subs)}) "
                 f"into {self.bag_path}, flushed every {values['flush_interval']:g} s")
         except BaseException:
+            if self._bag is None:  # what a BagWriter cut short began (bag_path was new)
+                self._remove_split()
             self.close()
             raise
 
@@ -202,13 +206,17 @@ class RecorderNode(Node):
         total = sum(self._counts.values())
         if total == 0:
             # Nothing recorded (a graph that never started): no empty split to trip over.
-            shutil.rmtree(self.bag_path, ignore_errors=True)
-            with contextlib.suppress(OSError):
-                self.bag_path.parent.rmdir()  # only if no other split is in it
+            self._remove_split()
             logger.info(f"nothing was recorded; removed the empty bag {self.bag_path}")
             return
         logger.info(f"closed {self.bag_path}: {total} messages "
                     f"({', '.join(f'{t} {n}' for t, n in self._counts.items())})")
+
+    def _remove_split(self) -> None:
+        """Delete this recorder's split, and its survey folder if no other split is in it."""
+        shutil.rmtree(self.bag_path, ignore_errors=True)
+        with contextlib.suppress(OSError):
+            self.bag_path.parent.rmdir()
 
     def destroy_node(self) -> None:
         """Close the bag, then the node."""
