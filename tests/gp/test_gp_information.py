@@ -246,3 +246,30 @@ def test_error_paths() -> None:
         InformationModel(hyper, past, GRID, backend="love", love_dtype="float16")
     with pytest.raises(InvalidInputError, match=r"planned_X: expected an array of shape"):
         model.predicted_mean_variance(np.zeros(5))
+
+
+def test_state_of_a_freed_model_is_refused_by_a_new_model_at_the_same_address() -> None:
+    # CPython reuses a freed object's address: allocate (uninitialised) models until one sits
+    # where the freed one was, then build it there. Its states must still be refused.
+    hyper = HYPERS["m32-rbf"]
+    past = np.zeros((1, 3))
+    model = InformationModel(hyper, past, GRID)
+    state = model.extend(model.root(), np.array([[50.0, 50.0, 40.0]]))[0]
+    address = id(model)
+    del model
+    gc.collect()
+    held = []
+    for _ in range(200_000):
+        again = InformationModel.__new__(InformationModel)
+        if id(again) == address:
+            break
+        held.append(again)
+    else:
+        pytest.fail("no new model at the freed address; the test would prove nothing")
+    del held
+    again.__init__(hyper, past, GRID)
+    assert id(again) == address
+    with pytest.raises(InvalidInputError, match="from another model"):
+        again.gains(state, np.zeros((1, 3)))
+    with pytest.raises(InvalidInputError, match="from another model"):
+        again.variance(state)

@@ -204,7 +204,7 @@ class BranchState:
         parent: BranchState | None,
         *,
         key: int,
-        owner: int,
+        owner: object,
         linv_row: torch.Tensor | None = None,
         ks_row: torch.Tensor | None = None,
         kt_row: torch.Tensor | None = None,
@@ -333,6 +333,9 @@ class InformationModel:
         self._nt, self._ns = grid.nt, grid.n_spatial
         self._cache = _LRUCache(cache_bytes)
         self._keys = itertools.count(1)
+        # Identity of this model in its states. Not id(self): a freed model's address is
+        # reused, while a state keeps this token alive, so no other model can hold it.
+        self._token = object()
         self._batch = batch_size or max(1, _BATCH_BYTES // (8 * grid.size))
         if workers is not None and (
             isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
@@ -366,7 +369,7 @@ class InformationModel:
                 u_root = self._setup_exact()
         self._root_entry = _Entry(u_root, float(u_root.min()))
         self._root = BranchState(
-            0, None, 0.0, self._s2 * float(u_root.mean()), None, key=0, owner=id(self)
+            0, None, 0.0, self._s2 * float(u_root.mean()), None, key=0, owner=self._token
         )
 
     # ------------------------------------------------------------------ public API
@@ -476,7 +479,7 @@ class InformationModel:
                 self._s2 * float(u.mean()),
                 parent,
                 key=key,
-                owner=id(self),
+                owner=self._token,
                 **extra,
             )
             self._cache.put(key, entry)
@@ -985,7 +988,7 @@ class InformationModel:
                 torch.set_num_threads(caller)
 
     def _check_state(self, state: object) -> None:
-        if not isinstance(state, BranchState) or state._owner != id(self):
+        if not isinstance(state, BranchState) or state._owner is not self._token:
             raise InvalidInputError(
                 "InformationModel: expected a BranchState created by this model (root() or "
                 f"extend()), received {type(state).__name__}"
