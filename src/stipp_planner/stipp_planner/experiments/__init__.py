@@ -7,7 +7,8 @@ are scored by RMSE and mean posterior variance at ``t_max`` and over all times.
 
 * :mod:`.suites`: the named suites (``table1-advection``, ``table1-ocean``, ``table1``,
   ``quick``) and their settings;
-* :mod:`.runner`: episodes over a process pool, one CSV row per episode, resumable;
+* :mod:`.runner`: the driver loop, one CSV row per episode as it returns, resumable;
+* :mod:`.engines`: where episodes run (in-process, a process pool, :mod:`.dask_engine`);
 * :mod:`.aggregate`: Table 1 in the paper's format, mean (std);
 * :mod:`.statistics`: paired IIG-ST vs IIG comparisons (CI and Wilcoxon signed-rank test);
 * :mod:`.plots`: Figure 2, 3 and 4 style PNGs;

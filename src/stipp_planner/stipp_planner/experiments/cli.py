@@ -3,13 +3,14 @@
 Usage::
 
     experiments run SUITE [--episodes N] [--workers N] [--max-wall-time S] [--out DIR]
-                          [--no-report] [--no-progress]
+                          [--engine {process,dask}] [--address ADDR] [--no-report]
+                          [--no-progress]
     experiments report DIR [--no-figures]
     experiments list
 
 ``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves) or ``quick``. A run
 writes one CSV row per episode to ``DIR/episodes.csv`` as episodes finish, resumes from it when
-restarted, and then writes the tables (mean (std)), the paired statistics and the figures (see
+restarted (Ctrl-C stops it cleanly: exit 130), and then writes the tables (mean (std)), the paired statistics and the figures (see
 :mod:`stipp_planner.experiments.report`). The default ``DIR`` is ``results/SUITE``.
 """
 
@@ -44,6 +45,11 @@ def _parser() -> argparse.ArgumentParser:
                           "on the machine's load")
     run.add_argument("--out", type=Path, default=None,
                      help="output directory (default: results/SUITE)")
+    run.add_argument("--engine", choices=("process", "dask"), default="process",
+                     help="where episodes run: 'process' (this machine, default) or 'dask' (the "
+                          "workers of a running Dask scheduler, see --address)")
+    run.add_argument("--address", default=None, metavar="ADDR",
+                     help="Dask scheduler address for --engine dask, e.g. tcp://10.0.0.5:8786")
     run.add_argument("--no-report", action="store_true", help="skip tables and figures")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep = sub.add_parser("report", help="write tables, statistics and figures of a run")
@@ -69,7 +75,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``experiments`` console script.
 
     Returns:
-        0 on success, 1 if episodes failed or are missing, 2 on invalid input.
+        0 on success, 1 if episodes failed or are missing, 2 on invalid input, 130 when a run
+        is interrupted (Ctrl-C; run the same command again to resume).
     """
     args = _parser().parse_args(argv)
     try:
@@ -90,10 +97,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.max_wall_time is not None:
             suite = suite.with_max_wall_time(args.max_wall_time)
         out = args.out if args.out is not None else Path("results") / suite.name
-        report = run_suite(suite, out, workers=args.workers, progress=not args.no_progress)
+        try:
+            report = run_suite(suite, out, workers=args.workers, progress=not args.no_progress,
+                               engine=args.engine, address=args.address)
+        except KeyboardInterrupt:
+            print(f"experiments: interrupted; finished episodes are in {out / 'episodes.csv'}: "
+                  "run the same command again to resume", file=sys.stderr)
+            return 130
+        retried = f", {report.retried} retried" if report.retried else ""
         print(f"{suite.name}: {report.computed} computed, {report.skipped} already done, "
-              f"{report.failed} failed, {report.missing} missing; {report.workers} workers; "
-              f"wall time {report.wall_time:.1f} s")
+              f"{report.failed} failed, {report.missing} missing{retried}; {report.workers} "
+              f"workers ({report.engine}); wall time {report.wall_time:.1f} s")
         if not args.no_report and (report.computed or report.skipped):
             from stipp_planner.experiments.report import write_report
 

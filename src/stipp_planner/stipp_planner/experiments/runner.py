@@ -1,4 +1,4 @@
-"""Run a suite's episodes over a process pool, one CSV row per episode, resumable.
+"""Run a suite's episodes on an engine, one CSV row per episode as each returns, resumable.
 
 Booth & Carpin, Sec. IV: for every setting (a fixed prior), each informed planner runs
 ``episodes`` receding-horizon surveys (:func:`stipp_planner.planning.receding_horizon.run_survey`)
@@ -21,23 +21,29 @@ Layout of an output directory::
     runs.jsonl                  one line per invocation: wall time, episodes computed
     errors.log                  tracebacks of failed episodes, if any
 
-Rows are appended by the parent process as each episode finishes; a restarted run skips every
-episode already in ``episodes.csv`` (a truncated last line is dropped and recomputed).
+The episodes run on an engine (:mod:`stipp_planner.experiments.engines`): in this process
+(``workers=1``), a local process pool (the default) or a Dask cluster (``engine="dask"``). One
+driver loop serves them all: the driver process writes each episode's JSON detail and then its
+CSV row as soon as the episode returns, so a restarted run skips every episode already in
+``episodes.csv`` (a truncated last line is dropped and recomputed). A task that raises is
+logged with its traceback to ``errors.log`` and submitted once more; a second failure counts
+as failed. Ctrl-C (SIGINT) ends the run: queued and running episodes are abandoned, everything
+written stays, ``runs.jsonl`` records the interruption and :class:`KeyboardInterrupt` is
+raised again; the same call resumes exactly (episodes are seeded, so a recomputed one is the
+same).
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import csv
 import dataclasses
 import functools
 import io
 import json
+import logging
 import math
-import multiprocessing
 import os
 import time
-import traceback
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,6 +52,7 @@ from typing import Any
 import numpy as np
 
 from stipp_planner.errors import ConfigError, InvalidInputError
+from stipp_planner.experiments.engines import Engine, make_engine
 from stipp_planner.experiments.suites import COVERAGE_PLANNER, Scenario, Setting, Suite
 
 __all__ = [
@@ -53,6 +60,7 @@ __all__ = [
     "EpisodeTask",
     "RunReport",
     "SafeWater",
+    "compute_episode",
     "episode_key",
     "episode_rngs",
     "load_field",
@@ -73,7 +81,10 @@ COLUMNS: tuple[str, ...] = (
     "episode_wall", "grid", "curve_times", "rmse_curve", "variance_curve", "detail",
 )
 
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+#: Attempts per task: a task that raises is submitted once more.
+MAX_ATTEMPTS = 2
+
+_LOG = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -120,7 +131,10 @@ class RunReport:
         missing: Episodes neither done nor computable (coverage of a setting whose informed
             episodes failed).
         wall_time: Wall time of the run [s].
-        workers: Worker processes used.
+        workers: Tasks the engine ran at once (worker processes, or a Dask cluster's threads
+            when the run started).
+        engine: ``"process"`` or ``"dask"``.
+        retried: Tasks that raised once and were submitted again.
     """
 
     out_dir: Path
@@ -131,6 +145,8 @@ class RunReport:
     missing: int
     wall_time: float
     workers: int
+    engine: str = "process"
+    retried: int = 0
 
 
 def episode_key(row: dict[str, str]) -> tuple[str, str, str, int]:
@@ -267,6 +283,32 @@ def run_episode(task: EpisodeTask) -> dict[str, Any]:
     Raises:
         StippError: From the planner, the survey or the metrics.
     """
+    row, detail = compute_episode(task)
+    _write_detail(Path(task.detail_path), detail)
+    return row
+
+
+def _write_detail(path: Path, detail: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(detail), encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Run one survey and score its final map; write nothing (runs on any engine's worker).
+
+    Args:
+        task: The episode.
+
+    Returns:
+        ``(row, detail)``: the CSV row keyed by :data:`COLUMNS` (its ``detail`` column is
+        ``task.detail_path``) and the JSON detail (samples, replans, metrics) that belongs at
+        that path.
+
+    Raises:
+        StippError: From the planner, the survey or the metrics.
+    """
     from stipp_planner.evaluation.metrics import evaluate_samples
     from stipp_planner.planning.planners import CoveragePlanner, make_planner
     from stipp_planner.planning.receding_horizon import run_survey
@@ -323,10 +365,6 @@ def run_episode(task: EpisodeTask) -> dict[str, Any]:
         ],
     }
     path = Path(task.detail_path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(detail), encoding="utf-8")
-    os.replace(tmp, path)
     return {
         "suite": task.suite, "scenario": sc.name, "setting": setting.key,
         "spatial_lengthscale": setting.spatial_lengthscale,
@@ -358,7 +396,7 @@ def run_episode(task: EpisodeTask) -> dict[str, Any]:
         "curve_times": _floats(metrics.times), "rmse_curve": _floats(metrics.rmse_per_time),
         "variance_curve": _floats(metrics.variance_per_time),
         "detail": path.as_posix(),
-    }
+    }, detail
 
 
 def run_fit(scenario: Scenario, seed: int, iterations: int,
@@ -413,28 +451,6 @@ def run_fit(scenario: Scenario, seed: int, iterations: int,
                      "n_points": fit.n_points}
     out["wall_time"] = time.perf_counter() - tic
     return out
-
-
-def _worker_init() -> None:
-    """One BLAS/torch thread per worker: the pool, not the libraries, uses the cores."""
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:  # pragma: no cover - torch is a dependency
-        pass
-
-
-class _InlineExecutor(cf.Executor):
-    """Runs tasks in the calling process (``workers=1``): same code path, no pool."""
-
-    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future:
-        fut: cf.Future = cf.Future()
-        try:
-            fut.set_result(fn(*args, **kwargs))
-        except BaseException as exc:  # noqa: BLE001 - delivered through the future
-            fut.set_exception(exc)
-        return fut
 
 
 def read_episodes(csv_path: Path | str, *, repair: bool = False) -> list[dict[str, str]]:
@@ -521,12 +537,16 @@ def _detail_path(out: Path, sc: Scenario, setting: Setting, planner: str, ep: in
     return (out / "episodes" / sc.name / setting.key / f"{planner}-{ep:03d}.json").as_posix()
 
 
-def default_workers() -> int:
-    """Cores available to this process."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
+def _label(item: EpisodeTask | Scenario) -> str:
+    if isinstance(item, EpisodeTask):
+        return "episode " + "/".join(str(k) for k in item.key)
+    return f"fit {item.name}"
+
+
+def _task_key(item: EpisodeTask | Scenario, attempt: int) -> str:
+    name = "-".join(str(k) for k in item.key) if isinstance(item, EpisodeTask) else item.name
+    kind = "episode" if isinstance(item, EpisodeTask) else "fit"
+    return f"{kind}-{name}-attempt{attempt}"
 
 
 def run_suite(
@@ -535,34 +555,40 @@ def run_suite(
     *,
     workers: int | None = None,
     progress: bool = True,
+    engine: str = "process",
+    address: str | None = None,
 ) -> RunReport:
     """Run (or resume) every episode of ``suite`` into ``out_dir``.
 
     Informed episodes and the offline fits are submitted first; the coverage run of a setting
-    is submitted as soon as all informed episodes of that setting are in the CSV.
+    is submitted as soon as all informed episodes of that setting are in the CSV. Each result
+    is written as it returns, whatever the engine.
 
     Args:
         suite: The suite.
         out_dir: Output directory (created).
-        workers: Worker processes; ``None`` for the available cores, 1 runs in-process.
+        workers: Process engine: worker processes; ``None`` for the available cores, 1 runs
+            in this process. Must be ``None`` with ``engine="dask"``.
         progress: Show a tqdm progress bar (stderr).
+        engine: ``"process"`` (this machine) or ``"dask"`` (a running Dask scheduler).
+        address: The Dask scheduler's address (``engine="dask"`` only).
 
     Returns:
-        Counts of skipped, computed, failed and missing episodes, and the wall time.
+        Counts of skipped, computed, retried, failed and missing episodes, and the wall time.
 
     Raises:
-        ConfigError: If ``out_dir`` holds results of another suite definition or ``workers``
-            is not positive.
+        ConfigError: If ``out_dir`` holds results of another suite definition, ``workers``
+            is not positive, or the engine's options are wrong or its scheduler unreachable.
+        KeyboardInterrupt: On Ctrl-C, after abandoning the queued and running tasks and
+            recording the interruption; what was written stays and a rerun resumes.
     """
     from tqdm import tqdm
+    from tqdm.contrib.logging import logging_redirect_tqdm
 
     tic = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     _check_suite_file(out, suite)
-    n_workers = default_workers() if workers is None else workers
-    if isinstance(n_workers, bool) or not isinstance(n_workers, int) or n_workers < 1:
-        raise ConfigError(f"workers must be a positive integer, got {workers!r}")
     csv_path = out / "episodes.csv"
     rows = read_episodes(csv_path, repair=True)
     done = {episode_key(r) for r in rows}
@@ -595,18 +621,19 @@ def run_suite(
     fit_todo = [sc for sc in suite.scenarios if sc.name not in fits]
 
     total = len(tasks) + len(waiting) + len(fit_todo)
-    computed = fitted = failed = 0
-    saved_env = {k: os.environ.get(k) for k in _THREAD_VARS}
-    if n_workers > 1:
-        for k in _THREAD_VARS:
-            os.environ.setdefault(k, "1")
-        executor: cf.Executor = cf.ProcessPoolExecutor(
-            max_workers=n_workers, mp_context=multiprocessing.get_context("spawn"),
-            initializer=_worker_init)
-    else:
-        executor = _InlineExecutor()
+    counts = {"computed": 0, "fits": 0, "failed": 0, "retried": 0}
+    runner: Engine = make_engine(engine, workers=workers, address=address)
     bar = tqdm(total=total, desc=suite.name, unit="ep", disable=not progress, smoothing=0.05)
-    pending: dict[cf.Future, Any] = {}
+    pending: dict[Any, tuple[EpisodeTask | Scenario, int]] = {}
+
+    def submit(item: EpisodeTask | Scenario, attempt: int) -> None:
+        key = _task_key(item, attempt)
+        if isinstance(item, Scenario):
+            handle = runner.submit(key, run_fit, item, suite.seed, suite.fit_iterations,
+                                   suite.fit_dense_points)
+        else:
+            handle = runner.submit(key, compute_episode, item)
+        pending[handle] = (item, attempt)
 
     def submit_ready() -> None:
         for sk in list(waiting):
@@ -616,61 +643,76 @@ def run_suite(
                 group = informed_rows[sk]
                 n_obs = int(round(float(np.median([int(r["n_observations"]) for r in group]))))
                 length = float(np.median([float(r["path_length"]) for r in group]))
-                cov = dataclasses.replace(cov, budget=(n_obs, length))
-                pending[executor.submit(run_episode, cov)] = cov
+                submit(dataclasses.replace(cov, budget=(n_obs, length)), 1)
 
+    def record(item: EpisodeTask | Scenario, value: Any) -> None:
+        if isinstance(item, Scenario):
+            counts["fits"] += 1
+            fits[item.name] = value
+            fit_path.write_text(json.dumps(fits, indent=1), encoding="utf-8")
+            return
+        row, detail = value
+        _write_detail(Path(item.detail_path), detail)  # before the row that points to it
+        row["detail"] = Path(os.path.relpath(row["detail"], out)).as_posix()
+        _append_row(csv_path, row)
+        counts["computed"] += 1
+        if item.planner != COVERAGE_PLANNER:
+            informed_rows.setdefault((item.scenario.name, item.setting.key),
+                                     []).append({k: str(v) for k, v in row.items()})
+
+    def failure(item: EpisodeTask | Scenario, attempt: int, error: str, trace: str) -> None:
+        label = _label(item)
+        with (out / "errors.log").open("a", encoding="utf-8") as fh:
+            fh.write(f"--- {label}: attempt {attempt} of {MAX_ATTEMPTS}: {error}\n{trace}\n")
+        if attempt < MAX_ATTEMPTS:
+            counts["retried"] += 1
+            _LOG.warning("%s failed (%s); retrying it once", label, error)
+            submit(item, attempt + 1)
+            return
+        counts["failed"] += 1
+        bar.update(1)
+        _LOG.warning("%s failed again (%s); traceback in %s", label, error, out / "errors.log")
+
+    interrupted = False
     try:
-        for sc in fit_todo:
-            pending[executor.submit(run_fit, sc, suite.seed, suite.fit_iterations,
-                                   suite.fit_dense_points)] = sc
-        for task in tasks:
-            pending[executor.submit(run_episode, task)] = task
-        submit_ready()
-        while pending:
-            finished, _ = cf.wait(list(pending), return_when=cf.FIRST_COMPLETED)
-            for fut in finished:
-                item = pending.pop(fut)
-                bar.update(1)
-                try:
-                    value = fut.result()
-                except cf.process.BrokenProcessPool:
-                    raise
-                except Exception:  # noqa: BLE001 - logged, the other episodes continue
-                    failed += 1
-                    label = item.key if isinstance(item, EpisodeTask) else ("fit", item.name)
-                    with (out / "errors.log").open("a", encoding="utf-8") as fh:
-                        fh.write(f"--- {label}\n{traceback.format_exc()}\n")
-                    continue
-                if isinstance(item, Scenario):
-                    fitted += 1
-                    fits[item.name] = value
-                    fit_path.write_text(json.dumps(fits, indent=1), encoding="utf-8")
-                    continue
-                value["detail"] = Path(os.path.relpath(value["detail"], out)).as_posix()
-                _append_row(csv_path, value)
-                computed += 1
-                if item.planner != COVERAGE_PLANNER:
-                    informed_rows.setdefault((item.scenario.name, item.setting.key),
-                                             []).append({k: str(v) for k, v in value.items()})
+        with logging_redirect_tqdm():
+            for sc in fit_todo:
+                submit(sc, 1)
+            for task in tasks:
+                submit(task, 1)
             submit_ready()
+            while pending:
+                for outcome in runner.wait(list(pending)):
+                    item, attempt = pending.pop(outcome.handle)
+                    if outcome.error is not None:
+                        failure(item, attempt, outcome.error, outcome.traceback)
+                        continue
+                    bar.update(1)
+                    record(item, outcome.value)
+                submit_ready()
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
         bar.close()
-        executor.shutdown(wait=True, cancel_futures=True)
-        for k, v in saved_env.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-    wall = time.perf_counter() - tic
-    report = RunReport(out_dir=out, skipped=len(done), computed=computed, fits=fitted,
-                       failed=failed,
-                       missing=len(waiting), wall_time=wall, workers=n_workers)
+        runner.close(abandon=bool(pending))
+        wall = time.perf_counter() - tic
+        report = RunReport(out_dir=out, skipped=len(done), computed=counts["computed"],
+                           fits=counts["fits"], failed=counts["failed"], missing=len(waiting),
+                           wall_time=wall, workers=runner.workers, engine=runner.name,
+                           retried=counts["retried"])
+        if interrupted or not pending:
+            _record_run(out, suite, report, interrupted=interrupted)
+    return report
+
+
+def _record_run(out: Path, suite: Suite, report: RunReport, *, interrupted: bool) -> None:
     with (out / "runs.jsonl").open("a", encoding="utf-8") as fh:
         fh.write(json.dumps({
-            "suite": suite.name, "episodes": suite.episodes, "workers": n_workers,
-            "cpu_count": os.cpu_count(), "skipped": report.skipped,
-            "computed": computed, "fits": fitted, "failed": failed, "missing": report.missing,
-            "wall_time_s": round(wall, 2),
+            "suite": suite.name, "episodes": suite.episodes, "engine": report.engine,
+            "workers": report.workers, "cpu_count": os.cpu_count(), "skipped": report.skipped,
+            "computed": report.computed, "fits": report.fits, "retried": report.retried,
+            "failed": report.failed, "missing": report.missing,
+            "interrupted": interrupted, "wall_time_s": round(report.wall_time, 2),
             "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         }) + "\n")
-    return report
