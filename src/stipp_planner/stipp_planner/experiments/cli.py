@@ -10,8 +10,11 @@ Usage::
 
 ``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves) or ``quick``. A run
 writes one CSV row per episode to ``DIR/episodes.csv`` as episodes finish, resumes from it when
-restarted (Ctrl-C stops it cleanly: exit 130), and then writes the tables (mean (std)), the paired statistics and the figures (see
-:mod:`stipp_planner.experiments.report`). The default ``DIR`` is ``results/SUITE``.
+restarted (Ctrl-C stops it cleanly: exit 130), and then writes the tables (mean (std)), the
+paired statistics and the figures (see :mod:`stipp_planner.experiments.report`). The default
+``DIR`` is ``results/SUITE``. ``--engine dask --address ADDR`` runs the episodes on the workers
+of a running Dask scheduler instead of a local process pool (README, "Running a suite on a
+cluster").
 """
 
 from __future__ import annotations

@@ -34,6 +34,7 @@ __all__ = [
     "InlineEngine",
     "Outcome",
     "ProcessPoolEngine",
+    "check_engine_options",
     "default_workers",
     "make_engine",
     "worker_init",
@@ -216,6 +217,32 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def check_engine_options(engine: str = "process", *, workers: int | None = None,
+                         address: str | None = None) -> None:
+    """Check the options of :func:`make_engine` without starting or connecting to anything.
+
+    Raises:
+        ConfigError: On an unknown engine, a non-positive ``workers``, an ``address`` without
+            ``"dask"``, or ``workers`` or no ``address`` with it.
+    """
+    if engine not in ENGINES:
+        raise ConfigError(f"unknown engine {engine!r}; expected one of {list(ENGINES)}")
+    if engine == "dask":
+        if workers is not None:
+            raise ConfigError("workers is for the process engine; a Dask cluster runs as many "
+                              "tasks at once as its workers have threads")
+        if not address:
+            raise ConfigError("engine 'dask' needs the scheduler's address, e.g. "
+                              "--address tcp://127.0.0.1:8786")
+        return
+    if address is not None:
+        raise ConfigError(f"address {address!r} is for engine 'dask'; the process engine runs "
+                          "on this machine")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise ConfigError(f"workers must be a positive integer, got {workers!r}")
+
+
 def make_engine(engine: str = "process", *, workers: int | None = None,
                 address: str | None = None) -> Engine:
     """The engine of a run.
@@ -231,25 +258,13 @@ def make_engine(engine: str = "process", *, workers: int | None = None,
         The engine (close it, or use it as a context manager).
 
     Raises:
-        ConfigError: On an unknown engine, a non-positive ``workers``, an ``address`` without
-            ``"dask"`` or ``workers`` with it, or a scheduler that cannot be reached.
+        ConfigError: On wrong options (:func:`check_engine_options`) or a scheduler that
+            cannot be reached.
     """
-    if engine not in ENGINES:
-        raise ConfigError(f"unknown engine {engine!r}; expected one of {list(ENGINES)}")
+    check_engine_options(engine, workers=workers, address=address)
     if engine == "dask":
-        if workers is not None:
-            raise ConfigError("workers is for the process engine; a Dask cluster runs as many "
-                              "tasks at once as its workers have threads")
-        if not address:
-            raise ConfigError("engine 'dask' needs the scheduler's address, e.g. "
-                              "--address tcp://127.0.0.1:8786")
         from stipp_planner.experiments.dask_engine import DaskEngine
 
-        return DaskEngine(address)
-    if address is not None:
-        raise ConfigError(f"address {address!r} is for engine 'dask'; the process engine runs "
-                          "on this machine")
+        return DaskEngine(str(address))
     n = default_workers() if workers is None else workers
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ConfigError(f"workers must be a positive integer, got {workers!r}")
     return InlineEngine() if n == 1 else ProcessPoolEngine(n)

@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from stipp_planner.errors import ConfigError, InvalidInputError
-from stipp_planner.experiments.engines import Engine, make_engine
+from stipp_planner.experiments.engines import Engine, check_engine_options, make_engine
 from stipp_planner.experiments.suites import COVERAGE_PLANNER, Scenario, Setting, Suite
 
 __all__ = [
@@ -586,6 +586,7 @@ def run_suite(
     from tqdm.contrib.logging import logging_redirect_tqdm
 
     tic = time.perf_counter()
+    check_engine_options(engine, workers=workers, address=address)  # before any output
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     _check_suite_file(out, suite)
