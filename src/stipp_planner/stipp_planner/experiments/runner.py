@@ -698,6 +698,8 @@ def run_suite(
         bar.close()
         runner.close(abandon=bool(pending))
         wall = time.perf_counter() - tic
+        if interrupted:  # Ctrl-C may land between a row's write and its count
+            counts["computed"] = len(read_episodes(csv_path)) - len(done)
         report = RunReport(out_dir=out, skipped=len(done), computed=counts["computed"],
                            fits=counts["fits"], failed=counts["failed"], missing=len(waiting),
                            wall_time=wall, workers=runner.workers, engine=runner.name,
