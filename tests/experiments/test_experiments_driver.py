@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import sys
 import textwrap
 import time
@@ -19,27 +20,31 @@ from stipp_planner.experiments.suites import Scenario, Setting, Suite
 from stipp_planner.planning.config import PlannerConfig
 
 # The quick suite's advection half with 3 episodes per planner: 9 informed episodes of 0.2 to
-# 0.7 s here and a coverage run, serial. Iteration caps bind, so a recomputed episode is equal.
+# 0.7 s here and a coverage run, in process (workers=1) or on a pool of 2. Iteration caps bind,
+# so a recomputed episode is equal.
 SERIAL_SCRIPT = textwrap.dedent("""
     import json, sys
     from stipp_planner.experiments.runner import run_suite
     from stipp_planner.experiments.suites import Suite, advection_scenario
-    sc = advection_scenario(quick=True)
-    suite = Suite("serial", (sc,), episodes=3, seed=5, fit_iterations=2,
-                  fit_dense_points=10).with_max_wall_time(600.0)
-    try:
-        report = run_suite(suite, sys.argv[1], workers=1, progress=False)
-    except KeyboardInterrupt:
-        print("interrupted", flush=True)
-        sys.exit(130)
-    print(json.dumps({"computed": report.computed, "skipped": report.skipped,
-                      "failed": report.failed, "dask": "dask" in sys.modules,
-                      "distributed": "distributed" in sys.modules}), flush=True)
+    if __name__ == "__main__":  # the pool's spawned workers import this file too
+        sc = advection_scenario(quick=True)
+        suite = Suite("serial", (sc,), episodes=3, seed=5, fit_iterations=2,
+                      fit_dense_points=10).with_max_wall_time(600.0)
+        try:
+            report = run_suite(suite, sys.argv[1], workers=int(sys.argv[2]), progress=False)
+        except KeyboardInterrupt:
+            print("interrupted", flush=True)
+            sys.exit(130)
+        print(json.dumps({"computed": report.computed, "skipped": report.skipped,
+                          "failed": report.failed, "dask": "dask" in sys.modules,
+                          "distributed": "distributed" in sys.modules}), flush=True)
 """)
 SERIAL_TOTAL = 3 * 3 + 1
 
 
-def test_serial_run_writes_each_row_as_it_finishes_stops_on_ctrl_c_and_resumes(tmp_path) -> None:
+@pytest.mark.parametrize("workers", [1, pytest.param(2, marks=pytest.mark.slow)])
+def test_rows_are_written_as_episodes_finish_ctrl_c_stops_the_run_and_it_resumes(
+        tmp_path, workers: int) -> None:
     script = tmp_path / "serial.py"
     script.write_text(SERIAL_SCRIPT)
     out = tmp_path / "run"
@@ -52,7 +57,8 @@ def test_serial_run_writes_each_row_as_it_finishes_stops_on_ctrl_c_and_resumes(t
             seen.append(n)
         return n
 
-    with Process([sys.executable, str(script), str(out)], tmp_path / "first.log") as proc:
+    argv = [sys.executable, str(script), str(out), str(workers)]
+    with Process(argv, tmp_path / "first.log") as proc:
         # A row is in the CSV while later episodes are still to run (--workers 1 used to run
         # everything inside submit and write every row at the end).
         wait_for(lambda: rows_now() >= 1 or not proc.alive(), 120.0, "the first CSV row")
@@ -61,6 +67,8 @@ def test_serial_run_writes_each_row_as_it_finishes_stops_on_ctrl_c_and_resumes(t
         tic = time.monotonic()
         rc = proc.interrupt(timeout=15.0)
         stopped_in = time.monotonic() - tic
+        # The pool's workers are in the driver's process group: none outlives it.
+        wait_for(lambda: not _group_alive(proc.popen.pid), 15.0, "the pool workers to exit")
     text = (tmp_path / "first.log").read_text()
     assert rc == 130, text
     assert "interrupted" in text and "Traceback" not in text
@@ -71,7 +79,7 @@ def test_serial_run_writes_each_row_as_it_finishes_stops_on_ctrl_c_and_resumes(t
     runs = [json.loads(ln) for ln in (out / "runs.jsonl").read_text().splitlines()]
     assert runs[-1]["interrupted"] is True and runs[-1]["computed"] == len(written)
 
-    with Process([sys.executable, str(script), str(out)], tmp_path / "second.log") as proc:
+    with Process(argv, tmp_path / "second.log") as proc:
         wait_for(lambda: not proc.alive(), 180.0, "the resumed run to finish")
     text = (tmp_path / "second.log").read_text()
     assert proc.popen.returncode == 0, text
@@ -83,6 +91,14 @@ def test_serial_run_writes_each_row_as_it_finishes_stops_on_ctrl_c_and_resumes(t
     assert csv_path.read_bytes().startswith(before)  # resumed after, nothing rewritten
     runs = [json.loads(ln) for ln in (out / "runs.jsonl").read_text().splitlines()]
     assert runs[-1]["interrupted"] is False
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 def _lake_suite() -> Suite:
