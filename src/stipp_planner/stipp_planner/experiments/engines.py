@@ -258,13 +258,16 @@ def make_engine(engine: str = "process", *, workers: int | None = None,
         The engine (close it, or use it as a context manager).
 
     Raises:
-        ConfigError: On wrong options (:func:`check_engine_options`) or a scheduler that
-            cannot be reached.
+        ConfigError: On wrong options (:func:`check_engine_options`), ``"dask"`` without the
+            ``distributed`` package, or a scheduler that cannot be reached.
     """
     check_engine_options(engine, workers=workers, address=address)
     if engine == "dask":
-        from stipp_planner.experiments.dask_engine import DaskEngine
-
+        try:
+            from stipp_planner.experiments.dask_engine import DaskEngine
+        except ImportError as exc:
+            raise ConfigError(f"engine 'dask' needs the 'distributed' package ({exc}); it is in "
+                              "requirements.lock: run tools/setup.sh") from exc
         return DaskEngine(str(address))
     n = default_workers() if workers is None else workers
     return InlineEngine() if n == 1 else ProcessPoolEngine(n)
