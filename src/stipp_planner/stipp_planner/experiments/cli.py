@@ -41,7 +41,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--episodes", type=int, default=None,
                      help="episodes per setting and informed planner (default: the suite's)")
     run.add_argument("--workers", type=int, default=None,
-                     help="worker processes (default: the available cores; 1 = in-process)")
+                     help="worker processes of the process engine (default: the available cores; "
+                          "1 = in-process)")
     run.add_argument("--max-wall-time", type=float, default=None, metavar="S",
                      help="wall-time cap per planning call [s] (default: the suite's, 1 s); a "
                           "large one leaves only the iteration caps, so results do not depend "
