@@ -39,8 +39,11 @@ Policy (three rules, applied in this order):
    variance of the displacement error (computed on at most 256 evenly strided members). For
    members at one point this is exact (the posterior of :math:`f` given :math:`k` readings at
    :math:`x` equals the posterior given their precision-weighted mean). Cells of the newest
-   time bin stay *open*: they sit at the end of the Cholesky factor and are re-merged on every
+   time bin stay *open*: they sit at the end of the Cholesky factor and are re-appended on every
    update (truncate + re-append, :math:`O(m^2 k)`), so no sample waits for its bin to close.
+   A cell's merged observation is kept up to date incrementally (running sums, and the
+   quadratic form of the strided subset extended by its new members; :class:`_Cell`), so a new
+   member costs at most 256 kernel evaluations amortised, and unchanged cells cost nothing.
    A sample that arrives for an already closed bin is appended as its own observation.
 
 3. **Hard cap.** If more than ``max_observations`` remain, the oldest are dropped as well (the
@@ -63,7 +66,7 @@ displacement; it is exact for coincident members. Queries older than
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -229,13 +232,72 @@ class _Factor:
                                              check_finite=False)
 
 
-@dataclass
 class _Cell:
-    """Members of one open cell (precision weights ``1 / sigma_i^2``)."""
+    r"""Members of one open cell and its merged observation, brought up to date lazily.
 
-    x: list[np.ndarray] = field(default_factory=list)
-    y: list[float] = field(default_factory=list)
-    w: list[float] = field(default_factory=list)
+    The sums :math:`\sum w_i`, :math:`\sum w_i x_i`, :math:`\sum w_i y_i` give the centroid and
+    the mean (O(1) per member). The displacement variance needs the quadratic form
+    :math:`q = \sum_{i,j \in S} w_i w_j k(x_i, x_j)` over the strided subset :math:`S`; it is
+    extended by the members that joined :math:`S` since the last update (one kernel block) and
+    recomputed only when the stride changes (once per 256 members), so a member costs
+    O(256) kernel evaluations amortised, never a recomputation over the whole cell. The values
+    equal the per-cell recomputation (module docstring) up to rounding
+    (``tests/gp/test_gp_bounded_merge.py`` keeps that recomputation as the oracle).
+    """
+
+    __slots__ = ("x", "y", "w", "_done", "_sw", "_swx", "_swy", "_stride", "_sub_x", "_sub_w",
+                 "_quad", "_merged")
+
+    def __init__(self) -> None:
+        self.x: list[np.ndarray] = []
+        self.y: list[float] = []
+        self.w: list[float] = []  # precision weights 1 / sigma_i^2
+        self._done = 0  # members already in the sums
+        self._sw, self._swx, self._swy = 0.0, np.zeros(3), 0.0
+        self._stride = 0  # stride of the subset _quad covers (0: none yet)
+        self._sub_x, self._sub_w = np.zeros((0, 3)), np.zeros(0)
+        self._quad = 0.0
+        self._merged: tuple[np.ndarray, float, float] | None = None
+
+    def add(self, x: np.ndarray, y: float, w: float) -> None:
+        self.x.append(x)
+        self.y.append(y)
+        self.w.append(w)
+        self._merged = None
+
+    def merged(self, kernel: SeparableKernel, outputscale: float
+               ) -> tuple[np.ndarray, float, float]:
+        """The cell as one observation: ``(x_c, value, noise variance)``."""
+        if self._merged is not None:
+            return self._merged
+        k = len(self.w)
+        if k == 1:
+            self._merged = (self.x[0], self.y[0], 1.0 / self.w[0])
+            return self._merged
+        w_new = np.asarray(self.w[self._done:])
+        self._sw += float(w_new.sum())
+        self._swx = self._swx + w_new @ np.asarray(self.x[self._done:])
+        self._swy += float(w_new @ np.asarray(self.y[self._done:]))
+        self._done = k
+        xc = self._swx / self._sw
+        stride = max(1, math.ceil(k / _MAX_MERGE_MEMBERS))
+        if stride != self._stride:
+            self._stride = stride
+            self._sub_x = np.asarray(self.x[::stride])
+            self._sub_w = np.asarray(self.w[::stride])
+            self._quad = float(self._sub_w @ kernel(self._sub_x, self._sub_x) @ self._sub_w)
+        elif self._sub_w.size * stride < k:
+            px = np.asarray(self.x[self._sub_w.size * stride::stride])
+            pw = np.asarray(self.w[self._sub_w.size * stride::stride])
+            self._quad += float(2.0 * self._sub_w @ kernel(self._sub_x, px) @ pw
+                                + pw @ kernel(px, px) @ pw)
+            self._sub_x = np.vstack([self._sub_x, px])
+            self._sub_w = np.concatenate([self._sub_w, pw])
+        s = float(self._sub_w.sum())
+        cross = float(self._sub_w @ kernel(self._sub_x, xc[None, :])[:, 0])
+        disp = self._quad / s**2 - 2.0 * cross / s + outputscale
+        self._merged = (xc, self._swy / self._sw, 1.0 / self._sw + max(disp, 0.0))
+        return self._merged
 
 
 class BoundedSpatioTemporalGP(PosteriorPredictions):
@@ -381,10 +443,10 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
             key = self._cell_key(xi)
             if key not in self._open and len(self._open) >= _MAX_OPEN_CELLS:
                 self._close_open_cells()
-            cell = self._open.setdefault(key, _Cell())
-            cell.x.append(xi)
-            cell.y.append(float(y_new[i]))
-            cell.w.append(1.0 / float(noise[i]))
+            cell = self._open.get(key)
+            if cell is None:
+                cell = self._open[key] = _Cell()
+            cell.add(xi, float(y_new[i]), 1.0 / float(noise[i]))
         if late_x:  # merging off, or a bin that already closed: each its own observation
             self._close_open_cells()
             self._append_closed(np.array(late_x), np.array(late_y), np.array(late_n))
@@ -399,27 +461,10 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
         return (math.floor(x[0] / self._ds), math.floor(x[1] / self._ds))
 
     def _merged(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The open cells as merged observations (in insertion order)."""
-        xs, ys, ns = [], [], []
-        for cell in self._open.values():
-            w = np.asarray(cell.w)
-            pts = np.asarray(cell.x)
-            if w.size == 1:
-                xs.append(pts[0])
-                ys.append(cell.y[0])
-                ns.append(1.0 / w[0])
-                continue
-            wn = w / w.sum()
-            xc = wn @ pts
-            stride = max(1, math.ceil(w.size / _MAX_MERGE_MEMBERS))
-            sub, ws = pts[::stride], wn[::stride] / wn[::stride].sum()
-            disp = float(ws @ self._kernel(sub, sub) @ ws
-                         - 2.0 * ws @ self._kernel(sub, xc[None, :])[:, 0]
-                         + self._hyper.outputscale)
-            xs.append(xc)
-            ys.append(float(wn @ np.asarray(cell.y)))
-            ns.append(1.0 / w.sum() + max(disp, 0.0))
-        return (np.array(xs).reshape(-1, 3), np.array(ys), np.array(ns))
+        """The open cells as merged observations (in insertion order); only changed cells work."""
+        rows = [c.merged(self._kernel, self._hyper.outputscale) for c in self._open.values()]
+        return (np.array([r[0] for r in rows]).reshape(-1, 3), np.array([r[1] for r in rows]),
+                np.array([r[2] for r in rows]))
 
     def _append_closed(self, x: np.ndarray, y: np.ndarray, n: np.ndarray) -> None:
         """Append closed observations (the open block must be empty)."""
