@@ -30,6 +30,8 @@ from stipp_msgs.msg import Sample as SampleMsg
 
 # Relative names, so a namespace or a remap moves the whole graph (multi-robot use).
 TOPIC_SAMPLES = "samples"
+#: Bursts of samples as one stipp_msgs/SampleArray (fast drivers); same QoS as ``samples``.
+TOPIC_SAMPLE_BATCHES = "sample_batches"
 TOPIC_POSE = "vehicle/pose"
 TOPIC_GROUND_TRUTH = "ground_truth"
 TOPIC_WAYPOINTS = "waypoints"

@@ -7,7 +7,8 @@ kernel ``sigma^2 k_s k_t``; the map is its posterior given every sample so far
 Topics and services (relative names, ``docs/graph.md``):
 
 * subscribes ``samples`` (stipp_msgs/Sample, reliable + transient local: a late or restarted
-  mapper receives what it missed); every sample passes the
+  mapper receives what it missed) and ``sample_batches`` (stipp_msgs/SampleArray, same QoS:
+  bursts from drivers that sample fast); every sample, single or in a batch, passes the
   :class:`~stipp_planner.nodes.common.SampleGate` (finite, inside the domain and off land,
   stamp in ``[mission_start - tol, now + tol]``, noise variance > 0, ``frame_id``, no duplicate)
   or is counted as rejected by reason on ``/diagnostics`` and never reaches the GP;
@@ -21,8 +22,9 @@ Topics and services (relative names, ``docs/graph.md``):
 * optional online refits (``refit_period`` s of ROS time, 0 = off): the hyperparameters are
   re-estimated from the training set by exact marginal likelihood, warm-started.
 
-Accepted samples are queued by the subscription and appended to the GP in one block per
-``update_period``, so a burst costs one Cholesky extension instead of thousands. Each sample's
+The subscription callbacks only queue the messages with their arrival time; every
+``update_period`` the queue is admitted through the gate and the accepted samples are appended to
+the GP in one block, so a burst costs one Cholesky extension instead of thousands. Each sample's
 update latency (arrival to being in the GP) and the compute time per sample are published on
 ``/diagnostics`` (p50 / p99 over the last 10,000 samples).
 
@@ -155,6 +157,7 @@ class MapperNode(Node):
         self._hyper = hyperparameters_from_values(values)
         self._bounds = check_bounds(values["bounds"])
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._note_parameter_change)
 
         self._gate = SampleGate(bounds=self._bounds, frame_id=values["frame_id"],
                                 mission_start=max(values["mission_start"], 0.0),
@@ -163,7 +166,10 @@ class MapperNode(Node):
         self._mission_start_fixed = values["mission_start"] >= 0
         self._gp = self._new_gp(self._hyper)
         self._gp_key = self._model_key()
-        self._pending: list[tuple[SampleMsg, float]] = []
+        self._inbox: list[tuple[SampleMsg, float]] = []  # received, not yet admitted
+        self._pending: list[tuple[SampleMsg, float]] = []  # admitted, not yet in the GP
+        self._params_changed = False
+        self._next_progress_log = 0.0
         self._latency = deque(maxlen=10_000)  # arrival -> in the GP [s]
         self._compute = deque(maxlen=10_000)  # block update time per sample [s]
         self._t_cut = -math.inf
@@ -183,7 +189,9 @@ class MapperNode(Node):
                                                    ros_io.QOS_LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         ConfigPublisher(self).publish()
-        self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES, self._on_sample,
+        self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES, self._receive,
+                                 ros_io.QOS_SAMPLES)
+        self.create_subscription(SampleArray, ros_io.TOPIC_SAMPLE_BATCHES, self._receive_batch,
                                  ros_io.QOS_SAMPLES)
         self.create_service(QueryPosterior, ros_io.SERVICE_QUERY_POSTERIOR, self._on_query)
         wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -218,6 +226,9 @@ class MapperNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
+    def _note_parameter_change(self, _params: list[Parameter]) -> None:
+        self._params_changed = True
+
     def _model_key(self) -> tuple[Any, ...]:
         v = self._values()
         return (tuple(v[k] for k in _HYPER_PARAMS), v["prior_mean"], v["use_sample_noise"],
@@ -231,6 +242,9 @@ class MapperNode(Node):
 
     def _apply_parameter_changes(self) -> None:
         """Rebuild the GP (from the whole training set) if its parameters changed."""
+        if not self._params_changed:  # reading every parameter per update costs, at 100 Hz
+            return
+        self._params_changed = False
         key = self._model_key()
         v = self._values()
         self._bounds = check_bounds(v["bounds"])
@@ -260,7 +274,17 @@ class MapperNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_sample(self, msg: SampleMsg, replayed: bool = False) -> None:
+    def _receive(self, msg: SampleMsg) -> None:
+        """Subscription callback: queue only (admission and the GP run in :meth:`_update`)."""
+        self._inbox.append((msg, time.monotonic()))
+
+    def _receive_batch(self, msg: SampleArray) -> None:
+        """Subscription callback of ``sample_batches``: queue each sample, as :meth:`_receive`."""
+        arrived = time.monotonic()
+        self._inbox.extend((m, arrived) for m in msg.samples)
+
+    def _on_sample(self, msg: SampleMsg, replayed: bool = False,
+                   arrived: float | None = None) -> None:
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         if not replayed and self._early.hold_if_early(self, self._gate, msg):
             return
@@ -276,7 +300,7 @@ class MapperNode(Node):
             self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}",
                                    throttle_duration_sec=5.0)
             return
-        self._pending.append((msg, time.monotonic()))
+        self._pending.append((msg, time.monotonic() if arrived is None else arrived))
 
     def _arrays(self, msgs: list[SampleMsg]) -> tuple[np.ndarray, np.ndarray, Any]:
         start = self._gate.mission_start
@@ -288,8 +312,11 @@ class MapperNode(Node):
         return X, y, noise
 
     def _update(self) -> None:
-        """Append the queued samples to the GP in one block."""
+        """Admit the received samples and append the accepted ones to the GP in one block."""
         self._apply_parameter_changes()
+        inbox, self._inbox = self._inbox, []
+        for msg, arrived in inbox:
+            self._on_sample(msg, arrived=arrived)
         for msg in self._early.release(sim_clock_unset(self)):
             self._on_sample(msg, replayed=True)
         if self._early.overdue() > 0:
@@ -315,10 +342,14 @@ class MapperNode(Node):
         self._data_version += 1
         # An operator replaying a bag or starting a robot wants to see data arrive.
         n_gp = self._gate.counts["accepted"]
+        # rclpy's logger inspects the caller's frame (os.path.realpath) on every call, even a
+        # throttled one: at 100 updates/s that was a tenth of the mapper's time. Throttle here.
         if first:
             self.get_logger().info(f"first samples in the GP ({len(batch)})")
-        else:
-            self.get_logger().info(f"{n_gp} samples accepted so far", throttle_duration_sec=10.0)
+        elif done >= self._next_progress_log:
+            self.get_logger().info(f"{n_gp} samples accepted so far")
+        if first or done >= self._next_progress_log:
+            self._next_progress_log = done + 10.0
         cut = getattr(self._gp, "t_cut", -math.inf)
         if cut > self._t_cut:  # bounded: keep only the window of raw samples and their keys
             self._t_cut = cut
@@ -367,7 +398,7 @@ class MapperNode(Node):
             self._gp.n_observations
         counts["gp_observations"] = self._gp.n_observations
         counts["refit_failures"] = self._refit_failures
-        counts["pending"] = len(self._pending)
+        counts["pending"] = len(self._pending) + len(self._inbox)
         counts["held_for_clock"] = len(self._early)
         for key, values in (("update_latency_ms", self._latency),
                             ("update_compute_ms_per_sample", self._compute)):

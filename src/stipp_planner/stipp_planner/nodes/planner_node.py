@@ -5,7 +5,8 @@ Booth & Carpin, Sec. "Informative Planning" (Algorithm 1), "Convergence criterio
 grows an information tree from the vehicle's current position on the map of the samples so
 far, selects a path by vote and hands the first waypoints to the vehicle. This node is the
 executable a vehicle runs (``ros2 run stipp_planner planner``): it needs only ``samples``
-(stipp_msgs/Sample) and ``vehicle/pose`` (PoseStamped), from a robot or from ``field_sim``.
+(stipp_msgs/Sample; bursts also as stipp_msgs/SampleArray on ``sample_batches``) and
+``vehicle/pose`` (PoseStamped), from a robot or from ``field_sim``.
 
 Protocol (``docs/graph.md``): the replanning instants are ``t_k = k * replanning_interval`` of
 survey time (ROS time minus ``mission_start``). At ``t_k`` the node waits for a pose stamped
@@ -50,7 +51,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from stipp_field_sim import ros_io
-from stipp_msgs.msg import PlannerStatus
+from stipp_msgs.msg import PlannerStatus, SampleArray
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.errors import ConfigError, InvalidInputError, StippError
 from stipp_planner.nodes.common import (
@@ -259,6 +260,10 @@ class PlannerNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         ConfigPublisher(self, planner_param="planner", seed_param="seed").publish()
         self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES, self._on_sample,
+                                 ros_io.QOS_SAMPLES)
+        # Drivers that sample fast send bursts; each sample is admitted like a single one.
+        self.create_subscription(SampleArray, ros_io.TOPIC_SAMPLE_BATCHES,
+                                 lambda batch: [self._on_sample(m) for m in batch.samples],
                                  ros_io.QOS_SAMPLES)
         self.create_subscription(PoseStamped, ros_io.TOPIC_POSE, self._on_pose, ros_io.QOS_POSE)
         self.create_timer(0.05, self._tick, clock=self._wall)
