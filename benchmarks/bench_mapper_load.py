@@ -1,16 +1,28 @@
-"""Load on a live ``mapper``: 1,000 samples/s from a publisher process, bounded policy on vs off.
+"""Load on a live ``mapper``: 1,000 Sample messages/s, 10,000 samples/s in batches, and a ramp.
 
-Issue 8, item 3. Three OS processes over DDS on loopback: a publisher (this script with
-``--publish``) sending ``--rate`` samples/s (default 1,000) in 10 ms batches for ``--duration``
-s (default 60) along a lawnmower at 20 units/s, stamped in ROS (wall) time; an installed
-``mapper`` (``bounded:=true`` or the exact GP); and this script, which reads the mapper's
-``/diagnostics`` (accepted samples, samples in the GP, queue length, update latency p50/p99 =
-arrival to being in the GP, compute time per sample) and the mapper's RSS from ``/proc`` every
-second. The exact run stops early once the mapper falls more than ``--max-lag`` s of samples
-behind or its RSS passes ``--max-rss-mb`` (it cannot keep up: O(n^2) per sample, O(n^2) memory).
+Issue 8 item 3, issue 19 item 4. Three OS processes over DDS on loopback: a publisher (this
+script with ``--publish``) sending samples along a lawnmower at 20 units/s, stamped in ROS
+(wall) time, either as single ``stipp_msgs/Sample`` messages on ``samples`` (in 10 ms bursts)
+or as ``stipp_msgs/SampleArray`` batches on ``sample_batches`` (``--batch-size`` samples per
+message); an installed ``mapper`` with its default parameters plus ``bounded:=true`` (or the
+exact GP, mode ``exact``, for comparison); and this script, which reads the publisher's own
+count of what it sent, the mapper's ``/diagnostics`` (samples received, samples in the GP, queue
+length, rolling update latency p50/p99 over the last 10,000 samples = arrival to being in the
+GP, compute time per sample) and the mapper's RSS from ``/proc`` every second.
 
-    tools/run.sh python benchmarks/bench_mapper_load.py [--duration 60] [--rate 1000]
-        [--modes bounded,exact]
+Modes (``--modes``, in order): ``bounded`` (single messages at ``--rate``), ``batch`` (bounded,
+``--batch-rate`` samples/s as batches of ``--batch-size``), ``exact`` (single messages, exact
+GP; no target, it cannot keep up: O(n^2) per sample). ``--ramp R1,R2,...`` then runs the
+bounded mapper at each single-message rate for ``--ramp-duration`` s and reports the highest
+rate it kept up with (stops at the first miss).
+
+Targets (exit status 1 if one is missed): ``bounded`` and ``batch`` keep up (lag at the end of
+publishing <= ``--max-end-lag`` s of samples), ``bounded``'s rolling p99 latency stays <=
+``--max-p99-ms``, RSS <= ``--max-rss-mb`` throughout. The QoS of both endpoints is read from
+the ROS graph and printed (reliable: a lost sample would look like keeping up).
+
+    tools/run.sh python benchmarks/bench_mapper_load.py [--duration 60] [--modes bounded,batch]
+        [--ramp 1000,2000,4000] [--ramp-duration 10]
 """
 
 from __future__ import annotations
@@ -21,6 +33,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -40,38 +53,64 @@ def track(t: np.ndarray, speed: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
     return x, np.abs((y - 25.0) % 900.0 - 450.0) + 25.0
 
 
-def publish(ns: str, rate: float, duration: float, t0: float) -> None:
-    """The publisher process: ``rate`` samples/s for ``duration`` s, in 10 ms batches."""
+def publish(ns: str, rate: float, duration: float, t0: float, batch_size: int) -> None:
+    """The publisher process: ``rate`` samples/s for ``duration`` s; prints what it sent.
+
+    ``batch_size`` 0: single Sample messages in 10 ms bursts; else SampleArray messages of
+    ``batch_size`` samples, one every ``batch_size / rate`` s.
+    """
     import rclpy
 
     from stipp_field_sim import ros_io
     from stipp_msgs.msg import Sample as SampleMsg
+    from stipp_msgs.msg import SampleArray
 
     ros_io.ensure_loopback_discovery()
     rclpy.init()
     node = rclpy.create_node("load_publisher")
-    pub = node.create_publisher(SampleMsg, f"/{ns}/samples", ros_io.QOS_SAMPLES)
+    if batch_size:
+        pub = node.create_publisher(SampleArray, f"/{ns}/{ros_io.TOPIC_SAMPLE_BATCHES}",
+                                    ros_io.QOS_SAMPLES)
+    else:
+        pub = node.create_publisher(SampleMsg, f"/{ns}/{ros_io.TOPIC_SAMPLES}",
+                                    ros_io.QOS_SAMPLES)
     deadline = time.monotonic() + 60
     while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)
     print("ready", flush=True)
     start = time.monotonic()
-    sent, batch = 0, max(1, int(rate / 100))
-    while sent < rate * duration:
-        now_ros = node.get_clock().now().nanoseconds * 1e-9
-        ts = np.linspace(now_ros - 0.01, now_ros, batch, endpoint=False) + 0.01 / batch
-        x, y = track(ts - t0)
-        for xi, yi, ti in zip(x, y, ts, strict=True):
+    sent, burst = 0, batch_size or max(1, int(rate / 100))
+    next_report = start + 1.0
+    total = int(round(rate * duration))
+    # Sample i is stamped start + i / rate (integer nanoseconds: unique, never a duplicate).
+    start_ns = node.get_clock().now().nanoseconds
+    while sent < total:
+        ns = start_ns + (np.arange(sent, sent + burst) * (1e9 / rate)).astype(np.int64)
+        x, y = track(ns * 1e-9 - t0)
+        msgs = []
+        for xi, yi, ni in zip(x, y, ns.tolist(), strict=True):
             m = SampleMsg(x=float(xi), y=float(yi), noise_variance=0.01, sensor_id="load",
                           value=float(math.sin(xi / 60.0) * math.cos(yi / 80.0)))
-            m.header.stamp = ros_io.seconds_to_stamp(ti)
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(ni, 1_000_000_000)
             m.header.frame_id = "map"
-            pub.publish(m)
-        sent += batch
+            msgs.append(m)
+        if batch_size:
+            arr = SampleArray(samples=msgs)
+            arr.header.stamp = node.get_clock().now().to_msg()
+            arr.header.frame_id = "map"
+            pub.publish(arr)
+        else:
+            for m in msgs:
+                pub.publish(m)
+        sent += burst
+        now = time.monotonic()
+        if now >= next_report:
+            print(f"progress {sent} {now - start:.3f}", flush=True)
+            next_report += 1.0
         wait = start + sent / rate - time.monotonic()
         if wait > 0:
             time.sleep(wait)
-    print(f"sent {sent} in {time.monotonic() - start:.2f} s", flush=True)
+    print(f"done {sent} {time.monotonic() - start:.3f}", flush=True)
     pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
     time.sleep(1.0)
     node.destroy_node()
@@ -79,23 +118,54 @@ def publish(ns: str, rate: float, duration: float, t0: float) -> None:
 
 
 def rss_mb(pid: int) -> float:
+    """Resident set size of process ``pid`` [MB]."""
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024
     return math.nan
 
 
-def run_mode(mode: str, args: argparse.Namespace, probe: object, tmp: Path) -> dict:
+def qos_text(qos: object) -> str:
+    """The policies that decide whether samples can be lost, in words."""
+    return (f"{qos.reliability.name.lower()}, {qos.durability.name.lower()}, "
+            f"{qos.history.name.lower()} depth {qos.depth}")
+
+
+class PublisherLog:
+    """Reads the publisher's stdout in a thread: its own count of samples sent and when."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.sent, self.elapsed, self.done = 0, 0.0, False
+        self.ready = threading.Event()
+        self._proc = proc
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        assert self._proc.stdout is not None
+        for line in self._proc.stdout:
+            word, *rest = line.split()
+            if word == "ready":
+                self.ready.set()
+            elif word in ("progress", "done"):
+                self.sent, self.elapsed = int(rest[0]), float(rest[1])
+                self.done = word == "done"
+
+
+def run_mode(mode: str, rate: float, duration: float, args: argparse.Namespace, probe: object,
+             tmp: Path) -> dict:
+    """One mapper under one load; returns its per-second rows and the publisher's figures."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
 
-    ns = f"load_{mode}"
+    from stipp_field_sim import ros_io
+    from stipp_planner.nodes.common import SAMPLE_REJECT_REASONS
+
+    batch = args.batch_size if mode == "batch" else 0
+    ns = f"load_{mode}_{int(rate)}"
     t0 = float(math.floor(time.time()))
     params = tmp / f"{ns}.yaml"
     params.write_text(f"/**/mapper:\n  ros__parameters:\n    mission_start: {t0}\n"
-                      f"    bounded: {'true' if mode == 'bounded' else 'false'}\n"
-                      "    training_set_period: 5.0\n"
-                      f"    update_period: {args.update_period}\n")
+                      f"    bounded: {'false' if mode == 'exact' else 'true'}\n")
     log = open(tmp / f"{ns}.log", "w")  # noqa: SIM115
     env = {**os.environ, "OMP_NUM_THREADS": str(args.threads),
            "OPENBLAS_NUM_THREADS": str(args.threads)}
@@ -103,13 +173,21 @@ def run_mode(mode: str, args: argparse.Namespace, probe: object, tmp: Path) -> d
                                str(params)], stdout=log, stderr=subprocess.STDOUT, env=env)
     diag: list = []
     sub = probe.create_subscription(DiagnosticArray, "/diagnostics", diag.append, 50)
-    pub = subprocess.Popen([sys.executable, __file__, "--publish", ns, "--rate", str(args.rate),
-                            "--duration", str(args.duration), "--t0", str(t0)],
-                           stdout=subprocess.PIPE, text=True)
-    assert pub.stdout is not None
-    assert pub.stdout.readline().strip() == "ready", "publisher did not start"
+    pub = subprocess.Popen([sys.executable, __file__, "--publish", ns, "--rate", str(rate),
+                            "--duration", str(duration), "--t0", str(t0),
+                            "--batch-size", str(batch)], stdout=subprocess.PIPE, text=True)
+    plog = PublisherLog(pub)
+    if not plog.ready.wait(90):
+        raise RuntimeError("the publisher did not find the mapper's subscription in 90 s")
+    topic = f"/{ns}/{ros_io.TOPIC_SAMPLE_BATCHES if batch else ros_io.TOPIC_SAMPLES}"
+    qos = {"publisher": "?", "subscription": "?"}
+    for kind, infos in (("publisher", probe.get_publishers_info_by_topic(topic)),
+                        ("subscription", probe.get_subscriptions_info_by_topic(topic))):
+        for info in infos:
+            if info.node_name in ("load_publisher", "mapper"):
+                qos[kind] = qos_text(info.qos_profile)
     start = time.monotonic()
-    rows, stopped = [], ""
+    rows, stopped, end_row = [], "", None
 
     def counters() -> dict[str, str]:
         for array in reversed(diag):
@@ -118,6 +196,7 @@ def run_mode(mode: str, args: argparse.Namespace, probe: object, tmp: Path) -> d
                     return {kv.key: kv.value for kv in st.values}
         return {}
     next_t = start + 1.0
+    total = int(round(rate * duration))
     while True:
         rclpy.spin_once(probe, timeout_sec=0.05)
         if time.monotonic() < next_t:
@@ -125,27 +204,31 @@ def run_mode(mode: str, args: argparse.Namespace, probe: object, tmp: Path) -> d
         next_t += 1.0
         el = time.monotonic() - start
         c = counters()
-        sent = min(args.rate * el, args.rate * args.duration)
+        sent = plog.sent
         in_gp = int(c.get("samples_in_gp", 0))
-        rows.append(dict(t=el, sent=sent, in_gp=in_gp, rss=rss_mb(mapper.pid),
-                         pending=int(c.get("pending", 0)),
+        rejected = {k: int(c.get(k, 0)) for k in SAMPLE_REJECT_REASONS if int(c.get(k, 0))}
+        rows.append(dict(t=el, sent=sent, received=int(c.get("received", 0)), in_gp=in_gp,
+                         rejected=rejected,
+                         rss=rss_mb(mapper.pid), pending=int(c.get("pending", 0)),
                          p50=float(c.get("update_latency_ms_p50", "nan")),
                          p99=float(c.get("update_latency_ms_p99", "nan")),
                          cpu=float(c.get("update_compute_ms_per_sample_p50", "nan")),
-                         kept=int(c.get("gp_observations", 0))))
+                         kept=int(c.get("gp_observations", 0)), lag=(sent - in_gp) / rate))
         r = rows[-1]
-        print(f"  [{mode}] t={el:5.1f}s sent~{sent:7.0f} in_gp={in_gp:7d} kept={r['kept']:6d} "
-              f"lag={(sent - in_gp) / args.rate:6.2f}s rss={r['rss']:7.1f}MB "
-              f"p50={r['p50']:8.2f}ms p99={r['p99']:8.2f}ms", flush=True)
-        if pub.poll() is not None and in_gp >= args.rate * args.duration:
+        print(f"  [{mode} {rate:g}/s] t={el:5.1f}s sent={sent:7d} recv={r['received']:7d} "
+              f"in_gp={in_gp:7d} kept={r['kept']:5d} lag={r['lag']:6.2f}s "
+              f"rss={r['rss']:6.1f}MB p50={r['p50']:7.2f}ms p99={r['p99']:7.2f}ms", flush=True)
+        if plog.done and end_row is None:
+            end_row = r  # the first reading after the publisher's last message
+        if plog.done and in_gp + sum(rejected.values()) >= total:
             break
-        if (sent - in_gp) / args.rate > args.max_lag:
+        if r["lag"] > args.max_lag:
             stopped = f"fell behind by more than {args.max_lag:g} s of samples at t = {el:.0f} s"
             break
-        if r["rss"] > args.max_rss_mb:
-            stopped = f"RSS passed {args.max_rss_mb:g} MB at t = {el:.0f} s"
+        if r["rss"] > args.max_rss_mb_stop:
+            stopped = f"RSS passed {args.max_rss_mb_stop:g} MB at t = {el:.0f} s"
             break
-        if el > args.duration + 60:
+        if el > duration + 60:
             stopped = "did not finish within duration + 60 s"
             break
     pub.kill()
@@ -158,65 +241,130 @@ def run_mode(mode: str, args: argparse.Namespace, probe: object, tmp: Path) -> d
         mapper.wait()
     probe.destroy_subscription(sub)
     log.close()
-    return dict(rows=rows, stopped=stopped)
+    return dict(mode=mode, rate=rate, batch=batch, rows=rows, stopped=stopped,
+                end_row=end_row or rows[-1], sent=plog.sent, pub_elapsed=plog.elapsed,
+                qos=qos, topic=topic)
+
+
+def verdict(res: dict, args: argparse.Namespace) -> tuple[bool, list[str]]:
+    """Whether a run met the targets, and the misses in words."""
+    misses = []
+    end = res["end_row"]
+    if res["stopped"]:
+        misses.append(res["stopped"])
+    if res["rows"][-1]["rejected"]:
+        misses.append(f"the mapper rejected samples: {res['rows'][-1]['rejected']}")
+    if end["lag"] > args.max_end_lag:
+        misses.append(f"lag {end['lag']:.2f} s > {args.max_end_lag:g} s when publishing ended")
+    pub_rate = res["sent"] / res["pub_elapsed"] if res["pub_elapsed"] > 0 else 0.0
+    if pub_rate < args.min_rate_fraction * res["rate"]:
+        misses.append(f"the publisher reached only {pub_rate:.0f} samples/s")
+    p99 = max((r["p99"] for r in res["rows"] if math.isfinite(r["p99"])), default=math.nan)
+    if res["mode"] == "bounded" and not p99 <= args.max_p99_ms:
+        misses.append(f"rolling p99 latency reached {p99:.1f} ms > {args.max_p99_ms:g} ms")
+    rss = max(r["rss"] for r in res["rows"])
+    if rss > args.max_rss_mb:
+        misses.append(f"RSS reached {rss:.0f} MB > {args.max_rss_mb:g} MB")
+    return not misses, misses
+
+
+def report(results: list[dict], args: argparse.Namespace, load: tuple[float, ...]) -> bool:
+    """Print the summary table; return whether every targeted run met its targets."""
+    print(f"\nmapper under load: {args.threads} BLAS thread(s), load average before "
+          f"{load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f}, after "
+          + " / ".join(f"{v:.2f}" for v in os.getloadavg()) + f" ({os.cpu_count()} CPUs)")
+    for res in results:
+        print(f"  {res['mode']:8} {res['topic']}: publisher QoS {res['qos']['publisher']}; "
+              f"mapper subscription QoS {res['qos']['subscription']}")
+    print(f"  {'mode':8} {'target/s':>9} {'msg':>6} {'sent':>8} {'sent/s':>8} {'received':>9} "
+          f"{'in GP':>8} {'kept':>5} {'end lag':>8} {'p50':>7} {'p99 med':>8} {'p99 max':>8} "
+          f"{'cpu/smp':>8} {'RSS max':>8}  verdict")
+    all_ok = True
+    for res in results:
+        rows, end = res["rows"], res["end_row"]
+        steady = [r for r in rows if r["t"] > 5] or rows
+        ok, misses = verdict(res, args)
+        targeted = res["mode"] in ("bounded", "batch") and not res.get("ramp")
+        all_ok &= ok or not targeted
+        rate = res["sent"] / max(res["pub_elapsed"], 1e-9)
+        p99s = [r["p99"] for r in rows if math.isfinite(r["p99"])] or [math.nan]
+        label = "ramp" if res.get("ramp") else res["mode"]
+        msg = f"{res['batch']}/msg" if res["batch"] else "single"
+        print(f"  {label:8} {res['rate']:9.0f} {msg:>6} {res['sent']:8d} {rate:8.0f} "
+              f"{rows[-1]['received']:9d} {rows[-1]['in_gp']:8d} {rows[-1]['kept']:5d} "
+              f"{end['lag']:7.2f}s {np.median([r['p50'] for r in steady]):6.2f}ms "
+              f"{np.median([r['p99'] for r in steady]):7.2f}ms {max(p99s):7.2f}ms "
+              f"{np.median([r['cpu'] for r in steady]):7.3f}ms "
+              f"{max(r['rss'] for r in rows):7.0f}M  "
+              + ("kept up" if ok else "MISSED: " + "; ".join(misses)))
+    print("  (sent, sent/s: the publisher's own count and rate; received, in GP: the mapper's "
+          "/diagnostics; end lag: (sent - in GP) / rate at the first reading after the last "
+          "message; p99 med / max: median / max over the run of the mapper's rolling p99 of "
+          "the last 10,000 samples, arrival -> in the GP)")
+    ramp = [r for r in results if r.get("ramp")]
+    if ramp:
+        kept = [r["rate"] for r in ramp if verdict(r, args)[0]]
+        print(f"  ramp ({args.ramp_duration:g} s per rate, single messages): highest rate kept "
+              f"up {max(kept):g} samples/s" if kept else "  ramp: no rate kept up")
+    print("  targets: " + ("all met" if all_ok else "MISSED (see above)"))
+    return all_ok
 
 
 def main() -> None:
+    """Run the modes, then the ramp; exit 1 if a target was missed."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=60.0, help="publishing time [s]")
-    p.add_argument("--rate", type=float, default=1000.0, help="samples per second")
-    p.add_argument("--modes", default="bounded,exact", help="bounded,exact (in this order)")
+    p.add_argument("--rate", type=float, default=1000.0,
+                   help="single Sample messages per second (modes bounded, exact)")
+    p.add_argument("--batch-rate", type=float, default=10000.0,
+                   help="samples per second of mode batch")
+    p.add_argument("--batch-size", type=int, default=100, help="samples per SampleArray")
+    p.add_argument("--modes", default="bounded,batch", help="bounded,batch,exact (in order)")
+    p.add_argument("--ramp", default="", help="single-message rates to try after the modes, "
+                   "e.g. 1000,2000,4000 (stops at the first miss)")
+    p.add_argument("--ramp-duration", type=float, default=10.0, help="seconds per ramp rate")
     p.add_argument("--threads", type=int, default=1, help="BLAS threads of the mapper")
-    p.add_argument("--update-period", type=float, default=0.01,
-                   help="the mapper's update_period: samples are batched this long [s]")
+    p.add_argument("--max-end-lag", type=float, default=1.0,
+                   help="target: lag when publishing ends [s of samples]")
+    p.add_argument("--max-p99-ms", type=float, default=50.0,
+                   help="target: rolling p99 latency of mode bounded [ms]")
+    p.add_argument("--max-rss-mb", type=float, default=300.0, help="target: RSS [MB]")
+    p.add_argument("--min-rate-fraction", type=float, default=0.95,
+                   help="the publisher must reach this fraction of the rate, or the run is "
+                   "not a test of the mapper")
     p.add_argument("--max-lag", type=float, default=10.0, help="stop when this far behind [s]")
-    p.add_argument("--max-rss-mb", type=float, default=3000.0, help="stop above this RSS [MB]")
+    p.add_argument("--max-rss-mb-stop", type=float, default=3000.0,
+                   help="stop above this RSS [MB]")
     p.add_argument("--publish", default=None, help=argparse.SUPPRESS)
     p.add_argument("--t0", type=float, default=0.0, help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.publish:
-        publish(args.publish, args.rate, args.duration, args.t0)
+        publish(args.publish, args.rate, args.duration, args.t0, args.batch_size)
         return
     import rclpy
 
     from stipp_field_sim import ros_io
 
+    load = os.getloadavg()
     ros_io.ensure_loopback_discovery()
     rclpy.init()
     probe = rclpy.create_node("load_probe")
-    results = {}
+    results = []
     with tempfile.TemporaryDirectory() as tmp:
-        for mode in args.modes.split(","):
-            print(f"{mode}: {args.rate:g} samples/s for {args.duration:g} s", flush=True)
-            results[mode] = run_mode(mode, args, probe, Path(tmp))
+        for mode in filter(None, args.modes.split(",")):
+            rate = args.batch_rate if mode == "batch" else args.rate
+            print(f"{mode}: {rate:g} samples/s for {args.duration:g} s", flush=True)
+            results.append(run_mode(mode, rate, args.duration, args, probe, Path(tmp)))
+        for rate in (float(r) for r in filter(None, args.ramp.split(","))):
+            print(f"ramp: {rate:g} samples/s for {args.ramp_duration:g} s", flush=True)
+            res = run_mode("bounded", rate, args.ramp_duration, args, probe, Path(tmp))
+            res["ramp"] = True
+            results.append(res)
+            if not verdict(res, args)[0]:
+                break
     probe.destroy_node()
     rclpy.try_shutdown()
-    print(f"\nmapper under load: {args.rate:g} samples/s for {args.duration:g} s, "
-          f"{args.threads} BLAS thread(s)")
-    print(f"  {'mode':8} {'keeps up':>9} {'in GP':>8} {'kept':>6} {'lat p50':>9} {'lat p99':>9} "
-          f"{'cpu/sample':>11} {'RSS start':>10} {'RSS end':>9} {'RSS max':>8}")
-    summary = {}
-    for mode, res in results.items():
-        rows = res["rows"]
-        steady = [r for r in rows if r["t"] > 5] or rows
-        last = rows[-1]
-        ok = not res["stopped"]
-        summary[mode] = dict(p50=np.median([r["p50"] for r in steady]),
-                             p99=np.median([r["p99"] for r in steady]),
-                             rss=max(r["rss"] for r in rows))
-        print(f"  {mode:8} {'yes' if ok else 'NO':>9} {last['in_gp']:8d} {last['kept']:6d} "
-              f"{summary[mode]['p50']:8.2f}ms {summary[mode]['p99']:8.2f}ms "
-              f"{np.median([r['cpu'] for r in steady]):10.3f}ms {rows[0]['rss']:9.0f}M "
-              f"{last['rss']:8.0f}M {summary[mode]['rss']:7.0f}M")
-        if res["stopped"]:
-            print(f"           stopped: {res['stopped']}")
-    print("  (latencies: medians over the run of the mapper's rolling p50/p99 of the last 10,000 "
-          f"samples; arrival -> in the GP, includes the {args.update_period * 1e3:g} ms "
-          "batching period)")
-    if "bounded" in summary and "exact" in summary:
-        b, e = summary["bounded"], summary["exact"]
-        print(f"  ratios bounded/exact: latency p50 {b['p50'] / e['p50']:.3f}, p99 "
-              f"{b['p99'] / e['p99']:.3f}, max RSS {b['rss'] / e['rss']:.3f}")
+    sys.exit(0 if report(results, args, load) else 1)
 
 
 if __name__ == "__main__":

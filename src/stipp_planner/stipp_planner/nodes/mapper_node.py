@@ -16,7 +16,8 @@ Topics and services (relative names, ``docs/graph.md``):
   survey time on the ``grid_nx x grid_ny`` evaluation grid, at most every ``posterior_period``;
 * publishes ``gp/hyperparameters`` (latched) at start and after every refit, and
   ``training_set`` (stipp_msgs/SampleArray, latched): every accepted sample, at most every
-  ``training_set_period``;
+  ``training_set_period`` and only while it has a subscriber (a late one gets it within a
+  period);
 * serves ``query_posterior`` (stipp_msgs/QueryPosterior): posterior at arbitrary space-time
   points; a malformed request gets an ``error`` string, never a crash;
 * optional online refits (``refit_period`` s of ROS time, 0 = off): the hyperparameters are
@@ -48,6 +49,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 
 from stipp_field_sim import ros_io
 from stipp_msgs.msg import FieldGrid, SampleArray
@@ -59,6 +61,7 @@ from stipp_planner.gp.bounded import BoundedPolicy, BoundedSpatioTemporalGP
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.posterior import SpatioTemporalGP
+from stipp_planner.nodes.accepted_samples import AcceptedSamples
 from stipp_planner.nodes.common import (
     ConfigPublisher,
     EarlySamples,
@@ -69,6 +72,7 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.sample_cdr import decode_sample_array
 
 __all__ = ["MapperNode", "check_bounds", "hyperparameters_from_values", "main"]
 
@@ -168,13 +172,16 @@ class MapperNode(Node):
         self._gp_key = self._model_key()
         self._inbox: list[tuple[SampleMsg, float]] = []  # received, not yet admitted
         self._pending: list[tuple[SampleMsg, float]] = []  # admitted, not yet in the GP
+        self._received = 0  # samples received on either topic (before admission)
+        self._batches: list[tuple[bytes, float]] = []  # serialized SampleArray, arrival time
+        self._bad_batches = 0
         self._params_changed = False
         self._next_progress_log = 0.0
         self._latency = deque(maxlen=10_000)  # arrival -> in the GP [s]
         self._compute = deque(maxlen=10_000)  # block update time per sample [s]
         self._t_cut = -math.inf
         self._early = EarlySamples()
-        self._accepted: list[SampleMsg] = []
+        self._accepted = AcceptedSamples()
         self._data_version = 0
         self._posterior_version = (-1, math.nan)
         self._training_version = -1
@@ -191,8 +198,9 @@ class MapperNode(Node):
         ConfigPublisher(self).publish()
         self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES, self._receive,
                                  ros_io.QOS_SAMPLES)
+        # Raw: the batch is decoded by sample_cdr, ~10x cheaper than rclpy's message objects.
         self.create_subscription(SampleArray, ros_io.TOPIC_SAMPLE_BATCHES, self._receive_batch,
-                                 ros_io.QOS_SAMPLES)
+                                 ros_io.QOS_SAMPLES, raw=True)
         self.create_service(QueryPosterior, ros_io.SERVICE_QUERY_POSTERIOR, self._on_query)
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(values["update_period"], self._update, clock=wall)
@@ -264,8 +272,10 @@ class MapperNode(Node):
 
     def _rebuild(self, hyper: GPHyperparameters) -> None:
         gp = self._new_gp(hyper)
-        if self._accepted:
-            gp.add_observations(*self._arrays(self._accepted))
+        if len(self._accepted):
+            X, y, noise = self._accepted.arrays(self._gate.mission_start)  # noqa: N806
+            use_noise = self.get_parameter("use_sample_noise").value
+            gp.add_observations(X, y, noise if use_noise else None)
         self._gp = gp
         self._data_version += 1
 
@@ -277,25 +287,42 @@ class MapperNode(Node):
     def _receive(self, msg: SampleMsg) -> None:
         """Subscription callback: queue only (admission and the GP run in :meth:`_update`)."""
         self._inbox.append((msg, time.monotonic()))
+        self._received += 1
 
-    def _receive_batch(self, msg: SampleArray) -> None:
-        """Subscription callback of ``sample_batches``: queue each sample, as :meth:`_receive`."""
-        arrived = time.monotonic()
-        self._inbox.extend((m, arrived) for m in msg.samples)
+    def _receive_batch(self, raw: bytes) -> None:
+        """Subscription callback of ``sample_batches`` (serialized): queue, decode later."""
+        self._batches.append((raw, time.monotonic()))
+
+    def _unpack_batches(self) -> None:
+        """Decode the queued batches into the inbox; a malformed one is counted and logged."""
+        batches, self._batches = self._batches, []
+        for raw, arrived in batches:
+            try:
+                samples = decode_sample_array(
+                    raw, fallback=lambda b: deserialize_message(b, SampleArray))
+            except InvalidInputError as exc:
+                self._bad_batches += 1
+                self.get_logger().warn(f"rejected a sample_batches message: {exc}",
+                                       throttle_duration_sec=5.0)
+                continue
+            self._inbox.extend((m, arrived) for m in samples)
+            self._received += len(samples)
 
     def _on_sample(self, msg: SampleMsg, replayed: bool = False,
-                   arrived: float | None = None) -> None:
+                   arrived: float | None = None, now: float | None = None) -> None:
+        """Admit one sample through the gate (``now``: ROS time, read once per update)."""
+        now = self._now() if now is None else now
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         if not replayed and self._early.hold_if_early(self, self._gate, msg):
             return
         if not self._mission_start_fixed and self._gate.counts["accepted"] == 0:
             probe = self._gate.check(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
-                                     msg.header.frame_id, self._now())
+                                     msg.header.frame_id, now)
             if probe is None or probe[0] == "stamp_before_mission":
                 self._gate.mission_start = stamp
                 self.get_logger().info(f"mission start set to the first sample, {stamp:.3f} s")
         verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
-                                   msg.header.frame_id, self._now())
+                                   msg.header.frame_id, now)
         if verdict is not None:
             self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}",
                                    throttle_duration_sec=5.0)
@@ -314,9 +341,14 @@ class MapperNode(Node):
     def _update(self) -> None:
         """Admit the received samples and append the accepted ones to the GP in one block."""
         self._apply_parameter_changes()
+        self._unpack_batches()
         inbox, self._inbox = self._inbox, []
-        for msg, arrived in inbox:
-            self._on_sample(msg, arrived=arrived)
+        if inbox:
+            # The clock is read once per update, not per sample; with it running no sample is
+            # held (hold_if_early would say no to each), so the per-sample check is skipped.
+            running, now = not sim_clock_unset(self), self._now()
+            for msg, arrived in inbox:
+                self._on_sample(msg, replayed=running, arrived=arrived, now=now)
         for msg in self._early.release(sim_clock_unset(self)):
             self._on_sample(msg, replayed=True)
         if self._early.overdue() > 0:
@@ -354,8 +386,7 @@ class MapperNode(Node):
         if cut > self._t_cut:  # bounded: keep only the window of raw samples and their keys
             self._t_cut = cut
             start = self._gate.mission_start
-            self._accepted = [m for m in self._accepted
-                              if ros_io.stamp_to_seconds(m.header.stamp) - start >= cut]
+            self._accepted.keep_from(cut + start)
             self._gate.forget_before(cut + start)
 
     # Outputs --------------------------------------------------------------------------
@@ -381,10 +412,14 @@ class MapperNode(Node):
         self._update()
         if self._training_version == self._data_version:
             return
+        # Building the messages of a window of 1 kHz samples costs ~0.3 s; a late subscriber
+        # still gets the newest set within one period (the version stays unpublished).
+        if self._pub_training.get_subscription_count() == 0:
+            return
         msg = SampleArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.get_parameter("frame_id").value
-        msg.samples = list(self._accepted)
+        msg.samples = self._accepted.messages()
         self._pub_training.publish(msg)
         self._training_version = self._data_version
 
@@ -398,7 +433,9 @@ class MapperNode(Node):
             self._gp.n_observations
         counts["gp_observations"] = self._gp.n_observations
         counts["refit_failures"] = self._refit_failures
-        counts["pending"] = len(self._pending) + len(self._inbox)
+        counts["received"] = self._received
+        counts["rejected_batches"] = self._bad_batches
+        counts["pending"] = len(self._pending) + len(self._inbox) + 100 * len(self._batches)
         counts["held_for_clock"] = len(self._early)
         for key, values in (("update_latency_ms", self._latency),
                             ("update_compute_ms_per_sample", self._compute)):
