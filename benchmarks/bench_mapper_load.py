@@ -126,9 +126,13 @@ def rss_mb(pid: int) -> float:
 
 
 def qos_text(qos: object) -> str:
-    """The policies that decide whether samples can be lost, in words."""
-    return (f"{qos.reliability.name.lower()}, {qos.durability.name.lower()}, "
-            f"{qos.history.name.lower()} depth {qos.depth}")
+    """Reliability and durability as discovered (history and depth are not discovered)."""
+    return f"{qos.reliability.name.lower()}, {qos.durability.name.lower()}"
+
+
+def qos_history(qos: object) -> str:
+    """History policy and depth of a profile."""
+    return f"{qos.history.name.lower()} depth {qos.depth}"
 
 
 class PublisherLog:
@@ -181,11 +185,14 @@ def run_mode(mode: str, rate: float, duration: float, args: argparse.Namespace, 
         raise RuntimeError("the publisher did not find the mapper's subscription in 90 s")
     topic = f"/{ns}/{ros_io.TOPIC_SAMPLE_BATCHES if batch else ros_io.TOPIC_SAMPLES}"
     qos = {"publisher": "?", "subscription": "?"}
-    for kind, infos in (("publisher", probe.get_publishers_info_by_topic(topic)),
-                        ("subscription", probe.get_subscriptions_info_by_topic(topic))):
-        for info in infos:
-            if info.node_name in ("load_publisher", "mapper"):
-                qos[kind] = qos_text(info.qos_profile)
+    seen = time.monotonic() + 10.0  # the probe discovers both endpoints within seconds
+    while "?" in qos.values() and time.monotonic() < seen:
+        rclpy.spin_once(probe, timeout_sec=0.1)
+        for kind, infos in (("publisher", probe.get_publishers_info_by_topic(topic)),
+                            ("subscription", probe.get_subscriptions_info_by_topic(topic))):
+            for info in infos:
+                if info.node_name in ("load_publisher", "mapper"):
+                    qos[kind] = qos_text(info.qos_profile)
     start = time.monotonic()
     rows, stopped, end_row = [], "", None
 
@@ -270,12 +277,16 @@ def verdict(res: dict, args: argparse.Namespace) -> tuple[bool, list[str]]:
 
 def report(results: list[dict], args: argparse.Namespace, load: tuple[float, ...]) -> bool:
     """Print the summary table; return whether every targeted run met its targets."""
+    from stipp_field_sim import ros_io
+
     print(f"\nmapper under load: {args.threads} BLAS thread(s), load average before "
           f"{load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f}, after "
           + " / ".join(f"{v:.2f}" for v in os.getloadavg()) + f" ({os.cpu_count()} CPUs)")
     for res in results:
-        print(f"  {res['mode']:8} {res['topic']}: publisher QoS {res['qos']['publisher']}; "
-              f"mapper subscription QoS {res['qos']['subscription']}")
+        print(f"  {res['mode']:8} {res['topic']}: QoS from the graph: publisher "
+              f"{res['qos']['publisher']}, mapper subscription {res['qos']['subscription']}")
+    print(f"  (the publisher's history: {qos_history(ros_io.QOS_SAMPLES)}, ros_io.QOS_SAMPLES; "
+          "DDS discovery carries no history)")
     print(f"  {'mode':8} {'target/s':>9} {'msg':>6} {'sent':>8} {'sent/s':>8} {'received':>9} "
           f"{'in GP':>8} {'kept':>5} {'end lag':>8} {'p50':>7} {'p99 med':>8} {'p99 max':>8} "
           f"{'cpu/smp':>8} {'RSS max':>8}  verdict")

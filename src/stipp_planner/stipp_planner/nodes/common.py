@@ -14,6 +14,7 @@ diagnostics and clock helpers below it are node-side.
 from __future__ import annotations
 
 import math
+import struct
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -33,6 +34,8 @@ SAMPLE_REJECT_REASONS: tuple[str, ...] = (
     "duplicate",
 )
 
+#: A sample's duplicate key: stamp [ns], x, y.
+_KEY = struct.Struct("<qdd")
 #: Most distinct sample keys remembered for duplicate detection (a day of 1 kHz sampling fits).
 _MAX_SEEN = 10_000_000
 
@@ -57,7 +60,7 @@ class SampleGate:
     stamp_tolerance: float = 1.0
     is_valid: Callable[[float, float], bool] | None = None
     counts: Counter[str] = field(default_factory=Counter)
-    _seen: set[tuple[float, float, int]] = field(default_factory=set, repr=False)
+    _seen: set[bytes] = field(default_factory=set, repr=False)
 
     def __post_init__(self) -> None:
         """Start every counter at zero, so ``/diagnostics`` always lists all reasons."""
@@ -122,7 +125,7 @@ class SampleGate:
         anyway); a re-sent older sample is then admitted again and expires in the GP.
         """
         ns = int(round(stamp * 1e9))
-        self._seen = {k for k in self._seen if k[2] >= ns}
+        self._seen = {k for k in self._seen if _KEY.unpack(k)[0] >= ns}
 
     @property
     def rejected(self) -> int:
@@ -130,8 +133,10 @@ class SampleGate:
         return sum(self.counts[r] for r in SAMPLE_REJECT_REASONS)
 
     @staticmethod
-    def _key(x: float, y: float, stamp: float) -> tuple[float, float, int]:
-        return (float(x), float(y), int(round(stamp * 1e9)))
+    def _key(x: float, y: float, stamp: float) -> bytes:
+        # Packed (57 bytes per key) rather than a tuple of three numbers (~160 bytes): a window
+        # of a 10 kHz sensor is ~10^6 keys. `+ 0.0` makes -0.0 and 0.0 one key, as they were.
+        return _KEY.pack(int(round(stamp * 1e9)), float(x) + 0.0, float(y) + 0.0)
 
 
 def parameter_values(node: Any, changes: list[Any] | None = None) -> dict[str, Any]:
