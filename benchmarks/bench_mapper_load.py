@@ -125,6 +125,12 @@ def rss_mb(pid: int) -> float:
     return math.nan
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of process ``pid`` so far [s]."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def qos_text(qos: object) -> str:
     """Reliability and durability as discovered (history and depth are not discovered)."""
     return f"{qos.reliability.name.lower()}, {qos.durability.name.lower()}"
@@ -216,7 +222,8 @@ def run_mode(mode: str, rate: float, duration: float, args: argparse.Namespace, 
         rejected = {k: int(c.get(k, 0)) for k in SAMPLE_REJECT_REASONS if int(c.get(k, 0))}
         rows.append(dict(t=el, sent=sent, received=int(c.get("received", 0)), in_gp=in_gp,
                          rejected=rejected,
-                         rss=rss_mb(mapper.pid), pending=int(c.get("pending", 0)),
+                         rss=rss_mb(mapper.pid), cpu_s=cpu_seconds(mapper.pid),
+                         pending=int(c.get("pending", 0)),
                          p50=float(c.get("update_latency_ms_p50", "nan")),
                          p99=float(c.get("update_latency_ms_p99", "nan")),
                          cpu=float(c.get("update_compute_ms_per_sample_p50", "nan")),
@@ -289,7 +296,7 @@ def report(results: list[dict], args: argparse.Namespace, load: tuple[float, ...
           "DDS discovery carries no history)")
     print(f"  {'mode':8} {'target/s':>9} {'msg':>6} {'sent':>8} {'sent/s':>8} {'received':>9} "
           f"{'in GP':>8} {'kept':>5} {'end lag':>8} {'p50':>7} {'p99 med':>8} {'p99 max':>8} "
-          f"{'cpu/smp':>8} {'RSS max':>8}  verdict")
+          f"{'cpu/smp':>8} {'cores':>5} {'RSS max':>8}  verdict")
     all_ok = True
     for res in results:
         rows, end = res["rows"], res["end_row"]
@@ -300,18 +307,21 @@ def report(results: list[dict], args: argparse.Namespace, load: tuple[float, ...
         rate = res["sent"] / max(res["pub_elapsed"], 1e-9)
         p99s = [r["p99"] for r in rows if math.isfinite(r["p99"])] or [math.nan]
         label = "ramp" if res.get("ramp") else res["mode"]
+        busy = [r for r in rows if r["t"] <= res["pub_elapsed"] + 1.0] or rows
+        cores = (busy[-1]["cpu_s"] - busy[0]["cpu_s"]) / max(busy[-1]["t"] - busy[0]["t"], 1e-9)
         msg = f"{res['batch']}/msg" if res["batch"] else "single"
         print(f"  {label:8} {res['rate']:9.0f} {msg:>6} {res['sent']:8d} {rate:8.0f} "
               f"{rows[-1]['received']:9d} {rows[-1]['in_gp']:8d} {rows[-1]['kept']:5d} "
               f"{end['lag']:7.2f}s {np.median([r['p50'] for r in steady]):6.2f}ms "
               f"{np.median([r['p99'] for r in steady]):7.2f}ms {max(p99s):7.2f}ms "
-              f"{np.median([r['cpu'] for r in steady]):7.3f}ms "
+              f"{np.median([r['cpu'] for r in steady]):7.3f}ms {cores:5.2f} "
               f"{max(r['rss'] for r in rows):7.0f}M  "
               + ("kept up" if ok else "MISSED: " + "; ".join(misses)))
     print("  (sent, sent/s: the publisher's own count and rate; received, in GP: the mapper's "
           "/diagnostics; end lag: (sent - in GP) / rate at the first reading after the last "
           "message; p99 med / max: median / max over the run of the mapper's rolling p99 of "
-          "the last 10,000 samples, arrival -> in the GP)")
+          "the last 10,000 samples, arrival -> in the GP; cores: the mapper's CPU time / wall "
+          "time while publishing)")
     ramp = [r for r in results if r.get("ramp")]
     if ramp:
         kept = [r["rate"] for r in ramp if verdict(r, args)[0]]

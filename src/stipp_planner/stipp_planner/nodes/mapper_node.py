@@ -76,6 +76,8 @@ from stipp_planner.nodes.sample_cdr import decode_sample_array
 
 __all__ = ["MapperNode", "check_bounds", "hyperparameters_from_values", "main"]
 
+#: Most messages one ``samples`` callback takes (0.2 s of a 1 kHz sensor).
+_MAX_DRAIN = 200
 _BOUNDED_PARAMS = ("bounded", "bounded_epsilon", "bounded_merge_fraction",
                    "bounded_max_observations")
 _HYPER_PARAMS = ("spatial_lengthscale", "temporal_lengthscale", "outputscale", "noise_variance",
@@ -177,6 +179,7 @@ class MapperNode(Node):
         self._bad_batches = 0
         self._params_changed = False
         self._next_progress_log = 0.0
+        self._next_reject_log = 0.0
         self._latency = deque(maxlen=10_000)  # arrival -> in the GP [s]
         self._compute = deque(maxlen=10_000)  # block update time per sample [s]
         self._t_cut = -math.inf
@@ -196,8 +199,8 @@ class MapperNode(Node):
                                                    ros_io.QOS_LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         ConfigPublisher(self).publish()
-        self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES, self._receive,
-                                 ros_io.QOS_SAMPLES)
+        self._samples_sub = self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES,
+                                                     self._receive, ros_io.QOS_SAMPLES)
         # Raw: the batch is decoded by sample_cdr, ~10x cheaper than rclpy's message objects.
         self.create_subscription(SampleArray, ros_io.TOPIC_SAMPLE_BATCHES, self._receive_batch,
                                  ros_io.QOS_SAMPLES, raw=True)
@@ -285,9 +288,24 @@ class MapperNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _receive(self, msg: SampleMsg) -> None:
-        """Subscription callback: queue only (admission and the GP run in :meth:`_update`)."""
-        self._inbox.append((msg, time.monotonic()))
-        self._received += 1
+        """Subscription callback: queue only (admission and the GP run in :meth:`_update`).
+
+        rclpy's executor rebuilds its wait set for every message it hands over (~0.2 ms here,
+        more than the rest of a sample's work at 1 kHz), so the callback also takes the
+        messages that are already waiting, the way the executor takes them (at most
+        ``_MAX_DRAIN``, so the timers still run under any load).
+        """
+        arrived = time.monotonic()
+        self._inbox.append((msg, arrived))
+        sub, taken = self._samples_sub, 1
+        with sub.handle:
+            while taken < _MAX_DRAIN:
+                got = sub.handle.take_message(sub.msg_type, sub.raw)
+                if got is None:
+                    break
+                self._inbox.append((got[0], arrived))
+                taken += 1
+        self._received += taken
 
     def _receive_batch(self, raw: bytes) -> None:
         """Subscription callback of ``sample_batches`` (serialized): queue, decode later."""
@@ -324,8 +342,11 @@ class MapperNode(Node):
         verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
                                    msg.header.frame_id, now)
         if verdict is not None:
-            self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}",
-                                   throttle_duration_sec=5.0)
+            # Throttled here, not by rclpy: its logger inspects the caller (os.path.realpath)
+            # on every call, which a burst of bad samples would pay per sample.
+            if time.monotonic() >= self._next_reject_log:
+                self._next_reject_log = time.monotonic() + 5.0
+                self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}")
             return
         self._pending.append((msg, time.monotonic() if arrived is None else arrived))
 
