@@ -16,10 +16,12 @@ GP; no target, it cannot keep up: O(n^2) per sample). ``--ramp R1,R2,...`` then 
 bounded mapper at each single-message rate for ``--ramp-duration`` s and reports the highest
 rate it kept up with (stops at the first miss).
 
-Targets (exit status 1 if one is missed): ``bounded`` and ``batch`` keep up (lag at the end of
-publishing <= ``--max-end-lag`` s of samples), ``bounded``'s rolling p99 latency stays <=
-``--max-p99-ms``, RSS <= ``--max-rss-mb`` throughout. The QoS of both endpoints is read from
-the ROS graph and printed (reliable: a lost sample would look like keeping up).
+Targets (exit status 1 if one is missed): ``bounded`` and ``batch`` keep up (lag <=
+``--max-end-lag`` s when publishing ends: the age of the newest sample in the GP, from the
+mapper's last ``/diagnostics`` before the publisher's last message), ``bounded``'s rolling
+p99 latency stays <= ``--max-p99-ms``, RSS <= ``--max-rss-mb`` throughout. The QoS of both
+endpoints is read from the ROS graph and printed (reliable: a lost sample would look like
+keeping up).
 
     tools/run.sh python benchmarks/bench_mapper_load.py [--duration 60] [--modes bounded,batch]
         [--ramp 1000,2000,4000] [--ramp-duration 10]
@@ -110,7 +112,8 @@ def publish(ns: str, rate: float, duration: float, t0: float, batch_size: int) -
         wait = start + sent / rate - time.monotonic()
         if wait > 0:
             time.sleep(wait)
-    print(f"done {sent} {time.monotonic() - start:.3f}", flush=True)
+    print(f"done {sent} {time.monotonic() - start:.3f} "
+          f"{node.get_clock().now().nanoseconds * 1e-9:.3f}", flush=True)
     pub.wait_for_all_acked(rclpy.duration.Duration(seconds=30))
     time.sleep(1.0)
     node.destroy_node()
@@ -145,7 +148,7 @@ class PublisherLog:
     """Reads the publisher's stdout in a thread: its own count of samples sent and when."""
 
     def __init__(self, proc: subprocess.Popen) -> None:
-        self.sent, self.elapsed, self.done = 0, 0.0, False
+        self.sent, self.elapsed, self.done, self.done_ros = 0, 0.0, False, math.inf
         self.ready = threading.Event()
         self._proc = proc
         threading.Thread(target=self._read, daemon=True).start()
@@ -158,7 +161,8 @@ class PublisherLog:
                 self.ready.set()
             elif word in ("progress", "done"):
                 self.sent, self.elapsed = int(rest[0]), float(rest[1])
-                self.done = word == "done"
+                if word == "done":
+                    self.done_ros, self.done = float(rest[2]), True
 
 
 def run_mode(mode: str, rate: float, duration: float, args: argparse.Namespace, probe: object,
@@ -202,8 +206,11 @@ def run_mode(mode: str, rate: float, duration: float, args: argparse.Namespace, 
     start = time.monotonic()
     rows, stopped, end_row = [], "", None
 
-    def counters() -> dict[str, str]:
+    def counters(before: float = math.inf) -> dict[str, str]:
+        """The mapper's newest counters published at or before ROS time ``before``."""
         for array in reversed(diag):
+            if ros_io.stamp_to_seconds(array.header.stamp) > before:
+                continue
             for st in array.status:
                 if st.name == f"/{ns}/mapper: samples":
                     return {kv.key: kv.value for kv in st.values}
@@ -227,16 +234,19 @@ def run_mode(mode: str, rate: float, duration: float, args: argparse.Namespace, 
                          p50=float(c.get("update_latency_ms_p50", "nan")),
                          p99=float(c.get("update_latency_ms_p99", "nan")),
                          cpu=float(c.get("update_compute_ms_per_sample_p50", "nan")),
-                         kept=int(c.get("gp_observations", 0)), lag=(sent - in_gp) / rate))
+                         kept=int(c.get("gp_observations", 0)),
+                         lag=float(c.get("newest_sample_age_s", "inf"))))
         r = rows[-1]
         print(f"  [{mode} {rate:g}/s] t={el:5.1f}s sent={sent:7d} recv={r['received']:7d} "
-              f"in_gp={in_gp:7d} kept={r['kept']:5d} lag={r['lag']:6.2f}s "
+              f"in_gp={in_gp:7d} kept={r['kept']:5d} age={r['lag']:6.2f}s "
               f"rss={r['rss']:6.1f}MB p50={r['p50']:7.2f}ms p99={r['p99']:7.2f}ms", flush=True)
         if plog.done and end_row is None:
-            end_row = r  # the first reading after the publisher's last message
+            # The mapper's counters as they were when the publisher sent its last sample.
+            c_end = counters(before=plog.done_ros)
+            end_row = dict(r, lag=float(c_end.get("newest_sample_age_s", "inf")))
         if plog.done and in_gp + sum(rejected.values()) >= total:
             break
-        if r["lag"] > args.max_lag:
+        if not plog.done and r["lag"] > args.max_lag:
             stopped = f"fell behind by more than {args.max_lag:g} s of samples at t = {el:.0f} s"
             break
         if r["rss"] > args.max_rss_mb_stop:
@@ -318,8 +328,9 @@ def report(results: list[dict], args: argparse.Namespace, load: tuple[float, ...
               f"{max(r['rss'] for r in rows):7.0f}M  "
               + ("kept up" if ok else "MISSED: " + "; ".join(misses)))
     print("  (sent, sent/s: the publisher's own count and rate; received, in GP: the mapper's "
-          "/diagnostics; end lag: (sent - in GP) / rate at the first reading after the last "
-          "message; p99 med / max: median / max over the run of the mapper's rolling p99 of "
+          "/diagnostics; end lag: the age of the newest sample in the GP (ROS time) in the "
+          "mapper's last /diagnostics before the publisher's last message; p99 med / max: "
+          "median / max over the run of the mapper's rolling p99 of "
           "the last 10,000 samples, arrival -> in the GP; cores: the mapper's CPU time / wall "
           "time while publishing)")
     ramp = [r for r in results if r.get("ramp")]

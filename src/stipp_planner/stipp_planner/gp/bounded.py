@@ -249,7 +249,7 @@ class _Cell:
                  "_quad", "_merged")
 
     def __init__(self) -> None:
-        self.x: list[np.ndarray] = []
+        self.x: list[list[float]] = []  # member inputs (x, y, t)
         self.y: list[float] = []
         self.w: list[float] = []  # precision weights 1 / sigma_i^2
         self._done = 0  # members already in the sums
@@ -259,7 +259,7 @@ class _Cell:
         self._quad = 0.0
         self._merged: tuple[np.ndarray, float, float] | None = None
 
-    def add(self, x: np.ndarray, y: float, w: float) -> None:
+    def add(self, x: list[float], y: float, w: float) -> None:
         self.x.append(x)
         self.y.append(y)
         self.w.append(w)
@@ -272,7 +272,7 @@ class _Cell:
             return self._merged
         k = len(self.w)
         if k == 1:
-            self._merged = (self.x[0], self.y[0], 1.0 / self.w[0])
+            self._merged = (np.asarray(self.x[0]), self.y[0], 1.0 / self.w[0])
             return self._merged
         w_new = np.asarray(self.w[self._done:])
         self._sw += float(w_new.sum())
@@ -426,16 +426,18 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
         order = np.argsort(x_new[:, 2], kind="stable")
         self.t_newest = max(self.t_newest, float(x_new[order[-1], 2]))
         late_x, late_y, late_n = [], [], []
-        for i in order:
-            xi = x_new[i]
+        # Python floats: per-sample numpy scalar indexing cost more than the rest of the loop.
+        rows, values = x_new[order].tolist(), y_new[order].tolist()
+        weights = (1.0 / noise[order]).tolist()
+        for xi, yi, wi, ni in zip(rows, values, weights, noise[order].tolist(), strict=True):
             if xi[2] < self.t_newest - self.window:
                 self._stats["expired_on_arrival"] += 1
                 continue
             b = self._bin(xi[2])
             if self._dt == 0 or (self._open_bin is not None and b < self._open_bin):
                 late_x.append(xi)
-                late_y.append(y_new[i])
-                late_n.append(noise[i])
+                late_y.append(yi)
+                late_n.append(ni)
                 continue
             if self._open_bin is None or b > self._open_bin:
                 self._close_open_cells()
@@ -446,7 +448,7 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
             cell = self._open.get(key)
             if cell is None:
                 cell = self._open[key] = _Cell()
-            cell.add(xi, float(y_new[i]), 1.0 / float(noise[i]))
+            cell.add(xi, yi, wi)
         if late_x:  # merging off, or a bin that already closed: each its own observation
             self._close_open_cells()
             self._append_closed(np.array(late_x), np.array(late_y), np.array(late_n))
@@ -457,7 +459,7 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
     def _bin(self, t: float) -> int:
         return 0 if self._dt == 0 else math.floor(t / self._dt)
 
-    def _cell_key(self, x: np.ndarray) -> tuple[int, int]:
+    def _cell_key(self, x: list[float]) -> tuple[int, int]:
         return (math.floor(x[0] / self._ds), math.floor(x[1] / self._ds))
 
     def _merged(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -175,6 +175,7 @@ class MapperNode(Node):
         self._inbox: list[tuple[SampleMsg, float]] = []  # received, not yet admitted
         self._pending: list[tuple[SampleMsg, float]] = []  # admitted, not yet in the GP
         self._received = 0  # samples received on either topic (before admission)
+        self._newest_stamp = -math.inf  # ROS time of the newest sample in the GP [s]
         self._batches: list[tuple[bytes, float]] = []  # serialized SampleArray, arrival time
         self._bad_batches = 0
         self._params_changed = False
@@ -383,7 +384,8 @@ class MapperNode(Node):
         batch = [m for m, _ in queued]
         tic = time.monotonic()
         try:
-            self._gp.add_observations(*self._arrays(batch))
+            X, y, noise = self._arrays(batch)  # noqa: N806
+            self._gp.add_observations(X, y, noise)
         except StippError as exc:
             self.get_logger().error(f"could not add {len(batch)} samples to the GP: {exc}")
             return
@@ -391,6 +393,8 @@ class MapperNode(Node):
         first = not self._latency  # nothing reached the GP before this batch
         self._compute.extend([(done - tic) / len(batch)] * len(batch))
         self._latency.extend(done - arrived for _, arrived in queued)
+        self._newest_stamp = max(self._newest_stamp,
+                                 float(X[:, 2].max()) + self._gate.mission_start)
         self._accepted.extend(batch)
         self._data_version += 1
         # An operator replaying a bag or starting a robot wants to see data arrive.
@@ -455,6 +459,8 @@ class MapperNode(Node):
         counts["gp_observations"] = self._gp.n_observations
         counts["refit_failures"] = self._refit_failures
         counts["received"] = self._received
+        # How far the map is behind the stream (time in DDS queues and the inbox included).
+        counts["newest_sample_age_s"] = f"{self._now() - self._newest_stamp:.3f}"
         counts["rejected_batches"] = self._bad_batches
         counts["pending"] = len(self._pending) + len(self._inbox) + 100 * len(self._batches)
         counts["held_for_clock"] = len(self._early)
