@@ -7,7 +7,8 @@ kernel ``sigma^2 k_s k_t``; the map is its posterior given every sample so far
 Topics and services (relative names, ``docs/graph.md``):
 
 * subscribes ``samples`` (stipp_msgs/Sample, reliable + transient local: a late or restarted
-  mapper receives what it missed); every sample passes the
+  mapper receives what it missed) and ``sample_batches`` (stipp_msgs/SampleArray, same QoS:
+  bursts from drivers that sample fast); every sample, single or in a batch, passes the
   :class:`~stipp_planner.nodes.common.SampleGate` (finite, inside the domain and off land,
   stamp in ``[mission_start - tol, now + tol]``, noise variance > 0, ``frame_id``, no duplicate)
   or is counted as rejected by reason on ``/diagnostics`` and never reaches the GP;
@@ -15,14 +16,16 @@ Topics and services (relative names, ``docs/graph.md``):
   survey time on the ``grid_nx x grid_ny`` evaluation grid, at most every ``posterior_period``;
 * publishes ``gp/hyperparameters`` (latched) at start and after every refit, and
   ``training_set`` (stipp_msgs/SampleArray, latched): every accepted sample, at most every
-  ``training_set_period``;
+  ``training_set_period`` and only while it has a subscriber (a late one gets it within a
+  period);
 * serves ``query_posterior`` (stipp_msgs/QueryPosterior): posterior at arbitrary space-time
   points; a malformed request gets an ``error`` string, never a crash;
 * optional online refits (``refit_period`` s of ROS time, 0 = off): the hyperparameters are
   re-estimated from the training set by exact marginal likelihood, warm-started.
 
-Accepted samples are queued by the subscription and appended to the GP in one block per
-``update_period``, so a burst costs one Cholesky extension instead of thousands. Each sample's
+The subscription callbacks only queue the messages with their arrival time; every
+``update_period`` the queue is admitted through the gate and the accepted samples are appended to
+the GP in one block, so a burst costs one Cholesky extension instead of thousands. Each sample's
 update latency (arrival to being in the GP) and the compute time per sample are published on
 ``/diagnostics`` (p50 / p99 over the last 10,000 samples).
 
@@ -46,6 +49,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 
 from stipp_field_sim import ros_io
 from stipp_msgs.msg import FieldGrid, SampleArray
@@ -57,6 +61,7 @@ from stipp_planner.gp.bounded import BoundedPolicy, BoundedSpatioTemporalGP
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.posterior import SpatioTemporalGP
+from stipp_planner.nodes.accepted_samples import AcceptedSamples
 from stipp_planner.nodes.common import (
     ConfigPublisher,
     EarlySamples,
@@ -67,9 +72,12 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.sample_cdr import decode_sample_array
 
 __all__ = ["MapperNode", "check_bounds", "hyperparameters_from_values", "main"]
 
+#: Most messages one ``samples`` callback takes (0.2 s of a 1 kHz sensor).
+_MAX_DRAIN = 200
 _BOUNDED_PARAMS = ("bounded", "bounded_epsilon", "bounded_merge_fraction",
                    "bounded_max_observations")
 _HYPER_PARAMS = ("spatial_lengthscale", "temporal_lengthscale", "outputscale", "noise_variance",
@@ -155,6 +163,7 @@ class MapperNode(Node):
         self._hyper = hyperparameters_from_values(values)
         self._bounds = check_bounds(values["bounds"])
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._note_parameter_change)
 
         self._gate = SampleGate(bounds=self._bounds, frame_id=values["frame_id"],
                                 mission_start=max(values["mission_start"], 0.0),
@@ -163,12 +172,20 @@ class MapperNode(Node):
         self._mission_start_fixed = values["mission_start"] >= 0
         self._gp = self._new_gp(self._hyper)
         self._gp_key = self._model_key()
-        self._pending: list[tuple[SampleMsg, float]] = []
+        self._inbox: list[tuple[SampleMsg, float]] = []  # received, not yet admitted
+        self._pending: list[tuple[SampleMsg, float]] = []  # admitted, not yet in the GP
+        self._received = 0  # samples received on either topic (before admission)
+        self._newest_stamp = -math.inf  # ROS time of the newest sample in the GP [s]
+        self._batches: list[tuple[bytes, float]] = []  # serialized SampleArray, arrival time
+        self._bad_batches = 0
+        self._params_changed = False
+        self._next_progress_log = 0.0
+        self._next_reject_log = 0.0
         self._latency = deque(maxlen=10_000)  # arrival -> in the GP [s]
         self._compute = deque(maxlen=10_000)  # block update time per sample [s]
         self._t_cut = -math.inf
         self._early = EarlySamples()
-        self._accepted: list[SampleMsg] = []
+        self._accepted = AcceptedSamples()
         self._data_version = 0
         self._posterior_version = (-1, math.nan)
         self._training_version = -1
@@ -183,8 +200,11 @@ class MapperNode(Node):
                                                    ros_io.QOS_LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         ConfigPublisher(self).publish()
-        self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES, self._on_sample,
-                                 ros_io.QOS_SAMPLES)
+        self._samples_sub = self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES,
+                                                     self._receive, ros_io.QOS_SAMPLES)
+        # Raw: the batch is decoded by sample_cdr, ~10x cheaper than rclpy's message objects.
+        self.create_subscription(SampleArray, ros_io.TOPIC_SAMPLE_BATCHES, self._receive_batch,
+                                 ros_io.QOS_SAMPLES, raw=True)
         self.create_service(QueryPosterior, ros_io.SERVICE_QUERY_POSTERIOR, self._on_query)
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(values["update_period"], self._update, clock=wall)
@@ -218,6 +238,9 @@ class MapperNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
+    def _note_parameter_change(self, _params: list[Parameter]) -> None:
+        self._params_changed = True
+
     def _model_key(self) -> tuple[Any, ...]:
         v = self._values()
         return (tuple(v[k] for k in _HYPER_PARAMS), v["prior_mean"], v["use_sample_noise"],
@@ -231,6 +254,9 @@ class MapperNode(Node):
 
     def _apply_parameter_changes(self) -> None:
         """Rebuild the GP (from the whole training set) if its parameters changed."""
+        if not self._params_changed:  # reading every parameter per update costs, at 100 Hz
+            return
+        self._params_changed = False
         key = self._model_key()
         v = self._values()
         self._bounds = check_bounds(v["bounds"])
@@ -250,8 +276,10 @@ class MapperNode(Node):
 
     def _rebuild(self, hyper: GPHyperparameters) -> None:
         gp = self._new_gp(hyper)
-        if self._accepted:
-            gp.add_observations(*self._arrays(self._accepted))
+        if len(self._accepted):
+            X, y, noise = self._accepted.arrays(self._gate.mission_start)  # noqa: N806
+            use_noise = self.get_parameter("use_sample_noise").value
+            gp.add_observations(X, y, noise if use_noise else None)
         self._gp = gp
         self._data_version += 1
 
@@ -260,23 +288,68 @@ class MapperNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_sample(self, msg: SampleMsg, replayed: bool = False) -> None:
+    def _receive(self, msg: SampleMsg) -> None:
+        """Subscription callback: queue only (admission and the GP run in :meth:`_update`).
+
+        rclpy's executor rebuilds its wait set for every message it hands over (~0.2 ms here,
+        more than the rest of a sample's work at 1 kHz), so the callback also takes the
+        messages that are already waiting, the way the executor takes them (at most
+        ``_MAX_DRAIN``, so the timers still run under any load).
+        """
+        arrived = time.monotonic()
+        self._inbox.append((msg, arrived))
+        sub, taken = self._samples_sub, 1
+        with sub.handle:
+            while taken < _MAX_DRAIN:
+                got = sub.handle.take_message(sub.msg_type, sub.raw)
+                if got is None:
+                    break
+                self._inbox.append((got[0], arrived))
+                taken += 1
+        self._received += taken
+
+    def _receive_batch(self, raw: bytes) -> None:
+        """Subscription callback of ``sample_batches`` (serialized): queue, decode later."""
+        self._batches.append((raw, time.monotonic()))
+
+    def _unpack_batches(self) -> None:
+        """Decode the queued batches into the inbox; a malformed one is counted and logged."""
+        batches, self._batches = self._batches, []
+        for raw, arrived in batches:
+            try:
+                samples = decode_sample_array(
+                    raw, fallback=lambda b: deserialize_message(b, SampleArray))
+            except InvalidInputError as exc:
+                self._bad_batches += 1
+                self.get_logger().warn(f"rejected a sample_batches message: {exc}",
+                                       throttle_duration_sec=5.0)
+                continue
+            self._inbox.extend((m, arrived) for m in samples)
+            self._received += len(samples)
+
+    def _on_sample(self, msg: SampleMsg, replayed: bool = False,
+                   arrived: float | None = None, now: float | None = None) -> None:
+        """Admit one sample through the gate (``now``: ROS time, read once per update)."""
+        now = self._now() if now is None else now
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         if not replayed and self._early.hold_if_early(self, self._gate, msg):
             return
         if not self._mission_start_fixed and self._gate.counts["accepted"] == 0:
             probe = self._gate.check(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
-                                     msg.header.frame_id, self._now())
+                                     msg.header.frame_id, now)
             if probe is None or probe[0] == "stamp_before_mission":
                 self._gate.mission_start = stamp
                 self.get_logger().info(f"mission start set to the first sample, {stamp:.3f} s")
         verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
-                                   msg.header.frame_id, self._now())
+                                   msg.header.frame_id, now)
         if verdict is not None:
-            self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}",
-                                   throttle_duration_sec=5.0)
+            # Throttled here, not by rclpy: its logger inspects the caller (os.path.realpath)
+            # on every call, which a burst of bad samples would pay per sample.
+            if time.monotonic() >= self._next_reject_log:
+                self._next_reject_log = time.monotonic() + 5.0
+                self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}")
             return
-        self._pending.append((msg, time.monotonic()))
+        self._pending.append((msg, time.monotonic() if arrived is None else arrived))
 
     def _arrays(self, msgs: list[SampleMsg]) -> tuple[np.ndarray, np.ndarray, Any]:
         start = self._gate.mission_start
@@ -288,8 +361,16 @@ class MapperNode(Node):
         return X, y, noise
 
     def _update(self) -> None:
-        """Append the queued samples to the GP in one block."""
+        """Admit the received samples and append the accepted ones to the GP in one block."""
         self._apply_parameter_changes()
+        self._unpack_batches()
+        inbox, self._inbox = self._inbox, []
+        if inbox:
+            # The clock is read once per update, not per sample; with it running no sample is
+            # held (hold_if_early would say no to each), so the per-sample check is skipped.
+            running, now = not sim_clock_unset(self), self._now()
+            for msg, arrived in inbox:
+                self._on_sample(msg, replayed=running, arrived=arrived, now=now)
         for msg in self._early.release(sim_clock_unset(self)):
             self._on_sample(msg, replayed=True)
         if self._early.overdue() > 0:
@@ -303,7 +384,8 @@ class MapperNode(Node):
         batch = [m for m, _ in queued]
         tic = time.monotonic()
         try:
-            self._gp.add_observations(*self._arrays(batch))
+            X, y, noise = self._arrays(batch)  # noqa: N806
+            self._gp.add_observations(X, y, noise)
         except StippError as exc:
             self.get_logger().error(f"could not add {len(batch)} samples to the GP: {exc}")
             return
@@ -311,20 +393,25 @@ class MapperNode(Node):
         first = not self._latency  # nothing reached the GP before this batch
         self._compute.extend([(done - tic) / len(batch)] * len(batch))
         self._latency.extend(done - arrived for _, arrived in queued)
+        self._newest_stamp = max(self._newest_stamp,
+                                 float(X[:, 2].max()) + self._gate.mission_start)
         self._accepted.extend(batch)
         self._data_version += 1
         # An operator replaying a bag or starting a robot wants to see data arrive.
         n_gp = self._gate.counts["accepted"]
+        # rclpy's logger inspects the caller's frame (os.path.realpath) on every call, even a
+        # throttled one: at 100 updates/s that was a tenth of the mapper's time. Throttle here.
         if first:
             self.get_logger().info(f"first samples in the GP ({len(batch)})")
-        else:
-            self.get_logger().info(f"{n_gp} samples accepted so far", throttle_duration_sec=10.0)
+        elif done >= self._next_progress_log:
+            self.get_logger().info(f"{n_gp} samples accepted so far")
+        if first or done >= self._next_progress_log:
+            self._next_progress_log = done + 10.0
         cut = getattr(self._gp, "t_cut", -math.inf)
         if cut > self._t_cut:  # bounded: keep only the window of raw samples and their keys
             self._t_cut = cut
             start = self._gate.mission_start
-            self._accepted = [m for m in self._accepted
-                              if ros_io.stamp_to_seconds(m.header.stamp) - start >= cut]
+            self._accepted.keep_from(cut + start)
             self._gate.forget_before(cut + start)
 
     # Outputs --------------------------------------------------------------------------
@@ -350,10 +437,14 @@ class MapperNode(Node):
         self._update()
         if self._training_version == self._data_version:
             return
+        # Building the messages of a window of 1 kHz samples costs ~0.3 s; a late subscriber
+        # still gets the newest set within one period (the version stays unpublished).
+        if self._pub_training.get_subscription_count() == 0:
+            return
         msg = SampleArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.get_parameter("frame_id").value
-        msg.samples = list(self._accepted)
+        msg.samples = self._accepted.messages()
         self._pub_training.publish(msg)
         self._training_version = self._data_version
 
@@ -367,7 +458,11 @@ class MapperNode(Node):
             self._gp.n_observations
         counts["gp_observations"] = self._gp.n_observations
         counts["refit_failures"] = self._refit_failures
-        counts["pending"] = len(self._pending)
+        counts["received"] = self._received
+        # How far the map is behind the stream (time in DDS queues and the inbox included).
+        counts["newest_sample_age_s"] = f"{self._now() - self._newest_stamp:.3f}"
+        counts["rejected_batches"] = self._bad_batches
+        counts["pending"] = len(self._pending) + len(self._inbox) + 100 * len(self._batches)
         counts["held_for_clock"] = len(self._early)
         for key, values in (("update_latency_ms", self._latency),
                             ("update_compute_ms_per_sample", self._compute)):
