@@ -30,7 +30,8 @@ import numpy as np
 
 from stipp_field_sim.errors import InvalidInputError, OutOfDomainError
 
-__all__ = ["ScalarField", "evaluation_grid", "check_bounds", "segment_is_valid"]
+__all__ = ["ScalarField", "evaluation_grid", "check_bounds", "nearest_valid_point",
+           "segment_is_valid"]
 
 #: Relative slack on ``t_range`` so that times computed as ``t0 + k * dt`` are not rejected.
 _T_SLACK = 1e-9
@@ -248,3 +249,51 @@ def segment_is_valid(
     s = np.linspace(0.0, 1.0, n)
     pts = a[None, :] + s[:, None] * (b - a)[None, :]
     return bool(np.all(field.is_valid(pts[:, 0], pts[:, 1])))
+
+
+def nearest_valid_point(
+    field: ScalarField, x: float, y: float, clearance: float = 0.0,
+    resolution: float | None = None,
+) -> tuple[float, float]:
+    """The point nearest ``(x, y)`` that is valid and at least ``clearance`` from invalid cells.
+
+    Candidates are the nodes of a raster over ``bounds`` with spacing ``resolution`` (default:
+    half the field's ``cell_size``); a node qualifies if it is valid and its distance to the
+    nearest invalid node (or the domain edge's outside) exceeds ``clearance``. Used for the
+    default start (the water nearest the domain centre) and to name a valid start in errors.
+
+    Args:
+        field: The field.
+        x: Query x [map units].
+        y: Query y [map units].
+        clearance: Distance kept from masked cells [map units], ``>= 0``.
+        resolution: Raster spacing [map units].
+
+    Returns:
+        ``(x, y)`` itself if it is valid and ``clearance`` is 0, else the nearest qualifying
+        node.
+
+    Raises:
+        OutOfDomainError: If no point of the domain qualifies.
+    """
+    from scipy.ndimage import distance_transform_edt
+
+    if clearance <= 0 and bool(field.is_valid(float(x), float(y))):
+        return float(x), float(y)
+    res = 0.5 * field.cell_size if resolution is None else float(resolution)
+    xmin, xmax, ymin, ymax = field.bounds
+    xs = np.linspace(xmin, xmax, max(2, int(np.ceil((xmax - xmin) / res)) + 1))
+    ys = np.linspace(ymin, ymax, max(2, int(np.ceil((ymax - ymin) / res)) + 1))
+    gx, gy = np.meshgrid(xs, ys)
+    valid = np.asarray(field.is_valid(gx, gy), dtype=bool)
+    if clearance > 0:
+        dx, dy = xs[1] - xs[0], ys[1] - ys[0]
+        valid &= distance_transform_edt(valid, sampling=(dy, dx)) > clearance
+    if not np.any(valid):
+        raise OutOfDomainError(
+            f"no point of {field.name!r} is valid and {clearance:g} map units clear of masked "
+            f"cells (land); lower the clearance or check the mask"
+        )
+    d2 = np.where(valid, (gx - x) ** 2 + (gy - y) ** 2, np.inf)
+    k = int(np.argmin(d2))
+    return float(gx.flat[k]), float(gy.flat[k])

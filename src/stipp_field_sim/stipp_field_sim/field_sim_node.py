@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+import warnings
 from typing import Any
 
 import numpy as np
@@ -62,7 +63,7 @@ from stipp_msgs.msg import Sample as SampleMsg
 __all__ = ["FieldSimNode", "PATH_REJECT_REASONS", "load_field", "main"]
 
 _EPS = 1e-9
-SCENARIOS = ("advection_diffusion", "ocean")
+SCENARIOS = ("advection_diffusion", "ocean", "netcdf")
 CLOCK_MODES = ("lockstep", "realtime")
 #: Every reason a Path can be rejected for.
 PATH_REJECT_REASONS = ("empty", "wrong_frame_id", "non_finite", "time_reversed", "stale",
@@ -100,7 +101,73 @@ def load_field(values: dict[str, Any]) -> ScalarField:
             raise ConfigError(f"t_max {values['t_max']:g} is beyond the ocean data, which ends at "
                               f"t = {field.t_range[1]:g}")
         return field
+    if scenario == "netcdf":
+        field = netcdf_field(values)
+        if values["t_max"] > field.t_range[1] + _EPS:
+            raise ConfigError(
+                f"t_max {values['t_max']:g} days is beyond the data of {values['netcdf']}, which "
+                f"end at t = {field.t_range[1]:g} days ({field.source.get('end')})")
+        return field
     raise ConfigError(f"scenario must be one of {list(SCENARIOS)}, got {scenario!r}")
+
+
+def netcdf_field(values: dict[str, Any]) -> ScalarField:
+    """The user's raster named by the ``netcdf`` parameters (km, days, standardised).
+
+    Raises:
+        ConfigError: If ``netcdf`` or ``variable`` is empty or ``bbox`` is not 4 NaNs or 4
+            numbers.
+        DataError: If the file cannot be read as asked.
+    """
+    from stipp_field_sim.ocean import OceanField
+
+    if not values["netcdf"] or not values["variable"]:
+        raise ConfigError("scenario netcdf needs the parameters netcdf (a file) and variable")
+    bbox = [float(v) for v in values["bbox"]]
+    if len(bbox) != 4 or (any(math.isnan(v) for v in bbox) and not all(
+            math.isnan(v) for v in bbox)):
+        raise ConfigError(f"bbox must be [lon0, lon1, lat0, lat1] or four NaNs (the whole "
+                          f"raster), got {bbox}")
+
+    def opt(name: str) -> float | None:
+        return values[name] if values[name] > 0 else None
+
+    return OceanField.from_netcdf(
+        values["netcdf"], values["variable"],
+        bbox=None if math.isnan(bbox[0]) else tuple(bbox),  # type: ignore[arg-type]
+        time_step=opt("resample_days"), start=values["start_date"] or None,
+        end=values["end_date"] or None, time_spacing=opt("time_spacing_days"),
+        static_span=opt("static_days"))
+
+
+def start_position(field: ScalarField, values: dict[str, Any]) -> tuple[float, float]:
+    """The vehicle's start: ``start_x/start_y``, or the water nearest the domain centre.
+
+    The centre if it is water; else the point nearest it a quarter step
+    (``max_speed * sampling_interval / 4``, the planners' land buffer) clear of land.
+
+    Raises:
+        OutOfDomainError: If the given start is outside the domain or on land; the message
+            names the nearest valid start.
+    """
+    from stipp_field_sim.errors import OutOfDomainError
+    from stipp_field_sim.field import nearest_valid_point
+
+    b = field.bounds
+    cx, cy = 0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3])
+    if math.isnan(values["start_x"]) and math.isnan(values["start_y"]):
+        if bool(field.is_valid(cx, cy)):
+            return cx, cy
+        clearance = 0.25 * values["max_speed"] * values["sampling_interval"]
+        return nearest_valid_point(field, cx, cy, clearance=clearance)
+    x0 = cx if math.isnan(values["start_x"]) else values["start_x"]
+    y0 = cy if math.isnan(values["start_y"]) else values["start_y"]
+    if not bool(field.is_valid(x0, y0)):
+        nx, ny = nearest_valid_point(field, x0, y0)
+        raise OutOfDomainError(
+            f"start ({x0:g}, {y0:g}) is outside the domain {b} or on land; the nearest valid "
+            f"start is ({nx:.2f}, {ny:.2f}) (start_x:={nx:.2f} start_y:={ny:.2f})")
+    return x0, y0
 
 
 def check_parameters(values: dict[str, Any]) -> None:
@@ -134,8 +201,26 @@ class FieldSimNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("field_sim", **kwargs)
         d = ros_io.declare
-        d(self, "scenario", "advection_diffusion", "world: advection_diffusion | ocean",
+        d(self, "scenario", "advection_diffusion",
+          "world: advection_diffusion | ocean | netcdf (your own raster: see netcdf, variable)",
           read_only=True)
+        d(self, "netcdf", "", "scenario netcdf: the CF NetCDF raster file", read_only=True)
+        d(self, "variable", "", "scenario netcdf: the data variable", read_only=True)
+        d(self, "bbox", [math.nan] * 4,
+          "scenario netcdf: crop [lon0, lon1, lat0, lat1] [deg]; four NaNs: the whole raster",
+          read_only=True)
+        d(self, "start_date", "", "scenario netcdf: survey time 0 (ISO date); '': first raster",
+          read_only=True)
+        d(self, "end_date", "", "scenario netcdf: last time kept (ISO date); '': last raster",
+          read_only=True)
+        d(self, "time_spacing_days", 0.0,
+          "scenario netcdf: override the rasters' spacing [days]; 0: as decoded", 0.0, 1e9,
+          read_only=True)
+        d(self, "resample_days", 0.0, "scenario netcdf: resample in time [days]; 0: native",
+          0.0, 1e9, read_only=True)
+        d(self, "static_days", 0.0,
+          "scenario netcdf: hold a single raster constant this long [days]; 0: an error",
+          0.0, 1e12, read_only=True)
         d(self, "seed", 0, "seed of the sensor noise, np.random.default_rng(seed)", 0, 2**62,
           read_only=True)
         d(self, "field_seed", 0, "seed of the advection-diffusion perturbation", 0, 2**31,
@@ -164,10 +249,10 @@ class FieldSimNode(Node):
           1e-9, 1e12, read_only=True)
         d(self, "max_distance", math.inf, "distance budget [map units]; .inf for none",
           0.0, math.inf, read_only=True)
-        d(self, "start_x", math.nan, "start x [map units]; NaN: the domain centre",
-          read_only=True)
-        d(self, "start_y", math.nan, "start y [map units]; NaN: the domain centre",
-          read_only=True)
+        d(self, "start_x", math.nan, "start x [map units]; NaN: the domain centre, or the "
+          "water nearest it", read_only=True)
+        d(self, "start_y", math.nan, "start y [map units]; NaN: the domain centre, or the "
+          "water nearest it", read_only=True)
         d(self, "frame_id", "map", "map frame of samples, pose and ground truth", read_only=True)
         d(self, "sensor_id", "field_sim", "sensor_id of the published samples", read_only=True)
         d(self, "grid_nx", 25, "ground-truth grid cells along x (paper: 25)", 1, 10_000,
@@ -256,10 +341,12 @@ class FieldSimNode(Node):
         v = self._values()
         tic = time.perf_counter()
         try:
-            field = load_field(v)
-            b = field.bounds
-            x0 = 0.5 * (b[0] + b[1]) if math.isnan(v["start_x"]) else v["start_x"]
-            y0 = 0.5 * (b[2] + b[3]) if math.isnan(v["start_y"]) else v["start_y"]
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                field = load_field(v)
+            for w in caught:  # e.g. an implausible time axis of the user's raster
+                self.get_logger().warn(f"{w.category.__name__}: {w.message}")
+            x0, y0 = start_position(field, v)
             rng = np.random.default_rng(v["seed"])
             self._sensor = PointSensor(field, v["noise_variance"], rng)
             self._vehicle = Vehicle(

@@ -303,8 +303,23 @@ class OceanField(ScalarField):
         time_unit: str = "day",
         standardise: bool = True,
         land: np.ndarray | None = None,
+        time_spacing: float | None = None,
+        static_span: float | None = None,
     ) -> OceanField:
         """Load a raster time series from CF-convention NetCDF files (via xarray).
+
+        Time: the rasters' times are decoded from the file (CF time axis, scalar time
+        coordinate or ``time_coverage_*`` attributes). A decoded spacing that disagrees with the
+        file's ``time_coverage_resolution`` attribute by more than a factor of 3, or that is
+        below one hour or above two years, warns (``RuntimeWarning``) with the file's time
+        units and the remedy: ``time_spacing`` replaces the decoded times by
+        ``first + k * time_spacing`` (a wrong time axis), while ``time_step`` resamples the
+        (correct) times onto a new step. A ``start`` or ``end`` between two rasters gets a
+        raster interpolated linearly at that instant, so the field starts at t = 0 exactly.
+
+        Space: longitudes are unwrapped across the antimeridian (a -180..180 grid around 180
+        and a 0..360 grid around 0 both give a contiguous domain), latitudes outside
+        [-90, 90] are rejected, and ``inf`` values are treated as missing like ``_FillValue``.
 
         Args:
             paths: One file with a time axis, or several files each holding one or more time
@@ -324,6 +339,11 @@ class OceanField(ScalarField):
             time_unit: ``"day"`` (default), ``"week"`` or ``"hour"``.
             standardise: Standardise values to mean 0, std 1 over ocean cells and times.
             land: Optional extra land mask ``(ny, nx)`` on the cropped grid (y ascending).
+            time_spacing: If given, the rasters (after sorting) are ``time_spacing``
+                [``time_unit``] apart from the first decoded time, whatever the file says.
+            static_span: If given and the data hold a single raster, the field is that raster
+                held constant over ``[0, static_span]`` [``time_unit``]; without it a single
+                raster is an error.
 
         Returns:
             The field on a metric grid [km] with t in ``time_unit`` since ``start``.
@@ -333,15 +353,17 @@ class OceanField(ScalarField):
                 lists the available ones), its dimensions are not (time?, lat, lon) or
                 (time?, y, x), times are missing, files disagree on the grid, or the bbox or
                 time window selects too little.
-            ConfigError: For a bad ``time_unit``, ``time_step`` or a bbox across the
-                antimeridian.
+            ConfigError: For a bad ``time_unit``, ``time_step``, ``time_spacing``,
+                ``static_span`` or bbox.
         """
         import xarray as xr  # heavy import, only needed here
 
         if time_unit not in _TIME_UNITS:
             raise ConfigError(f"time_unit must be one of {sorted(_TIME_UNITS)}, got {time_unit!r}")
-        if time_step is not None and not (math.isfinite(time_step) and time_step > 0):
-            raise ConfigError(f"time_step must be a finite number > 0, got {time_step!r}")
+        for nm, val in (("time_step", time_step), ("time_spacing", time_spacing),
+                        ("static_span", static_span)):
+            if val is not None and not (math.isfinite(val) and val > 0):
+                raise ConfigError(f"{nm} must be a finite number > 0, got {val!r}")
         path_list = [Path(paths)] if isinstance(paths, (str, Path)) else [Path(p) for p in paths]
         if not path_list:
             raise DataError("no NetCDF paths given")
@@ -362,6 +384,9 @@ class OceanField(ScalarField):
                 kind, sx, sy, vals, tvals, units = _read_variable(ds, variable, path, file_time,
                                                                    bbox)
                 meta.setdefault("long_name", str(ds[variable].attrs.get("long_name", variable)))
+                meta.setdefault("time_units", _time_units(ds))
+                meta.setdefault("time_resolution",
+                                str(ds.attrs.get("time_coverage_resolution", "")))
             if grid is None:
                 grid = (kind, sx, sy, units)
             elif (kind != grid[0] or sx.shape != grid[1].shape or sy.shape != grid[2].shape
@@ -378,6 +403,22 @@ class OceanField(ScalarField):
         tall, vall = tall[order], vall[order]
         if np.any(np.diff(tall) == np.timedelta64(0)):
             raise DataError("two rasters have the same time; pass each time step once")
+        unit_ns = _TIME_UNITS[time_unit] * 86400e9
+        if time_spacing is not None:
+            step_ns = np.timedelta64(int(round(time_spacing * unit_ns)), "ns")
+            tall = tall[0] + step_ns * np.arange(tall.size)
+        elif tall.size >= 2:
+            _check_time_spacing(tall, meta, path_list[0], time_unit)
+        if tall.size == 1:
+            if static_span is None:
+                raise DataError(
+                    f"{path_list[0]} holds a single raster of {variable!r} (at {tall[0]}); a "
+                    f"survey needs a time series: pass several files, or ask for a static field "
+                    f"(static_span / --static DAYS) to hold this raster constant"
+                )
+            span_ns = np.timedelta64(int(round(static_span * unit_ns)), "ns")
+            tall = np.array([tall[0], tall[0] + span_ns])
+            vall = np.concatenate([vall, vall], axis=0)
         t0 = tall[0] if start is None else np.datetime64(start, "ns")
         t1 = tall[-1] if end is None else np.datetime64(end, "ns")
         if t0 < tall[0] or t1 > tall[-1] or t1 <= t0:
@@ -385,7 +426,6 @@ class OceanField(ScalarField):
                 f"time window [{t0}, {t1}] must be non-empty and inside the data's "
                 f"[{tall[0]}, {tall[-1]}]"
             )
-        unit_ns = _TIME_UNITS[time_unit] * 86400e9
         tnum = (tall - t0).astype("timedelta64[ns]").astype(float) / unit_ns
         t_end = float((t1 - t0).astype("timedelta64[ns]").astype(float) / unit_ns)
         # Gaps (clouds) are filled at the native times, before any resampling.
@@ -394,6 +434,14 @@ class OceanField(ScalarField):
         if time_step is None:
             keep = (tnum >= -1e-9) & (tnum <= t_end + 1e-9)
             tnew, frames = tnum[keep], vall[keep]
+            # A start or end between two rasters: a raster interpolated at that instant, so the
+            # field covers exactly [0, t_end].
+            if tnew.size == 0 or tnew[0] > 1e-9:
+                tnew = np.concatenate([[0.0], tnew])
+                frames = np.concatenate([_interp_time(vall, tnum, np.array([0.0])), frames])
+            if tnew[-1] < t_end - 1e-9:
+                tnew = np.concatenate([tnew, [t_end]])
+                frames = np.concatenate([frames, _interp_time(vall, tnum, np.array([t_end]))])
         else:
             tnew = np.arange(0.0, t_end + 1e-9 * max(1.0, t_end), time_step)
             frames = _interp_time(vall, tnum, tnew)
@@ -414,7 +462,61 @@ class OceanField(ScalarField):
             physical_units=units, standardise=standardise, time_unit=time_unit,
             time_origin=t0, projection=proj,
             source={"paths": [str(p) for p in path_list], "variable": variable,
-                    "bbox": bbox, "start": str(t0), "end": str(t1), "time_step": time_step},
+                    "bbox": bbox, "start": str(t0), "end": str(t1), "time_step": time_step,
+                    "time_spacing": time_spacing, "static_span": static_span,
+                    "time_units": meta.get("time_units", "")},
+        )
+
+
+#: Decoded raster spacing outside this range [days] is implausible for a survey's rasters.
+_PLAUSIBLE_SPACING_DAYS = (1.0 / 24.0, 731.0)
+
+
+def _time_units(ds: Any) -> str:
+    """The file's time units as written (``seconds since 1970-01-01``), or ``""``."""
+    for name in _TIME_NAMES:
+        if name in ds.variables:
+            var = ds[name]
+            return str(var.encoding.get("units", var.attrs.get("units", "")))
+    return ""
+
+
+def _iso_duration_days(text: str) -> float | None:
+    """Days of an ISO 8601 duration such as ``P1M``, ``P8D``, ``P1Y``, ``PT6H``; None if not."""
+    import re
+
+    m = re.fullmatch(r"P(?:(\d+(?:\.\d+)?)Y)?(?:(\d+(?:\.\d+)?)M)?(?:(\d+(?:\.\d+)?)W)?"
+                     r"(?:(\d+(?:\.\d+)?)D)?(?:T(?:(\d+(?:\.\d+)?)H)?(?:(\d+(?:\.\d+)?)M)?"
+                     r"(?:(\d+(?:\.\d+)?)S)?)?", text.strip().upper())
+    if not m or not any(m.groups()):
+        return None
+    y, mo, w, d, h, mi, sec = (float(g) if g else 0.0 for g in m.groups())
+    return 365.25 * y + 30.4375 * mo + 7.0 * w + d + h / 24.0 + mi / 1440.0 + sec / 86400.0
+
+
+def _check_time_spacing(tall: np.ndarray, meta: dict[str, str], path: Path,
+                        time_unit: str) -> None:
+    """Warn when the decoded raster spacing is implausible (a mis-declared time axis)."""
+    import warnings
+
+    spacing = float(np.median(np.diff(tall).astype("timedelta64[ns]").astype(float))) / 86400e9
+    declared = _iso_duration_days(meta.get("time_resolution", ""))
+    if declared is not None:
+        bad = not (declared / 3.0 <= spacing <= 3.0 * declared)
+        expect = f"the file's time_coverage_resolution {meta['time_resolution']} ({declared:g} d)"
+    else:
+        lo, hi = _PLAUSIBLE_SPACING_DAYS
+        bad = not (lo <= spacing <= hi)
+        expect = f"a plausible raster spacing of {lo * 24:g} h to {hi:g} d"
+    if bad:
+        span = spacing * (tall.size - 1)
+        warnings.warn(
+            f"{path}: {tall.size} rasters decoded {spacing:.4g} days apart (span {span:.4g} days, "
+            f"{tall[0]} .. {tall[-1]}) from the time units {meta.get('time_units') or '(none)'!r}"
+            f", unlike {expect}; if the time axis is wrong, override its spacing with "
+            f"time_spacing (survey --time-spacing DAYS, field_sim time_spacing_days) "
+            f"[{time_unit}]",
+            RuntimeWarning, stacklevel=3,
         )
 
 
@@ -423,6 +525,25 @@ def _interp_time(frames: np.ndarray, t: np.ndarray, tnew: np.ndarray) -> np.ndar
     k = np.clip(np.searchsorted(t, tnew) - 1, 0, t.size - 2)
     w = np.clip((tnew - t[k]) / (t[k + 1] - t[k]), 0.0, 1.0)[:, None, None]
     return (1.0 - w) * frames[k] + w * frames[k + 1]
+
+
+def _unwrap_longitudes(lon: np.ndarray) -> np.ndarray:
+    """Longitudes shifted by multiples of 360 so the grid is contiguous across 180 or 0.
+
+    A -180..180 grid that holds 170..180 and -180..-170 becomes 170..190; a 0..360 grid that
+    holds 350..360 and 0..10 becomes -10..10. A grid that is contiguous already is returned as
+    it is.
+    """
+    if lon.size < 2 or np.ptp(lon) <= 180.0:
+        return lon
+    m = np.mod(lon, 360.0)
+    srt = np.sort(m)
+    gaps = np.diff(np.concatenate([srt, [srt[0] + 360.0]]))
+    k = int(np.argmax(gaps))
+    if np.ptp(lon) <= 360.0 - gaps[k] + 1e-9:
+        return lon  # already contiguous in its own convention
+    west = srt[(k + 1) % srt.size]  # first longitude after the largest gap
+    return np.where(m >= west, m, m + 360.0) - (360.0 if west > 180.0 else 0.0)
 
 
 def _find_dim(da: Any, names: tuple[str, ...], standard_name: str, units: tuple[str, ...]) -> str:
@@ -520,8 +641,17 @@ def _read_variable(
             )
     da = da.isel({xdim: xsel, ydim: ysel})
     sx, sy = sx[xsel], sy[ysel]
+    if kind == "geographic":
+        if not (np.all(np.isfinite(sy)) and sy.min() >= -90.0 and sy.max() <= 90.0):
+            raise DataError(
+                f"latitudes of {variable!r} in {path} must lie in [-90, 90], got "
+                f"{np.nanmin(sy):g}..{np.nanmax(sy):g}: check that {ydim!r} is a latitude in "
+                f"degrees"
+            )
+        sx = _unwrap_longitudes(sx)
     da = da.transpose(*([tdim] if tdim else []), ydim, xdim)
     vals = np.asarray(da.values, dtype=float)
+    vals[~np.isfinite(vals)] = np.nan  # inf is missing data, as _FillValue is
     if not tdim:
         vals = vals[None]
     xo, yo = np.argsort(sx), np.argsort(sy)

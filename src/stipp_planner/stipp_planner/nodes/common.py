@@ -150,13 +150,18 @@ def land_mask(name: str) -> Any:
     """The ``(x, y) -> bool`` water predicate a ``land_mask`` parameter names.
 
     Args:
-        name: ``""`` (no land) or ``"ocean"`` (the default ocean scenario's land cells).
+        name: ``""`` (no land), ``"ocean"`` (the default ocean scenario's land cells) or
+            ``"netcdf:PATH#VARIABLE[@LON0,LON1,LAT0,LAT1]"`` (the cells of a user's raster
+            that are NaN at every time step, on the map of ``field_sim``'s ``scenario:=netcdf``
+            with the same file, variable and bbox). Issue 14's latched ``map`` topic
+            supersedes this parameter.
 
     Returns:
         ``None`` for no mask, else the predicate.
 
     Raises:
-        InvalidInputError: If the name is unknown.
+        InvalidInputError: If the name is unknown or the netcdf spec malformed.
+        StippError: If the raster cannot be read.
     """
     if name == "":
         return None
@@ -165,7 +170,14 @@ def land_mask(name: str) -> Any:
 
         field = default_ocean_field()
         return lambda x, y: bool(field.is_valid(float(x), float(y)))
-    raise InvalidInputError(f"land_mask must be '' or 'ocean', got {name!r}")
+    if name.startswith("netcdf:"):
+        from stipp_planner.planning.raster_survey import land_mask_source, load_raster
+
+        field = load_raster(land_mask_source(name))
+        return lambda x, y: bool(field.is_valid(float(x), float(y)))
+    raise InvalidInputError(
+        f"land_mask must be '', 'ocean' or 'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]', "
+        f"got {name!r}")
 
 
 def sim_clock_unset(node: object) -> bool:

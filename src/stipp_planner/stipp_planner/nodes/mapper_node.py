@@ -106,7 +106,8 @@ class MapperNode(Node):
         d(self, "frame_id", "map", "map frame samples must be expressed in")
         d(self, "bounds", [0.0, 500.0, 0.0, 500.0],
           "survey domain [xmin, xmax, ymin, ymax] [map units]; also the posterior grid's extent")
-        d(self, "land_mask", "", "land cells samples may not lie on: '' (none) | 'ocean'",
+        d(self, "land_mask", "", "land cells samples may not lie on: '' (none) | 'ocean' | "
+          "'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]' (a user's raster)",
           read_only=True)
         d(self, "mission_start", 0.0,
           "ROS time of survey time 0 [s]; negative: the stamp of the first admissible sample",

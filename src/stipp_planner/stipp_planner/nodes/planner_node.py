@@ -201,7 +201,8 @@ class PlannerNode(Node):
           "wall time to wait for the sample at t_k before planning without it [s]", 0.0, 1e6)
         d(self, "stale_timeout", 30.0,
           "wall time without samples after which the last plan is held [s]", 0.1, 1e9)
-        d(self, "land_mask", "", "land cells the plan may not enter: '' (none) | 'ocean'",
+        d(self, "land_mask", "", "land cells the plan may not enter: '' (none) | 'ocean' | "
+          "'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]' (a user's raster)",
           read_only=True)
         d(self, "pose_jump_tolerance", 50.0,
           "a pose farther than max_speed * dt + this from the last one is rejected as a jump; "

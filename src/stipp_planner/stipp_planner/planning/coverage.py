@@ -10,6 +10,14 @@ revisits it ("a full tour of the environment with revisitation").
 The vehicle drives straight between consecutive waypoints, so :func:`budgeted_waypoints` places
 the observations at equal arc-length spacing along the pattern and solves for the spacing at
 which the *driven* polyline through them has exactly the budgeted length.
+
+Land (a user's raster with islands or a coast): a pattern whose driven legs would cross land is
+*routed*, not clipped (:func:`route_around_land`): every stretch of the pattern over land (or
+closer to it than the clearance) is replaced by the shortest detour through water on a raster,
+shortened by line of sight, and the vehicle then follows the routed polyline itself
+(:func:`polyline_waypoints`: the observations at equal arc length, the polyline's vertices in
+between as timed pass-through waypoints), so the driven length is the budget exactly and no
+leg leaves the water. Patterns that stay on water are unchanged.
 """
 
 from __future__ import annotations
@@ -18,6 +26,8 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike
+from collections.abc import Callable
+
 from scipy.optimize import brentq
 
 from stipp_planner.errors import InvalidInputError
@@ -28,8 +38,11 @@ __all__ = [
     "circle_pattern",
     "coverage_waypoints",
     "lawnmower_pattern",
+    "legs_are_safe",
     "lemniscate_pattern",
     "polyline_length",
+    "polyline_waypoints",
+    "route_around_land",
 ]
 
 #: Names of the coverage patterns :func:`coverage_waypoints` knows.
@@ -243,6 +256,8 @@ def coverage_waypoints(
     t0: float = 0.0,
     sampling_interval: float = 5.0,
     max_step: float | None = None,
+    is_safe: Callable[[float, float], bool] | None = None,
+    resolution: float | None = None,
 ) -> np.ndarray:
     """Waypoints of a named coverage pattern scaled to the domain, within the budgets.
 
@@ -254,12 +269,18 @@ def coverage_waypoints(
         t0: Start time [time units].
         sampling_interval: Time between observations [time units].
         max_step: Longest allowed step [map units], see :func:`budgeted_waypoints`.
+        is_safe: Optional ``(x, y) -> bool`` water predicate; if a leg of the plain pattern
+            fails it, the pattern is routed around land (:func:`route_around_land`) and
+            followed along its polyline (:func:`polyline_waypoints`).
+        resolution: Routing raster spacing [map units] (default: 1/100 of the shorter side).
 
     Returns:
-        Waypoints ``(x, y, t)``, shape ``(n_observations, 3)``.
+        Waypoints ``(x, y, t)``: shape ``(n_observations, 3)``, or, when routed, the
+        observations with pass-through vertices between them.
 
     Raises:
-        InvalidInputError: If the pattern name is unknown or a budget invalid.
+        InvalidInputError: If the pattern name is unknown, a budget invalid or the pattern
+            cannot be routed through water.
     """
     if pattern == "circle":
         poly = circle_pattern(bounds)
@@ -271,7 +292,204 @@ def coverage_waypoints(
         raise InvalidInputError(
             f"coverage pattern must be one of {list(COVERAGE_PATTERNS)}, got {pattern!r}"
         )
-    return budgeted_waypoints(
+    wp = budgeted_waypoints(
         poly, n_observations, path_length, t0=t0, sampling_interval=sampling_interval,
         max_step=max_step,
     )
+    if is_safe is None:
+        return wp
+    b = _check_bounds(bounds)
+    res = resolution or 0.01 * min(b[1] - b[0], b[3] - b[2])
+    if legs_are_safe(wp, is_safe, 0.25 * res):
+        return wp
+    routed = route_around_land(poly, is_safe, b, res)
+    return polyline_waypoints(routed, n_observations, path_length, t0=t0,
+                              sampling_interval=sampling_interval, max_step=max_step)
+
+
+def _segment_ok(a: np.ndarray, b: np.ndarray, is_safe: Callable[[float, float], bool],
+                step: float) -> bool:
+    n = max(2, int(math.ceil(float(np.hypot(*(b - a))) / step)) + 1)
+    return all(is_safe(float(p[0]), float(p[1]))
+               for p in a[None, :] + np.linspace(0.0, 1.0, n)[:, None] * (b - a)[None, :])
+
+
+def legs_are_safe(waypoints: ArrayLike, is_safe: Callable[[float, float], bool],
+                  step: float) -> bool:
+    """Whether every straight leg between consecutive waypoints passes ``is_safe`` (checked
+    every ``step`` [map units])."""
+    wp = np.asarray(waypoints, dtype=float)[:, :2]
+    return all(_segment_ok(wp[i], wp[i + 1], is_safe, step) for i in range(wp.shape[0] - 1))
+
+
+def route_around_land(
+    pattern: ArrayLike,
+    is_safe: Callable[[float, float], bool],
+    bounds: ArrayLike,
+    resolution: float,
+) -> np.ndarray:
+    """A closed pattern with every stretch over unsafe points replaced by a water detour.
+
+    The pattern is resampled every ``resolution``; each maximal run of unsafe points between
+    two safe ones is replaced by the shortest 8-connected path between them through the safe
+    nodes of a ``resolution`` raster over ``bounds`` (Dijkstra), then shortened by keeping only
+    the vertices needed for line of sight (every segment checked every ``resolution / 4``).
+    The routed polyline starts at the first safe point of the pattern.
+
+    Args:
+        pattern: Closed polyline ``(k, 2)`` (first vertex equal to the last).
+        is_safe: ``(x, y) -> bool``, True on water clear of land.
+        bounds: ``(xmin, xmax, ymin, ymax)`` [map units].
+        resolution: Raster and resampling spacing [map units], ``> 0``.
+
+    Returns:
+        Closed polyline ``(m, 2)`` whose every segment passes ``is_safe``.
+
+    Raises:
+        InvalidInputError: If no point of the pattern is safe, or a stretch cannot be routed
+            (the safe water is split, e.g. the pattern circles an enclosed lagoon).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    xmin, xmax, ymin, ymax = _check_bounds(bounds)
+    if not resolution > 0:
+        raise InvalidInputError(f"resolution must be > 0, got {resolution}")
+    p = np.asarray(pattern, dtype=float)
+    seg = np.hypot(*np.diff(p, axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    n = max(8, int(math.ceil(cum[-1] / resolution)))
+    dense = _point_at(p, cum, np.linspace(0.0, cum[-1], n, endpoint=False))
+    ok = np.array([is_safe(float(x), float(y)) for x, y in dense])
+    if ok.all():
+        return p.copy()
+    if not ok.any():
+        raise InvalidInputError("every point of the coverage pattern is on land or within the "
+                                "clearance of it; use another pattern or a larger domain")
+    first = int(np.argmax(ok))
+    dense, ok = np.roll(dense, -first, axis=0), np.roll(ok, -first)
+    dense, ok = np.vstack([dense, dense[:1]]), np.concatenate([ok, [True]])
+    xs = np.linspace(xmin, xmax, max(2, int(math.ceil((xmax - xmin) / resolution)) + 1))
+    ys = np.linspace(ymin, ymax, max(2, int(math.ceil((ymax - ymin) / resolution)) + 1))
+    safe = np.array([[is_safe(float(x), float(y)) for x in xs] for y in ys])
+    idx = -np.ones(safe.shape, dtype=int)
+    idx[safe] = np.arange(int(safe.sum()))
+    gx, gy = np.meshgrid(xs, ys)
+    nodes = np.column_stack([gx[safe], gy[safe]])
+    rows, cols, costs = [], [], []
+    iy, ix = np.nonzero(safe)
+    for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        jy, jx = iy + dy, ix + dx
+        inside = (jy < safe.shape[0]) & (jx >= 0) & (jx < safe.shape[1])
+        a, b = idx[iy[inside], ix[inside]], idx[jy[inside], jx[inside]]
+        m = b >= 0
+        rows.append(a[m])
+        cols.append(b[m])
+        costs.append(np.full(int(m.sum()), math.hypot(dx * (xs[1] - xs[0]),
+                                                      dy * (ys[1] - ys[0]))))
+    r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(costs)
+    graph = coo_matrix((np.concatenate([w, w]), (np.concatenate([r, c]), np.concatenate([c, r]))),
+                       shape=(nodes.shape[0],) * 2).tocsr()
+
+    def nearest_node(q: np.ndarray) -> int:
+        return int(np.argmin(np.hypot(*(nodes - q).T)))
+
+    out: list[np.ndarray] = [dense[0]]
+    i = 1
+    while i < dense.shape[0]:
+        if ok[i]:
+            out.append(dense[i])
+            i += 1
+            continue
+        j = i
+        while not ok[j]:
+            j += 1
+        a, b = dense[i - 1], dense[j]
+        na, nb = nearest_node(a), nearest_node(b)
+        dist, pred = dijkstra(graph, indices=na, return_predecessors=True)
+        if not math.isfinite(dist[nb]):
+            raise InvalidInputError(
+                f"the coverage pattern crosses land between ({a[0]:.1f}, {a[1]:.1f}) and "
+                f"({b[0]:.1f}, {b[1]:.1f}) and no water route joins them; use another pattern")
+        chain = [nb]
+        while chain[-1] != na:
+            chain.append(int(pred[chain[-1]]))
+        detour = [a, *nodes[chain[::-1]], b]
+        out += _line_of_sight(detour, is_safe, 0.25 * resolution)[1:]
+        i = j + 1
+    route = np.asarray(out)
+    route[-1] = route[0]
+    return route
+
+
+def _line_of_sight(points: list[np.ndarray], is_safe: Callable[[float, float], bool],
+                   step: float) -> list[np.ndarray]:
+    """Greedy shortcut: from each kept vertex jump to the farthest one in safe line of sight."""
+    kept, k = [points[0]], 0
+    while k < len(points) - 1:
+        far = k + 1
+        for m in range(len(points) - 1, k + 1, -1):
+            if _segment_ok(points[k], points[m], is_safe, step):
+                far = m
+                break
+        kept.append(points[far])
+        k = far
+    return kept
+
+
+def polyline_waypoints(
+    pattern: ArrayLike,
+    n_observations: int,
+    path_length: float,
+    *,
+    t0: float = 0.0,
+    sampling_interval: float = 5.0,
+    max_step: float | None = None,
+) -> np.ndarray:
+    """Timed waypoints that drive along a closed polyline itself, observing at equal arc length.
+
+    Observation ``i`` is at arc length ``i * d`` with ``d = path_length / (n_observations - 1)``
+    and time ``t0 + i * sampling_interval``; the polyline's vertices between two observations
+    are pass-through waypoints timed by arc length at the constant speed
+    ``d / sampling_interval``, so the driven path is the polyline and its length the budget.
+
+    Args:
+        pattern: Closed polyline ``(k, 2)``.
+        n_observations: Observations including the start (``>= 2``).
+        path_length: Driven length [map units] (``> 0``).
+        t0: Time of the first observation [time units].
+        sampling_interval: Time between observations [time units].
+        max_step: Longest arc between observations allowed (speed x interval) [map units].
+
+    Returns:
+        Waypoints ``(x, y, t)``, shape ``(m, 3)``; the first is the start.
+
+    Raises:
+        InvalidInputError: If a budget is invalid or ``d`` exceeds ``max_step``.
+    """
+    p = np.asarray(pattern, dtype=float)
+    if n_observations < 2:
+        raise InvalidInputError(f"n_observations must be >= 2, got {n_observations}")
+    if not (math.isfinite(path_length) and path_length > 0):
+        raise InvalidInputError(f"path_length must be finite and > 0, got {path_length}")
+    d = path_length / (n_observations - 1)
+    if max_step is not None and d > max_step * (1.0 + 1e-9):
+        raise InvalidInputError(
+            f"coverage budget needs {d:.1f} map units per sampling interval but the vehicle "
+            f"covers at most {max_step:.1f}; lower path_length or raise n_observations")
+    seg = np.hypot(*np.diff(p, axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    total = float(cum[-1])
+    obs = d * np.arange(n_observations)
+    tours = int(math.ceil(path_length / total)) + 1
+    verts = (cum[None, 1:] + total * np.arange(tours)[:, None]).ravel()
+    arcs = np.union1d(obs, verts[verts < path_length - 1e-9 * path_length])
+    # Drop vertices that coincide with an observation (within floating-point noise).
+    keep = np.ones(arcs.size, dtype=bool)
+    for a in obs:
+        near = np.abs(arcs - a) < 1e-9 * max(1.0, path_length)
+        keep &= ~near
+    arcs = np.sort(np.concatenate([obs, arcs[keep]]))
+    xy = _point_at(p, cum, arcs)
+    t = t0 + arcs / d * sampling_interval
+    return np.column_stack([xy, t])

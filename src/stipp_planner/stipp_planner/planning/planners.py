@@ -237,6 +237,8 @@ class CoveragePlanner:
         self.name = name
         self.waypoints = wp
         self.last_report: PlanReport | None = None
+        #: Whether the pattern was routed around land (pass-through waypoints between samples).
+        self.routed = False
 
     @property
     def start(self) -> tuple[float, float]:
@@ -266,8 +268,13 @@ class CoveragePlanner:
         n_observations: int | None = None,
         path_length: float | None = None,
         t0: float = 0.0,
+        is_valid: Callable[[float, float], bool] | None = None,
     ) -> CoveragePlanner:
         """A coverage planner with the config's (or the given) observation and length budget.
+
+        With ``is_valid`` (a water predicate), a pattern whose legs would cross land is routed
+        around it (:func:`~stipp_planner.planning.coverage.route_around_land`); then
+        :attr:`routed` is True.
 
         Raises:
             InvalidInputError: If the pattern is unknown or the budget infeasible at the
@@ -278,8 +285,12 @@ class CoveragePlanner:
             config.coverage_observations if n_observations is None else n_observations,
             config.coverage_path_length if path_length is None else path_length,
             t0=t0, sampling_interval=config.sampling_interval, max_step=config.step_length,
+            is_safe=is_valid,
         )
-        return cls(pattern, wp)
+        planner = cls(pattern, wp)
+        n_obs = config.coverage_observations if n_observations is None else n_observations
+        planner.routed = wp.shape[0] != n_obs
+        return planner
 
 
 def make_planner(
@@ -303,7 +314,8 @@ def make_planner(
         bounds: Survey domain ``(xmin, xmax, ymin, ymax)`` [map units].
         hyperparameters: Planning kernel; ``config.hyperparameters()`` if ``None``.
         grid: Query grid for the information model (tree planners).
-        is_valid: Admissible-position predicate (tree planners).
+        is_valid: Admissible-position predicate (tree planners; coverage patterns are
+            routed around the positions it rejects).
         t0: Start time of the coverage pattern [time units].
         seed: Per-replanning seeding of the tree planners (see :class:`TreePlanner`).
 
@@ -314,7 +326,7 @@ def make_planner(
         InvalidInputError: If the name is unknown.
     """
     if name in COVERAGE_PATTERNS:
-        return CoveragePlanner.from_budget(name, bounds, config, t0=t0)
+        return CoveragePlanner.from_budget(name, bounds, config, t0=t0, is_valid=is_valid)
     if name not in INFORMED_PLANNERS:
         raise InvalidInputError(f"planner must be one of {list(PLANNER_NAMES)}, got {name!r}")
     hyper = config.hyperparameters() if hyperparameters is None else hyperparameters

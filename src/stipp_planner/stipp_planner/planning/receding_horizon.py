@@ -125,6 +125,7 @@ class SurveyResult:
         path_length: Distance travelled [map units].
         replans: One record per planning call.
         stop: Why the survey ended: ``"t_max"``, ``"distance_budget"`` or ``"no_plan"``.
+        routed: Whether the waypoint source routed a coverage pattern around land.
     """
 
     planner: str
@@ -135,6 +136,7 @@ class SurveyResult:
     path_length: float
     replans: list[ReplanRecord] = field(default_factory=list)
     stop: str = "t_max"
+    routed: bool = False
 
     @property
     def n_observations(self) -> int:

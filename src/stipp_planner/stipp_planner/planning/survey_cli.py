@@ -1,4 +1,4 @@
-"""``survey``: a headless receding-horizon survey of the advection-diffusion field.
+"""``survey``: a headless receding-horizon survey of the advection-diffusion field or a raster.
 
 Booth & Carpin, Sec. "Experimental setting": one planner (``IIG-ST``, ``IIG``,
 ``IIG-ST-adaptive`` or a coverage pattern) surveys the two-parcel advection-diffusion field
@@ -7,29 +7,46 @@ samples under the spatiotemporal kernel (the same kernel for every planner, as i
 and its RMSE against the truth at ``t_max`` is reported with the number of observations and
 the path length (paper: 21 observations, about 1,236 map units for the informed planners).
 
+With ``--netcdf FILE --variable NAME`` it surveys the user's own CF NetCDF raster instead
+(:mod:`stipp_planner.planning.raster_survey`): map in km, time in days, every setting not given
+derived from the raster and printed with where it came from, land (cells NaN at every time)
+kept clear by the tree planners and routed around by the coverage patterns.
+
+A survey that ends before ``t_max`` (no plan found, the distance budget) says why on stderr,
+in the log and in ``--json`` (``stop``, ``stop_detail``); the command exits 3 when no plan was
+found (a ``t_max`` beyond the data is refused up front, exit 2).
+
 Usage::
 
     survey --planner IIG-ST --seed 0 [--config planner.yaml] [--backend love] [--json out.json]
+    survey --netcdf FILE --variable NAME [--bbox LON0 LON1 LAT0 LAT1] [--start DATE]
+           [--t-max DAYS] [--sampling-interval DAYS] [--speed KM_PER_DAY]
+           [--lengthscales LS_KM LT_DAYS | --fit] [--start-xy X Y] [--time-spacing DAYS]
+           [--resample DAYS] [--static DAYS] [--planner P] [--json OUT] [--write-params YAML]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from stipp_planner.errors import StippError
+from stipp_planner.errors import ConfigError, StippError
 from stipp_planner.planning.config import PlannerConfig, load_planner_config
 from stipp_planner.planning.planners import PLANNER_NAMES, CoveragePlanner, make_planner
 from stipp_planner.planning.receding_horizon import SurveyResult, run_survey
 
-__all__ = ["final_map_metrics", "main", "run", "summary"]
+__all__ = ["final_map_metrics", "main", "run", "stop_detail", "summary"]
+
+_LOG = logging.getLogger("stipp.survey")
 
 
 def final_map_metrics(
@@ -79,13 +96,35 @@ def summary(result: SurveyResult, metrics: dict[str, float]) -> dict[str, Any]:
     return {
         "planner": result.planner,
         "observations": result.n_observations,
+        "n_samples": result.n_observations,
         "path_length": result.path_length,
         "stop": result.stop,
+        "stop_detail": stop_detail(result),
         **metrics,
         "samples": result.samples_X.tolist(),
         "values": result.samples_y.tolist(),
         "replans": replans,
     }
+
+
+def stop_detail(result: SurveyResult) -> str:
+    """Why the survey ended, in words (empty when it ran to ``t_max``)."""
+    if result.stop == "t_max":
+        return ""
+    last = result.replans[-1] if result.replans else None
+    where = "" if last is None else f" at t = {last.t:g} ({last.x:.2f}, {last.y:.2f})"
+    if result.stop == "no_plan":
+        rep = last.report if last is not None else None
+        tree = "" if rep is None or rep.tree_size is None else (
+            f"; the tree had {rep.tree_size} node(s) after {rep.iterations} iteration(s)")
+        return (f"no plan found{where}{tree}: every reachable position was outside the domain, "
+                f"on land or within the land buffer, or beyond t_max; after "
+                f"{result.n_observations} sample(s). Try a start farther from land "
+                f"(--start-xy) or a higher --speed")
+    if result.stop == "distance_budget":
+        return (f"the distance budget ran out{where} after {result.n_observations} sample(s) "
+                f"and {result.path_length:.1f} map units")
+    return result.stop
 
 
 def run(
@@ -94,6 +133,7 @@ def run(
     seed: int,
     *,
     field_: Any | None = None,
+    is_valid: Any = "auto",
 ) -> tuple[SurveyResult, dict[str, float]]:
     """Simulate the field (cached), survey it with one planner, compute the final metrics.
 
@@ -102,9 +142,16 @@ def run(
         config: Planner configuration.
         seed: Seed of the planner's and the sensor's generators.
         field_: Ground truth; the paper's advection-diffusion field if ``None``.
+        is_valid: Water predicate of the planners; ``"auto"``: a quarter step clear of the
+            field's land (:func:`~stipp_planner.planning.raster_survey.water_predicate`),
+            none without land.
 
     Returns:
         The survey result and the final-map metrics.
+
+    Raises:
+        OutOfDomainError: If ``config.start`` is on land (the message names the nearest valid
+            start).
     """
     if field_ is None:
         from stipp_field_sim.advection_diffusion import simulate
@@ -113,16 +160,19 @@ def run(
     # The node graph's seeding (field_sim's sensor, the planner's per-replanning generator),
     # so `survey --seed S` repeats a lockstep graph survey with seed S.
     sensor_rng = np.random.default_rng(seed)
+    from stipp_planner.planning.raster_survey import resolve_start, water_predicate
+
     bounds = tuple(float(b) for b in field_.bounds)
+    if is_valid == "auto":
+        is_valid = water_predicate(field_, config.step_length)
     planner = make_planner(planner_name, config, np.random.default_rng(seed),  # type: ignore[arg-type]
-                           bounds=bounds, seed=seed)
+                           bounds=bounds, seed=seed, is_valid=is_valid)
     if isinstance(planner, CoveragePlanner):
         start = planner.start
-    elif config.start is not None:
-        start = config.start
     else:
-        start = (0.5 * (bounds[0] + bounds[1]), 0.5 * (bounds[2] + bounds[3]))
+        start, _ = resolve_start(field_, config.start, is_valid)
     result = run_survey(planner, field_, config, start=start, rng=sensor_rng)
+    result.routed = bool(getattr(planner, "routed", False))
     return result, final_map_metrics(result, field_, config)
 
 
@@ -130,7 +180,8 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="survey",
         description="Headless receding-horizon survey of the advection-diffusion field "
-        "(Booth & Carpin, Experimental setting).",
+        "(Booth & Carpin, Experimental setting) or, with --netcdf, of your own CF NetCDF "
+        "raster (km, days; every setting not given is derived from the raster and printed).",
     )
     p.add_argument("--planner", default="IIG-ST", choices=PLANNER_NAMES,
                    help="planner to drive the vehicle (default: IIG-ST)")
@@ -143,16 +194,96 @@ def _parser() -> argparse.ArgumentParser:
                    help="tree iteration cap per plan (overrides the config)")
     p.add_argument("--json", type=Path, default=None, help="write the full summary here")
     p.add_argument("--quiet", action="store_true", help="print only the final summary line")
+    r = p.add_argument_group("your own raster (--netcdf)")
+    r.add_argument("--netcdf", type=Path, default=None, metavar="PATH",
+                   help="CF NetCDF file with a time axis (or one raster with --static)")
+    r.add_argument("--variable", default=None, metavar="NAME", help="data variable to survey")
+    r.add_argument("--bbox", type=float, nargs=4, default=None,
+                   metavar=("LON0", "LON1", "LAT0", "LAT1"),
+                   help="crop to this box [deg] (-180..180 or 0..360), default: all")
+    r.add_argument("--start", default=None, metavar="DATE",
+                   help="survey time 0 (ISO date; between rasters is fine), default: first")
+    r.add_argument("--end", default=None, metavar="DATE", help="last time kept (ISO date)")
+    r.add_argument("--t-max", type=float, default=None, metavar="DAYS",
+                   help="mission length, default: the data's span, at most 24 raster steps")
+    r.add_argument("--sampling-interval", type=float, default=None, metavar="DAYS",
+                   help="time between samples, default: t_max / 24")
+    r.add_argument("--speed", type=float, default=None, metavar="KM_PER_DAY",
+                   help="vehicle speed, default: a quarter of the shorter side per interval")
+    ls = r.add_mutually_exclusive_group()
+    ls.add_argument("--lengthscales", type=float, nargs=2, default=None,
+                    metavar=("LS_KM", "LT_DAYS"), help="GP length scales (default: --fit)")
+    ls.add_argument("--fit", action="store_true",
+                    help="fit the length scales to the raster (the default)")
+    r.add_argument("--start-xy", type=float, nargs=2, default=None, metavar=("X", "Y"),
+                   help="start [km in the map frame], default: the water nearest the centre")
+    r.add_argument("--time-spacing", type=float, default=None, metavar="DAYS",
+                   help="override the spacing of the file's rasters (a wrong time axis)")
+    r.add_argument("--resample", type=float, default=None, metavar="DAYS",
+                   help="resample the rasters in time onto this step")
+    r.add_argument("--static", type=float, default=None, metavar="DAYS",
+                   help="a single raster: hold it constant over this span")
+    r.add_argument("--write-params", type=Path, default=None, metavar="YAML",
+                   help="write a ROS 2 params file that runs the node graph on these settings")
     return p
+
+
+def _raster_setup(args: argparse.Namespace, config: PlannerConfig) -> tuple[Any, Any, Any]:
+    """Load the raster and derive the settings; print them. Returns (field, config, source)."""
+    from stipp_planner.planning.raster_survey import (
+        RasterSource,
+        derive_config,
+        load_raster,
+        resolve_start,
+        water_predicate,
+    )
+
+    if args.variable is None:
+        raise ConfigError("--netcdf needs --variable NAME (the data variable to survey)")
+    source = RasterSource(
+        str(args.netcdf), args.variable, None if args.bbox is None else tuple(args.bbox),
+        args.start, args.end, args.time_spacing, args.resample, args.static)
+    tic = time.perf_counter()
+    field_ = load_raster(source)
+    load_s = time.perf_counter() - tic
+    tic = time.perf_counter()
+    config, how = derive_config(
+        field_, config, t_max=args.t_max, sampling_interval=args.sampling_interval,
+        speed=args.speed, lengthscales=None if args.lengthscales is None
+        else tuple(args.lengthscales), seed=args.seed)
+    derive_s = time.perf_counter() - tic
+    is_valid = water_predicate(field_, config.step_length)
+    start, how["start"] = resolve_start(
+        field_, None if args.start_xy is None else tuple(args.start_xy), is_valid)
+    if args.planner in PLANNER_NAMES[3:]:
+        how["start"] = "the coverage pattern's first point (its own start)"
+    config = config.replace(start=start)
+    print(f"survey of {args.netcdf} :: {field_.name} [{field_.physical_units}] "
+          f"(loaded in {load_s:.2f} s, settings derived in {derive_s:.2f} s)")
+    for key, text in how.items():
+        print(f"  {key:18s} {text}")
+    print(f"  {'planner':18s} {args.planner}, seed {args.seed}, grid "
+          f"{config.grid_nx}x{config.grid_ny}x{config.grid_nt}, max_iterations "
+          f"{config.max_iterations}, max_wall_time {config.max_wall_time:g} s")
+    return field_, config, source
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``survey`` console script.
 
     Returns:
-        0 on success, 2 on an invalid configuration or input.
+        0 on success (also when the distance budget ended it: the reason is printed), 2 on an
+        invalid configuration or input, 3 when no plan was found before ``t_max``: the survey
+        did not run as asked.
     """
     args = _parser().parse_args(argv)
+    if args.netcdf is None and any(getattr(args, k) is not None for k in (
+            "variable", "bbox", "start", "end", "t_max", "sampling_interval", "speed",
+            "lengthscales", "start_xy", "time_spacing", "resample", "static", "write_params")):
+        print("survey: error: the raster options need --netcdf PATH", file=sys.stderr)
+        return 2
+    field_ = None
+    wall = time.perf_counter()
     try:
         config = load_planner_config(args.config)
         overrides: dict[str, Any] = {}
@@ -162,11 +293,32 @@ def main(argv: Sequence[str] | None = None) -> int:
             overrides["max_iterations"] = args.max_iterations
         if overrides:
             config = config.replace(**overrides)
-        result, metrics = run(args.planner, config, args.seed)
+        if args.netcdf is not None:
+            field_, config, source = _raster_setup(args, config)
+            if args.write_params is not None:
+                from stipp_planner.planning.raster_survey import node_params
+
+                args.write_params.parent.mkdir(parents=True, exist_ok=True)
+                args.write_params.write_text(node_params(source, field_, config, config.start,
+                                                         args.seed), encoding="utf-8")
+                print(f"  {'node params':18s} {args.write_params}")
+        tic = time.perf_counter()
+        result, metrics = run(args.planner, config, args.seed, field_=field_)
+        survey_s = time.perf_counter() - tic
+        if field_ is not None:
+            from stipp_planner.planning.raster_survey import map_metrics
+
+            metrics = {**metrics, **map_metrics(result, field_, config)}
     except StippError as exc:
         print(f"survey: error: {exc}", file=sys.stderr)
         return 2
     info = summary(result, metrics)
+    info["survey_wall_s"] = survey_s
+    info["wall_s"] = time.perf_counter() - wall
+    if field_ is not None:
+        info["settings"] = config.to_mapping()
+        info["field"] = {k: str(v) for k, v in field_.source.items()}
+        info["routed_around_land"] = result.routed
     if not args.quiet:
         print(f"{'t':>6} {'obs':>4} {'wall[s]':>8} {'nodes':>6} {'stop':>18} "
               f"{'gain':>8} {'pred.var':>8}")
@@ -182,13 +334,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         for (x, y, t), v in zip(result.samples_X, result.samples_y, strict=True):
             print(f"  {x:8.2f} {y:8.2f} {t:6.1f} {v:9.4f}")
     walls = [r["wall_time_s"] for r in info["replans"]] or [math.nan]
+    extra = ""
+    if "rmse_all" in metrics:
+        extra = (f" rmse_all={metrics['rmse_all']:.4f} (prior map: rmse_t_max="
+                 f"{metrics['prior_rmse_t_max']:.4f} rmse_all={metrics['prior_rmse_all']:.4f})")
     print(f"planner={result.planner} observations={result.n_observations} "
           f"path_length={result.path_length:.1f} rmse_t_max={metrics['rmse_t_max']:.4f} "
-          f"mean_variance_t_max={metrics['mean_variance_t_max']:.4f} "
-          f"median_plan_wall_s={float(np.median(walls)):.3f} stop={result.stop}")
+          f"mean_variance_t_max={metrics['mean_variance_t_max']:.4f}{extra} "
+          f"median_plan_wall_s={float(np.median(walls)):.3f} stop={result.stop} "
+          f"survey_wall_s={survey_s:.1f}")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(info, indent=1), encoding="utf-8")
+    if result.stop != "t_max":
+        detail = info["stop_detail"]
+        _LOG.warning("survey ended early (%s): %s", result.stop, detail)
+        print(f"survey: the survey ended early (stop={result.stop}): {detail}", file=sys.stderr)
+        # A distance budget is what was asked for; no plan is not.
+        return 0 if result.stop == "distance_budget" else 3
     return 0
 
 

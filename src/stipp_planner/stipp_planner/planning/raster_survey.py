@@ -1,0 +1,407 @@
+r"""Surveys of a user's own CF NetCDF raster: loading, derived defaults, land, metrics.
+
+Booth & Carpin, Sec. IV-C ("Ocean particulate mapping scenario") surveys weekly ocean rasters
+with a Wave Glider; this module sets up the same kind of survey on any raster time series a user
+brings (MODIS or OC-CCI ocean colour, NOAA SST, model output), deriving from the raster itself
+every setting the user does not give, by the ratios of the paper's two scenarios:
+
+* **mission** ``t_max``: the data's span from the start, at most 24 raster intervals (paper:
+  26 weekly rasters of the ocean year; a 25-year monthly record gives two years);
+* **sampling interval** ``t_max / 24`` (25 samples, the paper's 21 and 27), replanning every two
+  samples, planning horizon six samples (paper: 10 / 5 and 30; 14 / 7 and 42);
+* **speed** a quarter of the domain's shorter side per sampling interval (paper: 100 per 5 on
+  500; 330 km per week on 1,050 km), the tree's near radius one step and its minimum child
+  separation 5 % of a step (ocean scenario);
+* **length scales** from a quick marginal-likelihood fit (Adam) to noisy readings of the raster
+  at random water points of ``[0, t_max]``, unless given;
+* **coverage budget** one observation per sampling instant over 80 % of the reachable length
+  (ocean scenario);
+* **start** the water point nearest the domain centre that is clear of land by the planners'
+  buffer.
+
+Land is the set of cells that are NaN at every time step (:class:`~stipp_field_sim.ocean.
+OceanField`); the tree planners and the coverage patterns keep the runner's buffer of a quarter
+step from it (:class:`~stipp_planner.experiments.runner.SafeWater`). A start on land is an
+error that names the nearest valid start.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from stipp_planner.errors import ConfigError, OutOfDomainError
+from stipp_planner.planning.config import PlannerConfig
+
+__all__ = [
+    "RasterSource",
+    "derive_config",
+    "land_mask_source",
+    "land_mask_spec",
+    "load_raster",
+    "map_metrics",
+    "node_params",
+    "resolve_start",
+    "water_predicate",
+]
+
+#: Samples of a derived survey (paper: 21 and 27).
+DEFAULT_SAMPLES = 25
+#: Most raster intervals a derived mission spans.
+MAX_RASTER_INTERVALS = 24
+
+
+@dataclass(frozen=True)
+class RasterSource:
+    """Where the raster comes from and how to read its time axis (all hashable).
+
+    Attributes:
+        path: The NetCDF file.
+        variable: Data variable.
+        bbox: ``(lon0, lon1, lat0, lat1)`` [deg] (or projected axis units), None for all.
+        start: First time kept / t = 0 (ISO date), None for the first raster.
+        end: Last time kept (ISO date), None for the last raster.
+        time_spacing: Override of the rasters' spacing [days] (a wrong time axis).
+        resample: Resample the rasters onto this step [days].
+        static: Hold a single raster constant over this span [days].
+    """
+
+    path: str
+    variable: str
+    bbox: tuple[float, float, float, float] | None = None
+    start: str | None = None
+    end: str | None = None
+    time_spacing: float | None = None
+    resample: float | None = None
+    static: float | None = None
+
+    @classmethod
+    def from_mapping(cls, m: dict[str, Any], base_dir: Path | None = None) -> RasterSource:
+        """From a suite file's ``netcdf`` mapping (relative paths against ``base_dir``).
+
+        Raises:
+            ConfigError: On unknown keys, a missing path or variable, or a bad bbox.
+        """
+        known = {"path", "variable", "bbox", "start", "end", "time_spacing", "resample",
+                 "static"}
+        unknown = sorted(set(m) - known)
+        if unknown:
+            raise ConfigError(f"netcdf: unknown keys {unknown}; known: {sorted(known)}")
+        if not m.get("path") or not m.get("variable"):
+            raise ConfigError("netcdf: 'path' and 'variable' are required")
+        path = Path(str(m["path"]))
+        if base_dir is not None and not path.is_absolute():
+            path = base_dir / path
+        bbox = m.get("bbox")
+        if bbox is not None:
+            if not isinstance(bbox, (list, tuple)) or len(bbox) != 4:
+                raise ConfigError(f"netcdf: bbox must be [lon0, lon1, lat0, lat1], got {bbox!r}")
+            bbox = tuple(float(v) for v in bbox)
+        opt = {k: (None if m.get(k) is None else float(m[k]))
+               for k in ("time_spacing", "resample", "static")}
+        return cls(str(path), str(m["variable"]), bbox,  # type: ignore[arg-type]
+                   None if m.get("start") is None else str(m["start"]),
+                   None if m.get("end") is None else str(m["end"]), **opt)
+
+
+def load_raster(source: RasterSource) -> Any:
+    """The :class:`~stipp_field_sim.ocean.OceanField` of ``source`` (km, days, standardised).
+
+    Raises:
+        DataError: If the file cannot be read as asked (see ``OceanField.from_netcdf``).
+    """
+    from stipp_field_sim.ocean import OceanField
+
+    return OceanField.from_netcdf(
+        source.path, source.variable, bbox=source.bbox, time_step=source.resample,
+        start=source.start, end=source.end, time_spacing=source.time_spacing,
+        static_span=source.static,
+    )
+
+
+def land_mask_spec(source: RasterSource) -> str:
+    """The ``land_mask`` node parameter of ``source``: ``netcdf:PATH#VARIABLE[@bbox]``."""
+    spec = f"netcdf:{Path(source.path).resolve()}#{source.variable}"
+    if source.bbox is not None:
+        spec += "@" + ",".join(f"{v:.12g}" for v in source.bbox)
+    return spec
+
+
+def land_mask_source(spec: str) -> RasterSource:
+    """Parse :func:`land_mask_spec`'s ``netcdf:PATH#VARIABLE[@LON0,LON1,LAT0,LAT1]``.
+
+    Only the file, the variable and the bbox matter for the land (cells NaN at every time).
+
+    Raises:
+        InvalidInputError: If the spec is malformed.
+    """
+    from stipp_planner.errors import InvalidInputError
+
+    body = spec[len("netcdf:"):] if spec.startswith("netcdf:") else ""
+    path, sep, rest = body.rpartition("#")
+    var, _, box = rest.partition("@")
+    try:
+        bbox = tuple(float(v) for v in box.split(",")) if box else None
+    except ValueError:
+        bbox = ()
+    if not (sep and path and var) or (bbox is not None and len(bbox) != 4):
+        raise InvalidInputError(
+            f"land_mask {spec!r} must read netcdf:PATH#VARIABLE or "
+            f"netcdf:PATH#VARIABLE@LON0,LON1,LAT0,LAT1")
+    return RasterSource(path, var, bbox)  # type: ignore[arg-type]
+
+
+def _median_spacing(field_: Any) -> float:
+    return float(np.median(np.diff(np.asarray(field_.times, dtype=float))))
+
+
+def water_predicate(field_: Any, step_length: float) -> Any:
+    """The planners' water predicate: a quarter step clear of land; None without land."""
+    from stipp_planner.experiments.runner import SafeWater, _has_mask
+
+    if not _has_mask(field_):
+        return None
+    return SafeWater(field_, buffer=0.25 * step_length,
+                     resolution=0.05 * float(getattr(field_, "cell_size", step_length)))
+
+
+def quick_fit(field_: Any, t_max: float, noise_variance: float, seed: int,
+              n_points: int = 300, iterations: int = 60) -> Any:
+    """Hyperparameters fitted to ``n_points`` noisy raster readings at random water points.
+
+    Returns:
+        :class:`~stipp_planner.gp.gpytorch_model.FitResult`.
+    """
+    from stipp_planner.gp.gpytorch_model import fit_gp
+
+    rng = np.random.default_rng([seed, 15])
+    b = field_.bounds
+    pts: list[np.ndarray] = []
+    while sum(p.shape[0] for p in pts) < n_points:
+        cand = np.column_stack([rng.uniform(b[0], b[1], 4 * n_points),
+                                rng.uniform(b[2], b[3], 4 * n_points),
+                                rng.uniform(0.0, t_max, 4 * n_points)])
+        pts.append(cand[np.asarray(field_.is_valid(cand[:, 0], cand[:, 1]), dtype=bool)])
+    X = np.vstack(pts)[:n_points]  # noqa: N806
+    y = np.asarray(field_.value(X[:, 0], X[:, 1], X[:, 2]), dtype=float)
+    y = y + rng.normal(0.0, math.sqrt(noise_variance), y.shape)
+    return fit_gp(X, y, init=None, iterations=iterations)
+
+
+def derive_config(
+    field_: Any,
+    base: PlannerConfig,
+    *,
+    t_max: float | None = None,
+    sampling_interval: float | None = None,
+    speed: float | None = None,
+    lengthscales: tuple[float, float] | None = None,
+    seed: int = 0,
+) -> tuple[PlannerConfig, dict[str, str]]:
+    """A planner configuration for surveying ``field_``, derived where not given.
+
+    Args:
+        field_: The raster field (km, days).
+        base: Configuration whose other settings are kept (grid, iteration caps, noise).
+        t_max: Mission length [days]; default: the data's span, at most 24 raster intervals.
+        sampling_interval: [days]; default ``t_max / 24``.
+        speed: Vehicle speed [km / day]; default a quarter of the shorter side per interval.
+        lengthscales: ``(l_s [km], l_t [days])``; default: a quick fit to the raster.
+        seed: Seed of the fit's design.
+
+    Returns:
+        The configuration and, per setting, a line saying its value and where it came from.
+
+    Raises:
+        ConfigError: If ``t_max`` is beyond the data or a value is not positive.
+    """
+    b = field_.bounds
+    span = float(field_.t_range[1] - field_.t_range[0])
+    dt = _median_spacing(field_)
+    how: dict[str, str] = {}
+    origin = getattr(field_, "time_origin", None)
+    how["domain"] = (f"{b[1] - b[0]:.1f} x {b[3] - b[2]:.1f} km, {field_.x.size} x "
+                     f"{field_.y.size} cells of {field_.cell_size:.2f} km, "
+                     f"{int(np.sum(field_.land))} land cells")
+    how["data"] = (f"{field_.times.size} rasters {dt:.4g} days apart (median), span "
+                   f"{span:.4g} days from {origin}")
+    for name, value in (("t_max", t_max), ("sampling_interval", sampling_interval),
+                        ("speed", speed)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"{name} must be a finite number > 0, got {value!r}")
+    if t_max is None:
+        t_max = min(span, MAX_RASTER_INTERVALS * dt)
+        how["t_max"] = (f"{t_max:.4g} days (derived: the data's span, at most "
+                        f"{MAX_RASTER_INTERVALS} raster intervals)")
+    else:
+        if t_max > span * (1 + 1e-9):
+            raise ConfigError(
+                f"t_max {t_max:g} days is beyond the data, which end at t = {span:g} days "
+                f"({field_.source.get('end', '')}); lower --t-max or pick an earlier --start")
+        how["t_max"] = f"{t_max:.4g} days (given)"
+    if sampling_interval is None:
+        sampling_interval = t_max / (DEFAULT_SAMPLES - 1)
+        how["sampling_interval"] = (f"{sampling_interval:.4g} days (derived: t_max / "
+                                    f"{DEFAULT_SAMPLES - 1}, {DEFAULT_SAMPLES} samples)")
+    else:
+        how["sampling_interval"] = f"{sampling_interval:.4g} days (given)"
+    if sampling_interval > t_max:
+        raise ConfigError(f"sampling_interval {sampling_interval:g} days exceeds t_max "
+                          f"{t_max:g} days: the survey would take one sample")
+    side = min(b[1] - b[0], b[3] - b[2])
+    if speed is None:
+        speed = 0.25 * side / sampling_interval
+        how["speed"] = (f"{speed:.4g} km/day (derived: a quarter of the {side:.1f} km side per "
+                        f"sampling interval)")
+    else:
+        how["speed"] = f"{speed:.4g} km/day (given)"
+    step = speed * sampling_interval
+    n_obs = int(math.floor(t_max / sampling_interval + 1e-9)) + 1
+    cfg = base.replace(
+        t_max=float(t_max), sampling_interval=float(sampling_interval),
+        replanning_interval=2.0 * sampling_interval if n_obs > 2 else float(sampling_interval),
+        planning_horizon=6.0 * sampling_interval, max_speed=float(speed),
+        near_radius=float(step), min_child_separation=0.05 * step,
+        coverage_observations=n_obs, coverage_path_length=0.8 * (n_obs - 1) * step,
+    )
+    how["replanning"] = (f"every {cfg.replanning_interval:.4g} days, horizon "
+                         f"{cfg.planning_horizon:.4g} days, near radius {step:.4g} km")
+    how["coverage_budget"] = (f"{n_obs} observations over {cfg.coverage_path_length:.4g} km "
+                              f"(80 % of reachable)")
+    if lengthscales is None:
+        fit = quick_fit(field_, t_max, cfg.noise_variance, seed)
+        ls = float(fit.hyper.spatial_lengthscale)
+        lt = float(fit.hyper.temporal_lengthscale)
+        how["lengthscales"] = (f"l_s {ls:.4g} km, l_t {lt:.4g} days (derived: quick fit to "
+                               f"{fit.n_points} raster readings, {fit.iterations} Adam steps; "
+                               f"outputscale {fit.hyper.outputscale:.3g}, noise "
+                               f"{fit.hyper.noise_variance:.3g})")
+    else:
+        ls, lt = (float(v) for v in lengthscales)
+        how["lengthscales"] = f"l_s {ls:.4g} km, l_t {lt:.4g} days (given)"
+    cfg = cfg.replace(spatial_lengthscale=ls, temporal_lengthscale=lt)
+    return cfg, how
+
+
+def resolve_start(field_: Any, start: tuple[float, float] | None, is_valid: Any,
+                  clearance: float = 0.0) -> tuple[tuple[float, float], str]:
+    """The survey's start and how it was chosen.
+
+    Args:
+        field_: The field.
+        start: Given start ``(x, y)`` [km], or None for the default.
+        is_valid: The planners' water predicate (None without land).
+        clearance: Distance a given start must keep from land [km].
+
+    Returns:
+        ``((x, y), description)``.
+
+    Raises:
+        OutOfDomainError: If the given start is outside the domain, on land or closer than
+            ``clearance`` to it; the message names the nearest valid start.
+    """
+    from stipp_field_sim.field import nearest_valid_point
+
+    b = field_.bounds
+    centre = (0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3]))
+    if start is None:
+        x, y = centre
+        if is_valid is None or is_valid(x, y):
+            return centre, f"({x:.2f}, {y:.2f}) km (derived: the domain centre)"
+        buffer = float(getattr(is_valid, "buffer", 0.0))
+        x, y = nearest_valid_point(field_, x, y, clearance=buffer)
+        return (x, y), (f"({x:.2f}, {y:.2f}) km (derived: the water nearest the centre "
+                        f"({centre[0]:.2f}, {centre[1]:.2f}), {buffer:.3g} km clear of land)")
+    x, y = float(start[0]), float(start[1])
+    inside = b[0] <= x <= b[1] and b[2] <= y <= b[3]
+    ok = inside and bool(field_.is_valid(x, y))
+    if ok and clearance > 0:
+        nx, ny = nearest_valid_point(field_, x, y, clearance=clearance)
+        ok = math.hypot(nx - x, ny - y) <= 0.5 * field_.cell_size
+    if not ok:
+        nx, ny = nearest_valid_point(field_, x, y, clearance=max(clearance, 0.0))
+        what = ("outside the domain " + str(tuple(round(v, 2) for v in b)) if not inside
+                else "on land" if not field_.is_valid(x, y)
+                else f"closer than the clearance {clearance:g} km to land")
+        raise OutOfDomainError(
+            f"start ({x:g}, {y:g}) km is {what}; the nearest valid start is "
+            f"({nx:.2f}, {ny:.2f}) km (--start-xy {nx:.2f} {ny:.2f})")
+    return (x, y), f"({x:.2f}, {y:.2f}) km (given)"
+
+
+def map_metrics(result: Any, field_: Any, config: PlannerConfig) -> dict[str, float]:
+    """Final-map metrics over ``[0, t_max]`` and those of the all-prior map, for comparison.
+
+    The map is the GP posterior of every sample under the config's kernel on the
+    ``grid_nx x grid_ny x grid_nt`` grid; land cells are left out.
+
+    Returns:
+        ``rmse_t_max``, ``rmse_all``, ``mean_variance_t_max``, ``nlpd_all`` and the same RMSEs
+        of the prior map (no samples) as ``prior_rmse_t_max``, ``prior_rmse_all``.
+    """
+    from stipp_planner.evaluation.metrics import evaluate_samples
+    from stipp_planner.gp.grid import QueryGrid
+
+    grid = QueryGrid.regular(tuple(field_.bounds), (0.0, config.t_max), config.grid_nx,
+                             config.grid_ny, config.grid_nt)
+    truth = np.asarray(field_.snapshots(np.linspace(0.0, config.t_max, config.grid_nt),
+                                        config.grid_nx, config.grid_ny), dtype=float)
+    hyper = config.hyperparameters()
+    samples = np.column_stack([result.samples_X, result.samples_y])
+    m = evaluate_samples(samples, result.noise_variance, hyper, truth, grid)
+    prior = evaluate_samples(np.zeros((0, 4)), None, hyper, truth, grid)
+    return {"rmse_t_max": float(m.rmse_t_max), "rmse_all": float(m.rmse_all),
+            "mean_variance_t_max": float(m.mean_variance_t_max),
+            "nlpd_all": float(m.nlpd_all),
+            "prior_rmse_t_max": float(prior.rmse_t_max),
+            "prior_rmse_all": float(prior.rmse_all)}
+
+
+def node_params(source: RasterSource, field_: Any, config: PlannerConfig,
+                start: tuple[float, float], seed: int) -> str:
+    """A ROS 2 params file that runs the node graph on this raster with these settings.
+
+    ``field_sim`` reads the raster itself; ``planner`` and ``mapper`` get its land through
+    ``land_mask: netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]`` (issue 14's latched ``map``
+    topic supersedes this).
+
+    Returns:
+        The YAML text.
+    """
+    import yaml
+
+    b = [float(v) for v in field_.bounds]
+    mask = land_mask_spec(source)
+    nan = float("nan")
+    common = {"t_max": config.t_max, "sampling_interval": config.sampling_interval,
+              "replanning_interval": config.replanning_interval, "max_speed": config.max_speed}
+    fs = {"scenario": "netcdf", "netcdf": str(Path(source.path).resolve()),
+          "variable": source.variable,
+          "bbox": list(source.bbox) if source.bbox is not None else [nan] * 4,
+          "start_date": source.start or "", "end_date": source.end or "",
+          "time_spacing_days": source.time_spacing or 0.0,
+          "resample_days": source.resample or 0.0, "static_days": source.static or 0.0,
+          "seed": seed, "start_x": start[0], "start_y": start[1],
+          "clock_step": config.sampling_interval / 4.0,
+          "grid_nx": config.grid_nx, "grid_ny": config.grid_ny, "grid_nt": config.grid_nt,
+          **common}
+    ls = {"spatial_lengthscale": config.spatial_lengthscale,
+          "temporal_lengthscale": config.temporal_lengthscale}
+    doc = {
+        "/**/field_sim": {"ros__parameters": fs},
+        "/**/mapper": {"ros__parameters": {"bounds": b, "land_mask": mask, **ls}},
+        "/**/planner": {"ros__parameters": {
+            "bounds": b, "land_mask": mask, **common, **ls,
+            "planning_horizon": config.planning_horizon, "near_radius": config.near_radius,
+            "min_child_separation": config.min_child_separation, "seed": seed}},
+        "/**/coverage": {"ros__parameters": {
+            "bounds": b, **common, "coverage_observations": config.coverage_observations,
+            "coverage_path_length": config.coverage_path_length}},
+    }
+    head = (f"# Node-graph parameters for {source.path} ({source.variable}), written by "
+            f"`survey --netcdf ... --write-params`.\n")
+    return head + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
