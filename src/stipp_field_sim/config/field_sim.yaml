@@ -4,8 +4,20 @@
 # with use_sim_time:=true.
 /**/field_sim:   # any namespace
   ros__parameters:
-    scenario: advection_diffusion   # advection_diffusion | ocean (ocean: km, days; set t_max,
-                                    # max_speed (47.14 km/day) and the intervals to match)
+    scenario: advection_diffusion   # advection_diffusion | ocean | netcdf (ocean, netcdf: km,
+                                    # days; set t_max, max_speed and the intervals to match:
+                                    # `survey --netcdf F --variable V --write-params P` writes
+                                    # them for every node, derived from your raster)
+    netcdf: ""                      # scenario netcdf: your CF NetCDF raster file
+    variable: ""                    # scenario netcdf: its data variable (e.g. chlor_a)
+    bbox: [.nan, .nan, .nan, .nan]  # scenario netcdf: [lon0, lon1, lat0, lat1] [deg]; NaN: all
+    start_date: ""                  # scenario netcdf: survey t = 0 (ISO date); "": first raster
+    end_date: ""                    # scenario netcdf: last time kept; "": last raster
+    time_spacing_days: 0.0          # scenario netcdf: override the rasters' spacing [days]
+                                    # (a wrong time axis); 0: as decoded
+    resample_days: 0.0              # scenario netcdf: resample in time [days]; 0: native times
+    static_days: 0.0                # scenario netcdf: a single raster held constant this long
+                                    # [days]; 0: a single raster is an error
     seed: 0                         # sensor noise: np.random.default_rng(seed)
     field_seed: 0                   # advection-diffusion perturbation seed
     planner: IIG-ST                 # recorded in survey/config only
@@ -21,7 +33,8 @@
     replanning_interval: 10.0       # [s] (paper: 10)
     max_speed: 20.0                 # [map units / s] (paper: 100 per 5)
     max_distance: .inf              # [map units] distance budget (paper: none)
-    start_x: .nan                   # [map units] NaN: domain centre
+    start_x: .nan                   # [map units] NaN: domain centre (on land: the water
+                                    # nearest it, half a step clear of land)
     start_y: .nan
     frame_id: map
     sensor_id: field_sim

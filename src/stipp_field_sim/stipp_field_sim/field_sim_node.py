@@ -143,8 +143,9 @@ def netcdf_field(values: dict[str, Any]) -> ScalarField:
 def start_position(field: ScalarField, values: dict[str, Any]) -> tuple[float, float]:
     """The vehicle's start: ``start_x/start_y``, or the water nearest the domain centre.
 
-    The centre if it is water; else the point nearest it a quarter step
-    (``max_speed * sampling_interval / 4``, the planners' land buffer) clear of land.
+    The centre if it is water; else the point nearest it half a step
+    (``max_speed * sampling_interval / 2``, twice the planners' land buffer) clear of land, as
+    ``survey --netcdf`` chooses it.
 
     Raises:
         OutOfDomainError: If the given start is outside the domain or on land; the message
@@ -158,7 +159,7 @@ def start_position(field: ScalarField, values: dict[str, Any]) -> tuple[float, f
     if math.isnan(values["start_x"]) and math.isnan(values["start_y"]):
         if bool(field.is_valid(cx, cy)):
             return cx, cy
-        clearance = 0.25 * values["max_speed"] * values["sampling_interval"]
+        clearance = 0.5 * values["max_speed"] * values["sampling_interval"]
         return nearest_valid_point(field, cx, cy, clearance=clearance)
     x0 = cx if math.isnan(values["start_x"]) else values["start_x"]
     y0 = cy if math.isnan(values["start_y"]) else values["start_y"]

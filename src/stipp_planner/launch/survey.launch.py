@@ -8,6 +8,8 @@ is deterministic. For a real ROS 2 Jazzy install:
     ros2 launch stipp_planner survey.launch.py planner:=IIG-ST record:=true
     ros2 launch stipp_planner survey.launch.py namespace:=robot1 scenario:=ocean planner:=IIG
     ros2 launch stipp_planner survey.launch.py planner:=circle     # a coverage baseline
+    survey --netcdf my.nc --variable chlor_a --write-params my.yaml  # your own raster
+    ros2 launch stipp_planner survey.launch.py scenario:=netcdf params_file:=my.yaml
 
 Every node reads its installed defaults (``share/<pkg>/config/<node>.yaml``), then the ocean
 overrides (``survey_ocean.yaml``) when ``scenario:=ocean``, then ``params_file`` if given (one
@@ -62,8 +64,12 @@ def _nodes(context: LaunchContext) -> list[Node]:
     use_sim_time = arg("use_sim_time").lower() in ("true", "1", "yes")
     record = arg("record").lower() in ("true", "1", "yes")
     params_file, seed = arg("params_file"), int(arg("seed"))
-    if scenario not in ("advection_diffusion", "ocean"):
-        raise RuntimeError(f"scenario must be advection_diffusion or ocean, got {scenario!r}")
+    if scenario not in ("advection_diffusion", "ocean", "netcdf"):
+        raise RuntimeError(f"scenario must be advection_diffusion, ocean or netcdf, got "
+                           f"{scenario!r}")
+    if scenario == "netcdf" and not params_file:
+        raise RuntimeError("scenario:=netcdf needs params_file:=P.yaml, as written by `survey "
+                           "--netcdf FILE --variable NAME --write-params P.yaml`")
     if planner not in INFORMED + COVERAGE:
         raise RuntimeError(f"planner must be one of {list(INFORMED + COVERAGE)}, got {planner!r}")
 
@@ -119,8 +125,9 @@ def generate_launch_description() -> LaunchDescription:
                         "it); empty for the root namespace"),
         DeclareLaunchArgument(
             "scenario", default_value="advection_diffusion",
-            description="simulated world: advection_diffusion (500 x 500, t_max 100) or ocean "
-                        "(OSTIA SST, km and days, Wave Glider)"),
+            description="simulated world: advection_diffusion (500 x 500, t_max 100), ocean "
+                        "(OSTIA SST, km and days, Wave Glider) or netcdf (your own raster: "
+                        "needs params_file from `survey --netcdf ... --write-params`)"),
         DeclareLaunchArgument(
             "planner", default_value="IIG-ST",
             description="IIG-ST | IIG | IIG-ST-adaptive (planner node) or circle | lemniscate | "

@@ -7,7 +7,8 @@ Usage::
     experiments report DIR [--no-figures]
     experiments list
 
-``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves) or ``quick``. A run
+``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves), ``quick``, or a
+suite file (YAML) that names a NetCDF raster (:mod:`stipp_planner.experiments.suite_file`). A run
 writes one CSV row per episode to ``DIR/episodes.csv`` as episodes finish, resumes from it when
 restarted, and then writes the tables (mean (std)), the paired statistics and the figures (see
 :mod:`stipp_planner.experiments.report`). The default ``DIR`` is ``results/SUITE``.
@@ -33,7 +34,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run (or resume) a suite, then write its report")
-    run.add_argument("suite", choices=SUITE_NAMES, help="suite name")
+    run.add_argument("suite", help=f"suite name ({', '.join(SUITE_NAMES)}) or a suite file "
+                     "(YAML) naming your own NetCDF raster (see experiments.suite_file)")
     run.add_argument("--episodes", type=int, default=None,
                      help="episodes per setting and informed planner (default: the suite's)")
     run.add_argument("--workers", type=int, default=None,
@@ -84,7 +86,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         from stipp_planner.experiments.runner import run_suite
 
-        suite = get_suite(args.suite)
+        from stipp_planner.experiments.suite_file import suite_from_argument
+
+        suite = suite_from_argument(args.suite)
         if args.episodes is not None:
             suite = suite.with_episodes(args.episodes)
         if args.max_wall_time is not None:

@@ -191,6 +191,19 @@ def _load_detail(row: dict[str, str], base: Path) -> dict[str, Any]:
     return json.loads(p.read_text(encoding="utf-8"))
 
 
+def _source(suite_doc: dict[str, Any], scenario: str) -> Any:
+    """The user raster of a suite-file scenario (None for the built-in fields)."""
+    from stipp_planner.planning.raster_survey import RasterSource
+
+    for sc in suite_doc["fingerprint"]["scenarios"]:
+        if sc["name"] == scenario and sc.get("source"):
+            src = dict(sc["source"])
+            if src.get("bbox") is not None:
+                src["bbox"] = tuple(src["bbox"])
+            return RasterSource(**src)
+    return None
+
+
 def _config(suite_doc: dict[str, Any], scenario: str, ls: float, lt: float) -> Any:
     from stipp_planner.planning.config import planner_config_from_mapping
 
@@ -255,7 +268,7 @@ def plot_coverage_maps(out_dir: Path | str, rows: Sequence[dict[str, str]],
         row = next(r for r in rows if r["scenario"] == scenario and r["setting"] == key
                    and r["planner"] == "coverage")
         detail = _load_detail(row, base)
-        field_ = load_field(scenario)
+        field_ = load_field(scenario, _source(suite_doc, scenario))
         cfg = _config(suite_doc, scenario, ls, lt)
         grid, mean, var, truth = _final_map(detail, cfg, field_)
         samples = np.asarray(detail["samples"], dtype=float).reshape(-1, 4)
@@ -298,8 +311,8 @@ def plot_paths(out_dir: Path | str, rows: Sequence[dict[str, str]], scenario: st
     base = Path(out_dir)
     ls, lt, key = _reference_setting(base, rows, scenario)
     planners = _planners([r for r in rows if r["scenario"] == scenario])
-    field_ = load_field(scenario)
     suite_doc = json.loads((base / "suite.json").read_text(encoding="utf-8"))
+    field_ = load_field(scenario, _source(suite_doc, scenario))
     cfg = _config(suite_doc, scenario, ls, lt)
     ts = np.linspace(0.0, cfg.t_max, cfg.grid_nt)
     truth = np.asarray(field_.snapshots(ts[-1:], cfg.grid_nx, cfg.grid_ny), dtype=float)[0]
@@ -368,7 +381,8 @@ def plot_ocean_summary(out_dir: Path | str, rows: Sequence[dict[str, str]], path
     top[0].legend(fontsize=8)
 
     ax_map = fig.add_subplot(grid_spec[1, :ncol])
-    field_ = load_field(scenario)
+    suite_doc = json.loads((base / "suite.json").read_text(encoding="utf-8"))
+    field_ = load_field(scenario, _source(suite_doc, scenario))
     ls, lt, key = settings[-1]
     frame = np.asarray(field_.snapshots(np.array([0.0]), 50, 50), dtype=float)[0]
     im = ax_map.imshow(frame, origin="lower", extent=_extent(field_), cmap="viridis",

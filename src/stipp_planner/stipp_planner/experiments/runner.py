@@ -155,11 +155,13 @@ def episode_rngs(seed: int, episode: int) -> tuple[np.random.Generator, np.rando
 
 
 @functools.lru_cache(maxsize=4)
-def load_field(scenario: str) -> Any:
+def load_field(scenario: str, source: Any = None) -> Any:
     """The ground truth of a scenario, loaded once per process.
 
     Args:
-        scenario: ``"advection"`` (paper's simulator defaults, cached on disk) or ``"ocean"``.
+        scenario: ``"advection"`` (paper's simulator defaults, cached on disk) or ``"ocean"``;
+            any name with a ``source``.
+        source: A user's raster (:class:`~stipp_planner.planning.raster_survey.RasterSource`).
 
     Returns:
         The :class:`~stipp_field_sim.field.ScalarField`.
@@ -167,6 +169,10 @@ def load_field(scenario: str) -> Any:
     Raises:
         ConfigError: If the scenario is unknown.
     """
+    if source is not None:
+        from stipp_planner.planning.raster_survey import load_raster
+
+        return load_raster(source)
     if scenario == "advection":
         from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig, simulate
 
@@ -186,8 +192,9 @@ def _grid(field_: Any, config: Any) -> Any:
 
 
 @functools.lru_cache(maxsize=8)
-def _truth(scenario: str, t_max: float, nx: int, ny: int, nt: int) -> np.ndarray:
-    field_ = load_field(scenario)
+def _truth(scenario: str, t_max: float, nx: int, ny: int, nt: int,
+           source: Any = None) -> np.ndarray:
+    field_ = load_field(scenario, source)
     ts = np.linspace(0.0, t_max, nt)
     return np.asarray(field_.snapshots(ts, nx, ny), dtype=float)
 
@@ -239,8 +246,9 @@ def _has_mask(field_: Any) -> bool:
 
 
 @functools.lru_cache(maxsize=4)
-def _validity(scenario: str, step_length: float) -> Callable[[float, float], bool] | None:
-    field_ = load_field(scenario)
+def _validity(scenario: str, step_length: float,
+              source: Any = None) -> Callable[[float, float], bool] | None:
+    field_ = load_field(scenario, source)
     if not _has_mask(field_):
         return None
     return SafeWater(field_, buffer=0.25 * step_length,
@@ -269,31 +277,44 @@ def run_episode(task: EpisodeTask) -> dict[str, Any]:
     """
     from stipp_planner.evaluation.metrics import evaluate_samples
     from stipp_planner.planning.planners import CoveragePlanner, make_planner
-    from stipp_planner.planning.receding_horizon import run_survey
+    from stipp_planner.planning.receding_horizon import describe_stop, run_survey
 
     tic = time.perf_counter()
     sc, setting = task.scenario, task.setting
     cfg = sc.config_for(setting)
-    field_ = load_field(sc.name)
+    field_ = load_field(sc.name, sc.source)
     bounds = tuple(float(b) for b in field_.bounds)
     grid = _grid(field_, cfg)
     planner_rng, sensor_rng = episode_rngs(task.seed, task.episode)
     if task.planner == COVERAGE_PLANNER:
         n_obs, length = (cfg.coverage_observations, cfg.coverage_path_length) if (
             task.budget is None) else task.budget
-        planner: Any = CoveragePlanner.from_budget(sc.coverage, bounds, cfg,
-                                                   n_observations=int(n_obs),
-                                                   path_length=float(length))
+        # User rasters: a pattern that would cross land is routed around it.
+        planner: Any = CoveragePlanner.from_budget(
+            sc.coverage, bounds, cfg, n_observations=int(n_obs), path_length=float(length),
+            is_valid=None if sc.source is None else _validity(sc.name, cfg.step_length,
+                                                              sc.source))
         start = planner.start
         budget = (int(n_obs), float(length))
     else:
         planner = make_planner(task.planner, cfg, planner_rng, bounds=bounds,  # type: ignore[arg-type]
-                               grid=grid, is_valid=_validity(sc.name, cfg.step_length))
+                               grid=grid, is_valid=_validity(sc.name, cfg.step_length,
+                                                             sc.source))
         start = cfg.start if cfg.start is not None else (
             0.5 * (bounds[0] + bounds[1]), 0.5 * (bounds[2] + bounds[3]))
+        if sc.source is not None and cfg.start is None:
+            from stipp_planner.planning.raster_survey import resolve_start
+
+            start, _ = resolve_start(field_, None, _validity(sc.name, cfg.step_length,
+                                                              sc.source))
         budget = None
     result = run_survey(planner, field_, cfg, start=start, rng=sensor_rng)
-    truth = _truth(sc.name, cfg.t_max, cfg.grid_nx, cfg.grid_ny, cfg.grid_nt)
+    truth = _truth(sc.name, cfg.t_max, cfg.grid_nx, cfg.grid_ny, cfg.grid_nt, sc.source)
+    if result.stop not in ("t_max", "distance_budget"):
+        import logging
+
+        logging.getLogger("stipp.experiments").warning(
+            "episode %s ended early (%s): %s", task.key, result.stop, describe_stop(result))
     samples = np.column_stack([result.samples_X, result.samples_y])
     metrics = evaluate_samples(samples, result.noise_variance, cfg.hyperparameters(), truth,
                                grid)
@@ -314,6 +335,7 @@ def run_episode(task: EpisodeTask) -> dict[str, Any]:
         "noise_variance": result.noise_variance,
         "start": list(start),
         "stop": result.stop,
+        "stop_detail": describe_stop(result),
         "metrics": metrics.to_dict(),
         "replans": [
             {"t": r.t, "n_samples": r.n_samples, "wall_time": r.wall_time,
@@ -386,10 +408,12 @@ def run_fit(scenario: Scenario, seed: int, iterations: int,
 
     tic = time.perf_counter()
     cfg = scenario.config_for(scenario.settings[0])
-    field_ = load_field(scenario.name)
+    field_ = load_field(scenario.name, scenario.source)
     bounds = tuple(float(b) for b in field_.bounds)
     fit_rng, sensor_rng = episode_rngs(seed, 10**6)
-    cov = CoveragePlanner.from_budget(scenario.coverage, bounds, cfg)
+    cov = CoveragePlanner.from_budget(
+        scenario.coverage, bounds, cfg, is_valid=None if scenario.source is None else
+        _validity(scenario.name, cfg.step_length, scenario.source))
     result = run_survey(cov, field_, cfg, start=cov.start, rng=sensor_rng)
     out: dict[str, Any] = {"scenario": scenario.name, "iterations": iterations,
                            "length_unit": scenario.length_unit,

@@ -102,6 +102,8 @@ class Scenario:
         settings: The fixed priors.
         length_unit: Unit of the map coordinates and ``l_s``.
         time_unit: Unit of time and ``l_t``.
+        source: A user's raster (:class:`~stipp_planner.planning.raster_survey.RasterSource`,
+            from a suite file) instead of the named built-in field; None for the built-ins.
     """
 
     name: str
@@ -110,6 +112,7 @@ class Scenario:
     settings: tuple[Setting, ...]
     length_unit: str
     time_unit: str
+    source: Any = None
 
     def config_for(self, setting: Setting) -> PlannerConfig:
         """The scenario's config with the setting's length scales."""
@@ -229,6 +232,8 @@ class Suite:
                     "time_unit": sc.time_unit,
                     "config": sc.config.to_mapping(),
                     "settings": [dataclasses.asdict(s) for s in sc.settings],
+                    # Only user rasters carry a source: built-in fingerprints stay as they were.
+                    **({} if sc.source is None else {"source": dataclasses.asdict(sc.source)}),
                 }
                 for sc in self.scenarios
             ],

@@ -16,8 +16,8 @@ every setting the user does not give, by the ratios of the paper's two scenarios
   at random water points of ``[0, t_max]``, unless given;
 * **coverage budget** one observation per sampling instant over 80 % of the reachable length
   (ocean scenario);
-* **start** the water point nearest the domain centre that is clear of land by the planners'
-  buffer.
+* **start** the domain centre if it is water clear of the planners' buffer, else the water
+  point nearest it that is half a step clear of land.
 
 Land is the set of cells that are NaN at every time step (:class:`~stipp_field_sim.ocean.
 OceanField`); the tree planners and the coverage patterns keep the runner's buffer of a quarter
@@ -312,10 +312,13 @@ def resolve_start(field_: Any, start: tuple[float, float] | None, is_valid: Any,
         x, y = centre
         if is_valid is None or is_valid(x, y):
             return centre, f"({x:.2f}, {y:.2f}) km (derived: the domain centre)"
-        buffer = float(getattr(is_valid, "buffer", 0.0))
-        x, y = nearest_valid_point(field_, x, y, clearance=buffer)
+        # Half a step (twice the planners' buffer) clear of land: a start in a narrow pocket of
+        # water between the buffer and the coast leaves the tree few directions to grow in.
+        clear = 2.0 * float(getattr(is_valid, "buffer", 0.0))
+        x, y = nearest_valid_point(field_, x, y, clearance=clear)
         return (x, y), (f"({x:.2f}, {y:.2f}) km (derived: the water nearest the centre "
-                        f"({centre[0]:.2f}, {centre[1]:.2f}), {buffer:.3g} km clear of land)")
+                        f"({centre[0]:.2f}, {centre[1]:.2f}) that is {clear:.3g} km, half a "
+                        f"step, clear of land)")
     x, y = float(start[0]), float(start[1])
     inside = b[0] <= x <= b[1] and b[2] <= y <= b[3]
     ok = inside and bool(field_.is_valid(x, y))

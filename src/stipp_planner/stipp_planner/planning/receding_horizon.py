@@ -31,6 +31,7 @@ __all__ = [
     "SurveyState",
     "WaypointSource",
     "check_waypoints",
+    "describe_stop",
     "run_survey",
 ]
 
@@ -290,3 +291,23 @@ def run_survey(
         planner=source.name, samples_X=X, samples_y=y, noise_variance=float(noise),
         path=X.copy(), path_length=float(vehicle.path_length), replans=replans, stop=stop,
     )
+
+
+def describe_stop(result: SurveyResult) -> str:
+    """Why the survey ended, in words (empty when it ran to ``t_max``)."""
+    if result.stop == "t_max":
+        return ""
+    last = result.replans[-1] if result.replans else None
+    where = "" if last is None else f" at t = {last.t:g} ({last.x:.2f}, {last.y:.2f})"
+    if result.stop == "no_plan":
+        rep = last.report if last is not None else None
+        tree = "" if rep is None or rep.tree_size is None else (
+            f"; the tree had {rep.tree_size} node(s) after {rep.iterations} iteration(s)")
+        return (f"no plan found{where}{tree}: every reachable position was outside the domain, "
+                f"on land or within the land buffer, or beyond t_max; after "
+                f"{result.n_observations} sample(s). Try a start farther from land "
+                f"or a higher speed")
+    if result.stop == "distance_budget":
+        return (f"the distance budget ran out{where} after {result.n_observations} sample(s) "
+                f"and {result.path_length:.1f} map units")
+    return result.stop

@@ -42,9 +42,9 @@ import numpy as np
 from stipp_planner.errors import ConfigError, StippError
 from stipp_planner.planning.config import PlannerConfig, load_planner_config
 from stipp_planner.planning.planners import PLANNER_NAMES, CoveragePlanner, make_planner
-from stipp_planner.planning.receding_horizon import SurveyResult, run_survey
+from stipp_planner.planning.receding_horizon import SurveyResult, describe_stop, run_survey
 
-__all__ = ["final_map_metrics", "main", "run", "stop_detail", "summary"]
+__all__ = ["final_map_metrics", "main", "run", "summary"]
 
 _LOG = logging.getLogger("stipp.survey")
 
@@ -99,32 +99,12 @@ def summary(result: SurveyResult, metrics: dict[str, float]) -> dict[str, Any]:
         "n_samples": result.n_observations,
         "path_length": result.path_length,
         "stop": result.stop,
-        "stop_detail": stop_detail(result),
+        "stop_detail": describe_stop(result),
         **metrics,
         "samples": result.samples_X.tolist(),
         "values": result.samples_y.tolist(),
         "replans": replans,
     }
-
-
-def stop_detail(result: SurveyResult) -> str:
-    """Why the survey ended, in words (empty when it ran to ``t_max``)."""
-    if result.stop == "t_max":
-        return ""
-    last = result.replans[-1] if result.replans else None
-    where = "" if last is None else f" at t = {last.t:g} ({last.x:.2f}, {last.y:.2f})"
-    if result.stop == "no_plan":
-        rep = last.report if last is not None else None
-        tree = "" if rep is None or rep.tree_size is None else (
-            f"; the tree had {rep.tree_size} node(s) after {rep.iterations} iteration(s)")
-        return (f"no plan found{where}{tree}: every reachable position was outside the domain, "
-                f"on land or within the land buffer, or beyond t_max; after "
-                f"{result.n_observations} sample(s). Try a start farther from land "
-                f"(--start-xy) or a higher --speed")
-    if result.stop == "distance_budget":
-        return (f"the distance budget ran out{where} after {result.n_observations} sample(s) "
-                f"and {result.path_length:.1f} map units")
-    return result.stop
 
 
 def run(
@@ -258,7 +238,7 @@ def _raster_setup(args: argparse.Namespace, config: PlannerConfig) -> tuple[Any,
     if args.planner in PLANNER_NAMES[3:]:
         how["start"] = "the coverage pattern's first point (its own start)"
     config = config.replace(start=start)
-    print(f"survey of {args.netcdf} :: {field_.name} [{field_.physical_units}] "
+    print(f"survey of {args.netcdf} :: {args.variable} [{field_.physical_units}] "
           f"(loaded in {load_s:.2f} s, settings derived in {derive_s:.2f} s)")
     for key, text in how.items():
         print(f"  {key:18s} {text}")
