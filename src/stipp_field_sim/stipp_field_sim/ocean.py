@@ -503,7 +503,8 @@ def _check_time_spacing(tall: np.ndarray, meta: dict[str, str], path: Path,
     declared = _iso_duration_days(meta.get("time_resolution", ""))
     if declared is not None:
         bad = not (declared / 3.0 <= spacing <= 3.0 * declared)
-        expect = f"the file's time_coverage_resolution {meta['time_resolution']} ({declared:g} d)"
+        expect = (f"the file's time_coverage_resolution {meta['time_resolution']} "
+                  f"({declared:.4g} d)")
     else:
         lo, hi = _PLAUSIBLE_SPACING_DAYS
         bad = not (lo <= spacing <= hi)
@@ -514,8 +515,8 @@ def _check_time_spacing(tall: np.ndarray, meta: dict[str, str], path: Path,
             f"{path}: {tall.size} rasters decoded {spacing:.4g} days apart (span {span:.4g} days, "
             f"{tall[0]} .. {tall[-1]}) from the time units {meta.get('time_units') or '(none)'!r}"
             f", unlike {expect}; if the time axis is wrong, override its spacing with "
-            f"time_spacing (survey --time-spacing DAYS, field_sim time_spacing_days) "
-            f"[{time_unit}]",
+            f"time_spacing [{time_unit}s] (survey --time-spacing DAYS, field_sim "
+            f"time_spacing_days)",
             RuntimeWarning, stacklevel=3,
         )
 
