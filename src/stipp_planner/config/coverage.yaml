@@ -14,3 +14,4 @@
     max_speed: 20.0
     coverage_observations: 21
     coverage_path_length: 1610.0
+    land_mask: ""                    # "" | netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]: route around its land

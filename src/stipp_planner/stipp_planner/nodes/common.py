@@ -146,6 +146,31 @@ def parameter_values(node: Any, changes: list[Any] | None = None) -> dict[str, A
     return values
 
 
+class RasterWater:
+    """Water of a user's raster as a point predicate; ``field`` is kept for the planner's buffer.
+
+    The planner plans on :func:`~stipp_planner.planning.raster_survey.water_predicate` of
+    ``field`` (a quarter step clear of land, as ``survey --netcdf`` does), while samples and
+    poses are checked against the land itself.
+    """
+
+    def __init__(self, field: Any) -> None:
+        self.field = field
+
+    def __call__(self, x: float, y: float) -> bool:
+        """Whether ``(x, y)`` is inside the raster's domain and on water."""
+        return bool(self.field.is_valid(float(x), float(y)))
+
+
+def planning_water(is_valid: Any, step_length: float) -> Any:
+    """The tree's predicate: a raster's buffered water for :class:`RasterWater`, else as given."""
+    if isinstance(is_valid, RasterWater):
+        from stipp_planner.planning.raster_survey import water_predicate
+
+        return water_predicate(is_valid.field, step_length)
+    return is_valid
+
+
 def land_mask(name: str) -> Any:
     """The ``(x, y) -> bool`` water predicate a ``land_mask`` parameter names.
 
@@ -173,8 +198,7 @@ def land_mask(name: str) -> Any:
     if name.startswith("netcdf:"):
         from stipp_planner.planning.raster_survey import land_mask_source, load_raster
 
-        field = load_raster(land_mask_source(name))
-        return lambda x, y: bool(field.is_valid(float(x), float(y)))
+        return RasterWater(load_raster(land_mask_source(name)))
     raise InvalidInputError(
         f"land_mask must be '', 'ocean' or 'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]', "
         f"got {name!r}")

@@ -31,7 +31,13 @@ from rclpy.parameter import Parameter
 from stipp_field_sim import ros_io
 from stipp_msgs.msg import PlannerStatus
 from stipp_planner.errors import ConfigError, InvalidInputError
-from stipp_planner.nodes.common import ConfigPublisher, diagnostic_array, parameter_values
+from stipp_planner.nodes.common import (
+    ConfigPublisher,
+    diagnostic_array,
+    land_mask,
+    parameter_values,
+    planning_water,
+)
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.coverage import COVERAGE_PATTERNS
 from stipp_planner.planning.planners import CoveragePlanner
@@ -57,6 +63,8 @@ _PARAMS: dict[str, tuple[Any, str, float | None, float | None]] = {
     "coverage_observations": (21, "observation budget (paper: 21)", 2, 100_000_000),
     "coverage_path_length": (1610.0, "path-length budget [map units] (paper: 1,610)",
                              1e-9, 1e12),
+    "land_mask": ("", "land the pattern is routed around: '' (none) | "
+                  "'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]' (a user's raster)", None, None),
 }
 
 
@@ -91,7 +99,11 @@ def build_pattern(values: dict[str, Any]) -> CoveragePlanner:
         coverage_path_length=values["coverage_path_length"],
     )
     try:
-        return CoveragePlanner.from_budget(values["pattern"], (b[0], b[1], b[2], b[3]), config)
+        water = None
+        if values.get("land_mask"):
+            water = planning_water(land_mask(values["land_mask"]), config.step_length)
+        return CoveragePlanner.from_budget(values["pattern"], (b[0], b[1], b[2], b[3]), config,
+                                           is_valid=water)
     except InvalidInputError as exc:
         raise ConfigError(str(exc)) from exc
 

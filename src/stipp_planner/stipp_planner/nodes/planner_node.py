@@ -60,6 +60,7 @@ from stipp_planner.nodes.common import (
     diagnostic_array,
     land_mask,
     parameter_values,
+    planning_water,
     sim_clock_unset,
 )
 from stipp_planner.planning.config import PlannerConfig
@@ -482,7 +483,9 @@ class PlannerNode(Node):
             b = values["bounds"]
             self._planner = make_planner(values["planner"], config, np.random.default_rng(0),
                                          bounds=(b[0], b[1], b[2], b[3]),
-                                         is_valid=self._is_valid, seed=values["seed"])
+                                         is_valid=planning_water(self._is_valid,
+                                                                 config.step_length),
+                                         seed=values["seed"])
             self._planner_key = key
         self._config = config
         return self._planner

@@ -365,12 +365,21 @@ def map_metrics(result: Any, field_: Any, config: PlannerConfig) -> dict[str, fl
 
 
 def node_params(source: RasterSource, field_: Any, config: PlannerConfig,
-                start: tuple[float, float], seed: int) -> str:
+                start: tuple[float, float], seed: int, planner: str = "IIG-ST") -> str:
     """A ROS 2 params file that runs the node graph on this raster with these settings.
 
-    ``field_sim`` reads the raster itself; ``planner`` and ``mapper`` get its land through
-    ``land_mask: netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]`` (issue 14's latched ``map``
-    topic supersedes this).
+    ``field_sim`` reads the raster itself; ``planner``, ``mapper`` and ``coverage`` get its land
+    through ``land_mask: netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]`` (issue 14's latched
+    ``map`` topic supersedes this). The planner gets every setting of ``config``, so a lockstep
+    graph survey repeats the headless one sample for sample.
+
+    Args:
+        source: The raster.
+        field_: Its field.
+        config: The survey's settings.
+        start: The vehicle's start [km].
+        seed: Sensor and planner seed.
+        planner: Planner name (recorded by field_sim; the planner's or coverage's own).
 
     Returns:
         The YAML text.
@@ -388,23 +397,37 @@ def node_params(source: RasterSource, field_: Any, config: PlannerConfig,
           "start_date": source.start or "", "end_date": source.end or "",
           "time_spacing_days": source.time_spacing or 0.0,
           "resample_days": source.resample or 0.0, "static_days": source.static or 0.0,
-          "seed": seed, "start_x": start[0], "start_y": start[1],
+          "seed": seed, "planner": planner, "start_x": start[0], "start_y": start[1],
+          "noise_variance": config.noise_variance,
           "clock_step": config.sampling_interval / 4.0,
           "grid_nx": config.grid_nx, "grid_ny": config.grid_ny, "grid_nt": config.grid_nt,
           **common}
-    ls = {"spatial_lengthscale": config.spatial_lengthscale,
-          "temporal_lengthscale": config.temporal_lengthscale}
+    planner_cfg = {k: v for k, v in config.to_mapping().items()
+                   if k not in ("start", "coverage_observations", "coverage_path_length")}
+    kernel = {k: planner_cfg[k] for k in (
+        "spatial_lengthscale", "temporal_lengthscale", "outputscale", "noise_variance",
+        "spatial_kernel", "spatial_nu", "temporal_kernel", "grid_nx", "grid_ny")}
     doc = {
         "/**/field_sim": {"ros__parameters": fs},
-        "/**/mapper": {"ros__parameters": {"bounds": b, "land_mask": mask, **ls}},
+        "/**/mapper": {"ros__parameters": {"bounds": b, "land_mask": mask, **kernel}},
         "/**/planner": {"ros__parameters": {
-            "bounds": b, "land_mask": mask, **common, **ls,
-            "planning_horizon": config.planning_horizon, "near_radius": config.near_radius,
-            "min_child_separation": config.min_child_separation, "seed": seed}},
+            "bounds": b, "land_mask": mask, "seed": seed, **planner_cfg,
+            **({"planner": planner} if planner in ("IIG-ST", "IIG", "IIG-ST-adaptive")
+               else {})}},
         "/**/coverage": {"ros__parameters": {
-            "bounds": b, **common, "coverage_observations": config.coverage_observations,
-            "coverage_path_length": config.coverage_path_length}},
+            "bounds": b, "land_mask": mask, **common,
+            "coverage_observations": config.coverage_observations,
+            "coverage_path_length": config.coverage_path_length,
+            **({"pattern": planner} if planner in ("circle", "lemniscate", "lawnmower")
+               else {})}},
     }
     head = (f"# Node-graph parameters for {source.path} ({source.variable}), written by "
-            f"`survey --netcdf ... --write-params`.\n")
-    return head + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+            f"`survey --netcdf ... --write-params` (km, days).\n")
+
+    class NoAliases(yaml.SafeDumper):
+        """rcl's params-file parser refuses YAML anchors and aliases."""
+
+        def ignore_aliases(self, data: Any) -> bool:
+            return True
+
+    return head + yaml.dump(doc, Dumper=NoAliases, sort_keys=False, default_flow_style=None)

@@ -275,20 +275,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             config = config.replace(**overrides)
         if args.netcdf is not None:
             field_, config, source = _raster_setup(args, config)
-            if args.write_params is not None:
-                from stipp_planner.planning.raster_survey import node_params
-
-                args.write_params.parent.mkdir(parents=True, exist_ok=True)
-                args.write_params.write_text(node_params(source, field_, config, config.start,
-                                                         args.seed), encoding="utf-8")
-                print(f"  {'node params':18s} {args.write_params}")
         tic = time.perf_counter()
         result, metrics = run(args.planner, config, args.seed, field_=field_)
         survey_s = time.perf_counter() - tic
         if field_ is not None:
-            from stipp_planner.planning.raster_survey import map_metrics
+            from stipp_planner.planning.raster_survey import map_metrics, node_params
 
             metrics = {**metrics, **map_metrics(result, field_, config)}
+            if args.write_params is not None:
+                # The start the survey took (a coverage pattern's own first point).
+                start = (float(result.samples_X[0, 0]), float(result.samples_X[0, 1]))
+                args.write_params.parent.mkdir(parents=True, exist_ok=True)
+                args.write_params.write_text(node_params(source, field_, config, start,
+                                                         args.seed, args.planner),
+                                             encoding="utf-8")
+                print(f"  {'node params':18s} {args.write_params}")
     except StippError as exc:
         print(f"survey: error: {exc}", file=sys.stderr)
         return 2
