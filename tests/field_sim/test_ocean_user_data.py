@@ -1,5 +1,6 @@
-"""A user's own CF NetCDF rasters: every loader case of issue 15 on synthetic files, and the
-real OC-CCI chlorophyll file of ``../shared/data`` (skipped where it is absent).
+"""A user's own CF NetCDF rasters: every loader case on synthetic files, and the real file.
+
+The real file is the OC-CCI chlorophyll of ``../shared/data`` (skipped where it is absent).
 
 Oracles: values written into the files (linear in lon, lat and time, so interpolation is exact),
 the equirectangular width ``R cos(lat_c) dlon``, and independent time arithmetic.
@@ -11,52 +12,15 @@ import math
 import warnings
 from pathlib import Path
 
-import netCDF4
 import numpy as np
 import pytest
+from cf_files import LAT, write_cf
 from stipp_testing import shared_data
 
 from stipp_field_sim.errors import DataError
 from stipp_field_sim.ocean import OceanField
 
 R = 6371.0
-LAT = np.arange(10.0, 12.01, 0.5)  # 5 rows
-
-
-def write_cf(path: Path, lon: np.ndarray, lat: np.ndarray = LAT, *, times: np.ndarray | None = None,
-             units: str = "days since 2020-01-01", values: np.ndarray | None = None,
-             resolution: str | None = None, time_axis: bool = True) -> Path:
-    """A CF file ``v(time, lat, lon)`` (or ``v(lat, lon)``), values ``lon + 10 lat + 100 k``."""
-    times = np.arange(4, dtype=float) * 10.0 if times is None else np.asarray(times, float)
-    if values is None:
-        k = np.arange(times.size)[:, None, None]
-        values = (np.asarray(lon)[None, None, :] + 10.0 * np.asarray(lat)[None, :, None]
-                  + 100.0 * k)
-    with netCDF4.Dataset(path, "w", format="NETCDF4") as ds:
-        ds.createDimension("lat", lat.size)
-        ds.createDimension("lon", lon.size)
-        dims: tuple[str, ...] = ("lat", "lon")
-        if time_axis:
-            ds.createDimension("time", times.size)
-            t = ds.createVariable("time", "f8", ("time",))
-            t.units, t.standard_name = units, "time"
-            t[:] = times
-            dims = ("time", *dims)
-        la = ds.createVariable("lat", "f8", ("lat",))
-        la.units = "degrees_north"
-        la[:] = lat
-        lo = ds.createVariable("lon", "f8", ("lon",))
-        lo.units = "degrees_east"
-        lo[:] = lon
-        v = ds.createVariable("v", "f8", dims, fill_value=-999.0)
-        v.units = "K"
-        v[:] = values if time_axis else values[0]
-        if resolution is not None:
-            ds.time_coverage_resolution = resolution
-        if not time_axis:
-            ds.time_coverage_start = "2020-01-01T00:00:00Z"
-            ds.time_coverage_end = "2020-01-02T00:00:00Z"
-    return path
 
 
 def test_a_time_axis_in_wrong_units_warns_and_time_spacing_overrides_it(tmp_path: Path) -> None:
@@ -64,7 +28,8 @@ def test_a_time_axis_in_wrong_units_warns_and_time_spacing_overrides_it(tmp_path
     path = write_cf(tmp_path / "s.nc", np.arange(0.0, 2.01, 0.5), times=np.arange(1.0, 13.0),
                     units="seconds since 1970-01-01")
     with pytest.warns(RuntimeWarning, match=r"12 rasters decoded 1.157e-05 days apart.*"
-                      r"'seconds since 1970-01-01'.*time_spacing \[days\] \(survey --time-spacing"):
+                      r"'seconds since 1970-01-01'.*time_spacing \[days\] "
+                      r"\(survey --time-spacing"):
         f = OceanField.from_netcdf(path, "v", standardise=False)
     assert f.t_range[1] == pytest.approx(11.0 / 86400.0)
     with warnings.catch_warnings():

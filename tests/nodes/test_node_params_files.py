@@ -125,3 +125,28 @@ def test_launch_file_arguments_and_targets() -> None:
         assert installed_executable(package, exe).is_file(), exe
     assert (INSTALL / "stipp_planner/share/stipp_planner/launch/survey.launch.py").is_file()
     assert (INSTALL / "stipp_planner/share/stipp_planner/config/survey_ocean.yaml").is_file()
+
+
+@pytest.mark.parametrize("planner", ["IIG-ST", "lemniscate"])
+def test_params_written_for_a_users_raster_match_the_nodes(
+        planner: str, declared: dict[str, dict[str, Parameter]], tmp_path: Path) -> None:
+    """``survey --netcdf ... --write-params``: every section loads into its node."""
+    import numpy as np
+    from cf_files import write_cf
+
+    from stipp_planner.planning.raster_survey import RasterSource, load_raster, node_params
+
+    path = write_cf(tmp_path / "r.nc", np.arange(0.0, 2.01, 0.5))
+    source = RasterSource(str(path), "v", (0.0, 2.0, 10.0, 12.0))
+    field = load_raster(source)
+    cfg = PlannerConfig(t_max=30.0, sampling_interval=1.25, replanning_interval=2.5,
+                        planning_horizon=7.5, max_speed=10.0)
+    out = tmp_path / "p.yaml"
+    out.write_text(node_params(source, field, cfg, (1.0, 2.0), 5, planner))
+    data = yaml.safe_load(out.read_text())
+    assert set(data) == {f"/**/{n}" for n in NODES}
+    for name in NODES:
+        check_types(section(out, name), declared[name], f"{out} [{name}]")
+    fs = section(out, "field_sim")
+    assert (fs["scenario"], fs["variable"], fs["bbox"]) == ("netcdf", "v", [0.0, 2.0, 10.0, 12.0])
+    assert section(out, "planner")["land_mask"] == f"netcdf:{path}#v@0,2,10,12"

@@ -85,7 +85,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"wrote {len(files)} files; see {args.dir / 'summary.md'}")
             return 0
         from stipp_planner.experiments.runner import run_suite
-
         from stipp_planner.experiments.suite_file import suite_from_argument
 
         suite = suite_from_argument(args.suite)

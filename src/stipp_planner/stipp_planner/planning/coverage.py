@@ -23,11 +23,10 @@ leg leaves the water. Patterns that stay on water are unchanged.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
-from collections.abc import Callable
-
 from scipy.optimize import brentq
 
 from stipp_planner.errors import InvalidInputError
@@ -316,8 +315,10 @@ def _segment_ok(a: np.ndarray, b: np.ndarray, is_safe: Callable[[float, float], 
 
 def legs_are_safe(waypoints: ArrayLike, is_safe: Callable[[float, float], bool],
                   step: float) -> bool:
-    """Whether every straight leg between consecutive waypoints passes ``is_safe`` (checked
-    every ``step`` [map units])."""
+    """Whether every straight leg between consecutive waypoints passes ``is_safe``.
+
+    Points are checked every ``step`` [map units] along each leg.
+    """
     wp = np.asarray(waypoints, dtype=float)[:, :2]
     return all(_segment_ok(wp[i], wp[i + 1], is_safe, step) for i in range(wp.shape[0] - 1))
 
