@@ -13,7 +13,8 @@ LAT = np.arange(10.0, 12.01, 0.5)
 
 def write_cf(path: Path, lon: np.ndarray, lat: np.ndarray = LAT, *,
              times: np.ndarray | None = None, units: str = "days since 2020-01-01",
-             values: np.ndarray | None = None, resolution: str | None = None, time_axis: bool = True) -> Path:
+             values: np.ndarray | None = None, resolution: str | None = None,
+             time_axis: bool = True) -> Path:
     """A CF file ``v(time, lat, lon)`` (or ``v(lat, lon)``), values ``lon + 10 lat + 100 k``."""
     times = np.arange(4, dtype=float) * 10.0 if times is None else np.asarray(times, float)
     if values is None:
