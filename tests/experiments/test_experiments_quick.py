@@ -80,9 +80,9 @@ def test_quick_suite_end_to_end(tmp_path, capsys) -> None:
 
 
 def test_cli_rejects_unknown_suite_and_bad_directory(tmp_path, capsys) -> None:
-    with pytest.raises(SystemExit):
-        main(["run", "table2"])
-    assert "invalid choice: 'table2'" in capsys.readouterr().err
+    # SUITE is a name or a suite file (YAML), so an unknown one is an error of its own.
+    assert main(["run", "table2"]) == 2
+    assert "unknown suite 'table2'; expected one of" in capsys.readouterr().err
     assert main(["report", str(tmp_path)]) == 2
     assert "no episodes.csv rows to report" in capsys.readouterr().err
 

@@ -77,3 +77,4 @@ def test_suite_file_errors_are_clear(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="'path' and 'variable' are required"):
         load_suite_file(path)
     assert main(["run", "no-such-suite"]) == 2
+    assert main(["run", str(tmp_path / "missing.yaml")]) == 2

@@ -144,7 +144,11 @@ def run(
 
     bounds = tuple(float(b) for b in field_.bounds)
     if is_valid == "auto":
-        is_valid = water_predicate(field_, config.step_length)
+        if args.config is None:
+        # Only the iteration cap binds (as in the lockstep graph): the survey of a user's raster
+        # does not depend on the machine's load.
+        config = config.replace(max_wall_time=max(config.max_wall_time, 30.0))
+    is_valid = water_predicate(field_, config.step_length)
     planner = make_planner(planner_name, config, np.random.default_rng(seed),  # type: ignore[arg-type]
                            bounds=bounds, seed=seed, is_valid=is_valid)
     if isinstance(planner, CoveragePlanner):
@@ -232,6 +236,10 @@ def _raster_setup(args: argparse.Namespace, config: PlannerConfig) -> tuple[Any,
         speed=args.speed, lengthscales=None if args.lengthscales is None
         else tuple(args.lengthscales), seed=args.seed)
     derive_s = time.perf_counter() - tic
+    if args.config is None:
+        # Only the iteration cap binds (as in the lockstep graph): the survey of a user's raster
+        # does not depend on the machine's load.
+        config = config.replace(max_wall_time=max(config.max_wall_time, 30.0))
     is_valid = water_predicate(field_, config.step_length)
     start, how["start"] = resolve_start(
         field_, None if args.start_xy is None else tuple(args.start_xy), is_valid)
