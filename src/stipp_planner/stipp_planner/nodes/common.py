@@ -151,17 +151,47 @@ def parameter_values(node: Any, changes: list[Any] | None = None) -> dict[str, A
     return values
 
 
+class RasterWater:
+    """Water of a user's raster as a point predicate; ``field`` is kept for the planner's buffer.
+
+    The planner plans on :func:`~stipp_planner.planning.raster_survey.water_predicate` of
+    ``field`` (a quarter step clear of land, as ``survey --netcdf`` does), while samples and
+    poses are checked against the land itself.
+    """
+
+    def __init__(self, field: Any) -> None:
+        self.field = field
+
+    def __call__(self, x: float, y: float) -> bool:
+        """Whether ``(x, y)`` is inside the raster's domain and on water."""
+        return bool(self.field.is_valid(float(x), float(y)))
+
+
+def planning_water(is_valid: Any, step_length: float) -> Any:
+    """The tree's predicate: a raster's buffered water for :class:`RasterWater`, else as given."""
+    if isinstance(is_valid, RasterWater):
+        from stipp_planner.planning.raster_survey import water_predicate
+
+        return water_predicate(is_valid.field, step_length)
+    return is_valid
+
+
 def land_mask(name: str) -> Any:
     """The ``(x, y) -> bool`` water predicate a ``land_mask`` parameter names.
 
     Args:
-        name: ``""`` (no land) or ``"ocean"`` (the default ocean scenario's land cells).
+        name: ``""`` (no land), ``"ocean"`` (the default ocean scenario's land cells) or
+            ``"netcdf:PATH#VARIABLE[@LON0,LON1,LAT0,LAT1]"`` (the cells of a user's raster
+            that are NaN at every time step, on the map of ``field_sim``'s ``scenario:=netcdf``
+            with the same file, variable and bbox). Issue 14's latched ``map`` topic
+            supersedes this parameter.
 
     Returns:
         ``None`` for no mask, else the predicate.
 
     Raises:
-        InvalidInputError: If the name is unknown.
+        InvalidInputError: If the name is unknown or the netcdf spec malformed.
+        StippError: If the raster cannot be read.
     """
     if name == "":
         return None
@@ -170,7 +200,13 @@ def land_mask(name: str) -> Any:
 
         field = default_ocean_field()
         return lambda x, y: bool(field.is_valid(float(x), float(y)))
-    raise InvalidInputError(f"land_mask must be '' or 'ocean', got {name!r}")
+    if name.startswith("netcdf:"):
+        from stipp_planner.planning.raster_survey import land_mask_source, load_raster
+
+        return RasterWater(load_raster(land_mask_source(name)))
+    raise InvalidInputError(
+        f"land_mask must be '', 'ocean' or 'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]', "
+        f"got {name!r}")
 
 
 def sim_clock_unset(node: object) -> bool:

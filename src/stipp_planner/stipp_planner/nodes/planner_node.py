@@ -61,6 +61,7 @@ from stipp_planner.nodes.common import (
     diagnostic_array,
     land_mask,
     parameter_values,
+    planning_water,
     sim_clock_unset,
 )
 from stipp_planner.planning.config import PlannerConfig
@@ -202,7 +203,8 @@ class PlannerNode(Node):
           "wall time to wait for the sample at t_k before planning without it [s]", 0.0, 1e6)
         d(self, "stale_timeout", 30.0,
           "wall time without samples after which the last plan is held [s]", 0.1, 1e9)
-        d(self, "land_mask", "", "land cells the plan may not enter: '' (none) | 'ocean'",
+        d(self, "land_mask", "", "land cells the plan may not enter: '' (none) | 'ocean' | "
+          "'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]' (a user's raster)",
           read_only=True)
         d(self, "pose_jump_tolerance", 50.0,
           "a pose farther than max_speed * dt + this from the last one is rejected as a jump; "
@@ -486,7 +488,9 @@ class PlannerNode(Node):
             b = values["bounds"]
             self._planner = make_planner(values["planner"], config, np.random.default_rng(0),
                                          bounds=(b[0], b[1], b[2], b[3]),
-                                         is_valid=self._is_valid, seed=values["seed"])
+                                         is_valid=planning_water(self._is_valid,
+                                                                 config.step_length),
+                                         seed=values["seed"])
             self._planner_key = key
         self._config = config
         return self._planner

@@ -31,6 +31,7 @@ __all__ = [
     "SurveyState",
     "WaypointSource",
     "check_waypoints",
+    "describe_stop",
     "run_survey",
 ]
 
@@ -125,6 +126,7 @@ class SurveyResult:
         path_length: Distance travelled [map units].
         replans: One record per planning call.
         stop: Why the survey ended: ``"t_max"``, ``"distance_budget"`` or ``"no_plan"``.
+        routed: Whether the waypoint source routed a coverage pattern around land.
     """
 
     planner: str
@@ -135,6 +137,7 @@ class SurveyResult:
     path_length: float
     replans: list[ReplanRecord] = field(default_factory=list)
     stop: str = "t_max"
+    routed: bool = False
 
     @property
     def n_observations(self) -> int:
@@ -288,3 +291,23 @@ def run_survey(
         planner=source.name, samples_X=X, samples_y=y, noise_variance=float(noise),
         path=X.copy(), path_length=float(vehicle.path_length), replans=replans, stop=stop,
     )
+
+
+def describe_stop(result: SurveyResult) -> str:
+    """Why the survey ended, in words (empty when it ran to ``t_max``)."""
+    if result.stop == "t_max":
+        return ""
+    last = result.replans[-1] if result.replans else None
+    where = "" if last is None else f" at t = {last.t:g} ({last.x:.2f}, {last.y:.2f})"
+    if result.stop == "no_plan":
+        rep = last.report if last is not None else None
+        tree = "" if rep is None or rep.tree_size is None else (
+            f"; the tree had {rep.tree_size} node(s) after {rep.iterations} iteration(s)")
+        return (f"no plan found{where}{tree}: every reachable position was outside the domain, "
+                f"on land or within the land buffer, or beyond t_max; after "
+                f"{result.n_observations} sample(s). Try a start farther from land "
+                f"or a higher speed")
+    if result.stop == "distance_budget":
+        return (f"the distance budget ran out{where} after {result.n_observations} sample(s) "
+                f"and {result.path_length:.1f} map units")
+    return result.stop
