@@ -26,3 +26,7 @@ class ConfigError(StippError, ValueError):
 
 class DataError(StippError):
     """An input file (bag, NetCDF raster, cache) is missing, truncated or malformed."""
+
+
+class ResourceLimitError(ConfigError):
+    """A size parameter would need more memory than the configured limit allows."""

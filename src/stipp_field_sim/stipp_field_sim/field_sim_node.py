@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -54,6 +55,12 @@ from stipp_field_sim import ros_io
 from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig
 from stipp_field_sim.errors import ConfigError, InvalidInputError, StippError
 from stipp_field_sim.field import ScalarField
+from stipp_field_sim.resources import (
+    DEFAULT_MAX_MEMORY_MB,
+    advection_diffusion_bytes,
+    check_memory,
+    grid_message_bytes,
+)
 from stipp_field_sim.sensor import PointSensor, Sample
 from stipp_field_sim.vehicle import Budget, Vehicle
 from stipp_msgs.msg import FieldGrid, SurveyConfig
@@ -126,6 +133,28 @@ def check_parameters(values: dict[str, Any]) -> None:
                           f"sampling_interval ({values['sampling_interval']:g})")
     if not values["noise_variance"] > 0:
         raise ConfigError(f"noise_variance must be > 0, got {values['noise_variance']!r}")
+    check_world_memory(values)
+
+
+def check_world_memory(values: dict[str, Any]) -> None:
+    """Refuse sizes whose arrays would exceed ``max_memory_mb``, before allocating any.
+
+    Raises:
+        ResourceLimitError: With the estimate and the limit (:mod:`stipp_field_sim.resources`).
+    """
+    limit = values.get("max_memory_mb", DEFAULT_MAX_MEMORY_MB)
+    if values["scenario"] == "advection_diffusion":
+        sim = SimpleNamespace(resolution=values["ad_resolution"],
+                              output_resolution=values["ad_output_resolution"],
+                              t_end=values["t_max"], dt=values["ad_dt"])
+        check_memory(advection_diffusion_bytes(sim), limit,
+                     f"the advection-diffusion world (ad_resolution {values['ad_resolution']}, "
+                     f"t_max {values['t_max']:g} / ad_dt {values['ad_dt']:g} frames of "
+                     f"{values['ad_output_resolution']}^2 cells)",
+                     "ad_resolution, ad_output_resolution or t_max (or raise ad_dt)")
+    check_memory(grid_message_bytes(values["grid_nx"], values["grid_ny"], layers=1), limit,
+                 f"a {values['grid_nx']} x {values['grid_ny']} ground-truth grid",
+                 "grid_nx or grid_ny")
 
 
 class FieldSimNode(Node):
@@ -188,6 +217,9 @@ class FieldSimNode(Node):
         d(self, "ad_dt", ad.dt, "time between stored frames [s] (divides t_max)", 1e-6, 1e6,
           read_only=True)
         d(self, "use_cache", True, "cache simulated fields on disk", read_only=True)
+        d(self, "max_memory_mb", DEFAULT_MAX_MEMORY_MB,
+          "refuse a world (simulation grid, frames, truth grid) that would need more [MiB]",
+          1.0, 1e9, read_only=True)
         check_parameters(self._values())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 

@@ -50,3 +50,4 @@
     adaptive_min_samples: 5
     max_planning_samples: 2000      # long missions: a plan uses at most the newest 2,000
     planning_window_epsilon: 0.0    # in (0, 1): also drop samples less correlated in time
+    max_memory_mb: 4096.0           # refuse grids / trees whose arrays would need more [MiB]

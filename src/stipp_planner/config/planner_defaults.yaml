@@ -58,3 +58,6 @@ coverage_observations: 21
 coverage_path_length: 1610.0
 
 start: null                  # [x, y] start of the informed planners; null = domain centre
+
+# Resource bound: a query grid / tree whose arrays would need more than this is refused [MiB].
+max_memory_mb: 4096.0

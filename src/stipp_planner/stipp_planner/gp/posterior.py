@@ -251,8 +251,14 @@ class SpatioTemporalGP(PosteriorPredictions):
         noise = as_noise(noise_variance, "noise_variance", k, self._hyper.noise_variance)
         if k == 0:
             return
-        cross = self._kernel(self._x, x_new)
-        block = self._kernel(x_new, x_new)
+        with np.errstate(over="ignore", invalid="ignore"):
+            cross = self._kernel(self._x, x_new)
+            block = self._kernel(x_new, x_new)
+        if not (np.all(np.isfinite(cross)) and np.all(np.isfinite(block))):
+            raise InvalidInputError(
+                "X: the kernel of these inputs is not finite (coordinates so large that their "
+                f"distances overflow: max |X| {float(np.max(np.abs(x_new))):g}); expected "
+                "positions and times of plausible magnitude (gp.validation.ValueLimits)")
         block[np.diag_indices(k)] += noise
         self._chol.append(cross, block)
         self._x = np.vstack([self._x, x_new])

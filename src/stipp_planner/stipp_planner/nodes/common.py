@@ -9,28 +9,40 @@ reaches the GP. The counters are published on ``/diagnostics`` (``diagnostic_msg
 
 The gate itself is plain Python (no rclpy) so its rules are testable without DDS; the
 diagnostics and clock helpers below it are node-side.
+
+:class:`CallbackGuard` is every node callback's boundary: an exception nobody foresaw (a
+``NotPSDError`` from GPyTorch, a ``RuntimeError`` of the compiled kernel, a ``MemoryError``) is
+caught, logged once per kind (then at most every ``log_period``), counted on ``/diagnostics``,
+and the node keeps serving its other callbacks and the next call of this one.
 """
 
 from __future__ import annotations
 
-import math
+import functools
+import time
+import traceback
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from stipp_planner.errors import InvalidInputError
+from stipp_planner.gp.validation import ValueLimits, sample_problem
 
 #: Every reason a sample can be rejected for, in the order the checks run.
 SAMPLE_REJECT_REASONS: tuple[str, ...] = (
     "wrong_frame_id",
     "non_finite",
     "bad_noise_variance",
+    "implausible_position",
+    "implausible_value",
     "out_of_domain",
     "on_land",
     "stamp_before_mission",
     "stamp_in_future",
     "duplicate",
+    # Admitted by the gate, then refused by the GP itself (counted by SampleGate.refuse).
+    "gp_refused",
 )
 
 #: Most distinct sample keys remembered for duplicate detection (a day of 1 kHz sampling fits).
@@ -48,6 +60,9 @@ class SampleGate:
             ``mission_start - stamp_tolerance`` are rejected.
         stamp_tolerance: Slack on both ends of the admissible stamp window [s].
         is_valid: Optional ``(x, y) -> bool`` predicate, False on land (masked cells).
+        limits: Plausible magnitudes of values, positions and noise variances
+            (:class:`~stipp_planner.gp.validation.ValueLimits`): finite poison such as
+            ``DBL_MAX`` or a fill sentinel is rejected as ``implausible_*``.
         counts: ``"accepted"`` and every reason of :data:`SAMPLE_REJECT_REASONS` -> count.
     """
 
@@ -56,6 +71,7 @@ class SampleGate:
     mission_start: float = 0.0
     stamp_tolerance: float = 1.0
     is_valid: Callable[[float, float], bool] | None = None
+    limits: ValueLimits = field(default_factory=ValueLimits)
     counts: Counter[str] = field(default_factory=Counter)
     _seen: set[tuple[float, float, int]] = field(default_factory=set, repr=False)
 
@@ -82,13 +98,9 @@ class SampleGate:
         """
         if frame_id != self.frame_id:
             return "wrong_frame_id", f"frame_id {frame_id!r}, expected {self.frame_id!r}"
-        numbers = {"x": x, "y": y, "stamp": stamp, "value": value,
-                   "noise_variance": noise_variance}
-        bad = [k for k, v in numbers.items() if not math.isfinite(v)]
-        if bad:
-            return "non_finite", ", ".join(f"{k}={numbers[k]}" for k in bad)
-        if not noise_variance > 0.0:
-            return "bad_noise_variance", f"noise_variance {noise_variance:g} must be > 0"
+        poison = sample_problem(x, y, stamp, value, noise_variance, self.limits)
+        if poison is not None:
+            return poison
         xmin, xmax, ymin, ymax = self.bounds
         if not (xmin <= x <= xmax and ymin <= y <= ymax):
             return "out_of_domain", f"({x:g}, {y:g}) outside the domain {self.bounds}"
@@ -114,6 +126,16 @@ class SampleGate:
         else:
             self.counts[verdict[0]] += 1
         return verdict
+
+    def refuse(self, count: int = 1, reason: str = "gp_refused") -> None:
+        """Move ``count`` admitted samples from ``accepted`` to ``reason``.
+
+        For samples the gate let through that the GP then refused
+        (:func:`~stipp_planner.gp.admission.add_each`), so ``accepted`` stays the number of
+        samples in the map and the counters still add up to what arrived.
+        """
+        self.counts["accepted"] -= count
+        self.counts[reason] += count
 
     def forget_before(self, stamp: float) -> None:
         """Forget the keys of accepted samples stamped before ``stamp`` [s, ROS time].
@@ -324,3 +346,85 @@ class ConfigPublisher:
         msg.seed = int(values[self._seed]) if self._seed else 0
         msg.parameters_yaml = ros_io.parameters_yaml(self._node.get_name(), values)
         self._pub.publish(msg)
+
+
+class CallbackGuard:
+    """The exception boundary of a node's callbacks (subscriptions, timers, services).
+
+    rclpy lets an exception in a callback end ``spin`` and the process. Wrapped with
+    :meth:`wrap` (or :meth:`service`), a callback that raises is logged with the exception's
+    type, message and the line that raised it, once per (callback, exception type), then again
+    at most every ``log_period`` seconds with the number of repeats; every failure is counted
+    (:attr:`counts`, published on ``/diagnostics`` as ``callback_errors`` and
+    ``callback_errors_<name>``). ``KeyboardInterrupt`` and ``SystemExit`` pass through.
+
+    Args:
+        logger: The node's logger (``node.get_logger()``).
+        log_period: Least wall time between two log lines of one kind [s].
+    """
+
+    def __init__(self, logger: Any, log_period: float = 30.0) -> None:
+        self._logger, self.log_period = logger, log_period
+        self.counts: Counter[str] = Counter()
+        self._last_log: dict[tuple[str, str], float] = {}
+        self._unlogged: Counter[tuple[str, str]] = Counter()
+
+    def record(self, name: str, exc: BaseException) -> None:
+        """Count and (rate-limited) log a failure of callback ``name``."""
+        self.counts["callback_errors"] += 1
+        self.counts[f"callback_errors_{name}"] += 1
+        key = (name, type(exc).__name__)
+        now = time.monotonic()
+        last = self._last_log.get(key)
+        if last is not None and now - last < self.log_period:
+            self._unlogged[key] += 1
+            return
+        self._last_log[key] = now
+        frames = traceback.extract_tb(exc.__traceback__)
+        where = f" at {frames[-1].filename.rsplit('/', 1)[-1]}:{frames[-1].lineno}" \
+            if frames else ""
+        repeats = self._unlogged.pop(key, 0)
+        again = f" ({repeats} more since the last report)" if repeats else ""
+        try:
+            self._logger.error(f"callback {name!r} failed{again}: {type(exc).__name__}: {exc}"
+                               f"{where}; the node keeps running")
+        except Exception:  # noqa: BLE001 - a logger of a shut-down context must not re-raise
+            pass
+
+    def diagnostics(self) -> dict[str, int]:
+        """The failure counters for ``/diagnostics`` (``callback_errors`` always present)."""
+        return {"callback_errors": 0, **self.counts}
+
+    def wrap(self, name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        """``fn`` inside the boundary; a failed call returns ``None``."""
+        @functools.wraps(fn)
+        def guarded(*args: Any, **kwargs: Any) -> Any:
+            try:
+                return fn(*args, **kwargs)
+            except (KeyboardInterrupt, SystemExit):
+                raise
+            except BaseException as exc:  # noqa: BLE001 - the point of a boundary
+                self.record(name, exc)
+                return None
+
+        return guarded
+
+    def service(self, name: str, fn: Callable[[Any, Any], Any]) -> Callable[[Any, Any], Any]:
+        """A service callback inside the boundary: a failed call answers with its error.
+
+        The response (the callback's second argument) is returned with its ``error`` field,
+        if it has one, set to the exception, so the client gets an answer and no timeout.
+        """
+        @functools.wraps(fn)
+        def guarded(request: Any, response: Any) -> Any:
+            try:
+                return fn(request, response)
+            except (KeyboardInterrupt, SystemExit):
+                raise
+            except BaseException as exc:  # noqa: BLE001 - the point of a boundary
+                self.record(name, exc)
+                if hasattr(response, "error"):
+                    response.error = f"internal error: {type(exc).__name__}: {exc}"
+                return response
+
+        return guarded

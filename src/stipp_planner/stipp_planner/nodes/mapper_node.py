@@ -48,16 +48,20 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from stipp_field_sim import ros_io
+from stipp_field_sim.resources import DEFAULT_MAX_MEMORY_MB, check_memory, grid_message_bytes
 from stipp_msgs.msg import FieldGrid, SampleArray
 from stipp_msgs.msg import GPHyperparameters as HyperMsg
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_msgs.srv import QueryPosterior
-from stipp_planner.errors import InvalidInputError, StippError
+from stipp_planner.errors import ConfigError, InvalidInputError, StippError
+from stipp_planner.gp.admission import GP_REFUSALS, add_each
 from stipp_planner.gp.bounded import BoundedPolicy, BoundedSpatioTemporalGP
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.posterior import SpatioTemporalGP
+from stipp_planner.gp.validation import ValueLimits
 from stipp_planner.nodes.common import (
+    CallbackGuard,
     ConfigPublisher,
     EarlySamples,
     SampleGate,
@@ -151,15 +155,28 @@ class MapperNode(Node):
           "bounded: merge samples within this fraction of (l_s, l_t); 0 = no merging", 0.0, 1.0)
         d(self, "bounded_max_observations", 1500,
           "bounded: most observations kept in the GP", 10, 1_000_000)
+        d(self, "max_abs_value", 1e6,
+          "samples with |value| above this are rejected as implausible (DBL_MAX, fill "
+          "sentinels such as -3.4e38 or 9.97e36) [field units]", 1e-12, 1e30)
+        d(self, "max_abs_coordinate", 1e9,
+          "samples with |x| or |y| above this are rejected as implausible [map units]",
+          1e-9, 1e15)
+        d(self, "max_memory_mb", DEFAULT_MAX_MEMORY_MB,
+          "refuse a posterior grid whose arrays would need more than this [MiB]", 1.0, 1e9)
         values = self._values()
         self._hyper = hyperparameters_from_values(values)
         self._bounds = check_bounds(values["bounds"])
+        check_grid_memory(values)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._guard = CallbackGuard(self.get_logger())
+        self._received = 0
+        self._posterior_skipped = 0
 
         self._gate = SampleGate(bounds=self._bounds, frame_id=values["frame_id"],
                                 mission_start=max(values["mission_start"], 0.0),
                                 stamp_tolerance=values["stamp_tolerance"],
-                                is_valid=land_mask(values["land_mask"]))
+                                is_valid=land_mask(values["land_mask"]),
+                                limits=_limits(values))
         self._mission_start_fixed = values["mission_start"] >= 0
         self._gp = self._new_gp(self._hyper)
         self._gp_key = self._model_key()
@@ -183,15 +200,19 @@ class MapperNode(Node):
                                                    ros_io.QOS_LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         ConfigPublisher(self).publish()
-        self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES, self._on_sample,
-                                 ros_io.QOS_SAMPLES)
-        self.create_service(QueryPosterior, ros_io.SERVICE_QUERY_POSTERIOR, self._on_query)
+        guard = self._guard.wrap
+        self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES,
+                                 guard("samples", self._on_sample_msg), ros_io.QOS_SAMPLES)
+        self.create_service(QueryPosterior, ros_io.SERVICE_QUERY_POSTERIOR,
+                            self._guard.service("query_posterior", self._on_query))
         wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(values["update_period"], self._update, clock=wall)
-        self.create_timer(values["posterior_period"], self._publish_posterior, clock=wall)
-        self.create_timer(values["training_set_period"], self._publish_training_set, clock=wall)
-        self.create_timer(1.0, self._publish_diagnostics, clock=wall)
-        self.create_timer(0.5, self._maybe_refit, clock=wall)
+        self.create_timer(values["update_period"], guard("update", self._update), clock=wall)
+        self.create_timer(values["posterior_period"], guard("posterior", self._publish_posterior),
+                          clock=wall)
+        self.create_timer(values["training_set_period"],
+                          guard("training_set", self._publish_training_set), clock=wall)
+        self.create_timer(1.0, guard("diagnostics", self._publish_diagnostics), clock=wall)
+        self.create_timer(0.5, guard("refit", self._maybe_refit), clock=wall)
         self._publish_hyperparameters()
         refits = f"every {values['refit_period']:g} s" if values["refit_period"] else "off"
         self.get_logger().info(
@@ -213,7 +234,9 @@ class MapperNode(Node):
             check_bounds(values["bounds"])
             if not math.isfinite(values["prior_mean"]):
                 raise InvalidInputError(f"prior_mean must be finite, got {values['prior_mean']}")
-        except InvalidInputError as exc:
+            _limits(values)
+            check_grid_memory(values)
+        except (InvalidInputError, ConfigError) as exc:
             self.get_logger().warn(f"rejected parameter update: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
@@ -237,6 +260,7 @@ class MapperNode(Node):
         self._gate.bounds = self._bounds
         self._gate.frame_id = v["frame_id"]
         self._gate.stamp_tolerance = v["stamp_tolerance"]
+        self._gate.limits = _limits(v)
         if self._mission_start_fixed:
             self._gate.mission_start = max(v["mission_start"], 0.0)
         if key == self._gp_key:
@@ -259,6 +283,10 @@ class MapperNode(Node):
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_sample_msg(self, msg: SampleMsg) -> None:
+        self._received += 1
+        self._on_sample(msg)
 
     def _on_sample(self, msg: SampleMsg, replayed: bool = False) -> None:
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
@@ -302,11 +330,17 @@ class MapperNode(Node):
         queued, self._pending = self._pending, []
         batch = [m for m, _ in queued]
         tic = time.monotonic()
-        try:
-            self._gp.add_observations(*self._arrays(batch))
-        except StippError as exc:
-            self.get_logger().error(f"could not add {len(batch)} samples to the GP: {exc}")
-            return
+        refused = add_each(self._gp, *self._arrays(batch))
+        if refused:  # one poison sample must not cost the others their place in the map
+            self._gate.refuse(len(refused))
+            self.get_logger().error(
+                f"the GP refused {len(refused)} of {len(batch)} samples, counted as "
+                f"gp_refused (first: {refused[0][1]})", throttle_duration_sec=5.0)
+            bad = {i for i, _ in refused}
+            queued = [q for i, q in enumerate(queued) if i not in bad]
+            batch = [m for m, _ in queued]
+            if not batch:
+                return
         done = time.monotonic()
         first = not self._latency  # nothing reached the GP before this batch
         self._compute.extend([(done - tic) / len(batch)] * len(batch))
@@ -339,6 +373,13 @@ class MapperNode(Node):
         if version == self._posterior_version:
             return
         v = self._values()
+        try:
+            check_grid_memory(v, self._gp.n_observations)
+        except ConfigError as exc:
+            self._posterior_skipped += 1
+            self._posterior_version = version
+            self.get_logger().error(f"posterior not published: {exc}", throttle_duration_sec=30.0)
+            return
         grid = QueryGrid.regular(self._bounds, (t, t), nx=v["grid_nx"], ny=v["grid_ny"], nt=1)
         mean, var = self._gp.predict_grid(grid)
         msg = ros_io.field_grid_msg(mean[0], var[0], self._bounds, t, v["frame_id"],
@@ -369,6 +410,10 @@ class MapperNode(Node):
         counts["refit_failures"] = self._refit_failures
         counts["pending"] = len(self._pending)
         counts["held_for_clock"] = len(self._early)
+        # received = accepted + every rejection reason + held_for_clock (a test checks it)
+        counts["received"] = self._received
+        counts["posterior_skipped_memory"] = self._posterior_skipped
+        counts.update(self._guard.diagnostics())
         for key, values in (("update_latency_ms", self._latency),
                             ("update_compute_ms_per_sample", self._compute)):
             p50, p99 = (np.percentile(values, [50, 99]) * 1e3 if values else (math.nan,) * 2)
@@ -437,10 +482,10 @@ class MapperNode(Node):
             hyper = fit_hyperparameters(X, y, init=self._hyper,
                                         iterations=v["refit_iterations"])
             self._rebuild(hyper)
-        except StippError as exc:
+        except REFIT_FAILURES as exc:  # GPyTorch's NotPSDError is a RuntimeError
             self._refit_failures += 1
             self.get_logger().warn(f"hyperparameter refit failed, keeping the previous ones: "
-                                   f"{exc}")
+                                   f"{type(exc).__name__}: {exc}", throttle_duration_sec=30.0)
             return
         self._hyper = hyper
         self._publish_hyperparameters()
@@ -449,6 +494,33 @@ class MapperNode(Node):
             f"l_s {hyper.spatial_lengthscale:.3g}, l_t {hyper.temporal_lengthscale:.3g}, "
             f"sigma^2 {hyper.outputscale:.3g}, sigma_n^2 {hyper.noise_variance:.3g}"
         )
+
+
+#: What a failed refit may raise; the last good hyperparameters are kept on any of them.
+REFIT_FAILURES: tuple[type[BaseException], ...] = GP_REFUSALS
+
+
+def _limits(values: dict[str, Any]) -> ValueLimits:
+    """The plausible sample ranges from node parameter values."""
+    return ValueLimits(max_abs_value=values["max_abs_value"],
+                       max_abs_coordinate=values["max_abs_coordinate"])
+
+
+def check_grid_memory(values: dict[str, Any], n_observations: int = 0) -> None:
+    """Refuse a posterior grid whose arrays would exceed ``max_memory_mb``.
+
+    The Kronecker prediction holds about three ``n x (grid_nx grid_ny)`` float64 factors for
+    ``n`` observations, then the ``FieldGrid`` message (:mod:`stipp_field_sim.resources`).
+
+    Raises:
+        ResourceLimitError: With the estimate and the limit.
+    """
+    nx, ny = values["grid_nx"], values["grid_ny"]
+    nbytes = 24.0 * n_observations * nx * ny + grid_message_bytes(nx, ny)
+    check_memory(nbytes, values["max_memory_mb"],
+                 f"the {nx} x {ny} posterior grid"
+                 + (f" with {n_observations} observations" if n_observations else ""),
+                 "grid_nx or grid_ny")
 
 
 def _policy(values: dict[str, Any]) -> BoundedPolicy:

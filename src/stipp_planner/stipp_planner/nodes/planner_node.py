@@ -53,7 +53,9 @@ from stipp_field_sim import ros_io
 from stipp_msgs.msg import PlannerStatus
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.errors import ConfigError, InvalidInputError, StippError
+from stipp_planner.gp.validation import ValueLimits
 from stipp_planner.nodes.common import (
+    CallbackGuard,
     ConfigPublisher,
     EarlySamples,
     SampleGate,
@@ -70,6 +72,10 @@ from stipp_planner.planning.sample_window import planning_samples
 __all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main"]
 
 _EPS = 1e-6
+#: What a failed plan may raise; the last plan is kept (ours, numpy / scipy / torch numerics,
+#: the compiled gain kernel's RuntimeError / ValueError, GPyTorch's NotPSDError).
+PLAN_FAILURES: tuple[type[BaseException], ...] = (StippError, ArithmeticError, ValueError,
+                                                  RuntimeError)
 #: Every reason a pose can be rejected for (counted as ``pose_rejected_<reason>``).
 POSE_REJECT_REASONS: tuple[str, ...] = ("wrong_frame_id", "non_finite", "out_of_domain",
                                         "on_land", "time_reversed", "jump")
@@ -121,6 +127,8 @@ _CONFIG_PARAMS: dict[str, tuple[str, float | None, float | None]] = {
     "planning_window_epsilon": ("0: plan with observations of every time; in (0, 1): leave out "
                                 "those whose temporal correlation with the newest is below it "
                                 "[-]", 0.0, 0.999999),
+    "max_memory_mb": ("refuse a query grid / tree whose arrays would need more than this "
+                      "[MiB]", 1.0, 1e9),
 }
 
 
@@ -209,6 +217,10 @@ class PlannerNode(Node):
           0.0, 1e12)
         d(self, "tree_z_scale", 1.0, "z of tree markers per s of node time [map units / s]",
           0.0, 1e9)
+        d(self, "max_abs_value", 1e6, "samples with |value| above this are rejected as "
+          "implausible (DBL_MAX, fill sentinels) [field units]", 1e-12, 1e30, read_only=True)
+        d(self, "max_abs_coordinate", 1e9, "samples with |x| or |y| above this are rejected "
+          "as implausible [map units]", 1e-9, 1e15, read_only=True)
         for name, (desc, low, high) in _CONFIG_PARAMS.items():
             default = getattr(defaults, name)
             if name == "stop_rules":
@@ -218,6 +230,8 @@ class PlannerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._is_valid = land_mask(self._param("land_mask"))
+        self._guard = CallbackGuard(self.get_logger())
+        self._received = 0
         self._gate = self._make_gate()
         self._early = EarlySamples()
         for kind in POSE_REJECT_REASONS:
@@ -258,11 +272,13 @@ class PlannerNode(Node):
 
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         ConfigPublisher(self, planner_param="planner", seed_param="seed").publish()
-        self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES, self._on_sample,
-                                 ros_io.QOS_SAMPLES)
-        self.create_subscription(PoseStamped, ros_io.TOPIC_POSE, self._on_pose, ros_io.QOS_POSE)
-        self.create_timer(0.05, self._tick, clock=self._wall)
-        self.create_timer(1.0, self._publish_diagnostics, clock=self._wall)
+        guard = self._guard.wrap  # every callback inside the exception boundary
+        self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES,
+                                 guard("samples", self._on_sample_msg), ros_io.QOS_SAMPLES)
+        self.create_subscription(PoseStamped, ros_io.TOPIC_POSE, guard("pose", self._on_pose),
+                                 ros_io.QOS_POSE)
+        self.create_timer(0.05, guard("tick", self._tick), clock=self._wall)
+        self.create_timer(1.0, guard("diagnostics", self._publish_diagnostics), clock=self._wall)
         self.get_logger().info(
             f"planner {self._config_summary()} ready; waiting for samples and vehicle/pose"
         )
@@ -295,7 +311,9 @@ class PlannerNode(Node):
         return SampleGate(bounds=(b[0], b[1], b[2], b[3]), frame_id=self._param("frame_id"),
                           mission_start=self._mission_start_or_zero(),
                           stamp_tolerance=self._param("stamp_tolerance"),
-                          is_valid=self._is_valid)
+                          is_valid=self._is_valid,
+                          limits=ValueLimits(max_abs_value=self._param("max_abs_value"),
+                                             max_abs_coordinate=self._param("max_abs_coordinate")))
 
     # Time -----------------------------------------------------------------------------
 
@@ -314,6 +332,10 @@ class PlannerNode(Node):
         return ros_io.seconds_to_stamp(survey_t + self._mission_start_or_zero())
 
     # Inputs ---------------------------------------------------------------------------
+
+    def _on_sample_msg(self, msg: SampleMsg) -> None:
+        self._received += 1
+        self._on_sample(msg)
 
     def _on_sample(self, msg: SampleMsg, replayed: bool = False) -> None:
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
@@ -504,7 +526,7 @@ class PlannerNode(Node):
         try:
             waypoints = check_waypoints(planner.plan(state), state, cfg.max_speed,
                                         name=planner.name)
-        except StippError as exc:
+        except PLAN_FAILURES as exc:  # e.g. the compiled kernel's RuntimeError / ValueError
             self._planned_k = k
             self.get_logger().error(f"planning at t_{k} = {t_k:g} s failed: {exc}; "
                                     "keeping the last plan")
@@ -596,6 +618,9 @@ class PlannerNode(Node):
         counts["samples_in_training_set"] = len(self._y)
         counts["samples_trimmed"] = self._samples_trimmed
         counts["holding_last_plan"] = str(self._holding).lower()
+        counts["received"] = self._received
+        counts["held_for_clock"] = len(self._early)
+        counts.update(self._guard.diagnostics())
         self._pub_diag.publish(diagnostic_array(
             f"{self.get_fully_qualified_name()}: samples", self.get_fully_qualified_name(),
             counts, self.get_clock().now().to_msg(),

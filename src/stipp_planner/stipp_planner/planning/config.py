@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from stipp_field_sim.resources import DEFAULT_MAX_MEMORY_MB, check_memory
 from stipp_planner.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -98,6 +99,8 @@ class PlannerConfig:
             (paper: 1,610).
         start: Start position ``(x, y)`` of the informed planners [map units]; ``None`` for
             the centre of the domain.
+        max_memory_mb: Limit on :meth:`memory_estimate` [MiB]: a query grid or tree whose
+            arrays would need more is refused when the configuration is made.
     """
 
     max_speed: float = 20.0
@@ -137,6 +140,7 @@ class PlannerConfig:
     coverage_observations: int = 21
     coverage_path_length: float = 1610.0
     start: tuple[float, float] | None = field(default=None)
+    max_memory_mb: float = DEFAULT_MAX_MEMORY_MB
 
     def __post_init__(self) -> None:
         """Validate types, ranges and cross-field rules.
@@ -152,7 +156,7 @@ class PlannerConfig:
             "max_near", "spatial_lengthscale", "temporal_lengthscale", "outputscale",
             "noise_variance", "spatial_nu", "grid_nx", "grid_ny", "grid_nt",
             "coverage_observations", "coverage_path_length", "bound_lattice",
-            "max_planning_samples",
+            "max_planning_samples", "max_memory_mb",
         )
         for name in positive:
             if not getattr(self, name) > 0:
@@ -186,6 +190,24 @@ class PlannerConfig:
             )
         if self.grid_nt < 2:
             raise ConfigError(f"grid_nt must be >= 2, got {self.grid_nt}")
+        check_memory(self.memory_estimate(), self.max_memory_mb,
+                     f"planning on a {self.grid_nx} x {self.grid_ny} x {self.grid_nt} query grid "
+                     f"with up to {self.max_iterations} tree iterations",
+                     "grid_nx, grid_ny, grid_nt, max_iterations or max_near")
+
+    def memory_estimate(self) -> float:
+        r"""Bytes the planner's largest arrays take for this configuration [B].
+
+        The information model keeps, per tree node and past observation, a row of spatial
+        factors over the ``n_s = grid_nx grid_ny`` grid cells and a row of ``grid_nt`` time
+        factors, plus a few variance arrays over the ``n_s grid_nt`` query points:
+        ``8 (n_s rows + rows grid_nt + 4 n_s grid_nt)`` with ``rows = max_iterations max_near
+        + 1 + n_obs``, ``n_obs = min(t_max / sampling_interval + 1, 2 max_planning_samples)``.
+        """
+        n_obs = min(self.t_max / self.sampling_interval + 1, 2.0 * self.max_planning_samples)
+        rows = float(self.max_iterations) * self.max_near + 1 + n_obs
+        n_s = float(self.grid_nx) * float(self.grid_ny)
+        return 8.0 * (n_s * rows + rows * self.grid_nt + 4.0 * n_s * self.grid_nt)
 
     @property
     def step_length(self) -> float:

@@ -21,12 +21,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+import warnings
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from stipp_planner.errors import InvalidInputError
+from stipp_planner.errors import InvalidInputError, StippError
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.coverage import COVERAGE_PATTERNS, coverage_waypoints
 from stipp_planner.planning.iig_tree import PlanningTree, TreeSettings, grow_tree
@@ -93,6 +94,7 @@ class TreePlanner:
         self.name = name
         self.seed = seed
         self.hyperparameters = hyperparameters
+        self.refit_failures = 0  # IIG-ST-adaptive refits that failed (last good kept)
         self.config = config
         self.rng = rng
         self.adaptive = adaptive
@@ -140,10 +142,17 @@ class TreePlanner:
         fit = self._fit
         if fit is None:
             from stipp_planner.gp.gpytorch_model import fit_hyperparameters as fit
-        self.hyperparameters = fit(
-            state.samples_X, state.samples_y, init=self.hyperparameters,
-            iterations=self.config.adaptive_iterations,
-        )
+        try:
+            self.hyperparameters = fit(
+                state.samples_X, state.samples_y, init=self.hyperparameters,
+                iterations=self.config.adaptive_iterations,
+            )
+        except (StippError, ArithmeticError, ValueError, RuntimeError) as exc:
+            # GPyTorch's NotPSDError is a RuntimeError: plan with the last good kernel.
+            self.refit_failures += 1
+            warnings.warn(f"IIG-ST-adaptive refit failed ({type(exc).__name__}: {exc}); "
+                          "planning with the previous hyperparameters", RuntimeWarning,
+                          stacklevel=2)
 
     def tree_settings(self, hyper: GPHyperparameters) -> TreeSettings:
         """Growth settings for a plan under ``hyper``.
