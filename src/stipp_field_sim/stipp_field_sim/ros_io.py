@@ -256,6 +256,111 @@ def unknown_parameter_overrides(node: Any) -> str:
             "node may only set its declared parameters")
 
 
+#: Node names of every stipp executable (a params-file section must match one of them).
+NODE_NAMES: tuple[str, ...] = ("field_sim", "mapper", "planner", "coverage", "recorder",
+                               "replay")
+
+
+def params_file_paths(argv: Sequence[str]) -> list[str]:
+    """The ``--params-file`` paths among a command line's ``--ros-args``."""
+    paths, in_ros = [], False
+    for i, arg in enumerate(argv):
+        if arg == "--ros-args":
+            in_ros = True
+        elif arg == "--":
+            in_ros = False
+        elif in_ros and arg == "--params-file" and i + 1 < len(argv):
+            paths.append(str(argv[i + 1]))
+    return paths
+
+
+def _node_sections(doc: dict[Any, Any], path: str, prefix: tuple[str, ...] = ()
+                   ) -> list[str]:
+    """Fully qualified names of the node sections of a params-file mapping.
+
+    rcl nests namespaces (``robot1: {mapper: {ros__parameters: ...}}``) and joins them with
+    ``/``; a section without ``ros__parameters`` at any depth is an error.
+
+    Raises:
+        ConfigError: On a non-mapping section, a missing or non-mapping ``ros__parameters``.
+    """
+    names = []
+    for key, value in doc.items():
+        where = "/".join((*prefix, str(key)))
+        if not isinstance(value, dict) and prefix:
+            parent = "/".join(prefix)
+            raise ConfigError(
+                f"params file {path}: section {parent!r} has no 'ros__parameters' key (found "
+                f"{key!r} directly under it); expected '{parent}: {{ros__parameters: "
+                f"{{{key}: ...}}}}'")
+        if not isinstance(value, dict):
+            raise ConfigError(
+                f"params file {path}: section {where!r} holds a {type(value).__name__}, expected "
+                f"'{where}: {{ros__parameters: {{name: value, ...}}}}' (no 'ros__parameters' key)")
+        if "ros__parameters" in value:
+            if not isinstance(value["ros__parameters"], dict):
+                raise ConfigError(
+                    f"params file {path}: {where}.ros__parameters holds a "
+                    f"{type(value['ros__parameters']).__name__}, expected a mapping of "
+                    "parameter names to values")
+            names.append(where)
+        else:
+            names += _node_sections(value, path, (*prefix, str(key)))
+    return names
+
+
+def check_params_files(argv: Sequence[str], node_name: str) -> list[str]:
+    """Check the structure of every ``--params-file`` before rcl parses it.
+
+    rcl turns a file without ``ros__parameters`` or with a list at the top into an
+    ``RCLError`` traceback; a section for a misspelled node name (``/**/mappr``) it ignores
+    silently, leaving the defaults in force.
+
+    Args:
+        argv: The command line (``sys.argv`` or ``main``'s ``args``).
+        node_name: This node's name (before any ``__node:=`` remap, which is read from argv).
+
+    Returns:
+        One warning per section that matches no stipp node, naming the closest node name.
+
+    Raises:
+        ConfigError: A file that is unreadable, not YAML, not a mapping at the top, or whose
+            sections lack ``ros__parameters``; the message is one line.
+    """
+    import difflib
+
+    import yaml
+
+    names = set(NODE_NAMES) | {node_name}
+    names |= {a.split(":=", 1)[1] for a in argv if str(a).startswith("__node:=")}
+    warnings = []
+    for path in params_file_paths(argv):
+        try:
+            text = pathlib.Path(path).read_text()
+        except OSError as exc:
+            raise ConfigError(f"params file {path}: cannot read it ({exc.strerror})") from exc
+        try:
+            doc = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise ConfigError(f"params file {path} is not valid YAML: {first}") from exc
+        if not isinstance(doc, dict):
+            got = "an empty file" if doc is None else f"a {type(doc).__name__}"
+            raise ConfigError(
+                f"params file {path}: expected a mapping of node names at the top level "
+                f"('/**/{node_name}: {{ros__parameters: ...}}'), got {got}")
+        for section in _node_sections(doc, path):
+            last = section.rstrip("/").rsplit("/", 1)[-1]
+            if last in ("*", "**") or last in names:
+                continue
+            close = difflib.get_close_matches(last, sorted(names), n=1, cutoff=0.5)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            warnings.append(f"params file {path}: section {section!r} matches no stipp node "
+                            f"(node names: {', '.join(sorted(names))}){hint} Its parameters "
+                            "are not used.")
+    return warnings
+
+
 def run_or_exit(make_node: Callable[[], Any], name: str, args: list[str] | None = None) -> None:
     """Run a node like :func:`run_node`, exiting 2 if it cannot start.
 
@@ -280,6 +385,8 @@ def run_or_exit(make_node: Callable[[], Any], name: str, args: list[str] | None 
         return node
 
     try:
+        for warning in check_params_files(sys.argv if args is None else args, name):
+            rclpy.logging.get_logger(name).warning(warning)
         run_node(make_checked, args)
     except (StippError, ParameterException) as exc:
         # ParameterException: a params file or -p value of the wrong type or out of range.
