@@ -41,7 +41,11 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import get_chunk_data_stream
 from rosbags.typesys.store import Typestore
 
-from stipp_planner.bag.typestore import register_embedded_schema, stipp_typestore
+from stipp_planner.bag.typestore import (
+    register_embedded_schema,
+    schema_difference,
+    stipp_typestore,
+)
 from stipp_planner.errors import DataError
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -365,6 +369,8 @@ class BagReader:
         reports: One :class:`FileReport` per file.
         notes: One line per fallback taken or problem tolerated (for the user to see).
         topics: Topic name -> :class:`BagTopic`.
+        schema_mismatches: Type name -> how the bag's embedded definition differs from the
+            installed one; messages of such a type raise a "schema mismatch" ``DataError``.
 
     Raises:
         DataError: Missing path, no bag, a corrupted file, or no readable message at all.
@@ -376,6 +382,7 @@ class BagReader:
         self.files = resolve_bag_files(paths, self.notes)
         self.typestore = stipp_typestore() if typestore is None else typestore
         self.reports: list[FileReport] = []
+        self.schema_mismatches: dict[str, str] = {}
         topics: dict[str, dict[str, Any]] = {}
         for path in self.files:
             parsed = _parse_file(path, keep=frozenset())
@@ -399,9 +406,12 @@ class BagReader:
                                     f"and {msgtype} in {path}: not one survey")
                 entry["count"] += parsed.counts.get(cid, 0)
                 if schema is not None:
-                    register_embedded_schema(self.typestore, msgtype,
-                                             schema.data.decode(errors="replace"),
-                                             schema.encoding)
+                    text = schema.data.decode(errors="replace")
+                    diff = schema_difference(self.typestore, msgtype, text, schema.encoding)
+                    if diff is not None and msgtype not in self.schema_mismatches:
+                        self.schema_mismatches[msgtype] = diff
+                        self.notes.append(f"schema mismatch on {channel.topic}: {diff}")
+                    register_embedded_schema(self.typestore, msgtype, text, schema.encoding)
         if not any(r.messages for r in self.reports):
             truncated = [r.path for r in self.reports if not r.complete]
             if truncated and len(truncated) == len(self.reports):
@@ -447,6 +457,12 @@ class BagReader:
         if message.msgtype not in self.typestore.fielddefs:
             raise DataError(f"cannot decode {message.topic}: type {message.msgtype!r} is "
                             "unknown and the bag embeds no usable definition")
+        if message.msgtype in self.schema_mismatches:
+            raise DataError(
+                f"schema mismatch on {message.topic}: "
+                f"{self.schema_mismatches[message.msgtype]}; the bag was recorded with another "
+                f"version of {message.msgtype.split('/')[0]} (not corrupted): read it with "
+                "that version installed")
         try:
             return self.typestore.deserialize_cdr(message.data, message.msgtype)
         except Exception as exc:  # rosbags raises assorted errors on malformed CDR

@@ -14,7 +14,6 @@ ground-truth snapshots by field time.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -24,6 +23,7 @@ import yaml
 
 from stipp_planner.bag.reader import BagReader
 from stipp_planner.errors import DataError, InvalidInputError, StippError
+from stipp_planner.gp.validation import ValueLimits, sample_problem
 
 if TYPE_CHECKING:  # importing stipp_planner.gp loads torch (seconds); replay does not need it
     from stipp_planner.gp.hyperparameters import GPHyperparameters
@@ -198,12 +198,19 @@ def hyperparameters_from_msg(msg: Any) -> GPHyperparameters:
         raise DataError(f"the recorded gp/hyperparameters are invalid: {exc}") from exc
 
 
-def load_survey(bag: BagReader, namespace: str | None = None) -> SurveyRecording:
+def load_survey(bag: BagReader, namespace: str | None = None,
+                limits: ValueLimits | None = None) -> SurveyRecording:
     """Decode a recorded survey's streams into arrays.
+
+    Samples with non-finite or implausible numbers (:func:`~stipp_planner.gp.validation.
+    sample_problem`: a ``DBL_MAX`` value, ``x = 1e300``, a fill sentinel) are skipped, with a
+    note that counts them by reason.
 
     Args:
         bag: The bag (one or several files, merged).
         namespace: The survey's namespace; found if None (see :func:`survey_topics`).
+        limits: Plausible sample ranges; :class:`~stipp_planner.gp.validation.ValueLimits`
+            defaults if None.
 
     Returns:
         The recording; ``truth`` is None when ``ground_truth`` was not recorded (a real robot).
@@ -228,20 +235,25 @@ def load_survey(bag: BagReader, namespace: str | None = None) -> SurveyRecording
     if duplicates:
         notes.append(f"dropped {duplicates} duplicate sample message(s) (re-delivered history)")
 
-    rows, noise, dropped = [], [], 0
+    rows, noise = [], []
+    dropped: dict[str, int] = {}
+    first: dict[str, str] = {}
     frame_ids: set[str] = set()
     for s in decoded["samples"]:
         row = (float(s.x), float(s.y), stamp_seconds(s.header.stamp), float(s.value))
-        if not all(math.isfinite(v) for v in row) or not (
-                math.isfinite(s.noise_variance) and s.noise_variance > 0):
-            dropped += 1
+        poison = sample_problem(*row, float(s.noise_variance), limits)
+        if poison is not None:
+            dropped[poison[0]] = dropped.get(poison[0], 0) + 1
+            first.setdefault(poison[0], poison[1])
             continue
         rows.append(row)
         noise.append(float(s.noise_variance))
         frame_ids.add(s.header.frame_id)
     if dropped:
-        notes.append(f"dropped {dropped} sample(s) with a non-finite value or position or a "
-                     "non-positive noise variance")
+        notes.append(f"skipped {sum(dropped.values())} sample(s) with non-finite or "
+                     "implausible numbers: " + "; ".join(
+                         f"{reason} {n} (first: {first[reason]})"
+                         for reason, n in sorted(dropped.items())))
     samples = np.array(rows, dtype=float).reshape(-1, 4)
     noise_arr = np.array(noise, dtype=float)
     order = np.argsort(samples[:, 2], kind="stable")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
@@ -107,3 +108,49 @@ def register_embedded_schema(store: Typestore, msgtype: str, text: str, encoding
     except Exception:  # an unusable foreign definition only makes that topic undecodable
         return False
     return msgtype in store.fielddefs
+
+
+def schema_difference(store: Typestore, msgtype: str, text: str, encoding: str) -> str | None:
+    """How a bag's embedded definition of a type the store knows differs from the store's.
+
+    A bag recorded with another version of ``stipp_msgs`` (a field added, renamed or retyped)
+    holds CDR bytes that the installed definition decodes into garbage or not at all; that is
+    a schema mismatch, not a corrupted file.
+
+    Args:
+        store: The typestore (the installed definitions).
+        msgtype: Type name, e.g. ``"stipp_msgs/msg/Sample"``.
+        text: The bag's embedded definition.
+        encoding: Its encoding; only ``"ros2msg"`` is compared.
+
+    Returns:
+        ``None`` if the definitions agree (or cannot be compared), else a one-line description
+        of the first difference, naming both field lists.
+    """
+    if msgtype not in store.fielddefs or encoding != "ros2msg" or not text:
+        return None
+    try:
+        theirs = get_types_from_msg(text, msgtype).get(msgtype)
+    except Exception:  # noqa: BLE001 - an unparsable definition is compared as unknown
+        return None
+    if theirs is None:
+        return None
+    ours = store.fielddefs[msgtype]
+
+    def fields(defn: Any) -> list[str]:
+        return [f"{name}: {_type_text(desc)}" for name, desc in defn[1]]
+
+    if fields(theirs) == fields(ours):
+        return None
+    return (f"the bag's {msgtype} has fields [{', '.join(fields(theirs))}], the installed "
+            f"definition [{', '.join(fields(ours))}]")
+
+
+def _type_text(desc: Any) -> str:
+    """A rosbags field description as short text (``float64``, ``std_msgs/msg/Header``)."""
+    kind, detail = desc
+    if isinstance(detail, tuple) and len(detail) == 2 and isinstance(detail[0], str):
+        return detail[0]
+    if isinstance(detail, tuple) and len(detail) == 2:  # arrays / sequences: (inner, size)
+        return f"{_type_text(detail[0])}[{detail[1] or ''}]"
+    return str(detail)

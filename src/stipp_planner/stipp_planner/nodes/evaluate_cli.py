@@ -44,6 +44,7 @@ from stipp_planner.bag.survey import SurveyRecording
 from stipp_planner.errors import DataError, InvalidInputError, StippError
 from stipp_planner.evaluation import MapMetrics, evaluate_map, evaluate_samples, final_map
 from stipp_planner.gp.grid import QueryGrid
+from stipp_planner.gp.validation import ValueLimits
 
 __all__ = ["evaluate_bag", "main", "parse_args", "write_report_png"]
 
@@ -123,6 +124,9 @@ def evaluate_bag(bags: Sequence[str | os.PathLike[str]], *, namespace: str | Non
     """
     reader = BagReader([str(b) for b in bags])
     rec = load_survey(reader, namespace)
+    limits = recorded_limits(rec)
+    if limits != ValueLimits():  # the mapper ran with other plausible ranges: use them
+        rec = load_survey(reader, namespace, limits)
     hyper, source = survey_hyperparameters(rec, overrides)
     if prior_mean is None:
         recorded = rec.config_value("prior_mean")
@@ -171,6 +175,16 @@ def evaluate_bag(bags: Sequence[str | os.PathLike[str]], *, namespace: str | Non
             "bytes_lost": reader.bytes_lost,
             "files": [str(f) for f in reader.files]}
     return metrics, rec, info
+
+
+def recorded_limits(rec: SurveyRecording) -> ValueLimits:
+    """The plausible sample ranges the survey's mapper used (``survey/config``), else defaults."""
+    values = {}
+    for key in ("max_abs_value", "max_abs_coordinate"):
+        v = rec.config_value(key)
+        if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v > 0:
+            values[key] = float(v)
+    return ValueLimits(**values)
 
 
 def _json_ready(obj: Any) -> Any:

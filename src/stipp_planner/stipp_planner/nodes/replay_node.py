@@ -29,6 +29,7 @@ from stipp_field_sim import ros_io
 from stipp_planner.bag import BagReader
 from stipp_planner.bag.survey import SURVEY_TOPICS, stamp_seconds, survey_topics
 from stipp_planner.errors import ConfigError, StippError
+from stipp_planner.gp.validation import ValueLimits, sample_problem
 from stipp_planner.nodes.recorder_node import STREAMS
 
 __all__ = ["ReplayNode", "load_replay", "main"]
@@ -37,7 +38,8 @@ __all__ = ["ReplayNode", "load_replay", "main"]
 _KEYS = {suffix: key for key, (suffix, _) in SURVEY_TOPICS.items()}
 
 
-def load_replay(bag_paths: list[str], streams: list[str], namespace: str | None
+def load_replay(bag_paths: list[str], streams: list[str], namespace: str | None,
+                limits: ValueLimits | None = None
                 ) -> tuple[list[tuple[float, str, bytes]], list[str]]:
     """The messages to replay: ``(stamp [s], stream, CDR bytes)`` in stamp order, and notes.
 
@@ -45,6 +47,8 @@ def load_replay(bag_paths: list[str], streams: list[str], namespace: str | None
         bag_paths: Bags, split folders or ``.mcap`` files of one survey.
         streams: Relative topics to replay (``samples``, ``vehicle/pose``, ...).
         namespace: Namespace of the survey in the bag; found if None.
+        limits: Plausible sample ranges; samples outside them (or non-finite) are skipped
+            with a note (:func:`~stipp_planner.gp.validation.sample_problem`).
 
     Returns:
         The schedule (duplicates of a re-delivered history removed) and the reader's notes.
@@ -62,16 +66,28 @@ def load_replay(bag_paths: list[str], streams: list[str], namespace: str | None
     stream_of = {topics[_KEYS[s]]: s for s in streams if _KEYS[s] in topics}
     schedule: list[tuple[float, str, bytes]] = []
     seen: set[tuple[str, bytes]] = set()
+    skipped: dict[str, int] = {}
     for msg in bag.messages(stream_of):
         stream = stream_of[msg.topic]
         if (stream, msg.data) in seen:
             continue
         seen.add((stream, msg.data))
         decoded = bag.deserialize(msg)
-        schedule.append((stamp_seconds(decoded.header.stamp), stream, msg.data))
+        stamp = stamp_seconds(decoded.header.stamp)
+        if stream == "samples":  # poison must not reach the live graph (issue 16)
+            poison = sample_problem(decoded.x, decoded.y, stamp, decoded.value,
+                                    decoded.noise_variance, limits)
+            if poison is not None:
+                skipped[poison[0]] = skipped.get(poison[0], 0) + 1
+                continue
+        schedule.append((stamp, stream, msg.data))
     schedule.sort(key=lambda e: e[0])  # stable: equal stamps keep their recorded order
     missing = [s for s in streams if s not in stream_of.values()]
     notes = list(bag.notes)
+    if skipped:
+        notes.append(f"skipped {sum(skipped.values())} sample(s) with non-finite or "
+                     "implausible numbers (" + ", ".join(
+                         f"{r} {n}" for r, n in sorted(skipped.items())) + "); not replayed")
     if missing:
         notes.append(f"the bag has no messages on {', '.join(missing)}; not replayed")
     return schedule, notes
