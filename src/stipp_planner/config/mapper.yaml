@@ -31,3 +31,6 @@
     bounded_epsilon: 0.001          # drop samples whose time correlation with now is below this
     bounded_merge_fraction: 0.1     # merge samples within 0.1 (l_s, l_t); 0 = no merging
     bounded_max_observations: 1500  # hard cap on the GP's observations
+    max_abs_value: 1.0e+6           # |value| above: rejected as implausible (fill values, DBL_MAX)
+    max_abs_coordinate: 1.0e+9      # |x|, |y| above: rejected as implausible [map units]
+    max_memory_mb: 4096.0           # refuse a posterior grid that would need more [MiB]

@@ -16,6 +16,8 @@
     land_mask: ""                   # "" | ocean: land the plan may not enter
     pose_jump_tolerance: 50.0       # [map units] slack of the pose-jump check
     tree_z_scale: 1.0               # planner/tree markers: z = t * scale
+    max_abs_value: 1.0e+6           # |value| above: sample rejected as implausible
+    max_abs_coordinate: 1.0e+9      # |x|, |y| above: sample rejected as implausible
     max_speed: 20.0
     sampling_interval: 5.0
     replanning_interval: 10.0

@@ -443,6 +443,9 @@ class MapperNode(Node):
             response.error = f"too many points: {x.size} > max_query_points {limit}"
         elif not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(t))):
             response.error = "x, y and t must be finite (no NaN or inf)"
+        elif max(np.max(np.abs(x)), np.max(np.abs(y))) > self._gate.limits.max_abs_coordinate:
+            response.error = (f"|x| and |y| must be <= max_abs_coordinate "
+                              f"{self._gate.limits.max_abs_coordinate:g}")
         else:
             self._update()
             try:
