@@ -3,7 +3,7 @@
 SHELL := /bin/bash
 RUN := tools/run.sh
 
-.PHONY: setup survey test test-fast lint bench lock clean
+.PHONY: setup survey test test-fast test-fuzz-long lint bench lock clean
 
 setup:  ## venv + pinned deps + colcon build (idempotent)
 	@tools/setup.sh
@@ -12,10 +12,13 @@ survey: setup  ## the main job: a full simulated survey through the ROS 2 node g
 	@$(RUN) python tools/survey_demo.py
 
 test: setup  ## every test (lint, core, ROS graph); fails on "no tests collected"
-	@$(RUN) tools/pytest_strict.sh tests
+	@$(RUN) tools/pytest_strict.sh tests -m "not fuzz_long"
 
 test-fast: setup  ## the core tests only (no ROS processes)
-	@$(RUN) tools/pytest_strict.sh tests -m "not ros and not slow"
+	@$(RUN) tools/pytest_strict.sh tests -m "not ros and not slow and not fuzz_long"
+
+test-fuzz-long: setup  ## the long property-based fuzzing runs (>= 60 s live, issue 16)
+	@$(RUN) tools/pytest_strict.sh tests/reliability/test_fuzz.py -m fuzz_long -s
 
 lint: setup
 	@$(RUN) ruff check src tests tools benchmarks

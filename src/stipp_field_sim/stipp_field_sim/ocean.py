@@ -37,6 +37,7 @@ cells of the space-time volume, so a zero-mean GP with unit prior variance is a 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,8 +48,12 @@ import numpy as np
 from stipp_field_sim.errors import ConfigError, DataError
 from stipp_field_sim.field import ScalarField
 
+#: Raster values beyond this magnitude are fill values or faults, not data [physical units].
+MAX_ABS_RASTER_VALUE = 1e30
+
 __all__ = [
     "EARTH_RADIUS_KM",
+    "MAX_ABS_RASTER_VALUE",
     "WAVE_GLIDER_KM_PER_WEEK",
     "WAVE_GLIDER_SPEED_KM_PER_DAY",
     "DEFAULT_REGION",
@@ -198,6 +203,14 @@ class OceanField(ScalarField):
                 raise DataError(f"{nm} must be finite and strictly increasing")
         if time_unit not in _TIME_UNITS:
             raise ConfigError(f"time_unit must be one of {sorted(_TIME_UNITS)}, got {time_unit!r}")
+        # inf, DBL_MAX or an undeclared fill sentinel (-3.4e38, 9.97e36) would poison the
+        # standardisation of every cell: treat them as missing, like NaN (issue 16).
+        poison = ~np.isnan(fr) & ~(np.abs(fr) <= MAX_ABS_RASTER_VALUE)
+        if poison.any():
+            warnings.warn(f"{int(poison.sum())} raster value(s) are non-finite or beyond "
+                          f"|value| <= {MAX_ABS_RASTER_VALUE:g} (fill values?); treated as "
+                          "missing", RuntimeWarning, stacklevel=2)
+            fr[poison] = np.nan
         if land is None:
             land_mask = np.all(np.isnan(fr), axis=0)
         else:
@@ -482,6 +495,11 @@ def _read_variable(
             )
     sy = np.asarray(ds[ydim].values if ydim in ds.coords else np.arange(da.sizes[ydim]), float)
     sx = np.asarray(ds[xdim].values if xdim in ds.coords else np.arange(da.sizes[xdim]), float)
+    for name, axis in ((ydim, sy), (xdim, sx)):
+        if not np.all(np.isfinite(axis)) or (kind == "geographic" and np.any(np.abs(axis) > 360)):
+            raise DataError(f"axis {name!r} in {path} holds non-finite or impossible "
+                            f"coordinates (min {np.nanmin(axis) if axis.size else 0:g}, "
+                            f"max {np.nanmax(axis) if axis.size else 0:g})")
     scale = 1.0
     if kind == "projected":
         u = str(ds[xdim].attrs.get("units", "")).lower() if xdim in ds.coords else ""
