@@ -495,11 +495,11 @@ def _read_variable(
             )
     sy = np.asarray(ds[ydim].values if ydim in ds.coords else np.arange(da.sizes[ydim]), float)
     sx = np.asarray(ds[xdim].values if xdim in ds.coords else np.arange(da.sizes[xdim]), float)
-    for name, axis in ((ydim, sy), (xdim, sx)):
-        if not np.all(np.isfinite(axis)) or (kind == "geographic" and np.any(np.abs(axis) > 360)):
-            raise DataError(f"axis {name!r} in {path} holds non-finite or impossible "
-                            f"coordinates (min {np.nanmin(axis) if axis.size else 0:g}, "
-                            f"max {np.nanmax(axis) if axis.size else 0:g})")
+    for name, axis in ((ydim, sy), (xdim, sx)):  # poison coordinates (issue 16)
+        bad = ~np.isfinite(axis) | ((np.abs(axis) > 360) if kind == "geographic" else False)
+        if np.any(bad):
+            raise DataError(f"axis {name!r} in {path} holds {int(np.sum(bad))} non-finite or "
+                            f"impossible coordinate(s), the first {float(axis[bad][0])!r}")
     scale = 1.0
     if kind == "projected":
         u = str(ds[xdim].attrs.get("units", "")).lower() if xdim in ds.coords else ""

@@ -9,8 +9,11 @@ Topics and services (relative names, ``docs/graph.md``):
 * subscribes ``samples`` (stipp_msgs/Sample, reliable + transient local: a late or restarted
   mapper receives what it missed); every sample passes the
   :class:`~stipp_planner.nodes.common.SampleGate` (finite, inside the domain and off land,
-  stamp in ``[mission_start - tol, now + tol]``, noise variance > 0, ``frame_id``, no duplicate)
-  or is counted as rejected by reason on ``/diagnostics`` and never reaches the GP;
+  stamp in ``[mission_start - tol, now + tol]``, noise variance > 0, ``frame_id``, no duplicate,
+  and plausible: ``|value| <= max_abs_value``, ``|x|, |y| <= max_abs_coordinate``, so a
+  ``DBL_MAX`` or a fill sentinel in the durable history cannot poison a restart) or is counted
+  as rejected by reason on ``/diagnostics`` and never reaches the GP; a block the GP still
+  refuses is split so only the refused samples are dropped (``gp_refused``);
 * publishes ``posterior`` (stipp_msgs/FieldGrid, latched): mean and variance at the current
   survey time on the ``grid_nx x grid_ny`` evaluation grid, at most every ``posterior_period``;
 * publishes ``gp/hyperparameters`` (latched) at start and after every refit, and
@@ -25,6 +28,11 @@ Accepted samples are queued by the subscription and appended to the GP in one bl
 ``update_period``, so a burst costs one Cholesky extension instead of thousands. Each sample's
 update latency (arrival to being in the GP) and the compute time per sample are published on
 ``/diagnostics`` (p50 / p99 over the last 10,000 samples).
+
+Every callback runs inside a :class:`~stipp_planner.nodes.common.CallbackGuard` (an unexpected
+exception is logged once per kind, counted as ``callback_errors`` and the node keeps serving);
+a failed refit keeps the last good hyperparameters; a posterior grid whose arrays would exceed
+``max_memory_mb`` is refused at start and re-checked before each posterior.
 
 Long missions: ``bounded: true`` replaces the exact GP by
 :class:`~stipp_planner.gp.bounded.BoundedSpatioTemporalGP` (temporal window where the time
