@@ -144,11 +144,7 @@ def run(
 
     bounds = tuple(float(b) for b in field_.bounds)
     if is_valid == "auto":
-        if args.config is None:
-        # Only the iteration cap binds (as in the lockstep graph): the survey of a user's raster
-        # does not depend on the machine's load.
-        config = config.replace(max_wall_time=max(config.max_wall_time, 30.0))
-    is_valid = water_predicate(field_, config.step_length)
+        is_valid = water_predicate(field_, config.step_length)
     planner = make_planner(planner_name, config, np.random.default_rng(seed),  # type: ignore[arg-type]
                            bounds=bounds, seed=seed, is_valid=is_valid)
     if isinstance(planner, CoveragePlanner):
