@@ -1,0 +1,73 @@
+"""``field_sim scenario:=netcdf`` on bad input: one clear line and exit 2, no traceback.
+
+Real processes on a synthetic CF raster with an island (a NaN block at every time step), and
+the pure start rule of the node.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from cf_files import LAT, write_cf
+from node_harness import start_node, write_params
+
+from stipp_field_sim.errors import OutOfDomainError
+from stipp_field_sim.field_sim_node import netcdf_field, start_position
+
+pytestmark = pytest.mark.ros
+
+LON = np.arange(0.0, 2.01, 0.25)  # 9 columns x 5 rows, 0.25 x 0.5 deg
+
+
+def island_file(tmp_path: Path) -> Path:
+    vals = np.ones((4, LAT.size, LON.size))
+    vals[:, 1:4, 3:6] = np.nan  # the island: 3 x 3 cells around the centre
+    vals[2, 0, 0] = np.nan  # a cloud: not land
+    return write_cf(tmp_path / "island.nc", LON, values=vals)
+
+
+def values(path: Path, **extra: object) -> dict:
+    v = {"netcdf": str(path), "variable": "v", "bbox": [math.nan] * 4, "start_date": "",
+         "end_date": "", "time_spacing_days": 0.0, "resample_days": 0.0, "static_days": 0.0,
+         "start_x": math.nan, "start_y": math.nan, "max_speed": 10.0, "sampling_interval": 1.0}
+    return {**v, **extra}
+
+
+def test_default_start_leaves_the_island_and_a_start_on_it_names_a_valid_one(
+        tmp_path: Path) -> None:
+    v = values(island_file(tmp_path))
+    field = netcdf_field(v)
+    assert int(field.land.sum()) == 9
+    x, y = start_position(field, v)  # the centre is land: water half a step (5 km) clear
+    assert bool(field.is_valid(x, y))
+    cx, cy = 0.5 * field.bounds[1], 0.5 * field.bounds[3]
+    with pytest.raises(OutOfDomainError, match=r"is outside the domain .* or on land; the "
+                       r"nearest valid start is \(.*\) \(start_x:=.* start_y:=.*\)"):
+        start_position(field, {**v, "start_x": cx, "start_y": cy})
+
+
+@pytest.mark.parametrize("extra,want", [
+    ({"t_max": 100.0}, "t_max 100 days is beyond the data of"),
+    ({"t_max": 20.0, "start_x": 100.0, "start_y": 110.0},
+     "is outside the domain (0.0, 218.3"),
+    ({"t_max": 20.0, "variable": "sst"}, "variable 'sst' not found in"),
+    ({"t_max": 20.0, "bbox": [0.0, 1.0, math.nan, math.nan]}, "bbox must be [lon0, lon1, lat0"),
+], ids=["t_max-beyond-data", "start-on-land", "no-variable", "half-bbox"])
+def test_field_sim_refuses_bad_netcdf_settings(tmp_path: Path, extra: dict, want: str) -> None:
+    path = island_file(tmp_path)
+    settings = {"scenario": "netcdf", "netcdf": str(path), "variable": "v", "max_speed": 10.0,
+                "sampling_interval": 1.0, "replanning_interval": 2.0, "clock_step": 0.5,
+                **extra}
+    params = write_params(tmp_path / "fs.yaml", "field_sim", **settings)
+    proc = start_node("stipp_field_sim", "field_sim", tmp_path, "fs_bad", params)
+    try:
+        proc.popen.wait(90)
+    finally:
+        out = proc.output()
+        proc.interrupt()
+    assert proc.popen.returncode == 2, out
+    assert "cannot build the netcdf world" in out and want in out, out
+    assert "Traceback" not in out
