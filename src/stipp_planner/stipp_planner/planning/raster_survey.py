@@ -189,7 +189,16 @@ def quick_fit(field_: Any, t_max: float, noise_variance: float, seed: int,
     X = np.vstack(pts)[:n_points]  # noqa: N806
     y = np.asarray(field_.value(X[:, 0], X[:, 1], X[:, 2]), dtype=float)
     y = y + rng.normal(0.0, math.sqrt(noise_variance), y.shape)
-    return fit_gp(X, y, init=None, iterations=iterations)
+    import torch
+
+    # One thread: a 300-point fit is too small to share, and on a loaded 2-core machine two
+    # threads took 51 s against 4 s for one, with the same result (notes/issue-15.md).
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return fit_gp(X, y, init=None, iterations=iterations)
+    finally:
+        torch.set_num_threads(threads)
 
 
 def derive_config(
