@@ -177,6 +177,10 @@ def test_survey_netcdf_on_a_synthetic_island(tmp_path: Path, capsys) -> None:  #
     # A start on the island: exit 2 naming the nearest valid start.
     assert main([*argv, "--start-xy", "50", "40"]) == 2
     assert "is on land; the nearest valid start is" in capsys.readouterr().err
+    # A start near the coast but closer than --clearance: the same error, naming a start.
+    assert main([*argv, "--start-xy", "52", "63", "--clearance", "3"]) == 2
+    assert "closer than the clearance 3 km to land; the nearest valid start is" in (
+        capsys.readouterr().err)
     # No plan (a start by the coast, inside the planners' buffer; 1 tree iteration): exit 3
     # with the reason. (The island is an ellipse on the map: 0.01 deg is 1.04 km x 1.11 km.)
     assert main([*argv, "--start-xy", "52", "63", "--max-iterations", "1", "--json",

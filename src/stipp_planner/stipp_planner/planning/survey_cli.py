@@ -22,7 +22,8 @@ Usage::
     survey --netcdf FILE --variable NAME [--bbox LON0 LON1 LAT0 LAT1] [--start DATE]
            [--t-max DAYS] [--sampling-interval DAYS] [--speed KM_PER_DAY]
            [--lengthscales LS_KM LT_DAYS | --fit] [--start-xy X Y] [--time-spacing DAYS]
-           [--resample DAYS] [--static DAYS] [--planner P] [--json OUT] [--write-params YAML]
+           [--resample DAYS] [--static DAYS] [--clearance KM] [--planner P] [--json OUT]
+           [--write-params YAML]
 """
 
 from __future__ import annotations
@@ -197,6 +198,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="fit the length scales to the raster (the default)")
     r.add_argument("--start-xy", type=float, nargs=2, default=None, metavar=("X", "Y"),
                    help="start [km in the map frame], default: the water nearest the centre")
+    r.add_argument("--clearance", type=float, default=0.0, metavar="KM",
+                   help="a --start-xy closer than this to land is an error naming the nearest "
+                        "valid start (default 0: only a start on land is)")
     r.add_argument("--time-spacing", type=float, default=None, metavar="DAYS",
                    help="override the spacing of the file's rasters (a wrong time axis)")
     r.add_argument("--resample", type=float, default=None, metavar="DAYS",
@@ -238,7 +242,8 @@ def _raster_setup(args: argparse.Namespace, config: PlannerConfig) -> tuple[Any,
         config = config.replace(max_wall_time=max(config.max_wall_time, 30.0))
     is_valid = water_predicate(field_, config.step_length)
     start, how["start"] = resolve_start(
-        field_, None if args.start_xy is None else tuple(args.start_xy), is_valid)
+        field_, None if args.start_xy is None else tuple(args.start_xy), is_valid,
+        clearance=args.clearance)
     if args.planner in PLANNER_NAMES[3:]:
         how["start"] = "the coverage pattern's first point (its own start)"
     config = config.replace(start=start)
@@ -261,10 +266,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         did not run as asked.
     """
     args = _parser().parse_args(argv)
-    if args.netcdf is None and any(getattr(args, k) is not None for k in (
-            "variable", "bbox", "start", "end", "t_max", "sampling_interval", "speed",
-            "lengthscales", "start_xy", "time_spacing", "resample", "static", "write_params")):
-        print("survey: error: the raster options need --netcdf PATH", file=sys.stderr)
+    raster_options = [k for k in (
+        "variable", "bbox", "start", "end", "t_max", "sampling_interval", "speed",
+        "lengthscales", "start_xy", "time_spacing", "resample", "static", "write_params")
+        if getattr(args, k) is not None] + (["clearance"] if args.clearance else [])
+    if args.netcdf is None and raster_options:
+        print(f"survey: error: the raster options need --netcdf PATH (got "
+              f"{', '.join('--' + k.replace('_', '-') for k in raster_options)})",
+              file=sys.stderr)
         return 2
     field_ = None
     wall = time.perf_counter()
