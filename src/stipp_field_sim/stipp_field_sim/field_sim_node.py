@@ -54,6 +54,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from stipp_field_sim import ros_io
 from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig
+from stipp_field_sim.callback_guard import CallbackGuard
 from stipp_field_sim.errors import ConfigError, InvalidInputError, StippError
 from stipp_field_sim.field import ScalarField
 from stipp_field_sim.resources import (
@@ -323,7 +324,11 @@ class FieldSimNode(Node):
         # newest valid one wins (a burst of plans must not hide a rejection from the counters).
         plans_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.create_subscription(Path, ros_io.TOPIC_WAYPOINTS, self._on_path, plans_qos)
+        # Every callback but the one-shot world build (which exits 2 on failure) inside the
+        # exception boundary: counted as callback_errors on /diagnostics, the node keeps going.
+        self._guard = CallbackGuard(self.get_logger())
+        self.create_subscription(Path, ros_io.TOPIC_WAYPOINTS,
+                                 self._guard.wrap("waypoints", self._on_path), plans_qos)
 
         self._counts = {f"path_rejected_{r}": 0 for r in PATH_REJECT_REASONS}
         self._counts.update(paths_accepted=0, lockstep_timeouts=0, samples_published=0)
@@ -344,8 +349,9 @@ class FieldSimNode(Node):
         self._first_wait: float | None = None
         self.exit_code = 0
         self._loader = self.create_timer(0.01, self._load, clock=self._wall)
-        self.create_timer(0.02, self._tick, clock=self._wall)
-        self.create_timer(1.0, self._publish_diagnostics, clock=self._wall)
+        self.create_timer(0.02, self._guard.wrap("tick", self._tick), clock=self._wall)
+        self.create_timer(1.0, self._guard.wrap("diagnostics", self._publish_diagnostics),
+                          clock=self._wall)
 
     # Parameters -----------------------------------------------------------------------
 
@@ -598,7 +604,8 @@ class FieldSimNode(Node):
             f"{self.get_fully_qualified_name()}: waypoints"),
             hardware_id=self.get_fully_qualified_name(),
             message=f"{self._state} at t = {self._t:g} s")
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self._counts.items())]
+        counts = {**self._counts, **self._guard.diagnostics()}
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(counts.items())]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = ros_io.seconds_to_stamp(self._t)
         self._pub_diag.publish(msg)

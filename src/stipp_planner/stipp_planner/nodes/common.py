@@ -18,15 +18,14 @@ and the node keeps serving its other callbacks and the next call of this one.
 
 from __future__ import annotations
 
-import functools
 import struct
 import time
-import traceback
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from stipp_field_sim.callback_guard import CallbackGuard  # noqa: F401 - re-exported
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.gp.validation import ValueLimits, sample_problem
 
@@ -262,8 +261,6 @@ class EarlySamples:
 
     def hold(self, msg: object) -> None:
         """Keep ``msg`` for later."""
-        import time
-
         if self._since is None:
             self._since = time.monotonic()
         self._held.append(msg)
@@ -293,8 +290,6 @@ class EarlySamples:
 
     def overdue(self) -> float:
         """Seconds held beyond ``max_wait`` (0 if none or not yet)."""
-        import time
-
         if self._since is None:
             return 0.0
         return max(0.0, time.monotonic() - self._since - self.max_wait)
@@ -388,84 +383,3 @@ class ConfigPublisher:
         msg.parameters_yaml = ros_io.parameters_yaml(self._node.get_name(), values)
         self._pub.publish(msg)
 
-
-class CallbackGuard:
-    """The exception boundary of a node's callbacks (subscriptions, timers, services).
-
-    rclpy lets an exception in a callback end ``spin`` and the process. Wrapped with
-    :meth:`wrap` (or :meth:`service`), a callback that raises is logged with the exception's
-    type, message and the line that raised it, once per (callback, exception type), then again
-    at most every ``log_period`` seconds with the number of repeats; every failure is counted
-    (:attr:`counts`, published on ``/diagnostics`` as ``callback_errors`` and
-    ``callback_errors_<name>``). ``KeyboardInterrupt`` and ``SystemExit`` pass through.
-
-    Args:
-        logger: The node's logger (``node.get_logger()``).
-        log_period: Least wall time between two log lines of one kind [s].
-    """
-
-    def __init__(self, logger: Any, log_period: float = 30.0) -> None:
-        self._logger, self.log_period = logger, log_period
-        self.counts: Counter[str] = Counter()
-        self._last_log: dict[tuple[str, str], float] = {}
-        self._unlogged: Counter[tuple[str, str]] = Counter()
-
-    def record(self, name: str, exc: BaseException) -> None:
-        """Count and (rate-limited) log a failure of callback ``name``."""
-        self.counts["callback_errors"] += 1
-        self.counts[f"callback_errors_{name}"] += 1
-        key = (name, type(exc).__name__)
-        now = time.monotonic()
-        last = self._last_log.get(key)
-        if last is not None and now - last < self.log_period:
-            self._unlogged[key] += 1
-            return
-        self._last_log[key] = now
-        frames = traceback.extract_tb(exc.__traceback__)
-        where = f" at {frames[-1].filename.rsplit('/', 1)[-1]}:{frames[-1].lineno}" \
-            if frames else ""
-        repeats = self._unlogged.pop(key, 0)
-        again = f" ({repeats} more since the last report)" if repeats else ""
-        try:
-            self._logger.error(f"callback {name!r} failed{again}: {type(exc).__name__}: {exc}"
-                               f"{where}; the node keeps running")
-        except Exception:  # noqa: BLE001 - a logger of a shut-down context must not re-raise
-            pass
-
-    def diagnostics(self) -> dict[str, int]:
-        """The failure counters for ``/diagnostics`` (``callback_errors`` always present)."""
-        return {"callback_errors": 0, **self.counts}
-
-    def wrap(self, name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
-        """``fn`` inside the boundary; a failed call returns ``None``."""
-        @functools.wraps(fn)
-        def guarded(*args: Any, **kwargs: Any) -> Any:
-            try:
-                return fn(*args, **kwargs)
-            except (KeyboardInterrupt, SystemExit):
-                raise
-            except BaseException as exc:  # noqa: BLE001 - the point of a boundary
-                self.record(name, exc)
-                return None
-
-        return guarded
-
-    def service(self, name: str, fn: Callable[[Any, Any], Any]) -> Callable[[Any, Any], Any]:
-        """A service callback inside the boundary: a failed call answers with its error.
-
-        The response (the callback's second argument) is returned with its ``error`` field,
-        if it has one, set to the exception, so the client gets an answer and no timeout.
-        """
-        @functools.wraps(fn)
-        def guarded(request: Any, response: Any) -> Any:
-            try:
-                return fn(request, response)
-            except (KeyboardInterrupt, SystemExit):
-                raise
-            except BaseException as exc:  # noqa: BLE001 - the point of a boundary
-                self.record(name, exc)
-                if hasattr(response, "error"):
-                    response.error = f"internal error: {type(exc).__name__}: {exc}"
-                return response
-
-        return guarded

@@ -32,6 +32,7 @@ from stipp_field_sim import ros_io
 from stipp_msgs.msg import PlannerStatus
 from stipp_planner.errors import ConfigError, InvalidInputError
 from stipp_planner.nodes.common import (
+    CallbackGuard,
     ConfigPublisher,
     diagnostic_array,
     land_mask,
@@ -132,9 +133,12 @@ class CoverageNode(Node):
 
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         ConfigPublisher(self, planner_param="pattern").publish()
-        self.create_subscription(PoseStamped, ros_io.TOPIC_POSE, self._on_pose, ros_io.QOS_POSE)
-        self.create_timer(0.05, self._tick, clock=self._wall)
-        self.create_timer(1.0, self._publish_diagnostics, clock=self._wall)
+        self._guard = CallbackGuard(self.get_logger())  # every callback inside the boundary
+        self.create_subscription(PoseStamped, ros_io.TOPIC_POSE,
+                                 self._guard.wrap("pose", self._on_pose), ros_io.QOS_POSE)
+        self.create_timer(0.05, self._guard.wrap("tick", self._tick), clock=self._wall)
+        self.create_timer(1.0, self._guard.wrap("diagnostics", self._publish_diagnostics),
+                          clock=self._wall)
         x0, y0 = self._source.start
         self.get_logger().info(
             f"coverage {self._source.name}: {self._source.waypoints.shape[0]} waypoints; start "
@@ -224,7 +228,8 @@ class CoverageNode(Node):
     def _publish_diagnostics(self) -> None:
         name = self.get_fully_qualified_name()
         self._pub_diag.publish(diagnostic_array(
-            f"{name}: vehicle/pose", name, {"pose_rejected": self._rejected_poses},
+            f"{name}: vehicle/pose", name,
+            {"pose_rejected": self._rejected_poses, **self._guard.diagnostics()},
             self.get_clock().now().to_msg(), f"{self._rejected_poses} poses rejected",
         ))
 

@@ -30,6 +30,7 @@ from stipp_planner.bag import BagReader
 from stipp_planner.bag.survey import SURVEY_TOPICS, stamp_seconds, survey_topics
 from stipp_planner.errors import ConfigError, StippError
 from stipp_planner.gp.validation import ValueLimits, sample_problem
+from stipp_planner.nodes.common import CallbackGuard
 from stipp_planner.nodes.recorder_node import STREAMS
 
 __all__ = ["ReplayNode", "load_replay", "main"]
@@ -157,7 +158,8 @@ class ReplayNode(Node):
                 "no bag given: waiting for the 'bag' parameter (ros2 param set "
                 f"{self.get_fully_qualified_name()} bag <path>)")
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.create_timer(v["clock_period"], self._tick,
+        self._guard = CallbackGuard(self.get_logger())  # a failing tick is logged and counted
+        self.create_timer(v["clock_period"], self._guard.wrap("tick", self._tick),
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _load(self, bag: str) -> None:
