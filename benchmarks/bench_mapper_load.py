@@ -14,7 +14,8 @@ Modes (``--modes``, in order): ``bounded`` (single messages at ``--rate``), ``ba
 ``--batch-rate`` samples/s as batches of ``--batch-size``), ``exact`` (single messages, exact
 GP; no target, it cannot keep up: O(n^2) per sample). ``--ramp R1,R2,...`` then runs the
 bounded mapper at each single-message rate for ``--ramp-duration`` s and reports the highest
-rate it kept up with (stops at the first miss).
+rate it kept up with (lag, publisher rate, RSS; the latency is printed, not judged; stops at the
+first miss).
 
 Targets (exit status 1 if one is missed): ``bounded`` and ``batch`` keep up (lag <=
 ``--max-end-lag`` s when publishing ends: the age of the newest sample in the GP, from the
@@ -284,7 +285,7 @@ def verdict(res: dict, args: argparse.Namespace) -> tuple[bool, list[str]]:
     if pub_rate < args.min_rate_fraction * res["rate"]:
         misses.append(f"the publisher reached only {pub_rate:.0f} samples/s")
     p99 = max((r["p99"] for r in res["rows"] if math.isfinite(r["p99"])), default=math.nan)
-    if res["mode"] == "bounded" and not p99 <= args.max_p99_ms:
+    if res["mode"] == "bounded" and not res.get("ramp") and not p99 <= args.max_p99_ms:
         misses.append(f"rolling p99 latency reached {p99:.1f} ms > {args.max_p99_ms:g} ms")
     rss = max(r["rss"] for r in res["rows"])
     if rss > args.max_rss_mb:

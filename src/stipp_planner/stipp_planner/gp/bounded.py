@@ -44,6 +44,9 @@ Policy (three rules, applied in this order):
    A cell's merged observation is kept up to date incrementally (running sums, and the
    quadratic form of the strided subset extended by its new members; :class:`_Cell`), so a new
    member costs at most 256 kernel evaluations amortised, and unchanged cells cost nothing.
+   The open rows are brought up to date lazily, when the factor or the observations are next
+   read (a prediction, :attr:`~BoundedSpatioTemporalGP.X`, ...), so a stream of small updates
+   between two predictions costs one re-merge, not one per update.
    A sample that arrives for an already closed bin is appended as its own observation.
 
 3. **Hard cap.** If more than ``max_observations`` remain, the oldest are dropped as well (the
@@ -347,6 +350,7 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
         self._oy = np.zeros(0)
         self._on = np.zeros(0)
         self._alpha: np.ndarray | None = None
+        self._open_dirty = False
         self.t_newest = -math.inf
         self.t_cut = -math.inf
         self._stats: dict[str, int] = {"absorbed": 0, "merged": 0, "expired_on_arrival": 0,
@@ -362,22 +366,25 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
     @property
     def X(self) -> np.ndarray:  # noqa: N802 - the conventional name of the design matrix
         """Kept (merged) observation inputs, shape ``(m, 3)``."""
+        self._ensure_open()
         return np.vstack([self._cx, self._ox])
 
     @property
     def y(self) -> np.ndarray:
         """Kept (merged) observation values, shape ``(m,)``."""
+        self._ensure_open()
         return np.concatenate([self._cy, self._oy])
 
     @property
     def noise_variances(self) -> np.ndarray:
         """Noise variance of each kept observation, shape ``(m,)`` [field units^2]."""
+        self._ensure_open()
         return np.concatenate([self._cn, self._on])
 
     @property
     def n_observations(self) -> int:
         """Observations in the factor now (after merging and dropping), ``m``."""
-        return int(self._cy.size + self._oy.size)
+        return int(self._cy.size + len(self._open))
 
     @property
     def valid_from(self) -> float:
@@ -452,7 +459,7 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
         if late_x:  # merging off, or a bin that already closed: each its own observation
             self._close_open_cells()
             self._append_closed(np.array(late_x), np.array(late_y), np.array(late_n))
-        self._refresh_open()
+        self._open_dirty = True  # re-merged when next needed (a prediction, X, ...)
         self._enforce_bounds()
         self._alpha = None
 
@@ -490,8 +497,14 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
         self._open = {}
         self._append_closed(x, y, n)
 
+    def _ensure_open(self) -> None:
+        """Bring the open cells' rows of the factor up to date if samples joined them."""
+        if self._open_dirty:
+            self._refresh_open()
+
     def _refresh_open(self) -> None:
         """Re-merge the open cells and put them back at the end of the factor."""
+        self._open_dirty = False
         self._factor.truncate(self._cy.size)
         x, y, n = self._merged()
         if x.shape[0]:
@@ -508,7 +521,7 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
             cut = self.t_newest - self.window
         keep = self._cx[:, 2] >= cut
         expired = int((~keep).sum())
-        over = int(keep.sum()) + self._oy.size - self._policy.max_observations
+        over = int(keep.sum()) + len(self._open) - self._policy.max_observations
         capped = 0
         if over > 0:
             # Keep the cap with room for one slack's worth of growth, so it is not hit per update.
@@ -534,6 +547,7 @@ class BoundedSpatioTemporalGP(PosteriorPredictions):
     # Predictions -------------------------------------------------------------------------
 
     def _factorization(self) -> _Factor:
+        self._ensure_open()
         return self._factor
 
     def summary(self) -> dict[str, Any]:
