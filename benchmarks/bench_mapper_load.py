@@ -236,7 +236,8 @@ def run_mode(mode: str, rate: float, duration: float, args: argparse.Namespace, 
                          p99=float(c.get("update_latency_ms_p99", "nan")),
                          cpu=float(c.get("update_compute_ms_per_sample_p50", "nan")),
                          kept=int(c.get("gp_observations", 0)),
-                         lag=float(c.get("newest_sample_age_s", "inf"))))
+                         # Before the first sample is in the GP, the whole run so far is lag.
+                         lag=float(c.get("newest_sample_age_s", "inf")) if in_gp else el))
         r = rows[-1]
         print(f"  [{mode} {rate:g}/s] t={el:5.1f}s sent={sent:7d} recv={r['received']:7d} "
               f"in_gp={in_gp:7d} kept={r['kept']:5d} age={r['lag']:6.2f}s "
