@@ -184,6 +184,16 @@ def sample_problem(x: float, y: float, t: float, value: float, noise_variance: f
         ``(reason, detail)`` with ``reason`` from :data:`PLAUSIBILITY_REASONS`, or ``None``.
     """
     lim = limits or ValueLimits()
+    # Fast path for plain plausible numbers (the gate runs this per sample, 10^4 per second on
+    # fast sensors): the same rules as below, without building the dicts of the error message.
+    try:
+        isfinite, coord = math.isfinite, lim.max_abs_coordinate
+        if (isfinite(t) and isfinite(x) and isfinite(y) and isfinite(value)
+                and 0.0 < noise_variance <= lim.noise_limit and abs(x) <= coord
+                and abs(y) <= coord and abs(value) <= lim.max_abs_value):
+            return None
+    except (TypeError, ValueError, OverflowError):
+        pass  # not plain numbers: the general path below says why
     numbers = {"x": x, "y": y, "t": t, "value": value, "noise_variance": noise_variance}
     try:
         floats = {k: float(v) for k, v in numbers.items()}

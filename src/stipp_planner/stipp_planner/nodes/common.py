@@ -77,6 +77,7 @@ class SampleGate:
     limits: ValueLimits = field(default_factory=ValueLimits)
     counts: Counter[str] = field(default_factory=Counter)
     _seen: set[bytes] = field(default_factory=set, repr=False)
+    _last_key: bytes = field(default=b"", repr=False)
 
     def __post_init__(self) -> None:
         """Start every counter at zero, so ``/diagnostics`` always lists all reasons."""
@@ -114,7 +115,8 @@ class SampleGate:
                     f"stamp {stamp:.3f} s before the mission start {self.mission_start:.3f} s")
         if stamp > now + self.stamp_tolerance:
             return "stamp_in_future", f"stamp {stamp:.3f} s is after now ({now:.3f} s)"
-        if self._key(x, y, stamp) in self._seen:
+        self._last_key = key = self._key(x, y, stamp)  # admit() remembers it
+        if key in self._seen:
             return "duplicate", f"a sample at ({x:g}, {y:g}, t={stamp:.3f}) was already accepted"
         return None
 
@@ -125,7 +127,7 @@ class SampleGate:
         if verdict is None:
             self.counts["accepted"] += 1
             if len(self._seen) < _MAX_SEEN:
-                self._seen.add(self._key(x, y, stamp))
+                self._seen.add(self._last_key)
         else:
             self.counts[verdict[0]] += 1
         return verdict
