@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from stipp_field_sim import ros_io
 from stipp_msgs.msg import Sample as SampleMsg
 
 __all__ = ["AcceptedSamples"]
@@ -35,12 +34,14 @@ class AcceptedSamples:
         """Append messages (in order)."""
         if not msgs:
             return
-        floats = np.array([(m.x, m.y, m.value, m.noise_variance,
-                            ros_io.stamp_to_seconds(m.header.stamp)) for m in msgs], dtype=float)
-        stamps = np.array([(m.header.stamp.sec, m.header.stamp.nanosec) for m in msgs],
-                          dtype=np.int64)
-        names = np.array([(self._index(m.header.frame_id), self._index(m.sensor_id))
-                          for m in msgs], dtype=np.int32)
+        index = self._index
+        rows = [(m.x, m.y, m.value, m.noise_variance, m.header.stamp.sec, m.header.stamp.nanosec,
+                 index(m.header.frame_id), index(m.sensor_id)) for m in msgs]
+        floats = np.array([r[:4] for r in rows], dtype=float)
+        stamps = np.array([r[4:6] for r in rows], dtype=np.int64)
+        # The same float seconds as ros_io.stamp_to_seconds (the GP's inputs on a rebuild).
+        floats = np.column_stack([floats, stamps[:, 0] + stamps[:, 1] * 1e-9])
+        names = np.array([r[6:] for r in rows], dtype=np.int32)
         self._chunks.append((floats, stamps, names))
         self._n += len(msgs)
 

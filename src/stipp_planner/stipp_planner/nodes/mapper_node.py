@@ -386,13 +386,12 @@ class MapperNode(Node):
         self._pending.append((msg, time.monotonic() if arrived is None else arrived))
 
     def _arrays(self, msgs: list[SampleMsg]) -> tuple[np.ndarray, np.ndarray, Any]:
-        start = self._gate.mission_start
-        X = np.array([[m.x, m.y, ros_io.stamp_to_seconds(m.header.stamp) - start]  # noqa: N806
-                      for m in msgs], dtype=float).reshape(-1, 3)
-        y = np.array([m.value for m in msgs], dtype=float)
-        noise = (np.array([m.noise_variance for m in msgs], dtype=float)
-                 if self.get_parameter("use_sample_noise").value else None)
-        return X, y, noise
+        cols = np.array([(m.x, m.y, ros_io.stamp_to_seconds(m.header.stamp), m.value,
+                          m.noise_variance) for m in msgs], dtype=float).reshape(-1, 5)
+        X = cols[:, :3].copy()  # noqa: N806
+        X[:, 2] -= self._gate.mission_start
+        noise = cols[:, 4].copy() if self.get_parameter("use_sample_noise").value else None
+        return X, cols[:, 3].copy(), noise
 
     def _update(self) -> None:
         """Admit the received samples and append the accepted ones to the GP in one block."""
