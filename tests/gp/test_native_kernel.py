@@ -11,7 +11,8 @@ import pytest
 import torch
 
 from stipp_planner.errors import InvalidInputError
-from stipp_planner.gp import information, native
+from stipp_planner.gp import native
+from stipp_planner.gp.information import exact, native_adapter
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.information import InformationModel
@@ -139,7 +140,7 @@ def test_threads_share_columns_to_rounding(
         single = InformationModel(hyper, past, grid)
         g1 = single.gains(single.root(), cand)
         kid1 = single.extend(single.root(), cand[2:3])[0]
-        monkeypatch.setattr(information, "_NATIVE_THREAD_FLOPS", 0.0)  # always split
+        monkeypatch.setattr(native_adapter, "NATIVE_THREAD_FLOPS", 0.0)  # always split
         torch.set_num_threads(threads)
         multi = InformationModel(hyper, past, grid, workers=workers)
         # The root variance comes from torch products, whose rounding may follow the threads;
@@ -167,7 +168,7 @@ def test_underflow_groups_and_variance_floor_match_torch() -> None:
     comp = InformationModel(hyper, past, grid, kernel="compiled")
     tor = InformationModel(hyper, past, grid, kernel="torch")
     u_min = float(comp.variance(comp.root()).min()) / hyper.outputscale
-    assert np.log(u_min * hyper.noise_variance) * grid.nt < information._LOG_UNDERFLOW
+    assert np.log(u_min * hyper.noise_variance) * grid.nt < exact.LOG_UNDERFLOW
     np.testing.assert_allclose(comp.gains(comp.root(), cand), tor.gains(tor.root(), cand),
                                rtol=1e-9)
     a = comp.extend(comp.root(), cand[5:6])[0]

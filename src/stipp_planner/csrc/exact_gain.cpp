@@ -76,6 +76,15 @@ struct Args {
   double floor_;
   double *prods;
   double *const *u_kids;
+  // Tree form (stipp_exact_gain_products_tree; all NULL / 0 in the single-parent form): each
+  // candidate b has its own parent, whose branch is depth[b] rows of the node stores (row
+  // indices branch_idx[b * D + j]) and whose normalised variance is u_c[b]; lam rows are
+  // lam_ld = n_past + D long.
+  long D = 0, lam_ld = 0;
+  const long *depth = nullptr, *branch_idx = nullptr;
+  const double *ks_store = nullptr, *f_store = nullptr;
+  const double *const *u_c = nullptr;
+  double *vsum = nullptr, *vmin = nullptr;  // optional (k, ns): sum and min over time of x
 };
 
 // Where the rows of the columns being evaluated are, with their row strides: in the caller's
@@ -93,14 +102,23 @@ struct Cols {
 template <int C, typename V>
 inline void first_product(const Args &a, const Cols &cols, long i, long b, long k0, V *acc) {
   UNROLL for (int k = 0; k < C; ++k) acc[k] = V{};
-  const double *lam = a.lam + b * a.nd;
+  const double *lam = a.lam + b * a.lam_ld;
   const double *f = a.f_a + k0;
   for (long j = 0; j < a.n_past; ++j) {  // past observations' rows
     const V y = load<V>(cols.ks_past + j * cols.ld_past) * lam[j];
     const double *fj = f + j * a.r;
     UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
   }
-  for (long j = a.n_past; j < a.nd; ++j) {  // the branch's planned observations' rows
+  if (a.branch_idx) {  // tree form: this candidate's parent's branch, rows of the node stores
+    const long *idx = a.branch_idx + b * a.D;
+    const double *lb = lam + a.n_past;
+    for (long j = 0; j < a.depth[b]; ++j) {
+      const V y = load<V>(a.ks_store + idx[j] * a.ns + i) * lb[j];
+      const double *fj = a.f_store + idx[j] * a.r + k0;
+      UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
+    }
+  }
+  for (long j = a.n_past; j < a.nd && !a.branch_idx; ++j) {  // the branch's planned rows
     const V y = load<V>(cols.ks_branch + (j - a.n_past) * cols.ld_branch) * lam[j];
     const double *fj = f + j * a.r;
     UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
@@ -119,7 +137,8 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
   const V fl = V{} + a.floor_;
   const long n_groups = (a.nt + a.group - 1) / a.group;
   double *pb = a.prods + b * n_groups * a.ns + i;
-  double *ub = a.u_kids ? a.u_kids[b] + i : nullptr;
+  double *ub = a.u_kids && a.u_kids[b] ? a.u_kids[b] + i : nullptr;
+  V sm = V{}, mn = V{} + 1e300;
   for (long g = 0; g < n_groups; ++g) {
     const long t1 = (g + 1) * a.group < a.nt ? (g + 1) * a.group : a.nt;
     V p = V{} + 1.0;
@@ -134,6 +153,8 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
         V x = load<V>(cols.u + (t + s) * cols.ld_u) - c[s] * c[s];
         x = x > fl ? x : fl;
         if (ub) store(ub + (t + s) * a.ns, x);
+        sm += x;
+        mn = x < mn ? x : mn;
         c[s] = x;
       }
       UNROLL for (int s = 0; s < T; s += 2) p *= c[s] * c[s + 1];
@@ -145,10 +166,14 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
       V x = load<V>(cols.u + t * cols.ld_u) - c * c;
       x = x > fl ? x : fl;
       if (ub) store(ub + t * a.ns, x);
+      sm += x;
+      mn = x < mn ? x : mn;
       p *= x;
     }
     store(pb + g * a.ns, p);
   }
+  if (a.vsum) store(a.vsum + b * a.ns + i, sm);
+  if (a.vmin) store(a.vmin + b * a.ns + i, mn);
 }
 
 // Chunked form, for ranks above kMaxRank or the identity basis. Rank columns k0 .. k0 + C of
@@ -206,7 +231,8 @@ void cells_chunked(const Args &a, const Cols &cols, long i, long b, double *c) {
   const V fl = V{} + a.floor_;
   const long n_groups = (a.nt + a.group - 1) / a.group;
   double *pb = a.prods + b * n_groups * a.ns + i;
-  double *ub = a.u_kids ? a.u_kids[b] + i : nullptr;
+  double *ub = a.u_kids && a.u_kids[b] ? a.u_kids[b] + i : nullptr;
+  V sm = V{}, mn = V{} + 1e300;
   for (long g = 0; g < n_groups; ++g) {
     const long t1 = (g + 1) * a.group < a.nt ? (g + 1) * a.group : a.nt;
     V p0 = V{} + 1.0, p1 = p0;  // two chains: the products' latency, not their count, binds
@@ -216,6 +242,8 @@ void cells_chunked(const Args &a, const Cols &cols, long i, long b, double *c) {
       V x = load<V>(cols.u + t * cols.ld_u) - ct * ct;
       x = x > fl ? x : fl;
       if (ub) store(ub + t * a.ns, x);
+      sm += x;
+      mn = x < mn ? x : mn;
       if (t & 1)
         p1 *= x;
       else
@@ -223,6 +251,8 @@ void cells_chunked(const Args &a, const Cols &cols, long i, long b, double *c) {
     }
     store(pb + g * a.ns, p0 * p1);
   }
+  if (a.vsum) store(a.vsum + b * a.ns + i, sm);
+  if (a.vmin) store(a.vmin + b * a.ns + i, mn);
 }
 
 // The W columns from i for every candidate. With several candidates the columns' rows are
@@ -230,7 +260,8 @@ void cells_chunked(const Args &a, const Cols &cols, long i, long b, double *c) {
 // the chunked form, whose c takes nt x W more of `packed`.
 template <int R>
 void vector_columns(const Args &a, long i, double *packed) {
-  Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i, a.ns, a.ns, a.ns};
+  Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u ? a.u + i : nullptr,
+            a.ns, a.ns, a.ns};
   if (a.ks_past_tiles) {
     cols.ks_past = a.ks_past_tiles + (i / W) * a.n_past * W;
     cols.ld_past = W;
@@ -243,6 +274,26 @@ void vector_columns(const Args &a, long i, double *packed) {
       cols.ks_past = p;
       cols.ld_past = W;
     }
+  }
+  if (a.u_c) {  // tree form: every candidate reads its own parent's variance
+    if constexpr (R == 0) {
+      double *c = packed + W * (a.nd + a.nt);
+      for (long b = 0; b < a.k; ++b) {
+        Cols cb = cols;
+        cb.u = a.u_c[b] + i;
+        cells_chunked<vec>(a, cb, i, b, c);
+      }
+    } else {
+      for (long b = 0; b < a.k; ++b) {
+        Cols cb = cols;
+        cb.u = a.u_c[b] + i;
+        cells<R, vec>(a, cb, i, b);
+      }
+    }
+    return;
+  }
+  if (a.k >= 2) {
+    double *p = packed;
     for (long j = a.n_past; j < a.nd; ++j)
       std::memcpy(p + W * j, cols.ks_branch + (j - a.n_past) * a.ns, kVectorBytes);
     for (long t = 0; t < a.nt; ++t)
@@ -264,13 +315,15 @@ template <int R>
 void tail_columns(const Args &a) {
   std::vector<double> c(R == 0 ? a.nt : 0);
   for (long i = a.ns - a.ns % W; i < a.ns; ++i) {
-    const Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u + i,
+    const Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u ? a.u + i : nullptr,
                     a.ns, a.ns, a.ns};
     for (long b = 0; b < a.k; ++b) {
+      Cols cb = cols;
+      if (a.u_c) cb.u = a.u_c[b] + i;
       if constexpr (R == 0)
-        cells_chunked<double>(a, cols, i, b, c.data());
+        cells_chunked<double>(a, cb, i, b, c.data());
       else
-        cells<R, double>(a, cols, i, b);
+        cells<R, double>(a, cb, i, b);
     }
   }
 }
@@ -378,8 +431,46 @@ int stipp_exact_gain_products(long r, long n_past, long nd, long nt, long ns, lo
   if (kMaxRank == 0 || r < 1 || (!basis && r != nt) || n_past < 0 || nd < n_past || nt < 1 ||
       ns < 1 || k < 0 || group < 1)
     return 1;
-  const Args a{r, n_past, nd, nt, ns, k, group, ks_past, ks_past_tiles, ks_branch, f_a, lam,
-               ks_c, f_c, coef, basis, u, floor_, prods, u_kids};
+  Args a{r, n_past, nd, nt, ns, k, group, ks_past, ks_past_tiles, ks_branch, f_a, lam,
+         ks_c, f_c, coef, basis, u, floor_, prods, u_kids};
+  a.lam_ld = nd;
+  Kernels::fns[basis && r <= kMaxRank ? r : 0](a, n_threads < 1 ? 1 : n_threads);
+  return 0;
+}
+
+// The tree form: candidate b extends its own parent, whose planned observations are the rows
+// branch_idx[b * D .. b * D + depth[b]) of the node stores ks_store (rows of ns) and f_store
+// (rows of r), and whose normalised variance is u_c[b] (nt, ns). lam is (k, n_past + D): the
+// past part, then the branch part (entries past depth[b] are not read); f_a holds the past
+// rows only (n_past, r). u_kids may be NULL or hold NULL entries (no variance kept); vsum and
+// vmin (k, ns), if not NULL, receive the sum and the minimum over time of each new variance.
+// Same arithmetic per candidate as stipp_exact_gain_products. Returns 0, or 1 as that does.
+int stipp_exact_gain_products_tree(long r, long n_past, long D, long nt, long ns, long k,
+                                   long group, const double *ks_past,
+                                   const double *ks_past_tiles, const double *f_a,
+                                   const double *ks_store, const double *f_store,
+                                   const long *branch_idx, const long *depth,
+                                   const double *lam, const double *ks_c, const double *f_c,
+                                   const double *coef, const double *basis,
+                                   const double *const *u_c, double floor_, double *prods,
+                                   double *const *u_kids, double *vsum, double *vmin,
+                                   int n_threads) {
+  if (kMaxRank == 0 || r < 1 || (!basis && r != nt) || n_past < 0 || D < 0 || nt < 1 ||
+      ns < 1 || k < 0 || group < 1 || !u_c || !branch_idx || !depth)
+    return 1;
+  for (long b = 0; b < k; ++b)
+    if (depth[b] < 0 || depth[b] > D || !u_c[b]) return 1;
+  Args a{r, n_past, n_past + D, nt, ns, k, group, ks_past, ks_past_tiles, nullptr, f_a, lam,
+         ks_c, f_c, coef, basis, nullptr, floor_, prods, u_kids};
+  a.D = D;
+  a.lam_ld = n_past + D;
+  a.depth = depth;
+  a.branch_idx = branch_idx;
+  a.ks_store = ks_store;
+  a.f_store = f_store;
+  a.u_c = u_c;
+  a.vsum = vsum;
+  a.vmin = vmin;
   Kernels::fns[basis && r <= kMaxRank ? r : 0](a, n_threads < 1 ? 1 : n_threads);
   return 0;
 }

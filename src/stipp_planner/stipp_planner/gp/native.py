@@ -23,14 +23,16 @@ from __future__ import annotations
 import ctypes
 import importlib.machinery
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 __all__ = ["available", "chunk_rank", "compiled_for", "cpu_mismatch", "describe",
-           "exact_gain_products", "load_error", "max_rank", "pack_columns", "usable",
-           "vector_cells"]
+           "exact_gain_products", "exact_gain_products_tree", "load_error", "max_rank",
+           "pack_columns", "usable", "vector_cells"]
 
 _LIB: ctypes.CDLL | None = None
 _ERROR: str | None = None
@@ -67,6 +69,13 @@ def _load() -> ctypes.CDLL | None:
             _L, _L, _L, _L, _L, _L, _L,  # r, n_past, nd, nt, ns, k, group
             _P, _P, _P, _P, _P, _P, _P, _P, _P, _P,  # ks_past, ks_past_tiles, ... u
             ctypes.c_double, _P, _P, ctypes.c_int,  # floor, prods, u_kids, threads
+        ]
+        lib.stipp_exact_gain_products_tree.restype = ctypes.c_int
+        lib.stipp_exact_gain_products_tree.argtypes = [
+            _L, _L, _L, _L, _L, _L, _L,  # r, n_past, D, nt, ns, k, group
+            _P, _P, _P, _P, _P, _P, _P,  # ks_past, ks_past_tiles, f_a, stores, idx, depth
+            _P, _P, _P, _P, _P, _P,  # lam, ks_c, f_c, coef, basis, u_c
+            ctypes.c_double, _P, _P, _P, _P, ctypes.c_int,  # floor, prods, kids, sums, threads
         ]
     except (OSError, AttributeError) as exc:
         _ERROR = f"could not load {found[0].name}: {exc}"
@@ -249,4 +258,114 @@ def exact_gain_products(
     )
     if status != 0:
         raise RuntimeError(f"exact-gain kernel rejected r={r}, nd={nd}, nt={nt}, ns={ns}")
+    return prods
+
+
+def exact_gain_products_tree(
+    *,
+    ks_past: torch.Tensor,
+    ks_past_tiles: torch.Tensor | None,
+    f_past: torch.Tensor,
+    ks_store: torch.Tensor,
+    f_store: torch.Tensor,
+    branch_idx: np.ndarray,
+    depth: np.ndarray,
+    lam: torch.Tensor,
+    ks_c: torch.Tensor,
+    f_c: torch.Tensor,
+    coef: torch.Tensor,
+    basis: torch.Tensor | None,
+    u_c: Sequence[torch.Tensor],
+    floor: float | None,
+    group: int,
+    u_kids: Sequence[torch.Tensor | None] | None,
+    vsum: torch.Tensor | None,
+    vmin: torch.Tensor | None,
+    threads: int,
+) -> torch.Tensor:
+    """Like :func:`exact_gain_products`, each candidate extending a parent of its own.
+
+    The planning tree's batched form (Booth & Carpin, Algorithm 1, evaluated for the near-node
+    extensions of several iterations at once): candidate ``b``'s parent has ``depth[b]`` planned
+    observations, rows ``branch_idx[b, :depth[b]]`` of the node stores, and normalised grid
+    variance ``u_c[b]``.
+
+    Args:
+        ks_past: Spatial grid-factor rows of the past observations, ``(n, ns)``.
+        ks_past_tiles: The same rows as :func:`pack_columns` makes them, or ``None``.
+        f_past: Their projected temporal rows, ``(n, r)``.
+        ks_store: Spatial rows of the planned observations of every node, ``(cap, ns)``.
+        f_store: Their projected temporal rows, ``(cap, r)``.
+        branch_idx: Store rows of each candidate's parent branch, ``(k, D)`` int64.
+        depth: Rows used per candidate, ``(k,)`` int64, each in ``[0, D]``.
+        lam: Coefficients over past and branch, ``(k, n + D)`` (times sigma).
+        ks_c: The candidates' spatial rows, ``(k, ns)``.
+        f_c: Their projected temporal rows, ``(k, r)``.
+        coef: Their own coefficients, ``(k,)`` (times sigma).
+        basis: Orthonormal time basis ``(nt, r)``, or ``None`` for the identity.
+        u_c: Each candidate's parent variance, ``k`` arrays ``(nt, ns)``.
+        floor: Lower clamp of the new variances, or ``None``.
+        group: Time steps per product group.
+        u_kids: ``k`` arrays ``(nt, ns)`` or ``None`` entries receiving the new variances, or
+            ``None``.
+        vsum: ``(k, ns)`` receiving the sum over time of the new variances, or ``None``.
+        vmin: ``(k, ns)`` receiving their minimum over time, or ``None``.
+        threads: Threads to share the spatial columns among.
+
+    Returns:
+        ``(k, G, ns)`` products, ``G = ceil(nt / group)``.
+
+    Raises:
+        ValueError: If an array is not contiguous float64 or its shape does not match.
+        RuntimeError: If the kernel is not available or rejects the sizes.
+    """
+    lib = _load()
+    if lib is None:
+        raise RuntimeError(f"exact-gain kernel unavailable: {_ERROR}")
+    if group < 1:
+        raise ValueError(f"exact_gain_products_tree: group must be at least 1, got {group}")
+    k = int(ks_c.shape[0])
+    n_past, ns = ks_past.shape
+    nt = u_c[0].shape[0] if k else 1
+    r = nt if basis is None else basis.shape[-1]
+    d_max = int(branch_idx.shape[1]) if branch_idx.ndim == 2 else 0
+    if len(u_c) != k or branch_idx.shape[0] != k or depth.shape != (k,):
+        raise ValueError(f"exact_gain_products_tree: {k} candidates, got {len(u_c)} parents, "
+                         f"branch_idx {branch_idx.shape}, depth {depth.shape}")
+    if branch_idx.dtype != np.int64 or depth.dtype != np.int64:
+        raise ValueError("exact_gain_products_tree: branch_idx and depth must be int64")
+    branch_idx = np.ascontiguousarray(branch_idx)
+    if k and (depth.min() < 0 or depth.max() > d_max):
+        raise ValueError(f"exact_gain_products_tree: depth must be in [0, {d_max}]")
+    used = branch_idx[np.arange(d_max)[None, :] < depth[:, None]]
+    if used.size and (used.min() < 0 or used.max() >= ks_store.shape[0]):
+        raise ValueError("exact_gain_products_tree: branch_idx outside the node stores")
+    n_groups = -(-nt // group)
+    prods = torch.empty((k, n_groups, ns), dtype=torch.float64)
+    if k == 0:
+        return prods
+    for t in u_c:
+        _ptr(t, "u_c", (nt, ns))
+    parents = (ctypes.c_void_p * k)(*[t.data_ptr() for t in u_c])
+    kids = None
+    if u_kids is not None:
+        if len(u_kids) != k:
+            raise ValueError(f"exact_gain_products_tree: {k} u_kids expected, got {len(u_kids)}")
+        for t in u_kids:
+            _ptr(t, "u_kids", (nt, ns))
+        kids = (ctypes.c_void_p * k)(*[None if t is None else t.data_ptr() for t in u_kids])
+    w = vector_cells()
+    tiles = (ns // w, n_past, w) if w else None
+    status = lib.stipp_exact_gain_products_tree(
+        r, n_past, d_max, nt, ns, k, group,
+        _ptr(ks_past, "ks_past", (n_past, ns)), _ptr(ks_past_tiles, "ks_past_tiles", tiles),
+        _ptr(f_past, "f_a", (n_past, r)), _ptr(ks_store, "ks_store", (ks_store.shape[0], ns)),
+        _ptr(f_store, "f_store", (f_store.shape[0], r)), branch_idx.ctypes.data,
+        depth.ctypes.data, _ptr(lam, "lam", (k, n_past + d_max)), _ptr(ks_c, "ks_c", (k, ns)),
+        _ptr(f_c, "f_c", (k, r)), _ptr(coef, "coef", (k,)), _ptr(basis, "basis", (nt, r)),
+        parents, -float("inf") if floor is None else float(floor), prods.data_ptr(), kids,
+        _ptr(vsum, "vsum", (k, ns)), _ptr(vmin, "vmin", (k, ns)), int(threads),
+    )
+    if status != 0:
+        raise RuntimeError(f"exact-gain kernel rejected r={r}, D={d_max}, nt={nt}, ns={ns}")
     return prods

@@ -1,0 +1,71 @@
+"""The compiled kernel (:mod:`~stipp_planner.gp.native`) as an evaluator of tree batches.
+
+Booth & Carpin, Algorithm 1, batched across parents: one call of the compiled kernel's tree
+form evaluates every (parent, candidate) pair of a batch, each candidate reading its own
+parent's branch rows (by index into the node store) and grid variance, so a planning tree's
+near-node extensions of many iterations cost one call. The children's variances go straight
+into pooled buffers, their sums and minima come out of the same pass (no per-node torch
+reductions), and the gains are one division, log and sum over the batch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from stipp_planner.gp import native
+from stipp_planner.gp.information.batch import ExactContext, TreeBatch
+from stipp_planner.gp.information.cache import Entry
+
+__all__ = ["NATIVE_THREAD_FLOPS", "NativeKernel"]
+
+#: Work of one call [flop] below which the compiled kernel runs on one thread. Measured for one
+#: candidate on this 2-core VM: two threads took 58 instead of 66 us at 1.7 Mflop, 88 instead of
+#: 125 us at 3.6 Mflop.
+NATIVE_THREAD_FLOPS = 1e6
+
+
+class NativeKernel:
+    """Tree batches through the compiled kernel's tree form."""
+
+    name = "compiled"
+
+    def run(
+        self, b: TreeBatch, ctx: ExactContext
+    ) -> tuple[np.ndarray, list[Entry | None], np.ndarray]:
+        """Gains, child entries and mean variances of a batch."""
+        k, nt, ns = b.k, ctx.nt, ctx.ns
+        n_rows = b.lam.shape[1]
+        per_cell = n_rows * nt if ctx.basis is None else ctx.r * (n_rows + nt)
+        threads = ctx.policy.threads()
+        if 2.0 * k * ns * per_cell < NATIVE_THREAD_FLOPS:
+            threads = 1
+        u_kids = ([ctx.pool.take() if b.keep is None or b.keep[i] else None for i in range(k)]
+                  if b.make else None)
+        vsum = torch.empty((k, ns), dtype=torch.float64) if b.make else None
+        vmin = torch.empty((k, ns), dtype=torch.float64) if b.make else None
+        entries = b.parent_entries
+        prods = native.exact_gain_products_tree(
+            ks_past=ctx.ks_past, ks_past_tiles=ctx.ks_past_tiles, f_past=ctx.f_past,
+            ks_store=ctx.store.ks, f_store=ctx.store.f, branch_idx=b.anc, depth=b.depth,
+            lam=b.lam, ks_c=b.ks_c, f_c=b.f_c, coef=b.coef, basis=ctx.basis,
+            u_c=[entries[j].u for j in b.pidx], floor=b.floor, group=b.group, u_kids=u_kids,
+            vsum=vsum, vmin=vmin, threads=threads,
+        )
+        if len(entries) == 1:
+            p_old = entries[0].products(b.group)[None]
+        else:
+            stacked = torch.stack([e.products(b.group) for e in entries])
+            p_old = stacked[torch.from_numpy(b.pidx)]
+        ratio = torch.div(prods, p_old, out=None if b.make else prods)
+        gains = ratio.log_().sum(dim=(1, 2)).numpy() * -0.5
+        np.maximum(gains, 0.0, out=gains)
+        if vsum is None or vmin is None or u_kids is None:
+            return gains, [], np.zeros(0)
+        means = vsum.sum(dim=1).numpy() * (ctx.s2 / (nt * ns))
+        mins = vmin.amin(dim=1).tolist()
+        kids: list[Entry | None] = [
+            None if u is None else Entry(u, mins[i], (b.group, prods[i]), pooled=True)
+            for i, u in enumerate(u_kids)
+        ]
+        return gains, kids, means
