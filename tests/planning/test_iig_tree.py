@@ -8,9 +8,11 @@ against an oracle rather than against the code under test.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,6 +46,7 @@ class DenseInformationModel:
         self.obs, self.grid, self.ls, self.lt, self.noise = observed, grid, ls, lt, noise
         self.root_var = self._variance(np.zeros((0, 3)))
         self.released = 0
+        self.batch_calls = 0
 
     def _variance(self, planned: np.ndarray) -> np.ndarray:
         x = np.vstack([self.obs, planned])
@@ -63,6 +66,11 @@ class DenseInformationModel:
 
     def extend(self, parent: _State, candidates: np.ndarray) -> list[_State]:
         return [self._state(np.vstack([parent.planned, c[None, :]])) for c in candidates]
+
+    def extend_batch(self, parents: list[_State], candidates: np.ndarray,
+                     keep_variance: np.ndarray | None = None) -> list[_State]:
+        self.batch_calls += 1
+        return [self.extend(p, c[None, :])[0] for p, c in zip(parents, candidates, strict=True)]
 
     def gains(self, parent: _State, candidates: np.ndarray) -> np.ndarray:
         return np.array([s.gain for s in self.extend(parent, candidates)])
@@ -284,3 +292,127 @@ def test_edges_do_not_jump_over_a_thin_wall() -> None:
     for child in range(1, tree.size):
         a, b = tree.xyt[tree.parents[child], :2], tree.xyt[child, :2]
         assert (a[0] < 245.0) == (b[0] < 245.0), (a, b)
+
+
+GOLDEN = Path(__file__).with_name("data") / "iig_tree_one_at_a_time.npz"
+
+
+def _golden_cases() -> dict[str, tuple[object, dict[str, object]]]:
+    cand = np.random.default_rng(100).uniform(50.0, 450.0, size=(5, 2))
+    kw = dict(step_length=300.0, near_radius=1e4, max_near=10_000, max_iterations=3000,
+              min_child_separation=1e-6)
+    return {
+        "dense_free": ((250.0, 250.0, 0.0), dict(
+            t_end=30.0, seed=1, settings=_settings(max_iterations=200))),
+        "dense_cand": ((250.0, 250.0, 0.0), dict(
+            t_end=15.0, seed=0, settings=_settings(pruning=True, **kw), candidate_xy=cand)),
+        "dense_wall": ((200.0, 250.0, 0.0), dict(
+            t_end=30.0, seed=5, settings=_settings(max_iterations=80),
+            is_valid=lambda x, y: not 245.0 <= x <= 255.0)),
+        "dense_ric": ((250.0, 250.0, 0.0), dict(
+            t_end=30.0, seed=2, settings=_settings(max_iterations=500, ric_threshold=10.0,
+                                                   ric_window=3))),
+    }
+
+
+def _grow(model: object, root: object, case: dict[str, object], **changes: object) -> object:
+    case = dict(case)
+    settings = dataclasses.replace(case.pop("settings"), **changes)  # type: ignore[arg-type]
+    seed = case.pop("seed")
+    return grow_tree(model, root, bounds=BOUNDS, rng=np.random.default_rng(seed),  # type: ignore
+                     settings=settings, **case)
+
+
+def _assert_same_tree(tree: object, ref: dict[str, np.ndarray], name: str) -> None:
+    np.testing.assert_array_equal(tree.parents, ref[f"{name}/parents"])  # type: ignore
+    np.testing.assert_allclose(tree.xyt, ref[f"{name}/xyt"], rtol=1e-12, atol=1e-9)  # type: ignore
+    np.testing.assert_allclose(tree.information, ref[f"{name}/information"],  # type: ignore
+                               rtol=1e-10, atol=1e-12)
+    iterations, pruned, size = ref[f"{name}/meta"].tolist()
+    assert (tree.iterations, tree.pruned, tree.size) == (iterations, pruned, size)  # type: ignore
+    assert tree.stop_reason == str(ref[f"{name}/stop"])  # type: ignore
+
+
+@pytest.mark.parametrize("name", list(_golden_cases()))
+def test_batch_size_one_reproduces_the_one_candidate_per_call_tree(name: str) -> None:
+    # The fixture was grown by the planner of commit 300aab7, which called
+    # model.extend(state, xyt[None, :]) once per candidate.
+    ref = dict(np.load(GOLDEN))
+    root, case = _golden_cases()[name]
+    model = _model()
+    tree = _grow(model, root, case, batch_size=1)
+    _assert_same_tree(tree, ref, name)
+    # Each iteration's near-node extensions went to the model in one batched call.
+    assert model.batch_calls <= tree.iterations  # type: ignore[attr-defined]
+
+
+def test_batch_size_one_reproduces_the_old_tree_on_the_real_model_at_the_paper_grid() -> None:
+    from stipp_planner.gp.grid import QueryGrid
+    from stipp_planner.gp.hyperparameters import GPHyperparameters
+    from stipp_planner.gp.information import InformationModel
+
+    ref = dict(np.load(GOLDEN))
+    obs = ref["exact_paper/obs"]
+    grid = QueryGrid.regular(bounds=BOUNDS, t_range=(0.0, 100.0), nx=25, ny=25, nt=50)
+    model = InformationModel(GPHyperparameters(30.0, 20.0), obs, grid)
+    tree = grow_tree(model, (obs[-1, 0], obs[-1, 1], 50.0), bounds=BOUNDS, t_end=80.0,
+                     rng=np.random.default_rng(3),
+                     settings=_settings(max_iterations=120, bound_lattice=7, batch_size=1))
+    _assert_same_tree(tree, ref, "exact_paper")
+
+
+@pytest.mark.parametrize("batch_size", [1, 4, 16])
+def test_iteration_and_node_budgets_are_exact_and_reported(batch_size: int) -> None:
+    root = (250.0, 250.0, 0.0)
+    its = grow_tree(_model(), root, bounds=BOUNDS, t_end=30.0, rng=np.random.default_rng(2),
+                    settings=_settings(max_iterations=13, batch_size=batch_size))
+    assert its.stop_reason == "max_iterations" and its.iterations == 13
+    nodes = grow_tree(_model(), root, bounds=BOUNDS, t_end=30.0, rng=np.random.default_rng(2),
+                      settings=_settings(max_iterations=10_000, max_nodes=37,
+                                         batch_size=batch_size))
+    assert nodes.stop_reason == "max_nodes" and nodes.size == 37
+    # The node budget stops at the iteration that reached it, as without batching.
+    again = grow_tree(_model(), root, bounds=BOUNDS, t_end=30.0, rng=np.random.default_rng(2),
+                      settings=_settings(max_iterations=nodes.iterations - 1, max_nodes=37,
+                                         batch_size=batch_size))
+    assert again.stop_reason == "max_iterations" and again.size < 37
+
+
+@pytest.mark.parametrize("batch_size", [1, 8])
+def test_wall_time_budget_is_checked_after_every_iteration(batch_size: int) -> None:
+    ticks = itertools.count()
+
+    def clock() -> float:  # one "second" per reading: deterministic wall time
+        return float(next(ticks))
+
+    tree = grow_tree(_model(), (250.0, 250.0, 0.0), bounds=BOUNDS, t_end=30.0,
+                     rng=np.random.default_rng(2), clock=clock,
+                     settings=_settings(max_iterations=10_000, max_wall_time=5.0,
+                                        batch_size=batch_size))
+    # Readings: start, then one per iteration (elapsed 1, 2, ...): the 5th iteration's
+    # reading is the first at the cap.
+    assert tree.stop_reason == "max_wall_time" and tree.iterations == 5
+
+
+def test_batched_growth_is_deterministic_and_equal_to_its_one_call_per_parent_form() -> None:
+    def run(seed: int, batch_size: int, batched_model: bool = True) -> object:
+        model = _model()
+        if not batched_model:  # the tree then extends one candidate per call
+            model.extend_batch = None  # type: ignore[assignment]
+        return grow_tree(model, (250.0, 250.0, 0.0), bounds=BOUNDS, t_end=30.0,
+                         rng=np.random.default_rng(seed),
+                         settings=_settings(max_iterations=60, batch_size=batch_size))
+
+    a, b, c = run(7, 8), run(7, 8), run(7, 8, batched_model=False)
+    np.testing.assert_array_equal(a.xyt, b.xyt)  # type: ignore[attr-defined]
+    np.testing.assert_array_equal(a.parents, c.parents)  # type: ignore[attr-defined]
+    np.testing.assert_allclose(a.information, c.information, rtol=1e-12)  # type: ignore
+    d = run(7, 1)
+    assert a.size > 20 and d.size > 20  # type: ignore[attr-defined]
+
+
+def test_batch_size_and_max_nodes_are_validated() -> None:
+    for name in ("batch_size", "max_nodes"):
+        with pytest.raises(InvalidInputError, match=f"{name} must be an integer >= 1, got 0"):
+            grow_tree(_model(), (0.0, 1.0, 0.0), bounds=BOUNDS, t_end=10.0,
+                      rng=np.random.default_rng(0), settings=_settings(**{name: 0}))

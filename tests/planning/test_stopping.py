@@ -48,8 +48,13 @@ def test_criteria_order_and_each_rule_fires() -> None:
     assert crit.reason(_progress()) == "ric"
     # The variance rule is checked first.
     assert crit.reason(_progress(best_mean_variance=0.1, iterations=10)) == "variance_threshold"
-    assert set(STOP_REASONS) == {"variance_threshold", "ric", "budget", "max_iterations",
-                                 "max_wall_time"}
+    assert set(STOP_REASONS) == {"variance_threshold", "ric", "budget", "max_nodes",
+                                 "max_iterations", "max_wall_time"}
+    capped = StoppingCriteria(10, 1.0, max_nodes=5)
+    assert capped.reason(_progress(n_nodes=4)) is None
+    assert capped.reason(_progress(n_nodes=5, iterations=10)) == "max_nodes"
+    with pytest.raises(InvalidInputError, match="max_nodes must be >= 1, got 0"):
+        StoppingCriteria(10, 1.0, max_nodes=0)
 
 
 def test_information_rules_wait_for_the_minimum_depth() -> None:

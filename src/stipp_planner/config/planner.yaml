@@ -30,6 +30,8 @@
     ric_window: 30
     max_iterations: 120
     max_wall_time: 30.0
+    max_nodes: 100000               # tree node cap per plan (root included)
+    batch_size: 1                   # tree iterations per batched model call
     near_radius: 100.0
     max_near: 4
     min_child_separation: 5.0

@@ -17,6 +17,8 @@ ric_threshold: 0.001         # IIG relative information contribution (Jadidi et 
 ric_window: 30               # RIC values averaged (IIG reference)
 max_iterations: 120          # always-on cap on tree iterations per plan
 max_wall_time: 2.0           # [s] always-on cap on one planning call
+max_nodes: 100000            # always-on cap on tree nodes per plan (root included)
+batch_size: 1                # iterations per batched model call (1: one at a time, node for node)
 
 # Tree growth (RIG, Hollinger & Sukhatme 2014) and branch and bound.
 near_radius: 100.0           # [map units]

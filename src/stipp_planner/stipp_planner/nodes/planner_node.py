@@ -101,6 +101,9 @@ _CONFIG_PARAMS: dict[str, tuple[str, float | None, float | None]] = {
     "max_iterations": ("cap on tree iterations per plan (lockstep surveys are capped by it)",
                        1, 100_000_000),
     "max_wall_time": ("cap on the wall time of one planning call [s]", 1e-6, 1e9),
+    "max_nodes": ("cap on tree nodes per plan, root included [-]", 1, 100_000_000),
+    "batch_size": ("tree iterations per batched information-model call (1: one at a time, "
+                   "node for node) [-]", 1, 100_000),
     "near_radius": ("near-neighbour radius of the tree [map units]", 1e-9, 1e12),
     "max_near": ("near nodes extended per iteration [-]", 1, 1_000_000),
     "min_child_separation": ("smallest distance between two children of a node [map units]",

@@ -65,6 +65,10 @@ class PlannerConfig:
         stop_rules: Optional stopping rules in effect, a subset of :data:`STOP_RULES`.
         max_iterations: Cap on tree iterations (samples drawn) per planning call.
         max_wall_time: Cap on the wall time of one planning call [s].
+        max_nodes: Cap on the nodes of one planning tree, root included.
+        batch_size: Tree iterations whose extensions are evaluated in one batched model call
+            (1: the one-iteration-at-a-time tree, node for node; larger batches grow trees
+            faster, see :mod:`~stipp_planner.planning.iig_tree`).
         near_radius: Radius of the near-neighbour search in space [map units] (RIG's ``r``).
         max_near: Cap on the number of near nodes extended per iteration (nearest first).
         min_child_separation: A parent gets no second child closer than this to an existing
@@ -115,6 +119,8 @@ class PlannerConfig:
     stop_rules: tuple[str, ...] = ("variance_threshold",)
     max_iterations: int = 120
     max_wall_time: float = 2.0
+    max_nodes: int = 100_000
+    batch_size: int = 1
     near_radius: float = 100.0
     max_near: int = 4
     min_child_separation: float = 5.0
@@ -156,7 +162,7 @@ class PlannerConfig:
             "max_near", "spatial_lengthscale", "temporal_lengthscale", "outputscale",
             "noise_variance", "spatial_nu", "grid_nx", "grid_ny", "grid_nt",
             "coverage_observations", "coverage_path_length", "bound_lattice",
-            "max_planning_samples", "max_memory_mb",
+            "max_planning_samples", "max_memory_mb", "max_nodes", "batch_size",
         )
         for name in positive:
             if not getattr(self, name) > 0:

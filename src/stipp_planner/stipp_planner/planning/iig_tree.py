@@ -27,7 +27,28 @@ One iteration of the loop (RIG-tree):
    sampling);
 4. nodes at the horizon or out of distance budget are closed (kept, never extended).
 
-Growth stops by the rules of :mod:`~stipp_planner.planning.stopping`.
+Growth stops by the rules of :mod:`~stipp_planner.planning.stopping`, checked after every
+iteration: the variance threshold (eq. 11), RIC, no open node ("budget"), ``max_nodes`` (the tree
+never holds more nodes, root included), ``max_iterations`` and ``max_wall_time``;
+:attr:`PlanningTree.stop_reason` says which one stopped it.
+
+Batched growth (``batch_size``). Evaluating one candidate per model call pays a fixed cost per
+call that dwarfs the arithmetic, so iterations are taken ``batch_size`` at a time: steps 1-2 of
+all of them are decided first, against the tree as it stood at the start of the batch, and all
+their extensions (across different parents) are evaluated in one batched call of the model
+(:meth:`~stipp_planner.gp.information.InformationModel.extend_batch`). Steps 3-4 then run
+iteration by iteration, in order, exactly as without batching: each child is bounded against
+the best node found so far (including those of earlier iterations of the batch), added or pruned,
+and the stopping rules are checked after each iteration, so the budgets and rules stop the tree
+at the same iteration and node count. What batching changes is the order of decisions within a
+batch: an iteration's nearest and near nodes are chosen among the open nodes at the start of the
+batch, so nodes added by earlier iterations of the same batch are not yet candidates for
+nearest/near (and nodes they make hopeless are closed only at the next batch). The
+children-separation rule does see earlier iterations of the batch. ``batch_size = 1`` is the
+one-iteration-at-a-time tree, node for node (its ``<= max_near`` extensions are still one model
+call: their gains do not depend on the order they are computed in). With iteration or node
+budgets the same seed gives the same tree for a given ``batch_size``; a wall-time cap is checked
+after every iteration, so it can be overshot by at most one batch's model call.
 """
 
 from __future__ import annotations
@@ -76,6 +97,11 @@ class InformationModelLike(Protocol):
     def extend(self, parent: Any, candidates: np.ndarray) -> list[Any]:
         """Child states: ``parent`` plus one planned observation each, ``candidates (k, 3)``."""
 
+    def extend_batch(self, parents: Sequence[Any], candidates: np.ndarray,
+                     keep_variance: np.ndarray | None = None) -> list[Any]:
+        """Child ``i`` = ``parents[i]`` plus ``candidates[i]``, all in one call (optional: a
+        model without it is extended one candidate at a time)."""
+
     def gains(self, parent: Any, candidates: np.ndarray) -> np.ndarray:
         """Cumulative gain of each child of ``parent`` at ``candidates (k, 3)``, shape (k,)."""
 
@@ -102,6 +128,9 @@ class TreeSettings:
         ric_window: RIC averaging window.
         min_plan_depth: Depth a branch must reach before the variance and RIC rules may stop
             the growth (the planner sets the replanning interval's number of samples).
+        max_nodes: Node cap, root included; the tree never holds more.
+        batch_size: Iterations whose extensions are evaluated in one model call; 1 decides
+            exactly as one iteration at a time (the tree of one candidate per call).
     """
 
     step_length: float = 100.0
@@ -117,6 +146,8 @@ class TreeSettings:
     ric_threshold: float | None = None
     ric_window: int = 30
     min_plan_depth: int = 0
+    max_nodes: int = 100_000
+    batch_size: int = 1
 
     @classmethod
     def from_config(cls, config: PlannerConfig) -> TreeSettings:
@@ -136,6 +167,8 @@ class TreeSettings:
             ),
             ric_threshold=config.ric_threshold if "ric" in config.stop_rules else None,
             ric_window=config.ric_window,
+            max_nodes=config.max_nodes,
+            batch_size=config.batch_size,
         )
 
 
@@ -177,6 +210,8 @@ class PlanningTree:
         pruned: Nodes pruned by branch and bound (new and existing).
         wall_time: Wall time of the growth [s].
         t_end: Latest time a node may have [time units].
+        evaluated: Candidate extensions evaluated by the model (added, pruned or beyond the
+            node cap).
     """
 
     xyt: np.ndarray
@@ -191,6 +226,7 @@ class PlanningTree:
     pruned: int
     wall_time: float
     t_end: float
+    evaluated: int = 0
 
     @property
     def size(self) -> int:
@@ -222,7 +258,7 @@ class PlanningTree:
 
 
 class _Grower:
-    """Mutable state of one tree growth; node arrays grow by doubling."""
+    """Mutable state of one tree growth in preallocated node arrays (grown by doubling)."""
 
     def __init__(
         self, model: InformationModelLike, root: np.ndarray, bounds: np.ndarray, t_end: float,
@@ -235,7 +271,7 @@ class _Grower:
         self.max_distance, self.ric = max_distance, ric
         self.dt = settings.sampling_interval
         self.t0 = float(root[2])
-        capacity = 64
+        capacity = 1 << max(6, min(settings.max_nodes, 1 << 16).bit_length())
         self.n = 0
         self.xyt = np.empty((capacity, 3))
         self.parents = np.empty(capacity, dtype=np.int64)
@@ -245,10 +281,13 @@ class _Grower:
         self.depth = np.empty(capacity, dtype=np.int64)
         self.closed = np.zeros(capacity, dtype=bool)
         self.states: list[Any] = []
-        self.children: list[list[int]] = []
-        self.tried: list[list[np.ndarray]] = []
+        # Children's positions tried from each node (plain floats: lists of a few entries are
+        # faster in Python than in numpy).
+        self.tried: list[list[tuple[float, float]]] = []
         self.pruned = 0
         self.since_added = 0
+        self.evaluated = 0
+        self.t_limit = self.t_end + _TIME_EPS * max(1.0, abs(self.t_end))
 
         n_steps = int(math.floor((t_end - self.t0) / self.dt + _TIME_EPS))
         root_state = model.root()
@@ -279,10 +318,7 @@ class _Grower:
         self.depth[i] = 0 if parent < 0 else self.depth[parent] + 1
         self.closed[i] = closed
         self.states.append(state)
-        self.children.append([])
         self.tried.append([])
-        if parent >= 0:
-            self.children[parent].append(i)
         self.n += 1
         return i
 
@@ -312,45 +348,73 @@ class _Grower:
         b = self.bounds
         return np.array([self.rng.uniform(b[0], b[1]), self.rng.uniform(b[2], b[3])])
 
-    def _reach(self, node: int) -> float:
-        return min(self.s.step_length, self.max_distance - float(self.cost[node]))
+    def plan(self, samples: int) -> list[list[tuple[int, float, float]]]:
+        """Sample, steer and choose the near parents of ``samples`` iterations (RIG lines 1-2).
 
-    def iterate(self) -> None:
-        """One RIG-tree iteration: sample, steer, extend the near nodes, prune, close."""
-        self.since_added += 1
+        All iterations of a batch see the tree as it is now: nearest and near nodes come from
+        the open nodes at the start of the batch (vectorised over the batch), while the
+        children tried from each parent include those of earlier iterations of the batch.
+
+        Returns:
+            Per iteration, its extensions ``(parent, x, y)`` in the order they are decided.
+        """
         open_ids = self.open_ids()
         if open_ids.size == 0:
-            return
-        x_samp = self._sample()
+            return []
+        pts = np.array([self._sample() for _ in range(samples)], dtype=float).reshape(-1, 2)
         xy_open = self.xyt[open_ids, :2]
-        dist = np.hypot(xy_open[:, 0] - x_samp[0], xy_open[:, 1] - x_samp[1])
-        nearest = int(open_ids[int(np.argmin(dist))])
-        # A finite candidate set is used as is: near nodes that cannot reach it skip it.
-        x_feas = (x_samp if self.cand is not None
-                  else steer(self.xyt[nearest, :2], x_samp, self._reach(nearest)))
-        d_feas = np.hypot(xy_open[:, 0] - x_feas[0], xy_open[:, 1] - x_feas[1])
-        order = np.argsort(d_feas, kind="stable")
-        near = [int(open_ids[k]) for k in order if d_feas[k] <= self.s.near_radius]
-        if nearest not in near:
-            near.insert(0, nearest)
-        near = near[: self.s.max_near]
+        dx = xy_open[None, :, 0] - pts[:, None, 0]
+        dy = xy_open[None, :, 1] - pts[:, None, 1]
+        nearest = open_ids[np.argmin(np.hypot(dx, dy), axis=1)]
+        if self.cand is not None:  # a finite candidate set is used as is
+            feas = pts
+        else:
+            o = self.xyt[nearest, :2]
+            d = pts - o
+            dist = np.hypot(d[:, 0], d[:, 1])
+            reach = np.minimum(self.s.step_length, self.max_distance - self.cost[nearest])
+            far = dist > reach
+            feas = pts.copy()
+            feas[far] = o[far] + d[far] * (reach[far] / dist[far])[:, None]
+        d_feas = np.hypot(xy_open[None, :, 0] - feas[:, None, 0],
+                          xy_open[None, :, 1] - feas[:, None, 1])
+        within = d_feas <= self.s.near_radius
+        plans = []
+        for j in range(pts.shape[0]):
+            cols = np.flatnonzero(within[j])
+            near = open_ids[cols[np.argsort(d_feas[j, cols], kind="stable")]].tolist()
+            if nearest[j] not in near:
+                near.insert(0, int(nearest[j]))
+            plans.append(self._extensions(near[: self.s.max_near], feas[j]))
+        return plans
 
+    def _extensions(self, near: list[int], feas: np.ndarray) -> list[tuple[int, float, float]]:
+        fx, fy = float(feas[0]), float(feas[1])
+        sep = max(self.s.min_child_separation, 1e-9)
+        out = []
         for parent in near:
-            reach = self._reach(parent)
-            x_new = steer(self.xyt[parent, :2], x_feas, reach)
-            if self.cand is not None and np.hypot(*(x_new - x_feas)) > 1e-9:
+            px, py = float(self.xyt[parent, 0]), float(self.xyt[parent, 1])
+            reach = min(self.s.step_length, self.max_distance - float(self.cost[parent]))
+            ddx, ddy = fx - px, fy - py
+            dist = math.hypot(ddx, ddy)
+            if dist <= reach:
+                x, y = fx, fy
+            else:
+                x, y = px + ddx * (reach / dist), py + ddy * (reach / dist)
+            if self.cand is not None and math.hypot(x - fx, y - fy) > 1e-9:
                 continue  # a finite candidate set admits no partial steps
             tried = self.tried[parent]
-            if tried:
-                gap = np.hypot(*(np.asarray(tried) - x_new).T)
-                if np.min(gap) < max(self.s.min_child_separation, 1e-9):
-                    continue
-            tried.append(x_new)
-            if self.is_valid is not None and not self._edge_is_valid(self.xyt[parent, :2], x_new):
+            if tried and min(math.hypot(tx - x, ty - y) for tx, ty in tried) < sep:
                 continue
-            self._extend(parent, x_new)
-            if self.cand is not None and len(tried) >= self._n_reachable(self.cand, parent, reach):
+            tried.append((x, y))
+            if self.is_valid is not None and not self._edge_is_valid(
+                    self.xyt[parent, :2], np.array([x, y])):
+                continue
+            out.append((parent, x, y))
+            if self.cand is not None and len(tried) >= self._n_reachable(self.cand, parent,
+                                                                         reach):
                 self.closed[parent] = True  # every candidate was tried from this node
+        return out
 
     def _edge_is_valid(self, a: np.ndarray, b: np.ndarray) -> bool:
         # Points every 1/16 of a full step: a 330 km ocean edge is checked every ~21 km, finer
@@ -363,23 +427,60 @@ class _Grower:
         d = np.hypot(*(cand - self.xyt[node, :2]).T)
         return int(np.count_nonzero(d <= reach + 1e-9))
 
-    def _extend(self, parent: int, x_new: np.ndarray) -> None:
-        t_new = float(self.xyt[parent, 2]) + self.dt
-        xyt = np.array([x_new[0], x_new[1], t_new])
-        (state,) = self.model.extend(self.states[parent], xyt[None, :])
-        info = float(state.gain)
-        if bool(self._hopeless(info, t_new)):
-            self.model.release(state)
-            self.pruned += 1
-            return
-        cost = float(self.cost[parent]) + float(np.hypot(*(x_new - self.xyt[parent, :2])))
-        closed = (t_new + self.dt > self.t_end + _TIME_EPS * max(1.0, abs(self.t_end))
-                  or cost >= self.max_distance - 1e-9)
-        self._add(xyt, parent, cost, state, closed)
-        if self.ric is not None:
-            self.ric.record(float(self.info[parent]), info, self.since_added)
-        self.since_added = 0
-        self.best = max(self.best, info)
+    def evaluate(self, plans: list[list[tuple[int, float, float]]]) -> list[list[Any]]:
+        """Child states of every planned extension, in one model call (Algorithm 1)."""
+        flat = [e for plan in plans for e in plan]
+        if not flat:
+            return [[] for _ in plans]
+        par = np.fromiter((e[0] for e in flat), np.int64, len(flat))
+        xyt = np.empty((len(flat), 3))
+        xyt[:, 0] = [e[1] for e in flat]
+        xyt[:, 1] = [e[2] for e in flat]
+        xyt[:, 2] = self.xyt[par, 2] + self.dt
+        cost = self.cost[par] + np.hypot(xyt[:, 0] - self.xyt[par, 0],
+                                         xyt[:, 1] - self.xyt[par, 1])
+        # Children at the horizon or out of budget are never extended: no variance kept.
+        keep = (xyt[:, 2] + self.dt <= self.t_limit) & (cost < self.max_distance - 1e-9)
+        parents = [self.states[p] for p in par.tolist()]
+        extend_batch = getattr(self.model, "extend_batch", None)
+        if extend_batch is not None:
+            states = extend_batch(parents, xyt, keep_variance=keep)
+        else:  # a model without the batched form: one call per parent, same results
+            states = [self.model.extend(p, x[None, :])[0] for p, x in zip(parents, xyt,
+                                                                          strict=True)]
+        self.evaluated += len(flat)
+        out, pos = [], 0
+        for plan in plans:
+            out.append([(int(par[pos + i]), xyt[pos + i], float(cost[pos + i]), states[pos + i])
+                        for i in range(len(plan))])
+            pos += len(plan)
+        return out
+
+    def apply(self, children: list[Any], max_nodes: int) -> None:
+        """Add one iteration's evaluated children in order: bound, prune, add (RIG lines 3-4)."""
+        for parent, xyt, cost, state in children:
+            if self.n >= max_nodes:
+                self.model.release(state)
+                continue
+            info = float(state.gain)
+            t_new = float(xyt[2])
+            if info + self._tail_at(t_new) < self.best - self.tol:
+                self.model.release(state)
+                self.pruned += 1
+                continue
+            closed = t_new + self.dt > self.t_limit or cost >= self.max_distance - 1e-9
+            self._add(xyt, parent, cost, state, closed)
+            if self.ric is not None:
+                self.ric.record(float(self.info[parent]), info, self.since_added)
+            self.since_added = 0
+            if info > self.best:
+                self.best = info
+
+    def _tail_at(self, t: float) -> float:
+        if self.tail is None:
+            return math.inf
+        k = int(round((t - self.t0) / self.dt))
+        return float(self.tail[min(max(k, 0), self.tail.size - 1)])
 
     def progress(self, iterations: int, wall_time: float) -> TreeProgress:
         n = self.n
@@ -397,7 +498,7 @@ class _Grower:
             information=self.info[:n].copy(), mean_variance=self.mvar[:n].copy(),
             states=self.states, closed=self.closed[:n].copy(), stop_reason=stop_reason,
             iterations=iterations, pruned=self.pruned, wall_time=wall_time,
-            t_end=float(self.t_end),
+            t_end=float(self.t_end), evaluated=self.evaluated,
         )
 
 
@@ -417,6 +518,10 @@ def _check_inputs(
         raise InvalidInputError(f"t_end must be finite, got {t_end}")
     if not max_distance >= 0:
         raise InvalidInputError(f"max_distance must be >= 0, got {max_distance}")
+    for name in ("batch_size", "max_nodes"):
+        value = getattr(settings, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise InvalidInputError(f"{name} must be an integer >= 1, got {value!r}")
     if not settings.step_length > 0 or not settings.sampling_interval > 0:
         raise InvalidInputError(
             "step_length and sampling_interval must be > 0, got "
@@ -462,6 +567,13 @@ def grow_tree(
 ) -> PlanningTree:
     """Grow an IIG-ST tree from the vehicle's current sample.
 
+    Iterations run in batches of ``settings.batch_size`` (see the module docstring): each
+    batch samples and steers its iterations against the tree as it stands, evaluates all
+    their near-node extensions in one model call, then applies them iteration by iteration
+    (pruning against the best node so far, adding, and checking the stopping rules after each
+    iteration, so the rules and the iteration and node budgets act at the same iteration and
+    node as without batching).
+
     Args:
         model: Information model of the current map (Algorithm 1); the root state is
             ``model.root()``.
@@ -483,7 +595,7 @@ def grow_tree(
         :meth:`PlanningTree.release`).
 
     Raises:
-        InvalidInputError: If the root, bounds, times or budgets are malformed.
+        InvalidInputError: If the root, bounds, times, budgets or batch size are malformed.
     """
     settings = TreeSettings() if settings is None else settings
     root, b, cand = _check_inputs(root_xyt, bounds, t_end, max_distance, settings, candidate_xy)
@@ -492,15 +604,23 @@ def grow_tree(
            if settings.ric_threshold is not None else None)
     criteria = StoppingCriteria(
         settings.max_iterations, settings.max_wall_time, settings.variance_threshold, ric,
-        min_depth=settings.min_plan_depth,
+        min_depth=settings.min_plan_depth, max_nodes=settings.max_nodes,
     )
     grower = _Grower(model, root, b, float(t_end), rng, settings, float(max_distance), cand,
                      is_valid, ric)
     iterations = 0
     while True:
-        iterations += 1
-        grower.iterate()
-        grower.open_ids()  # apply lazy pruning so "budget" sees the true open set
-        reason = criteria.reason(grower.progress(iterations, clock() - start))
-        if reason is not None:
-            return grower.result(reason, iterations, clock() - start)
+        todo = min(settings.batch_size, settings.max_iterations - iterations)
+        plans = grower.plan(todo)
+        batches = grower.evaluate(plans) if plans else [[]]
+        for j, children in enumerate(batches):
+            iterations += 1
+            grower.since_added += 1
+            grower.apply(children, settings.max_nodes)
+            grower.open_ids()  # apply lazy pruning so "budget" sees the true open set
+            reason = criteria.reason(grower.progress(iterations, clock() - start))
+            if reason is not None:
+                for later in batches[j + 1 :]:
+                    for _, _, _, state in later:
+                        model.release(state)
+                return grower.result(reason, iterations, clock() - start)

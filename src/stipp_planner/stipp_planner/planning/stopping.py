@@ -26,7 +26,7 @@ __all__ = ["STOP_REASONS", "RICRule", "StoppingCriteria", "TreeProgress"]
 
 #: Every reason a tree can stop for, in the order they are checked.
 STOP_REASONS: tuple[str, ...] = (
-    "variance_threshold", "ric", "budget", "max_iterations", "max_wall_time",
+    "variance_threshold", "ric", "budget", "max_nodes", "max_iterations", "max_wall_time",
 )
 
 
@@ -110,6 +110,7 @@ class StoppingCriteria:
         min_depth: The variance and RIC rules may stop the growth only once a branch is this
             deep: a map that already meets them ends the survey's need for information, not
             the plan, which must still cover the replanning interval (``>= 0``).
+        max_nodes: Node cap, root included (always on, ``>= 1``; default: none in practice).
 
     Raises:
         InvalidInputError: If a cap is not positive or the threshold is negative.
@@ -122,6 +123,7 @@ class StoppingCriteria:
         variance_threshold: float | None = None,
         ric: RICRule | None = None,
         min_depth: int = 0,
+        max_nodes: int = 2**62,
     ) -> None:
         if max_iterations < 1:
             raise InvalidInputError(f"max_iterations must be >= 1, got {max_iterations}")
@@ -131,6 +133,9 @@ class StoppingCriteria:
             raise InvalidInputError(
                 f"variance_threshold must be >= 0 or None, got {variance_threshold}"
             )
+        if max_nodes < 1:
+            raise InvalidInputError(f"max_nodes must be >= 1, got {max_nodes}")
+        self.max_nodes = int(max_nodes)
         self.max_iterations = int(max_iterations)
         self.max_wall_time = float(max_wall_time)
         if min_depth < 0:
@@ -149,6 +154,8 @@ class StoppingCriteria:
             return "ric"
         if progress.open_nodes == 0:
             return "budget"
+        if progress.n_nodes >= self.max_nodes:
+            return "max_nodes"
         if progress.iterations >= self.max_iterations:
             return "max_iterations"
         if progress.wall_time >= self.max_wall_time:
