@@ -274,26 +274,6 @@ void vector_columns(const Args &a, long i, double *packed) {
       cols.ks_past = p;
       cols.ld_past = W;
     }
-  }
-  if (a.u_c) {  // tree form: every candidate reads its own parent's variance
-    if constexpr (R == 0) {
-      double *c = packed + W * (a.nd + a.nt);
-      for (long b = 0; b < a.k; ++b) {
-        Cols cb = cols;
-        cb.u = a.u_c[b] + i;
-        cells_chunked<vec>(a, cb, i, b, c);
-      }
-    } else {
-      for (long b = 0; b < a.k; ++b) {
-        Cols cb = cols;
-        cb.u = a.u_c[b] + i;
-        cells<R, vec>(a, cb, i, b);
-      }
-    }
-    return;
-  }
-  if (a.k >= 2) {
-    double *p = packed;
     for (long j = a.n_past; j < a.nd; ++j)
       std::memcpy(p + W * j, cols.ks_branch + (j - a.n_past) * a.ns, kVectorBytes);
     for (long t = 0; t < a.nt; ++t)
@@ -318,12 +298,10 @@ void tail_columns(const Args &a) {
     const Cols cols{a.ks_past + i, a.ks_branch ? a.ks_branch + i : nullptr, a.u ? a.u + i : nullptr,
                     a.ns, a.ns, a.ns};
     for (long b = 0; b < a.k; ++b) {
-      Cols cb = cols;
-      if (a.u_c) cb.u = a.u_c[b] + i;
       if constexpr (R == 0)
-        cells_chunked<double>(a, cb, i, b, c.data());
+        cells_chunked<double>(a, cols, i, b, c.data());
       else
-        cells<R, double>(a, cb, i, b);
+        cells<R, double>(a, cols, i, b);
     }
   }
 }
@@ -354,6 +332,51 @@ void run(const Args &a, int n_threads) {
   }
 }
 
+// The tree form: candidate after candidate (shared dynamically among the team), each over all
+// its columns. Every candidate reads its own parent's variance; walking one candidate's columns
+// in order reads each of its nt rows contiguously (a vector-major order would touch nt pages per
+// vector and candidate: with 64 distinct parents that thrashed the TLB, 2.8x slower).
+template <int R>
+void tree_candidate(const Args &a, long b, double *c) {
+  const long vectors = a.ns / W;
+  for (long v = 0; v < vectors; ++v) {
+    const long i = W * v;
+    Cols cols{a.ks_past + i, nullptr, a.u_c[b] + i, a.ns, a.ns, a.ns};
+    if (a.ks_past_tiles) {
+      cols.ks_past = a.ks_past_tiles + v * a.n_past * W;
+      cols.ld_past = W;
+    }
+    if constexpr (R == 0)
+      cells_chunked<vec>(a, cols, i, b, c);
+    else
+      cells<R, vec>(a, cols, i, b);
+  }
+  for (long i = vectors * W; i < a.ns; ++i) {
+    const Cols cols{a.ks_past + i, nullptr, a.u_c[b] + i, a.ns, a.ns, a.ns};
+    if constexpr (R == 0)
+      cells_chunked<double>(a, cols, i, b, c);
+    else
+      cells<R, double>(a, cols, i, b);
+  }
+}
+
+template <int R>
+void run_tree(const Args &a, int n_threads) {
+  if (n_threads > a.k) n_threads = a.k > 1 ? static_cast<int>(a.k) : 1;
+  const std::size_t c_size = static_cast<std::size_t>(a.nt) * W;
+  if (n_threads <= 1) {
+    std::vector<double> c(c_size);
+    for (long b = 0; b < a.k; ++b) tree_candidate<R>(a, b, c.data());
+    return;
+  }
+#pragma omp parallel num_threads(n_threads)
+  {
+    std::vector<double> c(c_size);
+#pragma omp for schedule(dynamic, 1)
+    for (long b = 0; b < a.k; ++b) tree_candidate<R>(a, b, c.data());
+  }
+}
+
 typedef void (*run_fn)(const Args &, int);
 
 template <int... Rs>
@@ -363,6 +386,14 @@ struct Table {
 
 using Kernels = Table<1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
                       22, 23, 24>;
+
+template <int... Rs>
+struct TreeTable {
+  static constexpr run_fn fns[] = {run_tree<0>, run_tree<Rs>...};
+};
+
+using TreeKernels = TreeTable<1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+                              20, 21, 22, 23, 24>;
 static_assert(sizeof(Kernels::fns) / sizeof(run_fn) == kMaxRank + 1 || kMaxRank < 24,
               "a kernel for every rank up to kMaxRank");
 
@@ -471,7 +502,7 @@ int stipp_exact_gain_products_tree(long r, long n_past, long D, long nt, long ns
   a.u_c = u_c;
   a.vsum = vsum;
   a.vmin = vmin;
-  Kernels::fns[basis && r <= kMaxRank ? r : 0](a, n_threads < 1 ? 1 : n_threads);
+  TreeKernels::fns[basis && r <= kMaxRank ? r : 0](a, n_threads < 1 ? 1 : n_threads);
   return 0;
 }
 

@@ -78,6 +78,8 @@ __all__ = [
 #: Factor on the lattice-evaluated bound when space is sampled continuously: the lattice can
 #: miss the true maximum between its points, so the bound is widened to stay conservative.
 CONTINUOUS_BOUND_SLACK = 1.25
+#: Children tried from a node above which they are kept and checked as a numpy array.
+_TRIED_ARRAY = 24
 _TIME_EPS = 1e-9
 
 
@@ -257,6 +259,17 @@ class PlanningTree:
         self.states = [None] * len(self.states)
 
 
+class _TriedArray:
+    """The children tried from a node with many, as a growing array."""
+
+    __slots__ = ("k", "xy")
+
+    def __init__(self, tried: list[tuple[float, float]]) -> None:
+        self.k = len(tried)
+        self.xy = np.empty((4 * self.k, 2))
+        self.xy[: self.k] = tried
+
+
 class _Grower:
     """Mutable state of one tree growth in preallocated node arrays (grown by doubling)."""
 
@@ -283,7 +296,7 @@ class _Grower:
         self.states: list[Any] = []
         # Children's positions tried from each node (plain floats: lists of a few entries are
         # faster in Python than in numpy).
-        self.tried: list[list[tuple[float, float]]] = []
+        self.tried: list[Any] = []
         self.pruned = 0
         self.since_added = 0
         self.evaluated = 0
@@ -403,18 +416,43 @@ class _Grower:
                 x, y = px + ddx * (reach / dist), py + ddy * (reach / dist)
             if self.cand is not None and math.hypot(x - fx, y - fy) > 1e-9:
                 continue  # a finite candidate set admits no partial steps
-            tried = self.tried[parent]
-            if tried and min(math.hypot(tx - x, ty - y) for tx, ty in tried) < sep:
+            if self._too_close(parent, x, y, sep):
                 continue
-            tried.append((x, y))
             if self.is_valid is not None and not self._edge_is_valid(
                     self.xyt[parent, :2], np.array([x, y])):
                 continue
             out.append((parent, x, y))
-            if self.cand is not None and len(tried) >= self._n_reachable(self.cand, parent,
-                                                                         reach):
+            if self.cand is not None and self._n_tried(parent) >= self._n_reachable(
+                    self.cand, parent, reach):
                 self.closed[parent] = True  # every candidate was tried from this node
         return out
+
+    def _too_close(self, node: int, x: float, y: float, sep: float) -> bool:
+        """Whether ``(x, y)`` is within ``sep`` of a child tried from ``node``; else record it.
+
+        A few tried children are checked in plain Python; a node with many (the root, nodes
+        in the middle of the domain) keeps them in a numpy array checked at once.
+        """
+        tried = self.tried[node]
+        if isinstance(tried, list):
+            if tried and min(math.hypot(tx - x, ty - y) for tx, ty in tried) < sep:
+                return True
+            tried.append((x, y))
+            if len(tried) >= _TRIED_ARRAY:
+                self.tried[node] = _TriedArray(tried)
+            return False
+        arr, k = tried.xy, tried.k
+        if np.min(np.hypot(arr[:k, 0] - x, arr[:k, 1] - y)) < sep:
+            return True
+        if k == arr.shape[0]:
+            tried.xy = arr = np.concatenate([arr, np.empty_like(arr)])
+        arr[k] = (x, y)
+        tried.k = k + 1
+        return False
+
+    def _n_tried(self, node: int) -> int:
+        tried = self.tried[node]
+        return len(tried) if isinstance(tried, list) else tried.k
 
     def _edge_is_valid(self, a: np.ndarray, b: np.ndarray) -> bool:
         # Points every 1/16 of a full step: a 330 km ocean edge is checked every ~21 km, finer

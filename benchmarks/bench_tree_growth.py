@@ -1,0 +1,291 @@
+"""Benchmark: growing real IIG-ST trees at the paper's grid, per node inside the tree.
+
+Booth & Carpin, Sec. "Informative Planning" and Algorithm 1: IIG-ST grows a space-time tree in
+every replanning interval, and its value rests on how large a tree that is. This script grows
+real trees (:func:`~stipp_planner.planning.iig_tree.grow_tree` with
+:class:`~stipp_planner.gp.information.InformationModel`) on the 25 x 25 x 50 grid
+(m = 31,250) for n = 21 past observations (the paper's survey size) and n = 100, to 500, 2,000
+and 8,000 nodes (``max_nodes``; no iteration, wall-time or variance stop), and reports, all in
+one run and side by side:
+
+- **in-tree**: wall time per node of the tree (everything: sampling, steering, near sets,
+  the batched model calls, bookkeeping), nodes per second, the median wall time of a
+  replanning call that grows 2,000 nodes;
+- **batched** (label): the same model's per-candidate cost for 64 candidates of the root in one
+  call (``model.gains``), the figure the information-gain benchmark reports, and the ratio
+  in-tree / batched;
+- **LOVE**: the same tree settings on the LOVE float32 backend (a smaller tree, said in the
+  output), per node, and the exact / LOVE ratio;
+- the RSS the 8,000-node tree adds, and the largest relative error of tree-node gains against
+  the dense float64 reference (``stipp_planner.gp.reference``).
+
+Trees grow with branch-and-bound pruning off: with it on, the bound prunes most candidates once
+a good branch exists and the tree stops growing (the paper-settings call is
+``bench_planner.py``); a row with pruning on reports candidates evaluated per node. The
+instruction set the compiled kernel was built for is printed. The machine is shared: quote
+medians and ratios.
+
+Usage: ``tools/run.sh python benchmarks/bench_tree_growth.py [--quick] [--json PATH]
+[--batch-size 16] [--reps 3] [--threads 1]``
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+
+def _threads_from_argv(argv: list[str]) -> int:
+    for i, a in enumerate(argv):
+        if a == "--threads" and i + 1 < len(argv):
+            return int(argv[i + 1])
+        if a.startswith("--threads="):
+            return int(a.split("=", 1)[1])
+    return 1
+
+
+# Thread counts must be fixed before numpy / torch load their BLAS.
+for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ[_var] = str(_threads_from_argv(sys.argv[1:]))
+
+import argparse  # noqa: E402
+import gc  # noqa: E402
+import json  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+BOUNDS = (0.0, 500.0, 0.0, 500.0)
+T_NOW, HORIZON = 50.0, 30.0
+#: Targets of issue 12 (this 2-core machine).
+TARGET_OVERHEAD, TARGET_CALL = 1.5, {21: 0.5, 100: 1.0}
+TARGET_LOVE = {(30.0, 20.0): 250.0, (100.0, 100.0): 400.0}
+TARGET_RSS_MB, TARGET_ERR = 1024.0, 1e-9
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def _load() -> str:
+    try:
+        return " ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:
+        return "n/a"
+
+
+def _observations(n: int, seed: int) -> np.ndarray:
+    """``n`` samples along a random path at 20 map units per time unit, t in [0, 50]."""
+    rng = np.random.default_rng(seed)
+    ts = np.linspace(0.0, T_NOW, n)
+    pos = np.array([250.0, 250.0])
+    pts = [[*pos, ts[0]]]
+    for k in range(1, n):
+        step = min(100.0, 20.0 * (ts[k] - ts[k - 1]) * 5.0)
+        heading = rng.uniform(0, 2 * np.pi)
+        pos = np.clip(pos + rng.uniform(0.4, 1.0) * step * np.array([np.cos(heading),
+                                                                       np.sin(heading)]),
+                      0.0, 500.0)
+        pts.append([*pos, ts[k]])
+    return np.asarray(pts)
+
+
+def _grow(model, obs: np.ndarray, nodes: int, seed: int, batch: int,  # noqa: ANN001
+          pruning: bool = False, iterations: int = 10**9):  # noqa: ANN202
+    from stipp_planner.planning.iig_tree import TreeSettings, grow_tree
+
+    settings = TreeSettings(max_iterations=iterations, max_wall_time=1e6,
+                            variance_threshold=None, pruning=pruning, max_nodes=nodes,
+                            batch_size=batch)
+    tic = time.perf_counter()
+    tree = grow_tree(model, (obs[-1, 0], obs[-1, 1], T_NOW), bounds=BOUNDS,
+                     t_end=T_NOW + HORIZON, rng=np.random.default_rng(seed), settings=settings)
+    return tree, time.perf_counter() - tic
+
+
+def _batched_us(model, seed: int, reps: int) -> float:  # noqa: ANN001
+    rng = np.random.default_rng(seed)
+    cand = np.column_stack([rng.uniform(0, 500, 64), rng.uniform(0, 500, 64),
+                            rng.uniform(T_NOW + 5, T_NOW + HORIZON, 64)])
+    model.gains(model.root(), cand)  # warm
+    ts = []
+    for _ in range(reps):
+        tic = time.perf_counter()
+        model.gains(model.root(), cand)
+        ts.append(time.perf_counter() - tic)
+    return statistics.median(ts) / 64 * 1e6
+
+
+def _max_error(hyper, obs: np.ndarray, grid, tree, picks: int = 4) -> float:  # noqa: ANN001
+    from stipp_planner.gp.reference import dense_information_gain
+
+    pts = grid.points()
+    worst = 0.0
+    deep = np.argsort(-np.asarray([len(tree.path_to(i)) for i in range(tree.size)]))
+    for node in deep[:picks]:
+        branch = tree.xyt[tree.path_to(int(node))[1:]]
+        ref = dense_information_gain(hyper, obs, branch, pts)
+        worst = max(worst, abs(float(tree.information[node]) - ref) / abs(ref))
+    return worst
+
+
+def run_pair(n: int, ls: float, lt: float, args: argparse.Namespace, grid) -> dict:  # noqa: ANN001
+    """Every figure of one (n, l_s, l_t)."""
+    from stipp_planner.gp.hyperparameters import GPHyperparameters
+    from stipp_planner.gp.information import InformationModel
+
+    hyper = GPHyperparameters(ls, lt)
+    obs = _observations(n, seed=n)
+    full = (ls, lt) == (30.0, 20.0)
+    sizes = [500, 2000] + ([8000] if full and not args.quick else [])
+    reps = 1 if args.quick else args.reps
+    model = InformationModel(hyper, obs, grid)
+    batched = _batched_us(model, 1, max(3, reps))
+    out: dict = {"kernel": model.kernel, "time_rank": model.time_rank}
+    walls: dict[int, list[float]] = {s: [] for s in sizes}
+    trees = {}
+    for rep in range(reps):
+        for size in sizes:
+            if size == 8000 and rep > 0:
+                continue
+            gc.collect()
+            m = InformationModel(hyper, obs, grid)
+            rss0 = _rss_mb()
+            tree, wall = _grow(m, obs, size, seed=rep, batch=args.batch_size)
+            if size == 8000:
+                out["rss_8000_mb"] = _rss_mb() - rss0
+                out["cached_8000"] = m.n_cached
+            walls[size].append(wall)
+            trees[size] = (tree, m)
+            if tree.size != size:
+                print(f"  note: the {size}-node tree stopped at {tree.size} ({tree.stop_reason})")
+    for size in sizes:
+        tree, _ = trees[size]
+        w = statistics.median(walls[size])
+        out[f"per_node_us_{size}"] = w / tree.size * 1e6
+        out[f"evaluated_{size}"] = tree.evaluated
+        out[f"nodes_per_s_{size}"] = tree.size / w
+    out["per_node_us"] = out["per_node_us_2000"]
+    out["call_2000_s"] = statistics.median(walls[2000])
+    out["batched_us"] = batched
+    out["overhead_ratio"] = out["per_node_us"] / batched
+    tree, m = trees[2000]
+    out["max_rel_err"] = _max_error(hyper, obs, grid, tree)
+    del trees
+    gc.collect()
+    # The LOVE backend on the same settings, a smaller tree.
+    love_nodes = args.love_nodes
+    love = InformationModel(hyper, obs, grid, backend="love", love_dtype="float32")
+    _grow(love, obs, 3, seed=99, batch=args.batch_size)  # warm-up
+    ltree, lwall = _grow(love, obs, love_nodes, seed=0, batch=args.batch_size)
+    exact_small, ewall = _grow(InformationModel(hyper, obs, grid), obs, love_nodes, seed=0,
+                               batch=args.batch_size)
+    out["love_nodes"] = ltree.size
+    out["love_per_node_ms"] = lwall / ltree.size * 1e3
+    out["exact_small_per_node_us"] = ewall / exact_small.size * 1e6
+    out["ratio_vs_love"] = out["love_per_node_ms"] * 1e3 / out["per_node_us"]
+    out["ratio_vs_love_same_tree"] = out["love_per_node_ms"] * 1e3 / out[
+        "exact_small_per_node_us"]
+    if full:  # pruning on: how many candidates a node costs once branch and bound bites
+        ptree, pwall = _grow(InformationModel(hyper, obs, grid), obs, 2000, seed=0,
+                             batch=args.batch_size, pruning=True, iterations=300)
+        out["pruned_tree"] = {"nodes": ptree.size, "iterations": ptree.iterations,
+                              "evaluated": ptree.evaluated, "pruned": ptree.pruned,
+                              "wall_s": pwall, "per_node_us": pwall / ptree.size * 1e6,
+                              "per_evaluated_us": pwall / max(ptree.evaluated, 1) * 1e6}
+    if "rss_8000_mb" not in out:
+        out["rss_8000_mb"] = None
+    return out
+
+
+KEYS = ("per_node_us", "batched_us", "overhead_ratio", "call_2000_s", "love_per_node_ms",
+        "ratio_vs_love", "rss_8000_mb")
+
+
+def main() -> int:
+    """Run the benchmark, print the tables and the targets; exit 1 if a target is missed."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="no 8,000-node tree, one repetition")
+    p.add_argument("--json", default=None, help="write the figures to this file")
+    p.add_argument("--batch-size", type=int, default=16, help="tree iterations per model call")
+    p.add_argument("--reps", type=int, default=3, help="repetitions (median)")
+    p.add_argument("--love-nodes", type=int, default=None, help="LOVE tree size")
+    p.add_argument("--threads", type=int, default=1, help="BLAS/torch threads (default 1)")
+    p.add_argument("--ns", default="21,100", help="past-observation counts")
+    args = p.parse_args()
+    if args.love_nodes is None:
+        args.love_nodes = 12 if args.quick else 40
+    start = time.perf_counter()
+
+    import torch
+
+    torch.set_num_threads(args.threads)
+    from stipp_planner.gp import native
+    from stipp_planner.gp.grid import QueryGrid
+
+    grid = QueryGrid.regular(bounds=BOUNDS, t_range=(0.0, 100.0), nx=25, ny=25, nt=50)
+    print(f"IIG-ST tree growth, m = {grid.size}, horizon {HORIZON} from t = {T_NOW}, "
+          f"batch_size {args.batch_size}, threads {args.threads}, pruning off unless said")
+    print(f"information gain: {native.describe()}")
+    print(f"kernel built for: {native.compiled_for() or 'none (torch operations)'}; "
+          f"load average {_load()}")
+    results: dict[str, dict] = {}
+    ok = True
+    for n in [int(v) for v in args.ns.split(",")]:
+        results[str(n)] = {}
+        for ls, lt in ((30.0, 20.0), (100.0, 100.0)):
+            r = run_pair(n, ls, lt, args, grid)
+            sub = {k: r[k] for k in KEYS}
+            if (ls, lt) == (30.0, 20.0):
+                results[str(n)].update(sub)
+            else:
+                results[str(n)]["ls100_lt100"] = sub
+            sizes = [s for s in (500, 2000, 8000) if f"per_node_us_{s}" in r]
+            print(f"\nn = {n}, (l_s, l_t) = ({ls:g}, {lt:g}), {r['kernel']} kernel, "
+                  f"time rank {r['time_rank']}")
+            for s in sizes:
+                print(f"  in-tree, {s:5d} nodes: {r[f'per_node_us_{s}']:8.1f} us/node, "
+                      f"{r[f'nodes_per_s_{s}']:7.0f} nodes/s, "
+                      f"{r[f'evaluated_{s}']} candidates evaluated")
+            print(f"  replanning call of 2,000 nodes: median {r['call_2000_s']:.3f} s")
+            print(f"  batched (64 candidates of the root per call): {r['batched_us']:.1f} us/"
+                  f"candidate; in-tree / batched = {r['overhead_ratio']:.2f}")
+            print(f"  LOVE float32 ({r['love_nodes']}-node tree): "
+                  f"{r['love_per_node_ms']:.1f} ms/node; exact (2,000-node tree) / LOVE = "
+                  f"{r['ratio_vs_love']:.0f}x; same {r['love_nodes']}-node tree exact "
+                  f"{r['exact_small_per_node_us']:.0f} us/node, "
+                  f"{r['ratio_vs_love_same_tree']:.0f}x")
+            if r["rss_8000_mb"] is not None:
+                print(f"  8,000-node tree: +{r['rss_8000_mb']:.0f} MB RSS "
+                      f"({r['cached_8000']} node variances cached)")
+            print(f"  gains vs dense float64 reference: max rel. error {r['max_rel_err']:.1e}")
+            if "pruned_tree" in r:
+                q = r["pruned_tree"]
+                print(f"  pruning on (300 iterations): {q['nodes']} nodes, {q['evaluated']} "
+                      f"candidates evaluated ({q['pruned']} pruned), {q['per_node_us']:.0f} "
+                      f"us/node, {q['per_evaluated_us']:.0f} us/evaluated candidate")
+            checks = [
+                ("in-tree <= 1.5x batched", r["overhead_ratio"] <= TARGET_OVERHEAD),
+                (f"2,000-node call <= {TARGET_CALL.get(n, 1.0)} s",
+                 r["call_2000_s"] <= TARGET_CALL.get(n, 1.0)),
+                ("gains <= 1e-9 of dense", r["max_rel_err"] <= TARGET_ERR),
+            ]
+            if n == 100:
+                checks.append((f"exact/LOVE >= {TARGET_LOVE[(ls, lt)]:g}x",
+                               r["ratio_vs_love"] >= TARGET_LOVE[(ls, lt)]))
+            if r["rss_8000_mb"] is not None:
+                checks.append(("8,000 nodes add <= 1 GiB", r["rss_8000_mb"] <= TARGET_RSS_MB))
+            for name, met in checks:
+                ok &= met
+                print(f"  target {name}: {'met' if met else 'MISSED'}")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(results, fh, indent=2)
+    print(f"\ntotal {time.perf_counter() - start:.1f} s; load average {_load()} (shared machine)")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
