@@ -1,5 +1,9 @@
 """Benchmark: information gain per candidate, exact batched Kronecker path vs GPyTorch LOVE.
 
+These are **batched** figures (``--candidates`` per model call, 64 by default) or, with
+``--candidates 1``, **single-candidate** ones; what the planner pays per node *inside a growing
+tree* is measured by ``benchmarks/bench_tree_growth.py`` (quote that one first).
+
 Booth & Carpin, Methods E and Algorithm 1: IIG-ST evaluates eq. 10 (sum over the 25 x 25 x 50 =
 31,250 query points of the marginal log-variance reduction) for every candidate node; the paper
 used GPyTorch's LOVE on a CPU. This script measures, side by side in one run and interleaved
@@ -84,7 +88,9 @@ def run_case(
     hyper = GPHyperparameters(ls, lt, temporal_kernel=args.temporal_kernel)
     past = _observations(rng, n, (0.0, 50.0))
     cand = _observations(rng, args.candidates, (50.0, 100.0))
-    n_ref = args.reference
+    # At most one reference candidate per candidate: with --candidates 1 the LOVE loop would
+    # index past the batch (it crashed with IndexError at the default --reference 3).
+    n_ref = max(1, min(args.reference, args.candidates))
     points = grid.points()
     ref = np.array([dense_information_gain(hyper, past, cand[i : i + 1], points)
                     for i in range(n_ref)])

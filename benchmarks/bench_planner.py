@@ -3,11 +3,17 @@
 Booth & Carpin, Sec. "Experimental setting": a 25 x 25 x 50 query grid (m = 31,250), the
 vehicle at t = 50 with the 11 samples of a typical mid-survey state (one every 5 time units
 along a path of legs up to 100 map units), planning horizon and stopping rules from the
-packaged defaults. Each repetition runs the exact and the LOVE backend back to back on the
-same state and seed (side by side), and the script reports medians, their ratio, tree sizes
-and stop reasons. Target: median <= 0.5 s with the exact backend.
+packaged defaults, except the tree budget: the packaged defaults stop at 120 iterations (about
+160 nodes, one candidate per call before issue 12); here the tree grows to ``--max-nodes``
+(default 2,000) with ``--batch-size`` iterations per model call (default 16), the iteration cap
+lifted and the wall-time cap at the packaged 2 s. Each repetition runs the exact and the LOVE
+backend back to back on the same state and seed (side by side; LOVE under the same caps, so
+its wall-time cap binds), and the script reports medians, their ratio, tree sizes and stop
+reasons. Target: exact median <= 0.5 s with >= 1,600 nodes (10x the packaged-budget tree).
+``--max-nodes 0`` runs the packaged budget as is.
 
-Usage: ``tools/run.sh python benchmarks/bench_planner.py [--repeats 7] [--threads 1]``
+Usage: ``tools/run.sh python benchmarks/bench_planner.py [--repeats 7] [--threads 1]
+[--max-nodes 2000] [--batch-size 16]``
 """
 
 from __future__ import annotations
@@ -69,6 +75,11 @@ def main() -> int:
     p.add_argument("--repeats", type=int, default=7)
     p.add_argument("--threads", type=int, default=1, help="BLAS/torch threads (default 1)")
     p.add_argument("--config", default=None, help="planner YAML (default: packaged defaults)")
+    p.add_argument("--max-nodes", type=int, default=2000,
+                   help="tree node budget (0: the packaged iteration budget)")
+    p.add_argument("--batch-size", type=int, default=16, help="tree iterations per model call")
+    p.add_argument("--love", action=argparse.BooleanOptionalAction, default=True,
+                   help="also run the LOVE backend")
     args = p.parse_args()
 
     import torch
@@ -79,23 +90,22 @@ def main() -> int:
     from stipp_planner.planning.planners import TreePlanner
 
     base = load_planner_config(args.config)
+    if args.max_nodes > 0:
+        base = base.replace(max_nodes=args.max_nodes, max_iterations=10**8,
+                            batch_size=args.batch_size)
     state = mid_survey_state()
     grid = QueryGrid.regular(bounds=state.bounds, t_range=(0.0, base.t_max),
                              nx=base.grid_nx, ny=base.grid_ny, nt=base.grid_nt)
     m = grid.points().shape[0]
-    # "love-nocap": LOVE with the wall-time cap lifted, so it grows the same number of
-    # iterations as exact (equal work); "love" runs under the same caps as exact.
-    backends = ("exact", "love", "love-nocap")
+    # "love" runs under the same caps as exact (its wall-time cap binds).
+    backends = ("exact", "love") if args.love else ("exact",)
     times: dict[str, list[float]] = {b: [] for b in backends}
     sizes: dict[str, list[int]] = {b: [] for b in backends}
     reasons: dict[str, Counter[str]] = {b: Counter() for b in backends}
     gains: dict[str, list[float]] = {b: [] for b in backends}
 
     def call(backend: str, seed: int) -> None:
-        if backend == "love-nocap":
-            cfg = base.replace(backend="love", max_wall_time=1e6)
-        else:
-            cfg = base.replace(backend=backend)
+        cfg = base.replace(backend=backend)
         planner = TreePlanner("IIG-ST", cfg.hyperparameters(), cfg, np.random.default_rng(seed),
                               grid=grid)
         tic = time.perf_counter()
@@ -130,6 +140,10 @@ def main() -> int:
         print(f"median ratio {b} / exact = {ratio:.2f}")
     ok = statistics.median(times["exact"]) <= 0.5
     print(f"target median <= 0.5 s (exact): {'met' if ok else 'MISSED'}")
+    if args.max_nodes > 0:
+        big = statistics.median(sizes["exact"]) >= 1600
+        print(f"target >= 1,600 nodes (exact): {'met' if big else 'MISSED'}")
+        ok &= big
     return 0 if ok else 1
 
 

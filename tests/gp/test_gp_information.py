@@ -273,3 +273,78 @@ def test_state_of_a_freed_model_is_refused_by_a_new_model_at_the_same_address() 
         again.gains(state, np.zeros((1, 3)))
     with pytest.raises(InvalidInputError, match="from another model"):
         again.variance(state)
+
+
+@pytest.mark.parametrize("kernel", ["compiled", "torch"])
+@pytest.mark.parametrize("name", ["m32-rbf", "m12-mat", "iig"])
+def test_batch_across_parents_equals_one_at_a_time(name: str, kernel: str) -> None:
+    # Algorithm 1 batched across parents of different depths (the planning tree's form):
+    # the same gains, variances and mean variances as one candidate per call.
+    hyper = HYPERS[name]
+    rng = np.random.default_rng(31)
+    past = _points(rng, 18, (0.0, 30.0))
+    a = InformationModel(hyper, past, GRID, kernel=kernel)
+    b = InformationModel(hyper, past, GRID, kernel=kernel)
+    nodes_a, nodes_b = [a.root()], [b.root()]
+    for depth in range(1, 4):
+        pts = _points(rng, 2, (30.0 + 5 * depth, 31.0 + 5 * depth))
+        nodes_a += a.extend(nodes_a[-1], pts)
+        nodes_b += b.extend(nodes_b[-1], pts)
+    pick = [0, 3, 1, 6, 6, 2, 5, 0]  # roots, depths 1-3, repeated parents, mixed order
+    cand = _points(rng, len(pick), (50.0, 60.0))
+    keep = np.array([True, False] * 4)
+    batched = a.extend_batch([nodes_a[i] for i in pick], cand, keep_variance=keep)
+    gains = a.gains_batch([nodes_a[i] for i in pick], cand)
+    for j, i in enumerate(pick):
+        (one,) = b.extend(nodes_b[i], cand[j : j + 1])
+        assert batched[j].gain == pytest.approx(one.gain, rel=1e-12, abs=1e-13)
+        assert gains[j] == pytest.approx(one.gain - nodes_b[i].gain, rel=1e-12, abs=1e-13)
+        assert batched[j].mean_variance == pytest.approx(one.mean_variance, rel=1e-12)
+        # Kept or not (then recomputed from the parent), the variance is the same.
+        np.testing.assert_allclose(a.variance(batched[j]), b.variance(one), rtol=1e-12,
+                                   atol=1e-15)
+    ref = dense_variance(hyper, np.vstack([past, nodes_a[6].planned_points(), cand[3]]),
+                         GRID.points())
+    np.testing.assert_allclose(a.variance(batched[3]).ravel(), ref, rtol=1e-10, atol=1e-14)
+
+
+@pytest.mark.parametrize("backend", ["exact", "love"])
+def test_pending_observations_condition_the_root_like_valueless_samples(backend: str) -> None:
+    hyper = HYPERS["m32-rbf"]
+    rng = np.random.default_rng(32)
+    past = _points(rng, 12, (0.0, 30.0))
+    pending = _points(rng, 4, (30.0, 45.0))  # another vehicle's planned samples
+    cand = _points(rng, 5, (35.0, 60.0))
+    kw = {"love_dtype": "float64"} if backend == "love" else {}
+    model = InformationModel(hyper, past, GRID, backend=backend, pending_X=pending, **kw)
+    pts = GRID.points()
+    both = np.vstack([past, pending])
+    rtol = 1e-10 if backend == "exact" else 1e-7
+    np.testing.assert_allclose(model.variance(model.root()).ravel(),
+                               dense_variance(hyper, both, pts), rtol=rtol, atol=1e-12)
+    ref = [dense_information_gain(hyper, both, c[None, :], pts) for c in cand]
+    np.testing.assert_allclose(model.gains(model.root(), cand), ref, rtol=rtol)
+    np.testing.assert_array_equal(model.pending_X, pending)
+    # The same as planning the pending samples on a branch of a model without them.
+    alone = InformationModel(hyper, past, GRID, backend=backend, **kw)
+    node = alone.root()
+    for p in pending:
+        (node,) = alone.extend(node, p[None, :])
+    np.testing.assert_allclose(alone.gains(node, cand), model.gains(model.root(), cand),
+                               rtol=rtol)
+
+
+def test_batch_error_paths() -> None:
+    rng = np.random.default_rng(33)
+    model = InformationModel(HYPERS["m32-rbf"], _points(rng, 5, (0.0, 30.0)), GRID)
+    other = InformationModel(HYPERS["m32-rbf"], _points(rng, 5, (0.0, 30.0)), GRID)
+    cand = _points(rng, 2, (30.0, 40.0))
+    with pytest.raises(InvalidInputError, match="one parent per candidate, received 1 parents "
+                                                "for 2 candidates"):
+        model.extend_batch([model.root()], cand)
+    with pytest.raises(InvalidInputError, match="from another model"):
+        model.gains_batch([model.root(), other.root()], cand)
+    with pytest.raises(InvalidInputError, match=r"keep_variance of shape \(2,\)"):
+        model.extend_batch([model.root()] * 2, cand, keep_variance=[True])
+    with pytest.raises(InvalidInputError, match="pending_X"):
+        InformationModel(HYPERS["m32-rbf"], cand, GRID, pending_X=np.zeros((2, 2)))

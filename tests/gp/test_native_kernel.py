@@ -12,10 +12,9 @@ import torch
 
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.gp import native
-from stipp_planner.gp.information import exact, native_adapter
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
-from stipp_planner.gp.information import InformationModel
+from stipp_planner.gp.information import InformationModel, exact, native_adapter
 from stipp_planner.gp.reference import dense_information_gain, dense_variance
 
 # 7 x 5 = 35 spatial cells: four vectors of 8 cells and three single cells.

@@ -102,7 +102,8 @@ class InformationModelLike(Protocol):
     def extend_batch(self, parents: Sequence[Any], candidates: np.ndarray,
                      keep_variance: np.ndarray | None = None) -> list[Any]:
         """Child ``i`` = ``parents[i]`` plus ``candidates[i]``, all in one call (optional: a
-        model without it is extended one candidate at a time)."""
+        model without it is extended one candidate at a time).
+        """
 
     def gains(self, parent: Any, candidates: np.ndarray) -> np.ndarray:
         """Cumulative gain of each child of ``parent`` at ``candidates (k, 3)``, shape (k,)."""

@@ -107,8 +107,13 @@ class VarianceBackend(ABC):
             return self.root_entry
         entry = self.cache.get(state._key)
         if entry is None:
-            entry = Entry(self.recompute(state))
-            self.cache.put(state._key, entry)
+            u = self.recompute(state)
+            # The exact backend's recompute caches the entry itself (a pooled buffer): wrapping
+            # its u again would hand the buffer back to the pool while it is in use.
+            entry = self.cache.get(state._key)
+            if entry is None or entry.u is not u:
+                entry = Entry(u)
+                self.cache.put(state._key, entry)
         return entry
 
     def forget(self, key: int, slot: int) -> None:
@@ -116,7 +121,7 @@ class VarianceBackend(ABC):
         self.cache.pop(key)
         self.free_slot(slot)
 
-    def free_slot(self, slot: int) -> None:
+    def free_slot(self, slot: int) -> None:  # noqa: B027 - a no-op unless there is a store
         """Give back a node-store slot (backends without a store keep none)."""
 
     def settle(self) -> None:

@@ -276,7 +276,7 @@ class InformationModel:
         self, parents: Sequence[BranchState], candidates: np.ndarray,
         keep_variance: np.ndarray | None = None,
     ) -> list[BranchState]:
-        """Child states of many nodes in one batch: child ``i`` = ``parents[i]`` + ``candidates[i]``.
+        """Child states of many nodes in one batch: ``parents[i]`` + ``candidates[i]``.
 
         The planning tree's batched form of Algorithm 1 (the near-node extensions of one or more
         iterations, across different parents, in one evaluation). Results equal those of
