@@ -101,8 +101,9 @@ class InformationModelLike(Protocol):
 
     def extend_batch(self, parents: Sequence[Any], candidates: np.ndarray,
                      keep_variance: np.ndarray | None = None) -> list[Any]:
-        """Child ``i`` = ``parents[i]`` plus ``candidates[i]``, all in one call (optional: a
-        model without it is extended one candidate at a time).
+        """Child ``i`` = ``parents[i]`` plus ``candidates[i]``, all in one call.
+
+        Optional: a model without it is extended one candidate at a time.
         """
 
     def gains(self, parent: Any, candidates: np.ndarray) -> np.ndarray:
