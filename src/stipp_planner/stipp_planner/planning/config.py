@@ -207,11 +207,13 @@ class PlannerConfig:
         The information model keeps, per tree node and past observation, a row of spatial
         factors over the ``n_s = grid_nx grid_ny`` grid cells and a row of ``grid_nt`` time
         factors, plus a few variance arrays over the ``n_s grid_nt`` query points:
-        ``8 (n_s rows + rows grid_nt + 4 n_s grid_nt)`` with ``rows = max_iterations max_near
-        + 1 + n_obs``, ``n_obs = min(t_max / sampling_interval + 1, 2 max_planning_samples)``.
+        ``8 (n_s rows + rows grid_nt + 4 n_s grid_nt)`` with ``rows = min(max_iterations
+        max_near, max_nodes) + 1 + n_obs``, ``n_obs = min(t_max / sampling_interval + 1,
+        2 max_planning_samples)``.
         """
         n_obs = min(self.t_max / self.sampling_interval + 1, 2.0 * self.max_planning_samples)
-        rows = float(self.max_iterations) * self.max_near + 1 + n_obs
+        tree = min(float(self.max_iterations) * self.max_near, float(self.max_nodes))
+        rows = tree + 1 + n_obs
         n_s = float(self.grid_nx) * float(self.grid_ny)
         return 8.0 * (n_s * rows + rows * self.grid_nt + 4.0 * n_s * self.grid_nt)
 
