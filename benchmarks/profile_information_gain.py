@@ -6,13 +6,15 @@ observations, with timers around the model's internal stages, and prints the med
 candidate of each stage, with two threads and with one.
 
 - ``--kernel compiled`` (default): ``_new_rows`` (the candidates' kernel rows and new rows of
-  ``L^{-1}``), ``_evaluate_native`` (the rest), of which ``exact_gain_products`` is the compiled
-  kernel (both products, the variance update and the products over time, fused), with its
-  flop rate;
-- ``--kernel torch``: the stages of the torch fallback, which nest: ``_run`` holds the grid
-  products and reductions, ``_chunk_grid_rows`` the two matrix products, ``_group_products``
-  the products over time; the remainder of ``_run`` is the in-place variance update, the
-  copies and the logs.
+  ``L^{-1}``, :mod:`~stipp_planner.gp.information.exact`), ``run`` (the evaluator,
+  :mod:`~stipp_planner.gp.information.native_adapter`), of which ``exact_gain_products_tree``
+  is the compiled kernel (both products, the variance update and the products over time,
+  fused), with its flop rate;
+- ``--kernel torch``: the stages of the torch fallback
+  (:mod:`~stipp_planner.gp.information.torch_kernel`), which nest: ``run_slices`` holds the
+  grid products and reductions, ``_chunk_grid_rows`` the two matrix products,
+  ``group_products`` the products over time; the remainder of ``run_slices`` is the in-place
+  variance update, the copies and the logs.
 
 Run from the workspace root:
 
@@ -35,10 +37,15 @@ from threadpoolctl import threadpool_limits
 from stipp_planner.gp import information, native
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
+from stipp_planner.gp.information import torch_kernel
 
+#: Stage name -> where it lives: the exact backend ("backend"), its evaluator ("evaluator"), its
+#: torch kernel ("torch"), or a module whose global is called by name.
 STAGES = {
-    "compiled": ("_new_rows", "_evaluate_native", "exact_gain_products"),
-    "torch": ("_new_rows", "_lefts", "_run", "_chunk_grid_rows", "_group_products"),
+    "compiled": (("_new_rows", "backend"), ("run", "evaluator"),
+                 ("exact_gain_products_tree", native)),
+    "torch": (("_new_rows", "backend"), ("_lefts", "torch"), ("run_slices", torch_kernel),
+              ("_chunk_grid_rows", "torch"), ("group_products", torch_kernel)),
 }
 
 
@@ -63,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reps", type=int, default=30)
     p.add_argument("--kernel", choices=sorted(STAGES), default="compiled")
     args = p.parse_args(argv)
-    stage_names = STAGES[args.kernel]
+    stage_names = [name for name, _ in STAGES[args.kernel]]
     grid = QueryGrid.regular((0.0, 500.0, 0.0, 500.0), (0.0, 100.0), nx=25, ny=25, nt=50)
     rng = np.random.default_rng(1)
     n, k = args.n, args.candidates
@@ -80,9 +87,13 @@ def main(argv: list[str] | None = None) -> int:
             model = information.InformationModel(GPHyperparameters(args.ls, args.lt), past,
                                                  grid, kernel=args.kernel)
             acc: dict[str, float] = {}
-            for name in stage_names:
-                owner = model if hasattr(model, name) else (
-                    native if hasattr(native, name) else information)
+            backend = model._backend  # noqa: SLF001 - a profiler of the internals
+            owners = {"backend": backend, "evaluator": backend._evaluator,  # noqa: SLF001
+                      "torch": backend._torch}  # noqa: SLF001
+            patched = []
+            for name, where in STAGES[args.kernel]:
+                owner = owners.get(where, where) if isinstance(where, str) else where
+                patched.append((owner, name, getattr(owner, name)))
                 setattr(owner, name, _timed(acc, name, getattr(owner, name)))
             try:
                 root = model.root()
@@ -97,14 +108,11 @@ def main(argv: list[str] | None = None) -> int:
                     for s in stage_names:
                         stages[s].append(acc.get(s, 0.0))
             finally:
-                for name in stage_names:  # undo the module-level wrappers
-                    for module in (information, native):
-                        fn = vars(module).get(name)
-                        if fn is not None and hasattr(fn, "__wrapped__"):
-                            setattr(module, name, fn.__wrapped__)
+                for owner, name, fn in patched:  # undo the wrappers
+                    setattr(owner, name, fn)
             # The torch path pads each batch with its candidates' own rows (block diagonal).
             r, ns, nt = model.time_rank, grid.n_spatial, grid.nt
-            nd = n + (model._batch if args.kernel == "torch" else 1)
+            nd = n + (backend._torch._batch if args.kernel == "torch" else 1)  # noqa: SLF001
             mflop = (2 * r * nd * ns + 2 * nt * r * ns) / 1e6
             us = 1e6 / k
             print(f"{args.kernel} kernel ({model.kernel}), torch threads {threads}: total "
@@ -112,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"two products: {mflop:.2f} Mflop per candidate)")
             for s in stage_names:
                 t = statistics.median(stages[s]) * us
-                rate = f" ({mflop / t * 1e3:.0f} GF/s)" if s == "exact_gain_products" else ""
+                rate = f" ({mflop / t * 1e3:.0f} GF/s)" if s.startswith("exact_gain") else ""
                 print(f"  {s:>20} {t:7.1f} us/candidate{rate}")
     return 0
 

@@ -336,10 +336,15 @@ void run(const Args &a, int n_threads) {
 // its columns. Every candidate reads its own parent's variance; walking one candidate's columns
 // in order reads each of its nt rows contiguously (a vector-major order would touch nt pages per
 // vector and candidate: with 64 distinct parents that thrashed the TLB, 2.8x slower).
+// Columns in blocks of kTreeBlock vectors: the past rows of a block (n x kTreeBlock W doubles)
+// stay in cache for every candidate, and a candidate reads kTreeBlock W contiguous doubles of
+// each of its parent's rows per block.
+constexpr long kTreeBlock = 32;
+
 template <int R>
-void tree_candidate(const Args &a, long b, double *c) {
+void tree_candidate(const Args &a, long b, double *c, long v0, long v1) {
   const long vectors = a.ns / W;
-  for (long v = 0; v < vectors; ++v) {
+  for (long v = v0; v < v1; ++v) {
     const long i = W * v;
     Cols cols{a.ks_past + i, nullptr, a.u_c[b] + i, a.ns, a.ns, a.ns};
     if (a.ks_past_tiles) {
@@ -351,6 +356,7 @@ void tree_candidate(const Args &a, long b, double *c) {
     else
       cells<R, vec>(a, cols, i, b);
   }
+  if (v1 < vectors) return;
   for (long i = vectors * W; i < a.ns; ++i) {
     const Cols cols{a.ks_past + i, nullptr, a.u_c[b] + i, a.ns, a.ns, a.ns};
     if constexpr (R == 0)
@@ -364,16 +370,23 @@ template <int R>
 void run_tree(const Args &a, int n_threads) {
   if (n_threads > a.k) n_threads = a.k > 1 ? static_cast<int>(a.k) : 1;
   const std::size_t c_size = static_cast<std::size_t>(a.nt) * W;
+  const long vectors = a.ns / W;
   if (n_threads <= 1) {
     std::vector<double> c(c_size);
-    for (long b = 0; b < a.k; ++b) tree_candidate<R>(a, b, c.data());
+    for (long v0 = 0; v0 < vectors || v0 == 0; v0 += kTreeBlock) {
+      const long v1 = v0 + kTreeBlock < vectors ? v0 + kTreeBlock : vectors;
+      for (long b = 0; b < a.k; ++b) tree_candidate<R>(a, b, c.data(), v0, v1);
+    }
     return;
   }
 #pragma omp parallel num_threads(n_threads)
   {
     std::vector<double> c(c_size);
+    for (long v0 = 0; v0 < vectors || v0 == 0; v0 += kTreeBlock) {
+      const long v1 = v0 + kTreeBlock < vectors ? v0 + kTreeBlock : vectors;
 #pragma omp for schedule(dynamic, 1)
-    for (long b = 0; b < a.k; ++b) tree_candidate<R>(a, b, c.data());
+      for (long b = 0; b < a.k; ++b) tree_candidate<R>(a, b, c.data(), v0, v1);
+    }
   }
 }
 
