@@ -266,6 +266,10 @@ class InformationModel:
             or AVX-512; any time rank), else torch operations; ``"torch"`` always torch;
             ``"compiled"`` like ``"auto"``, but an error when the library is not built or not
             loadable. :attr:`kernel` says which one runs.
+        pending_X: Pending observations without values, shape ``(p, 3)`` (e.g. other
+            vehicles' planned samples): the root map is conditioned on them as on the past
+            ones (a GP's variance does not depend on observed values), so gains count only
+            what they leave to learn. ``None``: none.
 
     Raises:
         InvalidInputError: On a wrong argument type, shape or value, or an unknown backend.
@@ -285,6 +289,7 @@ class InformationModel:
         love_dtype: str = "float32",
         workers: int | None = None,
         kernel: str = "auto",
+        pending_X: np.ndarray | None = None,  # noqa: N803
     ) -> None:
         if not isinstance(hyper, GPHyperparameters):
             raise InvalidInputError(
@@ -329,6 +334,10 @@ class InformationModel:
         self._s2 = hyper.outputscale
         self._noise = float(noise_variance)
         self._x_past = as_points(observed_X, "observed_X")
+        self._pending = (np.zeros((0, 3)) if pending_X is None
+                         else as_points(pending_X, "pending_X"))
+        if self._pending.shape[0]:
+            self._x_past = np.vstack([self._x_past, self._pending])
         self._n = self._x_past.shape[0]
         self._nt, self._ns = grid.nt, grid.n_spatial
         self._cache = _LRUCache(cache_bytes)
@@ -407,13 +416,18 @@ class InformationModel:
         return self._nt if self._love is not None or self._basis is None else self._r
 
     @property
+    def pending_X(self) -> np.ndarray:  # noqa: N802
+        """Pending observations the root is conditioned on, shape ``(p, 3)`` (a copy)."""
+        return self._pending.copy()
+
+    @property
     def prior_mean_variance(self) -> float:
         """Mean grid variance with no observations at all (= outputscale) [field units^2]."""
         return self._s2
 
     @property
     def root_mean_variance(self) -> float:
-        """Mean grid variance given the past observations only [field units^2]."""
+        """Mean grid variance given the past (and pending) observations [field units^2]."""
         return self._root.mean_variance
 
     @property

@@ -229,8 +229,10 @@ class _Grower:
         rng: np.random.Generator, settings: TreeSettings, max_distance: float,
         cand: np.ndarray | None, is_valid: Callable[[float, float], bool] | None,
         ric: RICRule | None,
+        node_filter: Callable[[float, float, float], bool] | None = None,
     ) -> None:
         self.model, self.rng, self.s = model, rng, settings
+        self.node_filter = node_filter
         self.bounds, self.t_end, self.cand, self.is_valid = bounds, t_end, cand, is_valid
         self.max_distance, self.ric = max_distance, ric
         self.dt = settings.sampling_interval
@@ -348,6 +350,9 @@ class _Grower:
             tried.append(x_new)
             if self.is_valid is not None and not self._edge_is_valid(self.xyt[parent, :2], x_new):
                 continue
+            if self.node_filter is not None and not self.node_filter(
+                    float(x_new[0]), float(x_new[1]), float(self.xyt[parent, 2]) + self.dt):
+                continue
             self._extend(parent, x_new)
             if self.cand is not None and len(tried) >= self._n_reachable(self.cand, parent, reach):
                 self.closed[parent] = True  # every candidate was tried from this node
@@ -459,6 +464,7 @@ def grow_tree(
     candidate_xy: ArrayLike | None = None,
     is_valid: Callable[[float, float], bool] | None = None,
     clock: Callable[[], float] = time.perf_counter,
+    node_filter: Callable[[float, float, float], bool] | None = None,
 ) -> PlanningTree:
     """Grow an IIG-ST tree from the vehicle's current sample.
 
@@ -477,6 +483,9 @@ def grow_tree(
         is_valid: Optional predicate ``(x, y) -> bool`` (e.g. water, not land); children whose
             edge has an invalid point (checked every 1/16 of a full step) are not added.
         clock: Wall clock [s] for the wall-time cap.
+        node_filter: Optional predicate ``(x, y, t) -> bool`` of a new node's position and
+            time; nodes it rejects are not added (e.g. the fleet's minimum separation,
+            :mod:`~stipp_planner.planning.separation`).
 
     Returns:
         The grown tree with its stop reason. The caller owns the states (see
@@ -495,7 +504,7 @@ def grow_tree(
         min_depth=settings.min_plan_depth,
     )
     grower = _Grower(model, root, b, float(t_end), rng, settings, float(max_distance), cand,
-                     is_valid, ric)
+                     is_valid, ric, node_filter)
     iterations = 0
     while True:
         iterations += 1

@@ -172,8 +172,22 @@ class TreePlanner:
                            length_fraction=self.config.path_length_fraction,
                            similarity=self.config.path_similarity)
 
-    def plan(self, state: SurveyState) -> np.ndarray:
+    def plan(
+        self,
+        state: SurveyState,
+        *,
+        pending_X: np.ndarray | None = None,  # noqa: N803
+        node_filter: Callable[[float, float, float], bool] | None = None,
+    ) -> np.ndarray:
         """Plan waypoints from ``state`` (see :class:`~.receding_horizon.WaypointSource`).
+
+        Args:
+            state: What the planner sees.
+            pending_X: Pending observations ``(p, 3)`` without values (other vehicles'
+                planned samples, :mod:`~stipp_planner.planning.fleet`): the information
+                model is conditioned on them as on past samples.
+            node_filter: Predicate ``(x, y, t) -> bool`` on tree nodes (see
+                :func:`~stipp_planner.planning.iig_tree.grow_tree`).
 
         Returns:
             Waypoints ``(x, y, t)`` of the selected path without its root, shape ``(k, 3)``.
@@ -190,7 +204,7 @@ class TreePlanner:
         hyper = self.planning_hyperparameters()
         model = InformationModel(
             hyper, state.samples_X, self._grid_for(state), backend=cfg.backend,
-            noise_variance=hyper.noise_variance,
+            noise_variance=hyper.noise_variance, pending_X=pending_X,
         )
         t_end = min(state.t + cfg.planning_horizon, state.t_max)
         # A map that already meets the variance or RIC rule ends the need for information,
@@ -202,7 +216,7 @@ class TreePlanner:
         tree = grow_tree(
             model, (state.x, state.y, state.t), bounds=state.bounds, t_end=t_end, rng=self.rng,
             settings=settings, max_distance=state.remaining_distance,
-            is_valid=self.is_valid, clock=time.perf_counter,
+            is_valid=self.is_valid, clock=time.perf_counter, node_filter=node_filter,
         )
         path = self._select(tree)
         leaf = path[-1]

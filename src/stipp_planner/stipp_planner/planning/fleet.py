@@ -1,0 +1,333 @@
+r"""Fleet receding-horizon survey: N vehicles, one spatiotemporal map, coordinated IIG-ST.
+
+Multi-robot extension of Booth & Carpin (Sec. "Conclusions": multi-robot surveys are the named
+next step; Sec. "Problem Formulation" and "Path selection and planning" for the single-vehicle
+loop of :func:`~stipp_planner.planning.receding_horizon.run_survey`, which this generalises).
+
+Model. All vehicles' samples go into one posterior: at every replanning instant each planner
+sees the samples of the whole fleet (``SurveyState.samples_X``), its own position and budget.
+
+Coordination (``"sequential"``). The vehicles replan in a fixed order (vehicle 0 first) at the
+same instant (sequential greedy allocation). Vehicle ``i`` conditions its information model on
+the other vehicles' *current* plans as pending observations: the plans made already in this
+round by vehicles ``0 .. i-1`` and the previous round's plans of vehicles ``i+1 .. N-1``, only
+their points after the current time. A GP's posterior variance, and so the information gain
+(eq. 10), does not depend on the observed values, so pending points enter as extra rows of the
+past inputs ``X`` without values (``InformationModel(pending_X=...)``): a vehicle's gain counts
+only what the others will not already learn. Each planner draws from its own seeded generator
+(``TreePlanner(seed=...)``), so a round is deterministic given the seed. The same plans also
+give the minimum separation (:class:`~stipp_planner.planning.separation.SeparationRule`):
+candidate nodes closer than ``min_separation`` to another vehicle's planned position at the
+same time are invalid.
+
+``"independent"`` (the baseline): no plans are exchanged; each planner conditions on the fleet's
+samples only and no separation is enforced (a vehicle knows nothing of the others' intentions).
+
+Execution is in lockstep: after the round every vehicle executes its plan for one replanning
+interval, sampling every sampling interval (vehicle 0 first, then 1, ...; the sensor noise is
+drawn in that order). A vehicle that finds no plan or runs out of distance stops; the others go
+on. With ``N = 1`` the survey is exactly :func:`run_survey`'s.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from stipp_planner.errors import InvalidInputError
+from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.receding_horizon import (
+    ReplanRecord,
+    SurveyResult,
+    SurveyState,
+    WaypointSource,
+    check_waypoints,
+)
+from stipp_planner.planning.separation import SeparationRule
+
+if TYPE_CHECKING:
+    from stipp_field_sim.field import ScalarField
+
+__all__ = [
+    "COORDINATIONS",
+    "FleetResult",
+    "RoundRecord",
+    "circle_starts",
+    "run_fleet_survey",
+]
+
+#: Coordination modes of :func:`run_fleet_survey`.
+COORDINATIONS: tuple[str, ...] = ("sequential", "independent")
+_EPS = 1e-9
+
+
+def circle_starts(
+    bounds: ArrayLike, n: int, *, radius_fraction: float = 0.25, angle0: float = 0.0
+) -> np.ndarray:
+    """Distinct start positions spread evenly on a circle around the domain centre.
+
+    Vehicle ``i`` starts at angle ``angle0 + 2 pi i / n`` (counter-clockwise from east) on the
+    circle of radius ``radius_fraction`` times the shorter domain side.
+
+    Args:
+        bounds: Domain ``(xmin, xmax, ymin, ymax)`` [map units].
+        n: Number of vehicles (``>= 1``).
+        radius_fraction: Circle radius over the shorter side, in ``(0, 0.5)``.
+        angle0: Angle of vehicle 0 [rad].
+
+    Returns:
+        Starts ``(x, y)``, shape ``(n, 2)``.
+
+    Raises:
+        InvalidInputError: If ``n < 1`` or the fraction is outside ``(0, 0.5)``.
+    """
+    b = np.asarray(bounds, dtype=float)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise InvalidInputError(f"circle_starts: expected n >= 1 vehicles, received {n!r}")
+    if not 0.0 < radius_fraction < 0.5:
+        raise InvalidInputError(
+            f"circle_starts: expected radius_fraction in (0, 0.5), received {radius_fraction}")
+    r = radius_fraction * min(b[1] - b[0], b[3] - b[2])
+    a = angle0 + 2.0 * math.pi * np.arange(n) / n
+    cx, cy = 0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3])
+    return np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)])
+
+
+@dataclass(frozen=True)
+class RoundRecord:
+    """One replanning round of the fleet.
+
+    Attributes:
+        t: Time of the round [time units].
+        wall_time: Wall time of all planning calls of the round, in order [s].
+        vehicle_wall_times: Wall time of each vehicle's call [s] (``nan`` if it had stopped).
+    """
+
+    t: float
+    wall_time: float
+    vehicle_wall_times: tuple[float, ...]
+
+
+@dataclass
+class FleetResult:
+    """Outcome of a fleet survey.
+
+    Attributes:
+        planner: Planner name.
+        coordination: ``"sequential"`` or ``"independent"``.
+        vehicles: One :class:`SurveyResult` per vehicle (its own samples, path, replans, stop).
+        samples_X: Every vehicle's samples ``(x, y, t)`` in the order the map received them,
+            shape ``(n, 3)``.
+        samples_y: Their values, shape ``(n,)``.
+        vehicle_of_sample: Vehicle index of each sample, shape ``(n,)``.
+        noise_variance: Sensor noise variance.
+        rounds: One record per replanning round.
+        min_separation: Separation the coordinated planners respected [map units].
+    """
+
+    planner: str
+    coordination: str
+    vehicles: list[SurveyResult]
+    samples_X: np.ndarray
+    samples_y: np.ndarray
+    vehicle_of_sample: np.ndarray
+    noise_variance: float
+    rounds: list[RoundRecord] = field(default_factory=list)
+    min_separation: float = 0.0
+
+    @property
+    def n_observations(self) -> int:
+        """Samples of the whole fleet."""
+        return int(self.samples_y.shape[0])
+
+    @property
+    def path_length(self) -> float:
+        """Distance travelled by the whole fleet [map units]."""
+        return float(sum(v.path_length for v in self.vehicles))
+
+    @property
+    def stop(self) -> str:
+        """``"t_max"`` if any vehicle surveyed to the end, else the first vehicle's stop."""
+        stops = [v.stop for v in self.vehicles]
+        return "t_max" if "t_max" in stops else stops[0]
+
+    def as_survey_result(self) -> SurveyResult:
+        """The pooled samples as one :class:`SurveyResult` (for the final-map metrics)."""
+        return SurveyResult(
+            planner=self.planner, samples_X=self.samples_X, samples_y=self.samples_y,
+            noise_variance=self.noise_variance, path=self.samples_X.copy(),
+            path_length=self.path_length, stop=self.stop,
+        )
+
+
+def _plans_of_others(plans: list[np.ndarray], i: int, t: float) -> np.ndarray:
+    rows = [p[p[:, 2] > t + _EPS * max(1.0, abs(t))] for j, p in enumerate(plans) if j != i]
+    rows = [r for r in rows if r.shape[0]]
+    return np.vstack(rows) if rows else np.zeros((0, 3))
+
+
+def _plan(source: WaypointSource, state: SurveyState, pending: np.ndarray | None,
+          rule: SeparationRule | None) -> np.ndarray:
+    from stipp_planner.planning.planners import TreePlanner
+
+    if isinstance(source, TreePlanner) and (pending is not None or rule is not None):
+        return source.plan(state, pending_X=pending, node_filter=rule)
+    return source.plan(state)
+
+
+def run_fleet_survey(
+    sources: Sequence[WaypointSource],
+    field_: ScalarField,
+    config: PlannerConfig,
+    *,
+    starts: ArrayLike,
+    rng: np.random.Generator,
+    coordination: str = "sequential",
+    min_separation: float = 0.0,
+    sensor_noise_variance: float | None = None,
+    t0: float = 0.0,
+    clock: object = time.perf_counter,
+) -> FleetResult:
+    """Run a receding-horizon survey of ``field_`` with one vehicle per source.
+
+    Args:
+        sources: One planner per vehicle, in the replanning order (vehicle 0 first). Tree
+            planners should each have their own ``seed`` for a deterministic survey.
+        field_: Ground-truth field.
+        config: Vehicle, mission and timing parameters (the same for every vehicle).
+        starts: Start positions ``(x, y)``, shape ``(N, 2)`` [map units] (e.g.
+            :func:`circle_starts`).
+        rng: Randomness of the sensor noise (one sensor for the fleet).
+        coordination: ``"sequential"`` (plans exchanged, pending observations, separation)
+            or ``"independent"``.
+        min_separation: Separation at the same sampling instant [map units]; sequential only.
+        sensor_noise_variance: Sensor noise variance; ``config.noise_variance`` if ``None``.
+        t0: Start time [time units].
+        clock: Wall clock [s] for the planning-time records.
+
+    Returns:
+        The fleet's samples, one :class:`SurveyResult` per vehicle and one record per round.
+
+    Raises:
+        InvalidInputError: On no sources, a starts array not of shape ``(N, 2)``, a start outside
+            the domain, an unknown coordination, a negative separation, ``t0`` not before
+            ``t_max`` or an invalid plan.
+    """
+    from stipp_field_sim.sensor import PointSensor
+    from stipp_field_sim.vehicle import Budget, Vehicle
+
+    n = len(sources)
+    if n < 1:
+        raise InvalidInputError("run_fleet_survey: expected at least one planner, received 0")
+    if coordination not in COORDINATIONS:
+        raise InvalidInputError(
+            f"run_fleet_survey: expected coordination in {list(COORDINATIONS)}, received "
+            f"{coordination!r}")
+    if not (math.isfinite(min_separation) and min_separation >= 0.0):
+        raise InvalidInputError(
+            f"run_fleet_survey: expected min_separation >= 0, received {min_separation!r}")
+    xy0 = np.asarray(starts, dtype=float)
+    if xy0.shape != (n, 2) or not np.all(np.isfinite(xy0)):
+        raise InvalidInputError(
+            f"run_fleet_survey: expected finite starts of shape ({n}, 2), received "
+            f"{xy0.shape}")
+    if not t0 < config.t_max:
+        raise InvalidInputError(f"t0 ({t0}) must be before t_max ({config.t_max})")
+    bounds = tuple(float(b) for b in field_.bounds)
+    for x0, y0 in xy0:
+        if not (bounds[0] <= x0 <= bounds[1] and bounds[2] <= y0 <= bounds[3]):
+            raise InvalidInputError(
+                f"start ({x0}, {y0}) lies outside the domain bounds {bounds}")
+    noise = config.noise_variance if sensor_noise_variance is None else sensor_noise_variance
+    sensor = PointSensor(field_, noise, rng)
+    vehicles = [
+        Vehicle(float(x0), float(y0), t0, config.max_speed, config.sampling_interval,
+                Budget(max_distance=config.max_distance, t_max=config.t_max), field=field_)
+        for x0, y0 in xy0
+    ]
+    own: list[list] = [[] for _ in range(n)]
+    pooled: list = []
+    owner: list[int] = []
+
+    def take(i: int, new: list) -> None:
+        own[i].extend(new)
+        pooled.extend(new)
+        owner.extend([i] * len(new))
+
+    for i, v in enumerate(vehicles):
+        take(i, [v.measure_here(sensor)])
+    plans = [np.zeros((0, 3)) for _ in range(n)]
+    replans: list[list[ReplanRecord]] = [[] for _ in range(n)]
+    stops: list[str | None] = [None] * n
+    rounds: list[RoundRecord] = []
+    coordinated = coordination == "sequential"
+    t = float(t0)
+    tol = _EPS * max(1.0, config.t_max)
+    while True:
+        for i, v in enumerate(vehicles):
+            if stops[i] is None and v.budget_exhausted:
+                stops[i] = "distance_budget" if v.remaining_distance <= _EPS else "t_max"
+        if t >= config.t_max - tol or all(s is not None for s in stops):
+            break
+        samples_X = np.array([[s.x, s.y, s.t] for s in pooled], dtype=float)
+        samples_y = np.array([s.value for s in pooled], dtype=float)
+        walls = [math.nan] * n
+        round_tic = clock()  # type: ignore[operator]
+        for i, (source, v) in enumerate(zip(sources, vehicles, strict=True)):
+            if stops[i] is not None:
+                plans[i] = np.zeros((0, 3))
+                continue
+            state = SurveyState(
+                x=float(v.x), y=float(v.y), t=float(v.t), samples_X=samples_X,
+                samples_y=samples_y, path_length=float(v.path_length),
+                remaining_distance=float(v.remaining_distance), t_max=config.t_max,
+                bounds=bounds,  # type: ignore[arg-type]
+            )
+            pending = rule = None
+            if coordinated and n > 1:
+                others = _plans_of_others(plans, i, state.t)
+                if others.shape[0]:
+                    pending = others
+                    if min_separation > 0.0:
+                        rule = SeparationRule(others, min_separation)
+            tic = clock()  # type: ignore[operator]
+            wp = check_waypoints(_plan(source, state, pending, rule), state, config.max_speed,
+                                 name=source.name)
+            walls[i] = float(clock() - tic)  # type: ignore[operator]
+            replans[i].append(ReplanRecord(
+                t=state.t, x=state.x, y=state.y, n_samples=state.samples_y.shape[0],
+                wall_time=walls[i], waypoints=wp, report=getattr(source, "last_report", None),
+            ))
+            plans[i] = wp
+            if wp.shape[0] == 0:
+                stops[i] = "no_plan"
+        rounds.append(RoundRecord(t=t, wall_time=float(clock() - round_tic),  # type: ignore[operator]
+                                  vehicle_wall_times=tuple(walls)))
+        t_next = min(t + config.replanning_interval, config.t_max)
+        for i, v in enumerate(vehicles):
+            if stops[i] is None:
+                v.set_waypoints(plans[i])
+                take(i, v.run_until(t_next, sensor))
+        t = t_next
+    results = []
+    for i, v in enumerate(vehicles):
+        X = np.array([[s.x, s.y, s.t] for s in own[i]], dtype=float).reshape(-1, 3)  # noqa: N806
+        results.append(SurveyResult(
+            planner=sources[i].name, samples_X=X,
+            samples_y=np.array([s.value for s in own[i]], dtype=float), noise_variance=noise,
+            path=X.copy(), path_length=float(v.path_length), replans=replans[i],
+            stop=stops[i] or "t_max",
+        ))
+    return FleetResult(
+        planner=sources[0].name, coordination=coordination, vehicles=results,
+        samples_X=np.array([[s.x, s.y, s.t] for s in pooled], dtype=float).reshape(-1, 3),
+        samples_y=np.array([s.value for s in pooled], dtype=float),
+        vehicle_of_sample=np.asarray(owner, dtype=np.int64), noise_variance=float(noise),
+        rounds=rounds, min_separation=float(min_separation) if coordinated else 0.0,
+    )
