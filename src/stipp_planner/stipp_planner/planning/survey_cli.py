@@ -12,6 +12,11 @@ With ``--netcdf FILE --variable NAME`` it surveys the user's own CF NetCDF raste
 derived from the raster and printed with where it came from, land (cells NaN at every time)
 kept clear by the tree planners and routed around by the coverage patterns.
 
+With ``--robots N`` a fleet of N vehicles surveys the field on one map
+(:mod:`~stipp_planner.planning.fleet`, :mod:`~stipp_planner.planning.fleet_survey`): the JSON
+has the same metrics for the fleet's pooled samples plus a ``robots`` list with each vehicle's
+``n_samples`` and ``path_length``.
+
 A survey that ends before ``t_max`` (no plan found, the distance budget) says why on stderr,
 in the log and in ``--json`` (``stop``, ``stop_detail``); the command exits 3 when no plan was
 found (a ``t_max`` beyond the data is refused up front, exit 2).
@@ -19,6 +24,7 @@ found (a ``t_max`` beyond the data is refused up front, exit 2).
 Usage::
 
     survey --planner IIG-ST --seed 0 [--config planner.yaml] [--backend love] [--json out.json]
+    survey --robots N [--coordination sequential|independent] [--min-separation D] [--json OUT]
     survey --netcdf FILE --variable NAME [--bbox LON0 LON1 LAT0 LAT1] [--start DATE]
            [--t-max DAYS] [--sampling-interval DAYS] [--speed KM_PER_DAY]
            [--lengthscales LS_KM LT_DAYS | --fit] [--start-xy X Y] [--time-spacing DAYS]
@@ -175,6 +181,16 @@ def _parser() -> argparse.ArgumentParser:
                    help="tree iteration cap per plan (overrides the config)")
     p.add_argument("--json", type=Path, default=None, help="write the full summary here")
     p.add_argument("--quiet", action="store_true", help="print only the final summary line")
+    f = p.add_argument_group("a fleet (--robots)")
+    f.add_argument("--robots", type=int, default=None, metavar="N",
+                   help="survey with N vehicles on one map (advection field only)")
+    f.add_argument("--coordination", choices=("sequential", "independent"),
+                   default="sequential",
+                   help="sequential: each planner conditions on the others' plans (default); "
+                   "independent: no plans exchanged (the baseline)")
+    f.add_argument("--min-separation", type=float, default=None, metavar="D",
+                   help="distance the coordinated planners keep from the others' planned "
+                   "positions at the same time [map units], default 5%% of the shorter side")
     r = p.add_argument_group("your own raster (--netcdf)")
     r.add_argument("--netcdf", type=Path, default=None, metavar="PATH",
                    help="CF NetCDF file with a time axis (or one raster with --static)")
@@ -275,6 +291,11 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{', '.join('--' + k.replace('_', '-') for k in raster_options)})",
               file=sys.stderr)
         return 2
+    if args.robots is not None:
+        if args.netcdf is not None:
+            print("survey: error: --robots is not supported with --netcdf yet", file=sys.stderr)
+            return 2
+        return _main_fleet(args)
     field_ = None
     wall = time.perf_counter()
     try:
@@ -347,6 +368,60 @@ def main(argv: Sequence[str] | None = None) -> int:
         # A distance budget is what was asked for; no plan is not.
         return 0 if result.stop == "distance_budget" else 3
     return 0
+
+
+def _main_fleet(args: argparse.Namespace) -> int:
+    """``survey --robots N``: the fleet survey, its summary line and its JSON."""
+    from stipp_planner.planning.fleet_survey import fleet_summary, run_fleet
+
+    wall = time.perf_counter()
+    try:
+        config = load_planner_config(args.config)
+        overrides: dict[str, Any] = {}
+        if args.backend is not None:
+            overrides["backend"] = args.backend
+        if args.max_iterations is not None:
+            overrides["max_iterations"] = args.max_iterations
+        if overrides:
+            config = config.replace(**overrides)
+        tic = time.perf_counter()
+        result, metrics = run_fleet(args.planner, config, args.seed, args.robots,
+                                    coordination=args.coordination,
+                                    min_separation=args.min_separation)
+        survey_s = time.perf_counter() - tic
+    except StippError as exc:
+        print(f"survey: error: {exc}", file=sys.stderr)
+        return 2
+    info = fleet_summary(result, metrics)
+    info["survey_wall_s"] = survey_s
+    info["wall_s"] = time.perf_counter() - wall
+    if not args.quiet:
+        print(f"{'t':>6} {'round wall[s]':>13}  per vehicle [s]")
+        for r in info["rounds"]:
+            per = " ".join("-" if w is None else f"{w:.3f}" for w in r["vehicle_wall_times_s"])
+            print(f"{r['t']:6.1f} {r['wall_time_s']:13.3f}  {per}")
+        for rob in info["robots"]:
+            print(f"robot_{rob['robot']}: start=({rob['start'][0]:.1f}, {rob['start'][1]:.1f}) "
+                  f"n_samples={rob['n_samples']} path_length={rob['path_length']:.1f} "
+                  f"stop={rob['stop']}")
+    rounds = [r["wall_time_s"] for r in info["rounds"]] or [math.nan]
+    print(f"planner={result.planner} robots={len(result.vehicles)} "
+          f"coordination={result.coordination} observations={result.n_observations} "
+          f"path_length={result.path_length:.1f} rmse_t_max={metrics['rmse_t_max']:.4f} "
+          f"mean_variance_t_max={metrics['mean_variance_t_max']:.4f} "
+          f"mean_simultaneous_distance={metrics['mean_simultaneous_distance']:.1f} "
+          f"median_round_wall_s={float(np.median(rounds)):.3f} stop={result.stop} "
+          f"survey_wall_s={survey_s:.1f}")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(info, indent=1), encoding="utf-8")
+    stopped = [r for r in result.vehicles if r.stop == "no_plan"]
+    if stopped:
+        for i, r in enumerate(result.vehicles):
+            if r.stop != "t_max":
+                print(f"survey: robot_{i} ended early (stop={r.stop}): {describe_stop(r)}",
+                      file=sys.stderr)
+    return 3 if result.stop == "no_plan" else 0
 
 
 if __name__ == "__main__":  # pragma: no cover
