@@ -59,6 +59,7 @@ __all__ = [
     "FleetResult",
     "RoundRecord",
     "circle_starts",
+    "plan_round",
     "run_fleet_survey",
 ]
 
@@ -181,6 +182,60 @@ def _plan(source: WaypointSource, state: SurveyState, pending: np.ndarray | None
     return source.plan(state)
 
 
+def plan_round(
+    sources: Sequence[WaypointSource],
+    states: Sequence[SurveyState | None],
+    plans: list[np.ndarray],
+    max_speed: float,
+    *,
+    coordination: str = "sequential",
+    min_separation: float = 0.0,
+    clock: object = time.perf_counter,
+) -> list[ReplanRecord | None]:
+    """One replanning instant of the fleet: every vehicle plans, in order (module docstring).
+
+    Args:
+        sources: One planner per vehicle, in the replanning order.
+        states: What each vehicle's planner sees (``None``: the vehicle has stopped).
+        plans: Each vehicle's current plan ``(k_i, 3)``; updated in place with the new plans
+            (a stopped vehicle's plan is emptied).
+        max_speed: Vehicle speed limit [map units / time unit] for the plan check.
+        coordination: ``"sequential"`` or ``"independent"``.
+        min_separation: [map units], sequential only.
+        clock: Wall clock [s].
+
+    Returns:
+        One record per vehicle (``None`` for a stopped one).
+
+    Raises:
+        InvalidInputError: If a planner returns an invalid plan.
+    """
+    coordinated = coordination == "sequential" and len(sources) > 1
+    out: list[ReplanRecord | None] = []
+    for i, (source, state) in enumerate(zip(sources, states, strict=True)):
+        if state is None:
+            plans[i] = np.zeros((0, 3))
+            out.append(None)
+            continue
+        pending = rule = None
+        if coordinated:
+            others = _plans_of_others(plans, i, state.t)
+            if others.shape[0]:
+                pending = others
+                if min_separation > 0.0:
+                    rule = SeparationRule(others, min_separation)
+        tic = clock()  # type: ignore[operator]
+        wp = check_waypoints(_plan(source, state, pending, rule), state, max_speed,
+                             name=source.name)
+        wall = float(clock() - tic)  # type: ignore[operator]
+        out.append(ReplanRecord(
+            t=state.t, x=state.x, y=state.y, n_samples=state.samples_y.shape[0],
+            wall_time=wall, waypoints=wp, report=getattr(source, "last_report", None),
+        ))
+        plans[i] = wp
+    return out
+
+
 def run_fleet_survey(
     sources: Sequence[WaypointSource],
     field_: ScalarField,
@@ -277,35 +332,23 @@ def run_fleet_survey(
             break
         samples_X = np.array([[s.x, s.y, s.t] for s in pooled], dtype=float)
         samples_y = np.array([s.value for s in pooled], dtype=float)
-        walls = [math.nan] * n
+        states = [None if stops[i] is not None else SurveyState(
+            x=float(v.x), y=float(v.y), t=float(v.t), samples_X=samples_X,
+            samples_y=samples_y, path_length=float(v.path_length),
+            remaining_distance=float(v.remaining_distance), t_max=config.t_max,
+            bounds=bounds,  # type: ignore[arg-type]
+        ) for i, v in enumerate(vehicles)]
         round_tic = clock()  # type: ignore[operator]
-        for i, (source, v) in enumerate(zip(sources, vehicles, strict=True)):
-            if stops[i] is not None:
-                plans[i] = np.zeros((0, 3))
+        records = plan_round(sources, states, plans, config.max_speed,
+                             coordination=coordination, min_separation=min_separation,
+                             clock=clock)
+        walls = [math.nan] * n
+        for i, rec in enumerate(records):
+            if rec is None:
                 continue
-            state = SurveyState(
-                x=float(v.x), y=float(v.y), t=float(v.t), samples_X=samples_X,
-                samples_y=samples_y, path_length=float(v.path_length),
-                remaining_distance=float(v.remaining_distance), t_max=config.t_max,
-                bounds=bounds,  # type: ignore[arg-type]
-            )
-            pending = rule = None
-            if coordinated and n > 1:
-                others = _plans_of_others(plans, i, state.t)
-                if others.shape[0]:
-                    pending = others
-                    if min_separation > 0.0:
-                        rule = SeparationRule(others, min_separation)
-            tic = clock()  # type: ignore[operator]
-            wp = check_waypoints(_plan(source, state, pending, rule), state, config.max_speed,
-                                 name=source.name)
-            walls[i] = float(clock() - tic)  # type: ignore[operator]
-            replans[i].append(ReplanRecord(
-                t=state.t, x=state.x, y=state.y, n_samples=state.samples_y.shape[0],
-                wall_time=walls[i], waypoints=wp, report=getattr(source, "last_report", None),
-            ))
-            plans[i] = wp
-            if wp.shape[0] == 0:
+            replans[i].append(rec)
+            walls[i] = rec.wall_time
+            if rec.waypoints.shape[0] == 0:
                 stops[i] = "no_plan"
         rounds.append(RoundRecord(t=t, wall_time=float(clock() - round_tic),  # type: ignore[operator]
                                   vehicle_wall_times=tuple(walls)))
