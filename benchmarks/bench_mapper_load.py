@@ -184,8 +184,11 @@ def run_mode(mode: str, rate: float, duration: float, args: argparse.Namespace, 
     log = open(tmp / f"{ns}.log", "w")  # noqa: SIM115
     env = {**os.environ, "OMP_NUM_THREADS": str(args.threads),
            "OPENBLAS_NUM_THREADS": str(args.threads)}
+    # Reliable, as before the robot default became best effort: the load is measured, not loss.
+    reliable = f"qos_overrides./{ns}/samples.subscription.reliability:=reliable"
     mapper = subprocess.Popen([str(MAPPER), "--ros-args", "-r", f"__ns:=/{ns}", "--params-file",
-                               str(params)], stdout=log, stderr=subprocess.STDOUT, env=env)
+                               str(params), "-p", reliable], stdout=log,
+                              stderr=subprocess.STDOUT, env=env)
     diag: list = []
     sub = probe.create_subscription(DiagnosticArray, "/diagnostics", diag.append, 50)
     pub = subprocess.Popen([sys.executable, __file__, "--publish", ns, "--rate", str(rate),

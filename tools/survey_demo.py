@@ -21,6 +21,8 @@ import time
 from datetime import datetime
 from pathlib import Path
 
+from stipp_field_sim import ros_io
+
 ROOT = Path(__file__).resolve().parents[1]
 INSTALL = ROOT / "install"
 #: Streams of the planner and the mapper, which the recorder must have before they are stopped.
@@ -119,17 +121,21 @@ def main(argv: list[str] | None = None) -> int:
     print(f"[survey] ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')} "
           f"discovery={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}; logs in {log_dir}")
     sim_time = ["-p", "use_sim_time:=true"]
+    # The nodes' sample and pose subscriptions default to a robot's best effort + volatile;
+    # our graph asks field_sim for reliable, durable delivery (lockstep = headless).
+    graph_qos = ros_io.graph_qos_arguments()
     graph = Graph(log_dir)
     start = time.monotonic()
     try:
         graph.start("recorder", [exe("stipp_planner", "recorder"), "--ros-args", *sim_time,
                                  "-p", f"bag_dir:={args.bag_dir}", "-p", f"bag_name:={bag_name}"])
         graph.start("mapper", [exe("stipp_planner", "mapper"), "--ros-args",
-                               "--params-file", params("stipp_planner", "mapper.yaml"), *sim_time])
+                               "--params-file", params("stipp_planner", "mapper.yaml"), *sim_time,
+                               *graph_qos])
         planner_overrides = [a for p in args.extra_planner_param for a in ("-p", p)]
         graph.start("planner", [exe("stipp_planner", "planner"), "--ros-args",
                                 "--params-file", params("stipp_planner", "planner.yaml"),
-                                *sim_time, "-p", f"planner:={args.planner}",
+                                *sim_time, *graph_qos, "-p", f"planner:={args.planner}",
                                 "-p", f"seed:={args.seed}", *planner_overrides])
         # field_sim last: it owns the clock and waits (lockstep) for the planner's answers.
         graph.start("field_sim", [exe("stipp_field_sim", "field_sim"), "--ros-args",

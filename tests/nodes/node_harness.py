@@ -26,12 +26,19 @@ def write_params(path: Path, node: str, **values: Any) -> Path:
 
 
 def start_node(package: str, exe: str, log_dir: Path, namespace: str, params: Path | None = None,
-               extra: list[str] | None = None, tag: str = "") -> Process:
-    """Start an installed executable in ``namespace`` with a params file."""
+               extra: list[str] | None = None, tag: str = "", robot_qos: bool = False) -> Process:
+    """Start an installed executable in ``namespace`` with a params file.
+
+    The mapper, planner and coverage nodes get the QoS overrides of our own simulated graph
+    (:func:`ros_io.graph_qos_arguments`) unless ``robot_qos``: then they keep their defaults, a
+    robot's best effort + volatile subscriptions.
+    """
     argv: list[Any] = [installed_executable(package, exe), "--ros-args", "-r",
                        f"__ns:=/{namespace}"]
     if params is not None:
         argv += ["--params-file", params]
+    if exe in ("mapper", "planner", "coverage") and not robot_qos:
+        argv += ros_io.graph_qos_arguments(namespace)
     argv += extra or []
     return Process(argv, log_dir / f"{namespace}_{exe}{tag}.log")
 

@@ -45,10 +45,15 @@ def test_circle_survey_keeps_the_budget(tmp_path: Path) -> None:
         probe.wait(lambda: not sim.alive(), 90, "the survey to complete", (coverage,))
         assert sim.popen.returncode == 0, sim.output()
         assert "survey complete at t = 100 s: 21 samples, path length 1610.0" in sim.output()
-        probe.wait(lambda: len(samples) == 21 and len(status) == 10, 10, "samples and status")
+        # planner/status is latched with depth 1 (a late joiner gets the current status): the
+        # probe, matched to the coverage node while it was already publishing, gets a
+        # consecutive run of statuses ending with the last, t_9.
+        probe.wait(lambda: len(samples) == 21 and bool(status)
+                   and status[-1].replanning_index == 9, 10, "samples and the last status")
         got = np.array([[m.x, m.y, ros_io.stamp_to_seconds(m.header.stamp)] for m in samples])
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)
-        assert [s.replanning_index for s in status] == list(range(10))
+        first = status[0].replanning_index
+        assert [s.replanning_index for s in status] == list(range(first, 10))
         assert {s.planner for s in status} == {"circle"}
         assert "Traceback" not in coverage.output()
     finally:

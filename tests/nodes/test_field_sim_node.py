@@ -108,6 +108,7 @@ def test_bad_paths_rejected_and_previous_plan_kept(tmp_path: Path) -> None:
             "path_rejected_out_of_domain_or_land": 2, "path_rejected_time_reversed": 1,
             "path_rejected_wrong_frame_id": 1, "path_rejected_stale": 1, "paths_accepted": 1,
             "lockstep_timeouts": 1, "samples_published": 5, "callback_errors": 0,
+            "path_rejected_second_source": 0, "waypoints_publishers": 1,
         }
         log = sim.output()
         assert ("rejected waypoints (empty): the path has no poses; keeping the previous plan"

@@ -108,6 +108,16 @@ def test_query_matches_the_core_gp(mapper: Mapper) -> None:
     np.testing.assert_allclose(answer.variance, var, rtol=1e-9, atol=1e-12)
 
 
+def test_query_flags_points_outside_the_domain(mapper: Mapper) -> None:
+    outside = np.array([[150.0, 50.0, 10.0], [50.0, -0.5, 10.0], [50.0, 50.0, -5.0]])
+    answer = mapper.query(np.vstack([QUERY, outside]))
+    assert answer.error == ""
+    assert list(answer.out_of_domain) == [False] * len(QUERY) + [True] * 3
+    # Their values are the prior's (the GP answers anyway): the flag is what tells them apart.
+    assert answer.variance[len(QUERY)] == pytest.approx(HYPER.outputscale, rel=1e-3)
+    assert "3 of 7 points outside the domain" in mapper.proc.output()
+
+
 def test_posterior_grid_matches_the_core_gp(mapper: Mapper) -> None:
     mapper.probe.wait(lambda: any(len(m.mean) == 80 and m.field_time > 90 for m in
                                   mapper.posterior), 10, "a posterior grid")
@@ -257,5 +267,50 @@ def test_sample_on_land_rejected(mapper: Mapper, tmp_path_factory: pytest.TempPa
             return c.get("on_land") == "1" and c.get("samples_in_gp") == "1"
         probe.wait(counted, 20, "one sample on land rejected, one in water kept", (proc,))
         assert "rejected sample (on_land)" in proc.output()
+    finally:
+        proc.interrupt()
+
+
+def test_samples_on_blocked_map_cells_rejected(mapper: Mapper,
+                                               tmp_path_factory: pytest.TempPathFactory) -> None:
+    """A latched nav_msgs/OccupancyGrid on ``map`` blocks samples, as a land mask does."""
+    from nav_msgs.msg import OccupancyGrid
+
+    tmp = tmp_path_factory.mktemp("mapper_map")
+    probe = mapper.probe
+    t0 = float(math.floor(probe.node.get_clock().now().nanoseconds * 1e-9)) - 10.0
+    params = write_params(tmp / "mapper.yaml", "mapper", bounds=list(BOUNDS),
+                          mission_start=t0, grid_nx=5, grid_ny=5)
+    # 2 x 2 cells of 50: occupied (90) lower right, unknown (-1) upper left, free elsewhere.
+    grid = OccupancyGrid()
+    grid.header.frame_id = "map"
+    grid.info.resolution, grid.info.width, grid.info.height = 50.0, 2, 2
+    grid.info.origin.orientation.w = 1.0
+    grid.data = [0, 90, -1, 0]
+    pub_map = probe.node.create_publisher(OccupancyGrid, "/mapper_map/map", ros_io.QOS_MAP)
+    pub_map.publish(grid)
+    proc = start_node("stipp_planner", "mapper", tmp, "mapper_map", params)
+    try:
+        m = Mapper(probe, proc, t0)
+        m.pub = probe.node.create_publisher(SampleMsg, "/mapper_map/samples", ros_io.QOS_SAMPLES)
+        probe.wait(lambda: m.pub.get_subscription_count() > 0 and "map 2 x 2 cells" in
+                   proc.output(), 30, "the mapper and its map", (proc,))
+        m.send(75.0, 25.0, t0 + 1.0, 0.5, 0.01)   # occupied
+        m.send(25.0, 75.0, t0 + 1.0, 0.5, 0.01)   # unknown: blocked by default
+        m.send(25.0, 25.0, t0 + 1.0, 0.5, 0.01)   # free
+        m.send(75.0, 75.0, t0 + 1.0, 0.5, 0.01)   # free
+
+        def counted() -> bool:
+            c = diagnostics_values(m.diag, "/mapper_map/mapper: samples")
+            return c.get("on_land") == "2" and c.get("samples_in_gp") == "2"
+        probe.wait(counted, 20, "two samples on blocked cells rejected, two kept", (proc,))
+        # Unknown cells count as free once the parameter says so.
+        assert probe.set_parameter("/mapper_map/mapper", "map_unknown_is_free", True).successful
+        m.send(25.0, 80.0, t0 + 2.0, 0.5, 0.01)
+
+        def admitted() -> bool:
+            c = diagnostics_values(m.diag, "/mapper_map/mapper: samples")
+            return c.get("samples_in_gp") == "3"
+        probe.wait(admitted, 20, "the sample on an unknown cell admitted", (proc,))
     finally:
         proc.interrupt()

@@ -71,7 +71,9 @@ def test_installed_params_file_matches_the_node(name: str,
     values = section(path, name)
     params = declared[name]
     check_types(values, params, str(path))
-    missing = set(params) - set(values) - {"use_sim_time", "start_type_description_service"}
+    missing = {p for p in set(params) - set(values) - {"use_sim_time",
+                                                       "start_type_description_service"}
+               if not p.startswith("qos_overrides.")}  # rclpy's, per resolved topic name
     assert not missing, f"{path} does not list {sorted(missing)}"
 
 
@@ -150,3 +152,45 @@ def test_params_written_for_a_users_raster_match_the_nodes(
     fs = section(out, "field_sim")
     assert (fs["scenario"], fs["variable"], fs["bbox"]) == ("netcdf", "v", [0.0, 2.0, 10.0, 12.0])
     assert section(out, "planner")["land_mask"] == f"netcdf:{path}#v@0,2,10,12"
+def test_launch_ends_when_field_sim_exits() -> None:
+    """``OnProcessExit(target_action=<the field_sim Node>)`` emits ``Shutdown``; exit_when_done."""
+    tree = ast.parse(LAUNCH.read_text(), filename=str(LAUNCH))
+    assigned: dict[str, ast.Call] = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign) and isinstance(node.value, ast.Call) and \
+                len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+            assigned[node.targets[0].id] = node.value
+    handlers = [c for c in ast.walk(tree) if isinstance(c, ast.Call)
+                and getattr(c.func, "id", "") == "OnProcessExit"]
+    assert len(handlers) == 1, "one OnProcessExit handler"
+    kw = {k.arg: k.value for k in handlers[0].keywords}
+    target = kw["target_action"]
+    assert isinstance(target, ast.Name), "target_action names the field_sim Node"
+    node_call = assigned[target.id]
+    node_kw = {k.arg: k.value for k in node_call.keywords}
+    assert getattr(node_call.func, "id", "") == "Node"
+    assert ast.literal_eval(node_kw["executable"]) == "field_sim"
+    emitted = [c for c in ast.walk(kw["on_exit"]) if isinstance(c, ast.Call)]
+    assert any(getattr(c.func, "id", "") == "EmitEvent" for c in emitted)
+    assert any(getattr(c.func, "id", "") == "Shutdown" for c in emitted)
+    # field_sim must exit at the end of the survey for the handler to fire.
+    params_call = node_kw["parameters"]
+    assert any(k.arg == "exit_when_done" and ast.literal_eval(k.value) is True
+               for c in ast.walk(params_call) if isinstance(c, ast.Call) for k in c.keywords)
+    # The handler is part of what _nodes returns (registered with the launch description).
+    registered = [c for c in ast.walk(tree) if isinstance(c, ast.Call)
+                  and getattr(c.func, "id", "") == "RegisterEventHandler"]
+    assert registered and handlers[0] in list(ast.walk(registered[0]))
+
+
+def test_launch_gives_the_graph_reliable_samples() -> None:
+    """Mapper, planner and coverage get ros_io.graph_qos_overrides(namespace) in the launch."""
+    text = LAUNCH.read_text()
+    assert "ros_io.graph_qos_overrides(namespace)" in text
+    from stipp_field_sim import ros_io
+
+    over = ros_io.graph_qos_overrides("robot1")
+    assert over["qos_overrides./robot1/samples.subscription.reliability"] == "reliable"
+    assert over["qos_overrides./robot1/vehicle/pose.subscription.durability"] == \
+        "transient_local"
+    assert ros_io.graph_qos_overrides("")["qos_overrides./samples.subscription.depth"] == 20000

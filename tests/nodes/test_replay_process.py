@@ -55,7 +55,8 @@ def test_replay_into_a_live_subscriber_and_mapper(tmp_path: Path) -> None:
                       "-p", f"spatial_lengthscale:={HYPER.spatial_lengthscale}",
                       "-p", f"temporal_lengthscale:={HYPER.temporal_lengthscale}",
                       "-p", f"noise_variance:={HYPER.noise_variance}",
-                      "-p", "posterior_period:=0.2"], tmp_path / "mapper.log")
+                      "-p", "posterior_period:=0.2", *ros_io.graph_qos_arguments(ns)],
+                     tmp_path / "mapper.log")
     rclpy.init()
     node: Node = rclpy.create_node("replay_probe", namespace=ns)
     raw_samples: list[bytes] = []

@@ -49,3 +49,4 @@
     ad_dt: 1.0                      # [s] between stored frames
     use_cache: true                 # cache the simulated field on disk
     max_memory_mb: 4096.0           # refuse a world whose arrays would need more [MiB]
+    clearance: 0.0                  # [map units] legs keep this far from land

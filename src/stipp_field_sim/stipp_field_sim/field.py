@@ -25,13 +25,17 @@ Conventions shared by every field:
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from stipp_field_sim.errors import InvalidInputError, OutOfDomainError
 
-__all__ = ["ScalarField", "evaluation_grid", "check_bounds", "nearest_valid_point",
-           "segment_is_valid"]
+if TYPE_CHECKING:
+    from stipp_field_sim.segments import Region
+
+__all__ = ["ScalarField", "check_bounds", "evaluation_grid", "field_region",
+           "nearest_valid_point", "segment_is_valid"]
 
 #: Relative slack on ``t_range`` so that times computed as ``t0 + k * dt`` are not rejected.
 _T_SLACK = 1e-9
@@ -226,29 +230,29 @@ class ScalarField(ABC):
 
 
 def segment_is_valid(
-    field: ScalarField, p0: np.ndarray, p1: np.ndarray, spacing: float | None = None
+    field: ScalarField, p0: np.ndarray, p1: np.ndarray, spacing: float | None = None,
+    clearance: float = 0.0,
 ) -> bool:
     """Whether the straight segment ``p0 -> p1`` stays in valid (non-masked) cells.
 
     Points are checked every ``spacing`` (default: a quarter of the field's ``cell_size``), so a
-    segment can only miss a masked cell by clipping one of its corners by less than that.
+    segment can only miss a masked cell by clipping one of its corners by less than that. The
+    check is :func:`stipp_field_sim.segments.segment_is_valid`, the one the planner uses.
 
     Args:
         field: The field whose domain and mask are checked.
         p0: Start ``(x, y)`` [map units].
         p1: End ``(x, y)`` [map units].
         spacing: Distance between checked points [map units].
+        clearance: Distance the segment must keep from masked cells [map units].
 
     Returns:
         True if every checked point satisfies :meth:`ScalarField.is_valid`.
     """
-    a = np.asarray(p0, dtype=float)[:2]
-    b = np.asarray(p1, dtype=float)[:2]
+    from stipp_field_sim.segments import segment_is_valid as check
+
     step = 0.25 * field.cell_size if spacing is None else float(spacing)
-    n = max(2, int(np.ceil(np.hypot(*(b - a)) / step)) + 1)
-    s = np.linspace(0.0, 1.0, n)
-    pts = a[None, :] + s[:, None] * (b - a)[None, :]
-    return bool(np.all(field.is_valid(pts[:, 0], pts[:, 1])))
+    return check(field.is_valid, p0, p1, step, clearance)
 
 
 def nearest_valid_point(
@@ -297,3 +301,13 @@ def nearest_valid_point(
     d2 = np.where(valid, (gx - x) ** 2 + (gy - y) ** 2, np.inf)
     k = int(np.argmin(d2))
     return float(gx.flat[k]), float(gy.flat[k])
+
+
+def field_region(field: ScalarField, clearance: float = 0.0) -> Region:
+    """The field's free space (domain minus land) as a :class:`~stipp_field_sim.segments.Region`.
+
+    Legs are checked every quarter cell, as :func:`segment_is_valid` checks them.
+    """
+    from stipp_field_sim.segments import Region
+
+    return Region(field.is_valid, 0.25 * field.cell_size, clearance)

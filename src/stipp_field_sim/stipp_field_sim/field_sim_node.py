@@ -10,7 +10,8 @@ ocean rasters, a Wave Glider). The world is the core's :class:`~stipp_field_sim.
 :class:`~stipp_field_sim.vehicle.Vehicle` that follows the planner's ``waypoints``.
 
 Publishes ``/clock`` (it owns simulated time: run the other nodes with ``use_sim_time``),
-``samples``, ``vehicle/pose``, ``ground_truth`` (a FieldGrid snapshot at each of the ``grid_nt``
+``samples``, ``vehicle/pose``, ``map`` (nav_msgs/OccupancyGrid, latched: the domain at the
+field's cell size, 100 on land), ``ground_truth`` (a FieldGrid snapshot at each of the ``grid_nt``
 evaluation times of ``[0, t_max]``, when sim time reaches it), ``survey/config`` (latched:
 scenario, seed, this node's parameters as YAML) and rejection counters on ``/diagnostics``.
 Subscribes ``waypoints`` (nav_msgs/Path): an empty path, NaN, a pose outside the domain, a leg
@@ -43,7 +44,7 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path
+from nav_msgs.msg import OccupancyGrid, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -51,6 +52,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Header
 
 from stipp_field_sim import ros_io
 from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig
@@ -75,7 +77,7 @@ SCENARIOS = ("advection_diffusion", "ocean", "netcdf")
 CLOCK_MODES = ("lockstep", "realtime")
 #: Every reason a Path can be rejected for.
 PATH_REJECT_REASONS = ("empty", "wrong_frame_id", "non_finite", "time_reversed", "stale",
-                       "out_of_domain_or_land")
+                       "out_of_domain_or_land", "second_source")
 
 
 def load_field(values: dict[str, Any]) -> ScalarField:
@@ -307,6 +309,9 @@ class FieldSimNode(Node):
         d(self, "max_memory_mb", DEFAULT_MAX_MEMORY_MB,
           "refuse a world (simulation grid, frames, truth grid) that would need more [MiB]",
           1.0, 1e9, read_only=True)
+        d(self, "clearance", 0.0, "distance plan legs must keep from land [map units] (the "
+          "planner's clearance; one segment check, stipp_field_sim.segments)", 0.0, 1e12,
+          read_only=True)
         check_parameters(self._values())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -320,6 +325,9 @@ class FieldSimNode(Node):
         self._pub_config = self.create_publisher(SurveyConfig, ros_io.TOPIC_SURVEY_CONFIG,
                                                  ros_io.QOS_LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._pub_map = self.create_publisher(OccupancyGrid, ros_io.TOPIC_MAP, ros_io.QOS_MAP)
+        # Tells the planner a plan was rejected, so it replans at once (no lockstep timeout).
+        self._pub_rejected = self.create_publisher(Header, ros_io.TOPIC_REJECTED, 10)
         # Deeper than the planner's latched depth 1: every plan is checked, in order, and the
         # newest valid one wins (a burst of plans must not hide a rejection from the counters).
         plans_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -347,6 +355,7 @@ class FieldSimNode(Node):
         self._t_next = 0.0
         self._planner_seen = False
         self._first_wait: float | None = None
+        self._sources = 0
         self.exit_code = 0
         self._loader = self.create_timer(0.01, self._load, clock=self._wall)
         self.create_timer(0.02, self._guard.wrap("tick", self._tick), clock=self._wall)
@@ -391,6 +400,7 @@ class FieldSimNode(Node):
             self._vehicle = Vehicle(
                 x0, y0, 0.0, v["max_speed"], v["sampling_interval"],
                 Budget(max_distance=v["max_distance"], t_max=v["t_max"]), field=field,
+                clearance=v["clearance"],
             )
         except StippError as exc:
             self.get_logger().fatal(f"cannot build the {v['scenario']} world: {exc}")
@@ -407,6 +417,9 @@ class FieldSimNode(Node):
             f"{v['clock_mode']}"
         )
         self._publish_config(v)
+        # Land and domain as the nav2 map_server would serve them (latched), for planner/mapper.
+        self._pub_map.publish(ros_io.occupancy_grid_msg(field.is_valid, field.bounds,
+                                                        field.cell_size, v["frame_id"]))
         # The sample at t = 0, taken exactly as the headless executor takes it.
         first = list(self._vehicle.samples) or [self._sensor.measure(x0, y0, 0.0)]
         self._publish_instant(first)
@@ -450,8 +463,11 @@ class FieldSimNode(Node):
 
     # Waypoints ------------------------------------------------------------------------
 
-    def _reject(self, reason: str, detail: str) -> None:
+    def _reject(self, reason: str, detail: str, stamp: float | None = None) -> None:
         self._counts[f"path_rejected_{reason}"] += 1
+        if stamp is not None and math.isfinite(stamp) and reason != "second_source":
+            self._pub_rejected.publish(Header(stamp=ros_io.seconds_to_stamp(max(stamp, 0.0)),
+                                              frame_id=reason))
         self.get_logger().warn(f"rejected waypoints ({reason}): {detail}; keeping the previous "
                                "plan", throttle_duration_sec=2.0)
 
@@ -470,6 +486,11 @@ class FieldSimNode(Node):
             return self._reject("non_finite", "NaN or inf in the path")
         if np.any(np.diff(wp[:, 2]) < 0):
             return self._reject("time_reversed", f"pose times {wp[:, 2].tolist()} go backwards")
+        if abs(stamp - self._plan_stamp) < 1e-9 and self._sources > 1:
+            # One planner per vehicle: with two on waypoints, the plan of an instant already
+            # followed stays; the other source's plan of the same instant is not followed.
+            return self._reject("second_source", f"a plan stamped {stamp:g} s is already "
+                                f"followed; {self._sources} publishers on waypoints")
         if stamp < self._plan_stamp - _EPS:
             return self._reject("stale", f"stamp {stamp:g} s is older than the current plan's "
                                 f"({self._plan_stamp:g} s)")
@@ -482,7 +503,7 @@ class FieldSimNode(Node):
         try:
             self._vehicle.set_waypoints(ahead)
         except InvalidInputError as exc:
-            return self._reject("out_of_domain_or_land", str(exc))
+            return self._reject("out_of_domain_or_land", str(exc), stamp)
         self._plan_stamp = stamp
         self._counts["paths_accepted"] += 1
 
@@ -530,6 +551,7 @@ class FieldSimNode(Node):
             self.get_logger().info("waiting for a planner (a waypoints publisher)")
         if self.count_publishers(ros_io.TOPIC_WAYPOINTS) > 0:
             self._planner_seen = True
+            self._check_sources()
         elif now - self._first_wait >= self._p("planner_wait_timeout"):
             self._planner_seen = True
             self.get_logger().warn(
@@ -542,6 +564,10 @@ class FieldSimNode(Node):
     def _publish_clock_throttled(self) -> None:
         if time.monotonic() - self._last_clock_wall > 0.2:
             self._publish_clock(self._t)  # late joiners learn the time
+            if self._vehicle is not None:
+                # ... and where the vehicle is: a pose subscription may be volatile (robot QoS).
+                self._pub_pose.publish(ros_io.pose_msg(self._vehicle.x, self._vehicle.y,
+                                                       self._t, self._p("frame_id")))
 
     def _have_plan_or_timeout(self) -> bool:
         if abs(self._plan_stamp - self._t) < 1e-6:
@@ -599,11 +625,30 @@ class FieldSimNode(Node):
         if self._p("exit_when_done"):
             self.context.try_shutdown()
 
+    def _check_sources(self) -> None:
+        """Report a second publisher on ``waypoints`` (one planner per vehicle)."""
+        topic = self.resolve_topic_name(ros_io.TOPIC_WAYPOINTS)
+        infos = self.get_publishers_info_by_topic(topic)
+        n = len(infos)
+        if n > 1 and n != self._sources:
+            names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
+            self.get_logger().error(
+                f"{n} publishers on {topic} ({', '.join(names)}): one planner per vehicle; "
+                "following the first plan of each instant and ignoring the others")
+        elif n <= 1 < self._sources:
+            self.get_logger().info(f"{topic} has one publisher again")
+        self._sources = n
+        self._counts["waypoints_publishers"] = n
+
     def _publish_diagnostics(self) -> None:
+        self._check_sources()
         status = DiagnosticStatus(level=DiagnosticStatus.OK, name=(
             f"{self.get_fully_qualified_name()}: waypoints"),
             hardware_id=self.get_fully_qualified_name(),
-            message=f"{self._state} at t = {self._t:g} s")
+            message=f"{self._state} at t = {self._t:g} s" + (
+                f"; {self._sources} publishers on waypoints" if self._sources > 1 else ""))
+        if self._sources > 1:
+            status.level = DiagnosticStatus.WARN
         counts = {**self._counts, **self._guard.diagnostics()}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(counts.items())]
         msg = DiagnosticArray(status=[status])

@@ -10,6 +10,7 @@ Time convention: one survey time unit is one second of ROS time (``/clock`` unde
 
 from __future__ import annotations
 
+import math
 import os
 import pathlib
 from collections.abc import Callable, Sequence
@@ -21,7 +22,8 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from stipp_field_sim.errors import ConfigError, StippError
 from stipp_field_sim.sensor import Sample
@@ -44,23 +46,148 @@ TOPIC_STATUS = "planner/status"
 TOPIC_SURVEY_CONFIG = "survey/config"
 SERVICE_QUERY_POSTERIOR = "query_posterior"
 
-#: Samples must not be lost, and a late or restarted mapper/planner must receive what it missed.
+TOPIC_MAP = "map"
+#: std_msgs/Header: the stamp of a rejected plan, frame_id = the reason (field_sim -> planner).
+TOPIC_REJECTED = "waypoints/rejected"
+
+#: Publisher of samples (field_sim, replay): reliable and transient local, so it offers what
+#: any subscriber asks for; a late or restarted node of our own graph can receive its history.
 QOS_SAMPLES = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=20000,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-#: Latched state (plan, map, hyperparameters, configuration): the newest value, for late joiners.
+#: Latched state (plan, map, hyperparameters, configuration, status): the newest value, for
+#: late joiners.
 QOS_LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-#: Streams whose history matters to the recorder (every status, every truth snapshot).
+#: Streams whose history matters to the recorder (every truth snapshot).
 QOS_HISTORY = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1000,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-#: Pose: reliable, last value latched so a restarted planner knows where the vehicle is.
+#: Pose publisher (field_sim): reliable, last value latched.
 QOS_POSE = QOS_LATCHED
+#: Subscription to ``samples``, a stream a robot's driver produces: it asks no more than any
+#: publisher offers (best effort matches reliable and best-effort publishers, volatile matches
+#: volatile and transient-local ones). Overridable per topic (:func:`qos_overriding`).
+QOS_SAMPLES_SUBSCRIPTION = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000,
+    reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE,
+)
+#: Subscription to ``vehicle/pose`` (a robot's localisation): as :data:`QOS_SAMPLES_SUBSCRIPTION`.
+QOS_POSE_SUBSCRIPTION = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10,
+    reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE,
+)
+#: The nav2 map_server convention for ``map``: reliable, transient local, depth 1.
+QOS_MAP = QOS_LATCHED
+#: Topics whose subscriptions a robot's publishers meet, with the QoS our own simulated graph
+#: asks on them (:func:`graph_qos_overrides`): reliable and durable, so a lockstep survey is
+#: sample-for-sample the headless one and a late node of the graph gets the history.
+ROBOT_STREAMS: dict[str, QoSProfile] = {TOPIC_SAMPLES: QOS_SAMPLES,
+                                        TOPIC_SAMPLE_BATCHES: QOS_SAMPLES, TOPIC_POSE: QOS_POSE}
+
+
+def qos_overriding() -> QoSOverridingOptions:
+    """Per-topic QoS overrides the ROS way (``qos_overrides.<topic>.subscription.<policy>``).
+
+    History, depth, reliability and durability can be set as (read-only) parameters, e.g.
+    ``-p qos_overrides./samples.subscription.reliability:=reliable``.
+    """
+    return QoSOverridingOptions([QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH,
+                                 QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY])
+
+
+def publish_latest(publisher: Any, msg: Any, timeout: float = 0.5) -> None:
+    """Publish on a latched depth-1 topic without losing a message to a live subscriber.
+
+    A late joiner gets only the newest message (``QOS_LATCHED``); a reliable writer of depth 1
+    may replace a message its matched readers have not acknowledged yet, so wait (at most
+    ``timeout`` s) until they have: a burst (lockstep) reaches the recorder whole.
+    """
+    from rclpy.duration import Duration
+
+    publisher.publish(msg)
+    if publisher.get_subscription_count():
+        publisher.wait_for_all_acked(Duration(seconds=timeout))
+
+
+def robot_subscription(node: Node, msg_type: Any, topic: str, callback: Callable[..., Any],
+                       qos: QoSProfile, **kwargs: Any) -> Any:
+    """Subscribe to a stream a robot produces with ``qos``, overridable (:func:`qos_overriding`).
+
+    Raises:
+        ConfigError: If a ``qos_overrides`` parameter names no such policy value.
+    """
+    from rclpy.qos_overriding_options import InvalidQosOverridesError
+
+    try:
+        return node.create_subscription(msg_type, topic, callback, QoSProfile(
+            history=qos.history, depth=qos.depth, reliability=qos.reliability,
+            durability=qos.durability), qos_overriding_options=qos_overriding(), **kwargs)
+    except (RuntimeError, InvalidQosOverridesError) as exc:
+        raise ConfigError(f"qos_overrides of {topic!r}: {exc} (reliability: reliable | "
+                          "best_effort; durability: volatile | transient_local; history: "
+                          "keep_last | keep_all)") from exc
+
+
+def graph_qos_overrides(namespace: str = "") -> dict[str, Any]:
+    """The QoS-override parameters our own simulated graph gives mapper and planner.
+
+    Args:
+        namespace: The nodes' namespace ("" or "robot1" or "/robot1").
+
+    Returns:
+        Parameter name -> value: ``samples`` and ``vehicle/pose`` subscribed reliable and
+        transient local, with the depth of the simulator's history.
+    """
+    ns = namespace.strip("/")
+    prefix = f"/{ns}/" if ns else "/"
+    out: dict[str, Any] = {}
+    for topic, profile in ROBOT_STREAMS.items():
+        key = f"qos_overrides.{prefix}{topic}.subscription."
+        out[key + "reliability"] = "reliable"
+        out[key + "durability"] = "transient_local"
+        out[key + "depth"] = int(profile.depth)
+    return out
+
+
+def graph_qos_arguments(namespace: str = "") -> list[str]:
+    """:func:`graph_qos_overrides` as ``-p name:=value`` command-line arguments."""
+    return [a for k, v in graph_qos_overrides(namespace).items() for a in ("-p", f"{k}:={v}")]
+
+
+def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """``(x, y, z, w)`` of a rotation by ``yaw`` [rad] about z."""
+    return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+
+
+def leg_yaws(start: Sequence[float] | None, waypoints: np.ndarray) -> np.ndarray:
+    """Heading [rad] of each waypoint: along the leg that reaches it (nav2 goal orientation).
+
+    The first waypoint faces away from ``start`` (the vehicle); a zero-length leg keeps the
+    previous heading (0 if there is none).
+
+    Args:
+        start: ``(x, y)`` the first leg starts from, or None (the first waypoint then gets 0).
+        waypoints: ``(k, >=2)`` waypoints [map units].
+
+    Returns:
+        ``(k,)`` yaws.
+    """
+    wp = np.asarray(waypoints, dtype=float).reshape(len(waypoints), -1)[:, :2]
+    origin = wp[:1] if start is None else np.asarray(start, dtype=float).reshape(1, -1)[:, :2]
+    with np.errstate(invalid="ignore"):  # NaN rows (rejected downstream) get the last yaw
+        legs = wp - np.vstack([origin, wp[:-1]])
+    yaws = np.zeros(wp.shape[0])
+    last = 0.0
+    for i, (dx, dy) in enumerate(legs):
+        if math.hypot(dx, dy) > 1e-9:
+            last = math.atan2(dy, dx)
+        yaws[i] = last
+    return yaws
 
 
 def ensure_loopback_discovery() -> None:
@@ -118,22 +245,30 @@ def msg_to_sample(msg: SampleMsg) -> Sample:
                   noise_variance=msg.noise_variance)
 
 
-def pose_msg(x: float, y: float, t: float, frame_id: str) -> PoseStamped:
-    """A ``PoseStamped`` at (x, y) stamped with survey time ``t``."""
+def pose_msg(x: float, y: float, t: float, frame_id: str, yaw: float = 0.0) -> PoseStamped:
+    """A ``PoseStamped`` at (x, y) stamped with survey time ``t``, heading ``yaw`` [rad]."""
     msg = PoseStamped()
     msg.header.stamp = seconds_to_stamp(t)
     msg.header.frame_id = frame_id
     msg.pose.position.x, msg.pose.position.y = float(x), float(y)
-    msg.pose.orientation.w = 1.0
+    q = msg.pose.orientation
+    q.x, q.y, q.z, q.w = yaw_quaternion(yaw)
     return msg
 
 
-def waypoints_to_path(waypoints: np.ndarray, stamp: float, frame_id: str) -> Path:
-    """Timed waypoints ``(k, 3)`` (x, y, t) to a ``nav_msgs/Path`` stamped with the plan time."""
+def waypoints_to_path(waypoints: np.ndarray, stamp: float, frame_id: str,
+                      start: Sequence[float] | None = None) -> Path:
+    """Timed waypoints ``(k, 3)`` (x, y, t) to a ``nav_msgs/Path`` stamped with the plan time.
+
+    Each pose faces along the leg that reaches it (:func:`leg_yaws`, from ``start``).
+    """
+    wp = np.asarray(waypoints, float).reshape(-1, 3)
+    yaws = leg_yaws(start, wp) if wp.shape[0] else np.zeros(0)
     path = Path()
     path.header.stamp = seconds_to_stamp(stamp)
     path.header.frame_id = frame_id
-    path.poses = [pose_msg(x, y, t, frame_id) for x, y, t in np.asarray(waypoints, float)]
+    path.poses = [pose_msg(x, y, t, frame_id, yaw)
+                  for (x, y, t), yaw in zip(wp, yaws, strict=True)]
     return path
 
 
@@ -162,6 +297,59 @@ def field_grid_msg(mean: np.ndarray, variance: np.ndarray | None,
     msg.variance = ([] if variance is None
                     else np.asarray(variance, dtype=np.float32).ravel().tolist())
     return msg
+
+
+def occupancy_grid_msg(free: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                       bounds: Sequence[float], resolution: float, frame_id: str,
+                       stamp: float = 0.0) -> Any:
+    """A ``nav_msgs/OccupancyGrid`` of ``bounds`` at ``resolution``: 100 blocked, 0 free.
+
+    Each cell is judged at its centre by the vectorised ``free(x, y)`` predicate (a field's
+    ``is_valid``: inside the domain and off land).
+    """
+    from nav_msgs.msg import OccupancyGrid
+
+    xmin, xmax, ymin, ymax = (float(b) for b in bounds)
+    res = float(resolution)
+    w = max(1, int(round((xmax - xmin) / res)))
+    h = max(1, int(round((ymax - ymin) / res)))
+    xs = np.minimum(xmin + (np.arange(w) + 0.5) * res, xmax)
+    ys = np.minimum(ymin + (np.arange(h) + 0.5) * res, ymax)
+    gx, gy = np.meshgrid(xs, ys)
+    ok = np.asarray(free(gx.ravel(), gy.ravel()), dtype=bool)
+    msg = OccupancyGrid()
+    msg.header.stamp = seconds_to_stamp(stamp)
+    msg.header.frame_id = frame_id
+    msg.info.resolution = res
+    msg.info.width, msg.info.height = w, h
+    msg.info.origin.position.x, msg.info.origin.position.y = xmin, ymin
+    msg.info.origin.orientation.w = 1.0
+    msg.data = np.where(ok, 0, 100).astype(np.int8).tolist()
+    return msg
+
+
+def occupancy_region(msg: Any, occupied_threshold: int, unknown_is_free: bool,
+                     clearance: float = 0.0) -> Any:
+    """A ``nav_msgs/OccupancyGrid`` as a :class:`stipp_field_sim.segments.Region`.
+
+    Raises:
+        InvalidInputError: If the grid is empty, its data does not match width x height, its
+            resolution is not positive, or it is rotated.
+    """
+    from stipp_field_sim.errors import InvalidInputError
+    from stipp_field_sim.segments import grid_region
+
+    info = msg.info
+    q = info.origin.orientation
+    if info.width == 0 or info.height == 0 or len(msg.data) != info.width * info.height:
+        raise InvalidInputError(f"map: {len(msg.data)} cells for {info.width} x {info.height}")
+    if not (math.isfinite(info.resolution) and info.resolution > 0):
+        raise InvalidInputError(f"map: resolution {info.resolution} must be > 0")
+    if abs(q.x) + abs(q.y) + abs(q.z) > 1e-9:
+        raise InvalidInputError("map: a rotated origin is not supported")
+    data = np.asarray(msg.data, dtype=np.int16).reshape(info.height, info.width)
+    return grid_region(data, (info.origin.position.x, info.origin.position.y), info.resolution,
+                       occupied_threshold, unknown_is_free, clearance)
 
 
 def field_grid_arrays(msg: FieldGrid) -> tuple[np.ndarray, np.ndarray | None, tuple[float, ...]]:

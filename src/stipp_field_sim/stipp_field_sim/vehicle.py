@@ -107,6 +107,7 @@ class Vehicle:
         sampling_interval: float,
         budget: Budget,
         field: ScalarField | None = None,
+        clearance: float = 0.0,
     ) -> None:
         """Place the vehicle at ``(x, y)`` at time ``t``.
 
@@ -119,6 +120,8 @@ class Vehicle:
             budget: Distance and time budget.
             field: If given, waypoints and the straight legs between them must stay inside
                 its bounds and off its land mask.
+            clearance: Distance the legs must keep from land [map units]
+                (:func:`stipp_field_sim.segments.segment_is_valid`, the planner's check).
 
         Raises:
             InvalidInputError: If a number is not finite, a rate is not positive, ``budget`` is
@@ -147,6 +150,7 @@ class Vehicle:
         self.sampling_interval = float(sampling_interval)
         self.budget = budget
         self.field = field
+        self.clearance = float(clearance)
         self._x, self._y, self._t = float(x), float(y), float(t)
         self._t0 = float(t)
         self._next_k = 1
@@ -251,7 +255,7 @@ class Vehicle:
                 )
             prev = np.array([self._x, self._y])
             for i, row in enumerate(wp):
-                if not segment_is_valid(self.field, prev, row[:2]):
+                if not segment_is_valid(self.field, prev, row[:2], clearance=self.clearance):
                     raise OutOfDomainError(
                         f"the straight leg to waypoint row {i} ({row[0]:g}, {row[1]:g}) crosses "
                         f"land or leaves the domain of {self.field.name!r}"

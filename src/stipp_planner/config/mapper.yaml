@@ -6,7 +6,11 @@
     frame_id: map
     bounds: [0.0, 500.0, 0.0, 500.0]  # [xmin, xmax, ymin, ymax] [map units]
     land_mask: ""                   # "" | ocean
-    mission_start: 0.0              # ROS time of survey time 0 [s]; negative: first sample
+    use_map: true                   # reject samples on blocked cells of `map` (OccupancyGrid)
+    map_occupied_threshold: 65      # cells above this are blocked
+    map_unknown_is_free: false      # unknown (-1) cells are blocked
+    mission_start: -1.0             # ROS time of survey time 0 [s]; negative: 0 on sim time,
+                                    # else the first sample's stamp (a wall-clock robot)
     stamp_tolerance: 1.0            # [s]
     spatial_lengthscale: 30.0
     temporal_lengthscale: 20.0

@@ -9,15 +9,22 @@
     seed: 0                         # replanning k uses np.random.default_rng([seed, k])
     frame_id: map
     bounds: [0.0, 500.0, 0.0, 500.0]  # [xmin, xmax, ymin, ymax] [map units]
-    mission_start: 0.0              # ROS time of survey time 0 [s]; negative: first pose
+    mission_start: -1.0             # ROS time of survey time 0 [s]; negative: 0 on sim time,
+                                    # else the first pose's stamp (a wall-clock robot)
     stamp_tolerance: 1.0            # [s]
     sample_wait_timeout: 5.0        # [s wall] wait for the sample at t_k
     stale_timeout: 30.0             # [s wall] no samples for this long: hold the last plan
     land_mask: ""                   # "" | ocean: land the plan may not enter
     pose_jump_tolerance: 50.0       # [map units] slack of the pose-jump check
+    clearance: 0.0                  # [map units] legs keep this far from land / obstacles
+    use_map: true                   # plan around the latched OccupancyGrid on `map`
+    map_occupied_threshold: 65      # cells above this are blocked
+    map_unknown_is_free: false      # unknown (-1) cells are blocked
     tree_z_scale: 1.0               # planner/tree markers: z = t * scale
     max_abs_value: 1.0e+6           # |value| above: sample rejected as implausible
     max_abs_coordinate: 1.0e+9      # |x|, |y| above: sample rejected as implausible
+    open_ended: false               # true: replan until stopped, query grid slides with time
+    query_window: 30.0              # [s] open_ended: the grid spans [t_k - this, t_k + horizon]
     max_speed: 20.0
     sampling_interval: 5.0
     replanning_interval: 10.0

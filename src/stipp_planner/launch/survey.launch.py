@@ -25,9 +25,13 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchContext, LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from stipp_field_sim import ros_io
 
 INFORMED = ("IIG-ST", "IIG", "IIG-ST-adaptive")
 COVERAGE = ("circle", "lemniscate", "lawnmower")
@@ -55,7 +59,7 @@ def _coverage_start(files: list[object]) -> tuple[float, float]:
     return build_pattern(values).start
 
 
-def _nodes(context: LaunchContext) -> list[Node]:
+def _nodes(context: LaunchContext) -> list[object]:
     def arg(name: str) -> str:
         return LaunchConfiguration(name).perform(context)
 
@@ -89,12 +93,16 @@ def _nodes(context: LaunchContext) -> list[Node]:
         start = {"start_x": x0, "start_y": y0}
     clock = f"/{namespace}/clock" if namespace else "/clock"
     remap = [("/clock", clock)] if namespace else []
-    sim = {"use_sim_time": use_sim_time}
-    nodes = [
-        Node(package="stipp_field_sim", executable="field_sim", name="field_sim",
-             namespace=namespace, output="screen", remappings=remap,
-             parameters=params("stipp_field_sim", "field_sim.yaml", scenario=scenario,
-                               seed=seed, planner=planner, **start)),
+    # Our own graph asks reliable, durable samples and poses of field_sim (the nodes' defaults
+    # are a robot's best effort + volatile): lockstep stays sample-for-sample the headless run.
+    sim = {"use_sim_time": use_sim_time, **ros_io.graph_qos_overrides(namespace)}
+    field_sim = Node(package="stipp_field_sim", executable="field_sim", name="field_sim",
+                     namespace=namespace, output="screen", remappings=remap,
+                     parameters=params("stipp_field_sim", "field_sim.yaml", scenario=scenario,
+                                       seed=seed, planner=planner, exit_when_done=True,
+                                       **start))
+    nodes: list[object] = [
+        field_sim,
         Node(package="stipp_planner", executable="mapper", name="mapper", namespace=namespace,
              output="screen", remappings=remap,
              parameters=params("stipp_planner", "mapper.yaml", **sim)),
@@ -112,7 +120,12 @@ def _nodes(context: LaunchContext) -> list[Node]:
     if record:
         nodes.append(Node(package="stipp_planner", executable="recorder", name="recorder",
                           namespace=namespace, output="screen", remappings=remap,
-                          parameters=[*([params_file] if params_file else []), sim]))
+                          parameters=[*([params_file] if params_file else []),
+                                      {"use_sim_time": use_sim_time}]))
+    # The survey is over when field_sim exits (exit_when_done): end the launch, exit 0.
+    nodes.append(RegisterEventHandler(OnProcessExit(
+        target_action=field_sim,
+        on_exit=[EmitEvent(event=Shutdown(reason="survey complete (field_sim exited)"))])))
     return nodes
 
 

@@ -199,18 +199,21 @@ def planning_water(is_valid: Any, step_length: float) -> Any:
     return is_valid
 
 
-def land_mask(name: str) -> Any:
-    """The ``(x, y) -> bool`` water predicate a ``land_mask`` parameter names.
+def land_mask(name: str, clearance: float = 0.0) -> Any:
+    """The free space a ``land_mask`` parameter names.
 
     Args:
         name: ``""`` (no land), ``"ocean"`` (the default ocean scenario's land cells) or
             ``"netcdf:PATH#VARIABLE[@LON0,LON1,LAT0,LAT1]"`` (the cells of a user's raster
             that are NaN at every time step, on the map of ``field_sim``'s ``scenario:=netcdf``
-            with the same file, variable and bbox). Issue 14's latched ``map`` topic
-            supersedes this parameter.
+            with the same file, variable and bbox). A latched ``map`` (nav_msgs/OccupancyGrid)
+            is intersected with it by the planner and the mapper.
+        clearance: Distance plan legs keep from land [map units] (``"ocean"``).
 
     Returns:
-        ``None`` for no mask, else the predicate.
+        ``None`` for no mask; for ``"ocean"`` a :class:`stipp_field_sim.segments.Region` (an
+        ``(x, y) -> bool`` predicate whose legs are checked as field_sim checks them); for a
+        raster a :class:`RasterWater`.
 
     Raises:
         InvalidInputError: If the name is unknown or the netcdf spec malformed.
@@ -219,10 +222,10 @@ def land_mask(name: str) -> Any:
     if name == "":
         return None
     if name == "ocean":
+        from stipp_field_sim.field import field_region
         from stipp_field_sim.ocean import default_ocean_field
 
-        field = default_ocean_field()
-        return lambda x, y: bool(field.is_valid(float(x), float(y)))
+        return field_region(default_ocean_field(), clearance)
     if name.startswith("netcdf:"):
         from stipp_planner.planning.raster_survey import land_mask_source, load_raster
 

@@ -128,14 +128,15 @@ class CoverageNode(Node):
         self._pub_goal = self.create_publisher(PoseStamped, ros_io.TOPIC_GOAL,
                                                ros_io.QOS_LATCHED)
         self._pub_status = self.create_publisher(PlannerStatus, ros_io.TOPIC_STATUS,
-                                                 ros_io.QOS_HISTORY)
+                                                 ros_io.QOS_LATCHED)
         from diagnostic_msgs.msg import DiagnosticArray
 
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         ConfigPublisher(self, planner_param="pattern").publish()
         self._guard = CallbackGuard(self.get_logger())  # every callback inside the boundary
-        self.create_subscription(PoseStamped, ros_io.TOPIC_POSE,
-                                 self._guard.wrap("pose", self._on_pose), ros_io.QOS_POSE)
+        ros_io.robot_subscription(self, PoseStamped, ros_io.TOPIC_POSE,
+                                  self._guard.wrap("pose", self._on_pose),
+                                  ros_io.QOS_POSE_SUBSCRIPTION)
         self.create_timer(0.05, self._guard.wrap("tick", self._tick), clock=self._wall)
         self.create_timer(1.0, self._guard.wrap("diagnostics", self._publish_diagnostics),
                           clock=self._wall)
@@ -214,7 +215,7 @@ class CoverageNode(Node):
         status.predicted_mean_variance = math.nan
         if waypoints.shape[0] == 0:
             status.message = "pattern complete: no waypoints left"
-            self._pub_status.publish(status)
+            ros_io.publish_latest(self._pub_status, status)
             self._done = True
             return
         shifted = waypoints.copy()
@@ -223,7 +224,7 @@ class CoverageNode(Node):
                                                         v["frame_id"]))
         self._pub_goal.publish(ros_io.pose_msg(*shifted[0], v["frame_id"]))
         status.message = message
-        self._pub_status.publish(status)
+        ros_io.publish_latest(self._pub_status, status)
 
     def _publish_diagnostics(self) -> None:
         name = self.get_fully_qualified_name()

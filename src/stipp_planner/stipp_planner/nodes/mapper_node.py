@@ -6,9 +6,11 @@ kernel ``sigma^2 k_s k_t``; the map is its posterior given every sample so far
 
 Topics and services (relative names, ``docs/graph.md``):
 
-* subscribes ``samples`` (stipp_msgs/Sample, reliable + transient local: a late or restarted
-  mapper receives what it missed) and ``sample_batches`` (stipp_msgs/SampleArray, same QoS:
-  bursts from drivers that sample fast); every sample, single or in a batch, passes the
+* subscribes ``samples`` (stipp_msgs/Sample) and ``sample_batches`` (stipp_msgs/SampleArray:
+  bursts from drivers that sample fast), best effort + volatile by default so any robot
+  publisher connects; ``qos_overrides./<ns>/samples.subscription.*`` parameters change it, and
+  the simulated graph asks reliable + transient local, so a late mapper gets the history;
+  every sample, single or in a batch, passes the
   :class:`~stipp_planner.nodes.common.SampleGate` (finite, inside the domain and off land,
   stamp in ``[mission_start - tol, now + tol]``, noise variance > 0, ``frame_id``, no duplicate,
   and plausible: ``|value| <= max_abs_value``, ``|x|, |y| <= max_abs_coordinate``, so a
@@ -22,7 +24,9 @@ Topics and services (relative names, ``docs/graph.md``):
   ``training_set_period`` and only while it has a subscriber (a late one gets it within a
   period);
 * serves ``query_posterior`` (stipp_msgs/QueryPosterior): posterior at arbitrary space-time
-  points; a malformed request gets an ``error`` string, never a crash;
+  points, each flagged in ``out_of_domain`` if it lies outside the bounds, on land or before
+  t = 0 (its values are the prior's); a malformed request gets an ``error`` string, never a
+  crash;
 * optional online refits (``refit_period`` s of ROS time, 0 = off): the hyperparameters are
   re-estimated from the training set by exact marginal likelihood, warm-started.
 
@@ -53,6 +57,7 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -129,8 +134,15 @@ class MapperNode(Node):
         d(self, "land_mask", "", "land cells samples may not lie on: '' (none) | 'ocean' | "
           "'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]' (a user's raster)",
           read_only=True)
-        d(self, "mission_start", 0.0,
-          "ROS time of survey time 0 [s]; negative: the stamp of the first admissible sample",
+        d(self, "use_map", True,
+          "reject samples on blocked cells of the latched nav_msgs/OccupancyGrid on 'map'")
+        d(self, "map_occupied_threshold", 65,
+          "map cells with a value above this are blocked [0..100]", 0, 100)
+        d(self, "map_unknown_is_free", False,
+          "treat unknown map cells (-1) and points off the map as free (default: blocked)")
+        d(self, "mission_start", -1.0,
+          "ROS time of survey time 0 [s]; negative: 0 under use_sim_time, else the stamp of "
+          "the first admissible sample (a wall-clock robot)",
           -1.0, 1e12)
         d(self, "stamp_tolerance", 1.0,
           "slack on the admissible stamp window [mission_start, now] [s]", 0.0, 1e9)
@@ -189,12 +201,15 @@ class MapperNode(Node):
         self._guard = CallbackGuard(self.get_logger())
         self._posterior_skipped = 0
 
+        self._land = land_mask(values["land_mask"])
+        self._map_msg: Any = None
         self._gate = SampleGate(bounds=self._bounds, frame_id=values["frame_id"],
                                 mission_start=max(values["mission_start"], 0.0),
                                 stamp_tolerance=values["stamp_tolerance"],
-                                is_valid=land_mask(values["land_mask"]),
+                                is_valid=self._land,
                                 limits=_limits(values))
-        self._mission_start_fixed = values["mission_start"] >= 0
+        # On simulated time survey time 0 is ROS time 0, also for a mapper started late.
+        self._mission_start_fixed = values["mission_start"] >= 0 or values["use_sim_time"]
         self._gp = self._new_gp(self._hyper)
         self._gp_key = self._model_key()
         self._inbox: list[tuple[SampleMsg, float]] = []  # received, not yet admitted
@@ -226,13 +241,15 @@ class MapperNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         ConfigPublisher(self).publish()
         guard = self._guard.wrap  # every callback inside the exception boundary
-        self._samples_sub = self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES,
-                                                     guard("samples", self._receive),
-                                                     ros_io.QOS_SAMPLES)
+        self._samples_sub = ros_io.robot_subscription(self, SampleMsg, ros_io.TOPIC_SAMPLES,
+                                                      guard("samples", self._receive),
+                                                      ros_io.QOS_SAMPLES_SUBSCRIPTION)
         # Raw: the batch is decoded by sample_cdr, ~10x cheaper than rclpy's message objects.
-        self.create_subscription(SampleArray, ros_io.TOPIC_SAMPLE_BATCHES,
-                                 guard("sample_batches", self._receive_batch),
-                                 ros_io.QOS_SAMPLES, raw=True)
+        ros_io.robot_subscription(self, SampleArray, ros_io.TOPIC_SAMPLE_BATCHES,
+                                  guard("sample_batches", self._receive_batch),
+                                  ros_io.QOS_SAMPLES_SUBSCRIPTION, raw=True)
+        self.create_subscription(OccupancyGrid, ros_io.TOPIC_MAP, guard("map", self._on_map),
+                                 ros_io.QOS_MAP)
         self.create_service(QueryPosterior, ros_io.SERVICE_QUERY_POSTERIOR,
                             self._guard.service("query_posterior", self._on_query))
         wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -297,6 +314,7 @@ class MapperNode(Node):
         self._gate.frame_id = v["frame_id"]
         self._gate.stamp_tolerance = v["stamp_tolerance"]
         self._gate.limits = _limits(v)
+        self._gate.is_valid = self._free_space(v)
         if self._mission_start_fixed:
             self._gate.mission_start = max(v["mission_start"], 0.0)
         if key == self._gp_key:
@@ -307,6 +325,32 @@ class MapperNode(Node):
         self._publish_hyperparameters()
         self.get_logger().info(f"GP parameters changed; rebuilt the posterior from "
                                f"{len(self._accepted)} samples")
+
+    def _free_space(self, v: dict[str, Any]) -> Any:
+        """The land mask, intersected with the latched map when there is one (use_map)."""
+        key = (id(self._map_msg), v["use_map"], v["map_occupied_threshold"],
+               v["map_unknown_is_free"])
+        if key != getattr(self, "_free_key", None):
+            self._free_key, self._free = key, self._make_free_space(v)
+        return self._free
+
+    def _make_free_space(self, v: dict[str, Any]) -> Any:
+        if self._map_msg is None or not v["use_map"]:
+            return self._land
+        try:
+            region = ros_io.occupancy_region(self._map_msg, v["map_occupied_threshold"],
+                                             v["map_unknown_is_free"])
+        except InvalidInputError as exc:
+            self.get_logger().warn(f"rejected map: {exc}; mapping without it",
+                                   throttle_duration_sec=10.0)
+            return self._land
+        return region.intersect(self._land)
+
+    def _on_map(self, msg: Any) -> None:
+        self._map_msg = msg
+        self._gate.is_valid = self._free_space(self._values())
+        self.get_logger().info(f"map {msg.info.width} x {msg.info.height} cells of "
+                               f"{msg.info.resolution:g} map units")
 
     def _rebuild(self, hyper: GPHyperparameters) -> None:
         gp = self._new_gp(hyper)
@@ -532,7 +576,7 @@ class MapperNode(Node):
 
     def _on_query(self, request: QueryPosterior.Request,
                   response: QueryPosterior.Response) -> QueryPosterior.Response:
-        response.mean, response.variance = [], []
+        response.mean, response.variance, response.out_of_domain = [], [], []
         x, y, t = (np.asarray(a, dtype=float) for a in (request.x, request.y, request.t))
         limit = self.get_parameter("max_query_points").value
         if not (x.size == y.size == t.size):
@@ -555,11 +599,28 @@ class MapperNode(Node):
                 response.error = str(exc)
             else:
                 response.mean, response.variance = mean.tolist(), var.tolist()
+                response.out_of_domain = self._out_of_domain(x, y, t).tolist()
                 response.error = ""
+                n_out = int(np.count_nonzero(response.out_of_domain))
+                if n_out:
+                    self.get_logger().warn(
+                        f"query_posterior: {n_out} of {x.size} points outside the domain "
+                        f"{self._bounds} (or on land, or before t = 0): flagged in "
+                        "out_of_domain; their values are the prior's", throttle_duration_sec=5.0)
         if response.error:
             self.get_logger().warn(f"rejected query_posterior: {response.error}",
                                    throttle_duration_sec=5.0)
         return response
+
+    def _out_of_domain(self, x: np.ndarray, y: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Per point: outside the bounds, on land, or before survey time 0."""
+        xmin, xmax, ymin, ymax = self._bounds
+        out = (x < xmin) | (x > xmax) | (y < ymin) | (y > ymax) | (t < 0.0)
+        valid = self._gate.is_valid
+        if valid is not None:
+            out |= np.array([not out[i] and not valid(float(x[i]), float(y[i]))
+                             for i in range(x.size)], dtype=bool)
+        return out
 
     # Refits ---------------------------------------------------------------------------
 

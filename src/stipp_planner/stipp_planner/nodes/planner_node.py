@@ -35,19 +35,24 @@ with the reason :class:`~stipp_planner.planning.config.PlannerConfig` gives.
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
+import threading
 import time
+import traceback
+import uuid
 from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Point, PoseStamped
-from nav_msgs.msg import Path
+from nav_msgs.msg import OccupancyGrid, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import ColorRGBA
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import ColorRGBA, Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from stipp_field_sim import ros_io
@@ -68,19 +73,22 @@ from stipp_planner.nodes.common import (
 )
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
+from stipp_planner.planning.pose_gate import POSE_REJECT_REASONS, PoseGate
 from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
+from stipp_planner.planning.replan_scheduler import ReplanScheduler
 from stipp_planner.planning.sample_window import planning_samples
 
 __all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main"]
 
-_EPS = 1e-6
 #: What a failed plan may raise; the last plan is kept (ours, numpy / scipy / torch numerics,
 #: the compiled gain kernel's RuntimeError / ValueError, GPyTorch's NotPSDError).
 PLAN_FAILURES: tuple[type[BaseException], ...] = (StippError, ArithmeticError, ValueError,
                                                   RuntimeError)
-#: Every reason a pose can be rejected for (counted as ``pose_rejected_<reason>``).
-POSE_REJECT_REASONS: tuple[str, ...] = ("wrong_frame_id", "non_finite", "out_of_domain",
-                                        "on_land", "time_reversed", "jump")
+#: Latched ``std_msgs/String`` "<start ns> <id>" every planner publishes: two planners on one
+#: vehicle see each other, and the one that started later stands by.
+TOPIC_CLAIM = "planner/claim"
+#: Re-plans of one instant after rejections by the vehicle, each with its own random tree.
+_MAX_REPLANS = 2
 #: PlannerConfig fields the node exposes as parameters -> (description, low, high).
 _CONFIG_PARAMS: dict[str, tuple[str, float | None, float | None]] = {
     "max_speed": ("vehicle speed limit [map units / s] (paper: 100 per 5 s = 20)", 1e-9, 1e12),
@@ -154,6 +162,13 @@ def planner_config_from_parameters(values: dict[str, Any]) -> PlannerConfig:
     return PlannerConfig(**fields)
 
 
+def _sample_key(msg: SampleMsg) -> tuple[int, float, float, str]:
+    """The identity of a sample: (stamp [ns], x, y, sensor_id)."""
+    stamp = msg.header.stamp
+    return (stamp.sec * 1_000_000_000 + stamp.nanosec, float(msg.x), float(msg.y),
+            str(msg.sensor_id))
+
+
 def check_node_parameters(values: dict[str, Any]) -> PlannerConfig:
     """Validate the planner node's parameters together.
 
@@ -185,11 +200,35 @@ def check_node_parameters(values: dict[str, Any]) -> PlannerConfig:
     return config
 
 
+_ROBOT_PARAMS = ("bounds", "frame_id", "stamp_tolerance", "mission_start", "pose_jump_tolerance",
+                 "sample_wait_timeout", "stale_timeout", "open_ended", "query_window")
+
+
 @dataclasses.dataclass
-class _Pose:
-    x: float
-    y: float
-    t: float  # survey time [s]
+class _Job:
+    """One planning call running on the worker thread, and its outcome."""
+
+    k: int
+    t_k: float
+    planner: Any
+    state: SurveyState
+    tic: float
+    name: str
+    done: threading.Event = dataclasses.field(default_factory=threading.Event)
+    waypoints: np.ndarray | None = None
+    error: BaseException | None = None
+    wall: float = 0.0
+
+
+def _run_job(job: _Job) -> None:
+    """Plan on the worker thread: the executor keeps serving parameters and diagnostics."""
+    try:
+        job.waypoints = check_waypoints(job.planner.plan(job.state), job.state,
+                                        job.planner.config.max_speed, name=job.planner.name)
+    except Exception as exc:  # noqa: BLE001 - reported by the node on its own thread
+        job.error = exc
+    job.wall = time.perf_counter() - job.tic
+    job.done.set()
 
 
 class PlannerNode(Node):
@@ -205,9 +244,9 @@ class PlannerNode(Node):
         d(self, "frame_id", "map", "map frame of samples, poses and the plan")
         d(self, "bounds", [0.0, 500.0, 0.0, 500.0],
           "survey domain [xmin, xmax, ymin, ymax] [map units]")
-        d(self, "mission_start", 0.0,
-          "ROS time of survey time 0 [s]; negative: the stamp of the first pose received",
-          -1.0, 1e12)
+        d(self, "mission_start", -1.0,
+          "ROS time of survey time 0 [s]; negative: 0 under use_sim_time, else the stamp of "
+          "the first pose received (wall-clock robots); changeable at run time", -1.0, 1e12)
         d(self, "stamp_tolerance", 1.0,
           "slack on the admissible sample stamps [mission_start, now] [s]", 0.0, 1e9)
         d(self, "sample_wait_timeout", 5.0,
@@ -227,6 +266,21 @@ class PlannerNode(Node):
           "implausible (DBL_MAX, fill sentinels) [field units]", 1e-12, 1e30, read_only=True)
         d(self, "max_abs_coordinate", 1e9, "samples with |x| or |y| above this are rejected "
           "as implausible [map units]", 1e-9, 1e15, read_only=True)
+        d(self, "clearance", 0.0,
+          "distance plan legs keep from land and obstacles [map units]; field_sim checks "
+          "legs with the same function (stipp_field_sim.segments)", 0.0, 1e12, read_only=True)
+        d(self, "use_map", True,
+          "plan around the latched nav_msgs/OccupancyGrid on 'map' when one is published "
+          "(a land_mask, if set, takes precedence)")
+        d(self, "map_occupied_threshold", 65,
+          "map cells with a value above this are blocked [0..100]", 0, 100)
+        d(self, "map_unknown_is_free", False,
+          "treat unknown map cells (-1) and points off the map as free (default: blocked)")
+        d(self, "open_ended", False,
+          "continuous operation: replan until stopped (t_max ignored); the query grid slides "
+          "with time over [t_k - query_window, t_k + planning_horizon]")
+        d(self, "query_window", 30.0,
+          "open_ended: past time the query grid covers before t_k [s]", 0.0, 1e12)
         for name, (desc, low, high) in _CONFIG_PARAMS.items():
             default = getattr(defaults, name)
             if name == "stop_rules":
@@ -235,31 +289,49 @@ class PlannerNode(Node):
         self._config = check_node_parameters(self._values())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self._is_valid = land_mask(self._param("land_mask"))
+        self._land = land_mask(self._param("land_mask"), self._param("clearance"))
+        self._map_msg: Any = None
+        self._is_valid = self._land
         self._guard = CallbackGuard(self.get_logger())
         self._received = 0
-        self._gate = self._make_gate()
+        self._first_pose_stamp: float | None = None
+        self._mission_start = self._resolve_mission_start()
+        b = self._param("bounds")
+        self._gate = SampleGate(bounds=(b[0], b[1], b[2], b[3]), frame_id=self._param("frame_id"),
+                                mission_start=self._mission_start or 0.0,
+                                stamp_tolerance=self._param("stamp_tolerance"),
+                                is_valid=self._is_valid,
+                                limits=ValueLimits(
+                                    max_abs_value=self._param("max_abs_value"),
+                                    max_abs_coordinate=self._param("max_abs_coordinate")))
+        self._poses = PoseGate(bounds=(b[0], b[1], b[2], b[3]),
+                               frame_id=self._param("frame_id"),
+                               max_speed=self._config.max_speed,
+                               jump_tolerance=self._param("pose_jump_tolerance"),
+                               is_valid=self._is_valid)
+        self._schedule = ReplanScheduler(
+            interval=self._config.replanning_interval, t_max=self._t_max(),
+            sample_wait_timeout=self._param("sample_wait_timeout"),
+            stale_timeout=self._param("stale_timeout"))
         self._early = EarlySamples()
-        for kind in POSE_REJECT_REASONS:
-            self._gate.counts[f"pose_rejected_{kind}"] = 0
-        self._jumped: list[_Pose] = []
+        # Samples in ROS time [s], kept sorted by time: the same list whichever path (the
+        # samples topic or the mapper's training_set) brought them, in whichever order.
         self._X: list[tuple[float, float, float]] = []
         self._y: list[float] = []
+        self._keys: set[tuple[int, float, float, str]] = set()
+        self._recovered_keys: set[tuple[int, float, float, str]] = set()
+        self._mission_start_param = self._param("mission_start")
         self._samples_trimmed = 0
-        self._latest_sample_t = -math.inf
-        self._last_sample_wall: float | None = None
-        self._pose: _Pose | None = None
-        self._travelled = 0.0
-        self._k = 0
-        self._planned_k = -1
-        self._wait_since: float | None = None
-        self._holding = False
-        self._held_k = -1
-        self._last_plan_t: float | None = None
-        self._done = False
+        self._recovered = 0
+        self._params_changed = False
+        self._job: _Job | None = None
+        self._stopping = threading.Event()
         self._planner: Any = None
         self._planner_key: tuple[Any, ...] | None = None
-        self._diag_dirty = True
+        self._claim = (time.time_ns(), uuid.uuid4().hex)
+        self._claims: dict[str, int] = {}
+        self._rivals = ""
+        self._standby = False
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         # Load torch and the compiled gain now, before the subscriptions exist: a node that
         # took seconds to start spinning after subscribing would join the mission late.
@@ -273,22 +345,39 @@ class PlannerNode(Node):
         self._pub_tree = self.create_publisher(MarkerArray, ros_io.TOPIC_TREE,
                                                ros_io.QOS_LATCHED)
         self._pub_status = self.create_publisher(PlannerStatus, ros_io.TOPIC_STATUS,
-                                                 ros_io.QOS_HISTORY)
+                                                 ros_io.QOS_LATCHED)
+        self._pub_claim = self.create_publisher(String, TOPIC_CLAIM, ros_io.QOS_LATCHED)
+        self._pub_claim.publish(String(data=f"{self._claim[0]} {self._claim[1]}"))
         from diagnostic_msgs.msg import DiagnosticArray
 
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         ConfigPublisher(self, planner_param="planner", seed_param="seed").publish()
         guard = self._guard.wrap  # every callback inside the exception boundary
-        self.create_subscription(SampleMsg, ros_io.TOPIC_SAMPLES,
-                                 guard("samples", self._on_sample_msg), ros_io.QOS_SAMPLES)
+        ros_io.robot_subscription(self, SampleMsg, ros_io.TOPIC_SAMPLES,
+                                  guard("samples", self._on_sample_msg),
+                                  ros_io.QOS_SAMPLES_SUBSCRIPTION)
         # Drivers that sample fast send bursts; each sample is admitted like a single one.
-        self.create_subscription(SampleArray, ros_io.TOPIC_SAMPLE_BATCHES,
-                                 guard("sample_batches", self._on_sample_batch),
-                                 ros_io.QOS_SAMPLES)
-        self.create_subscription(PoseStamped, ros_io.TOPIC_POSE, guard("pose", self._on_pose),
-                                 ros_io.QOS_POSE)
+        ros_io.robot_subscription(self, SampleArray, ros_io.TOPIC_SAMPLE_BATCHES,
+                                  guard("sample_batches", self._on_sample_batch),
+                                  ros_io.QOS_SAMPLES_SUBSCRIPTION)
+        ros_io.robot_subscription(self, PoseStamped, ros_io.TOPIC_POSE,
+                                  guard("pose", self._on_pose), ros_io.QOS_POSE_SUBSCRIPTION)
+        # Recovery by a reliable path of our own: the mapper's latched training set brings
+        # what a restarted planner (or a lossy best-effort link) missed.
+        self.create_subscription(SampleArray, ros_io.TOPIC_TRAINING_SET,
+                                 guard("training_set", self._on_training_set), ros_io.QOS_LATCHED)
+        self.create_subscription(OccupancyGrid, ros_io.TOPIC_MAP, guard("map", self._on_map),
+                                 ros_io.QOS_MAP)
+        self.create_subscription(Header, ros_io.TOPIC_REJECTED,
+                                 guard("waypoints_rejected", self._on_rejected), 10)
+        self.create_subscription(String, TOPIC_CLAIM, guard("claim", self._on_claim),
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        # After the subscriptions: declaring their qos_overrides parameters is no change.
+        self.add_post_set_parameters_callback(self._on_parameters_set)
         self.create_timer(0.05, guard("tick", self._tick), clock=self._wall)
         self.create_timer(1.0, guard("diagnostics", self._publish_diagnostics), clock=self._wall)
+        self.create_timer(1.0, guard("rivals", self._check_rivals), clock=self._wall)
         self.get_logger().info(
             f"planner {self._config_summary()} ready; waiting for samples and vehicle/pose"
         )
@@ -306,40 +395,120 @@ class PlannerNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
+    def _on_parameters_set(self, _params: list[Parameter]) -> None:
+        # Applied by _tick between plans: a running plan keeps the settings it started with.
+        self._params_changed = True
+
     def _param(self, name: str) -> Any:
         return self.get_parameter(name).value
 
     def _config_summary(self) -> str:
         c = self._config
-        return (f"{self._param('planner')} (t_max {c.t_max:g} s, replanning every "
+        end = "open-ended" if self._param("open_ended") else f"t_max {c.t_max:g} s"
+        return (f"{self._param('planner')} ({end}, replanning every "
                 f"{c.replanning_interval:g} s, sampling every {c.sampling_interval:g} s, "
                 f"speed {c.max_speed:g}, grid {c.grid_nx}x{c.grid_ny}x{c.grid_nt}, "
                 f"max_iterations {c.max_iterations})")
 
-    def _make_gate(self) -> SampleGate:
+    def _t_max(self) -> float:
+        return math.inf if self._param("open_ended") else self._config.t_max
+
+    def _apply_parameters(self) -> None:
+        """Rebuild the gates and the schedule from the parameters (between plans)."""
+        self._params_changed = False
+        self._config = check_node_parameters(self._values())
+        self._is_valid = self._free_space()
         b = self._param("bounds")
-        return SampleGate(bounds=(b[0], b[1], b[2], b[3]), frame_id=self._param("frame_id"),
-                          mission_start=self._mission_start_or_zero(),
-                          stamp_tolerance=self._param("stamp_tolerance"),
-                          is_valid=self._is_valid,
-                          limits=ValueLimits(max_abs_value=self._param("max_abs_value"),
-                                             max_abs_coordinate=self._param("max_abs_coordinate")))
+        bounds = (b[0], b[1], b[2], b[3])
+        old_start = self._start()
+        param = self._param("mission_start")
+        if param < 0 <= self._mission_start_param and not self._sim_time():
+            self._first_pose_stamp = None  # re-armed: the next pose starts the mission
+            self.get_logger().info("mission_start is negative: the next pose starts the mission")
+        self._mission_start_param = param
+        self._mission_start = self._resolve_mission_start()
+        self._gate = dataclasses.replace(
+            self._gate, bounds=bounds, frame_id=self._param("frame_id"), is_valid=self._is_valid,
+            stamp_tolerance=self._param("stamp_tolerance"),
+            mission_start=self._mission_start or 0.0)
+        self._poses = self._poses.rebuilt(
+            bounds=bounds, frame_id=self._param("frame_id"), max_speed=self._config.max_speed,
+            is_valid=self._is_valid,
+            jump_tolerance=self._param("pose_jump_tolerance"))
+        self._schedule = self._schedule.rebuilt(
+            interval=self._config.replanning_interval, t_max=self._t_max(),
+            sample_wait_timeout=self._param("sample_wait_timeout"),
+            stale_timeout=self._param("stale_timeout"))
+        if self._mission_start is not None and abs(self._start() - old_start) > 1e-9:
+            self._schedule.shift(self._start() - old_start)
+            self.get_logger().info(f"mission start moved to {self._start():.3f} s")
+        self.get_logger().info(f"parameters applied; now {self._config_summary()}")
+
+    def _free_space(self) -> Any:
+        """The latched map's free space (use_map), unless a ``land_mask`` names the world.
+
+        A simulated world's own mask (``ocean``, a raster) stays what the tree plans on, so a
+        graph survey repeats the headless one that uses it; a robot gives the map.
+        """
+        if self._map_msg is None or not self._param("use_map") or self._land is not None:
+            return self._land
+        try:
+            region = ros_io.occupancy_region(self._map_msg, self._param("map_occupied_threshold"),
+                                             self._param("map_unknown_is_free"),
+                                             self._param("clearance"))
+        except InvalidInputError as exc:
+            self._gate.counts["map_rejected"] += 1
+            self.get_logger().warn(f"rejected map: {exc}; planning without it",
+                                   throttle_duration_sec=10.0)
+            return self._land
+        return region.intersect(self._land)
+
+    def _on_rejected(self, msg: Header) -> None:
+        """The vehicle rejected a plan of ours: plan that instant again at once (at most 2x)."""
+        if self._standby:
+            return
+        t_k = self._survey_time(ros_io.stamp_to_seconds(msg.stamp))
+        k = round(t_k / self._config.replanning_interval)
+        if abs(k * self._config.replanning_interval - t_k) > 1e-6 or \
+                self._schedule.attempt >= _MAX_REPLANS:
+            return
+        if self._schedule.replan_now(k):
+            self.get_logger().warn(f"the plan of t_{k} = {t_k:g} s was rejected "
+                                   f"({msg.frame_id}); replanning it at once (attempt "
+                                   f"{self._schedule.attempt})")
+
+    def _on_map(self, msg: OccupancyGrid) -> None:
+        self._map_msg = msg
+        self._params_changed = True  # applied between plans
+        self.get_logger().info(f"map {msg.info.width} x {msg.info.height} cells of "
+                               f"{msg.info.resolution:g} map units")
 
     # Time -----------------------------------------------------------------------------
 
-    def _mission_start_or_zero(self) -> float:
+    def _sim_time(self) -> bool:
+        return bool(self._param("use_sim_time"))
+
+    def _resolve_mission_start(self) -> float | None:
+        """ROS time of survey time 0, or None until the first pose fixes it."""
         start = self._param("mission_start")
-        return start if start >= 0 else getattr(self, "_first_pose_stamp", 0.0)
+        if start >= 0:
+            return float(start)
+        if self._sim_time():
+            return 0.0
+        return self._first_pose_stamp
+
+    def _start(self) -> float:
+        return self._mission_start if self._mission_start is not None else 0.0
 
     def _survey_time(self, stamp_s: float) -> float:
-        return stamp_s - self._mission_start_or_zero()
+        return stamp_s - self._start()
 
     def _now(self) -> float:
         """Current ROS time [s] (``/clock`` under ``use_sim_time``)."""
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _stamp(self, survey_t: float) -> Any:
-        return ros_io.seconds_to_stamp(survey_t + self._mission_start_or_zero())
+        return ros_io.seconds_to_stamp(survey_t + self._start())
 
     # Inputs ---------------------------------------------------------------------------
 
@@ -352,19 +521,39 @@ class PlannerNode(Node):
         self._on_sample(msg)
 
     def _on_sample(self, msg: SampleMsg, replayed: bool = False) -> None:
-        stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         if not replayed and self._early.hold_if_early(self, self._gate, msg):
             return
+        key = _sample_key(msg)
+        if key in self._recovered_keys:  # the training_set brought it first: no rejection
+            self._recovered_keys.discard(key)
+            return
+        self._admit(msg, key)
+
+    def _on_training_set(self, msg: SampleArray) -> None:
+        fresh = [m for m in msg.samples if _sample_key(m) not in self._keys]
+        for m in fresh:
+            if self._admit(m, _sample_key(m)):
+                self._recovered += 1
+                if len(self._recovered_keys) < 1_000_000:
+                    self._recovered_keys.add(_sample_key(m))
+        if fresh:
+            self.get_logger().info(
+                f"{len(fresh)} samples from the mapper's training_set that samples had not "
+                f"brought ({self._recovered} recovered so far)", throttle_duration_sec=10.0)
+
+    def _admit(self, msg: SampleMsg, key: tuple[int, float, float, str]) -> bool:
+        stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
                                    msg.header.frame_id, self._now())
-        self._diag_dirty = True
         if verdict is not None:
             self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}",
                                    throttle_duration_sec=5.0)
-            return
-        t = self._survey_time(stamp)
-        self._X.append((msg.x, msg.y, t))
-        self._y.append(msg.value)
+            return False
+        self._keys.add(key)
+        i = bisect.bisect_right([row[2] for row in self._X], stamp) \
+            if self._X and stamp < self._X[-1][2] else len(self._X)
+        self._X.insert(i, (msg.x, msg.y, stamp))
+        self._y.insert(i, msg.value)
         cap = self._config.max_planning_samples
         if len(self._y) >= 2 * cap:
             # A plan uses at most the newest `cap` (planning.sample_window): keep only those,
@@ -377,143 +566,82 @@ class PlannerNode(Node):
             self.get_logger().info(
                 f"kept the newest {cap} samples for planning ({self._samples_trimmed} older "
                 "ones dropped so far; max_planning_samples)", throttle_duration_sec=60.0)
-        self._latest_sample_t = max(self._latest_sample_t, t)
-        self._last_sample_wall = time.monotonic()
-        if self._holding:
-            self._holding = False
+        if self._schedule.sample_arrived(self._survey_time(stamp), time.monotonic()):
             self.get_logger().info("samples are arriving again; resuming replanning")
+        return True
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        frame = msg.header.frame_id
         x, y = msg.pose.position.x, msg.pose.position.y
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
-        b = self._param("bounds")
-        verdict = None
-        if frame != self._param("frame_id"):
-            verdict = ("wrong_frame_id",
-                       f"frame_id {frame!r}, expected {self._param('frame_id')!r}")
-        elif not (math.isfinite(x) and math.isfinite(y) and math.isfinite(stamp)):
-            verdict = ("non_finite", f"pose ({x}, {y}) at {stamp}")
-        elif not (b[0] <= x <= b[1] and b[2] <= y <= b[3]):
-            verdict = ("out_of_domain", f"pose ({x:g}, {y:g}) outside the domain {list(b)}")
-        elif self._is_valid is not None and not self._is_valid(x, y):
-            verdict = ("on_land", f"pose ({x:g}, {y:g}) is on land")
-        if verdict is None and self._param("mission_start") < 0 and \
-                not hasattr(self, "_first_pose_stamp"):
-            self._first_pose_stamp = stamp
-            self._gate.mission_start = stamp
-            self.get_logger().info(f"mission start set to the first pose stamp, {stamp:.3f} s")
-        pose = _Pose(x, y, self._survey_time(stamp))
-        last = self._pose
-        if verdict is None and last is not None and pose.t < last.t - _EPS:
-            verdict = ("time_reversed",
-                       f"pose stamped {pose.t:.3f} s is older than the last one ({last.t:.3f} s)")
-        relocalised = False
-        if verdict is None and last is not None and not self._reachable(last, pose):
-            streak = self._jumped
-            self._jumped = streak + [pose] if streak and self._reachable(streak[-1], pose) \
-                else [pose]
-            if len(self._jumped) >= 3:
-                relocalised = True
-                self.get_logger().warn(
-                    f"accepting the vehicle at ({x:g}, {y:g}) after {len(self._jumped)} "
-                    f"consistent poses away from ({last.x:g}, {last.y:g}) (re-localisation?)")
-            else:
-                jump = math.hypot(x - last.x, y - last.y)
-                verdict = ("jump", f"pose ({x:g}, {y:g}) is {jump:.1f} map units from the last "
-                           f"one, {pose.t - last.t:.3f} s after it")
+        verdict = self._poses.admit(x, y, stamp, msg.header.frame_id)
         if verdict is not None:
-            self._gate.counts[f"pose_rejected_{verdict[0]}"] += 1
-            self._diag_dirty = True
             self.get_logger().warn(f"rejected pose ({verdict[0]}): {verdict[1]}",
                                    throttle_duration_sec=5.0)
             return
-        self._jumped = []
-        if last is not None and not relocalised:
-            self._travelled += math.hypot(x - last.x, y - last.y)
-        self._pose = pose
-
-    def _reachable(self, a: _Pose, b: _Pose) -> bool:
-        """Whether the vehicle can get from ``a`` to ``b`` (speed limit plus the tolerance)."""
-        limit = self._config.max_speed * max(b.t - a.t, 0.0) + self._param("pose_jump_tolerance")
-        return math.hypot(b.x - a.x, b.y - a.y) <= limit
+        if self._poses.relocalised:
+            self.get_logger().warn(f"accepting the vehicle at ({x:g}, {y:g}) after 3 consistent "
+                                   "poses away from the last one (re-localisation?)")
+        if self._mission_start is None:
+            old = self._start()
+            self._first_pose_stamp = self._mission_start = stamp
+            self._gate.mission_start = stamp
+            self._schedule.shift(stamp - old)
+            self.get_logger().info(f"mission start set to the first pose stamp, {stamp:.3f} s")
 
     # Replanning -----------------------------------------------------------------------
 
     def _tick(self) -> None:
         for msg in self._early.release(sim_clock_unset(self)):
             self._on_sample(msg, replayed=True)
-        if self._done:
-            return
-        self._check_stale()
-        if self._pose is None:
-            return
-        cfg = self._config
-        now_t = self._survey_time(self._now())
-        # A (re)started planner joins at the current instant, never at an old one.
-        k_now = int(math.floor((max(now_t, self._pose.t) + _EPS) / cfg.replanning_interval))
-        if k_now > self._k:
-            self._k = k_now
-            self._wait_since = None
-        k = self._k
-        t_k = k * cfg.replanning_interval
-        if t_k >= cfg.t_max - _EPS:
-            self._done = True
-            self.get_logger().info(f"mission time t_max = {cfg.t_max:g} s reached; "
-                                   "no further replanning")
-            return
-        if k == self._planned_k or now_t < t_k - _EPS or self._pose.t < t_k - _EPS:
-            return
-        if self._holding:
-            if self._held_k != k:
-                self._held_k = k
-                self._publish_hold(k, t_k)
-            return
-        if self._latest_sample_t < t_k - _EPS:
-            wall = time.monotonic()
-            if self._wait_since is None:
-                self._wait_since = wall
-            if wall - self._wait_since < self._param("sample_wait_timeout"):
+        if self._job is not None:
+            if not self._job.done.is_set():
                 return
-            self.get_logger().warn(
-                f"no sample stamped >= t_{k} = {t_k:g} s after "
-                f"{self._param('sample_wait_timeout'):g} s; planning with the "
-                f"{len(self._y)} samples received (latest at {self._latest_sample_t:g} s)"
-            )
-        self._plan(k, t_k)
-
-    def _check_stale(self) -> None:
-        if self._holding or self._last_sample_wall is None or self._last_plan_t is None:
-            return
-        silent = time.monotonic() - self._last_sample_wall
-        if silent > self._param("stale_timeout"):
-            self._holding = True
-            self._held_k = self._k
+            job, self._job = self._job, None
+            self._finish(job)
+        if self._params_changed:
+            self._apply_parameters()
+        wall = time.monotonic()
+        silent = self._schedule.check_stale(wall)
+        if silent is not None:
             self.get_logger().warn(
                 f"no sample for {silent:.0f} s (field simulator or sensor down?): holding the "
-                f"last plan, made at t = {self._last_plan_t:g} s"
-            )
-            self._publish_hold(self._k, self._k * self._config.replanning_interval)
+                f"last plan, made at t = {self._schedule.last_plan_t:g} s")
+            self._publish_hold(self._schedule.k,
+                               self._schedule.k * self._config.replanning_interval)
+        pose = self._poses.last
+        if self._mission_start is None:
+            return
+        decision = self._schedule.decide(self._survey_time(self._now()),
+                                         None if pose is None else self._survey_time(pose.stamp),
+                                         wall)
+        if decision.action == "done":
+            self.get_logger().info(f"mission time t_max = {self._config.t_max:g} s reached; "
+                                   "no further replanning")
+        elif decision.action == "hold":
+            self._publish_hold(decision.k, decision.t_k)
+        elif decision.action == "plan":
+            if decision.waited_out:
+                latest = self._schedule.latest_sample_t
+                self.get_logger().warn(
+                    f"no sample stamped >= t_{decision.k} = {decision.t_k:g} s after "
+                    f"{self._param('sample_wait_timeout'):g} s; planning with the "
+                    f"{len(self._y)} samples received (latest at {latest:g} s)")
+            self._start_plan(decision.k, decision.t_k)
 
     def _publish_hold(self, k: int, t_k: float) -> None:
-        silent = time.monotonic() - (self._last_sample_wall or time.monotonic())
-        status = PlannerStatus()
-        status.header.stamp = self._stamp(t_k)
-        status.header.frame_id = self._param("frame_id")
-        status.replanning_index = k
-        status.planner = self._param("planner")
-        status.stop_reason = ""
-        status.message = (f"holding last plan (made at t = {self._last_plan_t:g} s): no sample "
-                          f"for {silent:.0f} s; field simulator or sensor down?")
-        self._pub_status.publish(status)
+        wall = self._schedule.last_sample_wall
+        silent = time.monotonic() - (wall if wall is not None else time.monotonic())
+        last = self._schedule.last_plan_t
+        self._status(k, t_k, 0.0, None,
+                     f"holding last plan (made at t = {last if last is not None else math.nan:g}"
+                     f" s): no sample for {silent:.0f} s; field simulator or sensor down?")
 
     def _get_planner(self) -> Any:
         values = self._values()
-        config = check_node_parameters(values)
-        key = (values["planner"], config, tuple(values["bounds"]), values["seed"])
+        config = self._config
+        key = (values["planner"], config, tuple(values["bounds"]), values["seed"],
+               id(self._is_valid))
         if key != self._planner_key:
-            if self._planner_key is not None:
-                self.get_logger().info(f"parameters changed; now {self._config_summary()}")
             b = values["bounds"]
             self._planner = make_planner(values["planner"], config, np.random.default_rng(0),
                                          bounds=(b[0], b[1], b[2], b[3]),
@@ -521,76 +649,105 @@ class PlannerNode(Node):
                                                                  config.step_length),
                                          seed=values["seed"])
             self._planner_key = key
-        self._config = config
+        self._planner.query_window = self._param("query_window") \
+            if self._param("open_ended") else None
         return self._planner
 
-    def _plan(self, k: int, t_k: float) -> None:
+    def _start_plan(self, k: int, t_k: float) -> None:
         planner = self._get_planner()
+        planner.attempt = self._schedule.attempt
         cfg = self._config
-        pose = self._pose
-        assert pose is not None  # noqa: S101 - _tick checked it
+        pose = self._poses.last
+        assert pose is not None  # noqa: S101 - the scheduler checked it
         b = self._param("bounds")
+        X = np.asarray(self._X, dtype=float).reshape(-1, 3).copy()  # noqa: N806
+        X[:, 2] -= self._start()
+        travelled = self._poses.travelled
         state = SurveyState(
-            x=pose.x, y=pose.y, t=t_k,
-            samples_X=np.asarray(self._X, dtype=float).reshape(-1, 3),
+            x=pose.x, y=pose.y, t=t_k, samples_X=X,
             samples_y=np.asarray(self._y, dtype=float),
-            path_length=self._travelled,
-            remaining_distance=max(cfg.max_distance - self._travelled, 0.0),
-            t_max=cfg.t_max, bounds=(b[0], b[1], b[2], b[3]),
+            path_length=travelled,
+            remaining_distance=max(cfg.max_distance - travelled, 0.0),
+            t_max=self._t_max(), bounds=(b[0], b[1], b[2], b[3]),
         )
-        tic = time.perf_counter()
-        try:
-            waypoints = check_waypoints(planner.plan(state), state, cfg.max_speed,
-                                        name=planner.name)
-        except PLAN_FAILURES as exc:  # e.g. the compiled kernel's RuntimeError / ValueError
-            self._planned_k = k
-            self.get_logger().error(f"planning at t_{k} = {t_k:g} s failed: {exc}; "
+        planner.clock = self._plan_clock
+        self._job = _Job(k, t_k, planner, state, time.perf_counter(), self._param("planner"))
+        threading.Thread(target=_run_job, args=(self._job,), name=f"plan-{k}",
+                         daemon=True).start()
+
+    def _plan_clock(self) -> float:
+        """The tree's wall clock: it jumps past any max_wall_time once the node shuts down."""
+        return time.perf_counter() + (1e18 if self._stopping.is_set() else 0.0)
+
+    def destroy_node(self) -> None:
+        """End a running plan (its tree stops at the next iteration) before the node goes."""
+        self._stopping.set()
+        job = self._job
+        if job is not None and not job.done.wait(10.0):
+            self.get_logger().warn("the running plan did not end within 10 s of shutdown")
+        super().destroy_node()
+
+    def _finish(self, job: _Job) -> None:
+        k, t_k, planner = job.k, job.t_k, job.planner
+        self._schedule.planned(k, time.monotonic())
+        if job.error is not None:
+            if not isinstance(job.error, PLAN_FAILURES):
+                self.get_logger().error(
+                    "planning raised " + "".join(traceback.format_exception(job.error)))
+            self.get_logger().error(f"planning at t_{k} = {t_k:g} s failed: {job.error}; "
                                     "keeping the last plan")
-            self._status(k, t_k, time.perf_counter() - tic, None,
-                         f"planning failed: {exc}; keeping the last plan")
+            self._status(k, t_k, job.wall, None,
+                         f"planning failed: {job.error}; keeping the last plan", job.name)
             return
-        wall = time.perf_counter() - tic
-        self._planned_k = k
-        # A simulator in lockstep sends nothing while we plan: silence counts from here.
-        self._last_sample_wall = max(self._last_sample_wall or 0.0, time.monotonic())
+        waypoints = job.waypoints
+        assert waypoints is not None  # noqa: S101 - set when error is None
         report = getattr(planner, "last_report", None)
         if waypoints.shape[0] == 0:
             self.get_logger().warn(f"no feasible plan at t_{k} = {t_k:g} s; keeping the last")
-            self._status(k, t_k, wall, report, "no feasible plan; keeping the last plan")
+            self._status(k, t_k, job.wall, report, "no feasible plan; keeping the last plan",
+                         job.name)
+            return
+        if self._standby:
+            self._status(k, t_k, job.wall, report,
+                         f"standby: {self._rivals}; this plan was not published", job.name)
             return
         frame = self._param("frame_id")
-        offset = self._mission_start_or_zero()
+        offset = self._start()
         shifted = waypoints.copy()
         shifted[:, 2] += offset
-        self._pub_path.publish(ros_io.waypoints_to_path(shifted, t_k + offset, frame))
-        self._pub_goal.publish(ros_io.pose_msg(shifted[0, 0], shifted[0, 1], shifted[0, 2],
-                                               frame))
+        path = ros_io.waypoints_to_path(shifted, t_k + offset, frame,
+                                        start=(job.state.x, job.state.y))
+        self._pub_path.publish(path)
+        self._pub_goal.publish(path.poses[0])
         tree = getattr(planner, "last_tree", None)
         if tree is not None:
             self._pub_tree.publish(self._tree_markers(tree, waypoints, t_k))
-        self._last_plan_t = t_k
-        message = (f"{waypoints.shape[0]} waypoints to t = {waypoints[-1, 2]:g} s from "
-                   f"{len(self._y)} samples")
+        self._schedule.published(t_k)
+        n = job.state.samples_y.shape[0]
+        message = f"{waypoints.shape[0]} waypoints to t = {waypoints[-1, 2]:g} s from {n} samples"
         fitted = getattr(report, "hyperparameters", None)
         if fitted:  # IIG-ST-adaptive: the refitted planning kernel
             message += "; refit " + ", ".join(
                 f"{k} {v:.4g}" for k, v in fitted.items()
                 if k in ("spatial_lengthscale", "temporal_lengthscale", "outputscale",
                          "noise_variance"))
-        self._status(k, t_k, wall, report, message)
+        self._status(k, t_k, job.wall, report, message, job.name)
         self.get_logger().info(
             f"t_{k} = {t_k:g} s: {waypoints.shape[0]} waypoints, "
             f"tree {getattr(report, 'tree_size', None)} nodes "
-            f"({getattr(report, 'stop_reason', None)}), {wall:.2f} s wall"
+            f"({getattr(report, 'stop_reason', None)}), {job.wall:.2f} s wall"
         )
 
-    def _status(self, k: int, t_k: float, wall: float, report: Any, message: str) -> None:
+    def _status(self, k: int, t_k: float, wall: float, report: Any, message: str,
+                planner: str | None = None) -> None:
         status = PlannerStatus()
         status.header.stamp = self._stamp(t_k)
         status.header.frame_id = self._param("frame_id")
         status.replanning_index = k
-        status.planner = self._param("planner")
+        status.planner = planner if planner is not None else self._param("planner")
         status.planning_wall_time = float(wall)
+        if self._rivals and not message.startswith("standby"):
+            message += f"; WARNING {self._rivals}"
         status.message = message
         if report is not None:
             status.tree_size = int(report.tree_size or 0)
@@ -599,7 +756,67 @@ class PlannerNode(Node):
                 report.predicted_variance if report.predicted_variance is not None else math.nan
             )
             status.stop_reason = str(report.stop_reason or "")
-        self._pub_status.publish(status)
+        ros_io.publish_latest(self._pub_status, status)
+
+    # One planner per vehicle ----------------------------------------------------------
+
+    def _on_claim(self, msg: String) -> None:
+        try:
+            start, ident = msg.data.split()
+            self._claims[ident] = int(start)
+        except ValueError:
+            self.get_logger().warn(f"ignored a malformed {TOPIC_CLAIM} message {msg.data!r}",
+                                   throttle_duration_sec=60.0)
+
+    def _check_rivals(self) -> None:
+        """Another publisher on ``waypoints``: report it; the younger stipp planner stands by."""
+        topic = self.resolve_topic_name(ros_io.TOPIC_WAYPOINTS)
+        infos = self.get_publishers_info_by_topic(topic)
+        if len(infos) <= 1:
+            rivals, standby = "", False
+            self._claims = {i: s for i, s in self._claims.items() if i == self._claim[1]}
+        else:
+            names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
+            rivals = (f"{len(infos)} publishers on {topic} ({', '.join(names)}): one planner "
+                      "per vehicle")
+            others = [(s, i) for i, s in self._claims.items() if i != self._claim[1]]
+            standby = bool(others) and min(others) < self._claim
+            rivals += ("; this planner stands by (another planner started first)" if standby
+                       else "; this planner keeps publishing (it started first)" if others
+                       else "")
+        if rivals != self._rivals:
+            if rivals:
+                self.get_logger().error(rivals)
+            elif self._rivals:
+                self.get_logger().info(f"{topic} has one publisher again (this planner)")
+            self._rivals, self._standby = rivals, standby
+            k = self._schedule.k
+            self._status(k, k * self._config.replanning_interval, 0.0, None,
+                         rivals or "one planner on waypoints again")
+
+    def _publish_diagnostics(self) -> None:
+        counts: dict[str, Any] = dict(self._gate.counts)
+        counts.update(self._poses.counts)
+        counts["samples_in_training_set"] = len(self._y)
+        counts["samples_trimmed"] = self._samples_trimmed
+        counts["samples_recovered_from_training_set"] = self._recovered
+        counts["holding_last_plan"] = str(self._schedule.holding).lower()
+        counts["planning"] = str(self._job is not None).lower()
+        counts["waypoints_publishers"] = self.count_publishers(ros_io.TOPIC_WAYPOINTS)
+        counts["standby"] = str(self._standby).lower()
+        counts["received"] = self._received
+        counts["held_for_clock"] = len(self._early)
+        counts.update(self._guard.diagnostics())
+        holding = self._schedule.holding
+        message = ("holding the last plan: no samples" if holding else
+                   f"{self._gate.counts['accepted']} accepted, {self._gate.rejected} rejected")
+        if self._rivals:
+            message = self._rivals
+        self._pub_diag.publish(diagnostic_array(
+            f"{self.get_fully_qualified_name()}: samples", self.get_fully_qualified_name(),
+            counts, self.get_clock().now().to_msg(), message,
+            level=1 if holding or self._rivals else None,
+        ))
 
     def _tree_markers(self, tree: Any, waypoints: np.ndarray, t_k: float) -> MarkerArray:
         frame = self._param("frame_id")
@@ -628,22 +845,6 @@ class PlannerNode(Node):
         nodes.points = [point(p) for p in xyt]
         plan.points = [point(xyt[0])] + [point(p) for p in waypoints]
         return MarkerArray(markers=[edges, nodes, plan])
-
-    def _publish_diagnostics(self) -> None:
-        counts = dict(self._gate.counts)
-        counts["samples_in_training_set"] = len(self._y)
-        counts["samples_trimmed"] = self._samples_trimmed
-        counts["holding_last_plan"] = str(self._holding).lower()
-        counts["received"] = self._received
-        counts["held_for_clock"] = len(self._early)
-        counts.update(self._guard.diagnostics())
-        self._pub_diag.publish(diagnostic_array(
-            f"{self.get_fully_qualified_name()}: samples", self.get_fully_qualified_name(),
-            counts, self.get_clock().now().to_msg(),
-            "holding the last plan: no samples" if self._holding else
-            f"{self._gate.counts['accepted']} accepted, {self._gate.rejected} rejected",
-            level=1 if self._holding else None,
-        ))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -62,8 +62,12 @@ STREAMS: dict[str, tuple[type, str, QoSProfile]] = {
     ros_io.TOPIC_HYPERPARAMETERS: (GPHyperparameters, "stipp_msgs/msg/GPHyperparameters",
                                    ros_io.QOS_LATCHED),
     ros_io.TOPIC_STATUS: (PlannerStatus, "stipp_msgs/msg/PlannerStatus", ros_io.QOS_HISTORY),
+    # Every node latches its own config on it (field_sim, mapper, planner): a depth-1 reader
+    # of one keyless topic keeps only the newest of them, so keep one per node and more.
     ros_io.TOPIC_SURVEY_CONFIG: (SurveyConfig, "stipp_msgs/msg/SurveyConfig",
-                                 ros_io.QOS_LATCHED),
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                                            history=HistoryPolicy.KEEP_LAST)),
     ros_io.TOPIC_TRAINING_SET: (SampleArray, "stipp_msgs/msg/SampleArray", ros_io.QOS_LATCHED),
     "/clock": (ClockMsg, "rosgraph_msgs/msg/Clock", QoSProfile(depth=100)),
 }

@@ -462,8 +462,12 @@ class _Grower:
         return len(tried) if isinstance(tried, list) else tried.k
 
     def _edge_is_valid(self, a: np.ndarray, b: np.ndarray) -> bool:
-        # Points every 1/16 of a full step: a 330 km ocean edge is checked every ~21 km, finer
-        # than the rasters' cells, so an edge cannot jump over an island.
+        segment = getattr(self.is_valid, "segment", None)
+        if segment is not None:
+            # A Region (stipp_field_sim.segments): the very check field_sim and the headless
+            # runner apply to the legs of the plan, at the mask's own resolution.
+            return bool(segment(a, b))
+        # A bare predicate: points every 1/16 of a full step.
         n = max(2, int(np.ceil(16.0 * np.hypot(*(b - a)) / self.s.step_length)))
         points = a[None, :] + np.linspace(1.0 / n, 1.0, n)[:, None] * (b - a)[None, :]
         return all(self.is_valid(float(x), float(y)) for x, y in points)  # type: ignore[misc]

@@ -104,6 +104,14 @@ class TreePlanner:
         self.spatial_only = spatial_only
         self.last_report: PlanReport | None = None
         self.last_tree: PlanningTree | None = None
+        #: Open-ended missions: the query grid spans [t - query_window, t + planning_horizon]
+        #: around each replanning instant instead of [0, t_max] (None: the fixed grid).
+        self.query_window: float | None = None
+        #: Re-plans of one instant after a rejected plan (0: the first plan).
+        self.attempt = 0
+        #: Wall clock of the max_wall_time cap [s]; a node may substitute one that jumps ahead
+        #: to end a plan early (shutdown).
+        self.clock: Callable[[], float] = time.perf_counter
 
     def planning_hyperparameters(self) -> GPHyperparameters:
         """Hyperparameters the information model uses (time-blind for IIG)."""
@@ -113,8 +121,16 @@ class TreePlanner:
     def _grid_for(self, state: SurveyState) -> QueryGrid:
         from stipp_planner.gp.grid import QueryGrid
 
+        cfg = self.config
+        if self.query_window is not None or not math.isfinite(state.t_max):
+            # Sliding with the current time, so an open-ended mission keeps today's grid size.
+            window = cfg.planning_horizon if self.query_window is None else self.query_window
+            return QueryGrid.regular(
+                bounds=state.bounds,
+                t_range=(max(state.t - window, 0.0), state.t + cfg.planning_horizon),
+                nx=cfg.grid_nx, ny=cfg.grid_ny, nt=cfg.grid_nt,
+            )
         if self.grid is None:
-            cfg = self.config
             self.grid = QueryGrid.regular(
                 bounds=state.bounds, t_range=(0.0, state.t_max),
                 nx=cfg.grid_nx, ny=cfg.grid_ny, nt=cfg.grid_nt,
@@ -197,7 +213,8 @@ class TreePlanner:
         cfg = self.config
         if self.seed is not None:
             k = round(state.t / cfg.replanning_interval)
-            self.rng = np.random.default_rng([self.seed, k])
+            key = [self.seed, k] + ([self.attempt] if self.attempt else [])
+            self.rng = np.random.default_rng(key)
         state = self._bounded(state)
         if self.adaptive:
             self._refit(state)
@@ -216,7 +233,7 @@ class TreePlanner:
         tree = grow_tree(
             model, (state.x, state.y, state.t), bounds=state.bounds, t_end=t_end, rng=self.rng,
             settings=settings, max_distance=state.remaining_distance,
-            is_valid=self.is_valid, clock=time.perf_counter, node_filter=node_filter,
+            is_valid=self.is_valid, clock=self.clock, node_filter=node_filter,
         )
         path = self._select(tree)
         leaf = path[-1]
