@@ -29,7 +29,7 @@ STATUS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 SLOW = dict(planner="IIG-ST", seed=1, bounds=[0.0, 100.0, 0.0, 100.0], t_max=1000.0,
             sampling_interval=1.0, replanning_interval=2.0, planning_horizon=6.0,
-            near_radius=20.0, min_child_separation=0.0, max_iterations=100_000_000,
+            near_radius=20.0, min_child_separation=0.0, max_iterations=100_000,
             max_wall_time=5.0, variance_threshold=1e-9, grid_nx=8, grid_ny=8, grid_nt=11,
             spatial_lengthscale=20.0, temporal_lengthscale=10.0, mission_start=-1.0,
             stale_timeout=60.0, sample_wait_timeout=1.0)
