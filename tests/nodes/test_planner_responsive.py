@@ -123,8 +123,11 @@ def test_two_planners_on_one_vehicle(tmp_path: Path) -> None:
                          write_params(tmp_path / "field_sim.yaml", "field_sim", **FIELD), remap)
         procs.append(sim)
         probe.wait(lambda: "survey complete" in sim.output(), 120, "the survey", tuple(procs))
-        assert f"2 publishers on /{ns}/waypoints" in sim.output()
-        assert "one planner per vehicle" in sim.output()
+        # field_sim checks its waypoints publishers at the start and then every second: a
+        # survey this short may end before discovery has shown it both planners.
+        probe.wait(lambda: f"2 publishers on /{ns}/waypoints" in sim.output()
+                   and "one planner per vehicle" in sim.output(), 20,
+                   "field_sim reporting the two planners", (sim,))
         # Both planners say so on planner/status; only the first one's plans went out.
         probe.wait(lambda: any("this plan was not published" in s.message for s in status)
                    and any("keeps publishing" in s.message for s in status), 20,
