@@ -34,19 +34,10 @@ from __future__ import annotations
 import os
 import sys
 
-
-def _threads_from_argv(argv: list[str]) -> int:
-    for i, a in enumerate(argv):
-        if a == "--threads" and i + 1 < len(argv):
-            return int(argv[i + 1])
-        if a.startswith("--threads="):
-            return int(a.split("=", 1)[1])
-    return 1
-
+from blas_threads import pin_blas_threads
 
 # Thread counts must be fixed before numpy / torch load their BLAS.
-for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-    os.environ[_var] = str(_threads_from_argv(sys.argv[1:]))
+pin_blas_threads(sys.argv[1:])
 
 import argparse  # noqa: E402
 import gc  # noqa: E402

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from closed_form_fields import MovingBlob
 
-from stipp_field_sim.field import ScalarField
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.gp.information import InformationModel
 from stipp_planner.gp.reference import dense_information_gain
@@ -13,33 +13,6 @@ from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet import circle_starts, run_fleet_survey
 from stipp_planner.planning.planners import make_planner
 from stipp_planner.planning.receding_horizon import SurveyState, run_survey
-
-
-class MovingBlob(ScalarField):
-    """A Gaussian blob drifting along x at 3 map units per time unit (closed form)."""
-
-    def __init__(self) -> None:
-        self.bounds = (0.0, 500.0, 0.0, 500.0)
-        self.t_range = (0.0, 100.0)
-        self.units = "1"
-        self.name = "moving blob"
-        self.times = np.linspace(0.0, 100.0, 101)
-        self.cell_size = 5.0
-
-    def value(self, x: np.ndarray, y: np.ndarray, t: np.ndarray) -> np.ndarray:
-        x, y, t = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (x, y, t)))
-        out = np.exp(-((x - 100.0 - 3.0 * t) ** 2 + (y - 250.0) ** 2) / (2 * 60.0**2))
-        return np.where(self.is_valid(x, y), out, np.nan)
-
-    def _valid_cells(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return np.ones(np.shape(x), dtype=bool)
-
-    def snapshot(self, t: float, nx: int = 25, ny: int = 25) -> np.ndarray:
-        xs = (np.arange(nx) + 0.5) * 500.0 / nx
-        ys = (np.arange(ny) + 0.5) * 500.0 / ny
-        gx, gy = np.meshgrid(xs, ys)
-        return self.value(gx, gy, np.full_like(gx, t))
-
 
 FIELD = MovingBlob()
 FAST = PlannerConfig(grid_nx=8, grid_ny=8, grid_nt=11, max_iterations=25, bound_lattice=4,

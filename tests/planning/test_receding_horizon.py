@@ -4,41 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from closed_form_fields import MovingBlob
 
-from stipp_field_sim.field import ScalarField
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.coverage import polyline_length
 from stipp_planner.planning.planners import make_planner
 from stipp_planner.planning.receding_horizon import run_survey
 from stipp_planner.planning.stopping import STOP_REASONS
 from stipp_planner.planning.survey_cli import final_map_metrics, main, run
-
-
-class MovingBlob(ScalarField):
-    """A Gaussian blob drifting along x at 3 map units per time unit (closed form)."""
-
-    def __init__(self) -> None:
-        self.bounds = (0.0, 500.0, 0.0, 500.0)
-        self.t_range = (0.0, 100.0)
-        self.units = "1"
-        self.name = "moving blob"
-        self.times = np.linspace(0.0, 100.0, 101)
-        self.cell_size = 5.0
-
-    def value(self, x: np.ndarray, y: np.ndarray, t: np.ndarray) -> np.ndarray:
-        x, y, t = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (x, y, t)))
-        out = np.exp(-((x - 100.0 - 3.0 * t) ** 2 + (y - 250.0) ** 2) / (2 * 60.0**2))
-        return np.where(self.is_valid(x, y), out, np.nan)
-
-    def _valid_cells(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return np.ones(np.shape(x), dtype=bool)
-
-    def snapshot(self, t: float, nx: int = 25, ny: int = 25) -> np.ndarray:
-        xs = (np.arange(nx) + 0.5) * 500.0 / nx
-        ys = (np.arange(ny) + 0.5) * 500.0 / ny
-        gx, gy = np.meshgrid(xs, ys)
-        return self.value(gx, gy, np.full_like(gx, t))
-
 
 FAST = PlannerConfig(grid_nx=8, grid_ny=8, grid_nt=11, max_iterations=25, bound_lattice=4)
 FIELD = MovingBlob()

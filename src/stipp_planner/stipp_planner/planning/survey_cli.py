@@ -299,14 +299,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     field_ = None
     wall = time.perf_counter()
     try:
-        config = load_planner_config(args.config)
-        overrides: dict[str, Any] = {}
-        if args.backend is not None:
-            overrides["backend"] = args.backend
-        if args.max_iterations is not None:
-            overrides["max_iterations"] = args.max_iterations
-        if overrides:
-            config = config.replace(**overrides)
+        config = _planner_config(args)
         if args.netcdf is not None:
             field_, config, source = _raster_setup(args, config)
         tic = time.perf_counter()
@@ -370,20 +363,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+def _planner_config(args: argparse.Namespace) -> PlannerConfig:
+    """The ``--config`` planner configuration with ``--backend`` and ``--max-iterations``."""
+    config = load_planner_config(args.config)
+    overrides: dict[str, Any] = {}
+    if args.backend is not None:
+        overrides["backend"] = args.backend
+    if args.max_iterations is not None:
+        overrides["max_iterations"] = args.max_iterations
+    return config.replace(**overrides) if overrides else config
+
+
 def _main_fleet(args: argparse.Namespace) -> int:
     """``survey --robots N``: the fleet survey, its summary line and its JSON."""
     from stipp_planner.planning.fleet_survey import fleet_summary, run_fleet
 
     wall = time.perf_counter()
     try:
-        config = load_planner_config(args.config)
-        overrides: dict[str, Any] = {}
-        if args.backend is not None:
-            overrides["backend"] = args.backend
-        if args.max_iterations is not None:
-            overrides["max_iterations"] = args.max_iterations
-        if overrides:
-            config = config.replace(**overrides)
+        config = _planner_config(args)
         tic = time.perf_counter()
         result, metrics = run_fleet(args.planner, config, args.seed, args.robots,
                                     coordination=args.coordination,
