@@ -26,19 +26,23 @@ def write_params(path: Path, node: str, **values: Any) -> Path:
 
 
 def start_node(package: str, exe: str, log_dir: Path, namespace: str, params: Path | None = None,
-               extra: list[str] | None = None, tag: str = "", robot_qos: bool = False) -> Process:
+               extra: list[str] | None = None, tag: str = "", robot_qos: bool = False,
+               topics_namespace: str | None = None) -> Process:
     """Start an installed executable in ``namespace`` with a params file.
 
     The mapper, planner and coverage nodes get the QoS overrides of our own simulated graph
     (:func:`ros_io.graph_qos_arguments`) unless ``robot_qos``: then they keep their defaults, a
-    robot's best effort + volatile subscriptions.
+    robot's best effort + volatile subscriptions. Overrides are keyed by the resolved topic
+    name, so a node whose ``samples`` is remapped into another namespace names that namespace
+    in ``topics_namespace``.
     """
     argv: list[Any] = [installed_executable(package, exe), "--ros-args", "-r",
                        f"__ns:=/{namespace}"]
     if params is not None:
         argv += ["--params-file", params]
     if exe in ("mapper", "planner", "coverage") and not robot_qos:
-        argv += ros_io.graph_qos_arguments(namespace)
+        argv += ros_io.graph_qos_arguments(
+            namespace if topics_namespace is None else topics_namespace)
     argv += extra or []
     return Process(argv, log_dir / f"{namespace}_{exe}{tag}.log")
 

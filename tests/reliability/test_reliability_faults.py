@@ -83,7 +83,8 @@ class Graph:
         mp = write_params(self.tmp / f"{ns}_mapper.yaml", "mapper", use_sim_time=True,
                           grid_nx=5, grid_ny=5, posterior_period=0.2)
         proc = start_node("stipp_planner", "mapper", self.tmp, ns, mp, tag=tag,
-                          extra=["-r", f"samples:=/{self.ns}/samples"])
+                          extra=["-r", f"samples:=/{self.ns}/samples"],
+                          topics_namespace=self.ns)  # the overrides follow the remap
         self.others.append(proc)
         return proc
 
