@@ -185,9 +185,10 @@ def run_mode(mode: str, rate: float, duration: float, args: argparse.Namespace, 
     env = {**os.environ, "OMP_NUM_THREADS": str(args.threads),
            "OPENBLAS_NUM_THREADS": str(args.threads)}
     # Reliable, as before the robot default became best effort: the load is measured, not loss.
-    reliable = f"qos_overrides./{ns}/samples.subscription.reliability:=reliable"
+    reliable = [a for topic in (ros_io.TOPIC_SAMPLES, ros_io.TOPIC_SAMPLE_BATCHES)
+                for a in ("-p", f"qos_overrides./{ns}/{topic}.subscription.reliability:=reliable")]
     mapper = subprocess.Popen([str(MAPPER), "--ros-args", "-r", f"__ns:=/{ns}", "--params-file",
-                               str(params), "-p", reliable], stdout=log,
+                               str(params), *reliable], stdout=log,
                               stderr=subprocess.STDOUT, env=env)
     diag: list = []
     sub = probe.create_subscription(DiagnosticArray, "/diagnostics", diag.append, 50)
