@@ -9,6 +9,7 @@ follows one source.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from pathlib import Path
@@ -135,9 +136,14 @@ def test_two_planners_on_one_vehicle(tmp_path: Path) -> None:
         counts: dict[str, str] = {}
 
         def field_sim_counts() -> bool:
+            # field_sim publishes its counters every second and once more at the end: the
+            # newest message on record may still be one from before the last plans.
             counts.update(diagnostics_values(diag, f"/{ns}/field_sim: waypoints"))
-            return counts.get("waypoints_publishers") == "2"
-        probe.wait(field_sim_counts, 20, "field_sim's waypoints_publishers = 2", (sim,))
+            return (counts.get("waypoints_publishers") == "2"
+                    and counts.get("paths_accepted") == "4")
+        with contextlib.suppress(TimeoutError):
+            probe.wait(field_sim_counts, 20, "field_sim's final counters")
+        assert counts.get("waypoints_publishers") == "2", counts
         # One plan per instant t_0 ... t_3 followed, none rejected as stale or a second source.
         assert counts["paths_accepted"] == "4", counts
         assert counts["lockstep_timeouts"] == "0", counts

@@ -110,6 +110,27 @@ def run_graphs(probe: Probe, graphs: list[Graph], timeout: float = 90.0) -> None
     probe.wait(lambda: all(len(g.samples) >= 5 for g in graphs), 10, "every sample")
 
 
+def received_plans(graph: Graph) -> list[int]:
+    """The newest replanning index on ``planner/status`` (empty list: none yet).
+
+    ``planner/status`` is latched with depth 1 (a late joiner gets the current status), so a
+    probe that discovered the planner only after its first plan gets a consecutive run ending
+    with the last one. The survey's t_max = 20 s with replanning every 10 s plans at t_0 and t_1.
+    """
+    got = [s.replanning_index for s in graph.status]
+    if got:
+        assert got == list(range(got[0], got[0] + len(got))), got
+    return got[-1:]
+
+
+def assert_planned_every_instant(graph: Graph) -> None:
+    """The planner logged both plans, t_0 = 0 s and t_1 = 10 s, each once."""
+    assert graph.planner is not None
+    log = graph.planner.output()
+    for k, t_k in ((0, 0), (1, 10)):
+        assert log.count(f"t_{k} = {t_k} s: ") == 1, log
+
+
 def sample_rows(graph: Graph) -> np.ndarray:
     return np.array([[m.x, m.y, ros_io.stamp_to_seconds(m.header.stamp), m.value]
                      for m in graph.samples])
@@ -126,13 +147,15 @@ def test_lockstep_survey_repeats_the_headless_runner(tmp_path: Path) -> None:
         assert got.shape == (5, 4) and want.n_observations == 5
         np.testing.assert_allclose(got[:, :3], want.samples_X, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(got[:, 3], want.samples_y, rtol=1e-9, atol=1e-9)
-        probe.wait(lambda: len(graph.paths) >= 1 and len(graph.status) >= 2, 10, "the plans")
-        assert [s.replanning_index for s in graph.status] == [0, 1]
+        probe.wait(lambda: len(graph.paths) >= 1 and received_plans(graph) == [1], 10,
+                   "the plans")
+        assert_planned_every_instant(graph)
         # The latched waypoints are the last plan (t_1 = 10): the headless one.
         last = np.array(path_rows(graph.paths[-1]))
         assert ros_io.stamp_to_seconds(graph.paths[-1].header.stamp) == 10.0
         np.testing.assert_allclose(last, want.replans[1].waypoints, rtol=1e-9, atol=1e-9)
-        for s, r in zip(graph.status, want.replans, strict=True):
+        for s in graph.status:
+            r = want.replans[s.replanning_index]
             assert s.tree_size == r.report.tree_size and s.stop_reason == r.report.stop_reason
         # Ground truth: one snapshot per evaluation time, equal to the field's.
         probe.wait(lambda: len(graph.truth) == 5, 10, "5 ground-truth snapshots")
@@ -174,9 +197,10 @@ def test_two_namespaces_do_not_cross_talk(tmp_path: Path) -> None:
             assert tuple(rows[0, :2]) == g.start
             np.testing.assert_array_equal(rows[:, 2], [0.0, 5.0, 10.0, 15.0, 20.0])
             # Each planner planned from its own vehicle, on its own five samples.
-            assert [s.replanning_index for s in g.status] == [0, 1]
-            assert "from 1 samples" in g.status[0].message
-            assert "from 3 samples" in g.status[1].message
+            probe.wait(lambda g=g: received_plans(g) == [1], 10, f"{g.ns}: the last status")
+            assert_planned_every_instant(g)
+            for s in g.status:
+                assert f"from {(1, 3)[s.replanning_index]} samples" in s.message, s.message
 
             def counted(g: Graph = g) -> bool:
                 return diagnostics_values(diag, f"/{g.ns}/planner: samples").get(
