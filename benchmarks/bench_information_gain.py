@@ -42,6 +42,7 @@ import time
 
 import numpy as np
 import torch
+from host import load_average, rss_mb
 from threadpoolctl import threadpool_limits
 
 from stipp_planner.gp import native
@@ -53,18 +54,6 @@ from stipp_planner.gp.reference import dense_information_gain
 BOUNDS = (0.0, 500.0, 0.0, 500.0)
 T_RANGE = (0.0, 100.0)
 TARGET_US, TARGET_RATIO, TARGET_ERR = 120.0, 400.0, 1e-9
-
-
-def _rss_mb() -> float:
-    with open("/proc/self/statm") as fh:
-        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
-
-
-def _load() -> str:
-    try:
-        return " ".join(f"{v:.2f}" for v in os.getloadavg())
-    except OSError:
-        return "n/a"
 
 
 def _observations(rng: np.random.Generator, n: int, t: tuple[float, float]) -> np.ndarray:
@@ -152,7 +141,7 @@ def tree_memory(grid: QueryGrid, nodes: int, seed: int) -> dict:
     past = _observations(rng, 100, (0.0, 50.0))
     model = InformationModel(hyper, past, grid)
     model.gains(model.root(), past[:2])  # allocate the fixed buffers before the baseline
-    rss0 = _rss_mb()
+    rss0 = rss_mb()
     states = [model.root()]
     t0 = time.perf_counter()
     while len(states) < nodes:
@@ -161,7 +150,7 @@ def tree_memory(grid: QueryGrid, nodes: int, seed: int) -> dict:
         z = np.array([[rng.uniform(0, 500), rng.uniform(0, 500), t]])
         states.extend(model.extend(parent, z))
     t_grow = time.perf_counter() - t0
-    rss1 = _rss_mb()
+    rss1 = rss_mb()
     evicted = next(s for s in reversed(states[:200]) if s.depth >= 3)
     t_re = _time(lambda: model.variance(evicted))
     return {"nodes": len(states), "rss_mb": rss1 - rss0, "rss_total_mb": rss1,
@@ -221,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
           "torch-operations fallback); LOVE: one candidate per call (set_train_data + "
           "fast_pred_var, diagonal test covariance); medians of", args.reps,
           "interleaved repetitions, each method's second call of a repetition timed")
-    print(f"# load average at start: {_load()}")
+    print(f"# load average at start: {load_average()}")
     head = f"{'n':>4} {'ls':>5} {'lt':>5} {'r':>3} {'exact us':>9} {'torch us':>9}"
     for dt in args.love_dtypes:
         head += f" {'LOVE ' + dt[-2:] + ' ms':>11} {'ratio':>7}"
@@ -254,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
             capture_output=True, text=True, check=True, env=os.environ.copy(),
         )
         mem = json.loads(proc.stdout.strip().splitlines()[-1])
-    print(f"# load average at end: {_load()}")
+    print(f"# load average at end: {load_average()}")
     if mem is not None:
         print(f"# tree of {mem['nodes']} nodes (depth <= {mem['depth']}, n = 100, "
               f"m = {grid.size}): RSS +{mem['rss_mb']:.0f} MB (process "

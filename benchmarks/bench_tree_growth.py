@@ -31,10 +31,10 @@ Usage: ``tools/run.sh python benchmarks/bench_tree_growth.py [--quick] [--json P
 
 from __future__ import annotations
 
-import os
 import sys
 
 from blas_threads import pin_blas_threads
+from host import load_average, rss_mb
 
 # Thread counts must be fixed before numpy / torch load their BLAS.
 pin_blas_threads(sys.argv[1:])
@@ -53,18 +53,6 @@ T_NOW, HORIZON = 50.0, 30.0
 TARGET_OVERHEAD, TARGET_CALL = 1.5, {21: 0.5, 100: 1.0}
 TARGET_LOVE = {(30.0, 20.0): 250.0, (100.0, 100.0): 400.0}
 TARGET_RSS_MB, TARGET_ERR = 1024.0, 1e-9
-
-
-def _rss_mb() -> float:
-    with open("/proc/self/statm") as fh:
-        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
-
-
-def _load() -> str:
-    try:
-        return " ".join(f"{v:.2f}" for v in os.getloadavg())
-    except OSError:
-        return "n/a"
 
 
 def _observations(n: int, seed: int) -> np.ndarray:
@@ -143,10 +131,10 @@ def run_pair(n: int, ls: float, lt: float, args: argparse.Namespace, grid) -> di
                 continue
             gc.collect()
             m = InformationModel(hyper, obs, grid)
-            rss0 = _rss_mb()
+            rss0 = rss_mb()
             tree, wall = _grow(m, obs, size, seed=rep, batch=args.batch_size)
             if size == 8000:
-                out["rss_8000_mb"] = _rss_mb() - rss0
+                out["rss_8000_mb"] = rss_mb() - rss0
                 out["cached_8000"] = m.n_cached
             walls[size].append(wall)
             trees[size] = (tree, m)
@@ -221,7 +209,7 @@ def main() -> int:
           f"batch_size {args.batch_size}, threads {args.threads}, pruning off unless said")
     print(f"information gain: {native.describe()}")
     print(f"kernel built for: {native.compiled_for() or 'none (torch operations)'}; "
-          f"load average {_load()}")
+          f"load average {load_average()}")
     results: dict[str, dict] = {}
     ok = True
     for n in [int(v) for v in args.ns.split(",")]:
@@ -274,7 +262,8 @@ def main() -> int:
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(results, fh, indent=2)
-    print(f"\ntotal {time.perf_counter() - start:.1f} s; load average {_load()} (shared machine)")
+    print(f"\ntotal {time.perf_counter() - start:.1f} s; load average {load_average()} "
+          "(shared machine)")
     return 0 if ok else 1
 
 

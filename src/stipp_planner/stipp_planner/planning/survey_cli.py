@@ -351,9 +351,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"mean_variance_t_max={metrics['mean_variance_t_max']:.4f}{extra} "
           f"median_plan_wall_s={float(np.median(walls)):.3f} stop={result.stop} "
           f"survey_wall_s={survey_s:.1f}")
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(info, indent=1), encoding="utf-8")
+    _write_json(args.json, info)
     if result.stop != "t_max":
         detail = info["stop_detail"]
         _LOG.warning("survey ended early (%s): %s", result.stop, detail)
@@ -361,6 +359,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         # A distance budget is what was asked for; no plan is not.
         return 0 if result.stop == "distance_budget" else 3
     return 0
+
+
+def _write_json(path: Path | None, info: dict[str, Any]) -> None:
+    """``--json``: the full summary, written where asked (nothing when not asked)."""
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(info, indent=1), encoding="utf-8")
 
 
 def _planner_config(args: argparse.Namespace) -> PlannerConfig:
@@ -409,9 +414,7 @@ def _main_fleet(args: argparse.Namespace) -> int:
           f"mean_simultaneous_distance={metrics['mean_simultaneous_distance']:.1f} "
           f"median_round_wall_s={float(np.median(rounds)):.3f} stop={result.stop} "
           f"survey_wall_s={survey_s:.1f}")
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(info, indent=1), encoding="utf-8")
+    _write_json(args.json, info)
     stopped = [r for r in result.vehicles if r.stop == "no_plan"]
     if stopped:
         for i, r in enumerate(result.vehicles):
