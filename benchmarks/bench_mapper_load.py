@@ -25,7 +25,10 @@ endpoints is read from the ROS graph and printed (reliable: a lost sample would 
 keeping up).
 
     tools/run.sh python benchmarks/bench_mapper_load.py [--duration 60] [--modes bounded,batch]
-        [--ramp 1000,2000,4000] [--ramp-duration 10]
+        [--ramp 1000,2000,4000] [--ramp-duration 10] [--robot-qos]
+
+``--robot-qos`` measures what a robot's driver meets: the mapper's default best-effort
+subscription, with the samples DDS dropped counted (sent - received) rather than prevented.
 """
 
 from __future__ import annotations
@@ -184,9 +187,11 @@ def run_mode(mode: str, rate: float, duration: float, args: argparse.Namespace, 
     log = open(tmp / f"{ns}.log", "w")  # noqa: SIM115
     env = {**os.environ, "OMP_NUM_THREADS": str(args.threads),
            "OPENBLAS_NUM_THREADS": str(args.threads)}
-    # Reliable, as before the robot default became best effort: the load is measured, not loss.
-    reliable = [a for topic in (ros_io.TOPIC_SAMPLES, ros_io.TOPIC_SAMPLE_BATCHES)
-                for a in ("-p", f"qos_overrides./{ns}/{topic}.subscription.reliability:=reliable")]
+    # Reliable by default, so the load is measured and not DDS loss; --robot-qos keeps the
+    # mapper's own best-effort subscription (what a robot's driver meets) and counts the loss.
+    reliable = [] if args.robot_qos else [
+        a for topic in (ros_io.TOPIC_SAMPLES, ros_io.TOPIC_SAMPLE_BATCHES)
+        for a in ("-p", f"qos_overrides./{ns}/{topic}.subscription.reliability:=reliable")]
     mapper = subprocess.Popen([str(MAPPER), "--ros-args", "-r", f"__ns:=/{ns}", "--params-file",
                                str(params), *reliable], stdout=log,
                               stderr=subprocess.STDOUT, env=env)
@@ -251,6 +256,11 @@ def run_mode(mode: str, rate: float, duration: float, args: argparse.Namespace, 
             c_end = counters(before=plog.done_ros)
             end_row = dict(r, lag=float(c_end.get("newest_sample_age_s", "inf")))
         if plog.done and in_gp + sum(rejected.values()) >= total:
+            break
+        # Best effort may lose samples: done once the mapper's count stops moving for 3 s.
+        if (args.robot_qos and plog.done and len(rows) > 3
+                and len({x["received"] for x in rows[-4:]}) == 1
+                and in_gp + sum(rejected.values()) >= r["received"]):
             break
         if not plog.done and r["lag"] > args.max_lag:
             stopped = f"fell behind by more than {args.max_lag:g} s of samples at t = {el:.0f} s"
@@ -344,6 +354,11 @@ def report(results: list[dict], args: argparse.Namespace, load: tuple[float, ...
         kept = [r["rate"] for r in ramp if verdict(r, args)[0]]
         print(f"  ramp ({args.ramp_duration:g} s per rate, single messages): highest rate kept "
               f"up {max(kept):g} samples/s" if kept else "  ramp: no rate kept up")
+    if args.robot_qos:
+        for res in results:
+            lost = res["sent"] - res["rows"][-1]["received"]
+            print(f"  {res['mode']:8} robot QoS (best effort): {lost} of {res['sent']} samples "
+                  f"lost in DDS ({100.0 * lost / max(res['sent'], 1):.2f} %)")
     print("  targets: " + ("all met" if all_ok else "MISSED (see above)"))
     return all_ok
 
@@ -362,6 +377,9 @@ def main() -> None:
                    "e.g. 1000,2000,4000 (stops at the first miss)")
     p.add_argument("--ramp-duration", type=float, default=10.0, help="seconds per ramp rate")
     p.add_argument("--threads", type=int, default=1, help="BLAS threads of the mapper")
+    p.add_argument("--robot-qos", action="store_true",
+                   help="keep the mapper's default best-effort subscription (a robot's "
+                        "driver) instead of asking reliable; samples lost in DDS are counted")
     p.add_argument("--max-end-lag", type=float, default=1.0,
                    help="target: lag when publishing ends [s of samples]")
     p.add_argument("--max-p99-ms", type=float, default=50.0,
