@@ -42,6 +42,7 @@ pin_blas_threads(sys.argv[1:])
 import argparse  # noqa: E402
 import gc  # noqa: E402
 import json  # noqa: E402
+import resource  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 
@@ -113,7 +114,7 @@ def _max_error(hyper, obs: np.ndarray, grid, tree, picks: int = 4) -> float:  # 
 def run_pair(n: int, ls: float, lt: float, args: argparse.Namespace, grid) -> dict:  # noqa: ANN001
     """Every figure of one (n, l_s, l_t)."""
     from stipp_planner.gp.hyperparameters import GPHyperparameters
-    from stipp_planner.gp.information import InformationModel
+    from stipp_planner.gp.information import InformationModel, VariancePool
 
     hyper = GPHyperparameters(ls, lt)
     obs = _observations(n, seed=n)
@@ -125,21 +126,32 @@ def run_pair(n: int, ls: float, lt: float, args: argparse.Namespace, grid) -> di
     out: dict = {"kernel": model.kernel, "time_rank": model.time_rank}
     walls: dict[int, list[float]] = {s: [] for s in sizes}
     trees = {}
+    # As the planner does (TreePlanner.plan): one pool of grid buffers per tree size across
+    # the repetitions, each tree released after its call, so a repetition after the first
+    # reuses the pages of the last (the planner's second and later replanning calls). The
+    # 8,000-node tree grows once, on a fresh pool: its RSS is what such a tree adds.
+    pools = {size: VariancePool(grid.nt, grid.n_spatial) for size in sizes}
+    faults: dict[int, list[int]] = {s: [] for s in sizes}
     for rep in range(reps):
         for size in sizes:
             if size == 8000 and rep > 0:
                 continue
             gc.collect()
-            m = InformationModel(hyper, obs, grid)
+            m = InformationModel(hyper, obs, grid, variance_pool=pools[size])
             rss0 = rss_mb()
+            f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
             tree, wall = _grow(m, obs, size, seed=rep, batch=args.batch_size)
+            faults[size].append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
             if size == 8000:
                 out["rss_8000_mb"] = rss_mb() - rss0
                 out["cached_8000"] = m.n_cached
             walls[size].append(wall)
+            tree.release(m)
             trees[size] = (tree, m)
             if tree.size != size:
                 print(f"  note: the {size}-node tree stopped at {tree.size} ({tree.stop_reason})")
+    out["page_faults_2000"] = faults[2000]
+    del pools
     for size in sizes:
         tree, _ = trees[size]
         w = statistics.median(walls[size])
@@ -228,7 +240,9 @@ def main() -> int:
                 print(f"  in-tree, {s:5d} nodes: {r[f'per_node_us_{s}']:8.1f} us/node, "
                       f"{r[f'nodes_per_s_{s}']:7.0f} nodes/s, "
                       f"{r[f'evaluated_{s}']} candidates evaluated")
-            print(f"  replanning call of 2,000 nodes: median {r['call_2000_s']:.3f} s")
+            print(f"  replanning call of 2,000 nodes: median {r['call_2000_s']:.3f} s "
+                  f"(calls on one buffer pool, as the planner's; minor page faults per call "
+                  f"{r['page_faults_2000']})")
             print(f"  batched (64 candidates of the root per call): {r['batched_us']:.1f} us/"
                   f"candidate; in-tree / batched = {r['overhead_ratio']:.2f}")
             print(f"  LOVE float32 ({r['love_nodes']}-node tree): "

@@ -37,6 +37,7 @@ from stipp_planner.planning.receding_horizon import PlanReport, SurveyState
 if TYPE_CHECKING:
     from stipp_planner.gp.grid import QueryGrid
     from stipp_planner.gp.hyperparameters import GPHyperparameters
+    from stipp_planner.gp.information import VariancePool
 
 __all__ = [
     "INFORMED_PLANNERS",
@@ -112,6 +113,7 @@ class TreePlanner:
         #: Wall clock of the max_wall_time cap [s]; a node may substitute one that jumps ahead
         #: to end a plan early (shutdown).
         self.clock: Callable[[], float] = time.perf_counter
+        self._variance_pool: VariancePool | None = None
 
     def planning_hyperparameters(self) -> GPHyperparameters:
         """Hyperparameters the information model uses (time-blind for IIG)."""
@@ -208,7 +210,7 @@ class TreePlanner:
         Returns:
             Waypoints ``(x, y, t)`` of the selected path without its root, shape ``(k, 3)``.
         """
-        from stipp_planner.gp.information import InformationModel
+        from stipp_planner.gp.information import InformationModel, VariancePool
 
         cfg = self.config
         if self.seed is not None:
@@ -219,9 +221,17 @@ class TreePlanner:
         if self.adaptive:
             self._refit(state)
         hyper = self.planning_hyperparameters()
+        grid = self._grid_for(state)
+        # One pool of grid buffers for every call on this grid shape: a replanning call
+        # reuses the pages of the last tree instead of faulting in fresh memory per node.
+        shape = (grid.nt, grid.n_spatial)
+        if self._variance_pool is None or (self._variance_pool.nt,
+                                           self._variance_pool.ns) != shape:
+            self._variance_pool = VariancePool(*shape)
         model = InformationModel(
-            hyper, state.samples_X, self._grid_for(state), backend=cfg.backend,
+            hyper, state.samples_X, grid, backend=cfg.backend,
             noise_variance=hyper.noise_variance, pending_X=pending_X,
+            variance_pool=self._variance_pool,
         )
         t_end = min(state.t + cfg.planning_horizon, state.t_max)
         # A map that already meets the variance or RIC rule ends the need for information,

@@ -37,6 +37,7 @@ Pending observations (``pending_X``: planned samples of other vehicles, with no 
 condition the root like past ones; the variance never depends on observed values.
 """
 
+from stipp_planner.gp.information.cache import VariancePool
 from stipp_planner.gp.information.exact import LOG_UNDERFLOW
 from stipp_planner.gp.information.model import BACKENDS, KERNELS, InformationModel
 from stipp_planner.gp.information.state import BranchState
@@ -51,5 +52,6 @@ __all__ = [
     "TIME_BASIS_TOLERANCE",
     "BranchState",
     "InformationModel",
+    "VariancePool",
     "build_time_basis",
 ]

@@ -51,16 +51,19 @@ class VarianceBackend(ABC):
         s2: Outputscale (prior variance) [field units^2].
         noise: Noise variance of past and planned observations [field units^2].
         cache_bytes: Budget of the node-variance cache [bytes].
+        pool: Grid buffers shared with other models of the same grid, or ``None`` for a pool
+            of its own.
     """
 
     #: What evaluates candidates (``InformationModel.kernel``).
     name: str = ""
 
-    def __init__(self, grid: QueryGrid, s2: float, noise: float, cache_bytes: int) -> None:
+    def __init__(self, grid: QueryGrid, s2: float, noise: float, cache_bytes: int,
+                 pool: VariancePool | None = None) -> None:
         self.grid = grid
         self.s2, self.noise = s2, noise
         self.nt, self.ns = grid.nt, grid.n_spatial
-        self.pool = VariancePool(self.nt, self.ns)
+        self.pool = VariancePool(self.nt, self.ns) if pool is None else pool
         self.cache = LRUCache(cache_bytes, self._evicted)
         self._keys = itertools.count(1)
         self.root_entry: Entry | None = None

@@ -35,7 +35,7 @@ from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.information.backend import Evaluation, VarianceBackend
 from stipp_planner.gp.information.batch import BatchEvaluator, TreeBatch
-from stipp_planner.gp.information.cache import Entry
+from stipp_planner.gp.information.cache import Entry, VariancePool
 from stipp_planner.gp.information.native_adapter import NativeKernel
 from stipp_planner.gp.information.state import BranchState
 from stipp_planner.gp.information.threads import ThreadPolicy
@@ -139,13 +139,15 @@ class ExactBackend(VarianceBackend):
         batch: Candidates per batched torch product.
         policy: Thread policy.
         compiled: Evaluate with the compiled kernel (else torch operations).
+        pool: Grid buffers shared across models (``None``: its own).
     """
 
     def __init__(
         self, hyper: GPHyperparameters, x_past: np.ndarray, grid: QueryGrid, noise: float,
         cache_bytes: int, batch: int, policy: ThreadPolicy, compiled: bool,
+        pool: VariancePool | None = None,
     ) -> None:
-        super().__init__(grid, hyper.outputscale, noise, cache_bytes)
+        super().__init__(grid, hyper.outputscale, noise, cache_bytes, pool)
         self._kernel = SeparableKernel(hyper)
         self._hyper = hyper
         self.policy = policy

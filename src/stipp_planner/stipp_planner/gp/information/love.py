@@ -16,7 +16,7 @@ import torch
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.information.backend import Evaluation, VarianceBackend
-from stipp_planner.gp.information.cache import Entry
+from stipp_planner.gp.information.cache import Entry, VariancePool
 from stipp_planner.gp.information.state import BranchState
 
 __all__ = ["LoveBackend"]
@@ -29,9 +29,9 @@ class LoveBackend(VarianceBackend):
 
     def __init__(
         self, hyper: GPHyperparameters, x_past: np.ndarray, grid: QueryGrid, noise: float,
-        cache_bytes: int, love_dtype: str,
+        cache_bytes: int, love_dtype: str, pool: VariancePool | None = None,
     ) -> None:
-        super().__init__(grid, hyper.outputscale, noise, cache_bytes)
+        super().__init__(grid, hyper.outputscale, noise, cache_bytes, pool)
         from stipp_planner.gp.gpytorch_model import LoveVarianceBackend
 
         self._x_past = x_past

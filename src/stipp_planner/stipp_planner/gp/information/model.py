@@ -17,7 +17,7 @@ from stipp_planner.gp import native
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.information.backend import VarianceBackend
-from stipp_planner.gp.information.cache import Entry
+from stipp_planner.gp.information.cache import Entry, VariancePool
 from stipp_planner.gp.information.exact import ExactBackend
 from stipp_planner.gp.information.love import LoveBackend
 from stipp_planner.gp.information.state import BranchState
@@ -71,6 +71,11 @@ class InformationModel:
             vehicles' planned samples): the root map is conditioned on them as on the past
             ones (a GP's variance does not depend on observed values), so gains count only
             what they leave to learn. ``None``: none.
+        variance_pool: A :class:`~.cache.VariancePool` for the grid's ``(nt, ns)`` that
+            outlives this model (a planner's, across its replanning calls): the compiled
+            kernel's node grid-variance buffers come from it and go back to it, so a new
+            tree reuses the pages of the last one instead of faulting in fresh memory.
+            ``None``: a pool of this model's own.
 
     Raises:
         InvalidInputError: On a wrong argument type, shape or value, or an unknown backend.
@@ -91,6 +96,7 @@ class InformationModel:
         workers: int | None = None,
         kernel: str = "auto",
         pending_X: np.ndarray | None = None,  # noqa: N803
+        variance_pool: VariancePool | None = None,
     ) -> None:
         if not isinstance(hyper, GPHyperparameters):
             raise InvalidInputError(
@@ -132,6 +138,14 @@ class InformationModel:
                 f"InformationModel: kernel='compiled' but the compiled kernel is "
                 f"{native.load_error()}"
             )
+        if variance_pool is not None and (
+                not isinstance(variance_pool, VariancePool)
+                or (variance_pool.nt, variance_pool.ns) != (grid.nt, grid.n_spatial)):
+            raise InvalidInputError(
+                f"InformationModel: expected variance_pool a VariancePool of the grid's (nt, ns) "
+                f"= ({grid.nt}, {grid.n_spatial}), received "
+                + (f"one of ({variance_pool.nt}, {variance_pool.ns})"
+                   if isinstance(variance_pool, VariancePool) else type(variance_pool).__name__))
         self._hyper, self._grid, self._backend_name = hyper, grid, backend
         # Identity of this model in its states. Not id(self): a freed model's address is
         # reused, while a state keeps this token alive, so no other model can hold it.
@@ -144,12 +158,12 @@ class InformationModel:
         self._backend: VarianceBackend
         if backend == "love":
             self._backend = LoveBackend(hyper, x_past, grid, self._noise, cache_bytes,
-                                        love_dtype)
+                                        love_dtype, variance_pool)
         else:
             batch = batch_size or max(1, _BATCH_BYTES // (8 * grid.size))
             compiled = kernel != "torch" and native.usable()
             self._backend = ExactBackend(hyper, x_past, grid, self._noise, cache_bytes, batch,
-                                         ThreadPolicy(workers), compiled)
+                                         ThreadPolicy(workers), compiled, variance_pool)
         u_root = self._backend.root_u()
         self._backend.root_entry = Entry(u_root, float(u_root.min()))
         self._root = BranchState(0, None, 0.0, hyper.outputscale * float(u_root.mean()), None,
