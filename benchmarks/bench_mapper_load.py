@@ -67,7 +67,7 @@ def publish(ns: str, rate: float, duration: float, t0: float, batch_size: int) -
     """
     import rclpy
 
-    from stipp_field_sim import ros_io
+    from stipp_contract import ros_io
     from stipp_msgs.msg import Sample as SampleMsg
     from stipp_msgs.msg import SampleArray
 
@@ -175,7 +175,7 @@ def run_mode(mode: str, rate: float, duration: float, args: argparse.Namespace, 
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
 
-    from stipp_field_sim import ros_io
+    from stipp_contract import ros_io
     from stipp_planner.nodes.common import SAMPLE_REJECT_REASONS
 
     batch = args.batch_size if mode == "batch" else 0
@@ -310,7 +310,7 @@ def verdict(res: dict, args: argparse.Namespace) -> tuple[bool, list[str]]:
 
 def report(results: list[dict], args: argparse.Namespace, load: tuple[float, ...]) -> bool:
     """Print the summary table; return whether every targeted run met its targets."""
-    from stipp_field_sim import ros_io
+    from stipp_contract import ros_io
 
     print(f"\nmapper under load: {args.threads} BLAS thread(s), load average before "
           f"{load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f}, after "
@@ -399,7 +399,7 @@ def main() -> None:
         return
     import rclpy
 
-    from stipp_field_sim import ros_io
+    from stipp_contract import ros_io
 
     load = os.getloadavg()
     ros_io.ensure_loopback_discovery()

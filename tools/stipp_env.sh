@@ -16,7 +16,7 @@ if [ "${STIPP_ALLOW_NETWORK:-0}" != "1" ]; then
   export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
   unset ROS_LOCALHOST_ONLY ROS_STATIC_PEERS
   # Fast DDS would still bind its unicast sockets to 0.0.0.0: this profile binds them to 127.0.0.1.
-  export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$STIPP_ROOT/src/stipp_field_sim/config/fastdds_loopback.xml}"
+  export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$STIPP_ROOT/src/stipp_msgs/config/fastdds_loopback.xml}"
 fi
 if [ -z "${ROS_DOMAIN_ID:-}" ]; then
   ROS_DOMAIN_ID=$(( ($$ % 100) + 1 ))

@@ -21,7 +21,7 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTALL = ROOT / "install"

@@ -14,8 +14,13 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <!-- stipp_msgs: the messages and the shared contract (stipp_contract). -->
   <exec_depend>stipp_msgs</exec_depend>
-  <exec_depend>stipp_field_sim</exec_depend>
+  <!-- No stipp_field_sim: the planner, mapper, coverage, recorder, replay and evaluate nodes do
+       not import it (tests/nodes/test_without_simulator.py runs planner and mapper without it).
+       The simulated commands (survey, experiments, fleet) and land_mask 'ocean' / 'netcdf:'
+       import it when they run and say so if it is missing: install stipp_field_sim (build the
+       whole workspace) to use them. -->
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

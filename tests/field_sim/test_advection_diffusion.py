@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from stipp_contract.errors import ConfigError, InvalidInputError, OutOfDomainError
 from stipp_field_sim import advection_diffusion as ad
-from stipp_field_sim.errors import ConfigError, InvalidInputError, OutOfDomainError
 
 SMALL = ad.AdvectionDiffusionConfig(
     resolution=64, output_resolution=32, t_end=6.0, dt=1.0, substeps=4, parcel_speed=4.0,

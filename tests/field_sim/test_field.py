@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stipp_field_sim.errors import InvalidInputError
+from stipp_contract.errors import InvalidInputError
 from stipp_field_sim.field import check_bounds, evaluation_grid, segment_is_valid
 from stipp_field_sim.ocean import OceanField
 

@@ -12,8 +12,8 @@ import netCDF4
 import numpy as np
 import pytest
 
+from stipp_contract.errors import ConfigError, DataError, OutOfDomainError
 from stipp_field_sim import ocean
-from stipp_field_sim.errors import ConfigError, DataError, OutOfDomainError
 from stipp_field_sim.ocean import OceanField
 from stipp_field_sim.sensor import PointSensor
 

@@ -17,7 +17,7 @@ import pytest
 from cf_files import LAT, write_cf
 from stipp_testing import shared_data
 
-from stipp_field_sim.errors import DataError
+from stipp_contract.errors import DataError
 from stipp_field_sim.ocean import OceanField
 
 R = 6371.0

@@ -9,8 +9,8 @@ import netCDF4
 import numpy as np
 import pytest
 
+from stipp_contract.errors import InvalidInputError, OutOfDomainError
 from stipp_field_sim import advection_diffusion as ad
-from stipp_field_sim.errors import InvalidInputError, OutOfDomainError
 from stipp_field_sim.ocean import OceanField
 from stipp_field_sim.quicklook import main, render_frames, render_strip
 

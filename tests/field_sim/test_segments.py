@@ -1,11 +1,11 @@
-"""The one segment check (stipp_field_sim.segments) and free space from an occupancy grid."""
+"""The one segment check (stipp_contract.segments) and free space from an occupancy grid."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from stipp_field_sim.segments import Region, grid_region, segment_is_valid
+from stipp_contract.segments import Region, grid_region, segment_is_valid
 
 
 def stripe(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -59,7 +59,7 @@ def test_planner_and_vehicle_agree_on_the_ocean() -> None:
     from stipp_field_sim.ocean import default_ocean_field
     from stipp_planner.planning.config import PlannerConfig
     from stipp_planner.planning.planners import make_planner
-    from stipp_planner.planning.receding_horizon import run_survey
+    from stipp_planner.planning.simulated_survey import run_survey
 
     field = default_ocean_field()
     config = PlannerConfig(t_max=56.0, sampling_interval=7.0, replanning_interval=14.0,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stipp_field_sim.errors import InvalidInputError, OutOfDomainError
+from stipp_contract.errors import InvalidInputError, OutOfDomainError
 from stipp_field_sim.ocean import OceanField
 from stipp_field_sim.sensor import PointSensor, Sample
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from stipp_field_sim.errors import InvalidInputError, OutOfDomainError
+from stipp_contract.errors import InvalidInputError, OutOfDomainError
 from stipp_field_sim.ocean import OceanField
 from stipp_field_sim.sensor import PointSensor
 from stipp_field_sim.vehicle import Budget, Vehicle

@@ -16,7 +16,7 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.node import Node
 from stipp_testing import Process, installed_executable, wait_for
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 
 
 def write_params(path: Path, node: str, **values: Any) -> Path:

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from node_harness import Probe, start_node, write_params
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 from stipp_msgs.msg import PlannerStatus
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.planning.coverage import coverage_waypoints

@@ -14,7 +14,7 @@ import pytest
 from cf_files import LAT, write_cf
 from node_harness import start_node, write_params
 
-from stipp_field_sim.errors import OutOfDomainError
+from stipp_contract.errors import OutOfDomainError
 from stipp_field_sim.field_sim_node import netcdf_field, start_position
 
 pytestmark = pytest.mark.ros

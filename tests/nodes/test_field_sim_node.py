@@ -19,7 +19,7 @@ from nav_msgs.msg import Path as PathMsg
 from node_harness import Probe, diagnostics_values, start_node, write_params
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 from stipp_field_sim.field import segment_is_valid
 from stipp_field_sim.ocean import WAVE_GLIDER_SPEED_KM_PER_DAY, default_ocean_field
 from stipp_msgs.msg import Sample as SampleMsg

@@ -17,7 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from node_harness import Probe, diagnostics_values, start_node, write_params
 from stipp_testing import Process
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 from stipp_msgs.msg import FieldGrid, SampleArray
 from stipp_msgs.msg import GPHyperparameters as HyperMsg
 from stipp_msgs.msg import Sample as SampleMsg

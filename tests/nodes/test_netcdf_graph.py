@@ -22,7 +22,7 @@ import yaml
 from node_harness import Probe, start_node, write_params
 from stipp_testing import installed_executable, shared_data
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 from stipp_field_sim.field_sim_node import netcdf_field
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.planning.config import planner_config_from_mapping

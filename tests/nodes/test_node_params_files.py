@@ -187,7 +187,7 @@ def test_launch_gives_the_graph_reliable_samples() -> None:
     """Mapper, planner and coverage get ros_io.graph_qos_overrides(namespace) in the launch."""
     text = LAUNCH.read_text()
     assert "ros_io.graph_qos_overrides(namespace)" in text
-    from stipp_field_sim import ros_io
+    from stipp_contract import ros_io
 
     over = ros_io.graph_qos_overrides("robot1")
     assert over["qos_overrides./robot1/samples.subscription.reliability"] == "reliable"

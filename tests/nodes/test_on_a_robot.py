@@ -33,7 +33,7 @@ from node_harness import Probe
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from stipp_testing import ROOT, Process, installed_executable
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 from stipp_msgs.msg import PlannerStatus
 
 pytestmark = pytest.mark.ros

@@ -19,8 +19,8 @@ from node_harness import Probe, check_path, diagnostics_values, path_rows, start
 from stipp_testing import Process
 from visualization_msgs.msg import MarkerArray
 
-from stipp_field_sim import ros_io
-from stipp_field_sim.sensor import Sample
+from stipp_contract import ros_io
+from stipp_contract.sample import Sample
 from stipp_msgs.msg import PlannerStatus, SurveyConfig
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.planning.stopping import STOP_REASONS

@@ -19,8 +19,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from node_harness import Probe, diagnostics_values, start_node, write_params
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from stipp_field_sim import ros_io
-from stipp_field_sim.sensor import Sample
+from stipp_contract import ros_io
+from stipp_contract.sample import Sample
 from stipp_msgs.msg import PlannerStatus
 from stipp_msgs.msg import Sample as SampleMsg
 

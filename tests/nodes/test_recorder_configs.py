@@ -18,7 +18,7 @@ import yaml
 from rclpy.serialization import deserialize_message
 from stipp_testing import Process, installed_executable, wait_for
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 from stipp_msgs.msg import SurveyConfig
 from stipp_planner.bag import BagReader
 from stipp_planner.errors import StippError

@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bag"))
 from bagdata import BOUNDS, HYPER, survey_messages, write_survey_bag  # noqa: E402
 from stipp_testing import Process, installed_executable, wait_for  # noqa: E402
 
-from stipp_field_sim import ros_io  # noqa: E402
+from stipp_contract import ros_io  # noqa: E402
 from stipp_planner.bag import BagWriter, stipp_typestore  # noqa: E402
 from stipp_planner.evaluation import final_map  # noqa: E402
 from stipp_planner.gp.grid import QueryGrid  # noqa: E402

@@ -16,7 +16,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from node_harness import Probe, diagnostics_values, start_node, write_params
 from rclpy.serialization import serialize_message
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_msgs.msg import SampleArray
 from stipp_msgs.srv import QueryPosterior

@@ -16,8 +16,8 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from node_harness import Probe, diagnostics_values, start_node, write_params
 
-from stipp_field_sim import ros_io
-from stipp_field_sim.sensor import Sample
+from stipp_contract import ros_io
+from stipp_contract.sample import Sample
 from stipp_msgs.msg import Sample as SampleMsg
 
 pytestmark = pytest.mark.ros

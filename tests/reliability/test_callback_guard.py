@@ -1,4 +1,4 @@
-"""The callback boundary (:class:`stipp_planner.nodes.common.CallbackGuard`) in a real rclpy node.
+"""The callback boundary (:class:`stipp_contract.callback_guard.CallbackGuard`) in an rclpy node.
 
 Exceptions nobody foresaw, raised by the real libraries: GPyTorch / linear_operator's
 ``NotPSDError`` and the compiled gain kernel's ``ValueError``. Without the boundary rclpy's
@@ -16,7 +16,7 @@ import rclpy
 import torch
 from rclpy.executors import SingleThreadedExecutor
 
-from stipp_planner.nodes.common import CallbackGuard
+from stipp_contract.callback_guard import CallbackGuard
 
 pytestmark = pytest.mark.ros
 

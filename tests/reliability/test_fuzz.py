@@ -5,7 +5,7 @@
   report no callback error, their posterior / status stay finite, and their ``/diagnostics``
   counters add up to what was sent (every rejection counted by reason);
 * the NetCDF loader gets random shapes, axes and fill values: it loads a field with finite
-  water values or raises a :class:`~stipp_field_sim.errors.StippError`, never anything else;
+  water values or raises a :class:`~stipp_contract.errors.StippError`, never anything else;
 * params files of random structure: a node exits 2 with one line, warns, or starts.
 
 ``make test`` runs the short versions (seconds each, derandomized: the same examples every
@@ -36,8 +36,8 @@ from geometry_msgs.msg import PoseStamped  # noqa: E402
 from node_harness import Probe, diagnostics_values, start_node, write_params  # noqa: E402
 from stipp_testing import installed_executable  # noqa: E402
 
-from stipp_field_sim import ros_io  # noqa: E402
-from stipp_field_sim.errors import StippError  # noqa: E402
+from stipp_contract import ros_io  # noqa: E402
+from stipp_contract.errors import StippError  # noqa: E402
 from stipp_msgs.msg import FieldGrid, PlannerStatus  # noqa: E402
 from stipp_msgs.msg import Sample as SampleMsg  # noqa: E402
 from stipp_planner.nodes.common import SAMPLE_REJECT_REASONS  # noqa: E402
@@ -267,8 +267,8 @@ _YAML = st.recursive(st.one_of(st.none(), st.booleans(), st.integers(-5, 5),
 def _params_property(tmp: Path, doc: object) -> None:
     import yaml
 
-    from stipp_field_sim.errors import ConfigError
-    from stipp_field_sim.ros_io import check_params_files
+    from stipp_contract.errors import ConfigError
+    from stipp_contract.ros_io import check_params_files
 
     path = tmp / "fuzz.yaml"
     path.write_text(yaml.safe_dump(doc))

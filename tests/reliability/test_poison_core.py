@@ -20,7 +20,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bag"))
 from bagdata import survey_messages, write_survey_bag  # noqa: E402
 
-from stipp_field_sim.errors import ResourceLimitError  # noqa: E402
+from stipp_contract.errors import ResourceLimitError  # noqa: E402
 from stipp_field_sim.field_sim_node import check_world_memory  # noqa: E402
 from stipp_planner.bag import stipp_typestore  # noqa: E402
 from stipp_planner.errors import ConfigError, NumericalError  # noqa: E402

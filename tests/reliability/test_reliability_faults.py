@@ -29,7 +29,7 @@ from node_harness import Probe, diagnostics_values, start_node, write_params
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from stipp_testing import Process
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 from stipp_field_sim.field_sim_node import load_field
 from stipp_msgs.msg import PlannerStatus
 from stipp_msgs.msg import Sample as SampleMsg
@@ -38,7 +38,7 @@ from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.posterior import SpatioTemporalGP
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.planners import make_planner
-from stipp_planner.planning.receding_horizon import run_survey
+from stipp_planner.planning.simulated_survey import run_survey
 
 pytestmark = pytest.mark.ros
 

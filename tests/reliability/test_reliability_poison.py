@@ -27,7 +27,7 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from node_harness import Probe, diagnostics_values, start_node, write_params  # noqa: E402
 from stipp_testing import Process, installed_executable  # noqa: E402
 
-from stipp_field_sim import ros_io  # noqa: E402
+from stipp_contract import ros_io  # noqa: E402
 from stipp_msgs.msg import FieldGrid  # noqa: E402
 from stipp_msgs.msg import Sample as SampleMsg  # noqa: E402
 from stipp_msgs.srv import QueryPosterior  # noqa: E402

@@ -107,7 +107,7 @@ import sys
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 
 def make():
     node = Node("run_node_probe")

@@ -52,7 +52,7 @@ def test_every_entry_point_goes_through_it() -> None:
 
 
 def test_nodes_default_to_loopback_without_the_script() -> None:
-    code = ("import os; from stipp_field_sim.ros_io import ensure_loopback_discovery; "
+    code = ("import os; from stipp_contract.ros_io import ensure_loopback_discovery; "
             "ensure_loopback_discovery(); print(os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'])")
     env = {k: v for k, v in os.environ.items() if k != "ROS_AUTOMATIC_DISCOVERY_RANGE"}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)

@@ -62,7 +62,7 @@ from typing import Literal
 import numpy as np
 import scipy.fft
 
-from stipp_field_sim.errors import ConfigError, DataError, InvalidInputError
+from stipp_contract.errors import ConfigError, DataError, InvalidInputError
 from stipp_field_sim.field import ScalarField
 
 __all__ = [

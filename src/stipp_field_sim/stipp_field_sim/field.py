@@ -13,7 +13,7 @@ Conventions shared by every field:
   ``t_range = (t0, t1)`` in time units.
 * ``value`` is vectorised (arguments broadcast together) and interpolated in space and time.
   Points outside ``bounds`` or on masked cells (land) give NaN; times outside ``t_range`` raise
-  :class:`~stipp_field_sim.errors.OutOfDomainError` because there is no data to interpolate.
+  :class:`~stipp_contract.errors.OutOfDomainError` because there is no data to interpolate.
 * Snapshots are sampled at the *cell centres* of an ``nx x ny`` partition of ``bounds``
   (:func:`evaluation_grid`), the same convention as the planner's ``QueryGrid.regular``; arrays
   are indexed ``[iy, ix]`` (row = y), i.e. shape ``(ny, nx)``.
@@ -29,10 +29,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from stipp_field_sim.errors import InvalidInputError, OutOfDomainError
+from stipp_contract.errors import InvalidInputError, OutOfDomainError
 
 if TYPE_CHECKING:
-    from stipp_field_sim.segments import Region
+    from stipp_contract.segments import Region
 
 __all__ = ["ScalarField", "check_bounds", "evaluation_grid", "field_region",
            "nearest_valid_point", "segment_is_valid"]
@@ -237,7 +237,7 @@ def segment_is_valid(
 
     Points are checked every ``spacing`` (default: a quarter of the field's ``cell_size``), so a
     segment can only miss a masked cell by clipping one of its corners by less than that. The
-    check is :func:`stipp_field_sim.segments.segment_is_valid`, the one the planner uses.
+    check is :func:`stipp_contract.segments.segment_is_valid`, the one the planner uses.
 
     Args:
         field: The field whose domain and mask are checked.
@@ -249,7 +249,7 @@ def segment_is_valid(
     Returns:
         True if every checked point satisfies :meth:`ScalarField.is_valid`.
     """
-    from stipp_field_sim.segments import segment_is_valid as check
+    from stipp_contract.segments import segment_is_valid as check
 
     step = 0.25 * field.cell_size if spacing is None else float(spacing)
     return check(field.is_valid, p0, p1, step, clearance)
@@ -304,10 +304,10 @@ def nearest_valid_point(
 
 
 def field_region(field: ScalarField, clearance: float = 0.0) -> Region:
-    """The field's free space (domain minus land) as a :class:`~stipp_field_sim.segments.Region`.
+    """The field's free space (domain minus land) as a :class:`~stipp_contract.segments.Region`.
 
     Legs are checked every quarter cell, as :func:`segment_is_valid` checks them.
     """
-    from stipp_field_sim.segments import Region
+    from stipp_contract.segments import Region
 
     return Region(field.is_valid, 0.25 * field.cell_size, clearance)

@@ -25,7 +25,7 @@ publisher, in both clock modes. Clock modes (``docs/graph.md``, lockstep protoco
   wall time) for a Path stamped ``t_k``, then
   advances sim time in ``clock_step`` steps to ``t_{k+1}`` as fast as it can: surveys through the
   graph are deterministic and repeat the headless runner
-  (:func:`stipp_planner.planning.receding_horizon.run_survey`) sample for sample.
+  (:func:`stipp_planner.planning.simulated_survey.run_survey`) sample for sample.
 * ``realtime``: sim time runs at ``realtime_factor`` x wall time; plans apply when they arrive.
 
 At ``t_max`` (or when the distance budget is spent) it publishes a final pose, logs
@@ -54,18 +54,15 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
+from stipp_contract.callback_guard import CallbackGuard
+from stipp_contract.errors import ConfigError, InvalidInputError, StippError
+from stipp_contract.resources import DEFAULT_MAX_MEMORY_MB, check_memory, grid_message_bytes
+from stipp_contract.sample import Sample
 from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig
-from stipp_field_sim.callback_guard import CallbackGuard
-from stipp_field_sim.errors import ConfigError, InvalidInputError, StippError
 from stipp_field_sim.field import ScalarField
-from stipp_field_sim.resources import (
-    DEFAULT_MAX_MEMORY_MB,
-    advection_diffusion_bytes,
-    check_memory,
-    grid_message_bytes,
-)
-from stipp_field_sim.sensor import PointSensor, Sample
+from stipp_field_sim.resources import advection_diffusion_bytes
+from stipp_field_sim.sensor import PointSensor
 from stipp_field_sim.vehicle import Budget, Vehicle
 from stipp_msgs.msg import FieldGrid, SurveyConfig
 from stipp_msgs.msg import Sample as SampleMsg
@@ -161,7 +158,7 @@ def start_position(field: ScalarField, values: dict[str, Any]) -> tuple[float, f
         OutOfDomainError: If the given start is outside the domain or on land; the message
             names the nearest valid start.
     """
-    from stipp_field_sim.errors import OutOfDomainError
+    from stipp_contract.errors import OutOfDomainError
     from stipp_field_sim.field import nearest_valid_point
 
     b = field.bounds
@@ -310,7 +307,7 @@ class FieldSimNode(Node):
           "refuse a world (simulation grid, frames, truth grid) that would need more [MiB]",
           1.0, 1e9, read_only=True)
         d(self, "clearance", 0.0, "distance plan legs must keep from land [map units] (the "
-          "planner's clearance; one segment check, stipp_field_sim.segments)", 0.0, 1e12,
+          "planner's clearance; one segment check, stipp_contract.segments)", 0.0, 1e12,
           read_only=True)
         check_parameters(self._values())
         self.add_on_set_parameters_callback(self._on_set_parameters)

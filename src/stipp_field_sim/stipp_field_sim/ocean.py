@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from stipp_field_sim.errors import ConfigError, DataError
+from stipp_contract.errors import ConfigError, DataError
 from stipp_field_sim.field import ScalarField
 
 #: Raster values beyond this magnitude are fill values or faults, not data [physical units].

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stipp_field_sim.errors import InvalidInputError, StippError
+from stipp_contract.errors import InvalidInputError, StippError
 from stipp_field_sim.field import ScalarField
 
 __all__ = ["render_strip", "render_frames", "main"]

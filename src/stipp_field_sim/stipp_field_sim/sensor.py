@@ -3,39 +3,21 @@ r"""Point sensor: noisy samples of the ground-truth field.
 Implements the observation model of Booth & Carpin, Sec. III-A "Environmental Model":
 :math:`y_i = f(\mathbf{x}_i) + \varepsilon_i` with i.i.d. Gaussian noise
 :math:`\varepsilon_i \sim \mathcal{N}(0, \sigma_n^2)`. Noise comes from an explicit
-``numpy.random.Generator`` owned by the caller, so a seeded survey is reproducible.
+``numpy.random.Generator`` owned by the caller, so a seeded survey is reproducible. The samples
+are the shared :class:`stipp_contract.sample.Sample`, the type the planner and mapper take.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from stipp_field_sim.errors import InvalidInputError, OutOfDomainError
+from stipp_contract.errors import InvalidInputError, OutOfDomainError
+from stipp_contract.sample import Sample
 from stipp_field_sim.field import ScalarField
 
-__all__ = ["Sample", "PointSensor"]
-
-
-@dataclass(frozen=True)
-class Sample:
-    r"""One observation.
-
-    Attributes:
-        x: Position x [map units].
-        y: Position y [map units].
-        t: Time of the observation [time units].
-        value: Observed value ``f(x, y, t) + noise`` [field units].
-        noise_variance: Variance :math:`\sigma_n^2` of the additive noise [field units^2].
-    """
-
-    x: float
-    y: float
-    t: float
-    value: float
-    noise_variance: float
+__all__ = ["PointSensor"]
 
 
 class PointSensor:

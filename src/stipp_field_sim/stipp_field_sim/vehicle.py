@@ -29,9 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stipp_field_sim.errors import InvalidInputError, OutOfDomainError
+from stipp_contract.errors import InvalidInputError, OutOfDomainError
+from stipp_contract.sample import Sample
 from stipp_field_sim.field import ScalarField, segment_is_valid
-from stipp_field_sim.sensor import PointSensor, Sample
+from stipp_field_sim.sensor import PointSensor
 
 __all__ = ["Budget", "Vehicle"]
 
@@ -121,7 +122,7 @@ class Vehicle:
             field: If given, waypoints and the straight legs between them must stay inside
                 its bounds and off its land mask.
             clearance: Distance the legs must keep from land [map units]
-                (:func:`stipp_field_sim.segments.segment_is_valid`, the planner's check).
+                (:func:`stipp_contract.segments.segment_is_valid`, the planner's check).
 
         Raises:
             InvalidInputError: If a number is not finite, a rate is not positive, ``budget`` is

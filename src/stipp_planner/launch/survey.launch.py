@@ -31,7 +31,7 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 
 INFORMED = ("IIG-ST", "IIG", "IIG-ST-adaptive")
 COVERAGE = ("circle", "lemniscate", "lawnmower")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from stipp_field_sim.errors import (
+from stipp_contract.errors import (
     ConfigError,
     DataError,
     InvalidInputError,

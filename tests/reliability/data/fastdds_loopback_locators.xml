@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Candidate loopback profile (docs/security.md): the transports of src/stipp_field_sim/config/fastdds_loopback.xml plus
+<!-- Candidate loopback profile (docs/security.md): the transports of src/stipp_msgs/config/fastdds_loopback.xml plus
      explicit 127.0.0.1 metatraffic/default unicast locators and initial peer. Used without ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST,
      every socket of a participant is bound to 127.0.0.1. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">

@@ -1,7 +1,7 @@
 """Run a suite's episodes on an engine, one CSV row per episode as each returns, resumable.
 
 Booth & Carpin, Sec. IV: for every setting (a fixed prior), each informed planner runs
-``episodes`` receding-horizon surveys (:func:`stipp_planner.planning.receding_horizon.run_survey`)
+``episodes`` receding-horizon surveys (:func:`stipp_planner.planning.simulated_survey.run_survey`)
 that differ by the planner's seed and the sensor noise; the coverage baseline then runs once
 with the median observation count and path length of the informed planners of that setting
 (Fig. 2 caption). The final map of every survey is the GP posterior of its samples under the
@@ -319,7 +319,8 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
     """
     from stipp_planner.evaluation.metrics import evaluate_samples
     from stipp_planner.planning.planners import CoveragePlanner, make_planner
-    from stipp_planner.planning.receding_horizon import describe_stop, run_survey
+    from stipp_planner.planning.receding_horizon import describe_stop
+    from stipp_planner.planning.simulated_survey import run_survey
 
     tic = time.perf_counter()
     sc, setting = task.scenario, task.setting
@@ -442,7 +443,7 @@ def run_fit(scenario: Scenario, seed: int, iterations: int,
     """
     from stipp_planner.gp.gpytorch_model import fit_gp
     from stipp_planner.planning.planners import CoveragePlanner
-    from stipp_planner.planning.receding_horizon import run_survey
+    from stipp_planner.planning.simulated_survey import run_survey
 
     tic = time.perf_counter()
     cfg = scenario.config_for(scenario.settings[0])

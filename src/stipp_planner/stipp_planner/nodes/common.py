@@ -10,10 +10,10 @@ reaches the GP. The counters are published on ``/diagnostics`` (``diagnostic_msg
 The gate itself is plain Python (no rclpy) so its rules are testable without DDS; the
 diagnostics and clock helpers below it are node-side.
 
-:class:`CallbackGuard` is every node callback's boundary: an exception nobody foresaw (a
-``NotPSDError`` from GPyTorch, a ``RuntimeError`` of the compiled kernel, a ``MemoryError``) is
-caught, logged once per kind (then at most every ``log_period``), counted on ``/diagnostics``,
-and the node keeps serving its other callbacks and the next call of this one.
+Every node callback runs inside a :class:`stipp_contract.callback_guard.CallbackGuard`: an
+exception nobody foresaw (a ``NotPSDError`` from GPyTorch, a ``RuntimeError`` of the compiled
+kernel, a ``MemoryError``) is caught, logged once per kind, counted on ``/diagnostics``, and the
+node keeps serving. The land masks of simulated worlds are :mod:`stipp_planner.nodes.world_land`.
 """
 
 from __future__ import annotations
@@ -25,8 +25,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from stipp_field_sim.callback_guard import CallbackGuard  # noqa: F401 - re-exported
-from stipp_planner.errors import InvalidInputError
 from stipp_planner.gp.validation import ValueLimits, sample_problem
 
 #: Every reason a sample can be rejected for, in the order the checks run.
@@ -174,67 +172,6 @@ def parameter_values(node: Any, changes: list[Any] | None = None) -> dict[str, A
     return values
 
 
-class RasterWater:
-    """Water of a user's raster as a point predicate; ``field`` is kept for the planner's buffer.
-
-    The planner plans on :func:`~stipp_planner.planning.raster_survey.water_predicate` of
-    ``field`` (a quarter step clear of land, as ``survey --netcdf`` does), while samples and
-    poses are checked against the land itself.
-    """
-
-    def __init__(self, field: Any) -> None:
-        self.field = field
-
-    def __call__(self, x: float, y: float) -> bool:
-        """Whether ``(x, y)`` is inside the raster's domain and on water."""
-        return bool(self.field.is_valid(float(x), float(y)))
-
-
-def planning_water(is_valid: Any, step_length: float) -> Any:
-    """The tree's predicate: a raster's buffered water for :class:`RasterWater`, else as given."""
-    if isinstance(is_valid, RasterWater):
-        from stipp_planner.planning.raster_survey import water_predicate
-
-        return water_predicate(is_valid.field, step_length)
-    return is_valid
-
-
-def land_mask(name: str, clearance: float = 0.0) -> Any:
-    """The free space a ``land_mask`` parameter names.
-
-    Args:
-        name: ``""`` (no land), ``"ocean"`` (the default ocean scenario's land cells) or
-            ``"netcdf:PATH#VARIABLE[@LON0,LON1,LAT0,LAT1]"`` (the cells of a user's raster
-            that are NaN at every time step, on the map of ``field_sim``'s ``scenario:=netcdf``
-            with the same file, variable and bbox). A latched ``map`` (nav_msgs/OccupancyGrid)
-            is intersected with it by the planner and the mapper.
-        clearance: Distance plan legs keep from land [map units] (``"ocean"``).
-
-    Returns:
-        ``None`` for no mask; for ``"ocean"`` a :class:`stipp_field_sim.segments.Region` (an
-        ``(x, y) -> bool`` predicate whose legs are checked as field_sim checks them); for a
-        raster a :class:`RasterWater`.
-
-    Raises:
-        InvalidInputError: If the name is unknown or the netcdf spec malformed.
-        StippError: If the raster cannot be read.
-    """
-    if name == "":
-        return None
-    if name == "ocean":
-        from stipp_field_sim.field import field_region
-        from stipp_field_sim.ocean import default_ocean_field
-
-        return field_region(default_ocean_field(), clearance)
-    if name.startswith("netcdf:"):
-        from stipp_planner.planning.raster_survey import land_mask_source, load_raster
-
-        return RasterWater(load_raster(land_mask_source(name)))
-    raise InvalidInputError(
-        f"land_mask must be '', 'ocean' or 'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]', "
-        f"got {name!r}")
-
-
 def sim_clock_unset(node: object) -> bool:
     """Whether the node runs on ``/clock`` (``use_sim_time``) and has not received it yet.
 
@@ -278,7 +215,7 @@ class EarlySamples:
 
         The shared first step of every node's sample callback; returns whether it was held.
         """
-        from stipp_field_sim import ros_io
+        from stipp_contract import ros_io
 
         if not sim_clock_unset(node):
             return False
@@ -367,7 +304,7 @@ class ConfigPublisher:
 
     def __init__(self, node: Any, planner_param: str | None = None,
                  seed_param: str | None = None) -> None:
-        from stipp_field_sim import ros_io
+        from stipp_contract import ros_io
         from stipp_msgs.msg import SurveyConfig
 
         self._node, self._planner, self._seed = node, planner_param, seed_param
@@ -378,7 +315,7 @@ class ConfigPublisher:
 
     def publish(self) -> None:
         """Publish the node's current parameters."""
-        from stipp_field_sim import ros_io
+        from stipp_contract import ros_io
 
         values = parameter_values(self._node)
         msg = self._msg_type()

@@ -28,17 +28,16 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
+from stipp_contract.callback_guard import CallbackGuard
 from stipp_msgs.msg import PlannerStatus
 from stipp_planner.errors import ConfigError, InvalidInputError
 from stipp_planner.nodes.common import (
-    CallbackGuard,
     ConfigPublisher,
     diagnostic_array,
-    land_mask,
     parameter_values,
-    planning_water,
 )
+from stipp_planner.nodes.world_land import land_mask, planning_water
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.coverage import COVERAGE_PATTERNS
 from stipp_planner.planning.planners import CoveragePlanner

@@ -36,7 +36,7 @@ the GP in one block, so a burst costs one Cholesky extension instead of thousand
 update latency (arrival to being in the GP) and the compute time per sample are published on
 ``/diagnostics`` (p50 / p99 over the last 10,000 samples).
 
-Every callback runs inside a :class:`~stipp_planner.nodes.common.CallbackGuard` (an unexpected
+Every callback runs inside a :class:`~stipp_contract.callback_guard.CallbackGuard` (an unexpected
 exception is logged once per kind, counted as ``callback_errors`` and the node keeps serving);
 a failed refit keeps the last good hyperparameters; a posterior grid whose arrays would exceed
 ``max_memory_mb`` is refused at start and re-checked before each posterior.
@@ -64,8 +64,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
-from stipp_field_sim import ros_io
-from stipp_field_sim.resources import DEFAULT_MAX_MEMORY_MB, check_memory, grid_message_bytes
+from stipp_contract import ros_io
+from stipp_contract.callback_guard import CallbackGuard
+from stipp_contract.resources import DEFAULT_MAX_MEMORY_MB, check_memory, grid_message_bytes
 from stipp_msgs.msg import FieldGrid, SampleArray
 from stipp_msgs.msg import GPHyperparameters as HyperMsg
 from stipp_msgs.msg import Sample as SampleMsg
@@ -79,17 +80,16 @@ from stipp_planner.gp.posterior import SpatioTemporalGP
 from stipp_planner.gp.validation import ValueLimits
 from stipp_planner.nodes.accepted_samples import AcceptedSamples
 from stipp_planner.nodes.common import (
-    CallbackGuard,
     ConfigPublisher,
     EarlySamples,
     SampleGate,
     diagnostic_array,
     hyperparameters_msg,
-    land_mask,
     parameter_values,
     sim_clock_unset,
 )
 from stipp_planner.nodes.sample_cdr import decode_sample_array
+from stipp_planner.nodes.world_land import land_mask
 
 __all__ = ["MapperNode", "check_bounds", "hyperparameters_from_values", "main"]
 
@@ -675,7 +675,7 @@ def check_grid_memory(values: dict[str, Any], n_observations: int = 0) -> None:
     """Refuse a posterior grid whose arrays would exceed ``max_memory_mb``.
 
     The Kronecker prediction holds about three ``n x (grid_nx grid_ny)`` float64 factors for
-    ``n`` observations, then the ``FieldGrid`` message (:mod:`stipp_field_sim.resources`).
+    ``n`` observations, then the ``FieldGrid`` message (:mod:`stipp_contract.resources`).
 
     Raises:
         ResourceLimitError: With the estimate and the limit.

@@ -55,22 +55,21 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import ColorRGBA, Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
+from stipp_contract.callback_guard import CallbackGuard
 from stipp_msgs.msg import PlannerStatus, SampleArray
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.errors import ConfigError, InvalidInputError, StippError
 from stipp_planner.gp.validation import ValueLimits
 from stipp_planner.nodes.common import (
-    CallbackGuard,
     ConfigPublisher,
     EarlySamples,
     SampleGate,
     diagnostic_array,
-    land_mask,
     parameter_values,
-    planning_water,
     sim_clock_unset,
 )
+from stipp_planner.nodes.world_land import land_mask, planning_water
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
 from stipp_planner.planning.pose_gate import POSE_REJECT_REASONS, PoseGate
@@ -268,7 +267,7 @@ class PlannerNode(Node):
           "as implausible [map units]", 1e-9, 1e15, read_only=True)
         d(self, "clearance", 0.0,
           "distance plan legs keep from land and obstacles [map units]; field_sim checks "
-          "legs with the same function (stipp_field_sim.segments)", 0.0, 1e12, read_only=True)
+          "legs with the same function (stipp_contract.segments)", 0.0, 1e12, read_only=True)
         d(self, "use_map", True,
           "plan around the latched nav_msgs/OccupancyGrid on 'map' when one is published "
           "(a land_mask, if set, takes precedence)")

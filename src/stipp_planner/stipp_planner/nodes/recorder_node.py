@@ -3,7 +3,7 @@
 Booth & Carpin evaluate the final map offline (Section V); on a robot that means recording the
 survey. This node subscribes with ``raw=True`` (the CDR bytes are written unchanged, nothing
 is re-serialized) to the survey topics of ``docs/graph.md`` with the QoS each stream is
-published with (``stipp_field_sim.ros_io``), so latched and transient-local history
+published with (``stipp_contract.ros_io``), so latched and transient-local history
 (``survey/config``, every sample so far) reaches a recorder started late or restarted.
 
 Output (see :mod:`stipp_planner.bag.writer`): ``<bag_dir>/<bag_name>/<bag_name>_<k>/``, a
@@ -37,7 +37,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
 from stipp_msgs.msg import (
     FieldGrid,
     GPHyperparameters,

@@ -9,7 +9,7 @@ publishes each recorded message of the chosen streams, byte for byte as recorded
 clock reaches its ``header.stamp`` (the survey time it describes). Topics are relative, so the
 replay lands in the node's namespace whatever namespace the bag was recorded in.
 
-QoS per stream as the live graph publishes it (``stipp_field_sim.ros_io``): samples stay
+QoS per stream as the live graph publishes it (``stipp_contract.ros_io``): samples stay
 available to late joiners (transient local, depth 20000), the pose is latched.
 """
 
@@ -25,12 +25,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from stipp_field_sim import ros_io
+from stipp_contract import ros_io
+from stipp_contract.callback_guard import CallbackGuard
 from stipp_planner.bag import BagReader
 from stipp_planner.bag.survey import SURVEY_TOPICS, stamp_seconds, survey_topics
 from stipp_planner.errors import ConfigError, StippError
 from stipp_planner.gp.validation import ValueLimits, sample_problem
-from stipp_planner.nodes.common import CallbackGuard
 from stipp_planner.nodes.recorder_node import STREAMS
 
 __all__ = ["ReplayNode", "load_replay", "main"]

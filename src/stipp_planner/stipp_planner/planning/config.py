@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from stipp_field_sim.resources import DEFAULT_MAX_MEMORY_MB, check_memory
+from stipp_contract.resources import DEFAULT_MAX_MEMORY_MB, check_memory
 from stipp_planner.errors import ConfigError
 
 if TYPE_CHECKING:

@@ -464,7 +464,7 @@ class _Grower:
     def _edge_is_valid(self, a: np.ndarray, b: np.ndarray) -> bool:
         segment = getattr(self.is_valid, "segment", None)
         if segment is not None:
-            # A Region (stipp_field_sim.segments): the very check field_sim and the headless
+            # A Region (stipp_contract.segments): the very check field_sim and the headless
             # runner apply to the legs of the plan, at the mask's own resolution.
             return bool(segment(a, b))
         # A bare predicate: points every 1/16 of a full step.

@@ -49,7 +49,8 @@ import numpy as np
 from stipp_planner.errors import ConfigError, StippError
 from stipp_planner.planning.config import PlannerConfig, load_planner_config
 from stipp_planner.planning.planners import PLANNER_NAMES, CoveragePlanner, make_planner
-from stipp_planner.planning.receding_horizon import SurveyResult, describe_stop, run_survey
+from stipp_planner.planning.receding_horizon import SurveyResult, describe_stop
+from stipp_planner.planning.simulated_survey import run_survey
 
 __all__ = ["final_map_metrics", "main", "run", "summary"]
 

@@ -7,7 +7,7 @@ stipp node wraps its callbacks in one :class:`CallbackGuard` (``stipp_planner.no
 re-exports it); the failures are published on ``/diagnostics`` by each node.
 
 Plain Python (no rclpy import): the logger is passed in, so the class is testable without DDS.
-It lives in the simulator package, the lowest layer, so field_sim can use it too.
+It is part of the shared contract (:mod:`stipp_contract`), so field_sim uses it too.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """Exception hierarchy shared by every stipp package.
 
-The simulator package is the lowest layer of stipp (the planner depends on it), so the
-hierarchy lives here and ``stipp_planner`` re-exports it. Messages say what was expected
-and what was received, so a user can fix the input without reading the code.
+Part of the shared contract (:mod:`stipp_contract`): ``stipp_field_sim`` raises these, and
+``stipp_planner`` re-exports them (``stipp_planner.errors``). Messages say what was expected and
+what was received, so a user can fix the input without reading the code.
 """
 
 from __future__ import annotations

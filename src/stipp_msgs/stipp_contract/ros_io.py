@@ -1,7 +1,9 @@
 """The ROS 2 conventions every stipp node shares: topic names, QoS per stream, conversions.
 
 Node-side code (imports rclpy); the algorithmic core never imports this module. Keeping the
-conventions in one place is what lets a recorded bag, a live graph and a real robot agree.
+conventions in one place, in the contract both the robot side (``stipp_planner``) and the
+simulator (``stipp_field_sim``) depend on, is what lets a recorded bag, a live graph and a real
+robot agree.
 
 Time convention: one survey time unit is one second of ROS time (``/clock`` under
 ``use_sim_time``). Planned waypoint times travel in each ``PoseStamped.header.stamp`` of a
@@ -25,8 +27,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
-from stipp_field_sim.errors import ConfigError, StippError
-from stipp_field_sim.sensor import Sample
+from stipp_contract.errors import ConfigError, StippError
+from stipp_contract.sample import Sample
 from stipp_msgs.msg import FieldGrid
 from stipp_msgs.msg import Sample as SampleMsg
 
@@ -211,7 +213,7 @@ def loopback_profile() -> pathlib.Path:
     from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
     try:
-        share = pathlib.Path(get_package_share_directory("stipp_field_sim"))
+        share = pathlib.Path(get_package_share_directory("stipp_msgs"))
     except PackageNotFoundError:  # running from the source tree
         share = pathlib.Path(__file__).resolve().parents[1]
     return share / "config" / "fastdds_loopback.xml"
@@ -229,7 +231,7 @@ def stamp_to_seconds(stamp: TimeMsg) -> float:
 
 
 def sample_to_msg(sample: Sample, frame_id: str, sensor_id: str) -> SampleMsg:
-    """Core :class:`~stipp_field_sim.sensor.Sample` to ``stipp_msgs/Sample``."""
+    """Core :class:`~stipp_contract.sample.Sample` to ``stipp_msgs/Sample``."""
     msg = SampleMsg()
     msg.header.stamp = seconds_to_stamp(sample.t)
     msg.header.frame_id = frame_id
@@ -240,7 +242,7 @@ def sample_to_msg(sample: Sample, frame_id: str, sensor_id: str) -> SampleMsg:
 
 
 def msg_to_sample(msg: SampleMsg) -> Sample:
-    """``stipp_msgs/Sample`` to the core :class:`~stipp_field_sim.sensor.Sample` (unvalidated)."""
+    """``stipp_msgs/Sample`` to the core :class:`~stipp_contract.sample.Sample` (unvalidated)."""
     return Sample(x=msg.x, y=msg.y, t=stamp_to_seconds(msg.header.stamp), value=msg.value,
                   noise_variance=msg.noise_variance)
 
@@ -330,14 +332,14 @@ def occupancy_grid_msg(free: Callable[[np.ndarray, np.ndarray], np.ndarray],
 
 def occupancy_region(msg: Any, occupied_threshold: int, unknown_is_free: bool,
                      clearance: float = 0.0) -> Any:
-    """A ``nav_msgs/OccupancyGrid`` as a :class:`stipp_field_sim.segments.Region`.
+    """A ``nav_msgs/OccupancyGrid`` as a :class:`stipp_contract.segments.Region`.
 
     Raises:
         InvalidInputError: If the grid is empty, its data does not match width x height, its
             resolution is not positive, or it is rotated.
     """
-    from stipp_field_sim.errors import InvalidInputError
-    from stipp_field_sim.segments import grid_region
+    from stipp_contract.errors import InvalidInputError
+    from stipp_contract.segments import grid_region
 
     info = msg.info
     q = info.origin.orientation
