@@ -31,7 +31,9 @@ import tracemalloc  # noqa: E402
 from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src" / "stipp_field_sim"))
+# The simulator and the contract it imports (stipp_contract, installed by stipp_msgs).
+for _pkg in ("stipp_msgs", "stipp_field_sim"):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src" / _pkg))
 
 import numpy as np  # noqa: E402
 

@@ -26,7 +26,7 @@ method just evicted: a planner calls one method back to back):
 
 Run from the workspace root (``--quick`` for a subset):
 
-    PYTHONPATH=src/stipp_field_sim:src/stipp_planner python benchmarks/bench_information_gain.py
+    PYTHONPATH=src/stipp_msgs:src/stipp_planner python benchmarks/bench_information_gain.py
 """
 
 from __future__ import annotations

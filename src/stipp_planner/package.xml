@@ -18,9 +18,9 @@
   <exec_depend>stipp_msgs</exec_depend>
   <!-- No stipp_field_sim: the planner, mapper, coverage, recorder, replay and evaluate nodes do
        not import it (tests/nodes/test_without_simulator.py runs planner and mapper without it).
-       The simulated commands (survey, experiments, fleet) and land_mask 'ocean' / 'netcdf:'
-       import it when they run and say so if it is missing: install stipp_field_sim (build the
-       whole workspace) to use them. -->
+       The simulated commands (survey, experiments, fleet), land_mask 'ocean' / 'netcdf:' and
+       launch/survey.launch.py (which starts field_sim) use it when they run: install
+       stipp_field_sim (build the whole workspace) for them. -->
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

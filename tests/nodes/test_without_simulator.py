@@ -9,7 +9,8 @@ shown unable to find ``stipp_field_sim`` (and able to find it in the test's own 
 so the removal is what makes it absent). The test is the robot: it publishes wall-clock
 stamped poses and samples with the ROS default QoS over DDS, and waits for the planner's
 waypoints and a posterior of the mapper that has taken the samples in. A land mask that names
-a simulated world (``land_mask:=ocean``) is refused at start with a message that says why.
+a simulated world (``land_mask:=ocean``) is refused at start with a message that says why, and
+so are the simulated commands ``survey`` and ``experiments run``.
 """
 
 from __future__ import annotations
@@ -160,3 +161,15 @@ def test_land_mask_of_a_simulated_world_needs_the_simulator(tmp_path: Path,
     assert "land_mask 'ocean' is the land of a simulated world and needs the stipp_field_sim " \
         "package" in out, out
     assert "Traceback" not in out, out
+
+
+@pytest.mark.parametrize("argv", [("survey", "--planner", "lemniscate"),
+                                  ("experiments", "run", "quick")], ids=lambda a: a[0])
+def test_simulated_commands_say_they_need_the_simulator(env: dict[str, str],
+                                                        argv: tuple[str, ...]) -> None:
+    exe = installed_executable("stipp_planner", argv[0])
+    out = subprocess.run([exe, *argv[1:]], env=env, capture_output=True, text=True,
+                         timeout=120, check=False)
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert "needs the stipp_field_sim package, which is not installed" in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr, out.stderr

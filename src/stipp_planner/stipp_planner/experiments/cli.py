@@ -95,6 +95,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             files = write_report(args.dir, figures=not args.no_figures)
             print(f"wrote {len(files)} files; see {args.dir / 'summary.md'}")
             return 0
+        from stipp_planner.planning.simulated_survey import simulator_missing
+
+        missing = simulator_missing("experiments run")
+        if missing:
+            print(f"experiments: error: {missing}", file=sys.stderr)
+            return 2
         from stipp_planner.experiments.runner import run_suite
         from stipp_planner.experiments.suite_file import suite_from_argument
 

@@ -13,6 +13,7 @@ truth of ``stipp_field_sim`` (its :class:`~stipp_field_sim.vehicle.Vehicle` and
 from __future__ import annotations
 
 import time
+from importlib.util import find_spec
 from typing import Any
 
 import numpy as np
@@ -27,9 +28,23 @@ from stipp_planner.planning.receding_horizon import (
     check_waypoints,
 )
 
-__all__ = ["run_survey"]
+__all__ = ["run_survey", "simulator_missing"]
 
 _EPS = 1e-9
+
+
+def simulator_missing(command: str) -> str:
+    """Why ``command`` cannot run here ('' if it can): it simulates, and the simulator is absent.
+
+    The robot side of ``stipp_planner`` does not depend on ``stipp_field_sim``; the simulated
+    commands check for it first, so a robot's install says what is missing instead of raising
+    ``ModuleNotFoundError`` halfway.
+    """
+    if find_spec("stipp_field_sim") is not None:
+        return ""
+    return (f"`{command}` simulates its surveys and needs the stipp_field_sim package, which is "
+            "not installed (the planner side does not depend on it); build the whole workspace "
+            "(colcon build --base-paths src) to use it")
 
 
 def run_survey(

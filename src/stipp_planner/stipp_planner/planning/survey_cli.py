@@ -50,7 +50,7 @@ from stipp_planner.errors import ConfigError, StippError
 from stipp_planner.planning.config import PlannerConfig, load_planner_config
 from stipp_planner.planning.planners import PLANNER_NAMES, CoveragePlanner, make_planner
 from stipp_planner.planning.receding_horizon import SurveyResult, describe_stop
-from stipp_planner.planning.simulated_survey import run_survey
+from stipp_planner.planning.simulated_survey import run_survey, simulator_missing
 
 __all__ = ["final_map_metrics", "main", "run", "summary"]
 
@@ -283,6 +283,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         did not run as asked.
     """
     args = _parser().parse_args(argv)
+    missing = simulator_missing("survey")
+    if missing:
+        print(f"survey: error: {missing}", file=sys.stderr)
+        return 2
     raster_options = [k for k in (
         "variable", "bbox", "start", "end", "t_max", "sampling_interval", "speed",
         "lengthscales", "start_xy", "time_spacing", "resample", "static", "write_params")
