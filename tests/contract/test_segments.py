@@ -1,4 +1,7 @@
-"""The one segment check (stipp_contract.segments) and free space from an occupancy grid."""
+"""The one segment check (stipp_contract.segments) and free space from an occupancy grid.
+
+The planner-and-vehicle check on the ocean world is in ``tests/field_sim/test_field.py``.
+"""
 
 from __future__ import annotations
 
@@ -51,27 +54,3 @@ def test_intersection() -> None:
     assert c(5.0, 5.0) and not c(5.0, 15.0) and not c(15.0, 5.0)
     assert (c.spacing, c.clearance) == (0.5, 2.0)
     assert a.intersect(None) is a
-
-
-def test_planner_and_vehicle_agree_on_the_ocean() -> None:
-    """IIG-ST plans with the land mask field_sim uses: no leg is rejected by the vehicle."""
-    from stipp_field_sim.field import field_region
-    from stipp_field_sim.ocean import default_ocean_field
-    from stipp_planner.planning.config import PlannerConfig
-    from stipp_planner.planning.planners import make_planner
-    from stipp_planner.planning.simulated_survey import run_survey
-
-    field = default_ocean_field()
-    config = PlannerConfig(t_max=56.0, sampling_interval=7.0, replanning_interval=14.0,
-                           max_speed=330.0 / 7.0, planning_horizon=42.0, near_radius=330.0,
-                           min_child_separation=16.5, max_iterations=60,
-                           spatial_lengthscale=100.0, temporal_lengthscale=100.0,
-                           grid_nx=12, grid_ny=12, grid_nt=8)
-    start = (741.2913650547335, 525.0870593381978)
-    for seed in range(3):
-        planner = make_planner("IIG-ST", config, np.random.default_rng(0), bounds=field.bounds,
-                               is_valid=field_region(field), seed=seed)
-        # run_survey hands each plan to a Vehicle on the field: a leg across land raises.
-        result = run_survey(planner, field, config, start=start,
-                            rng=np.random.default_rng(seed), sensor_noise_variance=0.01)
-        assert result.samples_X.shape[0] == 9 and result.stop == "t_max"
