@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from stipp_contract.errors import InvalidInputError, OutOfDomainError
+from stipp_contract.sample import Sample
 from stipp_field_sim.ocean import OceanField
-from stipp_field_sim.sensor import PointSensor, Sample
+from stipp_field_sim.sensor import PointSensor
 
 
 def linear_field() -> OceanField:

@@ -135,3 +135,33 @@ def test_the_manifests_say_the_same() -> None:
     assert "stipp_planner" not in exec_depends("stipp_field_sim")
     cmake = (ROOT / "src" / "stipp_msgs" / "CMakeLists.txt").read_text()
     assert "ament_python_install_package(stipp_contract)" in cmake
+
+
+#: Modules that moved from stipp_field_sim to stipp_contract (no alias is left behind).
+MOVED = ("errors", "ros_io", "segments", "callback_guard")
+SOURCES = sorted(p for d in ("src", "tests", "tools", "benchmarks")
+                 for p in (ROOT / d).rglob("*.py") if "install" not in p.parts)
+
+
+def test_no_import_names_the_old_home_of_the_contract() -> None:
+    """Every import of the contract names ``stipp_contract``; the old paths no longer exist."""
+    bad = []
+    for path in SOURCES:
+        tree = ast.parse(path.read_text(), str(path))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+                old = [n for n in names if n in {f"stipp_field_sim.{m}" for m in MOVED}]
+            elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                names = [a.name for a in node.names]
+                old = ([n for n in names if n in MOVED] if node.module == "stipp_field_sim"
+                       else [node.module] if node.module in {f"stipp_field_sim.{m}"
+                                                             for m in MOVED}
+                       else [n for n in names if n == "Sample"]
+                       if node.module == "stipp_field_sim.sensor"
+                       else [n for n in names if n != "advection_diffusion_bytes"]
+                       if node.module == "stipp_field_sim.resources" else [])
+            else:
+                continue
+            bad += [f"{path.relative_to(ROOT)}:{node.lineno}: {n}" for n in old]
+    assert not bad, f"imports of the contract from stipp_field_sim (now stipp_contract): {bad}"
