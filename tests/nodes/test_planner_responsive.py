@@ -129,8 +129,11 @@ def test_two_planners_on_one_vehicle(tmp_path: Path) -> None:
         probe.wait(lambda: f"2 publishers on /{ns}/waypoints" in sim.output()
                    and "one planner per vehicle" in sim.output(), 20,
                    "field_sim reporting the two planners", (sim,))
-        # Both planners say so on planner/status; only the first one's plans went out.
-        probe.wait(lambda: any("this plan was not published" in s.message for s in status)
+        # Both planners say so on planner/status; only the first one's plans went out. The
+        # later one says "stands by" when it finds its rival and in every plan it keeps back;
+        # whether it plans at all depends on discovery: the lockstep survey may end before it
+        # has matched field_sim's samples (its newest status is then the rival report).
+        probe.wait(lambda: any("stands by" in s.message for s in status)
                    and any("keeps publishing" in s.message for s in status), 20,
                    "both planners' statuses")
         counts: dict[str, str] = {}
