@@ -248,11 +248,8 @@ def test_error_paths() -> None:
         model.predicted_mean_variance(np.zeros(5))
 
 
-def test_state_of_a_freed_model_is_refused_by_a_new_model_at_the_same_address() -> None:
-    # CPython reuses a freed object's address: allocate (uninitialised) models until one sits
-    # where the freed one was, then build it there. Its states must still be refused.
-    hyper = HYPERS["m32-rbf"]
-    past = np.zeros((1, 3))
+def _model_at_a_freed_address(hyper: GPHyperparameters, past: np.ndarray):  # noqa: ANN202
+    """A state of a freed model and a new model built at that model's address, or None."""
     model = InformationModel(hyper, past, GRID)
     state = model.extend(model.root(), np.array([[50.0, 50.0, 40.0]]))[0]
     address = id(model)
@@ -262,13 +259,28 @@ def test_state_of_a_freed_model_is_refused_by_a_new_model_at_the_same_address() 
     for _ in range(200_000):
         again = InformationModel.__new__(InformationModel)
         if id(again) == address:
-            break
+            del held
+            again.__init__(hyper, past, GRID)
+            return state, again
         held.append(again)
-    else:
-        pytest.fail("no new model at the freed address; the test would prove nothing")
-    del held
-    again.__init__(hyper, past, GRID)
-    assert id(again) == address
+    return None
+
+
+def test_state_of_a_freed_model_is_refused_by_a_new_model_at_the_same_address() -> None:
+    # CPython reuses a freed object's address: allocate (uninitialised) models until one sits
+    # where the freed one was, then build it there. Its states must still be refused. Another
+    # thread of the test process (a leftover executor, a pool) may take the freed slot first,
+    # so the search is tried a few times.
+    hyper = HYPERS["m32-rbf"]
+    past = np.zeros((1, 3))
+    found = None
+    for _ in range(20):
+        found = _model_at_a_freed_address(hyper, past)
+        if found is not None:
+            break
+    if found is None:
+        pytest.fail("no new model at a freed address in 20 tries; the test would prove nothing")
+    state, again = found
     with pytest.raises(InvalidInputError, match="from another model"):
         again.gains(state, np.zeros((1, 3)))
     with pytest.raises(InvalidInputError, match="from another model"):
