@@ -2,6 +2,8 @@
 # Every target runs through tools/stipp_env.sh (venv, workspace overlay, DDS on loopback).
 SHELL := /bin/bash
 RUN := tools/run.sh
+# Options of the survey demo, e.g. make survey SURVEY_ARGS="--robots 2" (tools/survey_demo.py --help).
+SURVEY_ARGS ?=
 
 .PHONY: setup survey test test-fast test-fuzz-long lint bench lock clean
 
@@ -9,7 +11,7 @@ setup:  ## venv + pinned deps + colcon build (idempotent)
 	@tools/setup.sh
 
 survey: setup  ## the main job: a full simulated survey through the ROS 2 node graph, recorded and evaluated
-	@$(RUN) python tools/survey_demo.py
+	@$(RUN) python tools/survey_demo.py $(SURVEY_ARGS)
 
 test: setup  ## every test (lint, core, ROS graph); fails on "no tests collected"
 	@$(RUN) tools/pytest_strict.sh tests -m "not fuzz_long"

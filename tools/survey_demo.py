@@ -6,6 +6,11 @@ simulated time, waits for the survey to complete, closes the bag, runs ``evaluat
 prints the metrics. Exits 0 when all of that worked, non-zero with a clear message otherwise,
 and leaves no process running.
 
+``--robots N`` (N > 1): a fleet (``docs/graph.md``, "Multi-robot surveys"): field_sim with N
+vehicles in ``/robot_0 .. /robot_{N-1}``, one mapper for the fleet, a planner per vehicle in its
+namespace (``--coordination sequential|independent``), the recorder on every vehicle's topics,
+and ``evaluate`` on the merged samples.
+
 Usage (through the stipp environment): ``tools/run.sh python tools/survey_demo.py [--help]``.
 """
 
@@ -22,12 +27,25 @@ from datetime import datetime
 from pathlib import Path
 
 from stipp_contract import ros_io
+from stipp_planner.nodes.fleet_layout import (
+    fleet_mapper_parameters,
+    fleet_planner_parameters,
+    robot_namespaces,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTALL = ROOT / "install"
 #: Streams of the planner and the mapper, which the recorder must have before they are stopped.
 LIVE_STREAMS = ("/waypoints", "/goal_pose", "/planner/status", "/posterior",
                 "/gp/hyperparameters")
+#: The same for a fleet: each vehicle's planner streams (under /robot_i) and the mapper's.
+VEHICLE_LIVE_STREAMS = ("/waypoints", "/goal_pose", "/planner/status")
+SHARED_LIVE_STREAMS = ("/posterior", "/gp/hyperparameters")
+
+
+def as_arguments(values: dict[str, object]) -> list[str]:
+    """Parameters as ``-p name:=value`` command-line arguments."""
+    return [a for k, v in values.items() for a in ("-p", f"{k}:={v}")]
 
 
 def exe(package: str, name: str) -> Path:
@@ -109,11 +127,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--timeout", type=float, default=900.0,
                         help="wall-time limit for the survey [s]")
     parser.add_argument("--extra-planner-param", action="append", default=[],
-                        metavar="NAME:=VALUE", help="extra -p override for the planner")
+                        metavar="NAME:=VALUE", help="extra -p override for the planner(s)")
+    parser.add_argument("--robots", type=int, default=1,
+                        help="vehicles: 1, or N > 1 for a fleet in namespaces /robot_i")
+    parser.add_argument("--coordination", default="sequential",
+                        choices=["sequential", "independent"],
+                        help="fleet planners: plans exchanged in order, or independent")
     args = parser.parse_args(argv)
+    if args.robots < 1:
+        parser.error(f"--robots must be >= 1, got {args.robots}")
 
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    bag_name = f"survey-{args.planner}-seed{args.seed}-{stamp}"
+    fleet = args.robots > 1
+    names = robot_namespaces("", args.robots) if fleet else []
+    bag_name = (f"survey-{args.planner}-{args.robots}robots-seed{args.seed}-{stamp}" if fleet
+                else f"survey-{args.planner}-seed{args.seed}-{stamp}")
     log_dir = ROOT / "log" / "survey" / stamp
     log_dir.mkdir(parents=True, exist_ok=True)
     args.bag_dir.mkdir(parents=True, exist_ok=True)
@@ -126,24 +154,33 @@ def main(argv: list[str] | None = None) -> int:
     graph_qos = ros_io.graph_qos_arguments()
     graph = Graph(log_dir)
     start = time.monotonic()
+    planners = [f"planner_{i}" for i in range(args.robots)] if fleet else ["planner"]
     try:
         graph.start("recorder", [exe("stipp_planner", "recorder"), "--ros-args", *sim_time,
-                                 "-p", f"bag_dir:={args.bag_dir}", "-p", f"bag_name:={bag_name}"])
+                                 "-p", f"bag_dir:={args.bag_dir}", "-p", f"bag_name:={bag_name}",
+                                 *(["-p", f"fleet:={' '.join(names)}"] if fleet else [])])
+        mapper_args = (as_arguments(fleet_mapper_parameters("", args.robots)) if fleet
+                       else graph_qos)
         graph.start("mapper", [exe("stipp_planner", "mapper"), "--ros-args",
                                "--params-file", params("stipp_planner", "mapper.yaml"), *sim_time,
-                               *graph_qos])
+                               *mapper_args])
         planner_overrides = [a for p in args.extra_planner_param for a in ("-p", p)]
-        graph.start("planner", [exe("stipp_planner", "planner"), "--ros-args",
-                                "--params-file", params("stipp_planner", "planner.yaml"),
-                                *sim_time, *graph_qos, "-p", f"planner:={args.planner}",
-                                "-p", f"seed:={args.seed}", *planner_overrides])
-        # field_sim last: it owns the clock and waits (lockstep) for the planner's answers.
+        for i, name in enumerate(planners):
+            own = (["-r", f"__ns:={names[i]}", *as_arguments(fleet_planner_parameters(
+                "", args.robots, i, args.seed, args.coordination))] if fleet
+                else [*graph_qos, "-p", f"seed:={args.seed}"])
+            graph.start(name, [exe("stipp_planner", "planner"), "--ros-args",
+                               "--params-file", params("stipp_planner", "planner.yaml"),
+                               *sim_time, "-p", f"planner:={args.planner}", *own,
+                               *planner_overrides])
+        # field_sim last: it owns the clock and waits (lockstep) for the planners' answers.
         graph.start("field_sim", [exe("stipp_field_sim", "field_sim"), "--ros-args",
                                   "--params-file", params("stipp_field_sim", "field_sim.yaml"),
-                                  "-p", f"seed:={args.seed}", "-p", "exit_when_done:=true"])
+                                  "-p", f"seed:={args.seed}", "-p", "exit_when_done:=true",
+                                  "-p", f"robots:={args.robots}"])
         print(f"[survey] graph started: {', '.join(graph.procs)}; surveying (lockstep)...")
         while graph.procs["field_sim"].poll() is None:
-            graph.check_alive("recorder", "mapper", "planner")
+            graph.check_alive("recorder", "mapper", *planners)
             if time.monotonic() - start > args.timeout:
                 raise RuntimeError(f"survey did not finish within {args.timeout:.0f} s")
             time.sleep(0.5)
@@ -153,8 +190,10 @@ def main(argv: list[str] | None = None) -> int:
         survey_s = time.monotonic() - start
         # The planner's and mapper's streams are durable: stop them only once the recorder has
         # them (it logs each topic's first message), however late discovery matched them.
-        graph.wait_recorded(LIVE_STREAMS, timeout=30.0)
-        for name in ("planner", "mapper", "recorder"):
+        live = LIVE_STREAMS if not fleet else tuple(
+            [f"{ns}{t}" for ns in names for t in VEHICLE_LIVE_STREAMS] + list(SHARED_LIVE_STREAMS))
+        graph.wait_recorded(live, timeout=30.0)
+        for name in (*planners, "mapper", "recorder"):
             code = graph.stop(name)
             if code not in (0, None):
                 raise RuntimeError(f"{name} exited with code {code}; "

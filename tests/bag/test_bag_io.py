@@ -384,3 +384,37 @@ def test_survey_config_messages_merge_by_node() -> None:
     alone = _merged_config([msg("", "circle", 0, "")], [])
     assert alone == {"scenario": "", "planner": "circle", "seed": 0, "parameters": None}
     assert _merged_config([], []) is None
+
+
+def test_a_fleets_bag_is_merged_into_one_survey(tmp_path: Path, survey) -> None:
+    """Vehicles' streams in /robot_0/, /robot_1/ (recorder ``fleet``), shared ones at the root."""
+    from bagdata import _header, _pose
+
+    shared = ("/ground_truth", "/posterior", "/gp/hyperparameters", "/survey/config", "/clock")
+    root = survey_messages(TS)
+    sv = survey_messages(TS)
+    sv.messages = [m for m in root.messages if m[0] in shared]
+    sv.messages += [("/robot_0" + t, s, d) for t, s, d in root.messages if t not in shared]
+    # Vehicle 1: four samples of its own on the other side of the domain, and a pose each.
+    own = np.array([[100.0 + 10 * k, 400.0, 5.0 * k, 0.1 * k] for k in range(4)])
+    for x, y, t, v in own:
+        msg = TS.types["stipp_msgs/msg/Sample"](header=_header(TS, t), x=x, y=y, value=v,
+                                                noise_variance=0.01, sensor_id="field_sim/r1")
+        sv.messages.append(("/robot_1/samples", int(t * 1e9) + 2,
+                            bytes(TS.serialize_cdr(msg, TOPICS["/samples"][0]))))
+        sv.messages.append(("/robot_1/vehicle/pose", int(t * 1e9) + 3, bytes(TS.serialize_cdr(
+            _pose(TS, x, y, t), TOPICS["/vehicle/pose"][0]))))
+    rec = load_survey(BagReader(write_survey_bag(tmp_path / "b", sv, TS)))
+    assert rec.namespace == "/"
+    assert "a fleet of 2 vehicles (/robot_0/, /robot_1/): their samples merged into one map" \
+        in rec.notes
+    want = np.vstack([survey.samples, own])
+    want = want[np.argsort(want[:, 2], kind="stable")]
+    assert rec.samples.shape == (25, 4)
+    np.testing.assert_allclose(np.sort(rec.samples, axis=0), np.sort(want, axis=0), atol=1e-9)
+    assert rec.truth is not None and rec.hyperparameters is not None
+    assert rec.config is not None and rec.config["scenario"] == "synthetic"
+    # One track per vehicle, each closed by a NaN row (the report draws them apart).
+    assert rec.poses.shape == (21 + 1 + 4 + 1, 3)
+    assert np.all(np.isnan(rec.poses[[21, 26]])) and np.all(np.isfinite(rec.poses[:21]))
+    np.testing.assert_allclose(rec.poses[22:26], own[:, :3], atol=1e-9)

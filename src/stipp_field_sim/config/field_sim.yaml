@@ -50,3 +50,4 @@
     use_cache: true                 # cache the simulated field on disk
     max_memory_mb: 4096.0           # refuse a world whose arrays would need more [MiB]
     clearance: 0.0                  # [map units] legs keep this far from land
+    robots: 1                       # vehicles; N > 1: namespaces robot_0 .. robot_{N-1}, circle starts

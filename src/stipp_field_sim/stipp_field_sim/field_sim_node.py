@@ -30,6 +30,16 @@ publisher, in both clock modes. Clock modes (``docs/graph.md``, lockstep protoco
 
 At ``t_max`` (or when the distance budget is spent) it publishes a final pose, logs
 "survey complete" and, if ``exit_when_done``, exits with code 0.
+
+A fleet (``robots`` N > 1, multi-robot extension; ``docs/graph.md``, "Multi-robot surveys"):
+N vehicles in the namespaces ``robot_0 .. robot_{N-1}`` under the node's own, each with its own
+``samples``, ``vehicle/pose``, ``waypoints`` and ``waypoints/rejected`` (``/clock``,
+``ground_truth``, ``map`` and ``survey/config`` stay shared), started on a circle around the
+domain centre (:func:`~stipp_field_sim.fleet_starts.circle_starts`, the headless fleet's rule).
+One sensor for the fleet: the noise is drawn in vehicle order over each replanning interval, as
+the headless fleet survey draws it. In lockstep each instant waits for every vehicle's plan; a
+vehicle whose plan timed out keeps its last plan and is not waited for again until a plan of it
+arrives.
 """
 
 from __future__ import annotations
@@ -61,13 +71,14 @@ from stipp_contract.resources import DEFAULT_MAX_MEMORY_MB, check_memory, grid_m
 from stipp_contract.sample import Sample
 from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig
 from stipp_field_sim.field import ScalarField
+from stipp_field_sim.fleet_starts import circle_starts
 from stipp_field_sim.resources import advection_diffusion_bytes
 from stipp_field_sim.sensor import PointSensor
 from stipp_field_sim.vehicle import Budget, Vehicle
 from stipp_msgs.msg import FieldGrid, SurveyConfig
 from stipp_msgs.msg import Sample as SampleMsg
 
-__all__ = ["FieldSimNode", "PATH_REJECT_REASONS", "load_field", "main"]
+__all__ = ["FieldSimNode", "PATH_REJECT_REASONS", "load_field", "main", "robot_namespaces"]
 
 _EPS = 1e-9
 SCENARIOS = ("advection_diffusion", "ocean", "netcdf")
@@ -75,6 +86,44 @@ CLOCK_MODES = ("lockstep", "realtime")
 #: Every reason a Path can be rejected for.
 PATH_REJECT_REASONS = ("empty", "wrong_frame_id", "non_finite", "time_reversed", "stale",
                        "out_of_domain_or_land", "second_source")
+
+
+def robot_namespaces(robots: int) -> list[str]:
+    """The vehicles' namespaces, relative to field_sim's (``[""]``: one vehicle, its topics).
+
+    Args:
+        robots: Number of vehicles; N > 1 gives ``robot_0 .. robot_{N-1}``.
+    """
+    return [""] if robots <= 1 else [f"robot_{i}" for i in range(robots)]
+
+
+class _Robot:
+    """One simulated vehicle and its topics (``ns`` relative to the node's namespace)."""
+
+    def __init__(self, node: Node, index: int, ns: str, plans_qos: QoSProfile,
+                 callback: Any) -> None:
+        self.index, self.ns = index, ns
+        self.vehicle: Vehicle | None = None
+        self.plan_stamp = -math.inf
+        self.sources = 0
+        self.silent = False
+        self.pub_samples = node.create_publisher(SampleMsg, self.topic(ros_io.TOPIC_SAMPLES),
+                                                 ros_io.QOS_SAMPLES)
+        self.pub_pose = node.create_publisher(PoseStamped, self.topic(ros_io.TOPIC_POSE),
+                                              ros_io.QOS_POSE)
+        # Tells the planner a plan was rejected, so it replans at once (no lockstep timeout).
+        self.pub_rejected = node.create_publisher(Header, self.topic(ros_io.TOPIC_REJECTED), 10)
+        node.create_subscription(Path, self.topic(ros_io.TOPIC_WAYPOINTS),
+                                 lambda msg: callback(self, msg), plans_qos)
+
+    def topic(self, name: str) -> str:
+        """``name`` in this vehicle's namespace (relative)."""
+        return f"{self.ns}/{name}" if self.ns else name
+
+    @property
+    def label(self) -> str:
+        """For logs: ``robot_i: `` (nothing for a single vehicle)."""
+        return f"{self.ns}: " if self.ns else ""
 
 
 def load_field(values: dict[str, Any]) -> ScalarField:
@@ -306,6 +355,9 @@ class FieldSimNode(Node):
         d(self, "max_memory_mb", DEFAULT_MAX_MEMORY_MB,
           "refuse a world (simulation grid, frames, truth grid) that would need more [MiB]",
           1.0, 1e9, read_only=True)
+        d(self, "robots", 1, "vehicles: 1 on this node's topics; N > 1 in namespaces robot_0 .. "
+          "robot_{N-1}, started on a circle around the domain centre (start_x/start_y then "
+          "unused)", 1, 64, read_only=True)
         d(self, "clearance", 0.0, "distance plan legs must keep from land [map units] (the "
           "planner's clearance; one segment check, stipp_contract.segments)", 0.0, 1e12,
           read_only=True)
@@ -314,17 +366,12 @@ class FieldSimNode(Node):
 
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._pub_clock = self.create_publisher(ClockMsg, "/clock", 10)
-        self._pub_samples = self.create_publisher(SampleMsg, ros_io.TOPIC_SAMPLES,
-                                                  ros_io.QOS_SAMPLES)
-        self._pub_pose = self.create_publisher(PoseStamped, ros_io.TOPIC_POSE, ros_io.QOS_POSE)
         self._pub_truth = self.create_publisher(FieldGrid, ros_io.TOPIC_GROUND_TRUTH,
                                                 ros_io.QOS_HISTORY)
         self._pub_config = self.create_publisher(SurveyConfig, ros_io.TOPIC_SURVEY_CONFIG,
                                                  ros_io.QOS_LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._pub_map = self.create_publisher(OccupancyGrid, ros_io.TOPIC_MAP, ros_io.QOS_MAP)
-        # Tells the planner a plan was rejected, so it replans at once (no lockstep timeout).
-        self._pub_rejected = self.create_publisher(Header, ros_io.TOPIC_REJECTED, 10)
         # Deeper than the planner's latched depth 1: every plan is checked, in order, and the
         # newest valid one wins (a burst of plans must not hide a rejection from the counters).
         plans_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -332,18 +379,17 @@ class FieldSimNode(Node):
         # Every callback but the one-shot world build (which exits 2 on failure) inside the
         # exception boundary: counted as callback_errors on /diagnostics, the node keeps going.
         self._guard = CallbackGuard(self.get_logger())
-        self.create_subscription(Path, ros_io.TOPIC_WAYPOINTS,
-                                 self._guard.wrap("waypoints", self._on_path), plans_qos)
+        on_path = self._guard.wrap("waypoints", self._on_path)
+        self._robots = [_Robot(self, i, ns, plans_qos, on_path)
+                        for i, ns in enumerate(robot_namespaces(self._p("robots")))]
 
         self._counts = {f"path_rejected_{r}": 0 for r in PATH_REJECT_REASONS}
         self._counts.update(paths_accepted=0, lockstep_timeouts=0, samples_published=0)
         self._field: ScalarField | None = None
-        self._vehicle: Vehicle | None = None
         self._sensor: PointSensor | None = None
         self._t = 0.0
         self._k = 0
         self._state = "loading"
-        self._plan_stamp = -math.inf
         self._wait_since: float | None = None
         self._last_clock_wall = 0.0
         self._last_tick_wall: float | None = None
@@ -352,7 +398,6 @@ class FieldSimNode(Node):
         self._t_next = 0.0
         self._planner_seen = False
         self._first_wait: float | None = None
-        self._sources = 0
         self.exit_code = 0
         self._loader = self.create_timer(0.01, self._load, clock=self._wall)
         self.create_timer(0.02, self._guard.wrap("tick", self._tick), clock=self._wall)
@@ -391,14 +436,20 @@ class FieldSimNode(Node):
                 field = load_field(v)
             for w in caught:  # e.g. an implausible time axis of the user's raster
                 self.get_logger().warn(f"{w.category.__name__}: {w.message}")
-            x0, y0 = start_position(field, v)
+            starts = [start_position(field, v)] if len(self._robots) == 1 else [
+                (float(x), float(y)) for x, y in circle_starts(field.bounds, len(self._robots))]
+            for (x, y) in starts:
+                if not bool(field.is_valid(x, y)):
+                    raise InvalidInputError(f"the fleet start ({x:g}, {y:g}) is on land or "
+                                            f"outside the domain {field.bounds}")
             rng = np.random.default_rng(v["seed"])
             self._sensor = PointSensor(field, v["noise_variance"], rng)
-            self._vehicle = Vehicle(
-                x0, y0, 0.0, v["max_speed"], v["sampling_interval"],
-                Budget(max_distance=v["max_distance"], t_max=v["t_max"]), field=field,
-                clearance=v["clearance"],
-            )
+            for robot, (x0, y0) in zip(self._robots, starts, strict=True):
+                robot.vehicle = Vehicle(
+                    x0, y0, 0.0, v["max_speed"], v["sampling_interval"],
+                    Budget(max_distance=v["max_distance"], t_max=v["t_max"]), field=field,
+                    clearance=v["clearance"],
+                )
         except StippError as exc:
             self.get_logger().fatal(f"cannot build the {v['scenario']} world: {exc}")
             self._state = "failed"
@@ -410,15 +461,20 @@ class FieldSimNode(Node):
             else np.zeros(1)
         self.get_logger().info(
             f"{field.name}: domain {field.bounds}, t in {field.t_range}, built in "
-            f"{time.perf_counter() - tic:.1f} s; vehicle starts at ({x0:g}, {y0:g}); clock "
-            f"{v['clock_mode']}"
+            f"{time.perf_counter() - tic:.1f} s; "
+            + "; ".join(f"{r.label}vehicle starts at ({x:g}, {y:g})"
+                        for r, (x, y) in zip(self._robots, starts, strict=True))
+            + f"; clock {v['clock_mode']}"
         )
         self._publish_config(v)
         # Land and domain as the nav2 map_server would serve them (latched), for planner/mapper.
         self._pub_map.publish(ros_io.occupancy_grid_msg(field.is_valid, field.bounds,
                                                         field.cell_size, v["frame_id"]))
-        # The sample at t = 0, taken exactly as the headless executor takes it.
-        first = list(self._vehicle.samples) or [self._sensor.measure(x0, y0, 0.0)]
+        # The sample at t = 0, taken exactly as the headless executor takes it (vehicle order).
+        first = []
+        for robot in self._robots:
+            assert robot.vehicle is not None  # noqa: S101 - built above
+            first.append(list(robot.vehicle.samples) or [robot.vehicle.measure_here(self._sensor)])
         self._publish_instant(first)
         self._enter_instant()
 
@@ -440,14 +496,20 @@ class FieldSimNode(Node):
         self._pub_clock.publish(ClockMsg(clock=ros_io.seconds_to_stamp(t)))
         self._last_clock_wall = time.monotonic()
 
-    def _publish_instant(self, samples: list[Sample]) -> None:
-        """Clock, then samples, truth and pose at the current sim time ``self._t``."""
-        assert self._vehicle is not None and self._field is not None  # noqa: S101
+    def _publish_instant(self, samples: list[list[Sample]],
+                         positions: list[tuple[float, float]] | None = None) -> None:
+        """Clock, samples (one list per vehicle), truth and poses at sim time ``self._t``.
+
+        ``positions``: where each vehicle was at ``self._t`` (default: where it is now).
+        """
+        assert self._field is not None  # noqa: S101
         frame, sensor_id = self._p("frame_id"), self._p("sensor_id")
         self._publish_clock(self._t)
-        for s in samples:
-            self._pub_samples.publish(ros_io.sample_to_msg(s, frame, sensor_id))
-            self._counts["samples_published"] += 1
+        for robot, new in zip(self._robots, samples, strict=True):
+            sid = f"{sensor_id}/{robot.ns}" if robot.ns else sensor_id
+            for s in new:
+                robot.pub_samples.publish(ros_io.sample_to_msg(s, frame, sid))
+                self._counts["samples_published"] += 1
         nx, ny = self._p("grid_nx"), self._p("grid_ny")
         while (self._truth_next < self._truth_times.size
                and self._truth_times[self._truth_next] <= self._t + _EPS):
@@ -456,52 +518,66 @@ class FieldSimNode(Node):
             self._pub_truth.publish(ros_io.field_grid_msg(snap, None, self._field.bounds, te,
                                                           frame))
             self._truth_next += 1
-        self._pub_pose.publish(ros_io.pose_msg(self._vehicle.x, self._vehicle.y, self._t, frame))
+        self._publish_poses(positions)
+
+    def _publish_poses(self, positions: list[tuple[float, float]] | None = None) -> None:
+        for n, robot in enumerate(self._robots):
+            v = robot.vehicle
+            if v is None:
+                continue
+            x, y = (v.x, v.y) if positions is None else positions[n]
+            robot.pub_pose.publish(ros_io.pose_msg(x, y, self._t, self._p("frame_id")))
 
     # Waypoints ------------------------------------------------------------------------
 
-    def _reject(self, reason: str, detail: str, stamp: float | None = None) -> None:
+    def _reject(self, robot: _Robot, reason: str, detail: str,
+                stamp: float | None = None) -> None:
         self._counts[f"path_rejected_{reason}"] += 1
         if stamp is not None and math.isfinite(stamp) and reason != "second_source":
-            self._pub_rejected.publish(Header(stamp=ros_io.seconds_to_stamp(max(stamp, 0.0)),
+            robot.pub_rejected.publish(Header(stamp=ros_io.seconds_to_stamp(max(stamp, 0.0)),
                                               frame_id=reason))
-        self.get_logger().warn(f"rejected waypoints ({reason}): {detail}; keeping the previous "
-                               "plan", throttle_duration_sec=2.0)
+        self.get_logger().warn(f"{robot.label}rejected waypoints ({reason}): {detail}; keeping "
+                               "the previous plan", throttle_duration_sec=2.0)
 
-    def _on_path(self, msg: Path) -> None:
-        if self._vehicle is None:
+    def _on_path(self, robot: _Robot, msg: Path) -> None:
+        vehicle = robot.vehicle
+        if vehicle is None:
             return
+        reject = self._reject
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         wp = ros_io.path_to_waypoints(msg)
         frame = self._p("frame_id")
         frames = {msg.header.frame_id, *(p.header.frame_id for p in msg.poses)}
         if wp.shape[0] == 0:
-            return self._reject("empty", "the path has no poses")
+            return reject(robot, "empty", "the path has no poses")
         if frames != {frame}:
-            return self._reject("wrong_frame_id", f"frames {sorted(frames)}, expected {frame!r}")
+            return reject(robot, "wrong_frame_id", f"frames {sorted(frames)}, expected {frame!r}")
         if not (np.all(np.isfinite(wp)) and math.isfinite(stamp)):
-            return self._reject("non_finite", "NaN or inf in the path")
+            return reject(robot, "non_finite", "NaN or inf in the path")
         if np.any(np.diff(wp[:, 2]) < 0):
-            return self._reject("time_reversed", f"pose times {wp[:, 2].tolist()} go backwards")
-        if abs(stamp - self._plan_stamp) < 1e-9 and self._sources > 1:
+            return reject(robot, "time_reversed", f"pose times {wp[:, 2].tolist()} go backwards")
+        if abs(stamp - robot.plan_stamp) < 1e-9 and robot.sources > 1:
             # One planner per vehicle: with two on waypoints, the plan of an instant already
             # followed stays; the other source's plan of the same instant is not followed.
-            return self._reject("second_source", f"a plan stamped {stamp:g} s is already "
-                                f"followed; {self._sources} publishers on waypoints")
-        if stamp < self._plan_stamp - _EPS:
-            return self._reject("stale", f"stamp {stamp:g} s is older than the current plan's "
-                                f"({self._plan_stamp:g} s)")
+            return reject(robot, "second_source", f"a plan stamped {stamp:g} s is already "
+                                f"followed; {robot.sources} publishers on waypoints")
+        if stamp < robot.plan_stamp - _EPS:
+            return reject(robot, "stale", f"stamp {stamp:g} s is older than the current plan's "
+                                f"({robot.plan_stamp:g} s)")
         if self._p("clock_mode") == "lockstep" and stamp < self._t - 1e-6:
             # A late answer to an instant that already timed out.
-            return self._reject("stale", f"stamp {stamp:g} s, but sim time is {self._t:g} s")
-        ahead = wp[wp[:, 2] >= self._vehicle.t - _EPS]
+            return reject(robot, "stale", f"stamp {stamp:g} s, but sim time is {self._t:g} s")
+        ahead = wp[wp[:, 2] >= vehicle.t - _EPS]
         if ahead.shape[0] == 0:
-            return self._reject("stale", f"every pose is before sim time {self._vehicle.t:g} s")
+            return reject(robot, "stale", f"every pose is before sim time {vehicle.t:g} s")
         try:
-            self._vehicle.set_waypoints(ahead)
+            vehicle.set_waypoints(ahead)
         except InvalidInputError as exc:
-            return self._reject("out_of_domain_or_land", str(exc), stamp)
-        self._plan_stamp = stamp
+            return reject(robot, "out_of_domain_or_land", str(exc), stamp)
+        robot.plan_stamp = stamp
+        if robot.silent:
+            robot.silent = False
+            self.get_logger().info(f"{robot.label}plans arrive again; waiting for them again")
         self._counts["paths_accepted"] += 1
 
     # Survey loop ----------------------------------------------------------------------
@@ -510,12 +586,22 @@ class FieldSimNode(Node):
         self._state = "waiting"
         self._wait_since = None
 
+    def _vehicles(self) -> list[Vehicle]:
+        vehicles = [r.vehicle for r in self._robots]
+        assert all(v is not None for v in vehicles)  # noqa: S101 - built by _load
+        return vehicles  # type: ignore[return-value]
+
+    @staticmethod
+    def _vehicle_done(v: Vehicle) -> bool:
+        return v.budget_exhausted or v.remaining_distance <= _EPS
+
     def _instant_over(self) -> bool:
         """Whether the survey ends at the current instant (as the headless executor decides)."""
-        assert self._vehicle is not None  # noqa: S101
         t_max = self._p("t_max")
-        return (self._vehicle.t >= t_max - _EPS * max(1.0, t_max)
-                or self._vehicle.budget_exhausted or self._vehicle.remaining_distance <= _EPS)
+        vehicles = self._vehicles()
+        return (self._t >= t_max - _EPS * max(1.0, t_max)
+                or all(self._vehicle_done(v) for v in vehicles)
+                or (len(vehicles) == 1 and vehicles[0].t >= t_max - _EPS * max(1.0, t_max)))
 
     def _tick(self) -> None:
         if self._state in ("loading", "failed"):
@@ -539,21 +625,29 @@ class FieldSimNode(Node):
         self._advance()
 
     def _waiting_for_planner(self) -> bool:
-        """Before t = 0 advances (either mode): wait for a ``waypoints`` publisher, bounded."""
+        """Before t = 0 advances (either mode): wait for ``waypoints`` publishers, bounded.
+
+        A fleet waits for one on every vehicle's ``waypoints``.
+        """
         if self._planner_seen:
             return False
         now = time.monotonic()
         if self._first_wait is None:
             self._first_wait = now
-            self.get_logger().info("waiting for a planner (a waypoints publisher)")
-        if self.count_publishers(ros_io.TOPIC_WAYPOINTS) > 0:
+            self.get_logger().info("waiting for a planner (a waypoints publisher)"
+                                   + (f" on each of {len(self._robots)} vehicles"
+                                      if len(self._robots) > 1 else ""))
+        missing = [r for r in self._robots
+                   if self.count_publishers(r.topic(ros_io.TOPIC_WAYPOINTS)) == 0]
+        if not missing:
             self._planner_seen = True
             self._check_sources()
         elif now - self._first_wait >= self._p("planner_wait_timeout"):
             self._planner_seen = True
             self.get_logger().warn(
-                f"no waypoints publisher after {self._p('planner_wait_timeout'):g} s; starting "
-                "the survey anyway (the vehicle holds its position until a plan arrives)")
+                f"no waypoints publisher for {', '.join(r.ns or 'the vehicle' for r in missing)} "
+                f"after {self._p('planner_wait_timeout'):g} s; starting the survey anyway (a "
+                "vehicle holds its position until a plan arrives)")
         else:
             self._publish_clock_throttled()
         return not self._planner_seen
@@ -561,31 +655,55 @@ class FieldSimNode(Node):
     def _publish_clock_throttled(self) -> None:
         if time.monotonic() - self._last_clock_wall > 0.2:
             self._publish_clock(self._t)  # late joiners learn the time
-            if self._vehicle is not None:
-                # ... and where the vehicle is: a pose subscription may be volatile (robot QoS).
-                self._pub_pose.publish(ros_io.pose_msg(self._vehicle.x, self._vehicle.y,
-                                                       self._t, self._p("frame_id")))
+            # ... and where the vehicles are: a pose subscription may be volatile (robot QoS).
+            self._publish_poses()
 
     def _have_plan_or_timeout(self) -> bool:
-        if abs(self._plan_stamp - self._t) < 1e-6:
+        fleet = len(self._robots) > 1
+        waiting = [r for r in self._robots if abs(r.plan_stamp - self._t) >= 1e-6
+                   and not (fleet and r.silent)]
+        if not waiting:
             return True
         now = time.monotonic()
         if self._wait_since is None:
             self._wait_since = now
         if now - self._wait_since < self._p("lockstep_timeout"):
             return False
-        self._counts["lockstep_timeouts"] += 1
-        self.get_logger().warn(
-            f"no plan stamped t_{self._k} = {self._t:g} s after "
-            f"{self._p('lockstep_timeout'):g} s; keeping the last plan (stamped "
-            f"{self._plan_stamp:g} s)"
-        )
+        for robot in waiting:
+            self._counts["lockstep_timeouts"] += 1
+            robot.silent = fleet
+            self.get_logger().warn(
+                f"{robot.label}no plan stamped t_{self._k} = {self._t:g} s after "
+                f"{self._p('lockstep_timeout'):g} s; keeping the last plan (stamped "
+                f"{robot.plan_stamp:g} s)" + ("; not waiting for this vehicle again until a "
+                                             "plan of it arrives" if fleet else ""))
         return True
 
+    def _step_times(self, target: float) -> list[float]:
+        """Sim times of the clock steps to ``target``; they land on the sampling instants."""
+        step, si = self._p("clock_step"), self._p("sampling_interval")
+        live = [v for v in self._vehicles() if not v.budget_exhausted] or self._vehicles()
+        # Every vehicle starts at t = 0 with the same interval: instants k * si (Vehicle's rule).
+        k_next = round(min(v.next_sample_time for v in live) / si)
+        times, t = [], self._t
+        while t < target - _EPS:
+            t_new = min(t + step, target, k_next * si)
+            if self._t_next - t_new < 1e-9 * max(1.0, self._t_next):
+                t_new = self._t_next
+            if t_new >= k_next * si - _EPS:
+                k_next += 1
+            times.append(t_new)
+            t = t_new
+        return times
+
     def _advance(self) -> None:
-        """Lockstep: run to t_{k+1} now; realtime: by the wall time elapsed x factor."""
-        assert self._vehicle is not None and self._sensor is not None  # noqa: S101
-        step = self._p("clock_step")
+        """Lockstep: run to t_{k+1} now; realtime: by the wall time elapsed x factor.
+
+        Each vehicle runs over the steps in turn (vehicle 0 first), so the sensor noise is drawn
+        in the headless fleet's order; then each step is published: clock, every vehicle's
+        samples, truth, poses.
+        """
+        assert self._sensor is not None  # noqa: S101
         if self._p("clock_mode") == "lockstep":
             target = self._t_next
         else:
@@ -593,58 +711,77 @@ class FieldSimNode(Node):
             elapsed = now - (self._last_tick_wall or now)
             self._last_tick_wall = now
             target = min(self._t + elapsed * self._p("realtime_factor"), self._t_next)
-        while self._t < target - _EPS:
-            # Steps land on the sampling instants, so each sample is taken at its exact time.
-            t_new = min(self._t + step, target, self._vehicle.next_sample_time)
-            if self._t_next - t_new < 1e-9 * max(1.0, self._t_next):
-                t_new = self._t_next
-            new = self._vehicle.run_until(t_new, self._sensor)
-            self._t = t_new
-            self._publish_instant(new)
-            if self._vehicle.budget_exhausted:
-                break
-        if self._t >= self._t_next - _EPS or self._vehicle.budget_exhausted:
+        times = self._step_times(target)
+        vehicles = self._vehicles()
+        taken: list[list[list[Sample]]] = []  # [vehicle][step] -> samples
+        where: list[list[tuple[float, float]]] = []  # [vehicle][step] -> position
+        ends: list[int] = []  # steps each vehicle ran before its budget stopped it
+        for v in vehicles:
+            per_step: list[list[Sample]] = []
+            at: list[tuple[float, float]] = []
+            end = len(times)
+            for n, t_new in enumerate(times):
+                per_step.append([] if v.budget_exhausted else v.run_until(t_new, self._sensor))
+                at.append((v.x, v.y))
+                if v.budget_exhausted and end == len(times):
+                    end = n + 1
+            taken.append(per_step)
+            where.append(at)
+            ends.append(end)
+        # Once every vehicle is stopped the clock stops too (where the last one stopped).
+        last = max(ends) if all(e < len(times) for e in ends) else len(times)
+        for n in range(last):
+            self._t = times[n]
+            self._publish_instant([per_step[n] for per_step in taken],
+                                  [at[n] for at in where])
+        stopped = all(v.budget_exhausted for v in vehicles)
+        if self._t >= self._t_next - _EPS or stopped:
             self._k += 1
             self._enter_instant()
 
     def _finish(self) -> None:
-        assert self._vehicle is not None  # noqa: S101
+        vehicles = self._vehicles()
         self._state = "done"
-        self._publish_instant([])
+        self._publish_instant([[] for _ in vehicles])
+        lengths = ", ".join(f"{v.path_length:.1f}" for v in vehicles)
         self.get_logger().info(
             f"survey complete at t = {self._t:g} s: {self._counts['samples_published']} samples, "
-            f"path length {self._vehicle.path_length:.1f}"
+            f"path length{'s' if len(vehicles) > 1 else ''} {lengths}"
         )
         self._publish_diagnostics()
-        for pub in (self._pub_samples, self._pub_pose, self._pub_truth, self._pub_config,
-                    self._pub_diag):
+        pubs = [p for r in self._robots for p in (r.pub_samples, r.pub_pose)]
+        for pub in (*pubs, self._pub_truth, self._pub_config, self._pub_diag):
             pub.wait_for_all_acked(Duration(seconds=5.0))
         if self._p("exit_when_done"):
             self.context.try_shutdown()
 
     def _check_sources(self) -> None:
-        """Report a second publisher on ``waypoints`` (one planner per vehicle)."""
-        topic = self.resolve_topic_name(ros_io.TOPIC_WAYPOINTS)
-        infos = self.get_publishers_info_by_topic(topic)
-        n = len(infos)
-        if n > 1 and n != self._sources:
-            names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
-            self.get_logger().error(
-                f"{n} publishers on {topic} ({', '.join(names)}): one planner per vehicle; "
-                "following the first plan of each instant and ignoring the others")
-        elif n <= 1 < self._sources:
-            self.get_logger().info(f"{topic} has one publisher again")
-        self._sources = n
-        self._counts["waypoints_publishers"] = n
+        """Report a second publisher on a ``waypoints`` (one planner per vehicle)."""
+        for robot in self._robots:
+            topic = self.resolve_topic_name(robot.topic(ros_io.TOPIC_WAYPOINTS))
+            infos = self.get_publishers_info_by_topic(topic)
+            n = len(infos)
+            if n > 1 and n != robot.sources:
+                names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
+                self.get_logger().error(
+                    f"{n} publishers on {topic} ({', '.join(names)}): one planner per vehicle; "
+                    "following the first plan of each instant and ignoring the others")
+            elif n <= 1 < robot.sources:
+                self.get_logger().info(f"{topic} has one publisher again")
+            robot.sources = n
+        self._counts["waypoints_publishers"] = max(r.sources for r in self._robots)
+        if len(self._robots) > 1:
+            self._counts["silent_vehicles"] = sum(r.silent for r in self._robots)
 
     def _publish_diagnostics(self) -> None:
         self._check_sources()
+        crowded = [r for r in self._robots if r.sources > 1]
         status = DiagnosticStatus(level=DiagnosticStatus.OK, name=(
             f"{self.get_fully_qualified_name()}: waypoints"),
             hardware_id=self.get_fully_qualified_name(),
-            message=f"{self._state} at t = {self._t:g} s" + (
-                f"; {self._sources} publishers on waypoints" if self._sources > 1 else ""))
-        if self._sources > 1:
+            message=f"{self._state} at t = {self._t:g} s" + "".join(
+                f"; {r.sources} publishers on {r.topic('waypoints')}" for r in crowded))
+        if crowded:
             status.level = DiagnosticStatus.WARN
         counts = {**self._counts, **self._guard.diagnostics()}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(counts.items())]

@@ -32,6 +32,7 @@
     refit_min_samples: 5
     max_query_points: 100000
     bounded: false                  # bounded-cost GP for long missions (docs/reliability.md)
+    fleet: ""                       # one map for a fleet: "/robot_0 /robot_1" subscribes each <ns>/samples
     bounded_epsilon: 0.001          # drop samples whose time correlation with now is below this
     bounded_merge_fraction: 0.1     # merge samples within 0.1 (l_s, l_t); 0 = no merging
     bounded_max_observations: 1500  # hard cap on the GP's observations

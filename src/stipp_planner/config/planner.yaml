@@ -25,6 +25,10 @@
     max_abs_coordinate: 1.0e+9      # |x|, |y| above: sample rejected as implausible
     open_ended: false               # true: replan until stopped, query grid slides with time
     query_window: 30.0              # [s] open_ended: the grid spans [t_k - this, t_k + horizon]
+    fleet: ""                       # fleet: vehicles' namespaces in replanning order, e.g. "/robot_0 /robot_1"
+    fleet_coordination: sequential  # fleet: sequential (plans exchanged on fleet/plan) | independent
+    fleet_turn_timeout: 30.0        # [s wall] fleet: wait this long for each earlier vehicle's plan
+    fleet_min_separation: -1.0      # [map units] fleet: from the others' plans; < 0: 5% of the shorter side
     max_speed: 20.0
     sampling_interval: 5.0
     replanning_interval: 10.0

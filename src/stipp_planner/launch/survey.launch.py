@@ -8,6 +8,7 @@ is deterministic. For a real ROS 2 Jazzy install:
     ros2 launch stipp_planner survey.launch.py planner:=IIG-ST record:=true
     ros2 launch stipp_planner survey.launch.py namespace:=robot1 scenario:=ocean planner:=IIG
     ros2 launch stipp_planner survey.launch.py planner:=circle     # a coverage baseline
+    ros2 launch stipp_planner survey.launch.py robots:=2            # a fleet of two vehicles
     survey --netcdf my.nc --variable chlor_a --write-params my.yaml  # your own raster
     ros2 launch stipp_planner survey.launch.py scenario:=netcdf params_file:=my.yaml
 
@@ -17,6 +18,12 @@ file with a section per node, e.g. ``/**/planner: ros__parameters: ...``). ``fie
 ``/clock``; the other nodes run with ``use_sim_time``. With a ``namespace`` the whole graph
 moves under it, ``/clock`` included (remapped to ``<namespace>/clock``), so two simulated
 surveys can share a ROS domain without cross-talk.
+
+``robots:=N`` (N > 1, an informed planner): a fleet (``docs/graph.md``, "Multi-robot surveys").
+``field_sim`` simulates N vehicles in ``robot_0 .. robot_{N-1}`` (under ``namespace``), one
+mapper for the fleet runs beside it, and one planner per vehicle runs in its namespace with the
+headless fleet's seed for it and ``coordination`` (sequential plan exchange on ``fleet/plan``,
+or independent); the recorder records every vehicle's topics.
 """
 
 from __future__ import annotations
@@ -32,6 +39,11 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from stipp_contract import ros_io
+from stipp_planner.nodes.fleet_layout import (
+    fleet_mapper_parameters,
+    fleet_planner_parameters,
+    robot_namespaces,
+)
 
 INFORMED = ("IIG-ST", "IIG", "IIG-ST-adaptive")
 COVERAGE = ("circle", "lemniscate", "lawnmower")
@@ -68,6 +80,7 @@ def _nodes(context: LaunchContext) -> list[object]:
     use_sim_time = arg("use_sim_time").lower() in ("true", "1", "yes")
     record = arg("record").lower() in ("true", "1", "yes")
     params_file, seed = arg("params_file"), int(arg("seed"))
+    robots, coordination = int(arg("robots")), arg("coordination")
     if scenario not in ("advection_diffusion", "ocean", "netcdf"):
         raise RuntimeError(f"scenario must be advection_diffusion, ocean or netcdf, got "
                            f"{scenario!r}")
@@ -76,6 +89,12 @@ def _nodes(context: LaunchContext) -> list[object]:
                            "--netcdf FILE --variable NAME --write-params P.yaml`")
     if planner not in INFORMED + COVERAGE:
         raise RuntimeError(f"planner must be one of {list(INFORMED + COVERAGE)}, got {planner!r}")
+    if robots < 1 or (robots > 1 and planner not in INFORMED):
+        raise RuntimeError(f"robots:={robots}: expected 1, or N > 1 with an informed planner "
+                           f"({', '.join(INFORMED)})")
+    if robots > 1:
+        return _fleet_nodes(namespace, robots, coordination, planner, seed, use_sim_time,
+                            record, params_file, scenario)
 
     def params(package: str, defaults: str, **overrides: object) -> list[object]:
         files: list[object] = [_config(package, defaults)]
@@ -122,10 +141,58 @@ def _nodes(context: LaunchContext) -> list[object]:
                           namespace=namespace, output="screen", remappings=remap,
                           parameters=[*([params_file] if params_file else []),
                                       {"use_sim_time": use_sim_time}]))
-    # The survey is over when field_sim exits (exit_when_done): end the launch, exit 0.
-    nodes.append(RegisterEventHandler(OnProcessExit(
+    nodes.append(_end_with(field_sim))
+    return nodes
+
+
+def _end_with(field_sim: Node) -> RegisterEventHandler:
+    """The survey is over when field_sim exits (exit_when_done): end the launch, exit 0."""
+    return RegisterEventHandler(OnProcessExit(
         target_action=field_sim,
-        on_exit=[EmitEvent(event=Shutdown(reason="survey complete (field_sim exited)"))])))
+        on_exit=[EmitEvent(event=Shutdown(reason="survey complete (field_sim exited)"))]))
+
+
+def _fleet_nodes(namespace: str, robots: int, coordination: str, planner: str, seed: int,
+                 use_sim_time: bool, record: bool, params_file: str,
+                 scenario: str) -> list[object]:
+    """field_sim with ``robots`` vehicles, one mapper, a planner per vehicle namespace."""
+    def params(package: str, defaults: str, **overrides: object) -> list[object]:
+        files: list[object] = [_config(package, defaults)]
+        if scenario == "ocean":
+            files.append(_config("stipp_planner", "survey_ocean.yaml"))
+        if params_file:
+            files.append(params_file)
+        files.append(overrides)
+        return files
+
+    clock = f"/{namespace}/clock" if namespace else "/clock"
+    remap = [("/clock", clock)] if namespace else []
+    field_sim = Node(package="stipp_field_sim", executable="field_sim", name="field_sim",
+                     namespace=namespace, output="screen", remappings=remap,
+                     parameters=params("stipp_field_sim", "field_sim.yaml", scenario=scenario,
+                                       seed=seed, planner=planner, exit_when_done=True,
+                                       robots=robots))
+    nodes: list[object] = [
+        field_sim,
+        Node(package="stipp_planner", executable="mapper", name="mapper", namespace=namespace,
+             output="screen", remappings=remap,
+             parameters=params("stipp_planner", "mapper.yaml", use_sim_time=use_sim_time,
+                               **fleet_mapper_parameters(namespace, robots))),
+    ]
+    for i, ns in enumerate(robot_namespaces(namespace, robots)):
+        nodes.append(Node(package="stipp_planner", executable="planner", name="planner",
+                          namespace=ns, output="screen", remappings=remap,
+                          parameters=params("stipp_planner", "planner.yaml", planner=planner,
+                                            use_sim_time=use_sim_time,
+                                            **fleet_planner_parameters(namespace, robots, i, seed,
+                                                                       coordination))))
+    if record:
+        nodes.append(Node(package="stipp_planner", executable="recorder", name="recorder",
+                          namespace=namespace, output="screen", remappings=remap,
+                          parameters=[*([params_file] if params_file else []),
+                                      {"use_sim_time": use_sim_time,
+                                       "fleet": " ".join(robot_namespaces(namespace, robots))}]))
+    nodes.append(_end_with(field_sim))
     return nodes
 
 
@@ -156,6 +223,14 @@ def generate_launch_description() -> LaunchDescription:
             "params_file", default_value="",
             description="extra ROS 2 params file applied to every node after the defaults "
                         "(sections /**/field_sim, /**/mapper, /**/planner, ...)"),
+        DeclareLaunchArgument(
+            "robots", default_value="1",
+            description="vehicles: 1, or N > 1 for a fleet in namespaces robot_0 .. robot_{N-1} "
+                        "(one mapper, a planner per vehicle; informed planners only)"),
+        DeclareLaunchArgument(
+            "coordination", default_value="sequential",
+            description="fleet planners: sequential (plans exchanged on fleet/plan, each "
+                        "conditions on the others' as pending observations) or independent"),
         DeclareLaunchArgument(
             "record", default_value="false",
             description="true: also start `stipp_planner recorder` (rosbag2 MCAP under bags/)"),

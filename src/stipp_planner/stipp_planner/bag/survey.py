@@ -14,6 +14,7 @@ ground-truth snapshots by field time.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -130,6 +131,27 @@ def find_namespaces(bag: BagReader) -> list[str]:
                   if name.endswith("/" + suffix))
 
 
+_VEHICLE_KEYS = ("samples", "pose", "waypoints", "goal", "status", "config")
+
+
+def fleet_parent(namespaces: list[str]) -> str | None:
+    """The outer namespace of a fleet's vehicles (``/x/robot_0/``, ``/x/robot_1/`` -> ``/x/``).
+
+    Returns:
+        The parent namespace if ``namespaces`` are two or more ``<parent>robot_<i>/`` of one
+        parent (``docs/graph.md``, multi-robot surveys), else None.
+    """
+    import re
+
+    parents = set()
+    for ns in namespaces:
+        m = re.fullmatch(r"(.*/)robot_\d+/", ns)
+        if m is None:
+            return None
+        parents.add(m.group(1))
+    return parents.pop() if len(namespaces) > 1 and len(parents) == 1 else None
+
+
 def _describe_topics(bag: BagReader) -> str:
     listing = ", ".join(f"{t.name} [{t.msgtype}]" for t in bag.topics.values())
     return listing or "none"
@@ -212,20 +234,40 @@ def load_survey(bag: BagReader, namespace: str | None = None,
         limits: Plausible sample ranges; :class:`~stipp_planner.gp.validation.ValueLimits`
             defaults if None.
 
+    A fleet's bag (samples in ``<ns>robot_0/``, ``<ns>robot_1/``, ...; ``namespace`` None) is
+    merged: every vehicle's samples, poses and configuration with the shared ground truth,
+    posterior and hyperparameters of ``<ns>``; ``poses`` holds one vehicle after the other,
+    separated by a NaN row.
+
     Returns:
         The recording; ``truth`` is None when ``ground_truth`` was not recorded (a real robot).
 
     Raises:
         DataError: No survey topics, inconsistent grids, or undecodable messages.
     """
-    ns, topics = survey_topics(bag, namespace)
     notes: list[str] = []
-    decoded: dict[str, list[Any]] = {key: [] for key in topics}
-    by_topic = {name: key for key, name in topics.items()}
+    vehicles = find_namespaces(bag) if namespace is None else []
+    parent = fleet_parent(vehicles)
+    if parent is None:
+        ns, topics = survey_topics(bag, namespace)
+        by_topic = {name: key for key, name in topics.items()}
+    else:
+        ns, topics = survey_topics(bag, parent, require=())
+        by_topic = {name: key for key, name in topics.items()}
+        for v in vehicles:
+            _, own = survey_topics(bag, v)
+            by_topic.update({name: key for key, name in own.items() if key in _VEHICLE_KEYS})
+        topics = {**{k: n for n, k in by_topic.items()}, **topics}
+        notes.append(f"a fleet of {len(vehicles)} vehicles ({', '.join(vehicles)}): their "
+                     "samples merged into one map")
+    decoded: dict[str, list[Any]] = {key: [] for key in set(by_topic.values())}
+    pose_owner: list[str] = []
     seen_samples: set[bytes] = set()
     duplicates = 0
-    for msg in bag.messages(topics.values()):
+    for msg in bag.messages(list(by_topic)):
         key = by_topic[msg.topic]
+        if key == "pose":
+            pose_owner.append(msg.topic)
         if key == "samples":
             if msg.data in seen_samples:
                 duplicates += 1
@@ -276,9 +318,12 @@ def load_survey(bag: BagReader, namespace: str | None = None,
     if decoded.get("hyperparameters"):
         hyper = hyperparameters_from_msg(decoded["hyperparameters"][-1])
     config = _merged_config(decoded.get("config", []), notes)
-    poses = np.array([[p.pose.position.x, p.pose.position.y,
-                       stamp_seconds(p.header.stamp) - mission_start]
-                      for p in decoded.get("pose", [])], dtype=float).reshape(-1, 3)
+    pose_rows = [(owner, [p.pose.position.x, p.pose.position.y,
+                          stamp_seconds(p.header.stamp) - mission_start])
+                 for owner, p in zip(pose_owner, decoded.get("pose", []), strict=True)]
+    parts = [[r for o, r in pose_rows if o == owner] for owner in dict.fromkeys(pose_owner)]
+    joined = [r for part in parts for r in ([*part, [math.nan] * 3] if len(parts) > 1 else part)]
+    poses = np.array(joined, dtype=float).reshape(-1, 3)
     waypoints = np.zeros((0, 3))
     if decoded.get("waypoints"):
         path = decoded["waypoints"][-1]

@@ -25,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from stipp_planner.errors import ConfigError, InvalidInputError
 from stipp_planner.gp.validation import ValueLimits, sample_problem
 
 #: Every reason a sample can be rejected for, in the order the checks run.
@@ -325,3 +326,18 @@ class ConfigPublisher:
         msg.parameters_yaml = ros_io.parameters_yaml(self._node.get_name(), values)
         self._pub.publish(msg)
 
+
+def fleet_namespaces(value: str) -> list[str]:
+    """The ``fleet`` parameter as a list of absolute namespaces (empty: a single vehicle).
+
+    Raises:
+        ConfigError: If an entry is not absolute or appears twice.
+    """
+    names = [n.rstrip("/") or "/" for n in value.replace(",", " ").split()]
+    bad = [n for n in names if not n.startswith("/")]
+    if bad:
+        raise ConfigError(f"fleet: expected absolute namespaces (e.g. /robot_0 /robot_1), got "
+                          f"{bad}")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"fleet: a namespace appears twice in {names}")
+    return names

@@ -84,6 +84,7 @@ from stipp_planner.nodes.common import (
     EarlySamples,
     SampleGate,
     diagnostic_array,
+    fleet_namespaces,
     hyperparameters_msg,
     parameter_values,
     sim_clock_unset,
@@ -175,6 +176,9 @@ class MapperNode(Node):
         d(self, "refit_min_samples", 5, "samples needed before the first refit", 2, 100_000_000)
         d(self, "max_query_points", 100_000, "largest query_posterior request [points]",
           1, 100_000_000)
+        d(self, "fleet", "", "one map for a fleet: the vehicles' namespaces, e.g. '/robot_0 "
+          "/robot_1'; their <ns>/samples are subscribed instead of samples; '': one vehicle",
+          read_only=True)
         d(self, "bounded", False,
           "bounded-cost GP for long missions (temporal window, cell merging, cap) instead of "
           "the exact posterior")
@@ -241,9 +245,18 @@ class MapperNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         ConfigPublisher(self).publish()
         guard = self._guard.wrap  # every callback inside the exception boundary
-        self._samples_sub = ros_io.robot_subscription(self, SampleMsg, ros_io.TOPIC_SAMPLES,
-                                                      guard("samples", self._receive),
-                                                      ros_io.QOS_SAMPLES_SUBSCRIPTION)
+        # One map for a fleet: every vehicle's samples (docs/graph.md, multi-robot surveys).
+        topics = [f"{ns}/{ros_io.TOPIC_SAMPLES}" for ns in fleet_namespaces(values["fleet"])]
+        self._samples_subs = []
+        for topic in topics or [ros_io.TOPIC_SAMPLES]:
+            holder: list[Any] = []
+            holder.append(ros_io.robot_subscription(
+                self, SampleMsg, topic,
+                guard(f"samples ({topic})", lambda m, h=holder: self._receive(m, h[0])),
+                ros_io.QOS_SAMPLES_SUBSCRIPTION))
+            self._samples_subs.append(holder[0])
+        if topics:
+            self.get_logger().info(f"one map for a fleet of {len(topics)}: {', '.join(topics)}")
         # Raw: the batch is decoded by sample_cdr, ~10x cheaper than rclpy's message objects.
         ros_io.robot_subscription(self, SampleArray, ros_io.TOPIC_SAMPLE_BATCHES,
                                   guard("sample_batches", self._receive_batch),
@@ -366,7 +379,7 @@ class MapperNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _receive(self, msg: SampleMsg) -> None:
+    def _receive(self, msg: SampleMsg, sub: Any) -> None:
         """Subscription callback: queue only (admission and the GP run in :meth:`_update`).
 
         rclpy's executor rebuilds its wait set for every message it hands over (~0.2 ms here,
@@ -376,7 +389,7 @@ class MapperNode(Node):
         """
         arrived = time.monotonic()
         self._inbox.append((msg, arrived))
-        sub, taken = self._samples_sub, 1
+        taken = 1
         with sub.handle:
             while taken < _MAX_DRAIN:
                 got = sub.handle.take_message(sub.msg_type, sub.raw)

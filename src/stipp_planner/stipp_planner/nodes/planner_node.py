@@ -27,6 +27,16 @@ or farther than the vehicle can have moved (``pose_jump_tolerance``; three consi
 poses are taken as a re-localisation) are rejected. Every rejection is counted by reason on
 ``/diagnostics`` and logged, rate-limited.
 
+A fleet (``fleet``: the vehicles' namespaces in replanning order, this node's among them;
+multi-robot extension, ``docs/graph.md`` "Multi-robot surveys"): the node also subscribes every
+other vehicle's ``samples`` (all of them go into its one list, ordered by time and vehicle),
+publishes each plan on its namespace's ``fleet/plan`` (nav_msgs/Path, latched, header.stamp =
+``t_k``) and, with ``fleet_coordination: sequential``, plans ``t_k`` only after the vehicles
+before it in the order have published theirs (``fleet_turn_timeout`` per turn; a silent one is
+skipped, logged and counted), conditioning its tree on the others' planned points after ``t_k``
+as pending observations and keeping ``fleet_min_separation`` from them
+(:mod:`~stipp_planner.planning.fleet_turns`, :mod:`~stipp_planner.planning.fleet`).
+
 If no sample arrives for ``stale_timeout`` s of wall time (a dead simulator or sensor), it holds
 its last plan, says so in a status message and in the log, and resumes when samples return.
 Parameters changed at run time take effect at the next replanning; invalid ones are rejected
@@ -66,16 +76,20 @@ from stipp_planner.nodes.common import (
     EarlySamples,
     SampleGate,
     diagnostic_array,
+    fleet_namespaces,
     parameter_values,
     sim_clock_unset,
 )
 from stipp_planner.nodes.world_land import land_mask, planning_water
 from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.fleet_rules import COORDINATIONS, plan_one
+from stipp_planner.planning.fleet_turns import FleetTurns
 from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
 from stipp_planner.planning.pose_gate import POSE_REJECT_REASONS, PoseGate
 from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
 from stipp_planner.planning.replan_scheduler import ReplanScheduler
 from stipp_planner.planning.sample_window import planning_samples
+from stipp_planner.planning.separation import SeparationRule
 
 __all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main"]
 
@@ -86,6 +100,10 @@ PLAN_FAILURES: tuple[type[BaseException], ...] = (StippError, ArithmeticError, V
 #: Latched ``std_msgs/String`` "<start ns> <id>" every planner publishes: two planners on one
 #: vehicle see each other, and the one that started later stands by.
 TOPIC_CLAIM = "planner/claim"
+#: Latched nav_msgs/Path of each fleet planner: its plan of ``t_k`` (header.stamp), for the others.
+TOPIC_FLEET_PLAN = "fleet/plan"
+#: Default minimum separation of a fleet: this fraction of the shorter side of ``bounds``.
+FLEET_SEPARATION_FRACTION = 0.05
 #: Re-plans of one instant after rejections by the vehicle, each with its own random tree.
 _MAX_REPLANS = 2
 #: PlannerConfig fields the node exposes as parameters -> (description, low, high).
@@ -191,6 +209,10 @@ def check_node_parameters(values: dict[str, Any]) -> PlannerConfig:
     b = list(values["bounds"])
     if len(b) != 4 or not all(math.isfinite(v) for v in b) or b[0] >= b[1] or b[2] >= b[3]:
         raise ConfigError(f"bounds must be [xmin, xmax, ymin, ymax] with min < max, got {b}")
+    if values["fleet_coordination"] not in COORDINATIONS:
+        raise ConfigError(f"fleet_coordination must be one of {list(COORDINATIONS)}, got "
+                          f"{values['fleet_coordination']!r}")
+    fleet_namespaces(values["fleet"])
     config = planner_config_from_parameters(values)
     try:
         config.hyperparameters()
@@ -217,13 +239,16 @@ class _Job:
     waypoints: np.ndarray | None = None
     error: BaseException | None = None
     wall: float = 0.0
+    pending: np.ndarray | None = None
+    separation: SeparationRule | None = None
 
 
 def _run_job(job: _Job) -> None:
     """Plan on the worker thread: the executor keeps serving parameters and diagnostics."""
     try:
-        job.waypoints = check_waypoints(job.planner.plan(job.state), job.state,
-                                        job.planner.config.max_speed, name=job.planner.name)
+        wp = plan_one(job.planner, job.state, job.pending, job.separation)
+        job.waypoints = check_waypoints(wp, job.state, job.planner.config.max_speed,
+                                        name=job.planner.name)
     except Exception as exc:  # noqa: BLE001 - reported by the node on its own thread
         job.error = exc
     job.wall = time.perf_counter() - job.tic
@@ -275,6 +300,15 @@ class PlannerNode(Node):
           "map cells with a value above this are blocked [0..100]", 0, 100)
         d(self, "map_unknown_is_free", False,
           "treat unknown map cells (-1) and points off the map as free (default: blocked)")
+        d(self, "fleet", "", "the fleet's vehicle namespaces in replanning order, this node's "
+          "among them, e.g. '/robot_0 /robot_1'; '': a single vehicle", read_only=True)
+        d(self, "fleet_coordination", "sequential", "fleet: sequential (plans exchanged on "
+          "fleet/plan, pending observations, separation) | independent", read_only=True)
+        d(self, "fleet_turn_timeout", 30.0, "fleet: wall time to wait for each earlier "
+          "vehicle's plan of t_k before skipping it [s]", 0.0, 1e6)
+        d(self, "fleet_min_separation", -1.0, "fleet: distance kept from the others' planned "
+          "positions at the same time [map units]; negative: 5% of the shorter side of bounds",
+          -1.0, 1e12)
         d(self, "open_ended", False,
           "continuous operation: replan until stopped (t_max ignored); the query grid slides "
           "with time over [t_k - query_window, t_k + planning_horizon]")
@@ -317,6 +351,11 @@ class PlannerNode(Node):
         # samples topic or the mapper's training_set) brought them, in whichever order.
         self._X: list[tuple[float, float, float]] = []
         self._y: list[float] = []
+        # (stamp, vehicle) of each sample: a fleet's samples in time order, vehicle order
+        # within an instant (the headless fleet's order, whatever order they arrive in).
+        self._order: list[tuple[float, int]] = []
+        self._vehicle_of: dict[int, int] = {}  # id of a held sample message -> its vehicle
+        self._ahead: list[tuple[float, SampleMsg]] = []  # sim time: ahead of a lagging /clock
         self._keys: set[tuple[int, float, float, str]] = set()
         self._recovered_keys: set[tuple[int, float, float, str]] = set()
         self._mission_start_param = self._param("mission_start")
@@ -372,6 +411,7 @@ class PlannerNode(Node):
         self.create_subscription(String, TOPIC_CLAIM, guard("claim", self._on_claim),
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self._setup_fleet(guard)
         # After the subscriptions: declaring their qos_overrides parameters is no change.
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.create_timer(0.05, guard("tick", self._tick), clock=self._wall)
@@ -380,6 +420,92 @@ class PlannerNode(Node):
         self.get_logger().info(
             f"planner {self._config_summary()} ready; waiting for samples and vehicle/pose"
         )
+
+    # Fleet ----------------------------------------------------------------------------
+
+    def _setup_fleet(self, guard: Any) -> None:
+        """Every other vehicle's samples and plans (``fleet``); this vehicle's ``fleet/plan``."""
+        self._fleet = fleet_namespaces(self._param("fleet"))
+        self._fleet_latest: dict[int, float] = {}
+        self._turns: FleetTurns | None = None
+        self._waiting_logged: tuple[int, tuple[int, ...]] | None = None
+        own = self.get_namespace().rstrip("/") or "/"
+        if not self._fleet:
+            self._rank = 0
+            return
+        if own not in self._fleet:
+            raise ConfigError(f"fleet {self._fleet} does not name this planner's namespace "
+                              f"{own!r}")
+        self._rank = self._fleet.index(own)
+        self._pub_fleet_plan = self.create_publisher(Path, TOPIC_FLEET_PLAN, ros_io.QOS_LATCHED)
+        plans_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        for j, ns in enumerate(self._fleet):
+            if j == self._rank:
+                continue
+            ros_io.robot_subscription(
+                self, SampleMsg, f"{ns}/{ros_io.TOPIC_SAMPLES}",
+                guard(f"samples of {ns}", lambda m, j=j: self._on_sample_msg(m, j)),
+                ros_io.QOS_SAMPLES_SUBSCRIPTION)
+            self.create_subscription(Path, f"{ns}/{TOPIC_FLEET_PLAN}",
+                                     guard(f"plan of {ns}", lambda m, j=j: self._on_plan(m, j)),
+                                     plans_qos)
+        if self._param("fleet_coordination") == "sequential":
+            self._turns = FleetTurns(len(self._fleet), self._rank,
+                                     self._param("fleet_turn_timeout"),
+                                     self._config.replanning_interval)
+        self.get_logger().info(
+            f"vehicle {self._rank} of a fleet of {len(self._fleet)} ({' '.join(self._fleet)}), "
+            f"{self._param('fleet_coordination')} coordination")
+
+    def _on_plan(self, msg: Path, j: int) -> None:
+        if self._turns is None:
+            return
+        t_k = self._survey_time(ros_io.stamp_to_seconds(msg.header.stamp))
+        pts = ros_io.path_to_waypoints(msg).reshape(-1, 3).copy()
+        pts[:, 2] -= self._start()
+        try:
+            if self._turns.received(j, t_k, pts, time.monotonic()):
+                self.get_logger().info(f"{self._fleet[j]} publishes plans again; waiting for "
+                                       "its turn again")
+        except InvalidInputError as exc:
+            self._gate.counts["fleet_plans_rejected"] = \
+                self._gate.counts.get("fleet_plans_rejected", 0) + 1
+            self.get_logger().warn(f"rejected a fleet plan: {exc}", throttle_duration_sec=5.0)
+
+    def _separation(self) -> float:
+        sep = self._param("fleet_min_separation")
+        if sep >= 0:
+            return float(sep)
+        b = self._param("bounds")
+        return FLEET_SEPARATION_FRACTION * min(b[1] - b[0], b[3] - b[2])
+
+    def _my_turn(self, k: int) -> bool:
+        """Sequential coordination: the earlier vehicles' plans of ``t_k`` are in (or skipped)."""
+        if self._turns is None:
+            return True
+        self._turns.timeout = self._param("fleet_turn_timeout")
+        verdict = self._turns.ready(k, time.monotonic())
+        for j in verdict.skipped:
+            self.get_logger().warn(
+                f"no plan of t_{k} from {self._fleet[j]} within fleet_turn_timeout "
+                f"{self._turns.timeout:g} s: skipping its turn (its last plan, if any, stays "
+                "pending); not waiting for it again until it publishes")
+        if not verdict.ready and self._waiting_logged != (k, verdict.waiting_for):
+            self._waiting_logged = (k, verdict.waiting_for)
+            self.get_logger().info(
+                f"t_{k}: waiting for the plans of "
+                f"{', '.join(self._fleet[j] for j in verdict.waiting_for)}")
+        return verdict.ready
+
+    def _publish_fleet_plan(self, t_k: float, waypoints: np.ndarray) -> None:
+        """This vehicle's plan of ``t_k`` (empty: none) for the others, on ``fleet/plan``."""
+        if not self._fleet:
+            return
+        shifted = np.asarray(waypoints, dtype=float).reshape(-1, 3).copy()
+        shifted[:, 2] += self._start()
+        path = ros_io.waypoints_to_path(shifted, t_k + self._start(), self._param("frame_id"))
+        self._pub_fleet_plan.publish(path)
 
     # Parameters -----------------------------------------------------------------------
 
@@ -515,23 +641,56 @@ class PlannerNode(Node):
         for msg in batch.samples:
             self._on_sample_msg(msg)
 
-    def _on_sample_msg(self, msg: SampleMsg) -> None:
+    def _on_sample_msg(self, msg: SampleMsg, vehicle: int | None = None) -> None:
         self._received += 1
+        if vehicle is not None and vehicle != self._rank:
+            self._vehicle_of[id(msg)] = vehicle
         self._on_sample(msg)
 
     def _on_sample(self, msg: SampleMsg, replayed: bool = False) -> None:
         if not replayed and self._early.hold_if_early(self, self._gate, msg):
             return
+        if not replayed and self._sim_time() and self._hold_ahead_of_clock(msg):
+            return
+        vehicle = self._vehicle_of.pop(id(msg), self._rank)
         key = _sample_key(msg)
         if key in self._recovered_keys:  # the training_set brought it first: no rejection
             self._recovered_keys.discard(key)
             return
-        self._admit(msg, key)
+        self._admit(msg, key, vehicle)
+
+    def _hold_ahead_of_clock(self, msg: SampleMsg) -> bool:
+        """Hold a sample stamped after ``now`` on simulated time, until the clock reaches it.
+
+        On simulated time ``/clock`` comes on its own topic and can lag the samples (a fleet's
+        come on several topics; lockstep publishes an interval in one burst): judged now, they
+        would be rejected as in the future. More than two replanning intervals ahead is not a
+        lag: such a sample goes to the gate (and is rejected there).
+        """
+        stamp = ros_io.stamp_to_seconds(msg.header.stamp)
+        now = self._now()
+        verdict = self._gate.check(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
+                                   msg.header.frame_id, now)
+        if verdict is None or verdict[0] != "stamp_in_future" or len(self._ahead) >= 100_000 \
+                or stamp > now + 2.0 * self._config.replanning_interval:
+            return False
+        self._ahead.append((stamp, msg))
+        return True
+
+    def _release_ahead_of_clock(self) -> None:
+        if not self._ahead:
+            return
+        now = self._now() + self._param("stamp_tolerance")
+        due = [m for stamp, m in self._ahead if stamp <= now]
+        self._ahead = [(stamp, m) for stamp, m in self._ahead if stamp > now]
+        for m in due:
+            self._on_sample(m, replayed=True)
 
     def _on_training_set(self, msg: SampleArray) -> None:
         fresh = [m for m in msg.samples if _sample_key(m) not in self._keys]
         for m in fresh:
-            if self._admit(m, _sample_key(m)):
+            # Its vehicle is unknown: after the known ones of the same instant.
+            if self._admit(m, _sample_key(m), len(self._fleet)):
                 self._recovered += 1
                 if len(self._recovered_keys) < 1_000_000:
                     self._recovered_keys.add(_sample_key(m))
@@ -540,7 +699,7 @@ class PlannerNode(Node):
                 f"{len(fresh)} samples from the mapper's training_set that samples had not "
                 f"brought ({self._recovered} recovered so far)", throttle_duration_sec=10.0)
 
-    def _admit(self, msg: SampleMsg, key: tuple[int, float, float, str]) -> bool:
+    def _admit(self, msg: SampleMsg, key: tuple[int, float, float, str], vehicle: int) -> bool:
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
                                    msg.header.frame_id, self._now())
@@ -549,10 +708,12 @@ class PlannerNode(Node):
                                    throttle_duration_sec=5.0)
             return False
         self._keys.add(key)
-        i = bisect.bisect_right([row[2] for row in self._X], stamp) \
-            if self._X and stamp < self._X[-1][2] else len(self._X)
+        order = (stamp, vehicle)
+        i = bisect.bisect_right(self._order, order) \
+            if self._order and order < self._order[-1] else len(self._order)
         self._X.insert(i, (msg.x, msg.y, stamp))
         self._y.insert(i, msg.value)
+        self._order.insert(i, order)
         cap = self._config.max_planning_samples
         if len(self._y) >= 2 * cap:
             # A plan uses at most the newest `cap` (planning.sample_window): keep only those,
@@ -560,12 +721,23 @@ class PlannerNode(Node):
             X, y = planning_samples(np.asarray(self._X, dtype=float),  # noqa: N806
                                     np.asarray(self._y, dtype=float), cap)
             self._samples_trimmed += len(self._y) - cap
+            rank = {(*row, v): r for row, v, (_, r) in zip(self._X, self._y, self._order,
+                                                            strict=True)}
             self._X = [tuple(row) for row in X.tolist()]
             self._y = y.tolist()
+            self._order = [(row[2], rank.get((*row, v), len(self._fleet)))
+                           for row, v in zip(self._X, self._y, strict=True)]
             self.get_logger().info(
                 f"kept the newest {cap} samples for planning ({self._samples_trimmed} older "
                 "ones dropped so far; max_planning_samples)", throttle_duration_sec=60.0)
-        if self._schedule.sample_arrived(self._survey_time(stamp), time.monotonic()):
+        arrived = stamp
+        if self._fleet:
+            # A fleet's instant is complete when every vehicle's sample of it is in.
+            if vehicle < len(self._fleet):
+                self._fleet_latest[vehicle] = max(self._fleet_latest.get(vehicle, -math.inf),
+                                                  stamp)
+            arrived = min(self._fleet_latest.get(j, -math.inf) for j in range(len(self._fleet)))
+        if self._schedule.sample_arrived(self._survey_time(arrived), time.monotonic()):
             self.get_logger().info("samples are arriving again; resuming replanning")
         return True
 
@@ -592,6 +764,7 @@ class PlannerNode(Node):
     def _tick(self) -> None:
         for msg in self._early.release(sim_clock_unset(self)):
             self._on_sample(msg, replayed=True)
+        self._release_ahead_of_clock()
         if self._job is not None:
             if not self._job.done.is_set():
                 return
@@ -619,6 +792,8 @@ class PlannerNode(Node):
         elif decision.action == "hold":
             self._publish_hold(decision.k, decision.t_k)
         elif decision.action == "plan":
+            if not self._my_turn(decision.k):
+                return
             if decision.waited_out:
                 latest = self._schedule.latest_sample_t
                 self.get_logger().warn(
@@ -671,6 +846,13 @@ class PlannerNode(Node):
         )
         planner.clock = self._plan_clock
         self._job = _Job(k, t_k, planner, state, time.perf_counter(), self._param("planner"))
+        if self._turns is not None:
+            pending = self._turns.pending(t_k)
+            if pending.shape[0]:
+                self._job.pending = pending
+                sep = self._separation()
+                if sep > 0.0:
+                    self._job.separation = SeparationRule(pending, sep)
         threading.Thread(target=_run_job, args=(self._job,), name=f"plan-{k}",
                          daemon=True).start()
 
@@ -697,6 +879,7 @@ class PlannerNode(Node):
                                     "keeping the last plan")
             self._status(k, t_k, job.wall, None,
                          f"planning failed: {job.error}; keeping the last plan", job.name)
+            self._publish_fleet_plan(t_k, np.zeros((0, 3)))  # the turn passes on
             return
         waypoints = job.waypoints
         assert waypoints is not None  # noqa: S101 - set when error is None
@@ -705,6 +888,7 @@ class PlannerNode(Node):
             self.get_logger().warn(f"no feasible plan at t_{k} = {t_k:g} s; keeping the last")
             self._status(k, t_k, job.wall, report, "no feasible plan; keeping the last plan",
                          job.name)
+            self._publish_fleet_plan(t_k, waypoints)
             return
         if self._standby:
             self._status(k, t_k, job.wall, report,
@@ -718,12 +902,15 @@ class PlannerNode(Node):
                                         start=(job.state.x, job.state.y))
         self._pub_path.publish(path)
         self._pub_goal.publish(path.poses[0])
+        self._publish_fleet_plan(t_k, waypoints)
         tree = getattr(planner, "last_tree", None)
         if tree is not None:
             self._pub_tree.publish(self._tree_markers(tree, waypoints, t_k))
         self._schedule.published(t_k)
         n = job.state.samples_y.shape[0]
         message = f"{waypoints.shape[0]} waypoints to t = {waypoints[-1, 2]:g} s from {n} samples"
+        if job.pending is not None:
+            message += f", {job.pending.shape[0]} pending points of the fleet"
         fitted = getattr(report, "hyperparameters", None)
         if fitted:  # IIG-ST-adaptive: the refitted planning kernel
             message += "; refit " + ", ".join(
@@ -735,6 +922,8 @@ class PlannerNode(Node):
             f"t_{k} = {t_k:g} s: {waypoints.shape[0]} waypoints, "
             f"tree {getattr(report, 'tree_size', None)} nodes "
             f"({getattr(report, 'stop_reason', None)}), {job.wall:.2f} s wall"
+            + ("" if job.pending is None else
+               f", {job.pending.shape[0]} pending points of the fleet")
         )
 
     def _status(self, k: int, t_k: float, wall: float, report: Any, message: str,
@@ -804,7 +993,10 @@ class PlannerNode(Node):
         counts["waypoints_publishers"] = self.count_publishers(ros_io.TOPIC_WAYPOINTS)
         counts["standby"] = str(self._standby).lower()
         counts["received"] = self._received
-        counts["held_for_clock"] = len(self._early)
+        counts["held_for_clock"] = len(self._early) + len(self._ahead)
+        if self._turns is not None:
+            counts["fleet_turns_skipped"] = self._turns.skipped_total
+            counts["fleet_silent"] = len(self._turns.silent)
         counts.update(self._guard.diagnostics())
         holding = self._schedule.holding
         message = ("holding the last plan: no samples" if holding else

@@ -18,6 +18,10 @@ up to a few seconds, and a publisher that exits before the recorder matched it i
 so an orchestrator stops the graph only once those lines are in (``tools/survey_demo.py``).
 A recorder that received nothing removes its empty split on exit. Log times are ROS time
 (``/clock`` under ``use_sim_time``), as ``ros2 bag record --use-sim-time`` does.
+
+For a fleet (``fleet``: the vehicles' namespaces) the per-vehicle streams
+(:data:`VEHICLE_STREAMS`) are recorded in every vehicle's namespace, the shared ones (ground
+truth, posterior, field_sim's and the mapper's survey/config, ...) in the recorder's own.
 """
 
 from __future__ import annotations
@@ -48,6 +52,7 @@ from stipp_msgs.msg import (
 )
 from stipp_planner.bag import BagWriter, QosSpec, next_split_path
 from stipp_planner.errors import ConfigError, StippError
+from stipp_planner.nodes.common import fleet_namespaces
 
 __all__ = ["STREAMS", "RecorderNode", "main", "qos_spec"]
 
@@ -72,6 +77,10 @@ STREAMS: dict[str, tuple[type, str, QoSProfile]] = {
     "/clock": (ClockMsg, "rosgraph_msgs/msg/Clock", QoSProfile(depth=100)),
 }
 DEFAULT_STREAMS = [s for s in STREAMS if s not in ("/clock", ros_io.TOPIC_TRAINING_SET)]
+#: Streams each vehicle of a fleet has in its own namespace (the planners latch their
+#: parameters on their namespace's survey/config; field_sim and the mapper on the shared one).
+VEHICLE_STREAMS = (ros_io.TOPIC_SAMPLES, ros_io.TOPIC_POSE, ros_io.TOPIC_WAYPOINTS,
+                   ros_io.TOPIC_GOAL, ros_io.TOPIC_STATUS, ros_io.TOPIC_SURVEY_CONFIG)
 
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
@@ -117,6 +126,8 @@ class RecorderNode(Node):
           1024, 64 * 2**20, read_only=True)
         d(self, "fsync", True, "fsync after every flush (survives power loss too)",
           read_only=True)
+        d(self, "fleet", "", "a fleet's vehicle namespaces ('/robot_0 /robot_1'): their "
+          "per-vehicle streams are recorded in each of them; '': one vehicle", read_only=True)
         values = {n: p.value for n, p in self._parameters.items()}
         streams = list(values["streams"])
         if values["record_clock"] and "/clock" not in streams:
@@ -144,13 +155,21 @@ class RecorderNode(Node):
             self._bag = BagWriter(
                 self.bag_path, chunk_bytes=values["chunk_bytes"],
                 flush_interval=values["flush_interval"], fsync=values["fsync"])
+            fleet = fleet_namespaces(values["fleet"])
+            topics: list[tuple[str, str]] = []  # (stream, topic to subscribe)
             for stream in dict.fromkeys(streams):
+                if fleet and stream in VEHICLE_STREAMS:
+                    topics += [(stream, f"{ns}/{stream}") for ns in fleet]
+                if not fleet or stream not in VEHICLE_STREAMS or \
+                        stream == ros_io.TOPIC_SURVEY_CONFIG:
+                    topics.append((stream, stream))
+            for stream, topic in topics:
                 msg_cls, msgtype, qos = STREAMS[stream]
                 sub = self.create_subscription(
-                    msg_cls, stream, lambda data, s=stream: self._on_message(s, data), qos,
+                    msg_cls, topic, lambda data, t=topic: self._on_message(t, data), qos,
                     raw=True)
                 self._bag.add_topic(sub.topic_name, msgtype, qos_spec(qos))
-                self._subs.append((stream, sub.topic_name))
+                self._subs.append((topic, sub.topic_name))
                 self._counts[sub.topic_name] = 0
             self._topic_of = dict(self._subs)
             wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -164,10 +183,10 @@ class RecorderNode(Node):
             self.close()
             raise
 
-    def _on_message(self, stream: str, data: bytes) -> None:
+    def _on_message(self, subscribed: str, data: bytes) -> None:
         if self._bag is None:
             return
-        topic = self._topic_of[stream]
+        topic = self._topic_of[subscribed]
         try:
             self._bag.write(topic, self.get_clock().now().nanoseconds, data)
         except (StippError, OSError) as exc:

@@ -5,7 +5,9 @@ next step; Sec. "Problem Formulation" and "Path selection and planning" for the 
 loop of :func:`~stipp_planner.planning.simulated_survey.run_survey`, which this generalises).
 
 Model. All vehicles' samples go into one posterior: at every replanning instant each planner
-sees the samples of the whole fleet (``SurveyState.samples_X``), its own position and budget.
+sees the samples of the whole fleet (``SurveyState.samples_X``, in time order and vehicle order
+within an instant, as the planner nodes of a graph survey keep them), its own position and
+budget.
 
 Coordination (``"sequential"``). The vehicles replan in a fixed order (vehicle 0 first) at the
 same instant (sequential greedy allocation). Vehicle ``i`` conditions its information model on
@@ -40,6 +42,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+# The simulator places the vehicles of a graph survey by the same rule (field_sim robots:=N).
+from stipp_field_sim.fleet_starts import circle_starts
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.receding_horizon import (
@@ -49,6 +53,7 @@ from stipp_planner.planning.receding_horizon import (
     WaypointSource,
     check_waypoints,
 )
+from stipp_planner.planning.fleet_rules import COORDINATIONS, pending_points, plan_one
 from stipp_planner.planning.separation import SeparationRule
 
 if TYPE_CHECKING:
@@ -59,45 +64,12 @@ __all__ = [
     "FleetResult",
     "RoundRecord",
     "circle_starts",
+    "plan_one",
     "plan_round",
     "run_fleet_survey",
 ]
 
-#: Coordination modes of :func:`run_fleet_survey`.
-COORDINATIONS: tuple[str, ...] = ("sequential", "independent")
 _EPS = 1e-9
-
-
-def circle_starts(
-    bounds: ArrayLike, n: int, *, radius_fraction: float = 0.25, angle0: float = 0.0
-) -> np.ndarray:
-    """Distinct start positions spread evenly on a circle around the domain centre.
-
-    Vehicle ``i`` starts at angle ``angle0 + 2 pi i / n`` (counter-clockwise from east) on the
-    circle of radius ``radius_fraction`` times the shorter domain side.
-
-    Args:
-        bounds: Domain ``(xmin, xmax, ymin, ymax)`` [map units].
-        n: Number of vehicles (``>= 1``).
-        radius_fraction: Circle radius over the shorter side, in ``(0, 0.5)``.
-        angle0: Angle of vehicle 0 [rad].
-
-    Returns:
-        Starts ``(x, y)``, shape ``(n, 2)``.
-
-    Raises:
-        InvalidInputError: If ``n < 1`` or the fraction is outside ``(0, 0.5)``.
-    """
-    b = np.asarray(bounds, dtype=float)
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise InvalidInputError(f"circle_starts: expected n >= 1 vehicles, received {n!r}")
-    if not 0.0 < radius_fraction < 0.5:
-        raise InvalidInputError(
-            f"circle_starts: expected radius_fraction in (0, 0.5), received {radius_fraction}")
-    r = radius_fraction * min(b[1] - b[0], b[3] - b[2])
-    a = angle0 + 2.0 * math.pi * np.arange(n) / n
-    cx, cy = 0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3])
-    return np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)])
 
 
 @dataclass(frozen=True)
@@ -168,18 +140,7 @@ class FleetResult:
 
 
 def _plans_of_others(plans: list[np.ndarray], i: int, t: float) -> np.ndarray:
-    rows = [p[p[:, 2] > t + _EPS * max(1.0, abs(t))] for j, p in enumerate(plans) if j != i]
-    rows = [r for r in rows if r.shape[0]]
-    return np.vstack(rows) if rows else np.zeros((0, 3))
-
-
-def _plan(source: WaypointSource, state: SurveyState, pending: np.ndarray | None,
-          rule: SeparationRule | None) -> np.ndarray:
-    from stipp_planner.planning.planners import TreePlanner
-
-    if isinstance(source, TreePlanner) and (pending is not None or rule is not None):
-        return source.plan(state, pending_X=pending, node_filter=rule)
-    return source.plan(state)
+    return pending_points(plans, i, t)
 
 
 def plan_round(
@@ -225,7 +186,7 @@ def plan_round(
                 if min_separation > 0.0:
                     rule = SeparationRule(others, min_separation)
         tic = clock()  # type: ignore[operator]
-        wp = check_waypoints(_plan(source, state, pending, rule), state, max_speed,
+        wp = check_waypoints(plan_one(source, state, pending, rule), state, max_speed,
                              name=source.name)
         wall = float(clock() - tic)  # type: ignore[operator]
         out.append(ReplanRecord(
@@ -330,8 +291,12 @@ def run_fleet_survey(
                 stops[i] = "distance_budget" if v.remaining_distance <= _EPS else "t_max"
         if t >= config.t_max - tol or all(s is not None for s in stops):
             break
-        samples_X = np.array([[s.x, s.y, s.t] for s in pooled], dtype=float)
-        samples_y = np.array([s.value for s in pooled], dtype=float)
+        # The planners see the samples in time order, vehicle order within an instant: the
+        # order a planner node of the graph keeps them in, whatever order they arrived in.
+        order = np.lexsort((np.asarray(owner), np.array([s.t for s in pooled])))
+        samples_X = np.array([[pooled[j].x, pooled[j].y, pooled[j].t] for j in order],
+                             dtype=float)
+        samples_y = np.array([pooled[j].value for j in order], dtype=float)
         states = [None if stops[i] is not None else SurveyState(
             x=float(v.x), y=float(v.y), t=float(v.t), samples_X=samples_X,
             samples_y=samples_y, path_length=float(v.path_length),

@@ -29,19 +29,13 @@ from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.coverage import COVERAGE_PATTERNS
 from stipp_planner.planning.fleet import FleetResult, circle_starts, run_fleet_survey
 from stipp_planner.planning.fleet_coverage import fleet_coverage_planners
+from stipp_planner.planning.fleet_rules import vehicle_seed
 from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
 
 __all__ = ["DEFAULT_SEPARATION_FRACTION", "fleet_summary", "run_fleet", "vehicle_seed"]
 
 #: Default minimum separation as a fraction of the shorter domain side.
 DEFAULT_SEPARATION_FRACTION = 0.05
-
-
-def vehicle_seed(seed: int, i: int) -> int:
-    """Planner seed of vehicle ``i`` (vehicle 0: ``seed`` itself)."""
-    if i == 0:
-        return int(seed)
-    return int(np.random.SeedSequence([int(seed), int(i)]).generate_state(1)[0])
 
 
 def run_fleet(
