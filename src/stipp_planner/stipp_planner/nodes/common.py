@@ -25,7 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from stipp_planner.errors import ConfigError, InvalidInputError
+from stipp_planner.errors import ConfigError
 from stipp_planner.gp.validation import ValueLimits, sample_problem
 
 #: Every reason a sample can be rejected for, in the order the checks run.

@@ -46,6 +46,7 @@ from numpy.typing import ArrayLike
 from stipp_field_sim.fleet_starts import circle_starts
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.fleet_rules import COORDINATIONS, pending_points, plan_one
 from stipp_planner.planning.receding_horizon import (
     ReplanRecord,
     SurveyResult,
@@ -53,7 +54,6 @@ from stipp_planner.planning.receding_horizon import (
     WaypointSource,
     check_waypoints,
 )
-from stipp_planner.planning.fleet_rules import COORDINATIONS, pending_points, plan_one
 from stipp_planner.planning.separation import SeparationRule
 
 if TYPE_CHECKING:
