@@ -543,6 +543,9 @@ class FieldSimNode(Node):
         vehicle = robot.vehicle
         if vehicle is None:
             return
+        if robot.silent:  # any plan, even a late one, says its planner is back: wait for it
+            robot.silent = False
+            self.get_logger().info(f"{robot.label}plans arrive again; waiting for them again")
         reject = self._reject
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         wp = ros_io.path_to_waypoints(msg)
@@ -575,9 +578,6 @@ class FieldSimNode(Node):
         except InvalidInputError as exc:
             return reject(robot, "out_of_domain_or_land", str(exc), stamp)
         robot.plan_stamp = stamp
-        if robot.silent:
-            robot.silent = False
-            self.get_logger().info(f"{robot.label}plans arrive again; waiting for them again")
         self._counts["paths_accepted"] += 1
 
     # Survey loop ----------------------------------------------------------------------
