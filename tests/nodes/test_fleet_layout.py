@@ -76,3 +76,27 @@ def test_launch_file_builds_the_fleet_from_the_layout() -> None:
     # One planner per vehicle namespace, inside the loop over robot_namespaces.
     assert ast.unparse({k.arg: k.value for k in planner.keywords}["namespace"]) == "ns"
     assert "robots=robots" in ast.unparse(fleet)
+
+
+def test_a_planner_outside_its_fleet_is_refused() -> None:
+    """``fleet`` must name the planner's own namespace (its place in the order)."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from stipp_planner.nodes.planner_node import PlannerNode
+
+    rclpy.init()
+    try:
+        with pytest.raises(ConfigError, match=r"fleet \['/robot_0', '/robot_1'\] does not name "
+                                              r"this planner's namespace '/robot_7'"):
+            PlannerNode(namespace="/robot_7", parameter_overrides=[
+                Parameter("fleet", value="/robot_0 /robot_1")])
+        node = PlannerNode(namespace="/robot_1", parameter_overrides=[
+            Parameter("fleet", value="/robot_0 /robot_1")])
+        try:
+            turns = node._turns  # noqa: SLF001 - the node's own turn rule
+            assert turns is not None and (turns.index, turns.n) == (1, 2)
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
