@@ -3,8 +3,8 @@
 Reduced settings as ``test_survey_graph.py`` (a small field and grid, 20 tree iterations). The
 oracle is the headless fleet survey (:func:`stipp_planner.planning.fleet_survey.run_fleet`,
 ``survey --robots 2``) on the same field with the same seeds: in lockstep, with sequential
-coordination over ``fleet/plan``, the graph must reproduce its samples and plans vehicle by
-vehicle. Then a vehicle whose planner is killed: the other one goes on after the per-turn
+coordination over ``fleet/plan`` (and with independent planners, the baseline), the graph must
+reproduce its samples and plans vehicle by vehicle. Then a vehicle whose planner is killed: the other one goes on after the per-turn
 timeout, field_sim after its lockstep timeout, and the survey completes.
 """
 
@@ -65,8 +65,8 @@ class Fleet:
 
     def __init__(self, probe: Probe, tmp: Path, outer: str, seed: int, t_max: float,
                  mapper: bool = False, field: dict[str, Any] | None = None,
-                 **planner: Any) -> None:
-        self.outer, self.tmp, self.seed = outer, tmp, seed
+                 coordination: str = "sequential", **planner: Any) -> None:
+        self.outer, self.tmp, self.seed, self.coordination = outer, tmp, seed, coordination
         self.names = robot_namespaces(outer, 2)
         self.samples = [probe.record(SampleMsg, f"{ns}/samples", ros_io.QOS_SAMPLES, f"{ns}s")
                         for ns in self.names]
@@ -104,10 +104,10 @@ class Fleet:
         (self.tmp / self.outer).mkdir(exist_ok=True)  # the planners' logs: <outer>/robot_i_...
         for i in which:
             ns = self.names[i]
-            values = fleet_planner_parameters(self.outer, 2, i, self.seed)
+            values = fleet_planner_parameters(self.outer, 2, i, self.seed, self.coordination)
             pp = write_params(self.tmp / f"{ns.strip('/').replace('/', '_')}_planner.yaml",
                               "planner", fleet=values["fleet"], seed=values["seed"],
-                              fleet_coordination="sequential", **self._planner)
+                              fleet_coordination=self.coordination, **self._planner)
             self.planners[i] = start_node("stipp_planner", "planner", self.tmp, ns.strip("/"),
                                           pp, qos_arguments(values))
 
@@ -126,12 +126,15 @@ def planned_instants(log: str) -> list[int]:
     return [int(k) for k in re.findall(r"t_(\d+) = [\d.]+ s: \d+ waypoints", log)]
 
 
-def test_two_vehicle_lockstep_graph_repeats_the_headless_fleet(tmp_path: Path) -> None:
+@pytest.mark.parametrize("coordination", ["sequential", "independent"])
+def test_two_vehicle_lockstep_graph_repeats_the_headless_fleet(tmp_path: Path,
+                                                               coordination: str) -> None:
     # Seed 1: coordination changes vehicle 1's samples (checked below), so the equality also
     # checks which plans were pending.
     seed, t_max = 1, 20.0
     probe = Probe("fleet_graph_probe")
-    fleet = Fleet(probe, tmp_path, "fleet_eq", seed, t_max, mapper=True)
+    fleet = Fleet(probe, tmp_path, "fleet_eq", seed, t_max, mapper=coordination == "sequential",
+                  coordination=coordination)
     try:
         fleet.start_planners(probe)
 
@@ -143,9 +146,10 @@ def test_two_vehicle_lockstep_graph_repeats_the_headless_fleet(tmp_path: Path) -
         assert fleet.field_sim.popen.returncode == 0, fleet.field_sim.output()
         assert "survey complete at t = 20 s: 10 samples" in fleet.field_sim.output()
         probe.wait(lambda: all(len(s) >= 5 for s in fleet.samples), 10, "every sample")
-        want = headless(seed, t_max)
-        independent = headless(seed, t_max, "independent")
-        assert not np.allclose(want.vehicles[1].samples_X, independent.vehicles[1].samples_X)
+        want = headless(seed, t_max, coordination)
+        other = headless(seed, t_max, {"sequential": "independent",
+                                       "independent": "sequential"}[coordination])
+        assert not np.allclose(want.vehicles[1].samples_X, other.vehicles[1].samples_X)
         for i, v in enumerate(want.vehicles):
             got = rows(fleet.samples[i])
             assert got.shape == (5, 4), (i, got)
@@ -172,8 +176,14 @@ def test_two_vehicle_lockstep_graph_repeats_the_headless_fleet(tmp_path: Path) -
         # Coordination happened: vehicle 1 planned both instants with vehicle 0's plan pending,
         # vehicle 0 its second one with vehicle 1's plan of t_0.
         log0, log1 = (p.output() for p in fleet.planners)  # type: ignore[union-attr]
-        assert re.findall(r"t_(\d) = [\d.]+ s: .*pending points", log1) == ["0", "1"], log1
-        assert re.findall(r"t_(\d) = [\d.]+ s: .*pending points", log0) == ["1"], log0
+        pending = [] if coordination == "independent" else [["1"], ["0", "1"]]
+        assert re.findall(r"t_(\d) = [\d.]+ s: .*pending points", log0) == \
+            (pending[0] if pending else []), log0
+        assert re.findall(r"t_(\d) = [\d.]+ s: .*pending points", log1) == \
+            (pending[1] if pending else []), log1
+        if coordination == "independent":
+            assert "waiting for the plans" not in log1, log1
+            return  # the mapper and recorder run in the sequential case only
         # One map for the fleet: the mapper's training set holds both vehicles' samples.
         probe.wait(lambda: bool(fleet.training) and len(fleet.training[-1].samples) == 10, 30,
                    "the mapper's training set of 10 samples", (fleet.mapper,))
