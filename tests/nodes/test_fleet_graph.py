@@ -4,8 +4,9 @@ Reduced settings as ``test_survey_graph.py`` (a small field and grid, 20 tree it
 oracle is the headless fleet survey (:func:`stipp_planner.planning.fleet_survey.run_fleet`,
 ``survey --robots 2``) on the same field with the same seeds: in lockstep, with sequential
 coordination over ``fleet/plan`` (and with independent planners, the baseline), the graph must
-reproduce its samples and plans vehicle by vehicle. Then a vehicle whose planner is killed: the other one goes on after the per-turn
-timeout, field_sim after its lockstep timeout, and the survey completes.
+reproduce its samples and plans vehicle by vehicle. Then a vehicle whose planner is killed: the
+other one goes on after the per-turn timeout, field_sim after its lockstep timeout, and the survey
+completes.
 """
 
 from __future__ import annotations
