@@ -29,6 +29,7 @@ or independent); the recorder records every vehicle's topics.
 from __future__ import annotations
 
 import os
+from typing import Any
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchContext, LaunchDescription
@@ -71,6 +72,19 @@ def _coverage_start(files: list[object]) -> tuple[float, float]:
     return build_pattern(values).start
 
 
+def _param_files(scenario: str, params_file: str) -> Any:
+    """``params(package, defaults, **overrides)``: a node's parameter list, in override order."""
+    def params(package: str, defaults: str, **overrides: object) -> list[object]:
+        files: list[object] = [_config(package, defaults)]
+        if scenario == "ocean":
+            files.append(_config("stipp_planner", "survey_ocean.yaml"))
+        if params_file:
+            files.append(params_file)
+        files.append(overrides)
+        return files
+    return params
+
+
 def _nodes(context: LaunchContext) -> list[object]:
     def arg(name: str) -> str:
         return LaunchConfiguration(name).perform(context)
@@ -96,15 +110,7 @@ def _nodes(context: LaunchContext) -> list[object]:
         return _fleet_nodes(namespace, robots, coordination, planner, seed, use_sim_time,
                             record, params_file, scenario)
 
-    def params(package: str, defaults: str, **overrides: object) -> list[object]:
-        files: list[object] = [_config(package, defaults)]
-        if scenario == "ocean":
-            files.append(_config("stipp_planner", "survey_ocean.yaml"))
-        if params_file:
-            files.append(params_file)
-        files.append(overrides)
-        return files
-
+    params = _param_files(scenario, params_file)
     start: dict[str, float] = {}
     if planner in COVERAGE:
         # The vehicle starts where the pattern does, so the budget is kept.
@@ -156,15 +162,7 @@ def _fleet_nodes(namespace: str, robots: int, coordination: str, planner: str, s
                  use_sim_time: bool, record: bool, params_file: str,
                  scenario: str) -> list[object]:
     """field_sim with ``robots`` vehicles, one mapper, a planner per vehicle namespace."""
-    def params(package: str, defaults: str, **overrides: object) -> list[object]:
-        files: list[object] = [_config(package, defaults)]
-        if scenario == "ocean":
-            files.append(_config("stipp_planner", "survey_ocean.yaml"))
-        if params_file:
-            files.append(params_file)
-        files.append(overrides)
-        return files
-
+    params = _param_files(scenario, params_file)
     clock = f"/{namespace}/clock" if namespace else "/clock"
     remap = [("/clock", clock)] if namespace else []
     field_sim = Node(package="stipp_field_sim", executable="field_sim", name="field_sim",
