@@ -354,7 +354,9 @@ class PlannerNode(Node):
         # (stamp, vehicle) of each sample: a fleet's samples in time order, vehicle order
         # within an instant (the headless fleet's order, whatever order they arrive in).
         self._order: list[tuple[float, int]] = []
-        self._vehicle_of: dict[int, int] = {}  # id of a held sample message -> its vehicle
+        # A held sample message's vehicle, by id; the entry keeps the message itself, so its
+        # id cannot be reused by another message while the entry exists.
+        self._vehicle_of: dict[int, tuple[SampleMsg, int]] = {}
         self._ahead: list[tuple[float, SampleMsg]] = []  # sim time: ahead of a lagging /clock
         self._keys: set[tuple[int, float, float, str]] = set()
         self._recovered_keys: set[tuple[int, float, float, str]] = set()
@@ -644,7 +646,7 @@ class PlannerNode(Node):
     def _on_sample_msg(self, msg: SampleMsg, vehicle: int | None = None) -> None:
         self._received += 1
         if vehicle is not None and vehicle != self._rank:
-            self._vehicle_of[id(msg)] = vehicle
+            self._vehicle_of[id(msg)] = (msg, vehicle)
         self._on_sample(msg)
 
     def _on_sample(self, msg: SampleMsg, replayed: bool = False) -> None:
@@ -652,7 +654,8 @@ class PlannerNode(Node):
             return
         if not replayed and self._sim_time() and self._hold_ahead_of_clock(msg):
             return
-        vehicle = self._vehicle_of.pop(id(msg), self._rank)
+        held = self._vehicle_of.pop(id(msg), None)
+        vehicle = held[1] if held is not None and held[0] is msg else self._rank
         key = _sample_key(msg)
         if key in self._recovered_keys:  # the training_set brought it first: no rejection
             self._recovered_keys.discard(key)
