@@ -416,3 +416,72 @@ def test_batch_size_and_max_nodes_are_validated() -> None:
         with pytest.raises(InvalidInputError, match=f"{name} must be an integer >= 1, got 0"):
             grow_tree(_model(), (0.0, 1.0, 0.0), bounds=BOUNDS, t_end=10.0,
                       rng=np.random.default_rng(0), settings=_settings(**{name: 0}))
+
+
+def _positions(tree: object) -> dict[tuple[float, float], list[int]]:
+    groups: dict[tuple[float, float], list[int]] = {}
+    for i in range(1, tree.size):  # type: ignore[attr-defined]
+        x, y = tree.xyt[i, :2]  # type: ignore[attr-defined]
+        groups.setdefault((round(float(x), 9), round(float(y), 9)), []).append(i)
+    return groups
+
+
+@pytest.mark.parametrize("batch_size", [1, 8])
+def test_rrt_steer_connects_near_nodes_to_the_steered_sample_itself(batch_size: int) -> None:
+    # PythonRobotics RRT: x_feas within expand_distance of the nearest node; every near node's
+    # child is x_feas itself, so one iteration adds children at one position only.
+    settings = _settings(steer="rrt", expand_distance=40.0, near_radius=150.0, pruning=False,
+                         min_child_separation=0.0, max_near=6, batch_size=batch_size)
+    tree = grow_tree(_model(), (250.0, 250.0, 0.0), bounds=BOUNDS, t_end=30.0,
+                     rng=np.random.default_rng(3), settings=settings)
+    groups = _positions(tree)
+    assert tree.size > 30 and len(groups) <= tree.iterations
+    assert any(len(g) > 1 for g in groups.values())  # near nodes shared an x_feas
+    xy, par = tree.xyt[:, :2], tree.parents
+    edge = np.hypot(*(xy[1:] - xy[par[1:]]).T)
+    assert np.all(edge <= 100.0 + 1e-9)  # the vehicle's step still bounds every edge
+    for members in groups.values():  # the nearest node (extended first) is within 40
+        assert min(edge[i - 1] for i in members) <= 40.0 + 1e-9
+    # The RIG steer with the same settings cuts far near nodes' moves at the step: children
+    # at positions no other iteration shares, more positions than iterations.
+    rig = grow_tree(_model(), (250.0, 250.0, 0.0), bounds=BOUNDS, t_end=30.0,
+                    rng=np.random.default_rng(3),
+                    settings=dataclasses.replace(settings, steer="rig"))
+    rig_edge = np.hypot(*(rig.xyt[1:, :2] - rig.xyt[rig.parents[1:], :2]).T)
+    assert len(_positions(rig)) > rig.iterations
+    assert np.any(np.isclose(rig_edge, 100.0)) and not np.any(np.isclose(edge, 100.0))
+
+
+def test_expand_distance_bounds_the_nearest_move_and_the_step_caps_it() -> None:
+    assert TreeSettings(step_length=100.0).expand_step == 100.0
+    assert TreeSettings(step_length=100.0, expand_distance=60.0).expand_step == 60.0
+    assert TreeSettings(step_length=100.0, expand_distance=500.0).expand_step == 100.0
+    # RIG steer with expand_distance 30 and a near radius of 1e-6: only the nearest node is
+    # extended, so every edge is at most 30.
+    settings = _settings(expand_distance=30.0, near_radius=1e-6, pruning=False)
+    tree = grow_tree(_model(), (250.0, 250.0, 0.0), bounds=BOUNDS, t_end=30.0,
+                     rng=np.random.default_rng(0), settings=settings)
+    edge = np.hypot(*(tree.xyt[1:, :2] - tree.xyt[tree.parents[1:], :2]).T)
+    assert tree.size > 10 and edge.max() <= 30.0 + 1e-9
+    assert np.isclose(edge.max(), 30.0)  # samples far away are cut at the expand distance
+
+
+def test_steer_mode_and_expand_distance_are_validated() -> None:
+    from stipp_planner.errors import ConfigError
+    from stipp_planner.planning.config import PlannerConfig
+
+    rng = np.random.default_rng(0)
+    with pytest.raises(InvalidInputError, match=r"steer must be one of \['rig', 'rrt'\], got "
+                                                "'straight'"):
+        grow_tree(_model(), (0.0, 1.0, 0.0), bounds=BOUNDS, t_end=10.0, rng=rng,
+                  settings=_settings(steer="straight"))
+    with pytest.raises(InvalidInputError, match="expand_distance must be > 0, got 0.0"):
+        grow_tree(_model(), (0.0, 1.0, 0.0), bounds=BOUNDS, t_end=10.0, rng=rng,
+                  settings=_settings(expand_distance=0.0))
+    with pytest.raises(ConfigError, match=r"steer must be one of \['rig', 'rrt'\]"):
+        PlannerConfig(steer="rr")
+    with pytest.raises(ConfigError, match="expand_distance must be > 0"):
+        PlannerConfig(expand_distance=-1.0)
+    cfg = PlannerConfig(steer="rrt", expand_distance=70.0)
+    assert TreeSettings.from_config(cfg).steer == "rrt"
+    assert TreeSettings.from_config(cfg).expand_step == 70.0

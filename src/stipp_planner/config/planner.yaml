@@ -43,6 +43,8 @@
     max_wall_time: 30.0
     max_nodes: 100000               # tree node cap per plan (root included)
     batch_size: 1                   # tree iterations per batched model call
+    steer: rig                      # rig | rrt (PythonRobotics RRT semantics)
+    expand_distance: .inf           # [map units] longest Steer(nearest, sample) move
     near_radius: 100.0
     max_near: 4
     min_child_separation: 5.0

@@ -21,6 +21,8 @@ max_nodes: 100000            # always-on cap on tree nodes per plan (root includ
 batch_size: 1                # iterations per batched model call (1: one at a time, node for node)
 
 # Tree growth (RIG, Hollinger & Sukhatme 2014) and branch and bound.
+steer: rig                   # rig | rrt (PythonRobotics RRT: near nodes connect exactly)
+expand_distance: .inf        # [map units] longest Steer(nearest, sample) move; .inf: the step
 near_radius: 100.0           # [map units]
 max_near: 4                  # near nodes extended per iteration
 min_child_separation: 5.0    # [map units]

@@ -129,6 +129,10 @@ _CONFIG_PARAMS: dict[str, tuple[str, float | None, float | None]] = {
     "max_nodes": ("cap on tree nodes per plan, root included [-]", 1, 100_000_000),
     "batch_size": ("tree iterations per batched information-model call (1: one at a time, "
                    "node for node) [-]", 1, 100_000),
+    "steer": ("tree steering: rig (every move cut at the step) | rrt (PythonRobotics RRT: "
+              "x_feas within expand_distance, near nodes connect to it exactly)", None, None),
+    "expand_distance": ("longest Steer(nearest, sample) move [map units], capped by the step; "
+                        ".inf for the step", 1e-9, math.inf),
     "near_radius": ("near-neighbour radius of the tree [map units]", 1e-9, 1e12),
     "max_near": ("near nodes extended per iteration [-]", 1, 1_000_000),
     "min_child_separation": ("smallest distance between two children of a node [map units]",

@@ -41,6 +41,7 @@ STOP_RULES: tuple[str, ...] = ("variance_threshold", "ric")
 _BACKENDS: tuple[str, ...] = ("exact", "love")
 _TEMPORAL_KERNELS: tuple[str, ...] = ("rbf", "matern", "none")
 _SPATIAL_KERNELS: tuple[str, ...] = ("matern", "rbf")
+_STEER_MODES: tuple[str, ...] = ("rig", "rrt")  # iig_tree.STEER_MODES (no import cycle)
 
 
 @dataclass(frozen=True)
@@ -69,6 +70,13 @@ class PlannerConfig:
         batch_size: Tree iterations whose extensions are evaluated in one batched model call
             (1: the one-iteration-at-a-time tree, node for node; larger batches grow trees
             faster, see :mod:`~stipp_planner.planning.iig_tree`).
+        steer: How the tree steers: ``"rig"`` (every move cut at the step) or ``"rrt"``
+            (PythonRobotics RRT: ``x_feas`` within ``expand_distance`` of the nearest node,
+            near nodes connected to it exactly or not at all); see
+            :data:`~stipp_planner.planning.iig_tree.STEER_MODES`.
+        expand_distance: Longest move of ``Steer(nearest, x_samp)`` [map units] (PythonRobotics'
+            ``expand_dis``); the step (``max_speed * sampling_interval``) caps it, ``inf`` for
+            the step itself.
         near_radius: Radius of the near-neighbour search in space [map units] (RIG's ``r``).
         max_near: Cap on the number of near nodes extended per iteration (nearest first).
         min_child_separation: A parent gets no second child closer than this to an existing
@@ -121,6 +129,8 @@ class PlannerConfig:
     max_wall_time: float = 2.0
     max_nodes: int = 100_000
     batch_size: int = 1
+    steer: str = "rig"
+    expand_distance: float = math.inf
     near_radius: float = 100.0
     max_near: int = 4
     min_child_separation: float = 5.0
@@ -163,6 +173,7 @@ class PlannerConfig:
             "noise_variance", "spatial_nu", "grid_nx", "grid_ny", "grid_nt",
             "coverage_observations", "coverage_path_length", "bound_lattice",
             "max_planning_samples", "max_memory_mb", "max_nodes", "batch_size",
+            "expand_distance",
         )
         for name in positive:
             if not getattr(self, name) > 0:
@@ -180,6 +191,7 @@ class PlannerConfig:
         _check_choice("backend", self.backend, _BACKENDS)
         _check_choice("temporal_kernel", self.temporal_kernel, _TEMPORAL_KERNELS)
         _check_choice("spatial_kernel", self.spatial_kernel, _SPATIAL_KERNELS)
+        _check_choice("steer", self.steer, _STEER_MODES)
         for rule in self.stop_rules:
             _check_choice("stop_rules entry", rule, STOP_RULES)
         ratio = self.replanning_interval / self.sampling_interval

@@ -27,6 +27,11 @@ One iteration of the loop (RIG-tree):
    sampling);
 4. nodes at the horizon or out of distance budget are closed (kept, never extended).
 
+``steer`` chooses how steps 1-2 steer (:data:`STEER_MODES`): ``"rig"`` cuts every move at the
+step; ``"rrt"`` follows the PythonRobotics RRT code the paper cites for its sampling (Sec.
+"Experimental setting"): ``x_feas`` lies at most ``expand_distance`` from the nearest node (the
+sample itself when closer), and near nodes connect to ``x_feas`` exactly or not at all.
+
 Growth stops by the rules of :mod:`~stipp_planner.planning.stopping`, checked after every
 iteration: the variance threshold (eq. 11), RIC, no open node ("budget"), ``max_nodes`` (the tree
 never holds more nodes, root included), ``max_iterations`` and ``max_wall_time``;
@@ -67,6 +72,7 @@ from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.stopping import RICRule, StoppingCriteria, TreeProgress
 
 __all__ = [
+    "STEER_MODES",
     "BranchStateLike",
     "InformationModelLike",
     "PlanningTree",
@@ -78,6 +84,14 @@ __all__ = [
 #: Factor on the lattice-evaluated bound when space is sampled continuously: the lattice can
 #: miss the true maximum between its points, so the bound is widened to stay conservative.
 CONTINUOUS_BOUND_SLACK = 1.25
+#: ``Steer`` variants. ``"rig"`` (RIG-tree, Hollinger & Sukhatme 2014): ``x_feas`` is the sample,
+#: or the point one step towards it from the nearest open node; each near node gets a child
+#: ``Steer(near, x_feas)``, cut at the step when ``x_feas`` is farther. ``"rrt"`` (PythonRobotics
+#: ``RRT.steer(nearest, rnd, expand_dis)`` and ``RRTStar.choose_parent``, the code the paper
+#: cites for its RRT sampling): ``x_feas`` as in ``"rig"`` but with the expand distance; a near
+#: node is connected to ``x_feas`` itself or not at all (the step and the distance budget
+#: left decide), so no child is a partial step.
+STEER_MODES: tuple[str, ...] = ("rig", "rrt")
 #: Children tried from a node above which they are kept and checked as a numpy array.
 _TRIED_ARRAY = 24
 _TIME_EPS = 1e-9
@@ -135,6 +149,10 @@ class TreeSettings:
         max_nodes: Node cap, root included; the tree never holds more.
         batch_size: Iterations whose extensions are evaluated in one model call; 1 decides
             exactly as one iteration at a time (the tree of one candidate per call).
+        steer: ``"rig"`` (RIG-tree: ``x_feas`` and every near node's child saturate at the
+            step) or ``"rrt"`` (PythonRobotics RRT, see :data:`STEER_MODES`).
+        expand_distance: Longest ``Steer(nearest, x_samp)`` move [map units]; the step caps it
+            (``inf``: the step, the vehicle's move per sampling interval).
     """
 
     step_length: float = 100.0
@@ -152,6 +170,13 @@ class TreeSettings:
     min_plan_depth: int = 0
     max_nodes: int = 100_000
     batch_size: int = 1
+    steer: str = "rig"
+    expand_distance: float = math.inf
+
+    @property
+    def expand_step(self) -> float:
+        """``Steer(nearest, x_samp)``'s longest move: the expand distance, at most the step."""
+        return min(self.expand_distance, self.step_length)
 
     @classmethod
     def from_config(cls, config: PlannerConfig) -> TreeSettings:
@@ -173,6 +198,8 @@ class TreeSettings:
             ric_window=config.ric_window,
             max_nodes=config.max_nodes,
             batch_size=config.batch_size,
+            steer=config.steer,
+            expand_distance=config.expand_distance,
         )
 
 
@@ -389,7 +416,7 @@ class _Grower:
             o = self.xyt[nearest, :2]
             d = pts - o
             dist = np.hypot(d[:, 0], d[:, 1])
-            reach = np.minimum(self.s.step_length, self.max_distance - self.cost[nearest])
+            reach = np.minimum(self.s.expand_step, self.max_distance - self.cost[nearest])
             far = dist > reach
             feas = pts.copy()
             feas[far] = o[far] + d[far] * (reach[far] / dist[far])[:, None]
@@ -408,6 +435,7 @@ class _Grower:
     def _extensions(self, near: list[int], feas: np.ndarray) -> list[tuple[int, float, float]]:
         fx, fy = float(feas[0]), float(feas[1])
         sep = max(self.s.min_child_separation, 1e-9)
+        exact = self.cand is not None or self.s.steer == "rrt"
         out = []
         for parent in near:
             px, py = float(self.xyt[parent, 0]), float(self.xyt[parent, 1])
@@ -418,8 +446,9 @@ class _Grower:
                 x, y = fx, fy
             else:
                 x, y = px + ddx * (reach / dist), py + ddy * (reach / dist)
-            if self.cand is not None and math.hypot(x - fx, y - fy) > 1e-9:
-                continue  # a finite candidate set admits no partial steps
+            if exact and math.hypot(x - fx, y - fy) > 1e-9:
+                # A finite candidate set, and RRT's near-node connection, admit no partial steps.
+                continue
             if self._too_close(parent, x, y, sep):
                 continue
             if self.is_valid is not None and not self._edge_is_valid(
@@ -571,6 +600,11 @@ def _check_inputs(
         value = getattr(settings, name)
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise InvalidInputError(f"{name} must be an integer >= 1, got {value!r}")
+    if settings.steer not in STEER_MODES:
+        raise InvalidInputError(
+            f"steer must be one of {list(STEER_MODES)}, got {settings.steer!r}")
+    if not settings.expand_distance > 0:
+        raise InvalidInputError(f"expand_distance must be > 0, got {settings.expand_distance}")
     if not settings.step_length > 0 or not settings.sampling_interval > 0:
         raise InvalidInputError(
             "step_length and sampling_interval must be > 0, got "
