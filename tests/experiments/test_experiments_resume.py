@@ -131,9 +131,10 @@ def test_wall_time_cap_can_be_raised_and_is_part_of_the_definition(tmp_path, cap
     from stipp_planner.experiments.cli import main
     from stipp_planner.experiments.suites import get_suite
 
-    suite = get_suite("table1")
+    suite = get_suite("table1", "legacy")
     lifted = suite.with_max_wall_time(600.0)
     assert {sc.config.max_wall_time for sc in suite.scenarios} == {1.0}
+    assert {sc.config.max_wall_time for sc in get_suite("table1").scenarios} == {60.0}
     assert {sc.config.max_wall_time for sc in lifted.scenarios} == {600.0}
     # Nothing else changes, and a run directory tells the two apart (resume refuses to mix).
     assert [sc.config.replace(max_wall_time=1.0) for sc in lifted.scenarios] == [

@@ -2,20 +2,24 @@
 
 Usage::
 
-    experiments run SUITE [--episodes N] [--workers N] [--max-wall-time S] [--out DIR]
+    experiments run SUITE [--protocol {paper,legacy}] [--episodes N] [--workers N]
+                          [--max-wall-time S] [--out DIR]
                           [--engine {process,dask}] [--address ADDR] [--no-report]
                           [--no-progress]
     experiments report DIR [--no-figures]
+    experiments tree-budget [--quick] [--episodes N] [--budgets B ...] [--workers N] [--out DIR]
     experiments list
 
-``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves), ``quick``, or a
-suite file (YAML) that names a NetCDF raster (:mod:`stipp_planner.experiments.suite_file`). A run
-writes one CSV row per episode to ``DIR/episodes.csv`` as episodes finish, resumes from it when
-restarted (Ctrl-C stops it cleanly: exit 130), and then writes the tables (mean (std)), the
-paired statistics and the figures (see :mod:`stipp_planner.experiments.report`). The default
-``DIR`` is ``results/SUITE``. ``--engine dask --address ADDR`` runs the episodes on the workers
-of a running Dask scheduler instead of a local process pool (README, "Running a suite on a
-cluster").
+``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves), ``table1-quick``
+(both halves, 3 episodes), ``quick``, or a suite file (YAML) that names a NetCDF raster
+(:mod:`stipp_planner.experiments.suite_file`). A run writes one CSV row per episode to
+``DIR/episodes.csv`` as episodes finish, resumes from it when restarted (Ctrl-C stops it
+cleanly: exit 130), and then writes the tables (mean (std)), the paired statistics and the
+figures (see :mod:`stipp_planner.experiments.report`). The default ``DIR`` is
+``results/SUITE``. ``--engine dask --address ADDR`` runs the episodes on the workers of a
+running Dask scheduler instead of a local process pool (README, "Running a suite on a
+cluster"). ``tree-budget`` runs the tree-budget sensitivity study
+(:mod:`stipp_planner.experiments.tree_budget`).
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from stipp_planner.errors import StippError
-from stipp_planner.experiments.suites import SUITE_NAMES, get_suite
+from stipp_planner.experiments.suites import PROTOCOLS, SUITE_NAMES, get_suite
 
 __all__ = ["main"]
 
@@ -40,6 +44,9 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run (or resume) a suite, then write its report")
     run.add_argument("suite", help=f"suite name ({', '.join(SUITE_NAMES)}) or a suite file "
                      "(YAML) naming your own NetCDF raster (see experiments.suite_file)")
+    run.add_argument("--protocol", choices=PROTOCOLS, default=None,
+                     help="protocol of a named suite (default: paper for the table1 suites, "
+                          "legacy for quick; see experiments.suites)")
     run.add_argument("--episodes", type=int, default=None,
                      help="episodes per setting and informed planner (default: the suite's)")
     run.add_argument("--workers", type=int, default=None,
@@ -61,6 +68,20 @@ def _parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="write tables, statistics and figures of a run")
     rep.add_argument("dir", type=Path, help="run directory (with episodes.csv)")
     rep.add_argument("--no-figures", action="store_true", help="tables and statistics only")
+    tb = sub.add_parser("tree-budget", help="IIG-ST vs IIG against the tree budget "
+                        "(paper protocol; see experiments.tree_budget)")
+    tb.add_argument("--quick", action="store_true",
+                    help="budgets 50, 200, 1000 at (30, 20) only, 3 episodes")
+    tb.add_argument("--episodes", type=int, default=None,
+                    help="paired episodes per budget, setting and planner (default 20; quick 3)")
+    tb.add_argument("--budgets", type=int, nargs="+", default=None, metavar="B",
+                    help="tree budgets [iterations per planning call] (default 50 200 1000 "
+                         "4000)")
+    tb.add_argument("--workers", type=int, default=None,
+                    help="worker processes (default: the available cores)")
+    tb.add_argument("--out", type=Path, default=None,
+                    help="output directory (default: results/tree-budget[-quick])")
+    tb.add_argument("--no-progress", action="store_true", help="no progress bar")
     sub.add_parser("list", help="list the suites and their settings")
     return p
 
@@ -68,12 +89,14 @@ def _parser() -> argparse.ArgumentParser:
 def _list() -> None:
     for name in SUITE_NAMES:
         suite = get_suite(name)
-        print(f"{name}: {suite.episodes} episodes x {list(suite.planners)} + coverage")
+        print(f"{name}: {suite.episodes} episodes x {list(suite.planners)} + coverage "
+              f"({suite.protocol} protocol)")
         for sc in suite.scenarios:
             cfg = sc.config
             print(f"  {sc.name} ({sc.coverage}; {sc.length_unit}, {sc.time_unit}; "
                   f"t_max={cfg.t_max:g}, grid {cfg.grid_nx}x{cfg.grid_ny}x{cfg.grid_nt}, "
-                  f"max_iterations={cfg.max_iterations}): "
+                  f"max_iterations={cfg.max_iterations}, max_nodes={cfg.max_nodes}, "
+                  f"steer={cfg.steer}): "
                   + ", ".join(s.key for s in sc.settings))
 
 
@@ -97,14 +120,32 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         from stipp_planner.planning.simulated_survey import simulator_missing
 
-        missing = simulator_missing("experiments run")
+        missing = simulator_missing(f"experiments {args.command}")
         if missing:
             print(f"experiments: error: {missing}", file=sys.stderr)
             return 2
+        if args.command == "tree-budget":
+            from stipp_planner.experiments import tree_budget as tb
+
+            budgets = args.budgets or (tb.QUICK_BUDGETS if args.quick else tb.BUDGETS)
+            settings = tb.SETTINGS[:1] if args.quick else tb.SETTINGS
+            episodes = args.episodes or (3 if args.quick else 20)
+            out = args.out or Path("results") / ("tree-budget-quick" if args.quick
+                                                  else "tree-budget")
+            try:
+                files = tb.run_tree_budget(out, budgets=budgets, settings=settings,
+                                           episodes=episodes, workers=args.workers,
+                                           progress=not args.no_progress)
+            except KeyboardInterrupt:
+                print(f"experiments: interrupted; run the same command again to resume "
+                      f"({out})", file=sys.stderr)
+                return 130
+            print(f"wrote {len(files)} files; see {out / 'summary.md'}")
+            return 0
         from stipp_planner.experiments.runner import run_suite
         from stipp_planner.experiments.suite_file import suite_from_argument
 
-        suite = suite_from_argument(args.suite)
+        suite = suite_from_argument(args.suite, protocol=args.protocol)
         if args.episodes is not None:
             suite = suite.with_episodes(args.episodes)
         if args.max_wall_time is not None:

@@ -43,8 +43,9 @@ PLANNER_STYLE: dict[str, dict[str, Any]] = {
     "IIG": {"color": "tab:orange", "linestyle": "-"},
     "IIG-ST-adaptive": {"color": "tab:green", "linestyle": "-."},
     "coverage": {"color": "0.25", "linestyle": "--"},
+    "coverage-matched": {"color": "0.55", "linestyle": ":"},
 }
-_ORDER = ("IIG-ST", "IIG", "IIG-ST-adaptive", "coverage")
+_ORDER = ("IIG-ST", "IIG", "IIG-ST-adaptive", "coverage", "coverage-matched")
 
 
 def _floats(text: str) -> np.ndarray:

@@ -53,7 +53,13 @@ import numpy as np
 
 from stipp_planner.errors import ConfigError, InvalidInputError
 from stipp_planner.experiments.engines import Engine, check_engine_options, make_engine
-from stipp_planner.experiments.suites import COVERAGE_PLANNER, Scenario, Setting, Suite
+from stipp_planner.experiments.suites import (
+    COVERAGE_MATCHED,
+    COVERAGE_PLANNER,
+    Scenario,
+    Setting,
+    Suite,
+)
 
 __all__ = [
     "COLUMNS",
@@ -262,13 +268,22 @@ def _has_mask(field_: Any) -> bool:
 
 
 @functools.lru_cache(maxsize=4)
-def _validity(scenario: str, step_length: float,
-              source: Any = None) -> Callable[[float, float], bool] | None:
+def _validity(scenario: str, step_length: float, source: Any = None,
+              land_check: str = "buffer") -> Callable[[float, float], bool] | None:
     field_ = load_field(scenario, source)
     if not _has_mask(field_):
         return None
+    if land_check == "segment":
+        # The vehicle's own check (stipp_field_sim.vehicle), so planner and vehicle agree.
+        from stipp_field_sim.field import field_region
+
+        return field_region(field_)
     return SafeWater(field_, buffer=0.25 * step_length,
                      resolution=0.05 * float(getattr(field_, "cell_size", step_length)))
+
+
+def _is_coverage(planner: str) -> bool:
+    return planner in (COVERAGE_PLANNER, COVERAGE_MATCHED)
 
 
 def _floats(values: Iterable[float]) -> str:
@@ -329,7 +344,7 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
     bounds = tuple(float(b) for b in field_.bounds)
     grid = _grid(field_, cfg)
     planner_rng, sensor_rng = episode_rngs(task.seed, task.episode)
-    if task.planner == COVERAGE_PLANNER:
+    if _is_coverage(task.planner):
         n_obs, length = (cfg.coverage_observations, cfg.coverage_path_length) if (
             task.budget is None) else task.budget
         # User rasters: a pattern that would cross land is routed around it.
@@ -342,7 +357,7 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
     else:
         planner = make_planner(task.planner, cfg, planner_rng, bounds=bounds,  # type: ignore[arg-type]
                                grid=grid, is_valid=_validity(sc.name, cfg.step_length,
-                                                             sc.source))
+                                                             sc.source, sc.land_check))
         start = cfg.start if cfg.start is not None else (
             0.5 * (bounds[0] + bounds[1]), 0.5 * (bounds[2] + bounds[3]))
         if sc.source is not None and cfg.start is None:
@@ -393,7 +408,7 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
         "spatial_lengthscale": setting.spatial_lengthscale,
         "temporal_lengthscale": setting.temporal_lengthscale,
         "in_table": int(setting.in_table), "planner": task.planner,
-        "pattern": sc.coverage if task.planner == COVERAGE_PLANNER else "",
+        "pattern": sc.coverage if _is_coverage(task.planner) else "",
         "episode": task.episode, "seed": task.seed,
         "n_observations": result.n_observations, "path_length": f"{result.path_length:.6g}",
         "stop": result.stop,
@@ -620,11 +635,13 @@ def run_suite(
     done = {episode_key(r) for r in rows}
     informed_rows: dict[tuple[str, str], list[dict[str, str]]] = {}
     for r in rows:
-        if r["planner"] != COVERAGE_PLANNER:
+        if not _is_coverage(r["planner"]):
             informed_rows.setdefault((r["scenario"], r["setting"]), []).append(r)
 
     tasks: list[EpisodeTask] = []
-    waiting: dict[tuple[str, str], EpisodeTask] = {}
+    # Coverage runs at the informed median, keyed (scenario, setting, label): they wait for
+    # every informed episode of their setting.
+    waiting: dict[tuple[str, str, str], EpisodeTask] = {}
     need: dict[tuple[str, str], set[tuple[str, str, str, int]]] = {}
     for sc in suite.scenarios:
         for setting in sc.settings:
@@ -637,10 +654,15 @@ def run_suite(
                     need[sk].add(task.key)
                     if task.key not in done:
                         tasks.append(task)
-            cov = EpisodeTask(suite.name, sc, setting, COVERAGE_PLANNER, 0, suite.seed,
-                              _detail_path(out, sc, setting, COVERAGE_PLANNER, 0))
-            if cov.key not in done:
-                waiting[sk] = cov
+            for label, budget in sc.coverage_planners.items():
+                cov = EpisodeTask(suite.name, sc, setting, label, 0, suite.seed,
+                                  _detail_path(out, sc, setting, label, 0))
+                if cov.key in done:
+                    continue
+                if budget == "stated":  # the config's budget: no need to wait
+                    tasks.append(cov)
+                else:
+                    waiting[(*sk, label)] = cov
     fit_path = out / "hyperparameter_fit.json"
     fits: dict[str, Any] = (json.loads(fit_path.read_text(encoding="utf-8"))
                             if fit_path.is_file() else {})
@@ -662,10 +684,11 @@ def run_suite(
         pending[handle] = (item, attempt)
 
     def submit_ready() -> None:
-        for sk in list(waiting):
+        for wk in list(waiting):
+            sk = wk[:2]
             have = {episode_key(r) for r in informed_rows.get(sk, [])}
             if need[sk] <= have:
-                cov = waiting.pop(sk)
+                cov = waiting.pop(wk)
                 group = informed_rows[sk]
                 n_obs = int(round(float(np.median([int(r["n_observations"]) for r in group]))))
                 length = float(np.median([float(r["path_length"]) for r in group]))
@@ -682,7 +705,7 @@ def run_suite(
         row["detail"] = Path(os.path.relpath(row["detail"], out)).as_posix()
         _append_row(csv_path, row)
         counts["computed"] += 1
-        if item.planner != COVERAGE_PLANNER:
+        if not _is_coverage(item.planner):
             informed_rows.setdefault((item.scenario.name, item.setting.key),
                                      []).append({k: str(v) for k, v in row.items()})
 

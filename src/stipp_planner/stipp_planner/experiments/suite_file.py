@@ -113,13 +113,25 @@ def load_suite_file(path: str | Path) -> Suite:
         fit_dense_points=int(doc.get("fit_dense_points", 500)))
 
 
-def suite_from_argument(arg: str) -> Any:
-    """A suite name (:data:`~stipp_planner.experiments.suites.SUITE_NAMES`) or a YAML path."""
+def suite_from_argument(arg: str, protocol: str | None = None) -> Any:
+    """A suite name (:data:`~stipp_planner.experiments.suites.SUITE_NAMES`) or a YAML path.
+
+    Args:
+        arg: Suite name or YAML path.
+        protocol: Protocol of a named suite (``None``: its default); a suite file states its
+            own configuration and takes none.
+
+    Raises:
+        ConfigError: If the suite is unknown, or a protocol is given with a suite file.
+    """
     from stipp_planner.experiments.suites import SUITE_NAMES, get_suite
 
     if arg in SUITE_NAMES:
-        return get_suite(arg)
+        return get_suite(arg, protocol)
     if arg.endswith((".yaml", ".yml")) or Path(arg).is_file():
+        if protocol is not None:
+            raise ConfigError(f"--protocol applies to the named suites, not to a suite file "
+                              f"({arg}); put the settings in the file")
         return load_suite_file(arg)
     raise ConfigError(f"unknown suite {arg!r}; expected one of {list(SUITE_NAMES)} or a suite "
                       f"file (YAML)")

@@ -26,6 +26,13 @@ reported; the priors stay fixed as in the paper.
 
 ``quick`` is the same pipeline on a reduced grid (10 x 10 x 10), shorter missions, one setting
 per scenario and 2 episodes: a smoke run of everything in well under two minutes.
+
+Protocols (:data:`PROTOCOLS`). The ``table1`` suites run the ``paper`` protocol by default: the
+choices of :data:`PAPER_CHOICES`, each with the paper line or measured fact behind it, written
+into ``suite.json`` (the suite's fingerprint). ``legacy`` is the protocol of the runs kept in
+``docs/results_table1/`` before it (outputscale 1, RIG steer at the full step, 50 / 40
+iterations, coverage at the informed median, informed planners 1/4 step off land).
+``table1-quick`` is the ``paper`` Table 1 with 3 episodes per setting and planner.
 """
 
 from __future__ import annotations
@@ -39,8 +46,11 @@ from stipp_planner.errors import ConfigError
 from stipp_planner.planning.config import PlannerConfig
 
 __all__ = [
+    "COVERAGE_MATCHED",
     "COVERAGE_PLANNER",
     "INFORMED",
+    "PAPER_CHOICES",
+    "PROTOCOLS",
     "SCENARIOS",
     "SUITE_NAMES",
     "Scenario",
@@ -53,12 +63,72 @@ __all__ = [
 
 #: Informed planners, in the order of the paper's table plus the adaptive row.
 INFORMED: tuple[str, ...] = ("IIG-ST", "IIG", "IIG-ST-adaptive")
-#: Label of the coverage baseline in tables and figures (the pattern is per scenario).
+#: Label of the coverage baseline in tables and figures (the pattern is per scenario). Under
+#: the ``paper`` protocol it runs the scenario's stated budget (advection: the paper's 21
+#: observations over 1,610 map units); under ``legacy`` the informed planners' median.
 COVERAGE_PLANNER = "coverage"
+#: The second coverage row of the ``paper`` protocol: the informed planners' median budget.
+COVERAGE_MATCHED = "coverage-matched"
 #: Scenario names (field generators).
 SCENARIOS: tuple[str, ...] = ("advection", "ocean")
 #: Suite names accepted by :func:`get_suite`.
-SUITE_NAMES: tuple[str, ...] = ("table1-advection", "table1-ocean", "table1", "quick")
+SUITE_NAMES: tuple[str, ...] = ("table1-advection", "table1-ocean", "table1", "table1-quick",
+                                "quick")
+#: Protocols of the suites, the default first (see the module docstring).
+PROTOCOLS: tuple[str, ...] = ("paper", "legacy")
+
+#: Prior variance of the ``paper`` protocol: ln 2, GPyTorch's ``ScaleKernel`` outputscale
+#: before training (softplus(0)); the paper's planners ran on GPyTorch.
+PAPER_OUTPUTSCALE = math.log(2.0)
+#: Tree of the ``paper`` protocol, calibrated once at (l_s, l_t) = (30, 20) to the paper's
+#: stated observables only (mean path 1,236 map units with 21.0 observations; V t_max 0.686),
+#: then held fixed (docs/results_table1/paper-protocol/calibration.md). ``Steer`` move as a
+#: fraction of the vehicle's step (advection: 100 map units; ocean: the Wave Glider's 330 km a
+#: week): the chosen branches' legs saturate at it, so the mean path is about 20 times it. The
+#: near radius equals it, as PythonRobotics' RRT* caps its near radius at ``expand_dis``.
+PAPER_EXPAND_FRACTION = 0.62
+#: The tree budget (iterations per planning call): the stated observables do not depend on it
+#: (calibration.md), so it is the largest that keeps Table 1 near 30 min on two cores; the
+#: tree-budget study (``experiments tree-budget``) measures what it changes. Batches of 16
+#: iterations per model call for throughput (iig_tree.py).
+PAPER_ITERATIONS = 200
+PAPER_BATCH_SIZE = 16
+#: Wall-time cap per call of the ``paper`` protocol [s]: a safety net that must not bind.
+PAPER_WALL = 60.0
+
+#: What the ``paper`` protocol chooses and why (written into ``suite.json``).
+PAPER_CHOICES: dict[str, str] = {
+    "outputscale = ln 2 = 0.6931": (
+        "reading of the paper's V values: GPyTorch ScaleKernel's untrained outputscale "
+        "(softplus(0)); the coverage circle at 1,610 units, 21 samples, (30, 20), noise 0.01 "
+        "gives V t_max / t_all 0.670 / 0.657 against the paper's 0.671 / 0.658 (issue 13, "
+        "fact 1); 1.0 under the legacy protocol"),
+    "steer = rrt": (
+        "Sec. IV-A: 'single-threaded Python implementations for RRT sampling from "
+        "[PythonRobotics]': x_feas = the sample when within the expand distance of the nearest "
+        "node, else the point at that distance; near nodes connect to x_feas exactly or not at "
+        "all (RRTStar.choose_parent)"),
+    f"expand_distance = near_radius = {PAPER_EXPAND_FRACTION:g} step": (
+        "the paper's planner parameters are only in its video; calibrated at (30, 20) to the "
+        "stated observables: mean path 1,236 (SD 36) map units with 21.0 observations "
+        "(Sec. IV-A), V t_max 0.686 (Table 1); near radius = expand distance as in "
+        "PythonRobotics' RRT* (find_near_nodes caps r at expand_dis)"),
+    f"max_iterations = {PAPER_ITERATIONS}, batch_size = {PAPER_BATCH_SIZE}": (
+        "the paper stops a plan at predicted V = 0.15, never reached with 21 samples, so its "
+        "trees ended on a cap it does not state; the stated observables do not move with it, "
+        "so the largest budget that keeps Table 1 near 30 min on 2 cores; batches of 16 for "
+        "throughput (iig_tree.py)"),
+    f"max_wall_time = {PAPER_WALL:g} s": (
+        "a safety net only: the iteration budget ends the plans (stop_reasons in episodes.csv "
+        "say which rule did), so results do not depend on the machine's load"),
+    "coverage = stated budget, plus coverage-matched = informed median": (
+        "Sec. IV-A: 'The coverage baseline is given a proportional budget (21 observations, "
+        "1610 map units traveled)'; the ocean has no stated budget and keeps the scenario's "
+        "(27 observations, 0.8 x 26 weeks of Wave Glider travel)"),
+    "land check = the shared segment check, no informed-only buffer": (
+        "the lemniscate has no buffer either; planner and vehicle call the one "
+        "stipp_field_sim segment check (field_region), at the raster's quarter cell"),
+}
 
 #: Tree iterations per planning call (advection, 10 calls per survey; ocean, 13 calls), the
 #: always-on wall-time cap per call [s] (a safety net: the iteration cap should bind, so that
@@ -104,6 +174,12 @@ class Scenario:
         time_unit: Unit of time and ``l_t``.
         source: A user's raster (:class:`~stipp_planner.planning.raster_survey.RasterSource`,
             from a suite file) instead of the named built-in field; None for the built-ins.
+        coverage_rows: ``("matched",)``: one coverage row, :data:`COVERAGE_PLANNER`, at the
+            informed median; ``("stated", "matched")``: :data:`COVERAGE_PLANNER` at the
+            config's coverage budget and :data:`COVERAGE_MATCHED` at the median.
+        land_check: ``"buffer"``: informed planners keep 1/4 step off land
+            (:class:`~stipp_planner.experiments.runner.SafeWater`); ``"segment"``: planner and
+            vehicle apply the one shared segment check, no buffer.
     """
 
     name: str
@@ -113,6 +189,28 @@ class Scenario:
     length_unit: str
     time_unit: str
     source: Any = None
+    coverage_rows: tuple[str, ...] = ("matched",)
+    land_check: str = "buffer"
+
+    def __post_init__(self) -> None:
+        """Validate the coverage rows and the land check.
+
+        Raises:
+            ConfigError: On an unknown value.
+        """
+        if self.coverage_rows not in (("matched",), ("stated", "matched")):
+            raise ConfigError(f"coverage_rows must be ('matched',) or ('stated', 'matched'), "
+                              f"got {self.coverage_rows!r}")
+        if self.land_check not in ("buffer", "segment"):
+            raise ConfigError(f"land_check must be 'buffer' or 'segment', got "
+                              f"{self.land_check!r}")
+
+    @property
+    def coverage_planners(self) -> dict[str, str]:
+        """Coverage row label -> budget (``"stated"``: the config's; ``"matched"``: median)."""
+        if self.coverage_rows == ("matched",):
+            return {COVERAGE_PLANNER: "matched"}
+        return {COVERAGE_PLANNER: "stated", COVERAGE_MATCHED: "matched"}
 
     def config_for(self, setting: Setting) -> PlannerConfig:
         """The scenario's config with the setting's length scales."""
@@ -148,6 +246,7 @@ class Suite:
         seed: Base seed; episode ``i`` draws from ``SeedSequence(seed, spawn_key=(i,))``.
         fit_iterations: Adam iterations of the offline hyperparameter fit.
         fit_dense_points: Size of the dense random design of the reference fit.
+        protocol: One of :data:`PROTOCOLS` (its choices are in the scenarios' configs).
     """
 
     name: str
@@ -157,6 +256,7 @@ class Suite:
     seed: int = 2024
     fit_iterations: int = 200
     fit_dense_points: int = 500
+    protocol: str = "legacy"
 
     def __post_init__(self) -> None:
         """Validate.
@@ -175,6 +275,9 @@ class Suite:
         if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) or (
                 self.episodes < 1):
             raise ConfigError(f"episodes must be a positive integer, got {self.episodes!r}")
+        if self.protocol not in PROTOCOLS:
+            raise ConfigError(f"protocol must be one of {list(PROTOCOLS)}, got "
+                              f"{self.protocol!r}")
 
     def with_episodes(self, episodes: int) -> Suite:
         """Copy with another episode count (validated)."""
@@ -218,7 +321,7 @@ class Suite:
 
         Two runs into one directory must agree on this (resume); the episode count may grow.
         """
-        return {
+        doc: dict[str, Any] = {
             "name": self.name,
             "planners": list(self.planners),
             "seed": self.seed,
@@ -234,23 +337,52 @@ class Suite:
                     "settings": [dataclasses.asdict(s) for s in sc.settings],
                     # Only user rasters carry a source: built-in fingerprints stay as they were.
                     **({} if sc.source is None else {"source": dataclasses.asdict(sc.source)}),
+                    # Likewise the paper protocol's coverage rows and land check.
+                    **({} if sc.coverage_rows == ("matched",) else {
+                        "coverage_rows": dict(sc.coverage_planners)}),
+                    **({} if sc.land_check == "buffer" else {"land_check": sc.land_check}),
                 }
                 for sc in self.scenarios
             ],
         }
+        if self.protocol != "legacy":
+            doc["protocol"] = {"name": self.protocol, "choices": dict(PAPER_CHOICES)}
+        return doc
 
 
-def advection_scenario(*, quick: bool = False) -> Scenario:
+def _paper_tree(step: float) -> dict[str, Any]:
+    """The ``paper`` protocol's planner fields for a vehicle step of ``step`` [map units]."""
+    return dict(outputscale=PAPER_OUTPUTSCALE, steer="rrt",
+                expand_distance=PAPER_EXPAND_FRACTION * step,
+                near_radius=PAPER_EXPAND_FRACTION * step, batch_size=PAPER_BATCH_SIZE,
+                max_iterations=PAPER_ITERATIONS, max_wall_time=PAPER_WALL)
+
+
+def _check_protocol(protocol: str) -> None:
+    if protocol not in PROTOCOLS:
+        raise ConfigError(f"protocol must be one of {list(PROTOCOLS)}, got {protocol!r}")
+
+
+def advection_scenario(*, quick: bool = False, protocol: str = "legacy") -> Scenario:
     """The advection-diffusion half of Table 1 (and Figure 3).
 
     Args:
         quick: Reduced grid, mission and tree budget, one setting.
+        protocol: One of :data:`PROTOCOLS`.
 
     Returns:
         The scenario.
+
+    Raises:
+        ConfigError: On an unknown protocol.
     """
+    _check_protocol(protocol)
     base = PlannerConfig(max_iterations=_ITERATIONS, max_wall_time=_WALL,
                          adaptive_iterations=_ADAPTIVE_ITERATIONS)
+    extra: dict[str, Any] = {}
+    if protocol == "paper":
+        base = base.replace(**_paper_tree(base.step_length))
+        extra = dict(coverage_rows=("stated", "matched"))
     settings = tuple(
         Setting(float(ls), float(lt), in_table=lt != 200)
         for ls in (30, 100) for lt in (20, 100, 200)
@@ -259,20 +391,27 @@ def advection_scenario(*, quick: bool = False) -> Scenario:
         base = base.replace(t_max=40.0, grid_nx=10, grid_ny=10, grid_nt=10,
                             max_iterations=25, max_wall_time=0.5, adaptive_iterations=5,
                             coverage_observations=9, coverage_path_length=640.0)
+        if protocol == "paper":
+            base = base.replace(max_wall_time=PAPER_WALL)
         settings = (Setting(30.0, 20.0),)
     return Scenario(name="advection", config=base, coverage="circle", settings=settings,
-                    length_unit="map units", time_unit="time units")
+                    length_unit="map units", time_unit="time units", **extra)
 
 
-def ocean_scenario(*, quick: bool = False) -> Scenario:
+def ocean_scenario(*, quick: bool = False, protocol: str = "legacy") -> Scenario:
     """The ocean half of Table 1 (and Figure 4): km and days, Wave Glider speed.
 
     Args:
         quick: Reduced grid, mission and tree budget, one setting.
+        protocol: One of :data:`PROTOCOLS`.
 
     Returns:
         The scenario.
+
+    Raises:
+        ConfigError: On an unknown protocol.
     """
+    _check_protocol(protocol)
     from stipp_field_sim.ocean import WAVE_GLIDER_KM_PER_WEEK, WAVE_GLIDER_SPEED_KM_PER_DAY
 
     week = 7.0
@@ -290,29 +429,47 @@ def ocean_scenario(*, quick: bool = False) -> Scenario:
         coverage_path_length=0.8 * (n_obs - 1) * WAVE_GLIDER_KM_PER_WEEK,
     )
     settings = tuple(Setting(float(ls), 100.0) for ls in (5, 40, 100))
+    extra: dict[str, Any] = {}
+    if protocol == "paper":
+        base = base.replace(**_paper_tree(base.step_length))
+        extra = dict(coverage_rows=("stated", "matched"), land_check="segment")
     if quick:
         base = base.replace(t_max=8 * week, grid_nx=10, grid_ny=10, grid_nt=10,
                             max_iterations=25, max_wall_time=0.5, adaptive_iterations=5,
                             coverage_observations=9,
                             coverage_path_length=0.8 * 8 * WAVE_GLIDER_KM_PER_WEEK)
+        if protocol == "paper":
+            base = base.replace(max_wall_time=PAPER_WALL)
         settings = (Setting(100.0, 100.0),)
     return Scenario(name="ocean", config=base, coverage="lemniscate", settings=settings,
-                    length_unit="km", time_unit="days")
+                    length_unit="km", time_unit="days", **extra)
 
 
-def get_suite(name: str) -> Suite:
+def get_suite(name: str, protocol: str | None = None) -> Suite:
     """The suite called ``name`` (one of :data:`SUITE_NAMES`).
 
+    Args:
+        name: Suite name.
+        protocol: One of :data:`PROTOCOLS`; ``None`` for the suite's default (``paper`` for
+            the ``table1`` suites, ``legacy`` for ``quick``, the smoke run of the pipeline).
+
     Raises:
-        ConfigError: If the name is unknown.
+        ConfigError: If the name or the protocol is unknown.
     """
+    if name not in SUITE_NAMES:
+        raise ConfigError(f"unknown suite {name!r}; expected one of {list(SUITE_NAMES)}")
+    if protocol is None:
+        protocol = "legacy" if name == "quick" else "paper"
+    _check_protocol(protocol)
+    adv, ocean = advection_scenario(protocol=protocol), ocean_scenario(protocol=protocol)
     if name == "table1-advection":
-        return Suite(name, (advection_scenario(),))
+        return Suite(name, (adv,), protocol=protocol)
     if name == "table1-ocean":
-        return Suite(name, (ocean_scenario(),))
+        return Suite(name, (ocean,), protocol=protocol)
     if name == "table1":
-        return Suite(name, (advection_scenario(), ocean_scenario()))
-    if name == "quick":
-        return Suite(name, (advection_scenario(quick=True), ocean_scenario(quick=True)),
-                     episodes=2, fit_iterations=20, fit_dense_points=100)
-    raise ConfigError(f"unknown suite {name!r}; expected one of {list(SUITE_NAMES)}")
+        return Suite(name, (adv, ocean), protocol=protocol)
+    if name == "table1-quick":
+        return Suite(name, (adv, ocean), episodes=3, protocol=protocol)
+    return Suite(name, (advection_scenario(quick=True, protocol=protocol),
+                        ocean_scenario(quick=True, protocol=protocol)),
+                 episodes=2, fit_iterations=20, fit_dense_points=100, protocol=protocol)
