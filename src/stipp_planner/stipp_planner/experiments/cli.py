@@ -7,7 +7,8 @@ Usage::
                           [--engine {process,dask}] [--address ADDR] [--no-report]
                           [--no-progress]
     experiments report DIR [--no-figures]
-    experiments tree-budget [--quick] [--episodes N] [--budgets B ...] [--workers N] [--out DIR]
+    experiments tree-budget [--quick] [--episodes N] [--budgets B ...] [--settings LS:LT ...]
+                            [--workers N] [--out DIR]
     experiments list
 
 ``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves), ``table1-quick``
@@ -77,6 +78,9 @@ def _parser() -> argparse.ArgumentParser:
     tb.add_argument("--budgets", type=int, nargs="+", default=None, metavar="B",
                     help="tree budgets [iterations per planning call] (default 50 200 1000 "
                          "4000)")
+    tb.add_argument("--settings", nargs="+", default=None, metavar="LS:LT",
+                    help="(l_s, l_t) settings, e.g. 30:20 (default 30:20 30:100 100:20; "
+                         "quick 30:20)")
     tb.add_argument("--workers", type=int, default=None,
                     help="worker processes (default: the available cores)")
     tb.add_argument("--out", type=Path, default=None,
@@ -129,6 +133,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             budgets = args.budgets or (tb.QUICK_BUDGETS if args.quick else tb.BUDGETS)
             settings = tb.SETTINGS[:1] if args.quick else tb.SETTINGS
+            if args.settings:
+                settings = tuple(tb.parse_setting(v) for v in args.settings)
             episodes = args.episodes or (3 if args.quick else 20)
             out = args.out or Path("results") / ("tree-budget-quick" if args.quick
                                                   else "tree-budget")

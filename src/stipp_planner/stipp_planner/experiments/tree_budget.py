@@ -11,10 +11,13 @@ Student-t interval, Wilcoxon p; :mod:`~stipp_planner.experiments.statistics`), t
 time per call, the mean path length and observation count, and a figure of the difference
 against the budget.
 
-Each budget runs as its own resumable suite in ``OUT/budget-<B>/`` (:func:`run_suite`, so
-Ctrl-C and a rerun resume); ``OUT/episodes.csv`` merges their informed rows with a
-``tree_budget`` column, and ``OUT/summary.md``, ``OUT/statistics.csv`` and
-``OUT/difference_vs_budget.png`` are written from it.
+Each (setting, budget) pair runs as its own resumable suite in ``OUT/budget-<B>-<setting>/``
+(:func:`run_suite`, so Ctrl-C and a rerun resume, and a study can grow by settings, budgets or
+episodes), settings in turn and each setting's budgets smallest first, so an interrupted study
+has whole settings; ``OUT/episodes.csv`` merges their informed rows with a ``tree_budget``
+column, and ``OUT/summary.md``, ``OUT/statistics.csv`` and ``OUT/difference_vs_budget.png`` are
+written from it. The offline hyperparameter fit every suite reports runs with a token budget
+here (20 Adam steps; it is reported, never used for planning).
 """
 
 from __future__ import annotations
@@ -34,13 +37,14 @@ from stipp_planner.experiments.statistics import paired_test
 from stipp_planner.experiments.suites import (
     COVERAGE_MATCHED,
     COVERAGE_PLANNER,
+    Scenario,
     Setting,
     Suite,
     advection_scenario,
 )
 
-__all__ = ["BUDGETS", "QUICK_BUDGETS", "SETTINGS", "budget_suite", "run_tree_budget",
-           "summarise"]
+__all__ = ["BUDGETS", "QUICK_BUDGETS", "SETTINGS", "budget_suite", "parse_setting",
+           "run_tree_budget", "summarise"]
 
 #: Tree budgets [iterations per planning call] of the full study.
 BUDGETS: tuple[int, ...] = (50, 200, 1000, 4000)
@@ -55,9 +59,36 @@ BUDGET_COLUMNS: tuple[str, ...] = (*COLUMNS, "tree_budget")
 _METRICS = ("rmse_t_max", "rmse_all")
 
 
+def parse_setting(text: str) -> tuple[float, float]:
+    """``"30:20"`` -> ``(30.0, 20.0)``.
+
+    Raises:
+        ConfigError: If the text is not two positive numbers separated by a colon.
+    """
+    parts = text.split(":")
+    try:
+        ls, lt = (float(p) for p in parts)
+    except ValueError:
+        raise ConfigError(f"a setting is LS:LT, e.g. 30:20, got {text!r}") from None
+    if not (ls > 0 and lt > 0 and math.isfinite(ls) and math.isfinite(lt)):
+        raise ConfigError(f"a setting's length scales must be positive, got {text!r}")
+    return ls, lt
+
+
 def budget_suite(budget: int, settings: Sequence[tuple[float, float]], episodes: int,
-                 seed: int = 2024) -> Suite:
+                 seed: int = 2024, scenario: Scenario | None = None) -> Suite:
     """The ``paper`` protocol's advection scenario with ``budget`` iterations per plan.
+
+    The suite's coverage run (every suite has one) keeps a single row, at the informed median;
+    the study does not use it.
+
+    Args:
+        budget: Iterations per planning call.
+        settings: ``(l_s, l_t)`` pairs.
+        episodes: Paired episodes per planner and setting.
+        seed: Suite seed (the suites' 2024: episode ``i`` is Table 1's episode ``i``).
+        scenario: Another scenario to move the budget of (tests: a tiny one); ``None`` for
+            the ``paper`` protocol's advection scenario.
 
     Raises:
         ConfigError: If the budget is not a positive integer or no setting is given.
@@ -66,35 +97,41 @@ def budget_suite(budget: int, settings: Sequence[tuple[float, float]], episodes:
         raise ConfigError(f"tree budget must be a positive integer, got {budget!r}")
     if not settings:
         raise ConfigError("tree-budget study needs at least one (l_s, l_t) setting")
-    sc = advection_scenario(protocol="paper")
+    sc = advection_scenario(protocol="paper") if scenario is None else scenario
     sc = dataclasses.replace(sc, config=sc.config.replace(max_iterations=budget),
-                             settings=tuple(Setting(float(a), float(b)) for a, b in settings))
+                             settings=tuple(Setting(float(a), float(b)) for a, b in settings),
+                             coverage_rows=("matched",))
     return Suite(f"tree-budget-{budget}", (sc,), planners=PLANNERS, episodes=episodes,
-                 seed=seed, protocol="paper")
+                 seed=seed, fit_iterations=20, fit_dense_points=50, protocol="paper")
 
 
 def run_tree_budget(out: Path | str, *, budgets: Sequence[int] = BUDGETS,
                     settings: Sequence[tuple[float, float]] = SETTINGS, episodes: int = 20,
-                    workers: int | None = None, progress: bool = True) -> list[Path]:
-    """Run (or resume) every budget, then merge and summarise.
+                    workers: int | None = None, progress: bool = True,
+                    scenario: Scenario | None = None) -> list[Path]:
+    """Run (or resume) every setting and budget, then merge and summarise.
 
-    Budgets run smallest first, so an interrupted study has its cheap budgets complete.
+    Settings run in turn, each one's budgets smallest first.
 
     Returns:
         The files written by :func:`summarise`.
     """
     out = Path(out)
-    for budget in sorted(budgets):
-        suite = budget_suite(int(budget), settings, episodes)
-        report = run_suite(suite, out / f"budget-{budget}", workers=workers, progress=progress)
-        print(f"tree budget {budget}: {report.computed} computed, {report.skipped} already "
-              f"done, {report.failed} failed; wall time {report.wall_time:.1f} s")
+    for setting in settings:
+        for budget in sorted(budgets):
+            suite = budget_suite(int(budget), [setting], episodes, scenario=scenario)
+            key = suite.scenarios[0].settings[0].key
+            report = run_suite(suite, out / f"budget-{budget}-{key}", workers=workers,
+                               progress=progress)
+            print(f"tree budget {budget}, {key}: {report.computed} computed, "
+                  f"{report.skipped} already done, {report.failed} failed; wall time "
+                  f"{report.wall_time:.1f} s", flush=True)
     return summarise(out)
 
 
 def _merged_rows(out: Path) -> list[dict[str, str]]:
     rows = []
-    for sub in sorted(out.glob("budget-*"), key=lambda p: int(p.name.split("-")[1])):
+    for sub in sorted(out.glob("budget-*"), key=lambda p: (int(p.name.split("-")[1]), p.name)):
         budget = sub.name.split("-")[1]
         for r in read_episodes(sub / "episodes.csv"):
             if r["planner"] in (COVERAGE_PLANNER, COVERAGE_MATCHED):
