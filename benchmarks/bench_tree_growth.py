@@ -160,6 +160,7 @@ def run_pair(n: int, ls: float, lt: float, args: argparse.Namespace, grid) -> di
         out[f"nodes_per_s_{size}"] = tree.size / w
     out["per_node_us"] = out["per_node_us_2000"]
     out["call_2000_s"] = statistics.median(walls[2000])
+    out["call_2000_walls_s"] = walls[2000]  # in order: the first call faults in its pages
     out["batched_us"] = batched
     out["overhead_ratio"] = out["per_node_us"] / batched
     tree, m = trees[2000]
@@ -241,8 +242,10 @@ def main() -> int:
                       f"{r[f'nodes_per_s_{s}']:7.0f} nodes/s, "
                       f"{r[f'evaluated_{s}']} candidates evaluated")
             print(f"  replanning call of 2,000 nodes: median {r['call_2000_s']:.3f} s "
-                  f"(calls on one buffer pool, as the planner's; minor page faults per call "
-                  f"{r['page_faults_2000']})")
+                  f"(calls on one buffer pool, as the planner's: "
+                  + ", ".join(f"{w:.3f} s / {f} page faults"
+                              for w, f in zip(r["call_2000_walls_s"], r["page_faults_2000"],
+                                              strict=True)) + ")")
             print(f"  batched (64 candidates of the root per call): {r['batched_us']:.1f} us/"
                   f"candidate; in-tree / batched = {r['overhead_ratio']:.2f}")
             print(f"  LOVE float32 ({r['love_nodes']}-node tree): "
