@@ -9,6 +9,7 @@ Usage::
     experiments report DIR [--no-figures]
     experiments tree-budget [--quick] [--episodes N] [--budgets B ...] [--settings LS:LT ...]
                             [--workers N] [--out DIR]
+    experiments mean-sensitivity --run DIR [--out DIR]
     experiments list
 
 ``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves), ``table1-quick``
@@ -20,7 +21,9 @@ figures (see :mod:`stipp_planner.experiments.report`). The default ``DIR`` is
 ``results/SUITE``. ``--engine dask --address ADDR`` runs the episodes on the workers of a
 running Dask scheduler instead of a local process pool (README, "Running a suite on a
 cluster"). ``tree-budget`` runs the tree-budget sensitivity study
-(:mod:`stipp_planner.experiments.tree_budget`).
+(:mod:`stipp_planner.experiments.tree_budget`). ``mean-sensitivity`` rescores a finished run's
+final maps with a constant prior mean from each episode's samples
+(:mod:`stipp_planner.experiments.mean_sensitivity`).
 """
 
 from __future__ import annotations
@@ -86,6 +89,12 @@ def _parser() -> argparse.ArgumentParser:
     tb.add_argument("--out", type=Path, default=None,
                     help="output directory (default: results/tree-budget[-quick])")
     tb.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ms = sub.add_parser("mean-sensitivity", help="rescore a run's final maps with zero and "
+                        "sample-mean prior means (see experiments.mean_sensitivity)")
+    ms.add_argument("--run", type=Path, required=True,
+                    help="run directory (suite.json, episodes.csv, episodes/)")
+    ms.add_argument("--out", type=Path, default=None,
+                    help="output directory (default: the run directory)")
     sub.add_parser("list", help="list the suites and their settings")
     return p
 
@@ -128,6 +137,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if missing:
             print(f"experiments: error: {missing}", file=sys.stderr)
             return 2
+        if args.command == "mean-sensitivity":
+            from stipp_planner.experiments.mean_sensitivity import run_mean_sensitivity
+
+            files = run_mean_sensitivity(args.run, args.out)
+            print(f"wrote {len(files)} files; see {files[-1]}")
+            return 0
         if args.command == "tree-budget":
             from stipp_planner.experiments import tree_budget as tb
 
