@@ -44,6 +44,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from host import rss_mb
 
 ROOT = Path(__file__).resolve().parents[1]
 MAPPER = ROOT / "install" / "stipp_planner" / "lib" / "stipp_planner" / "mapper"
@@ -122,14 +123,6 @@ def publish(ns: str, rate: float, duration: float, t0: float, batch_size: int) -
     time.sleep(1.0)
     node.destroy_node()
     rclpy.try_shutdown()
-
-
-def rss_mb(pid: int) -> float:
-    """Resident set size of process ``pid`` [MB]."""
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) / 1024
-    return math.nan
 
 
 def cpu_seconds(pid: int) -> float:

@@ -9,9 +9,9 @@ from __future__ import annotations
 import os
 
 
-def rss_mb() -> float:
-    """This process's resident set size [MiB] (``/proc/self/statm``)."""
-    with open("/proc/self/statm") as fh:
+def rss_mb(pid: int | str = "self") -> float:
+    """Resident set size of process ``pid`` (default: this one) [MiB] (``/proc/<pid>/statm``)."""
+    with open(f"/proc/{pid}/statm") as fh:
         return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 

@@ -32,6 +32,7 @@ import time
 
 import numpy as np
 import torch
+from host import load_average
 from threadpoolctl import threadpool_limits
 
 from stipp_planner.gp import information, native
@@ -80,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
                             rng.uniform(50, 100, k)])
     print(f"# exact information gain, m = {grid.size}, n = {n}, l_s = {args.ls:g}, "
           f"l_t = {args.lt:g}, {k} candidates per call, medians of {args.reps} calls; "
-          f"{os.cpu_count()} cpus, load {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+          f"{os.cpu_count()} cpus, load {load_average()}")
     with threadpool_limits(limits=1, user_api="blas"):
         for threads in (2, 1):
             torch.set_num_threads(threads)
