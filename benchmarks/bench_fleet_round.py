@@ -10,15 +10,18 @@ as pending observations, 25 map units of separation), timed by
 Settings (the wall-time cap is lifted so the tree budget, not the load, sets the work):
 
 * ``today``: the packaged defaults' tree budget (``max_iterations``, one candidate per call);
-* ``2000 nodes``: ``max_nodes = 2000`` (with the iteration cap lifted), and ``batch_size``
-  from ``--batch-size``, only if :class:`PlannerConfig` has these settings (issue 12's batched
-  growth); otherwise the row says it was skipped.
+* ``2000 nodes``: ``max_nodes = 2000`` with the iteration cap lifted, ``batch_size`` from
+  ``--batch-size`` and branch-and-bound pruning off. With pruning on, the bound prunes most
+  candidates once a good branch exists and a tree stops growing well short of 2,000 nodes
+  (it then runs on until the lifted iteration cap: hours), so, as in ``bench_tree_growth.py``,
+  the trees grow to their node count with every candidate evaluated. The sizes reached are
+  printed; a tree short of 2,000 nodes is reported.
 
 Target: a round <= 4 s at 2,000-node trees on this 2-core machine. Prints medians, the target
 and the ratio.
 
 Usage: ``tools/run.sh python benchmarks/bench_fleet_round.py [--repeats 3] [--threads 1]
-[--batch-size 32]``
+[--batch-size 16]``
 """
 
 from __future__ import annotations
@@ -31,7 +34,6 @@ from blas_threads import pin_blas_threads
 # Thread counts must be fixed before numpy / torch load their BLAS.
 pin_blas_threads(sys.argv[1:])
 
-import dataclasses  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 
@@ -75,8 +77,8 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--threads", type=int, default=1, help="BLAS/torch threads (default 1)")
-    p.add_argument("--batch-size", type=int, default=32,
-                   help="batch_size of the 2,000-node row (if the config has it)")
+    p.add_argument("--batch-size", type=int, default=16,
+                   help="batch_size of the 2,000-node row (default 16, as bench_tree_growth)")
     p.add_argument("--config", default=None, help="planner YAML (default: packaged defaults)")
     args = p.parse_args()
 
@@ -89,13 +91,9 @@ def main() -> int:
     from stipp_planner.planning.planners import TreePlanner
 
     base = load_planner_config(args.config).replace(max_wall_time=1e6)
-    fields = {f.name for f in dataclasses.fields(PlannerConfig)}
-    settings: dict[str, PlannerConfig | None] = {"today": base}
-    if "max_nodes" in fields:
-        extra = {"batch_size": args.batch_size} if "batch_size" in fields else {}
-        settings["2000 nodes"] = base.replace(max_nodes=2000, max_iterations=10**6, **extra)
-    else:
-        settings["2000 nodes"] = None
+    settings: dict[str, PlannerConfig] = {"today": base}
+    settings["2000 nodes"] = base.replace(max_nodes=2000, max_iterations=10**6,
+                                          batch_size=args.batch_size, pruning=False)
     states = fleet_states()
     grid = QueryGrid.regular(bounds=states[0].bounds, t_range=(0.0, base.t_max),
                              nx=base.grid_nx, ny=base.grid_ny, nt=base.grid_nt)
@@ -115,15 +113,11 @@ def main() -> int:
 
     print(f"fleet round: N = {N_ROBOTS}, m = {grid.size} query points, "
           f"{states[0].samples_y.size} shared samples, t = 50, threads {args.threads}, "
-          f"repeats {args.repeats} (+1 warm-up), wall-time cap lifted")
+          f"repeats {args.repeats} (+1 warm-up), wall-time cap lifted", flush=True)
     print(f"{'setting':>11} {'median[s]':>10} {'min[s]':>8} {'max[s]':>8} "
           f"{'nodes per tree (median round)':>30}")
     medians: dict[str, float] = {}
     for name, cfg in settings.items():
-        if cfg is None:
-            print(f"{name:>11}  skipped: PlannerConfig has no max_nodes on this branch "
-                  "(issue 12's batched growth not merged)")
-            continue
         one_round(cfg, 999)  # warm-up (imports, compiled kernel, caches)
         runs = [one_round(cfg, r) for r in range(args.repeats)]
         walls = [w for w, _ in runs]
@@ -132,13 +126,12 @@ def main() -> int:
         sizes = runs[walls.index(sorted(walls)[len(walls) // 2])][1]
         label = name if name != "today" else f"today({cfg.max_iterations} it)"
         print(f"{label:>11} {med:10.3f} {min(walls):8.3f} {max(walls):8.3f} "
-              f"{str(sizes):>30}")
+              f"{str(sizes):>30}", flush=True)
+        if name == "2000 nodes" and any(size != 2000 for _, sz in runs for size in sz):
+            print(f"  note: trees short of 2,000 nodes: {[sz for _, sz in runs]}", flush=True)
     for name, med in medians.items():
         print(f"{name}: median round {med:.3f} s, target <= {TARGET_S:g} s, "
               f"ratio {med / TARGET_S:.2f}")
-    if "2000 nodes" not in medians:
-        print("target (2,000-node trees): not measurable on this branch")
-        return 0
     ok = medians["2000 nodes"] <= TARGET_S
     print(f"target round <= {TARGET_S:g} s at 2,000 nodes: {'met' if ok else 'MISSED'}")
     return 0 if ok else 1

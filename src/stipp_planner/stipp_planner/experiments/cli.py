@@ -34,6 +34,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from stipp_planner.errors import StippError
+from stipp_planner.experiments import fleet_suite
 from stipp_planner.experiments.suites import PROTOCOLS, SUITE_NAMES, get_suite
 
 __all__ = ["main"]
@@ -95,6 +96,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="run directory (suite.json, episodes.csv, episodes/)")
     ms.add_argument("--out", type=Path, default=None,
                     help="output directory (default: the run directory)")
+    fl = sub.add_parser("fleet", help="1, 2 and 4 vehicles: coordinated vs independent IIG-ST vs "
+                        "split coverage (see experiments.fleet_suite)")
+    fleet_suite.add_arguments(fl)
     sub.add_parser("list", help="list the suites and their settings")
     return p
 
@@ -143,6 +147,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             files = run_mean_sensitivity(args.run, args.out)
             print(f"wrote {len(files)} files; see {files[-1]}")
             return 0
+        if args.command == "fleet":
+            try:
+                return fleet_suite.run_from_args(args)
+            except KeyboardInterrupt:
+                print("experiments: interrupted; run the same command again to resume",
+                      file=sys.stderr)
+                return 130
         if args.command == "tree-budget":
             from stipp_planner.experiments import tree_budget as tb
 

@@ -118,22 +118,34 @@ def path_votes(paths: Sequence[Sequence[int]], similarity: float = 0.6) -> np.nd
     """
     n = len(paths)
     votes = np.zeros(n, dtype=np.int64)
-    arrays = [np.asarray(p, dtype=np.int64) for p in paths]
-    for i in range(n - 1):
-        for j in range(i + 1, n):
-            length = min(arrays[i].size, arrays[j].size)
-            shared = int(np.count_nonzero(arrays[i][:length] == arrays[j][:length]))
-            if shared / length > similarity:
-                if arrays[i].size > arrays[j].size:
-                    votes[i] += 1
-                    votes[j] -= 1
-                else:
-                    votes[i] -= 1
-                    votes[j] += 1
-            else:
-                votes[i] += 1
-                votes[j] += 1
+    if n < 2:
+        return votes
+    lengths = np.array([len(p) for p in paths], dtype=np.int64)
+    padded = np.full((n, int(lengths.max())), -1, dtype=np.int64)
+    for k, p in enumerate(paths):
+        padded[k, : lengths[k]] = p
+    # All pairs at once, a block of rows at a time (a 2,000-node tree has ~1,500 paths: the
+    # pairwise loop took 3 s there). Row i's votes: +1 from every dissimilar pair; from a
+    # similar pair, +1 if i wins (the strictly longer when i comes first, the longer or equal
+    # when i comes second: on equal length the later path wins), else -1.
+    cols = np.arange(n)
+    for r0 in range(0, n, _VOTE_BLOCK):
+        rows = slice(r0, min(r0 + _VOTE_BLOCK, n))
+        li, lj = lengths[rows, None], lengths[None, :]
+        shortest = np.minimum(li, lj)
+        shared = np.zeros(shortest.shape, dtype=np.int64)
+        for k in range(padded.shape[1]):
+            shared += (padded[rows, k, None] == padded[None, :, k]) & (k < shortest)
+        similar = shared / shortest > similarity
+        later = cols[None, :] > cols[rows, None]
+        loses = similar & np.where(later, li <= lj, li < lj)
+        loses[np.arange(loses.shape[0]), cols[rows]] = False
+        votes[rows] = (n - 1) - 2 * np.count_nonzero(loses, axis=1)
     return votes
+
+
+#: Rows of the pairwise vote matrix formed at once (bounds its memory: 512 x n int64).
+_VOTE_BLOCK = 512
 
 
 def select_path(
