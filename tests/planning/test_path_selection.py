@@ -75,6 +75,15 @@ def test_votes_match_reference_on_random_trees() -> None:
         assert path_votes(paths, 0.6).tolist() == _votes_reference(paths, 0.6)
 
 
+def test_votes_match_reference_across_row_blocks() -> None:
+    """A tree wide enough that the vote matrix is formed in several row blocks."""
+    rng = np.random.default_rng(5)
+    parents = [-1] + [int(rng.integers(0, i)) for i in range(1, 1800)]
+    paths = candidate_paths(parents, 0.4)
+    assert len(paths) > 600  # more than one block of 512 rows (path_selection._VOTE_BLOCK)
+    assert path_votes(paths, 0.6).tolist() == _votes_reference(paths, 0.6)
+
+
 def test_select_path_prefers_information_among_top_votes() -> None:
     info = np.array([0, 1, 1, 2, 2, 2, 3.0, 3.0, 2.5])
     # p0 and p2 tie at 2 votes; p0's leaf (6) has 3.0 > p2's leaf (8) 2.5.

@@ -335,14 +335,15 @@ def add_arguments(p: Any) -> None:
     """The fleet suite's options (shared by ``main`` and the ``experiments`` CLI)."""
     from stipp_planner.experiments.suites import PROTOCOLS
 
-    p.add_argument("--episodes", type=int, default=20,
+    p.add_argument("--episodes", type=int, default=None,
                    help="paired episodes per (N, method) (default 20; quick 1)")
     p.add_argument("--robots", type=int, nargs="+", default=[1, 2, 4])
     p.add_argument("--protocol", choices=PROTOCOLS, default="paper",
                    help="planner protocol (default paper, as Table 1)")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--quick", action="store_true",
-                   help="1 episode, 8 x 8 x 11 planning grid, 20 iterations (smoke run)")
+                   help="8 x 8 x 11 planning grid, 20 iterations, 1 episode unless --episodes (smoke "
+                        "run)")
     p.add_argument("--no-figures", action="store_true", help="tables only")
     p.add_argument("--out", type=Path, default=None,
                    help="output directory (default results/fleet[-quick])")
@@ -352,9 +353,9 @@ def run_from_args(args: Any) -> int:
     """Run the suite from parsed :func:`add_arguments` options and print its tables."""
     from stipp_planner.errors import InvalidInputError
 
-    if args.episodes < 1 or args.workers < 1 or any(n < 1 for n in args.robots):
+    episodes = args.episodes if args.episodes is not None else (1 if args.quick else 20)
+    if episodes < 1 or args.workers < 1 or any(n < 1 for n in args.robots):
         raise InvalidInputError("--episodes, --workers and --robots must be >= 1")
-    episodes = 1 if args.quick else args.episodes
     out = args.out or Path("results/fleet-quick" if args.quick else "results/fleet")
     tic = time.perf_counter()
     rows = run_suite(out, episodes, args.robots, protocol=args.protocol, quick=args.quick,
