@@ -306,8 +306,11 @@ def figure(rows: list[dict[str, Any]], path: Path) -> Path:
 
 
 def summarise(out: Path, rows: list[dict[str, Any]], *, figures: bool = True) -> str:
-    """Write ``episodes.csv``, ``table.md``, ``statistics.md`` (and ``fleet.png``); return
-    the table and statistics as markdown."""
+    """Write ``episodes.csv``, ``table.md``, ``statistics.md`` and ``fleet.png``.
+
+    Returns:
+        The table and the statistics as markdown.
+    """
     with (out / "episodes.csv").open("w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS)
         w.writeheader()
@@ -342,8 +345,8 @@ def add_arguments(p: Any) -> None:
                    help="planner protocol (default paper, as Table 1)")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--quick", action="store_true",
-                   help="8 x 8 x 11 planning grid, 20 iterations, 1 episode unless --episodes (smoke "
-                        "run)")
+                   help="8 x 8 x 11 planning grid, 20 iterations, 1 episode unless "
+                        "--episodes (smoke run)")
     p.add_argument("--no-figures", action="store_true", help="tables only")
     p.add_argument("--out", type=Path, default=None,
                    help="output directory (default results/fleet[-quick])")
