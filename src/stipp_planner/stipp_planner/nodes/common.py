@@ -211,10 +211,13 @@ class EarlySamples:
             del self._held[0]
             self.dropped += 1
 
-    def hold_if_early(self, node: object, gate: SampleGate, msg: object) -> bool:
+    def hold_if_early(self, node: object, gate: SampleGate, msg: object,
+                      item: object | None = None) -> bool:
         """Hold ``msg`` if ``node``'s clock is unset and ``gate`` would call it future.
 
         The shared first step of every node's sample callback; returns whether it was held.
+        ``item`` (default ``msg``) is what is held and later released: a caller that needs
+        more than the message back (a fleet planner: the vehicle it came from) holds a tuple.
         """
         from stipp_contract import ros_io
 
@@ -225,7 +228,7 @@ class EarlySamples:
                            msg.header.frame_id, 0.0)
         if early is None or early[0] != "stamp_in_future":
             return False
-        self.hold(msg)
+        self.hold(msg if item is None else item)
         return True
 
     def __len__(self) -> int:
@@ -238,7 +241,7 @@ class EarlySamples:
         return max(0.0, time.monotonic() - self._since - self.max_wait)
 
     def release(self, clock_unset: bool) -> list[object]:
-        """The held messages, in arrival order, once the clock runs."""
+        """The held messages (or items), in arrival order, once the clock runs."""
         if not self._held or clock_unset:
             return []
         held, self._held, self._since = self._held, [], None

@@ -358,10 +358,8 @@ class PlannerNode(Node):
         # (stamp, vehicle) of each sample: a fleet's samples in time order, vehicle order
         # within an instant (the headless fleet's order, whatever order they arrive in).
         self._order: list[tuple[float, int]] = []
-        # A held sample message's vehicle, by id; the entry keeps the message itself, so its
-        # id cannot be reused by another message while the entry exists.
-        self._vehicle_of: dict[int, tuple[SampleMsg, int]] = {}
-        self._ahead: list[tuple[float, SampleMsg]] = []  # sim time: ahead of a lagging /clock
+        # Sim time: samples ahead of a lagging /clock, (stamp, message, vehicle).
+        self._ahead: list[tuple[float, SampleMsg, int]] = []
         self._keys: set[tuple[int, float, float, str]] = set()
         self._recovered_keys: set[tuple[int, float, float, str]] = set()
         self._mission_start_param = self._param("mission_start")
@@ -649,24 +647,21 @@ class PlannerNode(Node):
 
     def _on_sample_msg(self, msg: SampleMsg, vehicle: int | None = None) -> None:
         self._received += 1
-        if vehicle is not None and vehicle != self._rank:
-            self._vehicle_of[id(msg)] = (msg, vehicle)
-        self._on_sample(msg)
+        self._on_sample(msg, self._rank if vehicle is None else vehicle)
 
-    def _on_sample(self, msg: SampleMsg, replayed: bool = False) -> None:
-        if not replayed and self._early.hold_if_early(self, self._gate, msg):
+    def _on_sample(self, msg: SampleMsg, vehicle: int, replayed: bool = False) -> None:
+        """One sample of ``vehicle`` (its rank in the fleet; this vehicle's own otherwise)."""
+        if not replayed and self._early.hold_if_early(self, self._gate, msg, (msg, vehicle)):
             return
-        if not replayed and self._sim_time() and self._hold_ahead_of_clock(msg):
+        if not replayed and self._sim_time() and self._hold_ahead_of_clock(msg, vehicle):
             return
-        held = self._vehicle_of.pop(id(msg), None)
-        vehicle = held[1] if held is not None and held[0] is msg else self._rank
         key = _sample_key(msg)
         if key in self._recovered_keys:  # the training_set brought it first: no rejection
             self._recovered_keys.discard(key)
             return
         self._admit(msg, key, vehicle)
 
-    def _hold_ahead_of_clock(self, msg: SampleMsg) -> bool:
+    def _hold_ahead_of_clock(self, msg: SampleMsg, vehicle: int) -> bool:
         """Hold a sample stamped after ``now`` on simulated time, until the clock reaches it.
 
         On simulated time ``/clock`` comes on its own topic and can lag the samples (a fleet's
@@ -681,17 +676,17 @@ class PlannerNode(Node):
         if verdict is None or verdict[0] != "stamp_in_future" or len(self._ahead) >= 100_000 \
                 or stamp > now + 2.0 * self._config.replanning_interval:
             return False
-        self._ahead.append((stamp, msg))
+        self._ahead.append((stamp, msg, vehicle))
         return True
 
     def _release_ahead_of_clock(self) -> None:
         if not self._ahead:
             return
         now = self._now() + self._param("stamp_tolerance")
-        due = [m for stamp, m in self._ahead if stamp <= now]
-        self._ahead = [(stamp, m) for stamp, m in self._ahead if stamp > now]
-        for m in due:
-            self._on_sample(m, replayed=True)
+        due = [(m, v) for stamp, m, v in self._ahead if stamp <= now]
+        self._ahead = [held for held in self._ahead if held[0] > now]
+        for m, v in due:
+            self._on_sample(m, v, replayed=True)
 
     def _on_training_set(self, msg: SampleArray) -> None:
         fresh = [m for m in msg.samples if _sample_key(m) not in self._keys]
@@ -769,8 +764,8 @@ class PlannerNode(Node):
     # Replanning -----------------------------------------------------------------------
 
     def _tick(self) -> None:
-        for msg in self._early.release(sim_clock_unset(self)):
-            self._on_sample(msg, replayed=True)
+        for msg, vehicle in self._early.release(sim_clock_unset(self)):
+            self._on_sample(msg, vehicle, replayed=True)
         self._release_ahead_of_clock()
         if self._job is not None:
             if not self._job.done.is_set():
