@@ -340,13 +340,32 @@ void run(const Args &a, int n_threads) {
 // stay in cache for every candidate, and a candidate reads kTreeBlock W contiguous doubles of
 // each of its parent's rows per block.
 constexpr long kTreeBlock = 32;
+// A candidate walks its parent's nt rows (and its child's) side by side, 2 nt streams at once:
+// more than the hardware prefetchers follow, so with parents that are not in cache each vector's
+// loads waited on memory. Each row is prefetched kPrefetchAhead doubles ahead, at every vector
+// (every second vector, i.e. once per 64-byte line with AVX2, was 20-30 % slower: the rows are
+// not line-aligned). Measured at n = 21, r = 19, 16 candidates of 16 distinct parents not in
+// cache, children's variances written: 165-183 us per candidate without, 105-110 us with (one
+// shared parent, nothing written: 71 us). Streaming (non-temporal) stores of the children's
+// rows were tried and took 200 us: a 32-byte store per row and vector leaves every
+// write-combining buffer half full.
+constexpr long kPrefetchAhead = 32;
 
 template <int R>
 void tree_candidate(const Args &a, long b, double *c, long v0, long v1) {
   const long vectors = a.ns / W;
+  const double *up = a.u_c[b];
+  double *kp = a.u_kids && a.u_kids[b] ? a.u_kids[b] : nullptr;
   for (long v = v0; v < v1; ++v) {
     const long i = W * v;
-    Cols cols{a.ks_past + i, nullptr, a.u_c[b] + i, a.ns, a.ns, a.ns};
+    if (i + kPrefetchAhead < a.ns) {
+      for (long t = 0; t < a.nt; ++t)
+        __builtin_prefetch(up + t * a.ns + i + kPrefetchAhead, 0, 3);
+      if (kp)
+        for (long t = 0; t < a.nt; ++t)
+          __builtin_prefetch(kp + t * a.ns + i + kPrefetchAhead, 1, 3);
+    }
+    Cols cols{a.ks_past + i, nullptr, up + i, a.ns, a.ns, a.ns};
     if (a.ks_past_tiles) {
       cols.ks_past = a.ks_past_tiles + v * a.n_past * W;
       cols.ld_past = W;
