@@ -75,6 +75,23 @@ def test_votes_match_reference_on_random_trees() -> None:
         assert path_votes(paths, 0.6).tolist() == _votes_reference(paths, 0.6)
 
 
+def test_votes_match_reference_on_a_wide_tree() -> None:
+    # A planning tree's shape: few levels, hundreds of leaves, many equal-length paths.
+    rng = np.random.default_rng(5)
+    parents = [-1]
+    level = [0]
+    for _ in range(6):
+        nxt = []
+        for _ in range(len(level) * 3):
+            parents.append(int(rng.choice(level)))
+            nxt.append(len(parents) - 1)
+        level = nxt[:120]
+    paths = candidate_paths(parents, 0.4)
+    assert len(paths) > 200
+    for sim in (0.3, 0.6, 0.9):
+        assert path_votes(paths, sim).tolist() == _votes_reference(paths, sim)
+
+
 def test_select_path_prefers_information_among_top_votes() -> None:
     info = np.array([0, 1, 1, 2, 2, 2, 3.0, 3.0, 2.5])
     # p0 and p2 tie at 2 votes; p0's leaf (6) has 3.0 > p2's leaf (8) 2.5.

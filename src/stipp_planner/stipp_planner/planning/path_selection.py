@@ -109,6 +109,11 @@ def path_votes(paths: Sequence[Sequence[int]], similarity: float = 0.6) -> np.nd
     other loses one (on equal length the later path wins, as in the IIG reference);
     otherwise both are distinct enough and both gain a vote.
 
+    Every pair is compared (``n (n - 1) / 2`` of them, a few hundred thousand for the leaves
+    of a 2,000-node tree): one numpy comparison of a path against all later ones, with the
+    paths padded into one ``(n, longest)`` array, instead of a Python loop over pairs (which
+    took 0.9 s for 740 paths).
+
     Args:
         paths: Paths as node-index sequences.
         similarity: Similarity ratio threshold in ``[0, 1)``.
@@ -118,21 +123,25 @@ def path_votes(paths: Sequence[Sequence[int]], similarity: float = 0.6) -> np.nd
     """
     n = len(paths)
     votes = np.zeros(n, dtype=np.int64)
-    arrays = [np.asarray(p, dtype=np.int64) for p in paths]
+    if n < 2:
+        return votes
+    lengths = np.fromiter((len(p) for p in paths), np.int64, n)
+    nodes = np.zeros((n, int(lengths.max())), dtype=np.int64)
+    for i, p in enumerate(paths):
+        nodes[i, : lengths[i]] = p
+    valid = np.arange(nodes.shape[1])[None, :] < lengths[:, None]
     for i in range(n - 1):
-        for j in range(i + 1, n):
-            length = min(arrays[i].size, arrays[j].size)
-            shared = int(np.count_nonzero(arrays[i][:length] == arrays[j][:length]))
-            if shared / length > similarity:
-                if arrays[i].size > arrays[j].size:
-                    votes[i] += 1
-                    votes[j] -= 1
-                else:
-                    votes[i] -= 1
-                    votes[j] += 1
-            else:
-                votes[i] += 1
-                votes[j] += 1
+        later = slice(i + 1, n)
+        # Positions < min(l_i, l_j) are exactly those valid in both rows.
+        shared = np.count_nonzero((nodes[later] == nodes[i]) & valid[later] & valid[i], axis=1)
+        similar = shared / np.minimum(lengths[i], lengths[later]) > similarity
+        # Similar: the strictly longer path +1, the other -1 (equal length: the later wins);
+        # distinct: both +1.
+        i_wins = similar & (lengths[i] > lengths[later])
+        delta_j = np.where(i_wins, -1, 1)
+        votes[later] += delta_j
+        votes[i] += int(np.count_nonzero(~similar | i_wins)) - int(
+            np.count_nonzero(similar & ~i_wins))
     return votes
 
 
