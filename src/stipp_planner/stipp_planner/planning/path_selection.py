@@ -22,6 +22,9 @@ from stipp_planner.errors import InvalidInputError
 
 __all__ = ["candidate_paths", "dfs_preorder", "path_votes", "select_path"]
 
+#: Pairs per block of :func:`path_votes` (bounds its temporary arrays).
+_VOTE_BLOCK_CELLS = 1 << 18
+
 
 def _children(parents: Sequence[int]) -> list[list[int]]:
     n = len(parents)
@@ -110,9 +113,9 @@ def path_votes(paths: Sequence[Sequence[int]], similarity: float = 0.6) -> np.nd
     otherwise both are distinct enough and both gain a vote.
 
     Every pair is compared (``n (n - 1) / 2`` of them, a few hundred thousand for the leaves
-    of a 2,000-node tree): one numpy comparison of a path against all later ones, with the
-    paths padded into one ``(n, longest)`` array, instead of a Python loop over pairs (which
-    took 0.9 s for 740 paths).
+    of a 2,000-node tree): the paths are padded into one ``(n, longest)`` array and compared a
+    block of rows against all rows at a time, instead of a Python loop over pairs (which took
+    0.9 s for the 740 paths of a 1,000-node tree).
 
     Args:
         paths: Paths as node-index sequences.
@@ -126,22 +129,30 @@ def path_votes(paths: Sequence[Sequence[int]], similarity: float = 0.6) -> np.nd
     if n < 2:
         return votes
     lengths = np.fromiter((len(p) for p in paths), np.int64, n)
-    nodes = np.zeros((n, int(lengths.max())), dtype=np.int64)
-    for i, p in enumerate(paths):
-        nodes[i, : lengths[i]] = p
-    valid = np.arange(nodes.shape[1])[None, :] < lengths[:, None]
-    for i in range(n - 1):
-        later = slice(i + 1, n)
-        # Positions < min(l_i, l_j) are exactly those valid in both rows.
-        shared = np.count_nonzero((nodes[later] == nodes[i]) & valid[later] & valid[i], axis=1)
-        similar = shared / np.minimum(lengths[i], lengths[later]) > similarity
-        # Similar: the strictly longer path +1, the other -1 (equal length: the later wins);
-        # distinct: both +1.
-        i_wins = similar & (lengths[i] > lengths[later])
-        delta_j = np.where(i_wins, -1, 1)
-        votes[later] += delta_j
-        votes[i] += int(np.count_nonzero(~similar | i_wins)) - int(
-            np.count_nonzero(similar & ~i_wins))
+    width = int(lengths.max())
+    rows_of = [np.asarray(p, dtype=np.int64) for p in paths]
+    low = min(int(r.min()) for r in rows_of if r.size) if width else 0
+    # Padding of path i: low - 1 - i, equal to no node and to no other path's padding, so the
+    # equal positions of two rows are the equal positions below min(l_i, l_j).
+    nodes = np.repeat(low - 1 - np.arange(n, dtype=np.int64)[:, None], width, axis=1)
+    for i, r in enumerate(rows_of):
+        nodes[i, : r.size] = r
+    block = max(1, _VOTE_BLOCK_CELLS // n)
+    cols = np.arange(n)
+    for i0 in range(0, n - 1, block):
+        rows = slice(i0, min(i0 + block, n - 1))
+        shared = np.zeros((rows.stop - rows.start, n), dtype=np.int64)
+        for k in range(width):  # a pass per position: (block, n) arrays, no 3-d temporaries
+            shared += nodes[rows, k, None] == nodes[None, :, k]
+        similar = shared / np.minimum(lengths[rows, None], lengths[None, :]) > similarity
+        pair = cols[None, :] > np.arange(rows.start, rows.stop)[:, None]  # j > i only
+        # Similar: the strictly longer path +1, the other -1 (equal length: the later, j,
+        # wins); distinct: both +1.
+        i_wins = similar & (lengths[rows, None] > lengths[None, :])
+        votes[rows] += np.count_nonzero(pair & (~similar | i_wins), axis=1) - np.count_nonzero(
+            pair & similar & ~i_wins, axis=1)
+        votes += np.count_nonzero(pair & ~i_wins, axis=0) - np.count_nonzero(pair & i_wins,
+                                                                              axis=0)
     return votes
 
 
