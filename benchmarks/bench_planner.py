@@ -64,6 +64,10 @@ def main() -> int:
     p.add_argument("--max-nodes", type=int, default=2000,
                    help="tree node budget (0: the packaged iteration budget)")
     p.add_argument("--batch-size", type=int, default=16, help="tree iterations per model call")
+    p.add_argument("--max-wall-time", type=float, default=None,
+                   help="wall-time cap of the tree [s] (default: the packaged one)")
+    p.add_argument("--pruning", action=argparse.BooleanOptionalAction, default=None,
+                   help="branch-and-bound pruning (default: the packaged setting, on)")
     p.add_argument("--love", action=argparse.BooleanOptionalAction, default=True,
                    help="also run the LOVE backend")
     args = p.parse_args()
@@ -79,6 +83,10 @@ def main() -> int:
     if args.max_nodes > 0:
         base = base.replace(max_nodes=args.max_nodes, max_iterations=10**8,
                             batch_size=args.batch_size)
+    if args.max_wall_time is not None:
+        base = base.replace(max_wall_time=args.max_wall_time)
+    if args.pruning is not None:
+        base = base.replace(pruning=args.pruning)
     state = mid_survey_state()
     grid = QueryGrid.regular(bounds=state.bounds, t_range=(0.0, base.t_max),
                              nx=base.grid_nx, ny=base.grid_ny, nt=base.grid_nt)
@@ -89,6 +97,10 @@ def main() -> int:
     sizes: dict[str, list[int]] = {b: [] for b in backends}
     reasons: dict[str, Counter[str]] = {b: Counter() for b in backends}
     gains: dict[str, list[float]] = {b: [] for b in backends}
+    # Why a tree stops short: candidates the model evaluated, nodes pruned, tree wall time.
+    evaluated: dict[str, list[int]] = {b: [] for b in backends}
+    pruned: dict[str, list[int]] = {b: [] for b in backends}
+    tree_s: dict[str, list[float]] = {b: [] for b in backends}
 
     def call(backend: str, seed: int) -> None:
         cfg = base.replace(backend=backend)
@@ -101,10 +113,13 @@ def main() -> int:
         sizes[backend].append(int(rep.tree_size))
         reasons[backend][str(rep.stop_reason)] += 1
         gains[backend].append(float(rep.gain))
+        evaluated[backend].append(int(planner.last_tree.evaluated))
+        pruned[backend].append(int(rep.pruned))
+        tree_s[backend].append(float(rep.tree_wall_time))
 
     for b in backends:  # warm-up (imports, caches); not timed
         call(b, 999)
-        for d in (times, sizes, gains):
+        for d in (times, sizes, gains, evaluated, pruned, tree_s):
             d[b].clear()
         reasons[b].clear()
     for rep in range(args.repeats):
@@ -114,13 +129,21 @@ def main() -> int:
 
     print(f"IIG-ST replanning call: m = {m} query points, {state.samples_y.size} observations, "
           f"t = {state.t}, horizon {base.planning_horizon}, max_iterations "
-          f"{base.max_iterations}, threads {args.threads}, repeats {args.repeats}")
+          f"{base.max_iterations}, max_nodes {base.max_nodes}, batch_size {base.batch_size}, "
+          f"max_wall_time {base.max_wall_time:g} s, pruning {'on' if base.pruning else 'off'}, "
+          f"threads {args.threads}, repeats {args.repeats}")
     print(f"{'backend':>10} {'median[s]':>10} {'min[s]':>8} {'max[s]':>8} {'nodes(med)':>10} "
           f"{'gain(med)':>10}  stop reasons")
     for b in backends:
         print(f"{b:>10} {statistics.median(times[b]):10.3f} {min(times[b]):8.3f} "
               f"{max(times[b]):8.3f} {statistics.median(sizes[b]):10.0f} "
               f"{statistics.median(gains[b]):10.3f}  {dict(reasons[b])}")
+    for b in backends:
+        med = statistics.median
+        print(f"{b:>10} tree growth median {med(tree_s[b]):.3f} s (the rest of the call: path "
+              f"selection, model set-up); candidates evaluated {med(evaluated[b]):.0f} "
+              f"({med(evaluated[b]) / max(med(sizes[b]), 1):.1f} per node), pruned "
+              f"{med(pruned[b]):.0f}")
     for b in backends[1:]:
         ratio = statistics.median(times[b]) / statistics.median(times["exact"])
         print(f"median ratio {b} / exact = {ratio:.2f}")
