@@ -10,7 +10,18 @@ lifted and the wall-time cap at the packaged 2 s. Each repetition runs the exact
 backend back to back on the same state and seed (side by side; LOVE under the same caps, so
 its wall-time cap binds), and the script reports medians, their ratio, tree sizes and stop
 reasons. Target: exact median <= 0.5 s with >= 1,600 nodes (10x the packaged-budget tree).
-``--max-nodes 0`` runs the packaged budget as is.
+``--max-nodes 0`` runs the packaged budget as is; ``--max-wall-time`` and
+``--pruning/--no-pruning`` change those two settings (stated in the output). Per backend it
+prints the tree's own wall time, the candidates the model evaluated per node and the nodes
+pruned, which say why a tree stops short.
+
+Why the target is not met at paper settings (issue 12; AVX2 build, load average about 7,
+2026-12-18): branch and bound prunes most evaluated candidates, more as the tree grows and its
+best branch improves, so the tree's nodes cost 8.5 evaluations each at the 2 s cap (about 1,100
+nodes) and 20 at 1,668 nodes (30 s cap: 33,523 candidates evaluated). A candidate costs at
+least 60-100 us in the compiled kernel (``bench_tree_kernel.py``), so 1,600 nodes of a pruned
+tree cannot fit in 0.5 s here. With ``--no-pruning`` the same call grows 2,000 nodes (one
+evaluation each) in about 0.5 s.
 
 Usage: ``tools/run.sh python benchmarks/bench_planner.py [--repeats 7] [--threads 1]
 [--max-nodes 2000] [--batch-size 16]``
