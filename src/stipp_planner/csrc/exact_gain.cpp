@@ -336,10 +336,13 @@ void run(const Args &a, int n_threads) {
 // its columns. Every candidate reads its own parent's variance; walking one candidate's columns
 // in order reads each of its nt rows contiguously (a vector-major order would touch nt pages per
 // vector and candidate: with 64 distinct parents that thrashed the TLB, 2.8x slower).
-// Columns in blocks of kTreeBlock vectors: the past rows of a block (n x kTreeBlock W doubles)
-// stay in cache for every candidate, and a candidate reads kTreeBlock W contiguous doubles of
-// each of its parent's rows per block.
-constexpr long kTreeBlock = 32;
+// Columns in blocks whose past rows (n x block W doubles) fit in kTreeBlockBytes, at least
+// kTreeMinBlock vectors: a block's past rows stay in cache for every candidate. With the rows'
+// prefetching below, one block of all columns (a candidate's rows streamed end to end) beat
+// blocks of 32 vectors wherever the past rows fit in L2 (bench_tree_kernel.py, 16 distinct
+// parents, children written: 74-79 against 94-96 us at n = 21, r = 9; 157-160 against 163-175 us
+// at n = 100, r = 19, whose past rows take 500 kB).
+constexpr long kTreeBlockBytes = 1L << 20, kTreeMinBlock = 32;
 // A candidate walks its parent's nt rows (and its child's) side by side, 2 nt streams at once:
 // more than the hardware prefetchers follow, so with parents that are not in cache each vector's
 // loads waited on memory. Each row is prefetched kPrefetchAhead doubles ahead, at every vector
@@ -390,10 +393,12 @@ void run_tree(const Args &a, int n_threads) {
   if (n_threads > a.k) n_threads = a.k > 1 ? static_cast<int>(a.k) : 1;
   const std::size_t c_size = static_cast<std::size_t>(a.nt) * W;
   const long vectors = a.ns / W;
+  const long fit = kTreeBlockBytes / (8 * W * (a.n_past > 0 ? a.n_past : 1));
+  const long block = fit > kTreeMinBlock ? fit : kTreeMinBlock;
   if (n_threads <= 1) {
     std::vector<double> c(c_size);
-    for (long v0 = 0; v0 < vectors || v0 == 0; v0 += kTreeBlock) {
-      const long v1 = v0 + kTreeBlock < vectors ? v0 + kTreeBlock : vectors;
+    for (long v0 = 0; v0 < vectors || v0 == 0; v0 += block) {
+      const long v1 = v0 + block < vectors ? v0 + block : vectors;
       for (long b = 0; b < a.k; ++b) tree_candidate<R>(a, b, c.data(), v0, v1);
     }
     return;
@@ -401,8 +406,8 @@ void run_tree(const Args &a, int n_threads) {
 #pragma omp parallel num_threads(n_threads)
   {
     std::vector<double> c(c_size);
-    for (long v0 = 0; v0 < vectors || v0 == 0; v0 += kTreeBlock) {
-      const long v1 = v0 + kTreeBlock < vectors ? v0 + kTreeBlock : vectors;
+    for (long v0 = 0; v0 < vectors || v0 == 0; v0 += block) {
+      const long v1 = v0 + block < vectors ? v0 + block : vectors;
 #pragma omp for schedule(dynamic, 1)
       for (long b = 0; b < a.k; ++b) tree_candidate<R>(a, b, c.data(), v0, v1);
     }
