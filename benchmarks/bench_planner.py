@@ -113,10 +113,18 @@ def main() -> int:
     pruned: dict[str, list[int]] = {b: [] for b in backends}
     tree_s: dict[str, list[float]] = {b: [] for b in backends}
 
+    # One planner per backend for all calls, as the planner node keeps one: from its second
+    # call on, a tree reuses the grid buffers of the last one (a fresh planner per call
+    # faulted in 250 kB of new pages per node every call, as a process's first call does).
+    planners = {
+        b: TreePlanner("IIG-ST", base.replace(backend=b).hyperparameters(),
+                       base.replace(backend=b), np.random.default_rng(0), grid=grid)
+        for b in backends
+    }
+
     def call(backend: str, seed: int) -> None:
-        cfg = base.replace(backend=backend)
-        planner = TreePlanner("IIG-ST", cfg.hyperparameters(), cfg, np.random.default_rng(seed),
-                              grid=grid)
+        planner = planners[backend]
+        planner.rng = np.random.default_rng(seed)
         tic = time.perf_counter()
         planner.plan(state)
         times[backend].append(time.perf_counter() - tic)
@@ -128,7 +136,7 @@ def main() -> int:
         pruned[backend].append(int(rep.pruned))
         tree_s[backend].append(float(rep.tree_wall_time))
 
-    for b in backends:  # warm-up (imports, caches); not timed
+    for b in backends:  # warm-up (imports, caches, the planner's grid buffers); not timed
         call(b, 999)
         for d in (times, sizes, gains, evaluated, pruned, tree_s):
             d[b].clear()
