@@ -15,13 +15,13 @@ reasons. Target: exact median <= 0.5 s with >= 1,600 nodes (10x the packaged-bud
 prints the tree's own wall time, the candidates the model evaluated per node and the nodes
 pruned, which say why a tree stops short.
 
-Why the target is not met at paper settings (issue 12; AVX2 build, load average about 7,
+Why the target is not met at paper settings (issue 12; AVX2 build, load average about 5,
 2026-12-18): branch and bound prunes most evaluated candidates, more as the tree grows and its
-best branch improves, so the tree's nodes cost 8.5 evaluations each at the 2 s cap (about 1,100
-nodes) and 20 at 1,668 nodes (30 s cap: 33,523 candidates evaluated). A candidate costs at
-least 60-100 us in the compiled kernel (``bench_tree_kernel.py``), so 1,600 nodes of a pruned
-tree cannot fit in 0.5 s here. With ``--no-pruning`` the same call grows 2,000 nodes (one
-evaluation each) in about 0.5 s.
+best branch improves, so at the 2 s cap the tree has about 1,200 nodes that cost 9 evaluations
+each (11,153 evaluated, 10,099 pruned), and with a 30 s cap 1,668 nodes cost 20 each (33,523
+evaluated). A candidate costs 60-100 us in the compiled kernel alone (``bench_tree_kernel.py``),
+so 1,600 nodes of a pruned tree cannot fit in 0.5 s here. With ``--no-pruning`` (the one
+setting changed) the same call grows 2,000 nodes, one evaluation each, in 0.40 s (median of 5).
 
 Usage: ``tools/run.sh python benchmarks/bench_planner.py [--repeats 7] [--threads 1]
 [--max-nodes 2000] [--batch-size 16]``
