@@ -21,8 +21,8 @@ best branch improves, so at the 2 s cap the tree has about 1,200 nodes that cost
 each (11,153 evaluated, 10,099 pruned), and with a 30 s cap 1,668 nodes cost 20 each (33,523
 evaluated). At the paper's prior (time rank 19) a tree candidate costs 75-102 us in the compiled
 kernel alone at n = 21 (``bench_tree_kernel.py``), so 1,600 nodes of a pruned tree cannot fit
-in 0.5 s here. With ``--no-pruning`` (the one
-setting changed) the same call grows 2,000 nodes, one evaluation each, in 0.40 s (median of 5).
+in 0.5 s here. With ``--no-pruning`` (the one setting changed) the same call grows 2,000 nodes,
+one evaluation each, in 0.40 s (median of 5).
 
 Usage: ``tools/run.sh python benchmarks/bench_planner.py [--repeats 7] [--threads 1]
 [--max-nodes 2000] [--batch-size 16]``
