@@ -10,7 +10,19 @@ lifted and the wall-time cap at the packaged 2 s. Each repetition runs the exact
 backend back to back on the same state and seed (side by side; LOVE under the same caps, so
 its wall-time cap binds), and the script reports medians, their ratio, tree sizes and stop
 reasons. Target: exact median <= 0.5 s with >= 1,600 nodes (10x the packaged-budget tree).
-``--max-nodes 0`` runs the packaged budget as is.
+``--max-nodes 0`` runs the packaged budget as is; ``--max-wall-time`` and
+``--pruning/--no-pruning`` change those two settings (stated in the output). Per backend it
+prints the tree's own wall time, the candidates the model evaluated per node and the nodes
+pruned, which say why a tree stops short.
+
+Why the target is not met at paper settings (issue 12; AVX2 build, load average about 5,
+2026-12-18): branch and bound prunes most evaluated candidates, more as the tree grows and its
+best branch improves, so at the 2 s cap the tree has about 1,200 nodes that cost 9 evaluations
+each (11,153 evaluated, 10,099 pruned), and with a 30 s cap 1,668 nodes cost 20 each (33,523
+evaluated). At the paper's prior (time rank 19) a tree candidate costs 75-102 us in the compiled
+kernel alone at n = 21 (``bench_tree_kernel.py``), so 1,600 nodes of a pruned tree cannot fit
+in 0.5 s here. With ``--no-pruning`` (the one setting changed) the same call grows 2,000 nodes,
+one evaluation each, in 0.40 s (median of 5).
 
 Usage: ``tools/run.sh python benchmarks/bench_planner.py [--repeats 7] [--threads 1]
 [--max-nodes 2000] [--batch-size 16]``
@@ -64,6 +76,10 @@ def main() -> int:
     p.add_argument("--max-nodes", type=int, default=2000,
                    help="tree node budget (0: the packaged iteration budget)")
     p.add_argument("--batch-size", type=int, default=16, help="tree iterations per model call")
+    p.add_argument("--max-wall-time", type=float, default=None,
+                   help="wall-time cap of the tree [s] (default: the packaged one)")
+    p.add_argument("--pruning", action=argparse.BooleanOptionalAction, default=None,
+                   help="branch-and-bound pruning (default: the packaged setting, on)")
     p.add_argument("--love", action=argparse.BooleanOptionalAction, default=True,
                    help="also run the LOVE backend")
     args = p.parse_args()
@@ -79,6 +95,10 @@ def main() -> int:
     if args.max_nodes > 0:
         base = base.replace(max_nodes=args.max_nodes, max_iterations=10**8,
                             batch_size=args.batch_size)
+    if args.max_wall_time is not None:
+        base = base.replace(max_wall_time=args.max_wall_time)
+    if args.pruning is not None:
+        base = base.replace(pruning=args.pruning)
     state = mid_survey_state()
     grid = QueryGrid.regular(bounds=state.bounds, t_range=(0.0, base.t_max),
                              nx=base.grid_nx, ny=base.grid_ny, nt=base.grid_nt)
@@ -89,11 +109,23 @@ def main() -> int:
     sizes: dict[str, list[int]] = {b: [] for b in backends}
     reasons: dict[str, Counter[str]] = {b: Counter() for b in backends}
     gains: dict[str, list[float]] = {b: [] for b in backends}
+    # Why a tree stops short: candidates the model evaluated, nodes pruned, tree wall time.
+    evaluated: dict[str, list[int]] = {b: [] for b in backends}
+    pruned: dict[str, list[int]] = {b: [] for b in backends}
+    tree_s: dict[str, list[float]] = {b: [] for b in backends}
+
+    # One planner per backend for all calls, as the planner node keeps one: from its second
+    # call on, a tree reuses the grid buffers of the last one (a fresh planner per call
+    # faulted in 250 kB of new pages per node every call, as a process's first call does).
+    planners = {
+        b: TreePlanner("IIG-ST", base.replace(backend=b).hyperparameters(),
+                       base.replace(backend=b), np.random.default_rng(0), grid=grid)
+        for b in backends
+    }
 
     def call(backend: str, seed: int) -> None:
-        cfg = base.replace(backend=backend)
-        planner = TreePlanner("IIG-ST", cfg.hyperparameters(), cfg, np.random.default_rng(seed),
-                              grid=grid)
+        planner = planners[backend]
+        planner.rng = np.random.default_rng(seed)
         tic = time.perf_counter()
         planner.plan(state)
         times[backend].append(time.perf_counter() - tic)
@@ -101,10 +133,13 @@ def main() -> int:
         sizes[backend].append(int(rep.tree_size))
         reasons[backend][str(rep.stop_reason)] += 1
         gains[backend].append(float(rep.gain))
+        evaluated[backend].append(int(planner.last_tree.evaluated))
+        pruned[backend].append(int(rep.pruned))
+        tree_s[backend].append(float(rep.tree_wall_time))
 
-    for b in backends:  # warm-up (imports, caches); not timed
+    for b in backends:  # warm-up (imports, caches, the planner's grid buffers); not timed
         call(b, 999)
-        for d in (times, sizes, gains):
+        for d in (times, sizes, gains, evaluated, pruned, tree_s):
             d[b].clear()
         reasons[b].clear()
     for rep in range(args.repeats):
@@ -114,13 +149,21 @@ def main() -> int:
 
     print(f"IIG-ST replanning call: m = {m} query points, {state.samples_y.size} observations, "
           f"t = {state.t}, horizon {base.planning_horizon}, max_iterations "
-          f"{base.max_iterations}, threads {args.threads}, repeats {args.repeats}")
+          f"{base.max_iterations}, max_nodes {base.max_nodes}, batch_size {base.batch_size}, "
+          f"max_wall_time {base.max_wall_time:g} s, pruning {'on' if base.pruning else 'off'}, "
+          f"threads {args.threads}, repeats {args.repeats}")
     print(f"{'backend':>10} {'median[s]':>10} {'min[s]':>8} {'max[s]':>8} {'nodes(med)':>10} "
           f"{'gain(med)':>10}  stop reasons")
     for b in backends:
         print(f"{b:>10} {statistics.median(times[b]):10.3f} {min(times[b]):8.3f} "
               f"{max(times[b]):8.3f} {statistics.median(sizes[b]):10.0f} "
               f"{statistics.median(gains[b]):10.3f}  {dict(reasons[b])}")
+    for b in backends:
+        med = statistics.median
+        print(f"{b:>10} tree growth median {med(tree_s[b]):.3f} s (the rest of the call: path "
+              f"selection, model set-up); candidates evaluated {med(evaluated[b]):.0f} "
+              f"({med(evaluated[b]) / max(med(sizes[b]), 1):.1f} per node), pruned "
+              f"{med(pruned[b]):.0f}")
     for b in backends[1:]:
         ratio = statistics.median(times[b]) / statistics.median(times["exact"])
         print(f"median ratio {b} / exact = {ratio:.2f}")

@@ -22,6 +22,9 @@ from stipp_planner.errors import InvalidInputError
 
 __all__ = ["candidate_paths", "dfs_preorder", "path_votes", "select_path"]
 
+#: Pairs per block of :func:`path_votes` (bounds its temporary arrays).
+_VOTE_BLOCK_CELLS = 1 << 18
+
 
 def _children(parents: Sequence[int]) -> list[list[int]]:
     n = len(parents)
@@ -109,6 +112,11 @@ def path_votes(paths: Sequence[Sequence[int]], similarity: float = 0.6) -> np.nd
     other loses one (on equal length the later path wins, as in the IIG reference);
     otherwise both are distinct enough and both gain a vote.
 
+    Every pair is compared (``n (n - 1) / 2`` of them, a few hundred thousand for the leaves
+    of a 2,000-node tree): the paths are padded into one ``(n, longest)`` array and compared a
+    block of rows against all rows at a time, instead of a Python loop over pairs (which took
+    0.9 s for the 740 paths of a 1,000-node tree).
+
     Args:
         paths: Paths as node-index sequences.
         similarity: Similarity ratio threshold in ``[0, 1)``.
@@ -120,32 +128,32 @@ def path_votes(paths: Sequence[Sequence[int]], similarity: float = 0.6) -> np.nd
     votes = np.zeros(n, dtype=np.int64)
     if n < 2:
         return votes
-    lengths = np.array([len(p) for p in paths], dtype=np.int64)
-    padded = np.full((n, int(lengths.max())), -1, dtype=np.int64)
-    for k, p in enumerate(paths):
-        padded[k, : lengths[k]] = p
-    # All pairs at once, a block of rows at a time (a 2,000-node tree has ~1,500 paths: the
-    # pairwise loop took 3 s there). Row i's votes: +1 from every dissimilar pair; from a
-    # similar pair, +1 if i wins (the strictly longer when i comes first, the longer or equal
-    # when i comes second: on equal length the later path wins), else -1.
+    lengths = np.fromiter((len(p) for p in paths), np.int64, n)
+    width = int(lengths.max())
+    rows_of = [np.asarray(p, dtype=np.int64) for p in paths]
+    low = min(int(r.min()) for r in rows_of if r.size) if width else 0
+    # Padding of path i: low - 1 - i, equal to no node and to no other path's padding, so the
+    # equal positions of two rows are the equal positions below min(l_i, l_j).
+    nodes = np.repeat(low - 1 - np.arange(n, dtype=np.int64)[:, None], width, axis=1)
+    for i, r in enumerate(rows_of):
+        nodes[i, : r.size] = r
+    block = max(1, _VOTE_BLOCK_CELLS // n)
     cols = np.arange(n)
-    for r0 in range(0, n, _VOTE_BLOCK):
-        rows = slice(r0, min(r0 + _VOTE_BLOCK, n))
-        li, lj = lengths[rows, None], lengths[None, :]
-        shortest = np.minimum(li, lj)
-        shared = np.zeros(shortest.shape, dtype=np.int64)
-        for k in range(padded.shape[1]):
-            shared += (padded[rows, k, None] == padded[None, :, k]) & (k < shortest)
-        similar = shared / shortest > similarity
-        later = cols[None, :] > cols[rows, None]
-        loses = similar & np.where(later, li <= lj, li < lj)
-        loses[np.arange(loses.shape[0]), cols[rows]] = False
-        votes[rows] = (n - 1) - 2 * np.count_nonzero(loses, axis=1)
+    for i0 in range(0, n - 1, block):
+        rows = slice(i0, min(i0 + block, n - 1))
+        shared = np.zeros((rows.stop - rows.start, n), dtype=np.int64)
+        for k in range(width):  # a pass per position: (block, n) arrays, no 3-d temporaries
+            shared += nodes[rows, k, None] == nodes[None, :, k]
+        similar = shared / np.minimum(lengths[rows, None], lengths[None, :]) > similarity
+        pair = cols[None, :] > np.arange(rows.start, rows.stop)[:, None]  # j > i only
+        # Similar: the strictly longer path +1, the other -1 (equal length: the later, j,
+        # wins); distinct: both +1.
+        i_wins = similar & (lengths[rows, None] > lengths[None, :])
+        votes[rows] += np.count_nonzero(pair & (~similar | i_wins), axis=1) - np.count_nonzero(
+            pair & similar & ~i_wins, axis=1)
+        votes += np.count_nonzero(pair & ~i_wins, axis=0) - np.count_nonzero(pair & i_wins,
+                                                                              axis=0)
     return votes
-
-
-#: Rows of the pairwise vote matrix formed at once (bounds its memory: 512 x n int64).
-_VOTE_BLOCK = 512
 
 
 def select_path(
