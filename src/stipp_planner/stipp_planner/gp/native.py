@@ -181,6 +181,21 @@ def _ptr(t: torch.Tensor | None, name: str, shape: tuple[int, ...] | None = None
     return t.data_ptr()
 
 
+def _ptrs(ts: Sequence[torch.Tensor | None], name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """Data pointers of arrays (0 for ``None``) as a uint64 array, each array checked."""
+    out = np.zeros(len(ts), dtype=np.uint64)
+    seen: set[int] = set()
+    for i, t in enumerate(ts):
+        if t is None:
+            continue
+        p = t.data_ptr()
+        if p not in seen:
+            _ptr(t, name, shape)
+            seen.add(p)
+        out[i] = p
+    return out
+
+
 def exact_gain_products(
     *,
     ks_past: torch.Tensor,
@@ -282,6 +297,7 @@ def exact_gain_products_tree(
     vsum: torch.Tensor | None,
     vmin: torch.Tensor | None,
     threads: int,
+    parent_idx: np.ndarray | None = None,
 ) -> torch.Tensor:
     """Like :func:`exact_gain_products`, each candidate extending a parent of its own.
 
@@ -303,7 +319,8 @@ def exact_gain_products_tree(
         f_c: Their projected temporal rows, ``(k, r)``.
         coef: Their own coefficients, ``(k,)`` (times sigma).
         basis: Orthonormal time basis ``(nt, r)``, or ``None`` for the identity.
-        u_c: Each candidate's parent variance, ``k`` arrays ``(nt, ns)``.
+        u_c: Each candidate's parent variance, ``k`` arrays ``(nt, ns)``; with
+            ``parent_idx``, the distinct parents' variances.
         floor: Lower clamp of the new variances, or ``None``.
         group: Time steps per product group.
         u_kids: ``k`` arrays ``(nt, ns)`` or ``None`` entries receiving the new variances, or
@@ -311,6 +328,8 @@ def exact_gain_products_tree(
         vsum: ``(k, ns)`` receiving the sum over time of the new variances, or ``None``.
         vmin: ``(k, ns)`` receiving their minimum over time, or ``None``.
         threads: Threads to share the spatial columns among.
+        parent_idx: Index into ``u_c`` of each candidate's parent, ``(k,)`` int64, or
+            ``None`` (``u_c`` then holds one array per candidate).
 
     Returns:
         ``(k, G, ns)`` products, ``G = ceil(nt / group)``.
@@ -326,12 +345,20 @@ def exact_gain_products_tree(
         raise ValueError(f"exact_gain_products_tree: group must be at least 1, got {group}")
     k = int(ks_c.shape[0])
     n_past, ns = ks_past.shape
-    nt = u_c[0].shape[0] if k else 1
+    nt = u_c[0].shape[0] if k and len(u_c) else 1
     r = nt if basis is None else basis.shape[-1]
     d_max = int(branch_idx.shape[1]) if branch_idx.ndim == 2 else 0
-    if len(u_c) != k or branch_idx.shape[0] != k or depth.shape != (k,):
-        raise ValueError(f"exact_gain_products_tree: {k} candidates, got {len(u_c)} parents, "
+    n_parents = k if parent_idx is None else int(parent_idx.shape[0])
+    if n_parents != k or branch_idx.shape[0] != k or depth.shape != (k,):
+        raise ValueError(f"exact_gain_products_tree: {k} candidates, got {n_parents} parents, "
                          f"branch_idx {branch_idx.shape}, depth {depth.shape}")
+    if parent_idx is None and len(u_c) != k:
+        raise ValueError(f"exact_gain_products_tree: {k} candidates, got {len(u_c)} parents")
+    if parent_idx is not None and k and (
+            parent_idx.dtype != np.int64 or parent_idx.min() < 0
+            or parent_idx.max() >= len(u_c)):
+        raise ValueError(f"exact_gain_products_tree: parent_idx must be int64 in "
+                         f"[0, {len(u_c)})")
     if branch_idx.dtype != np.int64 or depth.dtype != np.int64:
         raise ValueError("exact_gain_products_tree: branch_idx and depth must be int64")
     branch_idx = np.ascontiguousarray(branch_idx)
@@ -344,16 +371,15 @@ def exact_gain_products_tree(
     prods = torch.empty((k, n_groups, ns), dtype=torch.float64)
     if k == 0:
         return prods
-    for t in u_c:
-        _ptr(t, "u_c", (nt, ns))
-    parents = (ctypes.c_void_p * k)(*[t.data_ptr() for t in u_c])
+    # Pointer arrays built once per call (numpy), each distinct buffer checked once.
+    parents = _ptrs(u_c, "u_c", (nt, ns))
+    if parent_idx is not None:
+        parents = np.ascontiguousarray(parents[parent_idx])
     kids = None
     if u_kids is not None:
         if len(u_kids) != k:
             raise ValueError(f"exact_gain_products_tree: {k} u_kids expected, got {len(u_kids)}")
-        for t in u_kids:
-            _ptr(t, "u_kids", (nt, ns))
-        kids = (ctypes.c_void_p * k)(*[None if t is None else t.data_ptr() for t in u_kids])
+        kids = _ptrs(u_kids, "u_kids", (nt, ns))
     w = vector_cells()
     tiles = (ns // w, n_past, w) if w else None
     status = lib.stipp_exact_gain_products_tree(
@@ -363,7 +389,8 @@ def exact_gain_products_tree(
         _ptr(f_store, "f_store", (f_store.shape[0], r)), branch_idx.ctypes.data,
         depth.ctypes.data, _ptr(lam, "lam", (k, n_past + d_max)), _ptr(ks_c, "ks_c", (k, ns)),
         _ptr(f_c, "f_c", (k, r)), _ptr(coef, "coef", (k,)), _ptr(basis, "basis", (nt, r)),
-        parents, -float("inf") if floor is None else float(floor), prods.data_ptr(), kids,
+        parents.ctypes.data, -float("inf") if floor is None else float(floor),
+        prods.data_ptr(), None if kids is None else kids.ctypes.data,
         _ptr(vsum, "vsum", (k, ns)), _ptr(vmin, "vmin", (k, ns)), int(threads),
     )
     if status != 0:

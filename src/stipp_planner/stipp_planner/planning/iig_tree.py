@@ -325,6 +325,7 @@ class _Grower:
         self.depth = np.empty(capacity, dtype=np.int64)
         self.closed = np.zeros(capacity, dtype=bool)
         self.states: list[Any] = []
+        self.mvar_min, self.depth_max = math.inf, 0
         # Children's positions tried from each node (plain floats: lists of a few entries are
         # faster in Python than in numpy).
         self.tried: list[Any] = []
@@ -361,6 +362,11 @@ class _Grower:
         self.mvar[i] = float(state.mean_variance)
         self.depth[i] = 0 if parent < 0 else self.depth[parent] + 1
         self.closed[i] = closed
+        # Running minimum (NaN sticks, as in np.min) and maximum for progress().
+        m = self.mvar[i]
+        if m < self.mvar_min or m != m:
+            self.mvar_min = float(m)
+        self.depth_max = max(self.depth_max, int(self.depth[i]))
         self.states.append(state)
         self.tried.append([])
         self.n += 1
@@ -405,11 +411,17 @@ class _Grower:
         open_ids = self.open_ids()
         if open_ids.size == 0:
             return []
-        pts = np.array([self._sample() for _ in range(samples)], dtype=float).reshape(-1, 2)
-        xy_open = self.xyt[open_ids, :2]
-        dx = xy_open[None, :, 0] - pts[:, None, 0]
-        dy = xy_open[None, :, 1] - pts[:, None, 1]
-        nearest = open_ids[np.argmin(np.hypot(dx, dy), axis=1)]
+        if self.cand is not None:
+            pts = np.array([self._sample() for _ in range(samples)], dtype=float).reshape(-1, 2)
+        else:
+            # One draw of all samples: the same doubles, in the same order, as one
+            # ``uniform`` call per coordinate (x then y, sample after sample).
+            b = self.bounds
+            pts = self.rng.uniform((b[0], b[2]), (b[1], b[3]), size=(samples, 2))
+        x_open = np.ascontiguousarray(self.xyt[open_ids, 0])
+        y_open = np.ascontiguousarray(self.xyt[open_ids, 1])
+        near_col = _nearest_columns(x_open, y_open, pts)
+        nearest = open_ids[near_col]
         if self.cand is not None:  # a finite candidate set is used as is
             feas = pts
         else:
@@ -420,33 +432,49 @@ class _Grower:
             far = dist > reach
             feas = pts.copy()
             feas[far] = o[far] + d[far] * (reach[far] / dist[far])[:, None]
-        d_feas = np.hypot(xy_open[None, :, 0] - feas[:, None, 0],
-                          xy_open[None, :, 1] - feas[:, None, 1])
-        within = d_feas <= self.s.near_radius
+        rows, cols, dist_near = _within(x_open, y_open, feas, self.s.near_radius)
+        # Near nodes of every iteration at once: by iteration, then distance (a stable sort,
+        # so ties keep the open nodes' order, as a stable sort per iteration does).
+        order = np.lexsort((dist_near, rows))
+        by_dist = open_ids[cols[order]].tolist()
+        ends = np.cumsum(np.bincount(rows, minlength=pts.shape[0])).tolist()
+        # Whether each nearest node is itself near (the same hypot as in _within).
+        has_nearest = (np.hypot(x_open[near_col] - feas[:, 0], y_open[near_col] - feas[:, 1])
+                       <= self.s.near_radius).tolist()
+        nearest_l = nearest.tolist()
+        feas_l = feas.tolist()
+        m = self.s.max_near
         plans = []
-        for j in range(pts.shape[0]):
-            cols = np.flatnonzero(within[j])
-            near = open_ids[cols[np.argsort(d_feas[j, cols], kind="stable")]].tolist()
-            if nearest[j] not in near:
-                near.insert(0, int(nearest[j]))
-            plans.append(self._extensions(near[: self.s.max_near], feas[j]))
+        start = 0
+        for j, end in enumerate(ends):
+            if has_nearest[j]:
+                near = by_dist[start : min(end, start + m)]
+            else:
+                near = [nearest_l[j], *by_dist[start : min(end, start + m - 1)]]
+            start = end
+            plans.append(self._extensions(near[:m], feas_l[j]))
         return plans
 
-    def _extensions(self, near: list[int], feas: np.ndarray) -> list[tuple[int, float, float]]:
+    def _extensions(
+        self, near: list[int], feas: Sequence[float]
+    ) -> list[tuple[int, float, float]]:
         fx, fy = float(feas[0]), float(feas[1])
-        sep = max(self.s.min_child_separation, 1e-9)
-        exact = self.cand is not None or self.s.steer == "rrt"
+        s = self.s
+        sep = max(s.min_child_separation, 1e-9)
+        exact = self.cand is not None or s.steer == "rrt"
+        step, budget = s.step_length, self.max_distance
+        hypot = math.hypot
         out = []
-        for parent in near:
-            px, py = float(self.xyt[parent, 0]), float(self.xyt[parent, 1])
-            reach = min(self.s.step_length, self.max_distance - float(self.cost[parent]))
+        for parent, (px, py), cost in zip(near, self.xyt[near, :2].tolist(),
+                                          self.cost[near].tolist(), strict=True):
+            reach = min(step, budget - cost)
             ddx, ddy = fx - px, fy - py
-            dist = math.hypot(ddx, ddy)
+            dist = hypot(ddx, ddy)
             if dist <= reach:
                 x, y = fx, fy
             else:
                 x, y = px + ddx * (reach / dist), py + ddy * (reach / dist)
-            if exact and math.hypot(x - fx, y - fy) > 1e-9:
+            if exact and hypot(x - fx, y - fy) > 1e-9:
                 # A finite candidate set, and RRT's near-node connection, admit no partial steps.
                 continue
             if self._too_close(parent, x, y, sep):
@@ -471,8 +499,10 @@ class _Grower:
         """
         tried = self.tried[node]
         if isinstance(tried, list):
-            if tried and min(math.hypot(tx - x, ty - y) for tx, ty in tried) < sep:
-                return True
+            hypot = math.hypot
+            for tx, ty in tried:
+                if hypot(tx - x, ty - y) < sep:
+                    return True
             tried.append((x, y))
             if len(tried) >= _TRIED_ARRAY:
                 self.tried[node] = _TriedArray(tried)
@@ -562,11 +592,10 @@ class _Grower:
 
     def progress(self, iterations: int, wall_time: float) -> TreeProgress:
         n = self.n
-        open_nodes = int(np.count_nonzero(~self.closed[:n]))
+        open_nodes = n - int(np.count_nonzero(self.closed[:n]))
         return TreeProgress(
             iterations=iterations, n_nodes=n, open_nodes=open_nodes, wall_time=wall_time,
-            best_mean_variance=float(np.min(self.mvar[:n])),
-            max_depth=int(self.depth[:n].max()),
+            best_mean_variance=self.mvar_min, max_depth=self.depth_max,
         )
 
     def result(self, stop_reason: str, iterations: int, wall_time: float) -> PlanningTree:
@@ -578,6 +607,52 @@ class _Grower:
             iterations=iterations, pruned=self.pruned, wall_time=wall_time,
             t_end=float(self.t_end), evaluated=self.evaluated,
         )
+
+
+#: Relative margin on squared distances that covers the rounding of ``hypot`` and of the
+#: squares (a few ulps), so pre-selecting by squares never drops a point ``hypot`` would keep.
+_SQ_MARGIN = 1e-12
+
+
+def _sq_dist(x: np.ndarray, y: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``dx, dy (k, n)`` from each of ``pts (k, 2)`` to the ``(x, y)``, and the squares' sum."""
+    dx = x[None, :] - pts[:, 0, None]
+    dy = y[None, :] - pts[:, 1, None]
+    sq = dx * dx
+    sq += dy * dy
+    return dx, dy, sq
+
+
+def _nearest_columns(x: np.ndarray, y: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """``argmin_j hypot(x[j] - p_x, y[j] - p_y)`` per point of ``pts``, first on ties.
+
+    ``np.hypot`` over the whole ``(k, n)`` matrix costs about 40 ns per element here; squared
+    distances pick the few columns within a rounding margin of the smallest, and ``hypot`` on
+    those alone decides, so the answer is the full ``hypot`` argmin exactly.
+    """
+    dx, dy, sq = _sq_dist(x, y, pts)
+    lim = sq.min(axis=1) * (1.0 + _SQ_MARGIN) + 1e-300
+    rows, cols = np.nonzero(sq <= lim[:, None])
+    h = np.hypot(dx[rows, cols], dy[rows, cols])
+    order = np.lexsort((h, rows))  # stable: equal distances keep the lower column first
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = rows[order][1:] != rows[order][:-1]
+    return cols[order][first]
+
+
+def _within(
+    x: np.ndarray, y: np.ndarray, pts: np.ndarray, radius: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(row, column, distance)`` of every ``hypot`` distance ``<= radius``, row-major order.
+
+    As :func:`_nearest_columns`: squares pre-select within a rounding margin, ``hypot`` on
+    the pre-selected entries decides.
+    """
+    dx, dy, sq = _sq_dist(x, y, pts)
+    rows, cols = np.nonzero(sq <= radius * radius * (1.0 + _SQ_MARGIN) + 1e-300)
+    h = np.hypot(dx[rows, cols], dy[rows, cols])
+    keep = h <= radius
+    return rows[keep], cols[keep], h[keep]
 
 
 def _check_inputs(

@@ -114,7 +114,9 @@ class NodeStore:
             return out
 
         def grow_t(a: torch.Tensor) -> torch.Tensor:
-            out = torch.zeros((new_cap, a.shape[1]), dtype=_DTYPE)
+            # No zero fill: a slot's rows are written when it is allocated, before any read
+            # (slot 0, the padding, comes over with the old rows).
+            out = torch.empty((new_cap, a.shape[1]), dtype=_DTYPE)
             out[:old_cap] = a
             return out
 

@@ -49,8 +49,8 @@ class NativeKernel:
             ks_past=ctx.ks_past, ks_past_tiles=ctx.ks_past_tiles, f_past=ctx.f_past,
             ks_store=ctx.store.ks, f_store=ctx.store.f, branch_idx=b.anc, depth=b.depth,
             lam=b.lam, ks_c=b.ks_c, f_c=b.f_c, coef=b.coef, basis=ctx.basis,
-            u_c=[entries[j].u for j in b.pidx], floor=b.floor, group=b.group, u_kids=u_kids,
-            vsum=vsum, vmin=vmin, threads=threads,
+            u_c=[e.u for e in entries], parent_idx=b.pidx, floor=b.floor, group=b.group,
+            u_kids=u_kids, vsum=vsum, vmin=vmin, threads=threads,
         )
         if len(entries) == 1:
             p_old = entries[0].products(b.group)[None]
