@@ -382,16 +382,16 @@ class InformationModel:
         assert ev.mean_variance is not None  # noqa: S101
         be, owner = self._backend, self._token
         gains, means, slots = ev.gains.tolist(), ev.mean_variance.tolist(), ev.slots.tolist()
+        points = list(cand.copy())  # one copy, a row view per child
+        put, next_key = be.cache.put, be.next_key
         out = []
-        for i, parent in enumerate(parents):
-            key = be.next_key()
-            child = BranchState(parent.depth + 1, cand[i].copy(), parent.gain + gains[i],
-                                means[i], parent, key=key, owner=owner, slot=slots[i],
-                                home=be)
-            entry = ev.entries[i]
+        for i, (parent, entry) in enumerate(zip(parents, ev.entries, strict=True)):
+            key = next_key()
+            out.append(BranchState(parent.depth + 1, points[i], parent.gain + gains[i],
+                                   means[i], parent, key=key, owner=owner, slot=slots[i],
+                                   home=be))
             if entry is not None:
-                be.cache.put(key, entry)
-            out.append(child)
+                put(key, entry)
         be.settle()
         return out
 

@@ -40,8 +40,9 @@ class NativeKernel:
         threads = ctx.policy.threads()
         if 2.0 * k * ns * per_cell < NATIVE_THREAD_FLOPS:
             threads = 1
-        u_kids = ([ctx.pool.take() if b.keep is None or b.keep[i] else None for i in range(k)]
-                  if b.make else None)
+        take = ctx.pool.take
+        u_kids = ([take() for _ in range(k)] if b.keep is None else
+                  [take() if kept else None for kept in b.keep.tolist()]) if b.make else None
         vsum = torch.empty((k, ns), dtype=torch.float64) if b.make else None
         vmin = torch.empty((k, ns), dtype=torch.float64) if b.make else None
         entries = b.parent_entries
@@ -64,8 +65,9 @@ class NativeKernel:
             return gains, [], np.zeros(0)
         means = vsum.sum(dim=1).numpy() * (ctx.s2 / (nt * ns))
         mins = vmin.amin(dim=1).tolist()
+        rows = prods.unbind(0)  # one call for all the children's views (indexing costs ~2 us)
         kids: list[Entry | None] = [
-            None if u is None else Entry(u, mins[i], (b.group, prods[i]), pooled=True)
+            None if u is None else Entry(u, mins[i], (b.group, rows[i]), pooled=True)
             for i, u in enumerate(u_kids)
         ]
         return gains, kids, means
