@@ -357,3 +357,44 @@ def test_packed_past_rows_change_nothing(k: int) -> None:
     np.testing.assert_array_equal(packed.numpy(), plain.numpy())
     for a, b in zip(kids_a, kids_b, strict=True):
         np.testing.assert_array_equal(a.numpy(), b.numpy())
+
+
+@pytest.mark.skipif(not native.usable(), reason="compiled kernel not built for this CPU")
+def test_tree_form_parent_index_equals_one_parent_per_candidate() -> None:
+    # Distinct parents passed once with an index give the very products and children of one
+    # parent array per candidate (same pointers to the kernel); a bad index is refused.
+    g = torch.Generator().manual_seed(12)
+    nt, ns, n_past, k, r, d = 6, 20, 3, 7, 4, 2
+    w = native.vector_cells()
+    ks_past = _rand(g, n_past, ns)
+    parents = [_rand(g, nt, ns) * 0.5 + 0.5 for _ in range(3)]
+    pidx = np.array([2, 0, 0, 1, 2, 2, 0], dtype=np.int64)
+    kw = dict(
+        ks_past=ks_past, ks_past_tiles=native.pack_columns(ks_past) if w else None,
+        f_past=_rand(g, n_past, r) * 0.3, ks_store=_rand(g, 5, ns), f_store=_rand(g, 5, r) * 0.3,
+        branch_idx=np.array([[1, 2], [3, 0], [0, 0], [4, 1], [2, 3], [1, 0], [0, 0]],
+                            dtype=np.int64),
+        depth=np.array([2, 1, 0, 2, 2, 1, 0], dtype=np.int64), lam=_rand(g, k, n_past + d) * 0.1,
+        ks_c=_rand(g, k, ns), f_c=_rand(g, k, r) * 0.3, coef=_rand(g, k),
+        basis=torch.linalg.qr(_rand(g, nt, r))[0].contiguous(), floor=None, group=2,
+        threads=1,
+    )
+
+    def run(**extra: object) -> tuple[torch.Tensor, list[torch.Tensor], torch.Tensor]:
+        kids = [torch.empty((nt, ns), dtype=torch.float64) for _ in range(k)]
+        vsum = torch.empty((k, ns), dtype=torch.float64)
+        vmin = torch.empty((k, ns), dtype=torch.float64)
+        prods = native.exact_gain_products_tree(**kw, u_kids=kids, vsum=vsum, vmin=vmin,
+                                                **extra)
+        return prods, kids, vsum
+
+    p1, kids1, s1 = run(u_c=[parents[j] for j in pidx])
+    p2, kids2, s2 = run(u_c=parents, parent_idx=pidx)
+    assert torch.equal(p1, p2) and torch.equal(s1, s2)
+    assert all(torch.equal(a, b) for a, b in zip(kids1, kids2, strict=True))
+    with pytest.raises(ValueError, match="parent_idx must be int64"):
+        run(u_c=parents, parent_idx=np.array([3, 0, 0, 1, 2, 2, 0], dtype=np.int64))
+    with pytest.raises(ValueError, match="7 candidates, got 2 parents"):
+        run(u_c=parents, parent_idx=np.array([0, 1], dtype=np.int64))
+    with pytest.raises(ValueError, match=r"u_c must have shape"):
+        run(u_c=[parents[0], parents[1][:3].contiguous(), parents[2]], parent_idx=pidx)

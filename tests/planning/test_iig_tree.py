@@ -485,3 +485,26 @@ def test_steer_mode_and_expand_distance_are_validated() -> None:
     cfg = PlannerConfig(steer="rrt", expand_distance=70.0)
     assert TreeSettings.from_config(cfg).steer == "rrt"
     assert TreeSettings.from_config(cfg).expand_step == 70.0
+
+
+def test_near_selection_equals_full_hypot_with_ties() -> None:
+    # The squared-distance pre-selection must give the full-matrix hypot answers exactly:
+    # the first column of the smallest distance, and every column within the radius with its
+    # hypot distance, including duplicated node positions (exact ties) and points at the
+    # radius itself.
+    from stipp_planner.planning.iig_tree import _nearest_columns, _within
+
+    rng = np.random.default_rng(7)
+    xy = rng.uniform(0, 500, (300, 2))
+    xy[150:180] = xy[10:40]  # same positions as other nodes: exact ties
+    pts = np.vstack([rng.uniform(0, 500, (40, 2)), xy[10:14], xy[20:22] + [100.0, 0.0]])
+    x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+    h = np.hypot(x[None, :] - pts[:, 0, None], y[None, :] - pts[:, 1, None])
+    np.testing.assert_array_equal(_nearest_columns(x, y, pts), np.argmin(h, axis=1))
+    for radius in (100.0, 37.5, 0.0):
+        rows, cols, dist = _within(x, y, pts, radius)
+        ref_rows, ref_cols = np.nonzero(h <= radius)
+        np.testing.assert_array_equal(rows, ref_rows)
+        np.testing.assert_array_equal(cols, ref_cols)
+        np.testing.assert_array_equal(dist, h[ref_rows, ref_cols])
+    assert np.count_nonzero(h[-2:] == 100.0) >= 1  # the radius itself is within
