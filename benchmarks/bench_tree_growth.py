@@ -25,16 +25,17 @@ a good branch exists and the tree stops growing (the paper-settings call is
 instruction set the compiled kernel was built for is printed. The machine is shared: quote
 medians and ratios.
 
-Measured (``--reps 3``, AVX2 build, two runs alternated with two of the code at 616d75f, before
-the tree kernel's prefetching, load average 5.3-5.5, 2026-12-18): 2,000-node call 0.32 s at n =
-21, (30, 20) (before: 0.44-0.46 s), 0.26 s at (100, 100) (0.46 s), 0.45-0.47 s and 0.32-0.33 s
-at n = 100 (0.53 s, 0.52-0.53 s); in-tree / batched 1.86-1.93, 2.47-2.57, 1.57-1.62 and
-1.92-2.01 (target 1.5: missed); exact / LOVE at n = 100 254-261x (target 250x: met) and
-360-379x (target 400x: missed); 8,000 nodes +309-338 MB; gains within 4.5e-15 of the dense
-reference. What remains between in-tree and batched: each candidate reads its own parent's 250
-kB grid variance and writes its child's (``bench_tree_kernel.py``: 80-102 us per candidate at n
-= 21 against 33-63 us batched, at a measured 17-19 GB/s per thread), and the tree's Python
-(sampling, near sets, bookkeeping, the model's per-call set-up) costs about 70 us per node.
+Measured (``--reps 3``, AVX2 build, two runs alternated with two of the code before issue 12's
+tree-Python cuts, load average 6.6-7.0 from other jobs, 2026-12-18): 2,000-node call 0.34-0.37 s
+at n = 21, (30, 20) (before: 0.34-0.36 s), 0.27 s at (100, 100) (0.29-0.36 s), 0.47-0.51 s and
+0.32-0.34 s at n = 100 (0.49-0.51 s, 0.35-0.36 s); in-tree / batched 1.83-2.08, 2.48-2.62,
+1.63-1.73 and 1.97-2.01 (before 2.02-2.06, 2.79-3.22, 1.66-1.76, 2.16-2.17; target 1.5: missed);
+exact / LOVE at n = 100 255-267x (target 250x: met) and 381-388x (before 349-362x; target 400x:
+missed); 8,000 nodes +331-343 MB; gains within 4.5e-15 of the dense reference. What remains
+between in-tree and batched: each candidate reads its own parent's 250 kB grid variance and
+writes its child's (``bench_tree_kernel.py`` measures that gap), and the Python and numpy
+outside the compiled kernel (sampling, near sets, the model's per-call set-up and bookkeeping,
+the first-touch page faults of the node store), spread over many items of a few us each.
 
 Usage: ``tools/run.sh python benchmarks/bench_tree_growth.py [--quick] [--json PATH]
 [--batch-size 16] [--reps 3] [--threads 1]``
