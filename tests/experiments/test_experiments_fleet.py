@@ -56,7 +56,9 @@ def test_quick_suite_pairs_episodes_and_resumes(tmp_path) -> None:
             assert float(r["duplication"]) > 0.0
     stats = (out / "statistics.md").read_text()
     assert "| N=2 IIG-ST seq | N=2 IIG-ST ind | RMSE t_max | 2 |" in stats
-    assert "| N=2 circle split | N=1 circle split | duplication" not in stats  # N = 1 has none
+    assert "| N=2 IIG-ST seq | N=2 IIG-ST ind | simultaneous distance [map units] | 2 |" in stats
+    # One vehicle has no simultaneous samples: no such comparison against N = 1.
+    assert "| N=2 circle split | N=1 circle split | simultaneous distance" not in stats
     assert (out / "fleet.png").stat().st_size > 10_000
     assert "| 2 | IIG-ST seq | 2 |" in (out / "table.md").read_text()
     # A rerun computes nothing and reports the same rows.

@@ -62,7 +62,7 @@ COLUMNS: tuple[str, ...] = ("robots", "method", "episode", "rmse_t_max", "rmse_a
                             "mean_variance_t_max", "duplication", "n_samples", "path_length",
                             "mean_plan_wall_s", "wall_s")
 _METRICS: tuple[tuple[str, str], ...] = (("rmse_t_max", "RMSE t_max"), ("rmse_all", "RMSE t_all"),
-                                         ("duplication", "duplication [map units]"))
+                                         ("duplication", "simultaneous distance [map units]"))
 
 
 def fleet_configs(protocol: str, *, quick: bool) -> tuple[Any, Any]:
@@ -204,8 +204,8 @@ def _cells(rows: list[dict[str, Any]]) -> list[tuple[int, str]]:
 def table(rows: list[dict[str, Any]]) -> str:
     """Markdown table of means (95 % intervals) per (N, method)."""
     out = ["| N | method | episodes | RMSE t_max | RMSE t_all | mean var t_max | "
-           "duplication [map units] | samples (fleet) | path length per vehicle | "
-           "plan wall [s] |",
+           "simultaneous distance [map units] (larger: less duplication) | samples (fleet) | "
+           "path length per vehicle | plan wall [s] |",
            "|---|---|---|---|---|---|---|---|---|---|"]
 
     def cell(vals: Sequence[float], spec: str) -> str:
