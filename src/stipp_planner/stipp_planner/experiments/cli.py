@@ -10,6 +10,8 @@ Usage::
     experiments tree-budget [--quick] [--episodes N] [--budgets B ...] [--settings LS:LT ...]
                             [--workers N] [--out DIR]
     experiments mean-sensitivity --run DIR [--out DIR]
+    experiments fleet [--quick] [--episodes N] [--robots N ...] [--protocol P] [--workers N]
+                      [--out DIR]
     experiments list
 
 ``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves), ``table1-quick``
@@ -23,7 +25,8 @@ running Dask scheduler instead of a local process pool (README, "Running a suite
 cluster"). ``tree-budget`` runs the tree-budget sensitivity study
 (:mod:`stipp_planner.experiments.tree_budget`). ``mean-sensitivity`` rescores a finished run's
 final maps with a constant prior mean from each episode's samples
-(:mod:`stipp_planner.experiments.mean_sensitivity`).
+(:mod:`stipp_planner.experiments.mean_sensitivity`). ``fleet`` compares fleets of 1, 2 and 4
+vehicles (:mod:`stipp_planner.experiments.fleet_suite`).
 """
 
 from __future__ import annotations

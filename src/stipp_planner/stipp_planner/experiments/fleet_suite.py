@@ -185,15 +185,12 @@ def _values(rows: list[dict[str, Any]], n: int, method: str, key: str) -> dict[i
 
 def _mean_ci(values: Sequence[float]) -> tuple[float, float]:
     """Mean and the half-width of its 95 % Student-t interval (nan for fewer than 2)."""
-    import scipy.stats
+    from stipp_planner.experiments.statistics import t_half_width
 
     x = np.asarray(values, dtype=float)
     if x.size == 0:
         return math.nan, math.nan
-    if x.size < 2:
-        return float(x.mean()), math.nan
-    half = float(scipy.stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
-    return float(x.mean()), half
+    return float(x.mean()), t_half_width(x)
 
 
 def _cells(rows: list[dict[str, Any]]) -> list[tuple[int, str]]:
@@ -329,9 +326,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point (``experiments fleet`` and ``python -m ...fleet_suite``)."""
     import argparse
 
+    from stipp_planner.errors import StippError
+
     p = argparse.ArgumentParser(prog="experiments fleet", description=__doc__.splitlines()[0])
     add_arguments(p)
-    return run_from_args(p.parse_args(argv))
+    try:
+        return run_from_args(p.parse_args(argv))
+    except StippError as exc:
+        print(f"experiments fleet: error: {exc}", file=sys.stderr)
+        return 2
 
 
 def add_arguments(p: Any) -> None:

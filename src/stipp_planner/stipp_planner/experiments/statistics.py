@@ -38,6 +38,7 @@ __all__ = [
     "compare_planners",
     "comparisons_markdown",
     "paired_test",
+    "t_half_width",
     "write_statistics",
 ]
 
@@ -76,6 +77,21 @@ class PairedResult:
     p_value: float
     a_better: int
     confidence: float
+
+
+def t_half_width(values: np.ndarray, confidence: float = 0.95) -> float:
+    """Half-width of the Student-t interval of the mean of ``values`` (NaN for fewer than 2).
+
+    Args:
+        values: The sample, shape ``(n,)``.
+        confidence: Confidence level, in (0, 1).
+    """
+    x = np.asarray(values, dtype=float).reshape(-1)
+    if x.size < 2:
+        return math.nan
+    alpha = 1.0 - confidence
+    return float(scipy.stats.t.ppf(1.0 - alpha / 2.0, x.size - 1)) * float(x.std(ddof=1)) / (
+        math.sqrt(x.size))
 
 
 def paired_test(
@@ -125,7 +141,7 @@ def paired_test(
     alpha = 1.0 - confidence
     if n > 1:
         sd = float(d.std(ddof=1))
-        half = float(scipy.stats.t.ppf(1.0 - alpha / 2.0, n - 1)) * sd / math.sqrt(n)
+        half = t_half_width(d, confidence)
         idx = rng.integers(0, n, size=(n_boot, n))
         boots = d[idx].mean(axis=1)
         boot_low, boot_high = (float(v) for v in
