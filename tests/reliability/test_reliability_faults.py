@@ -123,7 +123,7 @@ def test_mapper_killed_mid_survey_recovers_every_sample(tmp_path: Path) -> None:
         g.start_planner(extra=["-r", "waypoints:=relay"])
         g.wait(lambda: 20.0 in relay.made and len(g.samples) == 5, 60, "t = 20",
                (g.field_sim, g.planner))
-        g.wait(lambda: mapper_counts(g, "fault_m").get("samples_in_gp") == "5", 10,
+        g.wait(lambda: mapper_counts(g, "fault_m").get("samples_in_gp") == "5", 60,
                "5 samples in the mapper", (victim,))
         victim.kill()  # mid-survey: 5 of 9 samples taken
         assert victim.popen.returncode == -9

@@ -248,6 +248,45 @@ class EarlySamples:
         return held
 
 
+class SamplesAheadOfClock:
+    """Samples stamped after ``now`` on simulated time, held until ``/clock`` reaches them.
+
+    ``/clock`` comes on its own topic and can lag the samples (lockstep publishes a replanning
+    interval in one burst; a fleet's samples come on several topics; the clock subscription
+    keeps only the newest message): judged at once, such a sample would be rejected as in the
+    future and lost. A stamp more than ``horizon`` ahead is not a lag: it goes to the gate
+    (and is rejected there).
+
+    Args:
+        horizon: Most sim time a held stamp may lie ahead of ``now`` [s].
+        max_size: Most samples held; beyond it they go to the gate.
+    """
+
+    def __init__(self, horizon: float, max_size: int = 100_000) -> None:
+        self.horizon, self.max_size = horizon, max_size
+        self._held: list[tuple[float, object]] = []
+
+    def hold_if_ahead(self, stamp: float, now: float, tolerance: float, item: object) -> bool:
+        """Hold ``item`` (stamped ``stamp``) if it lies beyond ``now + tolerance`` by a lag."""
+        if not now + tolerance < stamp <= now + self.horizon or len(self._held) >= self.max_size:
+            return False
+        self._held.append((stamp, item))
+        return True
+
+    def release(self, now: float, tolerance: float) -> list[object]:
+        """The held items the clock has reached (``stamp <= now + tolerance``), in order."""
+        if not self._held:
+            return []
+        limit = now + tolerance
+        due = [item for stamp, item in self._held if stamp <= limit]
+        if due:
+            self._held = [held for held in self._held if held[0] > limit]
+        return due
+
+    def __len__(self) -> int:
+        return len(self._held)
+
+
 def diagnostic_array(name: str, hardware_id: str, counters: dict[str, int | float | str],
                      stamp: object, message: str = "", level: int | None = None) -> object:
     """A ``diagnostic_msgs/DiagnosticArray`` with one status listing ``counters``.

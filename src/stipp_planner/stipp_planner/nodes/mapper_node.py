@@ -83,6 +83,7 @@ from stipp_planner.nodes.common import (
     ConfigPublisher,
     EarlySamples,
     SampleGate,
+    SamplesAheadOfClock,
     diagnostic_array,
     fleet_namespaces,
     hyperparameters_msg,
@@ -96,6 +97,9 @@ __all__ = ["MapperNode", "check_bounds", "hyperparameters_from_values", "main"]
 
 #: Most messages one ``samples`` callback takes (0.2 s of a 1 kHz sensor).
 _MAX_DRAIN = 200
+# Sim time: samples at most this far ahead of a lagging /clock are held, not rejected [s]
+# (a lockstep burst is one replanning interval, 10 s by default).
+_CLOCK_LAG_HORIZON = 60.0
 _BOUNDED_PARAMS = ("bounded", "bounded_epsilon", "bounded_merge_fraction",
                    "bounded_max_observations")
 _HYPER_PARAMS = ("spatial_lengthscale", "temporal_lengthscale", "outputscale", "noise_variance",
@@ -229,6 +233,8 @@ class MapperNode(Node):
         self._compute = deque(maxlen=10_000)  # block update time per sample [s]
         self._t_cut = -math.inf
         self._early = EarlySamples()
+        self._ahead = SamplesAheadOfClock(_CLOCK_LAG_HORIZON)
+        self._on_sim_time = bool(values["use_sim_time"])
         self._accepted = AcceptedSamples()
         self._data_version = 0
         self._posterior_version = (-1, math.nan)
@@ -425,6 +431,9 @@ class MapperNode(Node):
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         if not replayed and self._early.hold_if_early(self, self._gate, msg):
             return
+        if self._on_sim_time and self._ahead.hold_if_ahead(stamp, now,
+                                                          self._gate.stamp_tolerance, msg):
+            return  # released by _update once the clock reaches it
         if not self._mission_start_fixed and self._gate.counts["accepted"] == 0:
             probe = self._gate.check(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
                                      msg.header.frame_id, now)
@@ -455,6 +464,11 @@ class MapperNode(Node):
         self._apply_parameter_changes()
         self._unpack_batches()
         inbox, self._inbox = self._inbox, []
+        self._on_sim_time = bool(self.get_parameter("use_sim_time").value)
+        if self._ahead:
+            now = self._now()
+            for msg in self._ahead.release(now, self._gate.stamp_tolerance):
+                self._on_sample(msg, replayed=True, now=now)
         if inbox:
             # The clock is read once per update, not per sample; with it running no sample is
             # held (hold_if_early would say no to each), so the per-sample check is skipped.
@@ -567,7 +581,7 @@ class MapperNode(Node):
         counts["newest_sample_age_s"] = f"{self._now() - self._newest_stamp:.3f}"
         counts["rejected_batches"] = self._bad_batches
         counts["pending"] = len(self._pending) + len(self._inbox) + 100 * len(self._batches)
-        counts["held_for_clock"] = len(self._early)
+        counts["held_for_clock"] = len(self._early) + len(self._ahead)
         # received = accepted + every rejection reason + held_for_clock (a test checks it)
         counts["received"] = self._received
         counts["posterior_skipped_memory"] = self._posterior_skipped

@@ -75,6 +75,7 @@ from stipp_planner.nodes.common import (
     ConfigPublisher,
     EarlySamples,
     SampleGate,
+    SamplesAheadOfClock,
     diagnostic_array,
     fleet_namespaces,
     parameter_values,
@@ -358,8 +359,9 @@ class PlannerNode(Node):
         # (stamp, vehicle) of each sample: a fleet's samples in time order, vehicle order
         # within an instant (the headless fleet's order, whatever order they arrive in).
         self._order: list[tuple[float, int]] = []
-        # Sim time: samples ahead of a lagging /clock, (stamp, message, vehicle).
-        self._ahead: list[tuple[float, SampleMsg, int]] = []
+        # Sim time: samples ahead of a lagging /clock, as (message, vehicle); more than two
+        # replanning intervals ahead is not a lag.
+        self._ahead = SamplesAheadOfClock(2.0 * self._config.replanning_interval)
         self._keys: set[tuple[int, float, float, str]] = set()
         self._recovered_keys: set[tuple[int, float, float, str]] = set()
         self._mission_start_param = self._param("mission_start")
@@ -568,6 +570,7 @@ class PlannerNode(Node):
             interval=self._config.replanning_interval, t_max=self._t_max(),
             sample_wait_timeout=self._param("sample_wait_timeout"),
             stale_timeout=self._param("stale_timeout"))
+        self._ahead.horizon = 2.0 * self._config.replanning_interval
         if self._mission_start is not None and abs(self._start() - old_start) > 1e-9:
             self._schedule.shift(self._start() - old_start)
             self.get_logger().info(f"mission start moved to {self._start():.3f} s")
@@ -653,7 +656,9 @@ class PlannerNode(Node):
         """One sample of ``vehicle`` (its rank in the fleet; this vehicle's own otherwise)."""
         if not replayed and self._early.hold_if_early(self, self._gate, msg, (msg, vehicle)):
             return
-        if not replayed and self._sim_time() and self._hold_ahead_of_clock(msg, vehicle):
+        if not replayed and self._sim_time() and self._ahead.hold_if_ahead(
+                ros_io.stamp_to_seconds(msg.header.stamp), self._now(),
+                self._param("stamp_tolerance"), (msg, vehicle)):
             return
         key = _sample_key(msg)
         if key in self._recovered_keys:  # the training_set brought it first: no rejection
@@ -661,31 +666,8 @@ class PlannerNode(Node):
             return
         self._admit(msg, key, vehicle)
 
-    def _hold_ahead_of_clock(self, msg: SampleMsg, vehicle: int) -> bool:
-        """Hold a sample stamped after ``now`` on simulated time, until the clock reaches it.
-
-        On simulated time ``/clock`` comes on its own topic and can lag the samples (a fleet's
-        come on several topics; lockstep publishes an interval in one burst): judged now, they
-        would be rejected as in the future. More than two replanning intervals ahead is not a
-        lag: such a sample goes to the gate (and is rejected there).
-        """
-        stamp = ros_io.stamp_to_seconds(msg.header.stamp)
-        now = self._now()
-        verdict = self._gate.check(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
-                                   msg.header.frame_id, now)
-        if verdict is None or verdict[0] != "stamp_in_future" or len(self._ahead) >= 100_000 \
-                or stamp > now + 2.0 * self._config.replanning_interval:
-            return False
-        self._ahead.append((stamp, msg, vehicle))
-        return True
-
     def _release_ahead_of_clock(self) -> None:
-        if not self._ahead:
-            return
-        now = self._now() + self._param("stamp_tolerance")
-        due = [(m, v) for stamp, m, v in self._ahead if stamp <= now]
-        self._ahead = [held for held in self._ahead if held[0] > now]
-        for m, v in due:
+        for m, v in self._ahead.release(self._now(), self._param("stamp_tolerance")):
             self._on_sample(m, v, replayed=True)
 
     def _on_training_set(self, msg: SampleArray) -> None:
