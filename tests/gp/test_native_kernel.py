@@ -398,3 +398,19 @@ def test_tree_form_parent_index_equals_one_parent_per_candidate() -> None:
         run(u_c=parents, parent_idx=np.array([0, 1], dtype=np.int64))
     with pytest.raises(ValueError, match=r"u_c must have shape"):
         run(u_c=[parents[0], parents[1][:3].contiguous(), parents[2]], parent_idx=pidx)
+
+
+@pytest.mark.skipif(not native.usable(), reason="the compiled kernel is not available")
+@pytest.mark.parametrize("nt,ns", [(12, 35), (3, 5), (50, 625)])
+def test_tiled_variances_hold_each_vectors_rows_contiguously(nt: int, ns: int) -> None:
+    u = torch.arange(nt * ns, dtype=torch.float64).reshape(nt, ns)
+    tiled = native.tile_variance(u)
+    w = native.vector_cells()
+    full = (ns // w) * w
+    flat = tiled.reshape(-1)
+    for t in (0, nt - 1):
+        for i in range(ns):
+            at = (i // w) * nt * w + t * w + i % w if i < full else full * nt + t * (ns - full) \
+                + i - full
+            assert flat[at] == u[t, i]
+    assert torch.equal(native.untile_variance(tiled), u)

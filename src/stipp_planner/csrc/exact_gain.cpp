@@ -21,7 +21,8 @@
 // ks_c (k, ns), f_c (k, R), coef (k), basis (nt, R) or NULL for the identity (R = nt: the
 // full-rank time factor), u (nt, ns);
 // outputs prods (k, G, ns), G = ceil(nt / group), and optionally one (nt, ns) array per
-// candidate, u_kids[b].
+// candidate, u_kids[b]. The tree form takes its variances (u_c, u_kids) tiled instead
+// (tiled_offset below: the nt rows of each vector of columns contiguous).
 //
 // Ranks up to kMaxRank keep M in registers. Larger ones, and the identity basis, are taken in
 // chunks of kChunk: each chunk's part of M is formed in registers and expanded into c, which
@@ -85,7 +86,23 @@ struct Args {
   const double *ks_store = nullptr, *f_store = nullptr;
   const double *const *u_c = nullptr;
   double *vsum = nullptr, *vmin = nullptr;  // optional (k, ns): sum and min over time of x
+  bool tiled = false;  // u_c and u_kids in the tiled layout (tree form, see tiled_offset)
 };
+
+// The tree form's variances (u_c, u_kids) are tiled: the nt rows of each vector of W columns
+// are contiguous, ((ns / W) x nt x W), followed by the last ns % W columns as (nt, ns % W).
+// A candidate then reads its parent's variance, and writes its child's, as one sequential
+// stream each, where the row-major (nt, ns) layout made 2 nt streams a row apart.
+// Returns the offset of cell (t = 0, column i) and, in ld, the row stride there.
+inline long tiled_offset(long i, long nt, long ns, long *ld) {
+  const long full = (ns / W) * W;
+  if (i < full) {
+    *ld = W;
+    return (i / W) * nt * W + i % W;
+  }
+  *ld = ns - full;
+  return full * nt + (i - full);
+}
 
 // Where the rows of the columns being evaluated are, with their row strides: in the caller's
 // arrays (stride ns), or packed contiguously per vector of columns (stride W). A strided walk
@@ -137,7 +154,10 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
   const V fl = V{} + a.floor_;
   const long n_groups = (a.nt + a.group - 1) / a.group;
   double *pb = a.prods + b * n_groups * a.ns + i;
-  double *ub = a.u_kids && a.u_kids[b] ? a.u_kids[b] + i : nullptr;
+  long lk = a.ns;
+  double *ub = nullptr;
+  if (a.u_kids && a.u_kids[b])
+    ub = a.u_kids[b] + (a.tiled ? tiled_offset(i, a.nt, a.ns, &lk) : i);
   V sm = V{}, mn = V{} + 1e300;
   for (long g = 0; g < n_groups; ++g) {
     const long t1 = (g + 1) * a.group < a.nt ? (g + 1) * a.group : a.nt;
@@ -152,7 +172,7 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
       UNROLL for (int s = 0; s < T; ++s) {
         V x = load<V>(cols.u + (t + s) * cols.ld_u) - c[s] * c[s];
         x = x > fl ? x : fl;
-        if (ub) store(ub + (t + s) * a.ns, x);
+        if (ub) store(ub + (t + s) * lk, x);
         sm += x;
         mn = x < mn ? x : mn;
         c[s] = x;
@@ -165,7 +185,7 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
       UNROLL for (int k = 1; k < R; ++k) c += acc[k] * bt[k];
       V x = load<V>(cols.u + t * cols.ld_u) - c * c;
       x = x > fl ? x : fl;
-      if (ub) store(ub + t * a.ns, x);
+      if (ub) store(ub + t * lk, x);
       sm += x;
       mn = x < mn ? x : mn;
       p *= x;
@@ -231,7 +251,10 @@ void cells_chunked(const Args &a, const Cols &cols, long i, long b, double *c) {
   const V fl = V{} + a.floor_;
   const long n_groups = (a.nt + a.group - 1) / a.group;
   double *pb = a.prods + b * n_groups * a.ns + i;
-  double *ub = a.u_kids && a.u_kids[b] ? a.u_kids[b] + i : nullptr;
+  long lk = a.ns;
+  double *ub = nullptr;
+  if (a.u_kids && a.u_kids[b])
+    ub = a.u_kids[b] + (a.tiled ? tiled_offset(i, a.nt, a.ns, &lk) : i);
   V sm = V{}, mn = V{} + 1e300;
   for (long g = 0; g < n_groups; ++g) {
     const long t1 = (g + 1) * a.group < a.nt ? (g + 1) * a.group : a.nt;
@@ -241,7 +264,7 @@ void cells_chunked(const Args &a, const Cols &cols, long i, long b, double *c) {
       const V ct = load<V>(c + t * w);
       V x = load<V>(cols.u + t * cols.ld_u) - ct * ct;
       x = x > fl ? x : fl;
-      if (ub) store(ub + t * a.ns, x);
+      if (ub) store(ub + t * lk, x);
       sm += x;
       mn = x < mn ? x : mn;
       if (t & 1)
@@ -343,32 +366,19 @@ void run(const Args &a, int n_threads) {
 // parents, children written: 74-79 against 94-96 us at n = 21, r = 9; 157-160 against 163-175 us
 // at n = 100, r = 19, whose past rows take 500 kB).
 constexpr long kTreeBlockBytes = 1L << 20, kTreeMinBlock = 32;
-// A candidate walks its parent's nt rows (and its child's) side by side, 2 nt streams at once:
-// more than the hardware prefetchers follow, so with parents that are not in cache each vector's
-// loads waited on memory. Each row is prefetched kPrefetchAhead doubles ahead, at every vector
-// (every second vector, i.e. once per 64-byte line with AVX2, was 20-30 % slower: the rows are
-// not line-aligned). Measured at n = 21, r = 19, 16 candidates of 16 distinct parents not in
-// cache, children's variances written: 165-183 us per candidate without, 105-110 us with (one
-// shared parent, nothing written: 71 us). Streaming (non-temporal) stores of the children's
-// rows were tried and took 200 us: a 32-byte store per row and vector leaves every
-// write-combining buffer half full.
-constexpr long kPrefetchAhead = 32;
-
+// A candidate walks its parent's variance and its child's in the tiled layout (tiled_offset):
+// one sequential stream each, which the hardware prefetchers follow. Measured with
+// bench_tree_kernel.py (AVX-512 build, n = 21, r = 19, 16 candidates of 16 distinct parents not
+// in cache, children's variances written, 2026-12-21): 102-104 us per candidate in the
+// row-major layout with each row prefetched 32 doubles ahead, 74-75 us tiled. (Row-major
+// without the prefetching took 165-183 us on an AVX2 build; streaming stores of the child, 200.)
 template <int R>
 void tree_candidate(const Args &a, long b, double *c, long v0, long v1) {
   const long vectors = a.ns / W;
   const double *up = a.u_c[b];
-  double *kp = a.u_kids && a.u_kids[b] ? a.u_kids[b] : nullptr;
   for (long v = v0; v < v1; ++v) {
     const long i = W * v;
-    if (i + kPrefetchAhead < a.ns) {
-      for (long t = 0; t < a.nt; ++t)
-        __builtin_prefetch(up + t * a.ns + i + kPrefetchAhead, 0, 3);
-      if (kp)
-        for (long t = 0; t < a.nt; ++t)
-          __builtin_prefetch(kp + t * a.ns + i + kPrefetchAhead, 1, 3);
-    }
-    Cols cols{a.ks_past + i, nullptr, up + i, a.ns, a.ns, a.ns};
+    Cols cols{a.ks_past + i, nullptr, up + v * a.nt * W, a.ns, a.ns, W};
     if (a.ks_past_tiles) {
       cols.ks_past = a.ks_past_tiles + v * a.n_past * W;
       cols.ld_past = W;
@@ -380,7 +390,9 @@ void tree_candidate(const Args &a, long b, double *c, long v0, long v1) {
   }
   if (v1 < vectors) return;
   for (long i = vectors * W; i < a.ns; ++i) {
-    const Cols cols{a.ks_past + i, nullptr, a.u_c[b] + i, a.ns, a.ns, a.ns};
+    long ld;
+    const long off = tiled_offset(i, a.nt, a.ns, &ld);
+    const Cols cols{a.ks_past + i, nullptr, up + off, a.ns, a.ns, ld};
     if constexpr (R == 0)
       cells_chunked<double>(a, cols, i, b, c);
     else
@@ -508,7 +520,8 @@ int stipp_exact_gain_products(long r, long n_past, long nd, long nt, long ns, lo
 
 // The tree form: candidate b extends its own parent, whose planned observations are the rows
 // branch_idx[b * D .. b * D + depth[b]) of the node stores ks_store (rows of ns) and f_store
-// (rows of r), and whose normalised variance is u_c[b] (nt, ns). lam is (k, n_past + D): the
+// (rows of r), and whose normalised variance is u_c[b] (nt x ns values in the tiled layout of
+// tiled_offset; so are u_kids[b]). lam is (k, n_past + D): the
 // past part, then the branch part (entries past depth[b] are not read); f_a holds the past
 // rows only (n_past, r). u_kids may be NULL or hold NULL entries (no variance kept); vsum and
 // vmin (k, ns), if not NULL, receive the sum and the minimum over time of each new variance.
@@ -530,6 +543,7 @@ int stipp_exact_gain_products_tree(long r, long n_past, long D, long nt, long ns
     if (depth[b] < 0 || depth[b] > D || !u_c[b]) return 1;
   Args a{r, n_past, n_past + D, nt, ns, k, group, ks_past, ks_past_tiles, nullptr, f_a, lam,
          ks_c, f_c, coef, basis, nullptr, floor_, prods, u_kids};
+  a.tiled = true;
   a.D = D;
   a.lam_ld = n_past + D;
   a.depth = depth;

@@ -32,7 +32,7 @@ import torch
 
 __all__ = ["available", "chunk_rank", "compiled_for", "cpu_mismatch", "describe",
            "exact_gain_products", "exact_gain_products_tree", "load_error", "max_rank",
-           "pack_columns", "usable", "vector_cells"]
+           "pack_columns", "tile_variance", "untile_variance", "usable", "vector_cells"]
 
 _LIB: ctypes.CDLL | None = None
 _ERROR: str | None = None
@@ -155,6 +155,38 @@ def pack_columns(rows: torch.Tensor) -> torch.Tensor | None:
     n, ns = rows.shape
     full = (ns // w) * w
     return rows[:, :full].reshape(n, ns // w, w).permute(1, 0, 2).contiguous()
+
+
+def tile_variance(u: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
+    """A grid variance ``(nt, ns)`` in the tiled layout the tree form reads and writes.
+
+    The ``nt`` rows of each vector of ``W`` columns contiguous, ``(ns // W, nt, W)``, then the
+    last ``ns % W`` columns as ``(nt, ns % W)``: ``nt * ns`` values, returned (or written into
+    ``out``) as an ``(nt, ns)`` tensor whose memory holds that order. A candidate then streams
+    its parent's variance and its child's sequentially. The kernel must be available.
+    """
+    nt, ns = u.shape
+    w = vector_cells()
+    full = (ns // w) * w
+    out = torch.empty_like(u) if out is None else out
+    flat = out.view(-1)
+    flat[: nt * full].view(ns // w, nt, w).copy_(u[:, :full].reshape(nt, ns // w, w)
+                                                 .permute(1, 0, 2))
+    flat[nt * full :].view(nt, ns - full).copy_(u[:, full:])
+    return out
+
+
+def untile_variance(tiled: torch.Tensor) -> torch.Tensor:
+    """The ``(nt, ns)`` row-major grid variance of a :func:`tile_variance` tensor (a copy)."""
+    nt, ns = tiled.shape
+    w = vector_cells()
+    full = (ns // w) * w
+    flat = tiled.reshape(-1)
+    out = torch.empty((nt, ns), dtype=tiled.dtype)
+    out[:, :full].view(nt, ns // w, w).copy_(flat[: nt * full].view(ns // w, nt, w)
+                                             .permute(1, 0, 2))
+    out[:, full:] = flat[nt * full :].view(nt, ns - full)
+    return out
 
 
 def max_rank() -> int:
@@ -319,12 +351,12 @@ def exact_gain_products_tree(
         f_c: Their projected temporal rows, ``(k, r)``.
         coef: Their own coefficients, ``(k,)`` (times sigma).
         basis: Orthonormal time basis ``(nt, r)``, or ``None`` for the identity.
-        u_c: Each candidate's parent variance, ``k`` arrays ``(nt, ns)``; with
-            ``parent_idx``, the distinct parents' variances.
+        u_c: Each candidate's parent variance, ``k`` arrays ``(nt, ns)`` in the tiled layout
+            of :func:`tile_variance`; with ``parent_idx``, the distinct parents' variances.
         floor: Lower clamp of the new variances, or ``None``.
         group: Time steps per product group.
-        u_kids: ``k`` arrays ``(nt, ns)`` or ``None`` entries receiving the new variances, or
-            ``None``.
+        u_kids: ``k`` arrays ``(nt, ns)`` or ``None`` entries receiving the new variances
+            (tiled, as ``u_c``), or ``None``.
         vsum: ``(k, ns)`` receiving the sum over time of the new variances, or ``None``.
         vmin: ``(k, ns)`` receiving their minimum over time, or ``None``.
         threads: Threads to share the spatial columns among.

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from stipp_planner.gp import native
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.information.cache import Entry, LRUCache, VariancePool
 from stipp_planner.gp.information.state import BranchState
@@ -67,12 +68,14 @@ class VarianceBackend(ABC):
         self.cache = LRUCache(cache_bytes, self._evicted)
         self._keys = itertools.count(1)
         self.root_entry: Entry | None = None
+        #: Whether node variances are kept tiled (the compiled kernel's layout, see Entry).
+        self.tiled = False
 
     # -------------------------------------------------------------- per implementation
 
     @abstractmethod
     def root_u(self) -> torch.Tensor:
-        """Normalised grid variance given the past observations, ``(nt, ns)``."""
+        """Normalised grid variance given the past observations, ``(nt, ns)``, tiled if tiled."""
 
     @abstractmethod
     def evaluate(
@@ -115,9 +118,13 @@ class VarianceBackend(ABC):
             # its u again would hand the buffer back to the pool while it is in use.
             entry = self.cache.get(state._key)
             if entry is None or entry.u is not u:
-                entry = Entry(u)
+                entry = Entry(u, tiled=self.tiled)
                 self.cache.put(state._key, entry)
         return entry
+
+    def row_major(self, u: torch.Tensor) -> torch.Tensor:
+        """A node variance of this backend as ``(nt, ns)`` row-major."""
+        return native.untile_variance(u) if self.tiled else u
 
     def forget(self, key: int, slot: int) -> None:
         """Free what a garbage-collected state held (its cache entry, its store slot)."""

@@ -15,6 +15,8 @@ from collections.abc import Callable
 
 import torch
 
+from stipp_planner.gp import native
+
 __all__ = ["Entry", "LRUCache", "VariancePool", "group_products"]
 
 #: Grid buffers per slab of the pool.
@@ -34,18 +36,24 @@ def group_products(
 
 
 class Entry:
-    """Cached grid variance of a node: normalised ``u = v / sigma^2`` and derived values."""
+    """Cached grid variance of a node: normalised ``u = v / sigma^2`` and derived values.
 
-    __slots__ = ("_prods", "_u_min", "pooled", "u")
+    ``u`` is ``(nt, ns)`` row-major, or, when ``tiled``, holds its values in the tiled layout
+    the compiled kernel's tree form streams (:func:`~stipp_planner.gp.native.tile_variance`).
+    """
+
+    __slots__ = ("_prods", "_u_min", "pooled", "tiled", "u")
 
     def __init__(
         self, u: torch.Tensor, u_min: float | None = None,
         prods: tuple[int, torch.Tensor] | None = None, pooled: bool = False,
+        tiled: bool = False,
     ) -> None:
         self.u = u
         self._u_min = u_min
         self._prods = prods
         self.pooled = pooled
+        self.tiled = tiled
 
     @property
     def u_min(self) -> float:
@@ -57,7 +65,8 @@ class Entry:
     def products(self, group: int) -> torch.Tensor:
         """Products of ``u`` over time in groups of ``group`` steps, shape ``(G, n_s)``."""
         if self._prods is None or self._prods[0] != group:
-            self._prods = (group, group_products(self.u[:, None, :], group)[:, 0, :])
+            u = native.untile_variance(self.u) if self.tiled else self.u
+            self._prods = (group, group_products(u[:, None, :], group)[:, 0, :])
         return self._prods[1]
 
     @property

@@ -170,6 +170,7 @@ class ExactBackend(VarianceBackend):
         self._torch = TorchKernel(self.ks_past, self.nt, batch, policy, self.s2)
         self._evaluator: BatchEvaluator = NativeKernel() if compiled else TorchFallback(
             self._torch)
+        self.tiled = compiled  # the compiled tree form streams tiled variances
         self.name = self._evaluator.name
         self._time_range = np.concatenate([grid.ts, x_past[:, 2]])
         basis = build_time_basis(self._kernel, grid.ts, x_past[:, 2], max(n, 1) + 10)
@@ -208,14 +209,17 @@ class ExactBackend(VarianceBackend):
     # ------------------------------------------------------------------ rows
 
     def root_u(self) -> torch.Tensor:
-        """Root variance ``u = 1 - sum_k row_k^2``, the rows of ``L^{-1} k(X, grid) / sigma``."""
+        """Root variance ``u = 1 - sum_k row_k^2``, the rows of ``L^{-1} k(X, grid) / sigma``.
+
+        Tiled when the compiled kernel evaluates (:attr:`tiled`).
+        """
         u = torch.ones((self.nt, self.ns), dtype=_DTYPE)
         if self.n:
             linv = torch.from_numpy(self._linv0)
             with self.policy.active():
                 self._torch.subtract_rows(u, [linv[k, : k + 1] for k in range(self.n)], None,
                                           self.f_past)
-        return u
+        return native.tile_variance(u) if self.tiled else u
 
     def branch_rows(self, anc: np.ndarray) -> tuple[torch.Tensor | None, torch.Tensor]:
         """Spatial rows ``(d, ns)`` of a branch (slots ``anc``) and projected rows of its A."""
@@ -396,7 +400,7 @@ class ExactBackend(VarianceBackend):
         if entry is None:  # the cache holds less than one node: compute it outside
             parent = self.node_entry(state.parent) if state.parent is not None else None
             assert parent is not None  # noqa: S101 - only non-root states are recomputed
-            u = parent.u.clone()
+            u = self.row_major(parent.u).clone()
             slot, d = state._slot, state.depth
             row = torch.from_numpy(np.concatenate(
                 [self.store.row_past[slot], self.store.row_br[slot, :d]]))
@@ -406,7 +410,7 @@ class ExactBackend(VarianceBackend):
             f_all = torch.cat([f_a, self.store.f[slot : slot + 1]])
             with self.policy.active():
                 self._torch.subtract_rows(u, [row], ks_all, f_all)
-            return u
+            return native.tile_variance(u) if self.tiled else u
         return entry.u
 
     def free_slot(self, slot: int) -> None:

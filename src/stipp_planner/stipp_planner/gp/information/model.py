@@ -165,7 +165,7 @@ class InformationModel:
             self._backend = ExactBackend(hyper, x_past, grid, self._noise, cache_bytes, batch,
                                          ThreadPolicy(workers), compiled, variance_pool)
         u_root = self._backend.root_u()
-        self._backend.root_entry = Entry(u_root, float(u_root.min()))
+        self._backend.root_entry = Entry(u_root, float(u_root.min()), tiled=self._backend.tiled)
         self._root = BranchState(0, None, 0.0, hyper.outputscale * float(u_root.mean()), None,
                                  key=0, owner=self._token)
 
@@ -332,7 +332,7 @@ class InformationModel:
             InvalidInputError: On a foreign state.
         """
         self._check_state(state)
-        u = self._backend.node_entry(state).u
+        u = self._backend.row_major(self._backend.node_entry(state).u)
         self._backend.settle()
         return (self._hyper.outputscale * u).numpy().reshape(self._grid.shape).copy()
 

@@ -67,7 +67,7 @@ class NativeKernel:
         mins = vmin.amin(dim=1).tolist()
         rows = prods.unbind(0)  # one call for all the children's views (indexing costs ~2 us)
         kids: list[Entry | None] = [
-            None if u is None else Entry(u, mins[i], (b.group, rows[i]), pooled=True)
+            None if u is None else Entry(u, mins[i], (b.group, rows[i]), pooled=True, tiled=True)
             for i, u in enumerate(u_kids)
         ]
         return gains, kids, means
