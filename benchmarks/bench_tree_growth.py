@@ -134,7 +134,9 @@ def run_pair(n: int, ls: float, lt: float, args: argparse.Namespace, grid) -> di
     sizes = [500, 2000] + ([8000] if full and not args.quick else [])
     reps = 1 if args.quick else args.reps
     model = InformationModel(hyper, obs, grid)
-    batched = _batched_us(model, 1, max(3, reps))
+    # 20 calls of 64 candidates (a few ms each): a median of 3 moved by up to 1.7x between
+    # runs on this shared machine, and the in-tree ratio with it.
+    batched = _batched_us(model, 1, max(20, reps))
     out: dict = {"kernel": model.kernel, "time_rank": model.time_rank}
     walls: dict[int, list[float]] = {s: [] for s in sizes}
     trees = {}

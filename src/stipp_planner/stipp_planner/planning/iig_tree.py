@@ -337,6 +337,7 @@ class _Grower:
         n_steps = int(math.floor((t_end - self.t0) / self.dt + _TIME_EPS))
         root_state = model.root()
         self.best = float(root_state.gain)
+        self._best_pruned = -math.inf  # the best at the last lazy-pruning pass
         self.tol = 1e-12 * max(1.0, abs(self.best))
         self._add(root, -1, 0.0, root_state, closed=n_steps < 1 or max_distance <= 0)
         self.tail: np.ndarray | None = None
@@ -380,17 +381,26 @@ class _Grower:
         bound = self.tail[np.clip(k, 0, self.tail.size - 1)]
         return np.asarray(info) + bound < self.best - self.tol
 
+    def prune_hopeless(self) -> None:
+        """Close the open nodes that can no longer beat the best (lazy pruning).
+
+        Only a better best makes a node hopeless: a node is added only if it can still beat
+        the best of its time (:meth:`apply`), so with the best unchanged since the last pass
+        there is nothing to close and the pass over every node is skipped.
+        """
+        if self.tail is None or self.best <= self._best_pruned:
+            return
+        self._best_pruned = self.best
+        n = self.n
+        hopeless = ~self.closed[:n] & self._hopeless(self.info[:n], self.xyt[:n, 2])
+        if np.any(hopeless):
+            self.pruned += int(np.count_nonzero(hopeless))
+            self.closed[:n] |= hopeless
+
     def open_ids(self) -> np.ndarray:
         """Open nodes, after closing those that can no longer beat the best (lazy pruning)."""
-        n = self.n
-        open_mask = ~self.closed[:n]
-        if self.tail is not None:
-            hopeless = open_mask & self._hopeless(self.info[:n], self.xyt[:n, 2])
-            if np.any(hopeless):
-                self.pruned += int(np.count_nonzero(hopeless))
-                self.closed[:n] |= hopeless
-                open_mask &= ~hopeless
-        return np.flatnonzero(open_mask)
+        self.prune_hopeless()
+        return np.flatnonzero(~self.closed[: self.n])
 
     def _sample(self) -> np.ndarray:
         if self.cand is not None:
@@ -779,7 +789,7 @@ def grow_tree(
             iterations += 1
             grower.since_added += 1
             grower.apply(children, settings.max_nodes)
-            grower.open_ids()  # apply lazy pruning so "budget" sees the true open set
+            grower.prune_hopeless()  # so that "budget" sees the true open set
             reason = criteria.reason(grower.progress(iterations, clock() - start))
             if reason is not None:
                 for later in batches[j + 1 :]:

@@ -42,7 +42,7 @@ class Entry:
     the compiled kernel's tree form streams (:func:`~stipp_planner.gp.native.tile_variance`).
     """
 
-    __slots__ = ("_prods", "_u_min", "pooled", "tiled", "u")
+    __slots__ = ("_prods", "_u_min", "nbytes", "pooled", "tiled", "u")
 
     def __init__(
         self, u: torch.Tensor, u_min: float | None = None,
@@ -54,6 +54,8 @@ class Entry:
         self._prods = prods
         self.pooled = pooled
         self.tiled = tiled
+        #: Bytes of ``u`` plus one row of products (fixed, so the cache's total stays exact).
+        self.nbytes = (u.numel() + u.shape[-1]) * u.element_size()
 
     @property
     def u_min(self) -> float:
@@ -69,10 +71,6 @@ class Entry:
             self._prods = (group, group_products(u[:, None, :], group)[:, 0, :])
         return self._prods[1]
 
-    @property
-    def nbytes(self) -> int:
-        """Bytes of ``u`` plus one row of products (fixed, so the cache's total stays exact)."""
-        return (self.u.numel() + self.u.shape[-1]) * self.u.element_size()
 
 
 class VariancePool:
