@@ -15,14 +15,14 @@ reasons. Target: exact median <= 0.5 s with >= 1,600 nodes (10x the packaged-bud
 prints the tree's own wall time, the candidates the model evaluated per node and the nodes
 pruned, which say why a tree stops short.
 
-Why the target is not met at paper settings (issue 12; AVX2 build, load average about 5,
-2026-12-18): branch and bound prunes most evaluated candidates, more as the tree grows and its
-best branch improves, so at the 2 s cap the tree has about 1,200 nodes that cost 9 evaluations
-each (11,153 evaluated, 10,099 pruned), and with a 30 s cap 1,668 nodes cost 20 each (33,523
-evaluated). At the paper's prior (time rank 19) a tree candidate costs 75-102 us in the compiled
-kernel alone at n = 21 (``bench_tree_kernel.py``), so 1,600 nodes of a pruned tree cannot fit
-in 0.5 s here. With ``--no-pruning`` (the one setting changed) the same call grows 2,000 nodes,
-one evaluation each, in 0.40 s (median of 5).
+Why the target is not met at paper settings (issue 12; AVX-512 build, quiet machine,
+2026-12-21, ``--repeats 5 --no-love``): branch and bound prunes most evaluated candidates, more
+as the tree grows and its best branch improves, so at the 2 s cap the tree has about 1,250 nodes
+that cost 9 evaluations each (11,719 evaluated, 10,628 pruned). A tree candidate costs 61-75 us
+in the compiled kernel alone at n = 21 and time rank 19 (``bench_tree_kernel.py``), so the
+14,000 or more evaluations of a pruned 1,600-node tree cannot fit in 0.5 s here. With
+``--no-pruning`` (the one setting changed) the same call grows 2,000 nodes, one evaluation each,
+in 0.27 s (median of 5).
 
 Usage: ``tools/run.sh python benchmarks/bench_planner.py [--repeats 7] [--threads 1]
 [--max-nodes 2000] [--batch-size 16]``

@@ -25,17 +25,17 @@ a good branch exists and the tree stops growing (the paper-settings call is
 instruction set the compiled kernel was built for is printed. The machine is shared: quote
 medians and ratios.
 
-Measured (``--reps 3``, AVX2 build, two runs alternated with two of the code before issue 12's
-tree-Python cuts, load average 6.6-7.0 from other jobs, 2026-12-18): 2,000-node call 0.34-0.37 s
-at n = 21, (30, 20) (before: 0.34-0.36 s), 0.27 s at (100, 100) (0.29-0.36 s), 0.47-0.51 s and
-0.32-0.34 s at n = 100 (0.49-0.51 s, 0.35-0.36 s); in-tree / batched 1.83-2.08, 2.48-2.62,
-1.63-1.73 and 1.97-2.01 (before 2.02-2.06, 2.79-3.22, 1.66-1.76, 2.16-2.17; target 1.5: missed);
-exact / LOVE at n = 100 255-267x (target 250x: met) and 381-388x (before 349-362x; target 400x:
-missed); 8,000 nodes +331-343 MB; gains within 4.5e-15 of the dense reference. What remains
-between in-tree and batched: each candidate reads its own parent's 250 kB grid variance and
-writes its child's (``bench_tree_kernel.py`` measures that gap), and the Python and numpy
-outside the compiled kernel (sampling, near sets, the model's per-call set-up and bookkeeping,
-the first-touch page faults of the node store), spread over many items of a few us each.
+Measured (``--reps 3``, AVX-512 build, five runs on a quiet machine, load average 0.3-1.0,
+2026-12-21): 2,000-node call 0.21-0.34 s at n = 21, (30, 20); 0.20-0.30 s at (100, 100);
+0.31-0.41 s and 0.24-0.30 s at n = 100 (two runs of the code before the tiled node variances,
+alternated with two of it: 0.35 s, 0.29-0.30 s, 0.45 s, 0.32-0.34 s); in-tree / batched 2.4-3.6,
+3.3-5.0, 1.7-2.0 and 1.8-2.5 (target 1.5: missed); exact / LOVE at n = 100 335-387x (target 250x:
+met) and 417-490x (target 400x: met; before the tiling 354-362x); 8,000 nodes +331-342 MB; gains
+within 7.0e-15 of the dense reference. What remains between in-tree and batched: 45-60 us per
+node of Python and numpy outside the compiled kernel (sampling, near sets, the model's per-call
+set-up and bookkeeping, spread over many items of a few us each), and each candidate reading its
+own parent's 250 kB grid variance and writing its child's (``bench_tree_kernel.py``: at time
+rank 9 the kernel's tree form alone cost 2.0-2.2x the batched kernel in one run).
 
 Usage: ``tools/run.sh python benchmarks/bench_tree_growth.py [--quick] [--json PATH]
 [--batch-size 16] [--reps 3] [--threads 1]``

@@ -2,8 +2,9 @@
 
 Booth & Carpin, Algorithm 1, as the planning tree evaluates it (issue 12): every candidate of a
 tree batch reads its own parent's normalised grid variance (nt x ns float64, 250 kB at the
-paper's m = 31,250) and writes its child's, where the batched figure of
-``bench_information_gain.py`` shares one parent that stays in cache and writes nothing. This
+paper's m = 31,250, tiled so that it is one sequential stream) and writes its child's, where
+the batched figure of ``bench_information_gain.py`` shares one parent that stays in cache and
+writes nothing. This
 script calls :func:`~stipp_planner.gp.native.exact_gain_products_tree` directly on synthetic
 rows of the paper's shapes (16 candidates per call, branch depth 4) and times, per candidate:
 
@@ -15,7 +16,14 @@ rows of the paper's shapes (16 candidates per call, branch depth 4) and times, p
 
 and the machine's single-thread memory bandwidth (read, write, copy of 256 MB), so the extra
 time of a tree candidate can be set against its 500 kB of traffic. Values are arbitrary: the
-kernel's time does not depend on them. The machine is shared: quote medians and ratios.
+kernel's time does not depend on them (nor on the layout). The machine is shared: quote
+medians and ratios.
+
+Measured (AVX-512 build, quiet machine, 2026-12-21), 16 distinct parents, children written,
+three runs alternated with the row-major layout before it: n = 21, r = 19: 61-75 us per
+candidate (row-major 94-104); r = 9: 38-63 (83-90); n = 100, r = 19: 106-115 (131-139); r = 9:
+69-85 (99-103). One run of the tiled build: batched kernel 40, 21, 73 and 37 us; tree form, 16
+distinct parents, children written 64, 41, 105 and 83 us (1.6, 2.0, 1.4 and 2.2x).
 
 Usage: ``tools/run.sh python benchmarks/bench_tree_kernel.py [--ranks 19,9] [--ns 21,100]
 [--reps 30]``

@@ -16,8 +16,9 @@ is one shared matrix product for the past part and small per-candidate products 
 ``d``) for the rest, and the new row is :math:`[-w / \sqrt s,\ 1 / \sqrt s]`. Every node's row,
 grid-factor rows and ancestors live in a preallocated :class:`NodeStore` (arrays that grow by
 doubling, slots reused when states are collected); its grid variance in the node cache
-(:mod:`.cache`). An evaluator chosen once (:mod:`.native_adapter` or :mod:`.torch_kernel`)
-turns a batch into gains. An evicted node's variance is recomputed exactly from its parent's,
+(:mod:`.cache`), tiled for the compiled kernel (:func:`~stipp_planner.gp.native.tile_variance`).
+An evaluator chosen once (:mod:`.native_adapter` or :mod:`.torch_kernel`) turns a batch into
+gains. An evicted node's variance is recomputed exactly from its parent's,
 shallowest missing ancestor first.
 """
 
