@@ -386,7 +386,8 @@ class _Grower:
 
         Only a better best makes a node hopeless: a node is added only if it can still beat
         the best of its time (:meth:`apply`), so with the best unchanged since the last pass
-        there is nothing to close and the pass over every node is skipped.
+        there is nothing to close and the pass over every node is skipped. A closed node's
+        cached variance is released (the model recomputes it exactly if it is ever asked for).
         """
         if self.tail is None or self.best <= self._best_pruned:
             return
@@ -396,6 +397,10 @@ class _Grower:
         if np.any(hopeless):
             self.pruned += int(np.count_nonzero(hopeless))
             self.closed[:n] |= hopeless
+            # A closed node is never extended: its cached grid variance (250 kB at the paper's
+            # grid) makes room for open ones, which are then evicted and recomputed less.
+            for i in np.flatnonzero(hopeless).tolist():
+                self.model.release(self.states[i])
 
     def open_ids(self) -> np.ndarray:
         """Open nodes, after closing those that can no longer beat the best (lazy pruning)."""
