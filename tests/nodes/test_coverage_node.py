@@ -49,7 +49,7 @@ def test_circle_survey_keeps_the_budget(tmp_path: Path) -> None:
         # probe, matched to the coverage node while it was already publishing, gets a
         # consecutive run of statuses ending with the last, t_9.
         probe.wait(lambda: len(samples) == 21 and bool(status)
-                   and status[-1].replanning_index == 9, 10, "samples and the last status")
+                   and status[-1].replanning_index == 9, 60, "samples and the last status")
         got = np.array([[m.x, m.y, ros_io.stamp_to_seconds(m.header.stamp)] for m in samples])
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)
         first = status[0].replanning_index

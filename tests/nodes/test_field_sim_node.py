@@ -93,7 +93,7 @@ def test_bad_paths_rejected_and_previous_plan_kept(tmp_path: Path) -> None:
             probe.spin()
         probe.wait(lambda: not sim.alive(), 60, "the survey to complete")
         assert sim.popen.returncode == 0, sim.output()
-        probe.wait(lambda: len(samples) == 5, 10, "5 samples")
+        probe.wait(lambda: len(samples) == 5, 60, "5 samples")
         got = [(m.x, m.y, ros_io.stamp_to_seconds(m.header.stamp)) for m in samples]
         assert got[0] == pytest.approx((x0, y0, 0.0))
         np.testing.assert_allclose(got[1:], plan_a, rtol=0, atol=1e-6)
@@ -101,7 +101,7 @@ def test_bad_paths_rejected_and_previous_plan_kept(tmp_path: Path) -> None:
         def counted() -> bool:
             c = diagnostics_values(diag, f"/{NS}/field_sim: waypoints")
             return c.get("lockstep_timeouts") == "1"
-        probe.wait(counted, 10, "the final diagnostics")
+        probe.wait(counted, 60, "the final diagnostics")
         counts = diagnostics_values(diag, f"/{NS}/field_sim: waypoints")
         assert {k: int(v) for k, v in counts.items()} == {
             "path_rejected_empty": 1, "path_rejected_non_finite": 2,

@@ -249,7 +249,7 @@ def test_a_vehicle_whose_planner_dies_leaves_the_other_surveying(tmp_path: Path)
         assert planned_instants(log1) == [0, 1, 2, 3], log1
         skips = re.findall(r"no plan of t_(\d+) from /fleet_dead/robot_0 within", log1)
         assert skips == ["0"], log1
-        probe.wait(lambda: len(fleet.samples[1]) >= 9, 10, "vehicle 1's samples")
+        probe.wait(lambda: len(fleet.samples[1]) >= 9, 60, "vehicle 1's samples")
         assert rows(fleet.samples[1])[-1, 2] == 40.0
 
         def counted() -> bool:

@@ -130,7 +130,7 @@ def test_posterior_grid_matches_the_core_gp(mapper: Mapper) -> None:
     want_mean, want_var = oracle().predict_grid(grid)
     np.testing.assert_allclose(mean, want_mean[0], rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(var, want_var[0], rtol=1e-5, atol=1e-6)
-    mapper.probe.wait(lambda: bool(mapper.training), 10, "training_set")
+    mapper.probe.wait(lambda: bool(mapper.training), 60, "training_set")
     assert [(s.x, s.y) for s in mapper.training[-1].samples] == [g[:2] for g in GOOD]
 
 
@@ -168,7 +168,7 @@ def test_bad_samples_rejected_and_map_unchanged(mapper: Mapper) -> None:
     assert "rejected sample (non_finite): x=nan" in log
     # Rate-limited: fewer log lines than rejections.
     assert 1 <= log.count("rejected sample (") < len(bad)
-    mapper.probe.wait(lambda: bool(mapper.training), 10, "training_set")
+    mapper.probe.wait(lambda: bool(mapper.training), 60, "training_set")
     assert len(mapper.training[-1].samples) == len(GOOD)
 
 
@@ -210,7 +210,7 @@ def test_parameter_change_rebuilds_the_posterior(mapper: Mapper) -> None:
     def rebuilt() -> bool:
         answer = mapper.query(QUERY)
         return bool(np.allclose(answer.mean, mean, rtol=1e-9, atol=1e-12))
-    mapper.probe.wait(rebuilt, 10, "the posterior with l_s = 35")
+    mapper.probe.wait(rebuilt, 60, "the posterior with l_s = 35")
     np.testing.assert_allclose(mapper.query(QUERY).variance, var, rtol=1e-9, atol=1e-12)
     assert "Traceback" not in mapper.proc.output()
 

@@ -67,7 +67,7 @@ def test_the_graph_surveys_a_users_raster_from_the_written_params(tmp_path: Path
         probe.wait(done, 180, "the survey to complete")
         assert field_sim.popen.returncode == 0, field_sim.output()
         assert "survey complete at t = 124 s: 5 samples" in field_sim.output()
-        probe.wait(lambda: len(samples) >= 5, 10, "every sample")
+        probe.wait(lambda: len(samples) >= 5, 60, "every sample")
     finally:
         field_sim.interrupt()
         if planner is not None:

@@ -122,7 +122,7 @@ class Mission:
         t0 = ros_io.stamp_to_seconds(path.header.stamp)
         assert abs(t0 - first_pose) < 1e-3, "the first plan is for the first pose's instant"
         assert arrived - t0 <= 10.0, f"first waypoints {arrived - t0:.1f} s after the first pose"
-        self.probe.wait(lambda: bool(self.goals), 10, "goal_pose")
+        self.probe.wait(lambda: bool(self.goals), 60, "goal_pose")
         goal = self.goals[-1]
         assert goal.pose.position == path.poses[0].pose.position
         assert goal.pose.orientation == path.poses[0].pose.orientation

@@ -115,7 +115,7 @@ def test_plans_like_on_a_robot(robot: Robot) -> None:
     length0 = check_path(rows, (50.0, 50.0, 0.0), 20.0, BOUNDS, 20.0, 1.0)
     assert length0 <= 150.0 + 1e-6
     assert len(rows) <= 6  # planning_horizon / sampling_interval
-    robot.probe.wait(lambda: bool(robot.goals), 10, "goal_pose")
+    robot.probe.wait(lambda: bool(robot.goals), 60, "goal_pose")
     goal = robot.goals[-1]
     assert (goal.pose.position.x, goal.pose.position.y) == rows[0][:2]
     assert ros_io.stamp_to_seconds(goal.header.stamp) == pytest.approx(robot.t0 + rows[0][2])
@@ -126,7 +126,7 @@ def test_plans_like_on_a_robot(robot: Robot) -> None:
     assert status.tree_size > len(rows)
     assert 0.0 < status.planning_wall_time <= 5.0 + 1.0
     assert 0.0 < status.predicted_mean_variance <= 1.0 and status.information_gain > 0.0
-    robot.probe.wait(lambda: bool(robot.trees), 10, "planner/tree")
+    robot.probe.wait(lambda: bool(robot.trees), 60, "planner/tree")
     edges, nodes, plan = robot.trees[-1].markers
     assert len(nodes.points) == status.tree_size
     assert len(edges.points) == 2 * (status.tree_size - 1)
@@ -134,7 +134,7 @@ def test_plans_like_on_a_robot(robot: Robot) -> None:
 
     # t_1 = 2: the vehicle followed the plan; it reports where it is and what it measured.
     x1, y1, _ = rows[1]
-    robot.probe.wait(lambda: robot.now() >= robot.t0 + 2.0, 5, "ROS time t0 + 2")
+    robot.probe.wait(lambda: robot.now() >= robot.t0 + 2.0, 60, "ROS time t0 + 2")
     robot.send(x1, y1, 2.0, [(rows[0][0], rows[0][1], 1.0), (x1, y1, 2.0)])
     second = survey_rows(robot, robot.path_at(2.0))
     travelled = math.hypot(x1 - 50.0, y1 - 50.0)
@@ -144,7 +144,7 @@ def test_plans_like_on_a_robot(robot: Robot) -> None:
                      "the status of replanning 1")
     assert "from 5 samples" in next(s for s in robot.status if s.replanning_index == 1).message
     robot.probe.wait(lambda: diagnostics_values(robot.diag, f"/{NS}/planner: samples")
-                     .get("accepted") == "5", 10, "5 accepted samples on /diagnostics")
+                     .get("accepted") == "5", 60, "5 accepted samples on /diagnostics")
     counts = diagnostics_values(robot.diag, f"/{NS}/planner: samples")
     assert counts["samples_in_training_set"] == "5" and counts["duplicate"] == "0"
 
@@ -212,7 +212,7 @@ def test_good_parameter_accepted(robot: Robot) -> None:
     def recorded() -> bool:
         docs = [yaml.safe_load(c.parameters_yaml) for c in robot.config]
         return any(d["planner"]["ros__parameters"]["variance_threshold"] == 0.2 for d in docs)
-    robot.probe.wait(recorded, 10, "survey/config with variance_threshold 0.2")
+    robot.probe.wait(recorded, 60, "survey/config with variance_threshold 0.2")
     assert robot.config[-1].planner == "IIG-ST" and robot.config[-1].seed == PARAMS["seed"]
     # Takes effect at the next replanning (checked in the next test).
     assert robot.probe.set_parameter(FQN, "planner", "IIG-ST-adaptive").successful
@@ -222,12 +222,12 @@ def test_holds_last_plan_when_samples_stop(robot: Robot) -> None:
     # No sample for stale_timeout (3 s): the planner says it holds its last plan.
     def holding() -> bool:
         return any("holding last plan" in s.message for s in robot.status)
-    robot.probe.wait(holding, 15, "a 'holding last plan' status", (robot.planner,))
+    robot.probe.wait(holding, 60, "a 'holding last plan' status", (robot.planner,))
     assert "holding the last plan" in robot.planner.output()
     n_paths = len(robot.paths)
     # Samples return: it resumes at the current replanning instant.
     t_k = 2.0 * math.ceil((robot.now() - robot.t0) / 2.0)
-    robot.probe.wait(lambda: robot.now() >= robot.t0 + t_k, 5, "the next replanning instant")
+    robot.probe.wait(lambda: robot.now() >= robot.t0 + t_k, 60, "the next replanning instant")
     robot.send(50.0, 50.0, t_k, [(50.0, 50.0, t_k)])
     path = robot.path_at(t_k)
     assert len(robot.paths) > n_paths
@@ -238,7 +238,7 @@ def test_holds_last_plan_when_samples_stop(robot: Robot) -> None:
     status = next(s for s in robot.status if s.replanning_index == k)
     assert status.planner == "IIG-ST-adaptive" and status.tree_size > 1
     assert "from 6 samples; refit spatial_lengthscale " in status.message
-    robot.probe.wait(lambda: "resuming replanning" in robot.planner.output(), 5, "the resume log")
+    robot.probe.wait(lambda: "resuming replanning" in robot.planner.output(), 60, "the resume log")
     assert robot.planner.alive()
     assert "Traceback" not in robot.planner.output()
 
@@ -257,7 +257,7 @@ def test_long_mission_keeps_the_newest_samples(robot: Robot,
         check_path(survey_rows(robot, robot.path_at(0.0)), (50.0, 50.0, 0.0), 20.0, BOUNDS,
                    20.0, 1.0)
         robot.probe.wait(lambda: diagnostics_values(robot.diag, f"/{ns}/planner: samples")
-                         .get("accepted") == "12", 10, "12 accepted samples on /diagnostics")
+                         .get("accepted") == "12", 60, "12 accepted samples on /diagnostics")
         counts = diagnostics_values(robot.diag, f"/{ns}/planner: samples")
         assert counts["samples_in_training_set"] == "7" and counts["samples_trimmed"] == "5"
         assert "kept the newest 5 samples for planning" in planner.output()

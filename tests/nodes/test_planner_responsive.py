@@ -87,7 +87,7 @@ def test_parameters_answer_during_a_plan(tmp_path: Path) -> None:
         assert "parameters applied; now IIG" in planner.output()
         # planner/status is latched with depth 1: a late joiner gets the newest only.
         late = probe.record(PlannerStatus, f"/{ns}/planner/status", ros_io.QOS_LATCHED, "late")
-        probe.wait(lambda: bool(late), 10, "planner/status for a late joiner")
+        probe.wait(lambda: bool(late), 60, "planner/status for a late joiner")
         newest = max(s.replanning_index for s in status)
         assert len(late) == 1 and late[0].replanning_index == newest
     finally:

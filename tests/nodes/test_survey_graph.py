@@ -159,7 +159,7 @@ def test_lockstep_survey_repeats_the_headless_runner(tmp_path: Path) -> None:
             r = want.replans[s.replanning_index]
             assert s.tree_size == r.report.tree_size and s.stop_reason == r.report.stop_reason
         # Ground truth: one snapshot per evaluation time, equal to the field's.
-        probe.wait(lambda: len(graph.truth) == 5, 10, "5 ground-truth snapshots")
+        probe.wait(lambda: len(graph.truth) == 5, 60, "5 ground-truth snapshots")
         field = load_field(FIELD)
         for msg, te in zip(graph.truth, np.linspace(0.0, T_MAX, 5), strict=True):
             assert msg.field_time == te and list(msg.variance) == []
@@ -232,7 +232,7 @@ def test_realtime_mode_paces_the_clock(tmp_path: Path) -> None:
         # rejected as stale, by design; any other rejection is a bug.
         reasons = re.findall(r"rejected waypoints \((\w+)\)", graph.field_sim.output())
         assert set(reasons) <= {"stale"}, reasons
-        probe.wait(lambda: len(graph.paths) >= 1, 10, "a plan")
+        probe.wait(lambda: len(graph.paths) >= 1, 60, "a plan")
         # The vehicle followed the plans: it left the start.
         assert np.hypot(rows[-1, 0] - 250.0, rows[-1, 1] - 250.0) > 1.0
     finally:

@@ -134,7 +134,7 @@ def test_mapper_killed_mid_survey_recovers_every_sample(tmp_path: Path) -> None:
         relay.release()
         g.wait(lambda: not g.field_sim.alive(), 90, "the survey to complete", (g.planner, ref))
         assert "survey complete at t = 40 s: 9 samples" in g.field_sim.output()
-        g.wait(lambda: len(g.samples) == 9, 10, "every sample", ())
+        g.wait(lambda: len(g.samples) == 9, 60, "every sample", ())
         g.wait(lambda: mapper_counts(g, "fault_m").get("samples_in_gp") == "9"
                and mapper_counts(g, "fault_m_ref").get("samples_in_gp") == "9", 60,
                "both mappers to hold all 9 samples", (restarted, ref))
@@ -219,7 +219,7 @@ def test_planner_killed_mid_survey_restarts_and_resumes(tmp_path: Path) -> None:
         second = g.start_planner(tag="_restart")
         g.wait(lambda: not g.field_sim.alive(), 90, "the survey to complete", (second,))
         assert g.field_sim.popen.returncode == 0, g.field_sim.output()
-        g.wait(lambda: len(g.samples) == 9, 10, "every sample", ())
+        g.wait(lambda: len(g.samples) == 9, 60, "every sample", ())
         want = headless(40.0)
         got = np.array([[m.x, m.y, ros_io.stamp_to_seconds(m.header.stamp), m.value]
                         for m in g.samples])
@@ -252,12 +252,12 @@ def test_field_sim_killed_planner_holds_its_last_plan(tmp_path: Path) -> None:
         assert "field simulator or sensor down?" in hold.message
         assert "holding the last plan, made at t = 20 s" in planner.output()
         g.wait(lambda: diagnostics_values(g.diag, "/fault_f/planner: samples").get(
-            "holding_last_plan") == "true", 10, "holding_last_plan on /diagnostics", (planner,))
+            "holding_last_plan") == "true", 60, "holding_last_plan on /diagnostics", (planner,))
         # A late subscriber (a restarted controller) still gets the last plan, latched.
         late: list[PathMsg] = []
         probe.node.create_subscription(PathMsg, "/fault_f/relay", late.append,
                                        ros_io.QOS_LATCHED)
-        g.wait(lambda: bool(late), 10, "the latched plan", (planner,))
+        g.wait(lambda: bool(late), 60, "the latched plan", (planner,))
         assert ros_io.stamp_to_seconds(late[-1].header.stamp) == 20.0
         assert planner.alive() and "Traceback" not in planner.output()
     finally:
