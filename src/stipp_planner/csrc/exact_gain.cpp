@@ -357,14 +357,15 @@ void run(const Args &a, int n_threads) {
 
 // The tree form: candidate after candidate (shared dynamically among the team), each over all
 // its columns. Every candidate reads its own parent's variance; walking one candidate's columns
-// in order reads each of its nt rows contiguously (a vector-major order would touch nt pages per
-// vector and candidate: with 64 distinct parents that thrashed the TLB, 2.8x slower).
+// in order reads it as one stream (tiled_offset; in the row-major layout it came to nt rows
+// read contiguously, where a vector-major order touched nt pages per vector and candidate: with
+// 64 distinct parents that thrashed the TLB, 2.8x slower).
 // Columns in blocks whose past rows (n x block W doubles) fit in kTreeBlockBytes, at least
-// kTreeMinBlock vectors: a block's past rows stay in cache for every candidate. With the rows'
-// prefetching below, one block of all columns (a candidate's rows streamed end to end) beat
-// blocks of 32 vectors wherever the past rows fit in L2 (bench_tree_kernel.py, 16 distinct
-// parents, children written: 74-79 against 94-96 us at n = 21, r = 9; 157-160 against 163-175 us
-// at n = 100, r = 19, whose past rows take 500 kB).
+// kTreeMinBlock vectors: a block's past rows stay in cache for every candidate. In the row-major
+// layout with its rows prefetched (session 7, AVX2), one block of all columns beat blocks of 32
+// vectors wherever the past rows fit in L2 (bench_tree_kernel.py, 16 distinct parents, children
+// written: 74-79 against 94-96 us at n = 21, r = 9; 157-160 against 163-175 us at n = 100,
+// r = 19, whose past rows take 500 kB); not re-measured with the tiled layout.
 constexpr long kTreeBlockBytes = 1L << 20, kTreeMinBlock = 32;
 // A candidate walks its parent's variance and its child's in the tiled layout (tiled_offset):
 // one sequential stream each, which the hardware prefetchers follow. Measured with

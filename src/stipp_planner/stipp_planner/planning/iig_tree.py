@@ -374,9 +374,7 @@ class _Grower:
         return i
 
     def _hopeless(self, info: np.ndarray | float, t: np.ndarray | float) -> np.ndarray:
-        """Whether branches with ``info`` at time ``t`` can no longer beat the best node."""
-        if self.tail is None:
-            return np.zeros(np.shape(info), dtype=bool)
+        """Whether branches with ``info`` at time ``t`` cannot beat the best (pruning on)."""
         k = np.rint((np.asarray(t, dtype=float) - self.t0) / self.dt).astype(np.int64)
         bound = self.tail[np.clip(k, 0, self.tail.size - 1)]
         return np.asarray(info) + bound < self.best - self.tol

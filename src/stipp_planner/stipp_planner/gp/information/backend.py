@@ -18,7 +18,6 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from stipp_planner.gp import native
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.information.cache import Entry, LRUCache, VariancePool
 from stipp_planner.gp.information.state import BranchState
@@ -121,10 +120,6 @@ class VarianceBackend(ABC):
                 entry = Entry(u, tiled=self.tiled)
                 self.cache.put(state._key, entry)
         return entry
-
-    def row_major(self, u: torch.Tensor) -> torch.Tensor:
-        """A node variance of this backend as ``(nt, ns)`` row-major."""
-        return native.untile_variance(u) if self.tiled else u
 
     def forget(self, key: int, slot: int) -> None:
         """Free what a garbage-collected state held (its cache entry, its store slot)."""

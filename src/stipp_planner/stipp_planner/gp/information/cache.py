@@ -67,9 +67,12 @@ class Entry:
     def products(self, group: int) -> torch.Tensor:
         """Products of ``u`` over time in groups of ``group`` steps, shape ``(G, n_s)``."""
         if self._prods is None or self._prods[0] != group:
-            u = native.untile_variance(self.u) if self.tiled else self.u
-            self._prods = (group, group_products(u[:, None, :], group)[:, 0, :])
+            self._prods = (group, group_products(self.row_major()[:, None, :], group)[:, 0, :])
         return self._prods[1]
+
+    def row_major(self) -> torch.Tensor:
+        """``u`` as ``(nt, ns)`` row-major (``u`` itself, or an untiled copy when ``tiled``)."""
+        return native.untile_variance(self.u) if self.tiled else self.u
 
 
 

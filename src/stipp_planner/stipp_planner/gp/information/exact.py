@@ -401,7 +401,7 @@ class ExactBackend(VarianceBackend):
         if entry is None:  # the cache holds less than one node: compute it outside
             parent = self.node_entry(state.parent) if state.parent is not None else None
             assert parent is not None  # noqa: S101 - only non-root states are recomputed
-            u = self.row_major(parent.u).clone()
+            u = parent.row_major().clone()
             slot, d = state._slot, state.depth
             row = torch.from_numpy(np.concatenate(
                 [self.store.row_past[slot], self.store.row_br[slot, :d]]))

@@ -332,7 +332,7 @@ class InformationModel:
             InvalidInputError: On a foreign state.
         """
         self._check_state(state)
-        u = self._backend.row_major(self._backend.node_entry(state).u)
+        u = self._backend.node_entry(state).row_major()
         self._backend.settle()
         return (self._hyper.outputscale * u).numpy().reshape(self._grid.shape).copy()
 
