@@ -34,6 +34,7 @@ import argparse
 import sys
 
 from blas_threads import pin_blas_threads
+from kernel_clock import KernelClock
 
 # Thread counts must be fixed before numpy / torch load their BLAS.
 pin_blas_threads(sys.argv[1:])
@@ -113,6 +114,10 @@ def main() -> int:
     evaluated: dict[str, list[int]] = {b: [] for b in backends}
     pruned: dict[str, list[int]] = {b: [] for b in backends}
     tree_s: dict[str, list[float]] = {b: [] for b in backends}
+    # The exact calls' time inside the compiled kernel, and the candidates it evaluated.
+    kernel_s: list[float] = []
+    kernel_cands: list[int] = []
+    clock = KernelClock()
 
     # One planner per backend for all calls, as the planner node keeps one: from its second
     # call on, a tree reuses the grid buffers of the last one (a fresh planner per call
@@ -126,9 +131,14 @@ def main() -> int:
     def call(backend: str, seed: int) -> None:
         planner = planners[backend]
         planner.rng = np.random.default_rng(seed)
-        tic = time.perf_counter()
-        planner.plan(state)
-        times[backend].append(time.perf_counter() - tic)
+        with clock:
+            clock.reset()
+            tic = time.perf_counter()
+            planner.plan(state)
+            times[backend].append(time.perf_counter() - tic)
+        if backend == "exact":
+            kernel_s.append(clock.seconds)
+            kernel_cands.append(clock.candidates)
         rep = planner.last_report
         sizes[backend].append(int(rep.tree_size))
         reasons[backend][str(rep.stop_reason)] += 1
@@ -142,6 +152,8 @@ def main() -> int:
         for d in (times, sizes, gains, evaluated, pruned, tree_s):
             d[b].clear()
         reasons[b].clear()
+    kernel_s.clear()
+    kernel_cands.clear()
     for rep in range(args.repeats):
         order = backends if rep % 2 == 0 else backends[::-1]  # alternate to cancel drift
         for b in order:
@@ -164,6 +176,13 @@ def main() -> int:
               f"selection, model set-up); candidates evaluated {med(evaluated[b]):.0f} "
               f"({med(evaluated[b]) / max(med(sizes[b]), 1):.1f} per node), pruned "
               f"{med(pruned[b]):.0f}")
+    med = statistics.median
+    per_eval = med(kernel_s) / max(med(kernel_cands), 1)
+    evals_per_node = med(evaluated["exact"]) / max(med(sizes["exact"]), 1)
+    print(f"     exact compiled kernel alone: median {med(kernel_s):.3f} s per call, "
+          f"{per_eval * 1e6:.0f} us per evaluated candidate; at that cost and "
+          f"{evals_per_node:.1f} evaluations per node, 1,600 nodes take >= "
+          f"{1600 * evals_per_node * per_eval:.2f} s in the kernel alone")
     for b in backends[1:]:
         ratio = statistics.median(times[b]) / statistics.median(times["exact"])
         print(f"median ratio {b} / exact = {ratio:.2f}")

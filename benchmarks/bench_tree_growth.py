@@ -47,6 +47,7 @@ import sys
 
 from blas_threads import pin_blas_threads
 from host import load_average, rss_mb
+from kernel_clock import KernelClock
 
 # Thread counts must be fixed before numpy / torch load their BLAS.
 pin_blas_threads(sys.argv[1:])
@@ -146,6 +147,9 @@ def run_pair(n: int, ls: float, lt: float, args: argparse.Namespace, grid) -> di
     # 8,000-node tree grows once, on a fresh pool: its RSS is what such a tree adds.
     pools = {size: VariancePool(grid.nt, grid.n_spatial) for size in sizes}
     faults: dict[int, list[int]] = {s: [] for s in sizes}
+    # Each tree's time inside the compiled kernel (what no change outside it can remove).
+    kernel_s: dict[int, list[float]] = {s: [] for s in sizes}
+    clock = KernelClock()
     for rep in range(reps):
         for size in sizes:
             if size == 8000 and rep > 0:
@@ -154,7 +158,10 @@ def run_pair(n: int, ls: float, lt: float, args: argparse.Namespace, grid) -> di
             m = InformationModel(hyper, obs, grid, variance_pool=pools[size])
             rss0 = rss_mb()
             f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-            tree, wall = _grow(m, obs, size, seed=rep, batch=args.batch_size)
+            with clock:
+                clock.reset()
+                tree, wall = _grow(m, obs, size, seed=rep, batch=args.batch_size)
+            kernel_s[size].append(clock.seconds)
             faults[size].append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
             if size == 8000:
                 out["rss_8000_mb"] = rss_mb() - rss0
@@ -177,6 +184,10 @@ def run_pair(n: int, ls: float, lt: float, args: argparse.Namespace, grid) -> di
     out["call_2000_walls_s"] = walls[2000]  # in order: the first call faults in its pages
     out["batched_us"] = batched
     out["overhead_ratio"] = out["per_node_us"] / batched
+    # The kernel's share of the same trees (median over the repetitions, like the wall time).
+    out["kernel_per_node_us"] = statistics.median(kernel_s[2000]) / trees[2000][0].size * 1e6
+    out["outside_per_node_us"] = out["per_node_us"] - out["kernel_per_node_us"]
+    out["kernel_ratio"] = out["kernel_per_node_us"] / batched
     tree, m = trees[2000]
     out["max_rel_err"] = _max_error(hyper, obs, grid, tree)
     del trees
@@ -195,19 +206,24 @@ def run_pair(n: int, ls: float, lt: float, args: argparse.Namespace, grid) -> di
     out["ratio_vs_love_same_tree"] = out["love_per_node_ms"] * 1e3 / out[
         "exact_small_per_node_us"]
     if full:  # pruning on: how many candidates a node costs once branch and bound bites
-        ptree, pwall = _grow(InformationModel(hyper, obs, grid), obs, 2000, seed=0,
-                             batch=args.batch_size, pruning=True, iterations=300)
+        with clock:
+            clock.reset()
+            ptree, pwall = _grow(InformationModel(hyper, obs, grid), obs, 2000, seed=0,
+                                 batch=args.batch_size, pruning=True, iterations=300)
         out["pruned_tree"] = {"nodes": ptree.size, "iterations": ptree.iterations,
                               "evaluated": ptree.evaluated, "pruned": ptree.pruned,
                               "wall_s": pwall, "per_node_us": pwall / ptree.size * 1e6,
-                              "per_evaluated_us": pwall / max(ptree.evaluated, 1) * 1e6}
+                              "per_evaluated_us": pwall / max(ptree.evaluated, 1) * 1e6,
+                              "kernel_per_evaluated_us":
+                                  clock.seconds / max(clock.candidates, 1) * 1e6}
     if "rss_8000_mb" not in out:
         out["rss_8000_mb"] = None
     return out
 
 
 KEYS = ("per_node_us", "batched_us", "overhead_ratio", "call_2000_s", "love_per_node_ms",
-        "ratio_vs_love", "rss_8000_mb")
+        "ratio_vs_love", "rss_8000_mb", "kernel_per_node_us", "outside_per_node_us",
+        "kernel_ratio")
 
 
 def main() -> int:
@@ -262,6 +278,9 @@ def main() -> int:
                                               strict=True)) + ")")
             print(f"  batched (64 candidates of the root per call): {r['batched_us']:.1f} us/"
                   f"candidate; in-tree / batched = {r['overhead_ratio']:.2f}")
+            print(f"  of the 2,000-node tree's {r['per_node_us']:.1f} us/node: compiled kernel "
+                  f"{r['kernel_per_node_us']:.1f} (alone {r['kernel_ratio']:.2f}x batched), "
+                  f"outside it {r['outside_per_node_us']:.1f}")
             print(f"  LOVE float32 ({r['love_nodes']}-node tree): "
                   f"{r['love_per_node_ms']:.1f} ms/node; exact (2,000-node tree) / LOVE = "
                   f"{r['ratio_vs_love']:.0f}x; same {r['love_nodes']}-node tree exact "
@@ -275,7 +294,8 @@ def main() -> int:
                 q = r["pruned_tree"]
                 print(f"  pruning on (300 iterations): {q['nodes']} nodes, {q['evaluated']} "
                       f"candidates evaluated ({q['pruned']} pruned), {q['per_node_us']:.0f} "
-                      f"us/node, {q['per_evaluated_us']:.0f} us/evaluated candidate")
+                      f"us/node, {q['per_evaluated_us']:.0f} us/evaluated candidate "
+                      f"({q['kernel_per_evaluated_us']:.0f} in the compiled kernel)")
             checks = [
                 ("in-tree <= 1.5x batched", r["overhead_ratio"] <= TARGET_OVERHEAD),
                 (f"2,000-node call <= {TARGET_CALL.get(n, 1.0)} s",

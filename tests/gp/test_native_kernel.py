@@ -176,6 +176,25 @@ def test_underflow_groups_and_variance_floor_match_torch() -> None:
     np.testing.assert_allclose(comp.gains(a, cand), tor.gains(b, cand), rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.skipif(not native.usable() or native.max_rank() < 24,
+                    reason="needs the AVX-512 build's 24 register ranks")
+def test_compiled_kernel_prefers_a_rank_it_holds_in_registers() -> None:
+    # A survey of 11 samples at l_t = 20 on 50 grid times: counted in multiply-adds the full
+    # time form is cheaper (r (n + nt) >= n nt), which the torch path keeps; the compiled
+    # kernel holds the rank-19 basis in registers and is faster with it in the tree
+    # (time_basis). Either way the gains are the dense model's.
+    past = _points(np.random.default_rng(3), 11, (0.0, 50.0))
+    hyper = GPHyperparameters(30.0, 20.0)
+    grid = QueryGrid.regular((0.0, 500.0, 0.0, 500.0), (0.0, 100.0), nx=6, ny=5, nt=50)
+    comp = InformationModel(hyper, past, grid, kernel="compiled")
+    tor = InformationModel(hyper, past, grid, kernel="torch")
+    assert comp.time_rank <= native.max_rank() < grid.nt == tor.time_rank
+    cand = _points(np.random.default_rng(4), 5, (50.0, 80.0))
+    ref = [dense_information_gain(hyper, past, c[None, :], grid.points()) for c in cand]
+    np.testing.assert_allclose(comp.gains(comp.root(), cand), ref, rtol=1e-10)
+    np.testing.assert_allclose(tor.gains(tor.root(), cand), ref, rtol=1e-10)
+
+
 @pytest.mark.parametrize("case", ["matern-nt30", "rbf-rank-above-registers"])
 def test_large_and_full_ranks_are_taken_in_chunks(case: str) -> None:
     # Ranks above the registers' (24 / 10) and the full-rank Matern time factor (identity

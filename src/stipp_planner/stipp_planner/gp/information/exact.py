@@ -174,7 +174,10 @@ class ExactBackend(VarianceBackend):
         self.tiled = compiled  # the compiled tree form streams tiled variances
         self.name = self._evaluator.name
         self._time_range = np.concatenate([grid.ts, x_past[:, 2]])
-        basis = build_time_basis(self._kernel, grid.ts, x_past[:, 2], max(n, 1) + 10)
+        # The compiled kernel prefers any rank it holds in registers (time_basis).
+        self._register_rank = native.max_rank() if compiled else 0
+        basis = build_time_basis(self._kernel, grid.ts, x_past[:, 2], max(n, 1) + 10,
+                                 register_rank=self._register_rank)
         self.store = NodeStore(n, self.ns, self.nt, self.nt if basis is None else basis.shape[1])
         self._set_basis(basis)
 
@@ -205,7 +208,8 @@ class ExactBackend(VarianceBackend):
             return
         self._time_range = np.concatenate([self._time_range, times])
         self._set_basis(
-            build_time_basis(self._kernel, self.grid.ts, self._time_range, self.n + 10))
+            build_time_basis(self._kernel, self.grid.ts, self._time_range, self.n + 10,
+                             register_rank=self._register_rank))
 
     # ------------------------------------------------------------------ rows
 

@@ -6,6 +6,14 @@ numerical rank, :math:`K_t \approx (K_t V) V^T` with ``V`` orthonormal (``nt x r
 smallest ``r`` whose projection residual is at most ``1e-13`` for every time row used. This is a
 rank-revealing factorisation, not an approximation at the accuracy that matters: RBF time
 kernels need r = 21 (l_t = 20) or 9 (l_t = 100) of 50 steps; Matern ones stay full rank.
+
+Whether the basis pays is a cost question. Counted in multiply-adds per grid cell, the full
+form (``n nt``) beats a basis (``r (n + nt)``) in small surveys. The compiled kernel keeps ranks
+up to its register limit in registers, where the time expansion overlaps the stream of each
+tree node's parent variance; its full form waits on that stream. Measured on the planner's
+mid-survey state (11 observations, l_t = 20, 2,000-node trees, AVX-512): rank 19 took 73-87 us
+per tree candidate in the kernel, the full form 95-108 (three alternated runs), hence
+``register_rank``.
 """
 
 from __future__ import annotations
@@ -28,6 +36,7 @@ def build_time_basis(
     times: np.ndarray,
     n_rows: int,
     tolerance: float = TIME_BASIS_TOLERANCE,
+    register_rank: int = 0,
 ) -> np.ndarray | None:
     """Orthonormal basis of the temporal factor rows ``k_t(t, ts)`` for t in a range.
 
@@ -42,11 +51,12 @@ def build_time_basis(
         n_rows: Typical number of rows multiplied per candidate (observations + branch), used to
             decide whether the compressed form is cheaper than the full one.
         tolerance: Largest accepted row residual (2-norm; rows have entries in [0, 1]).
+        register_rank: Ranks up to which the evaluator prefers a basis whatever the
+            multiply-add count (the compiled kernel's register limit; 0: count only).
 
     Returns:
         ``V`` of shape ``(nt, r)`` with orthonormal columns, or ``None`` when the full-rank form
-        is cheaper (``r (n + nt) >= n nt``; the same for the compiled kernel, whose full-rank
-        form skips the expansion over time).
+        is cheaper: ``r (n + nt) >= n nt`` and ``r > register_rank``.
     """
     nt = ts.size
     all_t = np.concatenate([ts, np.asarray(times, dtype=np.float64).reshape(-1)])
@@ -56,8 +66,8 @@ def build_time_basis(
         worth = n_rows * nt > n_rows + nt
         return np.full((nt, 1), 1.0 / math.sqrt(nt)) if worth else None
     rows = kernel.temporal(dense, ts)
-    # Ranks worth using: r (n + nt) < n nt.
-    r_max = min(nt - 1, (n_rows * nt - 1) // (n_rows + nt))
+    # Ranks worth using: r (n + nt) < n nt, or r within the evaluator's registers.
+    r_max = min(nt - 1, max((n_rows * nt - 1) // (n_rows + nt), register_rank))
     if r_max < 1:
         return None
     _, sv, vt = np.linalg.svd(rows, full_matrices=False)
