@@ -15,14 +15,19 @@ reasons. Target: exact median <= 0.5 s with >= 1,600 nodes (10x the packaged-bud
 prints the tree's own wall time, the candidates the model evaluated per node and the nodes
 pruned, which say why a tree stops short.
 
-Why the target is not met at paper settings (issue 12; AVX-512 build, quiet machine,
-2026-12-21, ``--repeats 5 --no-love``): branch and bound prunes most evaluated candidates, more
-as the tree grows and its best branch improves, so at the 2 s cap the tree has about 1,250 nodes
-that cost 9 evaluations each (11,719 evaluated, 10,628 pruned). A tree candidate costs 61-75 us
-in the compiled kernel alone at n = 21 and time rank 19 (``bench_tree_kernel.py``), so the
-14,000 or more evaluations of a pruned 1,600-node tree cannot fit in 0.5 s here. With
+The exact calls' time inside the compiled kernel (:class:`kernel_clock.KernelClock`) is
+printed with what it implies for the target: the kernel's cost per evaluated candidate times
+the evaluations per node, for 1,600 nodes.
+
+Why the target is not met at paper settings (issue 12; AVX-512 build, 2026-12-21,
+``--repeats 3 --no-love``, four runs): branch and bound prunes about 90 % of the evaluated
+candidates, more as the tree grows and its best branch improves, so at the 2 s cap the tree has
+1,204-1,314 nodes that cost 9.2-11.8 evaluations each. The compiled kernel alone takes 52-84 us
+per evaluated candidate there (52-69 since the compiled kernel prefers the rank-19 time basis
+for this 11-sample state, 79-84 before, in the same session), so a pruned tree of 1,600 nodes
+needs 0.98-1.23 s in the kernel alone, twice the 0.5 s target before any Python. With
 ``--no-pruning`` (the one setting changed) the same call grows 2,000 nodes, one evaluation each,
-in 0.27 s (median of 5).
+in 0.25-0.33 s (two runs; 0.26-0.35 s before).
 
 Usage: ``tools/run.sh python benchmarks/bench_planner.py [--repeats 7] [--threads 1]
 [--max-nodes 2000] [--batch-size 16]``

@@ -25,17 +25,23 @@ a good branch exists and the tree stops growing (the paper-settings call is
 instruction set the compiled kernel was built for is printed. The machine is shared: quote
 medians and ratios.
 
-Measured (``--reps 3``, AVX-512 build, five runs on a quiet machine, load average 0.3-1.0,
-2026-12-21): 2,000-node call 0.21-0.34 s at n = 21, (30, 20); 0.20-0.30 s at (100, 100);
-0.31-0.41 s and 0.24-0.30 s at n = 100 (two runs of the code before the tiled node variances,
-alternated with two of it: 0.35 s, 0.29-0.30 s, 0.45 s, 0.32-0.34 s); in-tree / batched 2.4-3.6,
-3.3-5.0, 1.7-2.0 and 1.8-2.5 (target 1.5: missed); exact / LOVE at n = 100 335-387x (target 250x:
-met) and 417-490x (target 400x: met; before the tiling 354-362x); 8,000 nodes +331-342 MB; gains
-within 7.0e-15 of the dense reference. What remains between in-tree and batched: 45-60 us per
-node of Python and numpy outside the compiled kernel (sampling, near sets, the model's per-call
-set-up and bookkeeping, spread over many items of a few us each), and each candidate reading its
-own parent's 250 kB grid variance and writing its child's (``bench_tree_kernel.py``: at time
-rank 9 the kernel's tree form alone cost 2.0-2.2x the batched kernel in one run).
+Each tree's time is also split (:class:`kernel_clock.KernelClock`) into the compiled kernel's
+calls and everything outside them, so the output says how far the in-tree cost could fall
+without touching the kernel. Issue 12's targets hold at the paper's prior (30, 20) unless it
+names another; the (100, 100) rows are reported beside them.
+
+Measured (``--reps 3``, AVX-512 build, three runs, load average 0.8-1.1 on a machine whose host
+also stole CPU time, 2026-12-21): 2,000-node call 0.227-0.260 s at n = 21, (30, 20) (target
+0.5 s: met), 0.326-0.374 s at n = 100 (target 1.0 s: met); in-tree / batched 1.73-2.37 and
+1.72-2.02 (target 1.5: missed), of which the compiled kernel alone is 0.87-1.13x and 1.05-1.20x
+the batched figure and everything outside it 57-70 and 63-81 us per node; at (100, 100) 3.3-4.0
+and 2.3-2.7 (kernel alone 1.42-1.62x and 1.18-1.37x); exact / LOVE at n = 100 356-362x (target
+250x: met) and 422-493x (target 400x: met); 8,000 nodes +331-352 MB; gains within 7.0e-15 of
+the dense reference. So at (30, 20) the kernel inside a real tree costs about what it costs
+batched (a tree's parents are recent and still in the last-level cache, unlike
+``bench_tree_kernel.py``'s pool beyond it); the target is missed by the Python, numpy and torch
+work outside it (the tree's sampling, near sets and bookkeeping, the model's per-call set-up,
+node stores and states), which would have to fall to about half the batched figure.
 
 Usage: ``tools/run.sh python benchmarks/bench_tree_growth.py [--quick] [--json PATH]
 [--batch-size 16] [--reps 3] [--threads 1]``
@@ -296,12 +302,15 @@ def main() -> int:
                       f"candidates evaluated ({q['pruned']} pruned), {q['per_node_us']:.0f} "
                       f"us/node, {q['per_evaluated_us']:.0f} us/evaluated candidate "
                       f"({q['kernel_per_evaluated_us']:.0f} in the compiled kernel)")
-            checks = [
-                ("in-tree <= 1.5x batched", r["overhead_ratio"] <= TARGET_OVERHEAD),
-                (f"2,000-node call <= {TARGET_CALL.get(n, 1.0)} s",
-                 r["call_2000_s"] <= TARGET_CALL.get(n, 1.0)),
-                ("gains <= 1e-9 of dense", r["max_rel_err"] <= TARGET_ERR),
-            ]
+            # Issue 12's targets hold at the paper's prior (30, 20) unless it says otherwise
+            # (only exact / LOVE names (100, 100)); the other rows are reported, not judged.
+            checks = [("gains <= 1e-9 of dense", r["max_rel_err"] <= TARGET_ERR)]
+            if (ls, lt) == (30.0, 20.0):
+                checks += [
+                    ("in-tree <= 1.5x batched", r["overhead_ratio"] <= TARGET_OVERHEAD),
+                    (f"2,000-node call <= {TARGET_CALL.get(n, 1.0)} s",
+                     r["call_2000_s"] <= TARGET_CALL.get(n, 1.0)),
+                ]
             if n == 100:
                 checks.append((f"exact/LOVE >= {TARGET_LOVE[(ls, lt)]:g}x",
                                r["ratio_vs_love"] >= TARGET_LOVE[(ls, lt)]))

@@ -25,6 +25,11 @@ candidate (row-major 94-104); r = 9: 38-63 (83-90); n = 100, r = 19: 106-115 (13
 69-85 (99-103). One run of the tiled build: batched kernel 40, 21, 73 and 37 us; tree form, 16
 distinct parents, children written 64, 41, 105 and 83 us (1.6, 2.0, 1.4 and 2.2x).
 
+The distinct parents here come from a pool beyond the last-level cache, the worst case: inside
+real trees (``bench_tree_growth.py``, which times the kernel's calls in the tree) a candidate's
+parent is usually a recent node, and at (30, 20) the kernel there cost 0.87-1.20x the batched
+figure per node (three runs, 2026-12-21).
+
 Usage: ``tools/run.sh python benchmarks/bench_tree_kernel.py [--ranks 19,9] [--ns 21,100]
 [--reps 30]``
 """

@@ -9,11 +9,15 @@ kernels need r = 21 (l_t = 20) or 9 (l_t = 100) of 50 steps; Matern ones stay fu
 
 Whether the basis pays is a cost question. Counted in multiply-adds per grid cell, the full
 form (``n nt``) beats a basis (``r (n + nt)``) in small surveys. The compiled kernel keeps ranks
-up to its register limit in registers, where the time expansion overlaps the stream of each
-tree node's parent variance; its full form waits on that stream. Measured on the planner's
-mid-survey state (11 observations, l_t = 20, 2,000-node trees, AVX-512): rank 19 took 73-87 us
-per tree candidate in the kernel, the full form 95-108 (three alternated runs), hence
-``register_rank``.
+up to its register limit in registers, where (the likely reason) the time expansion overlaps
+the stream of each tree node's parent variance, which its full form waits on. On the planner's
+mid-survey state (11 observations, l_t = 20, where the count picks the full form; AVX-512 build,
+2026-12-21): ``bench_planner.py --repeats 3 --no-love`` (pruning on), two runs alternated with
+the code before, 52-69 against 79-84 us per evaluated candidate in the kernel. Forcing either
+rule on one build, 2,000-node trees without pruning: 73-87 against 95-108 us in three
+alternated pairs taken while the machine was slow (memory contended), 57-65 against 56-78 in
+four later ones (within the noise); 1,500 pruned iterations, two pairs: 73-80 against 96-97.
+Hence ``register_rank``.
 """
 
 from __future__ import annotations
