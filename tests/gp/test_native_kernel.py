@@ -418,6 +418,22 @@ def test_tree_form_parent_index_equals_one_parent_per_candidate() -> None:
     with pytest.raises(ValueError, match=r"u_c must have shape"):
         run(u_c=[parents[0], parents[1][:3].contiguous(), parents[2]], parent_idx=pidx)
 
+    # The ratios to the parents' products (what the gain takes the log of), written by the
+    # kernel, are exactly the division of the products by the gathered parents' products; the
+    # products and children do not change.
+    g_rows = -(-nt // 2)
+    old = [_rand(g, g_rows, ns) * 0.5 + 0.5 for _ in range(3)]
+    ratios = torch.empty((k, g_rows, ns), dtype=torch.float64)
+    p3, kids3, s3 = run(u_c=parents, parent_idx=pidx, parent_prods=old, ratios=ratios)
+    assert torch.equal(p3, p1) and torch.equal(s3, s1)
+    assert all(torch.equal(a, b) for a, b in zip(kids1, kids3, strict=True))
+    assert torch.equal(ratios, p1 / torch.stack(old)[torch.from_numpy(pidx)])
+    with pytest.raises(ValueError, match="go together"):
+        run(u_c=parents, parent_idx=pidx, parent_prods=old)
+    with pytest.raises(ValueError, match="parent_prods must have shape"):
+        run(u_c=parents, parent_idx=pidx, parent_prods=[o[:1].contiguous() for o in old],
+            ratios=ratios)
+
 
 @pytest.mark.skipif(not native.usable(), reason="the compiled kernel is not available")
 @pytest.mark.parametrize("nt,ns", [(12, 35), (3, 5), (50, 625)])

@@ -86,6 +86,10 @@ struct Args {
   const double *ks_store = nullptr, *f_store = nullptr;
   const double *const *u_c = nullptr;
   double *vsum = nullptr, *vmin = nullptr;  // optional (k, ns): sum and min over time of x
+  // Optional, together: each candidate's parent's products (G, ns) and the output (k, G, ns)
+  // of the ratios prods / parent products (what the gain's logarithm is taken of).
+  const double *const *p_c = nullptr;
+  double *ratios = nullptr;
   bool tiled = false;  // u_c and u_kids in the tiled layout (tree form, see tiled_offset)
 };
 
@@ -154,6 +158,8 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
   const V fl = V{} + a.floor_;
   const long n_groups = (a.nt + a.group - 1) / a.group;
   double *pb = a.prods + b * n_groups * a.ns + i;
+  double *rb = a.ratios ? a.ratios + b * n_groups * a.ns + i : nullptr;
+  const double *ppb = a.ratios ? a.p_c[b] + i : nullptr;
   long lk = a.ns;
   double *ub = nullptr;
   if (a.u_kids && a.u_kids[b])
@@ -191,6 +197,7 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
       p *= x;
     }
     store(pb + g * a.ns, p);
+    if (rb) store(rb + g * a.ns, p / load<V>(ppb + g * a.ns));
   }
   if (a.vsum) store(a.vsum + b * a.ns + i, sm);
   if (a.vmin) store(a.vmin + b * a.ns + i, mn);
@@ -251,6 +258,8 @@ void cells_chunked(const Args &a, const Cols &cols, long i, long b, double *c) {
   const V fl = V{} + a.floor_;
   const long n_groups = (a.nt + a.group - 1) / a.group;
   double *pb = a.prods + b * n_groups * a.ns + i;
+  double *rb = a.ratios ? a.ratios + b * n_groups * a.ns + i : nullptr;
+  const double *ppb = a.ratios ? a.p_c[b] + i : nullptr;
   long lk = a.ns;
   double *ub = nullptr;
   if (a.u_kids && a.u_kids[b])
@@ -272,7 +281,9 @@ void cells_chunked(const Args &a, const Cols &cols, long i, long b, double *c) {
       else
         p0 *= x;
     }
-    store(pb + g * a.ns, p0 * p1);
+    const V p = p0 * p1;
+    store(pb + g * a.ns, p);
+    if (rb) store(rb + g * a.ns, p / load<V>(ppb + g * a.ns));
   }
   if (a.vsum) store(a.vsum + b * a.ns + i, sm);
   if (a.vmin) store(a.vmin + b * a.ns + i, mn);
@@ -526,6 +537,9 @@ int stipp_exact_gain_products(long r, long n_past, long nd, long nt, long ns, lo
 // past part, then the branch part (entries past depth[b] are not read); f_a holds the past
 // rows only (n_past, r). u_kids may be NULL or hold NULL entries (no variance kept); vsum and
 // vmin (k, ns), if not NULL, receive the sum and the minimum over time of each new variance.
+// p_c and ratios go together (both NULL or neither): p_c[b] is candidate b's parent's products
+// (G x ns, row-major) and ratios (k, G, ns) receives prods / p_c[b], the ratio whose logarithm
+// is the gain (dividing here saves gathering the parents' products per call).
 // Same arithmetic per candidate as stipp_exact_gain_products. Returns 0, or 1 as that does.
 int stipp_exact_gain_products_tree(long r, long n_past, long D, long nt, long ns, long k,
                                    long group, const double *ks_past,
@@ -536,12 +550,13 @@ int stipp_exact_gain_products_tree(long r, long n_past, long D, long nt, long ns
                                    const double *coef, const double *basis,
                                    const double *const *u_c, double floor_, double *prods,
                                    double *const *u_kids, double *vsum, double *vmin,
-                                   int n_threads) {
+                                   const double *const *p_c, double *ratios, int n_threads) {
   if (kMaxRank == 0 || r < 1 || (!basis && r != nt) || n_past < 0 || D < 0 || nt < 1 ||
       ns < 1 || k < 0 || group < 1 || !u_c || !branch_idx || !depth)
     return 1;
+  if (!ratios != !p_c) return 1;
   for (long b = 0; b < k; ++b)
-    if (depth[b] < 0 || depth[b] > D || !u_c[b]) return 1;
+    if (depth[b] < 0 || depth[b] > D || !u_c[b] || (p_c && !p_c[b])) return 1;
   Args a{r, n_past, n_past + D, nt, ns, k, group, ks_past, ks_past_tiles, nullptr, f_a, lam,
          ks_c, f_c, coef, basis, nullptr, floor_, prods, u_kids};
   a.tiled = true;
@@ -554,6 +569,8 @@ int stipp_exact_gain_products_tree(long r, long n_past, long D, long nt, long ns
   a.u_c = u_c;
   a.vsum = vsum;
   a.vmin = vmin;
+  a.p_c = p_c;
+  a.ratios = ratios;
   TreeKernels::fns[basis && r <= kMaxRank ? r : 0](a, n_threads < 1 ? 1 : n_threads);
   return 0;
 }

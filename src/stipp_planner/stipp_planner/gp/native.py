@@ -75,7 +75,8 @@ def _load() -> ctypes.CDLL | None:
             _L, _L, _L, _L, _L, _L, _L,  # r, n_past, D, nt, ns, k, group
             _P, _P, _P, _P, _P, _P, _P,  # ks_past, ks_past_tiles, f_a, stores, idx, depth
             _P, _P, _P, _P, _P, _P,  # lam, ks_c, f_c, coef, basis, u_c
-            ctypes.c_double, _P, _P, _P, _P, ctypes.c_int,  # floor, prods, kids, sums, threads
+            ctypes.c_double, _P, _P, _P, _P,  # floor, prods, kids, sums
+            _P, _P, ctypes.c_int,  # parent products, ratios, threads
         ]
     except (OSError, AttributeError) as exc:
         _ERROR = f"could not load {found[0].name}: {exc}"
@@ -215,17 +216,17 @@ def _ptr(t: torch.Tensor | None, name: str, shape: tuple[int, ...] | None = None
 
 def _ptrs(ts: Sequence[torch.Tensor | None], name: str, shape: tuple[int, ...]) -> np.ndarray:
     """Data pointers of arrays (0 for ``None``) as a uint64 array, each array checked."""
-    out = np.zeros(len(ts), dtype=np.uint64)
-    seen: set[int] = set()
-    for i, t in enumerate(ts):
+    f64 = torch.float64
+    ptrs = []
+    for t in ts:
         if t is None:
+            ptrs.append(0)
             continue
-        p = t.data_ptr()
-        if p not in seen:
-            _ptr(t, name, shape)
-            seen.add(p)
-        out[i] = p
-    return out
+        # The checks of _ptr inlined: a batch passes a hundred buffers per call.
+        if t.dtype is not f64 or t.shape != shape or not t.is_contiguous():
+            _ptr(t, name, shape)  # raises with the reason
+        ptrs.append(t.data_ptr())
+    return np.array(ptrs, dtype=np.uint64)
 
 
 def exact_gain_products(
@@ -330,6 +331,8 @@ def exact_gain_products_tree(
     vmin: torch.Tensor | None,
     threads: int,
     parent_idx: np.ndarray | None = None,
+    parent_prods: Sequence[torch.Tensor] | None = None,
+    ratios: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """Like :func:`exact_gain_products`, each candidate extending a parent of its own.
 
@@ -362,6 +365,10 @@ def exact_gain_products_tree(
         threads: Threads to share the spatial columns among.
         parent_idx: Index into ``u_c`` of each candidate's parent, ``(k,)`` int64, or
             ``None`` (``u_c`` then holds one array per candidate).
+        parent_prods: The parents' products ``(G, ns)``, one per entry of ``u_c`` (indexed
+            as it is), or ``None``; given with ``ratios``.
+        ratios: ``(k, G, ns)`` receiving each candidate's products divided by its parent's
+            (the ratio whose logarithm is the gain), or ``None``.
 
     Returns:
         ``(k, G, ns)`` products, ``G = ceil(nt / group)``.
@@ -412,6 +419,16 @@ def exact_gain_products_tree(
         if len(u_kids) != k:
             raise ValueError(f"exact_gain_products_tree: {k} u_kids expected, got {len(u_kids)}")
         kids = _ptrs(u_kids, "u_kids", (nt, ns))
+    if (parent_prods is None) != (ratios is None):
+        raise ValueError("exact_gain_products_tree: parent_prods and ratios go together")
+    old = None
+    if parent_prods is not None:
+        if len(parent_prods) != len(u_c):
+            raise ValueError(f"exact_gain_products_tree: {len(u_c)} parent_prods expected, "
+                             f"got {len(parent_prods)}")
+        old = _ptrs(parent_prods, "parent_prods", (n_groups, ns))
+        if parent_idx is not None:
+            old = np.ascontiguousarray(old[parent_idx])
     w = vector_cells()
     tiles = (ns // w, n_past, w) if w else None
     status = lib.stipp_exact_gain_products_tree(
@@ -423,7 +440,9 @@ def exact_gain_products_tree(
         _ptr(f_c, "f_c", (k, r)), _ptr(coef, "coef", (k,)), _ptr(basis, "basis", (nt, r)),
         parents.ctypes.data, -float("inf") if floor is None else float(floor),
         prods.data_ptr(), None if kids is None else kids.ctypes.data,
-        _ptr(vsum, "vsum", (k, ns)), _ptr(vmin, "vmin", (k, ns)), int(threads),
+        _ptr(vsum, "vsum", (k, ns)), _ptr(vmin, "vmin", (k, ns)),
+        None if old is None else old.ctypes.data, _ptr(ratios, "ratios", (k, n_groups, ns)),
+        int(threads),
     )
     if status != 0:
         raise RuntimeError(f"exact-gain kernel rejected r={r}, D={d_max}, nt={nt}, ns={ns}")

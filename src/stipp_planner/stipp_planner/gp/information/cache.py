@@ -17,7 +17,7 @@ import torch
 
 from stipp_planner.gp import native
 
-__all__ = ["Entry", "LRUCache", "VariancePool", "group_products"]
+__all__ = ["Entry", "LRUCache", "VariancePool", "entry_nbytes", "group_products"]
 
 #: Grid buffers per slab of the pool.
 _SLAB = 32
@@ -35,6 +35,11 @@ def group_products(
     return out
 
 
+def entry_nbytes(u: torch.Tensor) -> int:
+    """What an :class:`Entry` of variance ``u`` counts against the cache budget [bytes]."""
+    return (u.numel() + u.shape[-1]) * u.element_size()
+
+
 class Entry:
     """Cached grid variance of a node: normalised ``u = v / sigma^2`` and derived values.
 
@@ -47,15 +52,16 @@ class Entry:
     def __init__(
         self, u: torch.Tensor, u_min: float | None = None,
         prods: tuple[int, torch.Tensor] | None = None, pooled: bool = False,
-        tiled: bool = False,
+        tiled: bool = False, nbytes: int | None = None,
     ) -> None:
         self.u = u
         self._u_min = u_min
         self._prods = prods
         self.pooled = pooled
         self.tiled = tiled
-        #: Bytes of ``u`` plus one row of products (fixed, so the cache's total stays exact).
-        self.nbytes = (u.numel() + u.shape[-1]) * u.element_size()
+        #: Bytes of ``u`` plus one row of products (fixed, so the cache's total stays exact);
+        #: a caller making many entries of one shape passes it (``entry_nbytes``).
+        self.nbytes = entry_nbytes(u) if nbytes is None else nbytes
 
     @property
     def u_min(self) -> float:
