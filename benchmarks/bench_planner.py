@@ -20,14 +20,14 @@ printed with what it implies for the target: the kernel's cost per evaluated can
 the evaluations per node, for 1,600 nodes.
 
 Why the target is not met at paper settings (issue 12; AVX-512 build, 2026-12-21,
-``--repeats 3 --no-love``, four runs): branch and bound prunes about 90 % of the evaluated
+``--repeats 3 --no-love``, six runs): branch and bound prunes about 90 % of the evaluated
 candidates, more as the tree grows and its best branch improves, so at the 2 s cap the tree has
-1,204-1,314 nodes that cost 9.2-11.8 evaluations each. The compiled kernel alone takes 52-84 us
-per evaluated candidate there (52-69 since the compiled kernel prefers the rank-19 time basis
-for this 11-sample state, 79-84 before, in the same session), so a pruned tree of 1,600 nodes
-needs 0.98-1.23 s in the kernel alone, twice the 0.5 s target before any Python. With
-``--no-pruning`` (the one setting changed) the same call grows 2,000 nodes, one evaluation each,
-in 0.25-0.33 s (two runs; 0.26-0.35 s before).
+1,204-1,314 nodes that cost 9.2-11.8 evaluations each. The compiled kernel alone takes 52-77 us
+per evaluated candidate there in four runs since it prefers the rank-19 time basis for this
+11-sample state (79-84 in two runs before, the same session), so a pruned tree of 1,600 nodes
+needs 0.98-1.14 s in the kernel alone (1.19-1.23 before), twice the 0.5 s target before any
+Python. With ``--no-pruning`` (the one setting changed) the same call grows 2,000 nodes, one
+evaluation each, in 0.25-0.33 s (three runs; 0.26-0.35 s before).
 
 Usage: ``tools/run.sh python benchmarks/bench_planner.py [--repeats 7] [--threads 1]
 [--max-nodes 2000] [--batch-size 16]``

@@ -30,18 +30,21 @@ calls and everything outside them, so the output says how far the in-tree cost c
 without touching the kernel. Issue 12's targets hold at the paper's prior (30, 20) unless it
 names another; the (100, 100) rows are reported beside them.
 
-Measured (``--reps 3``, AVX-512 build, three runs, load average 0.8-1.1 on a machine whose host
-also stole CPU time, 2026-12-21): 2,000-node call 0.227-0.260 s at n = 21, (30, 20) (target
-0.5 s: met), 0.326-0.374 s at n = 100 (target 1.0 s: met); in-tree / batched 1.73-2.37 and
-1.72-2.02 (target 1.5: missed), of which the compiled kernel alone is 0.87-1.13x and 1.05-1.20x
-the batched figure and everything outside it 57-70 and 63-81 us per node; at (100, 100) 3.3-4.0
-and 2.3-2.7 (kernel alone 1.42-1.62x and 1.18-1.37x); exact / LOVE at n = 100 356-362x (target
-250x: met) and 422-493x (target 400x: met); 8,000 nodes +331-352 MB; gains within 7.0e-15 of
-the dense reference. So at (30, 20) the kernel inside a real tree costs about what it costs
-batched (a tree's parents are recent and still in the last-level cache, unlike
-``bench_tree_kernel.py``'s pool beyond it); the target is missed by the Python, numpy and torch
-work outside it (the tree's sampling, near sets and bookkeeping, the model's per-call set-up,
-node stores and states), which would have to fall to about half the batched figure.
+Measured (``--reps 3``, AVX-512 build, three runs, load average 0.6-1.2, 2026-12-21, in a slow
+phase of this shared machine): 2,000-node call 0.28-0.32 s at n = 21, (30, 20) (target 0.5 s:
+met), 0.39-0.44 s at n = 100 (target 1.0 s: met); in-tree / batched 1.9-2.5 and 1.7-2.1 (target
+1.5: missed), of which the compiled kernel alone is 0.98-1.27x and 1.05-1.32x the batched figure
+and everything outside it 65-77 and 79-83 us per node; at (100, 100) 3.1-3.9 and 2.4-2.8 (kernel
+alone 1.39-1.75x and 1.22-1.48x); exact / LOVE at n = 100 343-413x (target 250x: met) and
+454-489x (target 400x: met); 8,000 nodes +331-346 MB; gains within 6.8e-15 of the dense
+reference. (Three runs of the code before this session's changes to the gains' set-up, taken
+earlier the same evening in a faster phase: ratios 1.7-2.4 and 1.7-2.0, kernel alone 0.87-1.13x
+and 1.05-1.20x, outside 57-70 and 63-81 us per node.) So at (30, 20) the kernel inside a real
+tree costs about what it costs batched (a tree's parents are recent and still in the last-level
+cache, unlike ``bench_tree_kernel.py``'s pool beyond it); the target is missed by the Python,
+numpy and torch work outside it (the tree's sampling, near sets and bookkeeping, the model's
+per-call set-up, node stores and states), which would have to fall to about half the batched
+figure.
 
 Usage: ``tools/run.sh python benchmarks/bench_tree_growth.py [--quick] [--json PATH]
 [--batch-size 16] [--reps 3] [--threads 1]``
