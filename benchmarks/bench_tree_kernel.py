@@ -27,8 +27,8 @@ distinct parents, children written 64, 41, 105 and 83 us (1.6, 2.0, 1.4 and 2.2x
 
 The distinct parents here come from a pool beyond the last-level cache, the worst case: inside
 real trees (``bench_tree_growth.py``, which times the kernel's calls in the tree) a candidate's
-parent is usually a recent node, and at (30, 20) the kernel there cost 0.87-1.20x the batched
-figure per node (three runs, 2026-12-21).
+parent is usually a recent node, and at (30, 20) the kernel there cost 0.87-1.32x the batched
+figure per node (six runs, 2026-12-21).
 
 Usage: ``tools/run.sh python benchmarks/bench_tree_kernel.py [--ranks 19,9] [--ns 21,100]
 [--reps 30]``
