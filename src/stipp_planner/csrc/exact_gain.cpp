@@ -149,6 +149,37 @@ inline void first_product(const Args &a, const Cols &cols, long i, long b, long 
   UNROLL for (int k = 0; k < C; ++k) acc[k] += y * fj[k];
 }
 
+// Where one candidate b's results on the cells from column i go (cells(), cells_chunked()):
+// its products over each time group and, if asked for, their ratios to its parent's; its new
+// variances (ub, row stride lk: tiled in the tree form) if kept; their sums and minima over time.
+struct Outputs {
+  double *pb, *rb = nullptr, *ub = nullptr;
+  const double *ppb = nullptr;
+  long lk;
+
+  Outputs(const Args &a, long i, long b, long n_groups)
+      : pb(a.prods + b * n_groups * a.ns + i), lk(a.ns) {
+    if (a.ratios) {
+      rb = a.ratios + b * n_groups * a.ns + i;
+      ppb = a.p_c[b] + i;
+    }
+    if (a.u_kids && a.u_kids[b])
+      ub = a.u_kids[b] + (a.tiled ? tiled_offset(i, a.nt, a.ns, &lk) : i);
+  }
+
+  template <typename V>
+  void group(const Args &a, long g, V p) const {
+    store(pb + g * a.ns, p);
+    if (rb) store(rb + g * a.ns, p / load<V>(ppb + g * a.ns));
+  }
+
+  template <typename V>
+  void sums(const Args &a, long b, long i, V sm, V mn) const {
+    if (a.vsum) store(a.vsum + b * a.ns + i, sm);
+    if (a.vmin) store(a.vmin + b * a.ns + i, mn);
+  }
+};
+
 // One candidate b on the sizeof(V) / 8 spatial cells starting at column i.
 template <int R, typename V>
 void cells(const Args &a, const Cols &cols, long i, long b) {
@@ -157,13 +188,7 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
   first_product<R, V>(a, cols, i, b, 0, acc);
   const V fl = V{} + a.floor_;
   const long n_groups = (a.nt + a.group - 1) / a.group;
-  double *pb = a.prods + b * n_groups * a.ns + i;
-  double *rb = a.ratios ? a.ratios + b * n_groups * a.ns + i : nullptr;
-  const double *ppb = a.ratios ? a.p_c[b] + i : nullptr;
-  long lk = a.ns;
-  double *ub = nullptr;
-  if (a.u_kids && a.u_kids[b])
-    ub = a.u_kids[b] + (a.tiled ? tiled_offset(i, a.nt, a.ns, &lk) : i);
+  const Outputs out(a, i, b, n_groups);
   V sm = V{}, mn = V{} + 1e300;
   for (long g = 0; g < n_groups; ++g) {
     const long t1 = (g + 1) * a.group < a.nt ? (g + 1) * a.group : a.nt;
@@ -178,7 +203,7 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
       UNROLL for (int s = 0; s < T; ++s) {
         V x = load<V>(cols.u + (t + s) * cols.ld_u) - c[s] * c[s];
         x = x > fl ? x : fl;
-        if (ub) store(ub + (t + s) * lk, x);
+        if (out.ub) store(out.ub + (t + s) * out.lk, x);
         sm += x;
         mn = x < mn ? x : mn;
         c[s] = x;
@@ -191,16 +216,14 @@ void cells(const Args &a, const Cols &cols, long i, long b) {
       UNROLL for (int k = 1; k < R; ++k) c += acc[k] * bt[k];
       V x = load<V>(cols.u + t * cols.ld_u) - c * c;
       x = x > fl ? x : fl;
-      if (ub) store(ub + t * lk, x);
+      if (out.ub) store(out.ub + t * out.lk, x);
       sm += x;
       mn = x < mn ? x : mn;
       p *= x;
     }
-    store(pb + g * a.ns, p);
-    if (rb) store(rb + g * a.ns, p / load<V>(ppb + g * a.ns));
+    out.group(a, g, p);
   }
-  if (a.vsum) store(a.vsum + b * a.ns + i, sm);
-  if (a.vmin) store(a.vmin + b * a.ns + i, mn);
+  out.sums(a, b, i, sm, mn);
 }
 
 // Chunked form, for ranks above kMaxRank or the identity basis. Rank columns k0 .. k0 + C of
@@ -257,13 +280,7 @@ void cells_chunked(const Args &a, const Cols &cols, long i, long b, double *c) {
   if (k0 < a.r) Chunks<V>::fns[a.r - k0](a, cols, i, b, k0, c);
   const V fl = V{} + a.floor_;
   const long n_groups = (a.nt + a.group - 1) / a.group;
-  double *pb = a.prods + b * n_groups * a.ns + i;
-  double *rb = a.ratios ? a.ratios + b * n_groups * a.ns + i : nullptr;
-  const double *ppb = a.ratios ? a.p_c[b] + i : nullptr;
-  long lk = a.ns;
-  double *ub = nullptr;
-  if (a.u_kids && a.u_kids[b])
-    ub = a.u_kids[b] + (a.tiled ? tiled_offset(i, a.nt, a.ns, &lk) : i);
+  const Outputs out(a, i, b, n_groups);
   V sm = V{}, mn = V{} + 1e300;
   for (long g = 0; g < n_groups; ++g) {
     const long t1 = (g + 1) * a.group < a.nt ? (g + 1) * a.group : a.nt;
@@ -273,7 +290,7 @@ void cells_chunked(const Args &a, const Cols &cols, long i, long b, double *c) {
       const V ct = load<V>(c + t * w);
       V x = load<V>(cols.u + t * cols.ld_u) - ct * ct;
       x = x > fl ? x : fl;
-      if (ub) store(ub + t * lk, x);
+      if (out.ub) store(out.ub + t * out.lk, x);
       sm += x;
       mn = x < mn ? x : mn;
       if (t & 1)
@@ -282,11 +299,9 @@ void cells_chunked(const Args &a, const Cols &cols, long i, long b, double *c) {
         p0 *= x;
     }
     const V p = p0 * p1;
-    store(pb + g * a.ns, p);
-    if (rb) store(rb + g * a.ns, p / load<V>(ppb + g * a.ns));
+    out.group(a, g, p);
   }
-  if (a.vsum) store(a.vsum + b * a.ns + i, sm);
-  if (a.vmin) store(a.vmin + b * a.ns + i, mn);
+  out.sums(a, b, i, sm, mn);
 }
 
 // The W columns from i for every candidate. With several candidates the columns' rows are

@@ -205,28 +205,19 @@ def chunk_rank() -> int:
 def _ptr(t: torch.Tensor | None, name: str, shape: tuple[int, ...] | None = None) -> int | None:
     if t is None:
         return None
+    # One test for the usual case (a batch passes a hundred buffers per call), then the reason.
+    if t.dtype is torch.float64 and (shape is None or t.shape == shape) and t.is_contiguous():
+        return t.data_ptr()
     if t.dtype != torch.float64 or not t.is_contiguous():
         raise ValueError(f"exact_gain_products: {name} must be contiguous float64")
-    if shape is not None and tuple(t.shape) != shape:
-        # The kernel reads by these sizes: a wrong shape would read past the end.
-        raise ValueError(f"exact_gain_products: {name} must have shape {shape}, "
-                         f"got {tuple(t.shape)}")
-    return t.data_ptr()
+    # The kernel reads by these sizes: a wrong shape would read past the end.
+    raise ValueError(f"exact_gain_products: {name} must have shape {shape}, "
+                     f"got {tuple(t.shape)}")
 
 
 def _ptrs(ts: Sequence[torch.Tensor | None], name: str, shape: tuple[int, ...]) -> np.ndarray:
     """Data pointers of arrays (0 for ``None``) as a uint64 array, each array checked."""
-    f64 = torch.float64
-    ptrs = []
-    for t in ts:
-        if t is None:
-            ptrs.append(0)
-            continue
-        # The checks of _ptr inlined: a batch passes a hundred buffers per call.
-        if t.dtype is not f64 or t.shape != shape or not t.is_contiguous():
-            _ptr(t, name, shape)  # raises with the reason
-        ptrs.append(t.data_ptr())
-    return np.array(ptrs, dtype=np.uint64)
+    return np.array([0 if t is None else _ptr(t, name, shape) for t in ts], dtype=np.uint64)
 
 
 def exact_gain_products(

@@ -81,7 +81,6 @@ class Entry:
         return native.untile_variance(self.u) if self.tiled else self.u
 
 
-
 class VariancePool:
     """Preallocated ``(nt, ns)`` float64 buffers, handed out and taken back.
 
