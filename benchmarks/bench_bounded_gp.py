@@ -51,7 +51,7 @@ def live_rmse(gp_factory, X, y, noise, field, times, nx=25, ny=25):  # noqa: ANN
 
 
 def standard_survey(seed: int) -> None:
-    from stipp_planner.planning.survey_cli import run
+    from stipp_planner.simulation.survey_cli import run
 
     config = load_planner_config(None)
     tic = time.perf_counter()

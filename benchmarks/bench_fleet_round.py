@@ -5,7 +5,7 @@ Multi-robot extension of Booth & Carpin (issue 17, "Speed"): four vehicles on th
 (44 in the shared map), each holding the plan it made at the previous instant; one round is all
 four planners in order (sequential greedy coordination, each conditioning on the others' plans
 as pending observations, 25 map units of separation), timed by
-:func:`~stipp_planner.planning.fleet.plan_round`, the function the fleet survey runs.
+:func:`~stipp_planner.simulation.fleet.plan_round`, the function the fleet survey runs.
 
 Settings (the wall-time cap is lifted so the tree budget, not the load, sets the work):
 
@@ -46,8 +46,8 @@ SEPARATION = 25.0
 
 def fleet_states(seed: int = 0):  # noqa: ANN201 - list[SurveyState], imported lazily
     """Four vehicles from the circle starts, 11 samples each (t = 0..50), one shared map."""
-    from stipp_planner.planning.fleet import circle_starts
     from stipp_planner.planning.receding_horizon import SurveyState
+    from stipp_planner.simulation.fleet import circle_starts
 
     bounds = (0.0, 500.0, 0.0, 500.0)
     rng = np.random.default_rng(seed)
@@ -87,8 +87,8 @@ def main() -> int:
     torch.set_num_threads(args.threads)
     from stipp_planner.gp.grid import QueryGrid
     from stipp_planner.planning.config import PlannerConfig, load_planner_config
-    from stipp_planner.planning.fleet import plan_round
     from stipp_planner.planning.planners import TreePlanner
+    from stipp_planner.simulation.fleet import plan_round
 
     base = load_planner_config(args.config).replace(max_wall_time=1e6)
     settings: dict[str, PlannerConfig] = {"today": base}

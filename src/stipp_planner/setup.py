@@ -47,7 +47,7 @@ setup(
             "recorder = stipp_planner.nodes.recorder_node:main",
             "replay = stipp_planner.nodes.replay_node:main",
             "evaluate = stipp_planner.nodes.evaluate_cli:main",
-            "survey = stipp_planner.planning.survey_cli:main",
+            "survey = stipp_planner.simulation.survey_cli:main",
             "experiments = stipp_planner.experiments.cli:main",
         ],
     },

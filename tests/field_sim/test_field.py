@@ -45,7 +45,7 @@ def test_planner_and_vehicle_agree_on_the_ocean() -> None:
     from stipp_field_sim.ocean import default_ocean_field
     from stipp_planner.planning.config import PlannerConfig
     from stipp_planner.planning.planners import make_planner
-    from stipp_planner.planning.simulated_survey import run_survey
+    from stipp_planner.simulation.simulated_survey import run_survey
 
     field = default_ocean_field()
     config = PlannerConfig(t_max=56.0, sampling_interval=7.0, replanning_interval=14.0,

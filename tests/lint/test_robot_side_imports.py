@@ -31,8 +31,7 @@ CONTRACT = ROOT / "src" / "stipp_msgs" / "stipp_contract"
 FIELD_SIM = ROOT / "src" / "stipp_field_sim" / "stipp_field_sim"
 
 #: The simulated commands of stipp_planner (survey, experiments, fleet): they run the simulator.
-SIMULATED = ("experiments/", "planning/simulated_survey.py", "planning/survey_cli.py",
-             "planning/fleet.py", "planning/fleet_survey.py", "planning/raster_survey.py")
+SIMULATED = ("experiments/", "simulation/")
 #: Reached by the nodes, reaches the simulator only when ``land_mask`` names a simulated world.
 BRIDGE = "nodes/world_land.py"
 

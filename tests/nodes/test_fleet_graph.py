@@ -1,7 +1,7 @@
 """A fleet through the node graph: field_sim with two vehicles, one planner each, one mapper.
 
 Reduced settings as ``test_survey_graph.py`` (a small field and grid, 20 tree iterations). The
-oracle is the headless fleet survey (:func:`stipp_planner.planning.fleet_survey.run_fleet`,
+oracle is the headless fleet survey (:func:`stipp_planner.simulation.fleet_survey.run_fleet`,
 ``survey --robots 2``) on the same field with the same seeds: in lockstep, with sequential
 coordination over ``fleet/plan`` (and with independent planners, the baseline), the graph must
 reproduce its samples and plans vehicle by vehicle. Then a vehicle whose planner is killed: the
@@ -34,8 +34,8 @@ from stipp_planner.nodes.fleet_layout import (
     robot_namespaces,
 )
 from stipp_planner.planning.config import PlannerConfig
-from stipp_planner.planning.fleet import FleetResult
-from stipp_planner.planning.fleet_survey import run_fleet
+from stipp_planner.simulation.fleet import FleetResult
+from stipp_planner.simulation.fleet_survey import run_fleet
 
 pytestmark = pytest.mark.ros
 

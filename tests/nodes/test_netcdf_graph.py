@@ -26,7 +26,7 @@ from stipp_contract import ros_io
 from stipp_field_sim.field_sim_node import netcdf_field
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.planning.config import planner_config_from_mapping
-from stipp_planner.planning.raster_survey import map_metrics
+from stipp_planner.simulation.raster_survey import map_metrics
 
 pytestmark = pytest.mark.ros
 

@@ -136,7 +136,7 @@ def test_params_written_for_a_users_raster_match_the_nodes(
     import numpy as np
     from cf_files import write_cf
 
-    from stipp_planner.planning.raster_survey import RasterSource, load_raster, node_params
+    from stipp_planner.simulation.raster_survey import RasterSource, load_raster, node_params
 
     path = write_cf(tmp_path / "r.nc", np.arange(0.0, 2.01, 0.5))
     source = RasterSource(str(path), "v", (0.0, 2.0, 10.0, 12.0))

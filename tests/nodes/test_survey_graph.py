@@ -1,7 +1,7 @@
 """Lockstep surveys through installed ``field_sim`` + ``planner`` processes over DDS.
 
 Reduced settings (t_max 20, a small field and grid, 20 tree iterations). The oracle is the
-headless executor :func:`stipp_planner.planning.simulated_survey.run_survey` on the same field,
+headless executor :func:`stipp_planner.simulation.simulated_survey.run_survey` on the same field,
 sensor seed and planner seed (replanning ``k`` draws from ``np.random.default_rng([seed, k])``,
 see :class:`~stipp_planner.planning.planners.TreePlanner`): the graph must reproduce its samples
 and plans. Two graphs in two namespaces of one domain (``/clock`` remapped per graph) must not see
@@ -30,7 +30,7 @@ from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.planners import make_planner
 from stipp_planner.planning.receding_horizon import SurveyResult
-from stipp_planner.planning.simulated_survey import run_survey
+from stipp_planner.simulation.simulated_survey import run_survey
 
 pytestmark = pytest.mark.ros
 

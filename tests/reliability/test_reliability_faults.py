@@ -38,7 +38,7 @@ from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.posterior import SpatioTemporalGP
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.planners import make_planner
-from stipp_planner.planning.simulated_survey import run_survey
+from stipp_planner.simulation.simulated_survey import run_survey
 
 pytestmark = pytest.mark.ros
 

@@ -25,7 +25,7 @@ publisher, in both clock modes. Clock modes (``docs/graph.md``, lockstep protoco
   wall time) for a Path stamped ``t_k``, then
   advances sim time in ``clock_step`` steps to ``t_{k+1}`` as fast as it can: surveys through the
   graph are deterministic and repeat the headless runner
-  (:func:`stipp_planner.planning.simulated_survey.run_survey`) sample for sample.
+  (:func:`stipp_planner.simulation.simulated_survey.run_survey`) sample for sample.
 * ``realtime``: sim time runs at ``realtime_factor`` x wall time; plans apply when they arrive.
 
 At ``t_max`` (or when the distance budget is spent) it publishes a final pose, logs

@@ -1,7 +1,7 @@
 """Start positions of a fleet: distinct starts spread on a circle around the domain centre.
 
 Used by ``field_sim`` (parameter ``robots``) and by the headless fleet survey
-(:mod:`stipp_planner.planning.fleet`), so a graph survey of N vehicles starts them where the
+(:mod:`stipp_planner.simulation.fleet`), so a graph survey of N vehicles starts them where the
 headless one does. Multi-robot extension of Booth & Carpin (Sec. "Conclusions").
 """
 

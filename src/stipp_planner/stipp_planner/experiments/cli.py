@@ -138,7 +138,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             files = write_report(args.dir, figures=not args.no_figures)
             print(f"wrote {len(files)} files; see {args.dir / 'summary.md'}")
             return 0
-        from stipp_planner.planning.simulated_survey import simulator_missing
+        from stipp_planner.simulation.simulated_survey import simulator_missing
 
         missing = simulator_missing(f"experiments {args.command}")
         if missing:

@@ -8,14 +8,14 @@ ln 2, ``rrt`` steer, 200 iterations per call in batches of 16), so a one-vehicle
 IIG-ST episode in all but the start. Methods per fleet size N:
 
 * ``IIG-ST seq``: sequential greedy coordination (the other vehicles' plans as pending
-  observations, 5 % of the side as separation; :mod:`~stipp_planner.planning.fleet`);
+  observations, 5 % of the side as separation; :mod:`~stipp_planner.simulation.fleet`);
 * ``IIG-ST ind``: independent planners on the shared map (the baseline; N > 1 only);
 * ``circle split``: the circle pattern with the single vehicle's budgets, vehicle ``i`` started
   ``i / N`` of a tour further along (:mod:`~stipp_planner.planning.fleet_coverage`).
 
 Episodes are paired: episode ``e`` uses seed ``e`` for every method and N. Metrics on the
 paper's 25 x 25 x 50 evaluation grid with the protocol's kernel
-(:func:`~stipp_planner.planning.raster_survey.map_metrics`): RMSE at t_max and over all times,
+(:func:`~stipp_planner.simulation.raster_survey.map_metrics`): RMSE at t_max and over all times,
 mean variance at t_max, and the duplication measure (mean distance between simultaneous
 samples of different vehicles, :mod:`~stipp_planner.evaluation.duplication`; larger means
 less duplication).
@@ -99,8 +99,8 @@ _FIELD: list[Any] = []  # the ground truth, simulated once per process
 def _one(job: tuple[int, str, str, str, int], protocol: str, quick: bool) -> dict[str, Any]:
     """One survey of the fleet and its row."""
     from stipp_field_sim.advection_diffusion import simulate
-    from stipp_planner.planning.fleet_survey import run_fleet
-    from stipp_planner.planning.raster_survey import map_metrics
+    from stipp_planner.simulation.fleet_survey import run_fleet
+    from stipp_planner.simulation.raster_survey import map_metrics
 
     n, label, planner, coordination, e = job
     if not _FIELD:

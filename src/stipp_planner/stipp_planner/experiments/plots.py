@@ -194,7 +194,7 @@ def _load_detail(row: dict[str, str], base: Path) -> dict[str, Any]:
 
 def _source(suite_doc: dict[str, Any], scenario: str) -> Any:
     """The user raster of a suite-file scenario (None for the built-in fields)."""
-    from stipp_planner.planning.raster_survey import RasterSource
+    from stipp_planner.simulation.raster_survey import RasterSource
 
     for sc in suite_doc["fingerprint"]["scenarios"]:
         if sc["name"] == scenario and sc.get("source"):

@@ -1,8 +1,9 @@
 """Run a suite's episodes on an engine, one CSV row per episode as each returns, resumable.
 
 Booth & Carpin, Sec. IV: for every setting (a fixed prior), each informed planner runs
-``episodes`` receding-horizon surveys (:func:`stipp_planner.planning.simulated_survey.run_survey`)
-that differ by the planner's seed and the sensor noise; the coverage baseline then runs once
+``episodes`` receding-horizon surveys
+(:func:`stipp_planner.simulation.simulated_survey.run_survey`) that differ by the planner's
+seed and the sensor noise; the coverage baseline then runs once
 with the median observation count and path length of the informed planners of that setting
 (Fig. 2 caption). The final map of every survey is the GP posterior of its samples under the
 setting's spatiotemporal kernel on the query grid (paper: 25 x 25 x 50), scored with
@@ -183,7 +184,7 @@ def load_field(scenario: str, source: Any = None) -> Any:
     Args:
         scenario: ``"advection"`` (paper's simulator defaults, cached on disk) or ``"ocean"``;
             any name with a ``source``.
-        source: A user's raster (:class:`~stipp_planner.planning.raster_survey.RasterSource`).
+        source: A user's raster (:class:`~stipp_planner.simulation.raster_survey.RasterSource`).
 
     Returns:
         The :class:`~stipp_field_sim.field.ScalarField`.
@@ -192,7 +193,7 @@ def load_field(scenario: str, source: Any = None) -> Any:
         ConfigError: If the scenario is unknown.
     """
     if source is not None:
-        from stipp_planner.planning.raster_survey import load_raster
+        from stipp_planner.simulation.raster_survey import load_raster
 
         return load_raster(source)
     if scenario == "advection":
@@ -335,7 +336,7 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
     from stipp_planner.evaluation.metrics import evaluate_samples
     from stipp_planner.planning.planners import CoveragePlanner, make_planner
     from stipp_planner.planning.receding_horizon import describe_stop
-    from stipp_planner.planning.simulated_survey import run_survey
+    from stipp_planner.simulation.simulated_survey import run_survey
 
     tic = time.perf_counter()
     sc, setting = task.scenario, task.setting
@@ -361,7 +362,7 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
         start = cfg.start if cfg.start is not None else (
             0.5 * (bounds[0] + bounds[1]), 0.5 * (bounds[2] + bounds[3]))
         if sc.source is not None and cfg.start is None:
-            from stipp_planner.planning.raster_survey import resolve_start
+            from stipp_planner.simulation.raster_survey import resolve_start
 
             start, _ = resolve_start(field_, None, _validity(sc.name, cfg.step_length,
                                                               sc.source))
@@ -458,7 +459,7 @@ def run_fit(scenario: Scenario, seed: int, iterations: int,
     """
     from stipp_planner.gp.gpytorch_model import fit_gp
     from stipp_planner.planning.planners import CoveragePlanner
-    from stipp_planner.planning.simulated_survey import run_survey
+    from stipp_planner.simulation.simulated_survey import run_survey
 
     tic = time.perf_counter()
     cfg = scenario.config_for(scenario.settings[0])

@@ -3,7 +3,7 @@
 Booth & Carpin, Sec. IV: each setting (a fixed prior) runs the informed planners for some
 episodes and the coverage baseline with their median budget. A suite file names the raster and,
 optionally, anything the derived defaults of
-:func:`~stipp_planner.planning.raster_survey.derive_config` should not decide::
+:func:`~stipp_planner.simulation.raster_survey.derive_config` should not decide::
 
     name: oahu-chlorophyll              # the results go to results/<name>
     netcdf:
@@ -66,7 +66,7 @@ def load_suite_file(path: str | Path) -> Suite:
     """
     import yaml
 
-    from stipp_planner.planning.raster_survey import RasterSource, derive_config, load_raster
+    from stipp_planner.simulation.raster_survey import RasterSource, derive_config, load_raster
 
     p = Path(path)
     try:

@@ -35,7 +35,7 @@ publishes each plan on its namespace's ``fleet/plan`` (nav_msgs/Path, latched, h
 before it in the order have published theirs (``fleet_turn_timeout`` per turn; a silent one is
 skipped, logged and counted), conditioning its tree on the others' planned points after ``t_k``
 as pending observations and keeping ``fleet_min_separation`` from them
-(:mod:`~stipp_planner.planning.fleet_turns`, :mod:`~stipp_planner.planning.fleet`).
+(:mod:`~stipp_planner.planning.fleet_turns`, :mod:`~stipp_planner.simulation.fleet`).
 
 If no sample arrives for ``stale_timeout`` s of wall time (a dead simulator or sensor), it holds
 its last plan, says so in a status message and in the log, and resumes when samples return.

@@ -34,7 +34,7 @@ def _require_simulator(name: str) -> None:
 class RasterWater:
     """Water of a user's raster as a point predicate; ``field`` is kept for the planner's buffer.
 
-    The planner plans on :func:`~stipp_planner.planning.raster_survey.water_predicate` of
+    The planner plans on :func:`~stipp_planner.simulation.raster_survey.water_predicate` of
     ``field`` (a quarter step clear of land, as ``survey --netcdf`` does), while samples and
     poses are checked against the land itself.
     """
@@ -50,7 +50,7 @@ class RasterWater:
 def planning_water(is_valid: Any, step_length: float) -> Any:
     """The tree's predicate: a raster's buffered water for :class:`RasterWater`, else as given."""
     if isinstance(is_valid, RasterWater):
-        from stipp_planner.planning.raster_survey import water_predicate
+        from stipp_planner.simulation.raster_survey import water_predicate
 
         return water_predicate(is_valid.field, step_length)
     return is_valid
@@ -87,7 +87,7 @@ def land_mask(name: str, clearance: float = 0.0) -> Any:
         return field_region(default_ocean_field(), clearance)
     if name.startswith("netcdf:"):
         _require_simulator(name)
-        from stipp_planner.planning.raster_survey import land_mask_source, load_raster
+        from stipp_planner.simulation.raster_survey import land_mask_source, load_raster
 
         return RasterWater(load_raster(land_mask_source(name)))
     raise InvalidInputError(

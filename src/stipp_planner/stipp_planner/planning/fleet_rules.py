@@ -1,7 +1,7 @@
 r"""The rules a fleet's planners share, headless and in the node graph.
 
 Multi-robot extension of Booth & Carpin (Sec. "Conclusions": multi-robot surveys are the named
-next step). One place for what :mod:`~stipp_planner.planning.fleet` (headless) and the planner
+next step). One place for what :mod:`~stipp_planner.simulation.fleet` (headless) and the planner
 nodes of a fleet (:mod:`~stipp_planner.planning.fleet_turns`, ``docs/graph.md``) must agree on
 for the graph to repeat the headless survey sample for sample:
 

@@ -1,7 +1,7 @@
 r"""Whose turn it is: the sequential plan exchange of a fleet's planner nodes, as a pure object.
 
 Multi-robot extension of Booth & Carpin (Sec. "Conclusions"); the node graph's side of the
-sequential greedy allocation that :func:`~stipp_planner.planning.fleet.plan_round` runs
+sequential greedy allocation that :func:`~stipp_planner.simulation.fleet.plan_round` runs
 headless (``docs/graph.md``, "Multi-robot surveys"). The planner node of vehicle ``i`` feeds
 every plan it receives on the other vehicles' plan-exchange topics into :class:`FleetTurns`
 and asks it, at replanning instant ``t_k``, whether it may plan and with which pending

@@ -202,7 +202,7 @@ class TreePlanner:
         Args:
             state: What the planner sees.
             pending_X: Pending observations ``(p, 3)`` without values (other vehicles'
-                planned samples, :mod:`~stipp_planner.planning.fleet`): the information
+                planned samples, :mod:`~stipp_planner.simulation.fleet`): the information
                 model is conditioned on them as on past samples.
             node_filter: Predicate ``(x, y, t) -> bool`` on tree nodes (see
                 :func:`~stipp_planner.planning.iig_tree.grow_tree`).

@@ -7,7 +7,7 @@ replanning, until the distance budget ``B`` or the mission time ``t_max`` runs o
 100 time units). This module is what the planner node and the simulated executor share: the
 state a :class:`WaypointSource` plans from, the checks of its waypoints ``(x, y, t)`` and the
 records of a survey; the simulated loop itself is
-:func:`stipp_planner.planning.simulated_survey.run_survey`.
+:func:`stipp_planner.simulation.simulated_survey.run_survey`.
 Sources may expose a ``last_report`` attribute (:class:`PlanReport`) with their planning
 statistics (tree size, stop reason, gain, predicted variance), which the executor records.
 """

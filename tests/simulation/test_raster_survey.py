@@ -30,7 +30,7 @@ from stipp_planner.planning.coverage import (
     route_around_land,
 )
 from stipp_planner.planning.planners import PLANNER_NAMES
-from stipp_planner.planning.raster_survey import (
+from stipp_planner.simulation.raster_survey import (
     RasterSource,
     derive_config,
     land_mask_source,
@@ -38,7 +38,7 @@ from stipp_planner.planning.raster_survey import (
     resolve_start,
     water_predicate,
 )
-from stipp_planner.planning.survey_cli import main
+from stipp_planner.simulation.survey_cli import main
 
 OAHU = "oc-cci-chlor_a-oahu-monthly.nc"
 

@@ -1,7 +1,7 @@
 """Headless fleet survey: build N planners and starts, run them on one map, compute metrics.
 
-The driver behind ``survey --robots N`` (:mod:`~stipp_planner.planning.survey_cli`) and the
-fleet experiments; the loop itself is :func:`~stipp_planner.planning.fleet.run_fleet_survey`
+The driver behind ``survey --robots N`` (:mod:`~stipp_planner.simulation.survey_cli`) and the
+fleet experiments; the loop itself is :func:`~stipp_planner.simulation.fleet.run_fleet_survey`
 (multi-robot extension of Booth & Carpin, Sec. "Experimental setting").
 
 Rules (written here once so the CLI, the benchmark and the experiments agree):
@@ -11,7 +11,7 @@ Rules (written here once so the CLI, the benchmark and the experiments agree):
   ``default_rng(seed)`` as in ``survey``.
 * Starts: one vehicle starts where ``survey`` does (``config.start`` or the domain centre);
   ``N > 1`` vehicles start on a circle of radius a quarter of the shorter side around the
-  centre (:func:`~stipp_planner.planning.fleet.circle_starts`); coverage patterns start at
+  centre (:func:`~stipp_planner.simulation.fleet.circle_starts`); coverage patterns start at
   their phase points (:mod:`~stipp_planner.planning.fleet_coverage`).
 * Minimum separation: by default 5 % of the shorter domain side (25 map units on the paper's
   500 x 500 domain), enforced by the coordinated planners only.
@@ -27,10 +27,10 @@ from stipp_planner.errors import InvalidInputError
 from stipp_planner.evaluation.duplication import mean_simultaneous_distance
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.coverage import COVERAGE_PATTERNS
-from stipp_planner.planning.fleet import FleetResult, circle_starts, run_fleet_survey
 from stipp_planner.planning.fleet_coverage import fleet_coverage_planners
 from stipp_planner.planning.fleet_rules import vehicle_seed
 from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
+from stipp_planner.simulation.fleet import FleetResult, circle_starts, run_fleet_survey
 
 __all__ = ["DEFAULT_SEPARATION_FRACTION", "fleet_summary", "run_fleet", "vehicle_seed"]
 
@@ -69,8 +69,8 @@ def run_fleet(
         InvalidInputError: On ``robots < 1``, an unknown planner, or starts given to a
             coverage fleet.
     """
-    from stipp_planner.planning.raster_survey import resolve_start, water_predicate
-    from stipp_planner.planning.survey_cli import final_map_metrics
+    from stipp_planner.simulation.raster_survey import resolve_start, water_predicate
+    from stipp_planner.simulation.survey_cli import final_map_metrics
 
     if isinstance(robots, bool) or not isinstance(robots, int) or robots < 1:
         raise InvalidInputError(f"robots must be an int >= 1, got {robots!r}")
@@ -115,7 +115,7 @@ def run_fleet(
 
 def fleet_summary(result: FleetResult, metrics: dict[str, float]) -> dict[str, Any]:
     """JSON-serialisable summary: ``survey``'s fields for the fleet plus a ``robots`` list."""
-    from stipp_planner.planning.survey_cli import summary
+    from stipp_planner.simulation.survey_cli import summary
 
     # nan (one vehicle: no simultaneous pair) is not JSON.
     info = summary(result.as_survey_result(),

@@ -2,7 +2,7 @@ r"""Fleet receding-horizon survey: N vehicles, one spatiotemporal map, coordinat
 
 Multi-robot extension of Booth & Carpin (Sec. "Conclusions": multi-robot surveys are the named
 next step; Sec. "Problem Formulation" and "Path selection and planning" for the single-vehicle
-loop of :func:`~stipp_planner.planning.simulated_survey.run_survey`, which this generalises).
+loop of :func:`~stipp_planner.simulation.simulated_survey.run_survey`, which this generalises).
 
 Model. All vehicles' samples go into one posterior: at every replanning instant each planner
 sees the samples of the whole fleet (``SurveyState.samples_X``, in time order and vehicle order

@@ -8,12 +8,12 @@ and its RMSE against the truth at ``t_max`` is reported with the number of obser
 the path length (paper: 21 observations, about 1,236 map units for the informed planners).
 
 With ``--netcdf FILE --variable NAME`` it surveys the user's own CF NetCDF raster instead
-(:mod:`stipp_planner.planning.raster_survey`): map in km, time in days, every setting not given
+(:mod:`stipp_planner.simulation.raster_survey`): map in km, time in days, every setting not given
 derived from the raster and printed with where it came from, land (cells NaN at every time)
 kept clear by the tree planners and routed around by the coverage patterns.
 
 With ``--robots N`` a fleet of N vehicles surveys the field on one map
-(:mod:`~stipp_planner.planning.fleet`, :mod:`~stipp_planner.planning.fleet_survey`): the JSON
+(:mod:`~stipp_planner.simulation.fleet`, :mod:`~stipp_planner.simulation.fleet_survey`): the JSON
 has the same metrics for the fleet's pooled samples plus a ``robots`` list with each vehicle's
 ``n_samples`` and ``path_length``.
 
@@ -50,7 +50,7 @@ from stipp_planner.errors import ConfigError, StippError
 from stipp_planner.planning.config import PlannerConfig, load_planner_config
 from stipp_planner.planning.planners import PLANNER_NAMES, CoveragePlanner, make_planner
 from stipp_planner.planning.receding_horizon import SurveyResult, describe_stop
-from stipp_planner.planning.simulated_survey import run_survey, simulator_missing
+from stipp_planner.simulation.simulated_survey import run_survey, simulator_missing
 
 __all__ = ["final_map_metrics", "main", "run", "summary"]
 
@@ -131,7 +131,7 @@ def run(
         seed: Seed of the planner's and the sensor's generators.
         field_: Ground truth; the paper's advection-diffusion field if ``None``.
         is_valid: Water predicate of the planners; ``"auto"``: a quarter step clear of the
-            field's land (:func:`~stipp_planner.planning.raster_survey.water_predicate`),
+            field's land (:func:`~stipp_planner.simulation.raster_survey.water_predicate`),
             none without land.
 
     Returns:
@@ -148,7 +148,7 @@ def run(
     # The node graph's seeding (field_sim's sensor, the planner's per-replanning generator),
     # so `survey --seed S` repeats a lockstep graph survey with seed S.
     sensor_rng = np.random.default_rng(seed)
-    from stipp_planner.planning.raster_survey import resolve_start, water_predicate
+    from stipp_planner.simulation.raster_survey import resolve_start, water_predicate
 
     bounds = tuple(float(b) for b in field_.bounds)
     if is_valid == "auto":
@@ -231,7 +231,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _raster_setup(args: argparse.Namespace, config: PlannerConfig) -> tuple[Any, Any, Any]:
     """Load the raster and derive the settings; print them. Returns (field, config, source)."""
-    from stipp_planner.planning.raster_survey import (
+    from stipp_planner.simulation.raster_survey import (
         RasterSource,
         derive_config,
         load_raster,
@@ -311,7 +311,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         result, metrics = run(args.planner, config, args.seed, field_=field_)
         survey_s = time.perf_counter() - tic
         if field_ is not None:
-            from stipp_planner.planning.raster_survey import map_metrics, node_params
+            from stipp_planner.simulation.raster_survey import map_metrics, node_params
 
             metrics = {**metrics, **map_metrics(result, field_, config)}
             if args.write_params is not None:
@@ -386,7 +386,7 @@ def _planner_config(args: argparse.Namespace) -> PlannerConfig:
 
 def _main_fleet(args: argparse.Namespace) -> int:
     """``survey --robots N``: the fleet survey, its summary line and its JSON."""
-    from stipp_planner.planning.fleet_survey import fleet_summary, run_fleet
+    from stipp_planner.simulation.fleet_survey import fleet_summary, run_fleet
 
     wall = time.perf_counter()
     try:

@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from stipp_planner.planning.fleet_survey import run_fleet, vehicle_seed
-from stipp_planner.planning.survey_cli import main, run
+from stipp_planner.simulation.fleet_survey import run_fleet, vehicle_seed
+from stipp_planner.simulation.survey_cli import main, run
 
 SMALL = ("grid_nx: 8\ngrid_ny: 8\ngrid_nt: 11\nmax_iterations: 15\nbound_lattice: 4\n"
          "max_wall_time: 60.0\n")

@@ -10,10 +10,10 @@ from stipp_planner.errors import InvalidInputError
 from stipp_planner.gp.information import InformationModel
 from stipp_planner.gp.reference import dense_information_gain
 from stipp_planner.planning.config import PlannerConfig
-from stipp_planner.planning.fleet import circle_starts, run_fleet_survey
 from stipp_planner.planning.planners import make_planner
 from stipp_planner.planning.receding_horizon import SurveyState
-from stipp_planner.planning.simulated_survey import run_survey
+from stipp_planner.simulation.fleet import circle_starts, run_fleet_survey
+from stipp_planner.simulation.simulated_survey import run_survey
 
 FIELD = MovingBlob()
 FAST = PlannerConfig(grid_nx=8, grid_ny=8, grid_nt=11, max_iterations=25, bound_lattice=4,
