@@ -14,7 +14,7 @@ from stipp_testing import Process, wait_for
 
 from stipp_planner.errors import ConfigError
 from stipp_planner.experiments.cli import main
-from stipp_planner.experiments.engines import make_engine
+from stipp_planner.experiments.engine_factory import make_engine
 from stipp_planner.experiments.runner import episode_key, read_episodes, run_suite
 from stipp_planner.experiments.suites import Scenario, Setting, Suite
 from stipp_planner.planning.config import PlannerConfig

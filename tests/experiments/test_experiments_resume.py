@@ -11,7 +11,6 @@ import pytest
 from stipp_planner.errors import ConfigError, InvalidInputError
 from stipp_planner.experiments.runner import (
     COLUMNS,
-    SafeWater,
     episode_key,
     load_field,
     read_episodes,
@@ -19,6 +18,7 @@ from stipp_planner.experiments.runner import (
 )
 from stipp_planner.experiments.suites import Scenario, Setting, Suite
 from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.safe_water import SafeWater
 
 
 def _tiny_suite(seed: int = 7) -> Suite:

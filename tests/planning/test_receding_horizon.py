@@ -11,7 +11,8 @@ from stipp_planner.planning.coverage import polyline_length
 from stipp_planner.planning.planners import make_planner
 from stipp_planner.planning.stopping import STOP_REASONS
 from stipp_planner.simulation.simulated_survey import run_survey
-from stipp_planner.simulation.survey_cli import final_map_metrics, main, run
+from stipp_planner.simulation.survey_cli import main, run
+from stipp_planner.simulation.survey_summary import final_map_metrics
 
 FAST = PlannerConfig(grid_nx=8, grid_ny=8, grid_nt=11, max_iterations=25, bound_lattice=4)
 FIELD = MovingBlob()

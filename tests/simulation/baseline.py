@@ -68,7 +68,8 @@ def survey_episode(name: str, tmp: Path) -> dict[str, Any]:
     elif name == "ocean":
         from stipp_field_sim.ocean import default_ocean_field
         from stipp_planner.experiments.suites import ocean_scenario
-        from stipp_planner.simulation.survey_cli import run, summary
+        from stipp_planner.simulation.survey_cli import run
+        from stipp_planner.simulation.survey_summary import summary
 
         sc = ocean_scenario(quick=True)
         cfg = sc.config_for(sc.settings[0]).replace(max_wall_time=NO_WALL_CAP)

@@ -30,13 +30,13 @@ from stipp_planner.planning.coverage import (
     route_around_land,
 )
 from stipp_planner.planning.planners import PLANNER_NAMES
+from stipp_planner.planning.safe_water import water_predicate
 from stipp_planner.simulation.raster_survey import (
     RasterSource,
     derive_config,
     land_mask_source,
     land_mask_spec,
     resolve_start,
-    water_predicate,
 )
 from stipp_planner.simulation.survey_cli import main
 

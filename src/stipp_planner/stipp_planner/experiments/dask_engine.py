@@ -4,7 +4,8 @@ Dask distributed (https://distributed.dask.org) is a task scheduler in pure Pyth
 clusters and HPC batch systems run through ``dask-jobqueue`` (SLURM, PBS, SGE, LSF) or by hand
 (``dask scheduler`` on one node, ``dask worker ADDRESS`` on the others). This module only
 connects to a running scheduler as a client; it never starts one. Imported only for
-``experiments run --engine dask`` (see :func:`stipp_planner.experiments.engines.make_engine`).
+``experiments run --engine dask``
+(see :func:`stipp_planner.experiments.engine_factory.make_engine`).
 
 Each task is pickled by reference to its function, so every worker must import the same
 ``stipp_planner`` (same clone, venv and colcon ``install/`` on each node, or one on a shared

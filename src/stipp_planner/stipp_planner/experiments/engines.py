@@ -1,6 +1,7 @@
 """Where a suite's episodes run: in this process, a local process pool, or a Dask cluster.
 
-One small interface, :class:`Engine`, chosen once per run by :func:`make_engine`; the driver
+One small interface, :class:`Engine`, chosen once per run by
+:func:`~stipp_planner.experiments.engine_factory.make_engine`; the driver
 loop of :func:`stipp_planner.experiments.runner.run_suite` is the same for all of them (it
 submits tasks, takes each result as it returns, writes its CSV row, and resubmits a failed task
 once). The engines differ only in where a task runs:
@@ -26,21 +27,17 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from stipp_planner.errors import ConfigError
-
 __all__ = [
     "ENGINES",
     "Engine",
     "InlineEngine",
     "Outcome",
     "ProcessPoolEngine",
-    "check_engine_options",
     "default_workers",
-    "make_engine",
     "worker_init",
 ]
 
-#: Engine names accepted by :func:`make_engine` (``experiments run --engine``).
+#: Engine names accepted by ``engine_factory.make_engine`` (``experiments run --engine``).
 ENGINES: tuple[str, ...] = ("process", "dask")
 
 #: Thread variables set to 1 in pool workers: the pool, not the libraries, uses the cores.
@@ -215,59 +212,3 @@ def default_workers() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - not Linux
         return max(1, os.cpu_count() or 1)
-
-
-def check_engine_options(engine: str = "process", *, workers: int | None = None,
-                         address: str | None = None) -> None:
-    """Check the options of :func:`make_engine` without starting or connecting to anything.
-
-    Raises:
-        ConfigError: On an unknown engine, a non-positive ``workers``, an ``address`` without
-            ``"dask"``, or ``workers`` or no ``address`` with it.
-    """
-    if engine not in ENGINES:
-        raise ConfigError(f"unknown engine {engine!r}; expected one of {list(ENGINES)}")
-    if engine == "dask":
-        if workers is not None:
-            raise ConfigError("workers is for the process engine; a Dask cluster runs as many "
-                              "tasks at once as its workers have threads")
-        if not address:
-            raise ConfigError("engine 'dask' needs the scheduler's address, e.g. "
-                              "--address tcp://127.0.0.1:8786")
-        return
-    if address is not None:
-        raise ConfigError(f"address {address!r} is for engine 'dask'; the process engine runs "
-                          "on this machine")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
-        raise ConfigError(f"workers must be a positive integer, got {workers!r}")
-
-
-def make_engine(engine: str = "process", *, workers: int | None = None,
-                address: str | None = None) -> Engine:
-    """The engine of a run.
-
-    Args:
-        engine: ``"process"`` (this machine) or ``"dask"`` (a Dask distributed cluster).
-        workers: Process engine: worker processes, ``None`` for the available cores, 1 runs in
-            this process. Not used with ``"dask"`` (the cluster has the workers it was started
-            with).
-        address: Dask scheduler address, e.g. ``tcp://10.0.0.5:8786`` (``"dask"`` only).
-
-    Returns:
-        The engine (close it, or use it as a context manager).
-
-    Raises:
-        ConfigError: On wrong options (:func:`check_engine_options`), ``"dask"`` without the
-            ``distributed`` package, or a scheduler that cannot be reached.
-    """
-    check_engine_options(engine, workers=workers, address=address)
-    if engine == "dask":
-        try:
-            from stipp_planner.experiments.dask_engine import DaskEngine
-        except ImportError as exc:
-            raise ConfigError(f"engine 'dask' needs the 'distributed' package ({exc}); it is in "
-                              "requirements.lock: run tools/setup.sh") from exc
-        return DaskEngine(str(address))
-    n = default_workers() if workers is None else workers
-    return InlineEngine() if n == 1 else ProcessPoolEngine(n)

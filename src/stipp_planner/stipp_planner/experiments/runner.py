@@ -53,7 +53,8 @@ from typing import Any
 import numpy as np
 
 from stipp_planner.errors import ConfigError, InvalidInputError
-from stipp_planner.experiments.engines import Engine, check_engine_options, make_engine
+from stipp_planner.experiments.engine_factory import check_engine_options, make_engine
+from stipp_planner.experiments.engines import Engine
 from stipp_planner.experiments.suites import (
     COVERAGE_MATCHED,
     COVERAGE_PLANNER,
@@ -61,12 +62,12 @@ from stipp_planner.experiments.suites import (
     Setting,
     Suite,
 )
+from stipp_planner.planning.safe_water import has_land, water_predicate
 
 __all__ = [
     "COLUMNS",
     "EpisodeTask",
     "RunReport",
-    "SafeWater",
     "compute_episode",
     "episode_key",
     "episode_rngs",
@@ -222,65 +223,18 @@ def _truth(scenario: str, t_max: float, nx: int, ny: int, nt: int,
     return np.asarray(field_.snapshots(ts, nx, ny), dtype=float)
 
 
-class SafeWater:
-    """Positions at least ``buffer`` away from land: a point predicate that keeps legs dry.
-
-    The tree planner checks a new edge at points 1/16 of a full step apart (``iig_tree``),
-    while the vehicle rejects any leg that crosses a masked cell. With ``buffer = step / 4``
-    (as the suites use) every point of an edge is within ``step / 32`` of a checked point, so
-    if those are farther than ``buffer`` from land the whole leg is on water whatever the
-    raster's resolution (the buffer is larger than that needs; the suites' results were
-    measured with it). Distances come from a Euclidean distance transform of the land mask
-    sampled on a raster of ``resolution`` [map units].
-
-    Args:
-        field_: The field (its ``is_valid`` gives the mask).
-        buffer: Clearance from land [map units].
-        resolution: Raster spacing [map units]; its half-diagonal is added to the buffer.
-    """
-
-    def __init__(self, field_: Any, buffer: float, resolution: float) -> None:
-        from scipy.ndimage import distance_transform_edt
-
-        xmin, xmax, ymin, ymax = (float(b) for b in field_.bounds)
-        nx = max(2, int(math.ceil((xmax - xmin) / resolution)) + 1)
-        ny = max(2, int(math.ceil((ymax - ymin) / resolution)) + 1)
-        self.xs = np.linspace(xmin, xmax, nx)
-        self.ys = np.linspace(ymin, ymax, ny)
-        gx, gy = np.meshgrid(self.xs, self.ys)
-        water = np.asarray(field_.is_valid(gx, gy), dtype=bool)
-        dx, dy = self.xs[1] - self.xs[0], self.ys[1] - self.ys[0]
-        dist = distance_transform_edt(water, sampling=(dy, dx))
-        self.safe = water & (dist > buffer + 0.5 * math.hypot(dx, dy))
-        self.buffer = float(buffer)
-
-    def __call__(self, x: float, y: float) -> bool:
-        """Whether ``(x, y)`` is inside the domain and clear of land."""
-        if not (self.xs[0] <= x <= self.xs[-1] and self.ys[0] <= y <= self.ys[-1]):
-            return False
-        i = int(round((y - self.ys[0]) / (self.ys[1] - self.ys[0])))
-        j = int(round((x - self.xs[0]) / (self.xs[1] - self.xs[0])))
-        return bool(self.safe[i, j])
-
-
-def _has_mask(field_: Any) -> bool:
-    gx, gy = np.meshgrid(np.linspace(*field_.bounds[:2], 64), np.linspace(*field_.bounds[2:], 64))
-    return not bool(np.all(field_.is_valid(gx, gy)))
-
-
 @functools.lru_cache(maxsize=4)
 def _validity(scenario: str, step_length: float, source: Any = None,
               land_check: str = "buffer") -> Callable[[float, float], bool] | None:
     field_ = load_field(scenario, source)
-    if not _has_mask(field_):
+    if not has_land(field_):
         return None
     if land_check == "segment":
         # The vehicle's own check (stipp_field_sim.vehicle), so planner and vehicle agree.
         from stipp_field_sim.field import field_region
 
         return field_region(field_)
-    return SafeWater(field_, buffer=0.25 * step_length,
-                     resolution=0.05 * float(getattr(field_, "cell_size", step_length)))
+    return water_predicate(field_, step_length)
 
 
 def _is_coverage(planner: str) -> bool:

@@ -18,6 +18,7 @@ from importlib.util import find_spec
 from typing import Any
 
 from stipp_planner.errors import ConfigError, InvalidInputError
+from stipp_planner.planning.safe_water import water_predicate
 
 __all__ = ["RasterWater", "land_mask", "planning_water"]
 
@@ -34,7 +35,7 @@ def _require_simulator(name: str) -> None:
 class RasterWater:
     """Water of a user's raster as a point predicate; ``field`` is kept for the planner's buffer.
 
-    The planner plans on :func:`~stipp_planner.simulation.raster_survey.water_predicate` of
+    The planner plans on :func:`~stipp_planner.planning.safe_water.water_predicate` of
     ``field`` (a quarter step clear of land, as ``survey --netcdf`` does), while samples and
     poses are checked against the land itself.
     """
@@ -50,8 +51,6 @@ class RasterWater:
 def planning_water(is_valid: Any, step_length: float) -> Any:
     """The tree's predicate: a raster's buffered water for :class:`RasterWater`, else as given."""
     if isinstance(is_valid, RasterWater):
-        from stipp_planner.simulation.raster_survey import water_predicate
-
         return water_predicate(is_valid.field, step_length)
     return is_valid
 

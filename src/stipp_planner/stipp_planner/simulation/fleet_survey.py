@@ -30,7 +30,9 @@ from stipp_planner.planning.coverage import COVERAGE_PATTERNS
 from stipp_planner.planning.fleet_coverage import fleet_coverage_planners
 from stipp_planner.planning.fleet_rules import vehicle_seed
 from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
+from stipp_planner.planning.safe_water import water_predicate
 from stipp_planner.simulation.fleet import FleetResult, circle_starts, run_fleet_survey
+from stipp_planner.simulation.survey_summary import final_map_metrics, summary
 
 __all__ = ["DEFAULT_SEPARATION_FRACTION", "fleet_summary", "run_fleet", "vehicle_seed"]
 
@@ -69,8 +71,7 @@ def run_fleet(
         InvalidInputError: On ``robots < 1``, an unknown planner, or starts given to a
             coverage fleet.
     """
-    from stipp_planner.simulation.raster_survey import resolve_start, water_predicate
-    from stipp_planner.simulation.survey_cli import final_map_metrics
+    from stipp_planner.simulation.raster_survey import resolve_start
 
     if isinstance(robots, bool) or not isinstance(robots, int) or robots < 1:
         raise InvalidInputError(f"robots must be an int >= 1, got {robots!r}")
@@ -115,8 +116,6 @@ def run_fleet(
 
 def fleet_summary(result: FleetResult, metrics: dict[str, float]) -> dict[str, Any]:
     """JSON-serialisable summary: ``survey``'s fields for the fleet plus a ``robots`` list."""
-    from stipp_planner.simulation.survey_cli import summary
-
     # nan (one vehicle: no simultaneous pair) is not JSON.
     info = summary(result.as_survey_result(),
                    {k: (None if isinstance(v, float) and np.isnan(v) else v)

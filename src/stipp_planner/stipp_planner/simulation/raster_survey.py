@@ -21,7 +21,7 @@ every setting the user does not give, by the ratios of the paper's two scenarios
 
 Land is the set of cells that are NaN at every time step (:class:`~stipp_field_sim.ocean.
 OceanField`); the tree planners and the coverage patterns keep the runner's buffer of a quarter
-step from it (:class:`~stipp_planner.experiments.runner.SafeWater`). A start on land is an
+step from it (:class:`~stipp_planner.planning.safe_water.SafeWater`). A start on land is an
 error that names the nearest valid start.
 """
 
@@ -46,7 +46,6 @@ __all__ = [
     "map_metrics",
     "node_params",
     "resolve_start",
-    "water_predicate",
 ]
 
 #: Samples of a derived survey (paper: 21 and 27).
@@ -157,16 +156,6 @@ def land_mask_source(spec: str) -> RasterSource:
 
 def _median_spacing(field_: Any) -> float:
     return float(np.median(np.diff(np.asarray(field_.times, dtype=float))))
-
-
-def water_predicate(field_: Any, step_length: float) -> Any:
-    """The planners' water predicate: a quarter step clear of land; None without land."""
-    from stipp_planner.experiments.runner import SafeWater, _has_mask
-
-    if not _has_mask(field_):
-        return None
-    return SafeWater(field_, buffer=0.25 * step_length,
-                     resolution=0.05 * float(getattr(field_, "cell_size", step_length)))
 
 
 def quick_fit(field_: Any, t_max: float, noise_variance: float, seed: int,

@@ -50,69 +50,13 @@ from stipp_planner.errors import ConfigError, StippError
 from stipp_planner.planning.config import PlannerConfig, load_planner_config
 from stipp_planner.planning.planners import PLANNER_NAMES, CoveragePlanner, make_planner
 from stipp_planner.planning.receding_horizon import SurveyResult, describe_stop
+from stipp_planner.planning.safe_water import water_predicate
 from stipp_planner.simulation.simulated_survey import run_survey, simulator_missing
+from stipp_planner.simulation.survey_summary import final_map_metrics, summary
 
-__all__ = ["final_map_metrics", "main", "run", "summary"]
+__all__ = ["main", "run"]
 
 _LOG = logging.getLogger("stipp.survey")
-
-
-def final_map_metrics(
-    result: SurveyResult, field_: Any, config: PlannerConfig
-) -> dict[str, float]:
-    """RMSE and mean posterior variance of the final map at ``t_max``.
-
-    The map is the GP posterior of all samples with the config's spatiotemporal kernel,
-    evaluated on the ``grid_nx x grid_ny`` cell centres at ``t_max`` and compared with the
-    field's snapshot there.
-
-    Returns:
-        ``{"rmse_t_max": ..., "mean_variance_t_max": ...}``.
-    """
-    from stipp_field_sim.field import evaluation_grid
-    from stipp_planner.gp.posterior import SpatioTemporalGP
-
-    gp = SpatioTemporalGP(config.hyperparameters(), mean=0.0)
-    gp.add_observations(result.samples_X, result.samples_y, noise_variance=result.noise_variance)
-    gx, gy = evaluation_grid(field_.bounds, config.grid_nx, config.grid_ny)
-    t_eval = min(config.t_max, field_.t_range[1])
-    pts = np.column_stack([gx.ravel(), gy.ravel(), np.full(gx.size, t_eval)])
-    mean, var = gp.predict(pts)
-    truth = np.asarray(field_.snapshot(t_eval, config.grid_nx, config.grid_ny)).ravel()
-    return {
-        "rmse_t_max": float(np.sqrt(np.mean((np.asarray(mean) - truth) ** 2))),
-        "mean_variance_t_max": float(np.mean(var)),
-    }
-
-
-def summary(result: SurveyResult, metrics: dict[str, float]) -> dict[str, Any]:
-    """JSON-serialisable summary of a survey and its metrics."""
-    replans = []
-    for r in result.replans:
-        rep = r.report
-        replans.append({
-            "t": r.t, "n_samples": r.n_samples, "wall_time_s": r.wall_time,
-            "n_waypoints": int(r.waypoints.shape[0]),
-            "tree_size": None if rep is None else rep.tree_size,
-            "iterations": None if rep is None else rep.iterations,
-            "stop_reason": None if rep is None else rep.stop_reason,
-            "gain_nats": None if rep is None else rep.gain,
-            "predicted_variance": None if rep is None else rep.predicted_variance,
-            "pruned": None if rep is None else rep.pruned,
-            "hyperparameters": None if rep is None else rep.hyperparameters,
-        })
-    return {
-        "planner": result.planner,
-        "observations": result.n_observations,
-        "n_samples": result.n_observations,
-        "path_length": result.path_length,
-        "stop": result.stop,
-        "stop_detail": describe_stop(result),
-        **metrics,
-        "samples": result.samples_X.tolist(),
-        "values": result.samples_y.tolist(),
-        "replans": replans,
-    }
 
 
 def run(
@@ -131,7 +75,7 @@ def run(
         seed: Seed of the planner's and the sensor's generators.
         field_: Ground truth; the paper's advection-diffusion field if ``None``.
         is_valid: Water predicate of the planners; ``"auto"``: a quarter step clear of the
-            field's land (:func:`~stipp_planner.simulation.raster_survey.water_predicate`),
+            field's land (:func:`~stipp_planner.planning.safe_water.water_predicate`),
             none without land.
 
     Returns:
@@ -148,7 +92,7 @@ def run(
     # The node graph's seeding (field_sim's sensor, the planner's per-replanning generator),
     # so `survey --seed S` repeats a lockstep graph survey with seed S.
     sensor_rng = np.random.default_rng(seed)
-    from stipp_planner.simulation.raster_survey import resolve_start, water_predicate
+    from stipp_planner.simulation.raster_survey import resolve_start
 
     bounds = tuple(float(b) for b in field_.bounds)
     if is_valid == "auto":
@@ -236,7 +180,6 @@ def _raster_setup(args: argparse.Namespace, config: PlannerConfig) -> tuple[Any,
         derive_config,
         load_raster,
         resolve_start,
-        water_predicate,
     )
 
     if args.variable is None:
