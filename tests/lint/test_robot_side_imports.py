@@ -1,125 +1,223 @@
-"""The robot side never imports the simulator; the shared contract depends on neither side.
+"""The house's floors: every import goes down a declared order of folders, and none goes round.
 
-Issue 14, item 5 and the house style: "the robot-side package never depends on the simulator
-package: the shared contract lives on the side the robot installs, and the simulator depends on
-it". Checked on the source by walking every module's syntax tree (every ``import`` statement,
-at module level, in functions and under ``TYPE_CHECKING``):
+Issue 24 and the house style ("wings, not lists: code that runs on the robot, code that
+simulates a world and drives headless surveys, and code that runs experiments live in separate
+folders, each importing only downward"). Every ``import`` of every module is read from its
+syntax tree, those inside functions and under ``TYPE_CHECKING`` included, and checked against
+:data:`LAYERS`, a list of floors of folders, lowest first:
 
-* no robot-side module of ``stipp_planner`` (the nodes, ``gp/``, ``planning/``, ``bag/``,
-  ``evaluation/``: everything but the simulated commands listed in :data:`SIMULATED`) imports
-  ``stipp_field_sim`` or one of the simulated modules;
-* the one bridge, :data:`BRIDGE` (the land of a simulated world, ``land_mask: ocean``), imports
-  them only inside functions, so importing it loads nothing of the simulator;
-* ``stipp_contract`` imports neither ``stipp_field_sim`` nor ``stipp_planner``, and
-  ``stipp_field_sim`` does not import ``stipp_planner`` (no cycle);
-* the package manifests say the same.
+* an import may go to a folder on the same floor or a lower one, never to a higher one;
+* no cycle, neither between modules nor between folders;
+* the robot side (:data:`ROBOT_SIDE`: the GP, geodesy, bag I/O, metrics, the planning
+  algorithm) never imports the simulator, and the nodes reach it only from inside functions (a
+  ``land_mask`` that names a simulated world), so importing a node loads nothing of it
+  (``tests/nodes/test_without_simulator.py`` runs planner and mapper with it absent);
+* the package manifests say the same;
+* no import names the old home of the contract (``stipp_field_sim.errors`` and the like).
 
-``tests/nodes/test_without_simulator.py`` runs planner and mapper with the simulator absent.
+The rule is by folder: a new module under ``gp/``, ``geo/``, ``planning/`` or ``nodes/`` is
+held to its folder's floor without being listed here.
 """
 
 from __future__ import annotations
 
 import ast
 import xml.etree.ElementTree as ET
+from functools import cache
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-PLANNER = ROOT / "src" / "stipp_planner" / "stipp_planner"
-CONTRACT = ROOT / "src" / "stipp_msgs" / "stipp_contract"
-FIELD_SIM = ROOT / "src" / "stipp_field_sim" / "stipp_field_sim"
+#: Import name -> source folder of each Python package of the workspace.
+PACKAGES = {
+    "stipp_contract": ROOT / "src" / "stipp_msgs" / "stipp_contract",
+    "stipp_field_sim": ROOT / "src" / "stipp_field_sim" / "stipp_field_sim",
+    "stipp_planner": ROOT / "src" / "stipp_planner" / "stipp_planner",
+}
+#: Scripts that import the packages but are no package: the top floor.
+SCRIPTS = {
+    "launch": ROOT / "src" / "stipp_planner" / "launch",
+    "tools": ROOT / "tools",
+}
 
-#: The simulated commands of stipp_planner (survey, experiments, fleet): they run the simulator.
-SIMULATED = ("experiments/", "simulation/")
-#: Reached by the nodes, reaches the simulator only when ``land_mask`` names a simulated world.
-BRIDGE = "nodes/world_land.py"
+#: The floors, lowest first; each names folders (a package, or a package's subfolder).
+#: ``stipp_planner`` alone is the planner package's own modules (``errors``).
+LAYERS: tuple[tuple[str, ...], ...] = (
+    ("stipp_contract",),                                        # the shared contract
+    ("stipp_field_sim",),                                       # the simulator
+    ("stipp_planner",),                                         # the planner's errors
+    ("stipp_planner.gp", "stipp_planner.geo"),                  # GP, information, geodesy
+    ("stipp_planner.bag", "stipp_planner.evaluation"),          # bag I/O, metrics
+    ("stipp_planner.planning",),                                # the robot's planner
+    ("stipp_planner.simulation",),                              # headless simulated surveys
+    ("stipp_planner.experiments", "stipp_planner.nodes"),       # experiments, ROS nodes
+    ("launch", "tools"),                                        # launch files, scripts
+)
+#: Folders that run on the robot and never import the simulator.
+ROBOT_SIDE = ("stipp_planner.gp", "stipp_planner.geo", "stipp_planner.bag",
+              "stipp_planner.evaluation", "stipp_planner.planning")
+#: Folders that reach the simulator only from inside functions.
+NODES = ("stipp_planner.nodes",)
+#: What the robot side must not load.
+SIMULATED = ("stipp_field_sim", "stipp_planner.simulation", "stipp_planner.experiments")
+
+FLOOR = {folder: i for i, floor in enumerate(LAYERS) for folder in floor}
 
 
-def rel(path: Path) -> str:
-    return path.relative_to(PLANNER).as_posix()
-
-
-def is_simulated(path: Path) -> bool:
-    r = rel(path)
-    return any(r.startswith(s) if s.endswith("/") else r == s for s in SIMULATED)
-
-
-def module_name(path: Path) -> str:
-    parts = path.relative_to(PLANNER.parent).with_suffix("").parts
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-
-
-def imports(path: Path, top_level_only: bool = False) -> list[tuple[str, int]]:
-    """``(module, line)`` of every import in ``path`` (only module-level ones if asked)."""
-    tree = ast.parse(path.read_text(), str(path))
-    nodes = tree.body if top_level_only else list(ast.walk(tree))
-    if top_level_only:  # module level includes `if TYPE_CHECKING:` and try blocks
-        nodes = [n for top in tree.body
-                 for n in ([top] if isinstance(top, (ast.Import, ast.ImportFrom))
-                           else [] if isinstance(top, (ast.FunctionDef, ast.AsyncFunctionDef,
-                                                       ast.ClassDef))
-                           else list(ast.walk(top)))]
-    out = []
-    for node in nodes:
-        if isinstance(node, ast.Import):
-            out += [(a.name, node.lineno) for a in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
-            out += [(node.module, node.lineno)]
-            out += [(f"{node.module}.{a.name}", node.lineno) for a in node.names]
+def _modules() -> dict[str, Path]:
+    out = {}
+    for name, base in PACKAGES.items():
+        for path in base.rglob("*.py"):
+            parts = (name, *path.relative_to(base).with_suffix("").parts)
+            out[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    for name, base in SCRIPTS.items():
+        for path in base.glob("*.py"):
+            out[f"{name}:{path.name}"] = path
     return out
 
 
-def within(name: str, package: str) -> bool:
-    return name == package or name.startswith(package + ".")
+MODULES = _modules()
 
 
-ALL = sorted(PLANNER.rglob("*.py"))
-SIMULATED_MODULES = {module_name(p) for p in ALL if is_simulated(p)}
-ROBOT_SIDE = [p for p in ALL if not is_simulated(p) and rel(p) != BRIDGE]
+def folder_of(module: str) -> str:
+    """The folder of :data:`LAYERS` a module belongs to."""
+    if ":" in module:
+        return module.split(":")[0]
+    parts = module.split(".")
+    if parts[0] != "stipp_planner":
+        return parts[0]
+    sub = ".".join(parts[:2])
+    is_package_dir = (PACKAGES["stipp_planner"] / parts[1]).is_dir() if len(parts) > 1 else False
+    return sub if is_package_dir else "stipp_planner"
 
 
-def test_the_module_lists_name_real_files() -> None:
-    for s in SIMULATED:
-        assert (PLANNER / s).exists(), f"{s} listed as simulated but not found"
-    assert (PLANNER / BRIDGE).is_file()
-    assert {"nodes/planner_node.py", "nodes/mapper_node.py", "nodes/coverage_node.py",
-            "nodes/recorder_node.py", "nodes/replay_node.py", "gp/posterior.py",
-            "planning/iig_tree.py", "planning/receding_horizon.py", "bag/reader.py",
-            "evaluation/metrics.py"} <= {rel(p) for p in ROBOT_SIDE}
+def _resolve(name: str) -> str | None:
+    """The workspace module ``name`` names (its longest known prefix), None if foreign."""
+    while name and name not in MODULES:
+        name = name.rpartition(".")[0]
+    return name or None
 
 
-@pytest.mark.parametrize("path", ROBOT_SIDE, ids=rel)
-def test_robot_side_never_imports_the_simulator(path: Path) -> None:
-    bad = [f"line {line}: {name}" for name, line in imports(path)
-           if within(name, "stipp_field_sim")
-           or any(within(name, m) for m in SIMULATED_MODULES)]
-    assert not bad, (f"{rel(path)} is on the robot side and imports the simulator or a "
-                     f"simulated command: {bad}")
+@cache
+def imports(module: str) -> tuple[tuple[str, int, bool], ...]:
+    """``(imported module, line, inside a function)`` of every workspace import of ``module``.
+
+    ``from package import name`` counts as an import of ``package.name`` when that is a module,
+    else of ``package``; a package's own ``__init__`` run by Python on the way is not counted.
+    """
+    tree = ast.parse(MODULES[module].read_text(encoding="utf-8"), str(MODULES[module]))
+    out: list[tuple[str, int, bool]] = []
+
+    def visit(node: ast.AST, in_function: bool) -> None:
+        for child in ast.iter_child_nodes(node):
+            inner = in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef,
+                                                      ast.Lambda))
+            names: list[str] = []
+            if isinstance(child, ast.Import):
+                names = [a.name for a in child.names]
+            elif isinstance(child, ast.ImportFrom) and child.module and not child.level:
+                names = [f"{child.module}.{a.name}" if f"{child.module}.{a.name}" in MODULES
+                         else child.module for a in child.names]
+            for name in names:
+                target = _resolve(name)
+                if target is not None and target != module:
+                    out.append((target, child.lineno, in_function))
+            visit(child, inner)
+
+    visit(tree, False)
+    return tuple(out)
 
 
-def test_the_bridge_loads_the_simulator_only_when_asked() -> None:
-    path = PLANNER / BRIDGE
-    top = [f"line {line}: {name}" for name, line in imports(path, top_level_only=True)
-           if within(name, "stipp_field_sim") or any(within(name, m) for m in SIMULATED_MODULES)]
-    assert not top, f"{BRIDGE} imports the simulator at module level: {top}"
-    lazy = {name for name, _ in imports(path)}
-    assert any(within(n, "stipp_field_sim") for n in lazy), \
-        f"{BRIDGE} no longer reaches the simulator: drop it from this test"
+def test_every_module_has_a_floor() -> None:
+    assert {"stipp_planner.planning", "stipp_planner.nodes", "stipp_planner.simulation",
+            "stipp_planner.gp", "stipp_field_sim", "stipp_contract"} <= {
+                folder_of(m) for m in MODULES}
+    homeless = sorted(m for m in MODULES if folder_of(m) not in FLOOR)
+    assert not homeless, f"modules in a folder that LAYERS does not place: {homeless}"
 
 
-@pytest.mark.parametrize("path", sorted(CONTRACT.rglob("*.py")), ids=lambda p: p.name)
-def test_the_contract_depends_on_neither_side(path: Path) -> None:
-    bad = [f"line {line}: {name}" for name, line in imports(path)
-           if within(name, "stipp_field_sim") or within(name, "stipp_planner")]
-    assert not bad, f"stipp_contract/{path.name} imports a side of the contract: {bad}"
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_no_import_goes_up(module: str) -> None:
+    here = FLOOR[folder_of(module)]
+    up = [f"line {line}: {target} ({folder_of(target)})" for target, line, _ in imports(module)
+          if FLOOR[folder_of(target)] > here]
+    assert not up, (f"{module} ({folder_of(module)}, floor {here}) imports from a higher "
+                    f"floor: {up}")
 
 
-@pytest.mark.parametrize("path", sorted(FIELD_SIM.rglob("*.py")), ids=lambda p: p.name)
-def test_the_simulator_does_not_import_the_planner(path: Path) -> None:
-    bad = [f"line {line}: {name}" for name, line in imports(path)
-           if within(name, "stipp_planner")]
-    assert not bad, f"stipp_field_sim/{path.name} imports stipp_planner (a cycle): {bad}"
+def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one node (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(edges.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                found.append(sorted(comp))
+
+    for v in sorted(edges):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_no_module_cycle() -> None:
+    edges = {m: {t for t, _, _ in imports(m)} for m in MODULES}
+    assert not _cycles(edges), f"modules that import each other (a cycle): {_cycles(edges)}"
+
+
+def test_no_folder_cycle() -> None:
+    edges: dict[str, set[str]] = {}
+    for m in MODULES:
+        edges.setdefault(folder_of(m), set()).update(
+            folder_of(t) for t, _, _ in imports(m) if folder_of(t) != folder_of(m))
+    assert not _cycles(edges), f"folders that import each other (a cycle): {_cycles(edges)}"
+
+
+def _simulated(target: str) -> bool:
+    return any(target == s or target.startswith(s + ".") for s in SIMULATED)
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if folder_of(m) in ROBOT_SIDE))
+def test_the_robot_side_never_imports_the_simulator(module: str) -> None:
+    bad = [f"line {line}: {target}" for target, line, _ in imports(module) if _simulated(target)]
+    assert not bad, f"{module} runs on the robot and imports the simulated side: {bad}"
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if folder_of(m) in NODES))
+def test_the_nodes_load_the_simulator_only_when_asked(module: str) -> None:
+    bad = [f"line {line}: {target}" for target, line, lazy in imports(module)
+           if _simulated(target) and not lazy]
+    assert not bad, f"{module} imports the simulated side at module level: {bad}"
+
+
+def test_the_rules_can_fail() -> None:
+    """The checks see imports inside functions and resolve ``from package import module``."""
+    lazy = [(t, lazy) for t, _, lazy in imports("stipp_planner.nodes.world_land")]
+    assert ("stipp_field_sim.ocean", True) in lazy
+    assert FLOOR[folder_of("stipp_planner.simulation.survey_cli")] > FLOOR[
+        folder_of("stipp_planner.planning.iig_tree")]
+    assert _cycles({"a": {"b"}, "b": {"a"}, "c": {"a"}}) == [["a", "b"]]
 
 
 def exec_depends(package: str) -> set[str]:

@@ -5,5 +5,5 @@ Booth & Carpin, Sec. "Experimental setting": the receding-horizon survey of a si
 (:mod:`stipp_planner.planning`), with the simulator's vehicle and sensor
 (``stipp_field_sim``) instead of ROS. It sits above ``planning/`` and imports it; ``planning/``
 runs on a robot and never imports this wing, the simulator or the experiments
-(``tests/lint/test_layers.py``). Plain Python: nothing here imports rclpy.
+(``tests/lint/test_robot_side_imports.py``). Plain Python: nothing here imports rclpy.
 """
