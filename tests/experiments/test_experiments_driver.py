@@ -123,7 +123,8 @@ def test_a_failed_task_is_reported_with_its_error_and_retried_once(tmp_path, cap
     assert log.count("Traceback (most recent call last)") == 4
     messages = [r.getMessage() for r in caplog.records]
     assert "episode lake/ls30-lt20/IIG/0 failed (ConfigError: unknown scenario 'lake'; " \
-        "expected 'advection' or 'ocean'); retrying it once" in messages
+        "expected one of ['advection_diffusion', 'ocean', 'netcdf'] (or an alias: " \
+        "['advection'])); retrying it once" in messages
     assert any(m.startswith("fit lake failed again (ConfigError") for m in messages)
     runs = json.loads((tmp_path / "runs.jsonl").read_text())
     assert (runs["retried"], runs["failed"], runs["interrupted"]) == (2, 2, False)

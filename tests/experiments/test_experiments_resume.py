@@ -12,9 +12,9 @@ from stipp_planner.errors import ConfigError, InvalidInputError
 from stipp_planner.experiments.runner import (
     COLUMNS,
     episode_key,
-    load_field,
     read_episodes,
     run_suite,
+    scenario_world,
 )
 from stipp_planner.experiments.suites import Scenario, Setting, Suite
 from stipp_planner.planning.config import PlannerConfig
@@ -106,7 +106,7 @@ def test_workers_must_be_positive(tmp_path) -> None:
 def test_safe_water_keeps_short_legs_off_land() -> None:
     from stipp_field_sim.field import segment_is_valid
 
-    field_ = load_field("ocean")
+    field_ = scenario_world("ocean")
     step = 330.0
     safe = SafeWater(field_, buffer=step / 4, resolution=0.05 * field_.cell_size)
     rng = np.random.default_rng(0)

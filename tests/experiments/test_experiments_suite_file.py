@@ -1,8 +1,8 @@
 """``experiments run SUITE.yaml``: a Table-1-style comparison on a user's own NetCDF raster.
 
-A tiny suite on the real OC-CCI chlorophyll file around Oahu (``../shared/data``, skipped where
-absent): one episode of IIG-ST and IIG and the coverage baseline with their median budget,
-through the CLI, with the report and figures; the episodes' rows say why each ended.
+A tiny suite on the real OC-CCI chlorophyll file around Oahu (``data/``): one episode of IIG-ST and
+IIG and the coverage baseline with their median budget, through the CLI, with the report and
+figures; the episodes' rows say why each ended.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from stipp_testing import shared_data
+from stipp_testing import data_file
 
 from stipp_planner.errors import ConfigError
 from stipp_planner.experiments.cli import main
@@ -23,7 +23,7 @@ from stipp_planner.experiments.suite_file import load_suite_file
 def write_suite(tmp_path: Path, **extra: object) -> Path:
     doc = {
         "name": "oahu-tiny",
-        "netcdf": {"path": str(shared_data("oc-cci-chlor_a-oahu-monthly.nc")),
+        "netcdf": {"path": str(data_file("oc-cci-chlor_a-oahu-monthly.nc")),
                    "variable": "chlor_a"},
         "scenario": "oahu", "episodes": 1, "planners": ["IIG-ST", "IIG"],
         "coverage": "lemniscate",

@@ -1,6 +1,6 @@
 """A user's own CF NetCDF rasters: every loader case on synthetic files, and the real file.
 
-The real file is the OC-CCI chlorophyll of ``../shared/data`` (skipped where it is absent).
+The real file is the OC-CCI chlorophyll of the repository's ``data/``.
 
 Oracles: values written into the files (linear in lon, lat and time, so interpolation is exact),
 the equirectangular width ``R cos(lat_c) dlon``, and independent time arithmetic.
@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from cf_files import LAT, write_cf
-from stipp_testing import shared_data
+from stipp_testing import data_file
 
 from stipp_contract.errors import DataError
 from stipp_field_sim.ocean import OceanField
@@ -120,7 +120,7 @@ def test_a_single_raster_is_an_error_or_a_static_field_when_asked(tmp_path: Path
 
 
 def test_the_real_oc_cci_file_loads_with_its_island_and_no_warning() -> None:
-    path = shared_data("oc-cci-chlor_a-oahu-monthly.nc")
+    path = data_file("oc-cci-chlor_a-oahu-monthly.nc")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         f = OceanField.from_netcdf(path, "chlor_a")

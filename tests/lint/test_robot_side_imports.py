@@ -214,7 +214,7 @@ def test_the_nodes_load_the_simulator_only_when_asked(module: str) -> None:
 def test_the_rules_can_fail() -> None:
     """The checks see imports inside functions and resolve ``from package import module``."""
     lazy = [(t, lazy) for t, _, lazy in imports("stipp_planner.nodes.world_land")]
-    assert ("stipp_field_sim.ocean", True) in lazy
+    assert ("stipp_field_sim.worlds", True) in lazy
     assert FLOOR[folder_of("stipp_planner.simulation.survey_cli")] > FLOOR[
         folder_of("stipp_planner.planning.iig_tree")]
     assert _cycles({"a": {"b"}, "b": {"a"}, "c": {"a"}}) == [["a", "b"]]

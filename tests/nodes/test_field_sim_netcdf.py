@@ -15,7 +15,7 @@ from cf_files import LAT, write_cf
 from node_harness import start_node, write_params
 
 from stipp_contract.errors import OutOfDomainError
-from stipp_field_sim.field_sim_node import netcdf_field, start_position
+from stipp_field_sim.worlds import WorldSpec, make_world, place_start
 
 pytestmark = pytest.mark.ros
 
@@ -30,8 +30,9 @@ def island_file(tmp_path: Path) -> Path:
 
 
 def values(path: Path, **extra: object) -> dict:
-    v = {"netcdf": str(path), "variable": "v", "bbox": [math.nan] * 4, "start_date": "",
-         "end_date": "", "time_spacing_days": 0.0, "resample_days": 0.0, "static_days": 0.0,
+    v = {"scenario": "netcdf", "t_max": 1.0, "netcdf": str(path), "variable": "v",
+         "bbox": [math.nan] * 4, "start_date": "", "end_date": "", "time_spacing_days": 0.0,
+         "resample_days": 0.0, "static_days": 0.0,
          "start_x": math.nan, "start_y": math.nan, "max_speed": 10.0, "sampling_interval": 1.0}
     return {**v, **extra}
 
@@ -39,20 +40,21 @@ def values(path: Path, **extra: object) -> dict:
 def test_default_start_leaves_the_island_and_a_start_on_it_names_a_valid_one(
         tmp_path: Path) -> None:
     v = values(island_file(tmp_path))
-    field = netcdf_field(v)
+    field = make_world(WorldSpec.from_parameters(v))
     assert int(field.land.sum()) == 9
-    x, y = start_position(field, v)  # the centre is land: water half a step (5 km) clear
-    assert bool(field.is_valid(x, y))
+    # The centre is land: water half a step (5 km) clear, as field_sim places it.
+    (x, y), how = place_start(field, (v["start_x"], v["start_y"]), default_clearance=5.0)
+    assert bool(field.is_valid(x, y)) and "the water nearest the centre" in how
     cx, cy = 0.5 * field.bounds[1], 0.5 * field.bounds[3]
-    with pytest.raises(OutOfDomainError, match=r"is outside the domain .* or on land; the "
+    with pytest.raises(OutOfDomainError, match=r"is on land; the "
                        r"nearest valid start is \(.*\) \(start_x:=.* start_y:=.*\)"):
-        start_position(field, {**v, "start_x": cx, "start_y": cy})
+        place_start(field, (cx, cy))
 
 
 @pytest.mark.parametrize("extra,want", [
     ({"t_max": 100.0}, "t_max 100 days is beyond the data of"),
     ({"t_max": 20.0, "start_x": 100.0, "start_y": 110.0},
-     "is outside the domain (0.0, 218.3"),
+     "start (100, 110) is on land; the nearest valid start is ("),
     ({"t_max": 20.0, "variable": "sst"}, "variable 'sst' not found in"),
     ({"t_max": 20.0, "bbox": [0.0, 1.0, math.nan, math.nan]}, "bbox must be [lon0, lon1, lat0"),
 ], ids=["t_max-beyond-data", "start-on-land", "no-variable", "half-bbox"])

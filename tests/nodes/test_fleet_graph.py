@@ -24,7 +24,7 @@ from node_harness import Probe, diagnostics_values, path_rows, start_node, write
 from stipp_testing import Process
 
 from stipp_contract import ros_io
-from stipp_field_sim.field_sim_node import load_field
+from stipp_field_sim.worlds import WorldSpec, make_world
 from stipp_msgs.msg import PlannerStatus, SampleArray
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.bag import BagReader, load_survey
@@ -49,7 +49,7 @@ PLANNER = dict(grid_nx=8, grid_ny=8, grid_nt=6, max_iterations=20, max_wall_time
 
 
 def headless(seed: int, t_max: float, coordination: str = "sequential") -> FleetResult:
-    field = load_field({**FIELD, "t_max": t_max})
+    field = make_world(WorldSpec.from_parameters({**FIELD, "t_max": t_max}))
     keys = ("grid_nx", "grid_ny", "grid_nt", "max_iterations", "max_wall_time")
     config = PlannerConfig(t_max=t_max, **{k: PLANNER[k] for k in keys})
     result, _ = run_fleet("IIG-ST", config, seed, 2, field_=field, coordination=coordination)

@@ -1,12 +1,11 @@
 """The node graph on a user's own raster: ``field_sim scenario:=netcdf`` + ``planner``.
 
-``survey --netcdf`` on the real OC-CCI chlorophyll file around Oahu (``../shared/data``, skipped
-where absent) derives the settings (length scales fitted to the file; the mission shortened to
-four sampling intervals of 31 days, two replannings, to keep the graph run short) and writes the
-params file of every node (``--write-params``); the installed ``field_sim`` and ``planner`` then
-run the survey in lockstep over DDS from that file alone. The oracle is the headless survey of
-the same command: the graph must repeat its samples, and its final map must beat the all-prior
-map.
+``survey --netcdf`` on the real OC-CCI chlorophyll file around Oahu (``data/``) derives the
+settings (length scales fitted to the file; the mission shortened to four sampling intervals of 31
+days, two replannings, to keep the graph run short) and writes the params file of every node
+(``--write-params``); the installed ``field_sim`` and ``planner`` then run the survey in lockstep
+over DDS from that file alone. The oracle is the headless survey of the same command: the graph
+must repeat its samples, and its final map must beat the all-prior map.
 """
 
 from __future__ import annotations
@@ -20,10 +19,10 @@ import numpy as np
 import pytest
 import yaml
 from node_harness import Probe, start_node, write_params
-from stipp_testing import installed_executable, shared_data
+from stipp_testing import data_file, installed_executable
 
 from stipp_contract import ros_io
-from stipp_field_sim.field_sim_node import netcdf_field
+from stipp_field_sim.worlds import WorldSpec, make_world
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.planning.config import planner_config_from_mapping
 from stipp_planner.simulation.raster_survey import map_metrics
@@ -32,7 +31,7 @@ pytestmark = pytest.mark.ros
 
 
 def test_the_graph_surveys_a_users_raster_from_the_written_params(tmp_path: Path) -> None:
-    data = shared_data("oc-cci-chlor_a-oahu-monthly.nc")
+    data = data_file("oc-cci-chlor_a-oahu-monthly.nc")
     cfg = tmp_path / "planner.yaml"
     cfg.write_text(yaml.safe_dump({"max_iterations": 20, "max_wall_time": 60.0, "grid_nx": 10,
                                    "grid_ny": 10, "grid_nt": 6}))
@@ -80,7 +79,7 @@ def test_the_graph_surveys_a_users_raster_from_the_written_params(tmp_path: Path
     np.testing.assert_allclose(got[:, 3], np.asarray(want["values"]), rtol=1e-9, atol=1e-9)
     # The graph's own samples give a final map better than the all-prior map.
     fs = yaml.safe_load(params.read_text())["/**/field_sim"]["ros__parameters"]
-    field = netcdf_field(fs)
+    field = make_world(WorldSpec.from_parameters(fs))
     config = planner_config_from_mapping(
         {k: v for k, v in want["settings"].items() if k != "start"})
     result = SimpleNamespace(samples_X=got[:, :3], samples_y=got[:, 3],

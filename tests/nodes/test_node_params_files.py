@@ -136,11 +136,12 @@ def test_params_written_for_a_users_raster_match_the_nodes(
     import numpy as np
     from cf_files import write_cf
 
-    from stipp_planner.simulation.raster_survey import RasterSource, load_raster, node_params
+    from stipp_field_sim.worlds import RasterSource, WorldSpec, make_world
+    from stipp_planner.simulation.raster_survey import node_params
 
     path = write_cf(tmp_path / "r.nc", np.arange(0.0, 2.01, 0.5))
     source = RasterSource(str(path), "v", (0.0, 2.0, 10.0, 12.0))
-    field = load_raster(source)
+    field = make_world(WorldSpec("netcdf", raster=source))
     cfg = PlannerConfig(t_max=30.0, sampling_interval=1.25, replanning_interval=2.5,
                         planning_horizon=7.5, max_speed=10.0)
     out = tmp_path / "p.yaml"

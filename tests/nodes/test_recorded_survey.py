@@ -19,7 +19,7 @@ from node_harness import start_node, write_params
 from stipp_testing import installed_executable, wait_for
 from test_survey_graph import FIELD, PLANNER, headless
 
-from stipp_field_sim.field_sim_node import load_field
+from stipp_field_sim.worlds import WorldSpec, make_world
 from stipp_planner.evaluation.metrics import evaluate_samples
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
@@ -111,7 +111,7 @@ def test_recorded_survey_evaluates_to_the_headless_metrics(tmp_path: Path) -> No
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     got = json.loads(out.read_text())["metrics"]
-    field = load_field(FIELD)
+    field = make_world(WorldSpec.from_parameters(FIELD))
     grid = QueryGrid.regular(field.bounds, (0.0, FIELD["t_max"]), nx=FIELD["grid_nx"],
                              ny=FIELD["grid_ny"], nt=FIELD["grid_nt"])
     truth = field.snapshots(grid.ts, nx=grid.nx, ny=grid.ny)

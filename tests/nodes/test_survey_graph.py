@@ -24,7 +24,7 @@ from node_harness import Probe, diagnostics_values, path_rows, start_node, write
 from stipp_testing import Process
 
 from stipp_contract import ros_io
-from stipp_field_sim.field_sim_node import load_field
+from stipp_field_sim.worlds import WorldSpec, make_world
 from stipp_msgs.msg import FieldGrid, PlannerStatus, SurveyConfig
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.planning.config import PlannerConfig
@@ -44,7 +44,7 @@ PLANNER = dict(t_max=T_MAX, grid_nx=8, grid_ny=8, grid_nt=6, max_iterations=20,
 
 
 def headless(seed: int, start: tuple[float, float]) -> SurveyResult:
-    field = load_field(FIELD)
+    field = make_world(WorldSpec.from_parameters(FIELD))
     keys = ("t_max", "grid_nx", "grid_ny", "grid_nt", "max_iterations", "max_wall_time")
     config = PlannerConfig(**{k: PLANNER[k] for k in keys})
     planner = make_planner("IIG-ST", config, np.random.default_rng(0), bounds=field.bounds,
@@ -160,7 +160,7 @@ def test_lockstep_survey_repeats_the_headless_runner(tmp_path: Path) -> None:
             assert s.tree_size == r.report.tree_size and s.stop_reason == r.report.stop_reason
         # Ground truth: one snapshot per evaluation time, equal to the field's.
         probe.wait(lambda: len(graph.truth) == 5, 60, "5 ground-truth snapshots")
-        field = load_field(FIELD)
+        field = make_world(WorldSpec.from_parameters(FIELD))
         for msg, te in zip(graph.truth, np.linspace(0.0, T_MAX, 5), strict=True):
             assert msg.field_time == te and list(msg.variance) == []
             mean, _, _ = ros_io.field_grid_arrays(msg)

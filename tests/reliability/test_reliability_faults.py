@@ -30,7 +30,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from stipp_testing import Process
 
 from stipp_contract import ros_io
-from stipp_field_sim.field_sim_node import load_field
+from stipp_field_sim.worlds import WorldSpec, make_world
 from stipp_msgs.msg import PlannerStatus
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_msgs.srv import QueryPosterior
@@ -163,7 +163,7 @@ def test_mapper_killed_mid_survey_recovers_every_sample(tmp_path: Path) -> None:
 
 
 def headless(t_max: float) -> np.ndarray:
-    field = load_field({**FIELD, "t_max": t_max})
+    field = make_world(WorldSpec.from_parameters({**FIELD, "t_max": t_max}))
     keys = ("grid_nx", "grid_ny", "grid_nt", "max_iterations", "max_wall_time")
     config = PlannerConfig(t_max=t_max, **{k: PLANNER[k] for k in keys})
     planner = make_planner("IIG-ST", config, np.random.default_rng(0), bounds=field.bounds,

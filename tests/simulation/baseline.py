@@ -64,7 +64,7 @@ def survey_episode(name: str, tmp: Path) -> dict[str, Any]:
         info = _cli(["--netcdf", str(OAHU), "--variable", "chlor_a", "--planner", "IIG-ST",
                      "--seed", "2", "--config", str(CONFIG), "--lengthscales", "20", "60"],
                     tmp)
-        info["field"] = {k: v for k, v in info["field"].items() if k != "path"}
+        info["field"] = {k: v for k, v in info["field"].items() if k not in ("path", "paths")}
     elif name == "ocean":
         from stipp_field_sim.ocean import default_ocean_field
         from stipp_planner.experiments.suites import ocean_scenario

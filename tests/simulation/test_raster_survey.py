@@ -1,10 +1,9 @@
 """Surveys of a user's own raster: land, starts, routed coverage, derived defaults, the CLI.
 
-A synthetic island raster (a disc of NaN in a 100 x 80 km box, linear values) checks the land
-rules with exact geometry; the real OC-CCI chlorophyll file around Oahu (``../shared/data``,
-skipped where absent) runs ``survey --netcdf`` end to end with every planner on the defaults
-derived from the file, each of whose final maps must beat the all-prior map (except the circle,
-see its test).
+A synthetic island raster (a disc of NaN in a 100 x 80 km box, linear values) checks the land rules
+with exact geometry; the real OC-CCI chlorophyll file around Oahu (``data/``) runs ``survey
+--netcdf`` end to end with every planner on the defaults derived from the file, each of whose final
+maps must beat the all-prior map (except the circle, see its test).
 """
 
 from __future__ import annotations
@@ -17,10 +16,11 @@ from pathlib import Path
 import netCDF4
 import numpy as np
 import pytest
-from stipp_testing import installed_executable, shared_data
+from stipp_testing import data_file, installed_executable
 
 from stipp_field_sim.ocean import OceanField
-from stipp_planner.errors import ConfigError, OutOfDomainError
+from stipp_field_sim.worlds import RasterSource, land_mask_source, land_mask_spec, place_start
+from stipp_planner.errors import ConfigError, InvalidInputError, OutOfDomainError
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.coverage import (
     coverage_waypoints,
@@ -31,13 +31,8 @@ from stipp_planner.planning.coverage import (
 )
 from stipp_planner.planning.planners import PLANNER_NAMES
 from stipp_planner.planning.safe_water import water_predicate
-from stipp_planner.simulation.raster_survey import (
-    RasterSource,
-    derive_config,
-    land_mask_source,
-    land_mask_spec,
-    resolve_start,
-)
+from stipp_planner.simulation.raster_survey import derive_config
+from stipp_planner.simulation.simulated_survey import START_WORDING
 from stipp_planner.simulation.survey_cli import main
 
 OAHU = "oc-cci-chlor_a-oahu-monthly.nc"
@@ -59,25 +54,26 @@ def _island(radius: float, centre: tuple[float, float]) -> OceanField:
 def test_default_start_is_the_water_nearest_the_centre_half_a_step_from_land() -> None:
     field = island_field()
     safe = water_predicate(field, step_length=20.0)  # buffer 5 km
-    (x, y), how = resolve_start(field, None, safe)
+    (x, y), how = place_start(field, None, is_valid=safe, **START_WORDING)
     # The centre is land; the start is 15 + 10 km (half a step) from the island's centre.
     assert math.hypot(x - 50.0, y - 40.0) == pytest.approx(25.0, abs=1.0)
     assert "water nearest the centre" in how and "10 km, half a step, clear of land" in how
     no_land = OceanField(np.ones((2, 3, 3)), np.arange(3.0), np.arange(3.0), np.arange(2.0))
-    assert resolve_start(no_land, None, water_predicate(no_land, 1.0))[0] == (1.0, 1.0)
+    no_land_start = place_start(no_land, None, is_valid=water_predicate(no_land, 1.0))
+    assert no_land_start[0] == (1.0, 1.0)
 
 
 def test_a_start_on_land_names_the_nearest_valid_start() -> None:
     field = island_field()
     with pytest.raises(OutOfDomainError, match=r"start \(55, 40\) km is on land; the nearest "
                        r"valid start is \(6[56]\.\d\d, (39|40)\.\d\d\) km \(--start-xy 6"):
-        resolve_start(field, (55.0, 40.0), None)
+        place_start(field, (55.0, 40.0), **START_WORDING)
     with pytest.raises(OutOfDomainError, match=r"closer than the clearance 5 km to land; the "
                        r"nearest valid start is \(7[01]\.\d\d"):
-        resolve_start(field, (67.0, 40.0), None, clearance=5.0)
+        place_start(field, (67.0, 40.0), clearance=5.0, **START_WORDING)
     with pytest.raises(OutOfDomainError, match="outside the domain"):
-        resolve_start(field, (-1.0, 40.0), None)
-    assert resolve_start(field, (80.0, 40.0), None, clearance=5.0)[0] == (80.0, 40.0)
+        place_start(field, (-1.0, 40.0), **START_WORDING)
+    assert place_start(field, (80.0, 40.0), clearance=5.0)[0] == (80.0, 40.0)
 
 
 @pytest.mark.parametrize("pattern", ["circle", "lemniscate", "lawnmower"])
@@ -113,9 +109,10 @@ def test_routing_fails_clearly_when_water_is_split() -> None:
     def wall(x: float, y: float) -> bool:  # a wall from edge to edge at x = 5
         return abs(x - 5.0) > 1.0
 
-    with pytest.raises(Exception, match="no water route joins them"):
+    with pytest.raises(InvalidInputError, match="no water route joins them"):
         route_around_land(square, wall, (0.0, 10.0, 0.0, 10.0), 0.5)
-    with pytest.raises(Exception, match="budget needs 10.0 map units per sampling interval"):
+    with pytest.raises(InvalidInputError,
+                       match="budget needs 10.0 map units per sampling interval"):
         polyline_waypoints(square, 3, 20.0, max_step=5.0)
 
 
@@ -140,7 +137,7 @@ def test_land_mask_spec_round_trips() -> None:
     assert spec == "netcdf:/data/a#b.nc#chlor_a@201.5,202.5,21,22"
     assert land_mask_source(spec) == src
     assert land_mask_source("netcdf:/x.nc#v") == RasterSource("/x.nc", "v")
-    with pytest.raises(Exception, match="must read netcdf:PATH#VARIABLE"):
+    with pytest.raises(InvalidInputError, match="must read netcdf:PATH#VARIABLE"):
         land_mask_source("netcdf:/x.nc")
 
 
@@ -195,7 +192,7 @@ def test_survey_netcdf_on_a_synthetic_island(tmp_path: Path, capsys) -> None:  #
 @pytest.fixture(scope="module")
 def oahu_default(tmp_path_factory: pytest.TempPathFactory) -> dict:
     """``survey --netcdf OAHU --variable chlor_a --planner IIG-ST --json F``, as installed."""
-    path = shared_data(OAHU)
+    path = data_file(OAHU)
     out = tmp_path_factory.mktemp("oahu") / "iig-st.json"
     proc = subprocess.run(
         [str(installed_executable("stipp_planner", "survey")), "--netcdf", str(path),
@@ -228,7 +225,7 @@ def test_survey_netcdf_every_planner_on_the_real_file(oahu_default: dict, planne
     # The defaults derived from the file, the length scales of its fit (as IIG-ST's run got).
     s = oahu_default["settings"]
     out = tmp_path / f"{planner}.json"
-    assert main(["--netcdf", str(shared_data(OAHU)), "--variable", "chlor_a", "--planner",
+    assert main(["--netcdf", str(data_file(OAHU)), "--variable", "chlor_a", "--planner",
                  planner, "--lengthscales", str(s["spatial_lengthscale"]),
                  str(s["temporal_lengthscale"]), "--json", str(out), "--quiet"]) == 0
     info = json.loads(out.read_text())
@@ -242,7 +239,7 @@ def test_survey_netcdf_circle_on_the_real_file(oahu_default: dict, tmp_path: Pat
     # (measured: RMSE at t_max 0.799 against 0.789), unlike every other planner's.
     s = oahu_default["settings"]
     out = tmp_path / "circle.json"
-    assert main(["--netcdf", str(shared_data(OAHU)), "--variable", "chlor_a", "--planner",
+    assert main(["--netcdf", str(data_file(OAHU)), "--variable", "chlor_a", "--planner",
                  "circle", "--lengthscales", str(s["spatial_lengthscale"]),
                  str(s["temporal_lengthscale"]), "--json", str(out), "--quiet"]) == 0
     info = json.loads(out.read_text())

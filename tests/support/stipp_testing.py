@@ -13,25 +13,20 @@ ROOT = Path(__file__).resolve().parents[2]
 INSTALL = ROOT / "install"
 
 
-def shared_dir() -> Path | None:
-    """The project's shared folder beside the repository (real data sets), or None.
+#: Real data sets of the repository (with their source and licence in its README).
+DATA = ROOT / "data"
 
-    ``STIPP_SHARED_DIR`` if set, else ``<repo>/../shared`` (CI clones beside it), else
-    ``/work/shared`` (the development machine, where worktrees live elsewhere).
+
+def data_file(name: str) -> Path:
+    """``<repo>/data/<name>``: a real data set the repository carries (never a path outside it).
+
+    Raises:
+        FileNotFoundError: If the file is not in ``data/`` (the clone is incomplete).
     """
-    env = os.environ.get("STIPP_SHARED_DIR")
-    candidates = [Path(env)] if env else [ROOT.parent / "shared", Path("/work/shared")]
-    return next((c for c in candidates if c.is_dir()), None)
-
-
-def shared_data(name: str) -> Path:
-    """``<shared>/data/<name>``; skips the test with a one-line reason where it is absent."""
-    import pytest
-
-    base = shared_dir()
-    path = None if base is None else base / "data" / name
-    if path is None or not path.is_file():
-        pytest.skip(f"real data {name} not found in ../shared/data (set STIPP_SHARED_DIR)")
+    path = DATA / name
+    if not path.is_file():
+        raise FileNotFoundError(f"real data {name} not found in {DATA} (it is part of the "
+                                "repository; is the clone complete?)")
     return path
 
 

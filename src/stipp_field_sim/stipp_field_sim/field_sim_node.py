@@ -75,13 +75,13 @@ from stipp_field_sim.fleet_starts import circle_starts
 from stipp_field_sim.resources import advection_diffusion_bytes
 from stipp_field_sim.sensor import PointSensor
 from stipp_field_sim.vehicle import Budget, Vehicle
+from stipp_field_sim.worlds import SCENARIOS, WorldSpec, make_world, place_start
 from stipp_msgs.msg import FieldGrid, SurveyConfig
 from stipp_msgs.msg import Sample as SampleMsg
 
-__all__ = ["FieldSimNode", "PATH_REJECT_REASONS", "load_field", "main", "robot_namespaces"]
+__all__ = ["FieldSimNode", "PATH_REJECT_REASONS", "main", "robot_namespaces"]
 
 _EPS = 1e-9
-SCENARIOS = ("advection_diffusion", "ocean", "netcdf")
 CLOCK_MODES = ("lockstep", "realtime")
 #: Every reason a Path can be rejected for.
 PATH_REJECT_REASONS = ("empty", "wrong_frame_id", "non_finite", "time_reversed", "stale",
@@ -124,107 +124,6 @@ class _Robot:
     def label(self) -> str:
         """For logs: ``robot_i: `` (nothing for a single vehicle)."""
         return f"{self.ns}: " if self.ns else ""
-
-
-def load_field(values: dict[str, Any]) -> ScalarField:
-    """Build the scenario's ground truth from the node's parameter values.
-
-    Args:
-        values: Parameter name -> value of the field_sim node.
-
-    Returns:
-        The field, covering ``[0, t_max]``.
-
-    Raises:
-        ConfigError: If the scenario is unknown or its settings are invalid.
-        StippError: If the field cannot be built (e.g. missing ocean data).
-    """
-    scenario = values["scenario"]
-    if scenario == "advection_diffusion":
-        from stipp_field_sim.advection_diffusion import simulate
-
-        config = AdvectionDiffusionConfig(
-            domain_size=values["ad_domain_size"], resolution=values["ad_resolution"],
-            output_resolution=values["ad_output_resolution"], substeps=values["ad_substeps"],
-            dt=values["ad_dt"], t_end=values["t_max"], seed=values["field_seed"],
-        )
-        return simulate(config, cache_dir="default" if values["use_cache"] else None)
-    if scenario == "ocean":
-        from stipp_field_sim.ocean import default_ocean_field
-
-        field = default_ocean_field()
-        if values["t_max"] > field.t_range[1] + _EPS:
-            raise ConfigError(f"t_max {values['t_max']:g} is beyond the ocean data, which ends at "
-                              f"t = {field.t_range[1]:g}")
-        return field
-    if scenario == "netcdf":
-        field = netcdf_field(values)
-        if values["t_max"] > field.t_range[1] + _EPS:
-            raise ConfigError(
-                f"t_max {values['t_max']:g} days is beyond the data of {values['netcdf']}, which "
-                f"end at t = {field.t_range[1]:g} days ({field.source.get('end')})")
-        return field
-    raise ConfigError(f"scenario must be one of {list(SCENARIOS)}, got {scenario!r}")
-
-
-def netcdf_field(values: dict[str, Any]) -> ScalarField:
-    """The user's raster named by the ``netcdf`` parameters (km, days, standardised).
-
-    Raises:
-        ConfigError: If ``netcdf`` or ``variable`` is empty or ``bbox`` is not 4 NaNs or 4
-            numbers.
-        DataError: If the file cannot be read as asked.
-    """
-    from stipp_field_sim.ocean import OceanField
-
-    if not values["netcdf"] or not values["variable"]:
-        raise ConfigError("scenario netcdf needs the parameters netcdf (a file) and variable")
-    bbox = [float(v) for v in values["bbox"]]
-    if len(bbox) != 4 or (any(math.isnan(v) for v in bbox) and not all(
-            math.isnan(v) for v in bbox)):
-        raise ConfigError(f"bbox must be [lon0, lon1, lat0, lat1] or four NaNs (the whole "
-                          f"raster), got {bbox}")
-
-    def opt(name: str) -> float | None:
-        return values[name] if values[name] > 0 else None
-
-    return OceanField.from_netcdf(
-        values["netcdf"], values["variable"],
-        bbox=None if math.isnan(bbox[0]) else tuple(bbox),  # type: ignore[arg-type]
-        time_step=opt("resample_days"), start=values["start_date"] or None,
-        end=values["end_date"] or None, time_spacing=opt("time_spacing_days"),
-        static_span=opt("static_days"))
-
-
-def start_position(field: ScalarField, values: dict[str, Any]) -> tuple[float, float]:
-    """The vehicle's start: ``start_x/start_y``, or the water nearest the domain centre.
-
-    The centre if it is water; else the point nearest it half a step
-    (``max_speed * sampling_interval / 2``, twice the planners' land buffer) clear of land, as
-    ``survey --netcdf`` chooses it.
-
-    Raises:
-        OutOfDomainError: If the given start is outside the domain or on land; the message
-            names the nearest valid start.
-    """
-    from stipp_contract.errors import OutOfDomainError
-    from stipp_field_sim.field import nearest_valid_point
-
-    b = field.bounds
-    cx, cy = 0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3])
-    if math.isnan(values["start_x"]) and math.isnan(values["start_y"]):
-        if bool(field.is_valid(cx, cy)):
-            return cx, cy
-        clearance = 0.5 * values["max_speed"] * values["sampling_interval"]
-        return nearest_valid_point(field, cx, cy, clearance=clearance)
-    x0 = cx if math.isnan(values["start_x"]) else values["start_x"]
-    y0 = cy if math.isnan(values["start_y"]) else values["start_y"]
-    if not bool(field.is_valid(x0, y0)):
-        nx, ny = nearest_valid_point(field, x0, y0)
-        raise OutOfDomainError(
-            f"start ({x0:g}, {y0:g}) is outside the domain {b} or on land; the nearest valid "
-            f"start is ({nx:.2f}, {ny:.2f}) (start_x:={nx:.2f} start_y:={ny:.2f})")
-    return x0, y0
 
 
 def check_parameters(values: dict[str, Any]) -> None:
@@ -433,10 +332,12 @@ class FieldSimNode(Node):
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
-                field = load_field(v)
+                field = make_world(WorldSpec.from_parameters(v))
             for w in caught:  # e.g. an implausible time axis of the user's raster
                 self.get_logger().warn(f"{w.category.__name__}: {w.message}")
-            starts = [start_position(field, v)] if len(self._robots) == 1 else [
+            half_step = 0.5 * v["max_speed"] * v["sampling_interval"]
+            starts = [place_start(field, (v["start_x"], v["start_y"]),
+                                  default_clearance=half_step)[0]] if len(self._robots) == 1 else [
                 (float(x), float(y)) for x, y in circle_starts(field.bounds, len(self._robots))]
             for (x, y) in starts:
                 if not bool(field.is_valid(x, y)):

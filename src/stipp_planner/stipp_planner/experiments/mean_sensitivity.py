@@ -115,7 +115,7 @@ def run_mean_sensitivity(run_dir: Path | str, out_dir: Path | str | None = None,
         InvalidInputError: If the run directory lacks its files.
     """
     # The runner's own grid and truth builders: the check below proves they match the run.
-    from stipp_planner.experiments.runner import _grid, _truth, load_field, read_episodes
+    from stipp_planner.experiments.runner import _grid, _truth, read_episodes, scenario_world
     from stipp_planner.planning.config import planner_config_from_mapping
 
     base = Path(run_dir)
@@ -134,7 +134,7 @@ def run_mean_sensitivity(run_dir: Path | str, out_dir: Path | str | None = None,
         cfg = planner_config_from_mapping(mapping).replace(
             spatial_lengthscale=float(row["spatial_lengthscale"]),
             temporal_lengthscale=float(row["temporal_lengthscale"]))
-        field_ = load_field(row["scenario"], source)
+        field_ = scenario_world(row["scenario"], source)
         grid = _grid(field_, cfg)
         truth = _truth(row["scenario"], cfg.t_max, cfg.grid_nx, cfg.grid_ny, cfg.grid_nt,
                        source)

@@ -194,7 +194,7 @@ def _load_detail(row: dict[str, str], base: Path) -> dict[str, Any]:
 
 def _source(suite_doc: dict[str, Any], scenario: str) -> Any:
     """The user raster of a suite-file scenario (None for the built-in fields)."""
-    from stipp_planner.simulation.raster_survey import RasterSource
+    from stipp_field_sim.worlds import RasterSource
 
     for sc in suite_doc["fingerprint"]["scenarios"]:
         if sc["name"] == scenario and sc.get("source"):
@@ -255,7 +255,7 @@ def plot_coverage_maps(out_dir: Path | str, rows: Sequence[dict[str, str]],
     Returns:
         The PNG path.
     """
-    from stipp_planner.experiments.runner import load_field
+    from stipp_planner.experiments.runner import scenario_world
 
     base = Path(out_dir)
     suite_doc = json.loads((base / "suite.json").read_text(encoding="utf-8"))
@@ -269,7 +269,7 @@ def plot_coverage_maps(out_dir: Path | str, rows: Sequence[dict[str, str]],
         row = next(r for r in rows if r["scenario"] == scenario and r["setting"] == key
                    and r["planner"] == "coverage")
         detail = _load_detail(row, base)
-        field_ = load_field(scenario, _source(suite_doc, scenario))
+        field_ = scenario_world(scenario, _source(suite_doc, scenario))
         cfg = _config(suite_doc, scenario, ls, lt)
         grid, mean, var, truth = _final_map(detail, cfg, field_)
         samples = np.asarray(detail["samples"], dtype=float).reshape(-1, 4)
@@ -307,13 +307,13 @@ def plot_paths(out_dir: Path | str, rows: Sequence[dict[str, str]], scenario: st
     Returns:
         The PNG path.
     """
-    from stipp_planner.experiments.runner import load_field
+    from stipp_planner.experiments.runner import scenario_world
 
     base = Path(out_dir)
     ls, lt, key = _reference_setting(base, rows, scenario)
     planners = _planners([r for r in rows if r["scenario"] == scenario])
     suite_doc = json.loads((base / "suite.json").read_text(encoding="utf-8"))
-    field_ = load_field(scenario, _source(suite_doc, scenario))
+    field_ = scenario_world(scenario, _source(suite_doc, scenario))
     cfg = _config(suite_doc, scenario, ls, lt)
     ts = np.linspace(0.0, cfg.t_max, cfg.grid_nt)
     truth = np.asarray(field_.snapshots(ts[-1:], cfg.grid_nx, cfg.grid_ny), dtype=float)[0]
@@ -352,7 +352,7 @@ def plot_ocean_summary(out_dir: Path | str, rows: Sequence[dict[str, str]], path
         The PNG path.
     """
     from stipp_planner.experiments.aggregate import aggregate
-    from stipp_planner.experiments.runner import load_field
+    from stipp_planner.experiments.runner import scenario_world
 
     base = Path(out_dir)
     settings = _settings(rows, scenario)
@@ -383,7 +383,7 @@ def plot_ocean_summary(out_dir: Path | str, rows: Sequence[dict[str, str]], path
 
     ax_map = fig.add_subplot(grid_spec[1, :ncol])
     suite_doc = json.loads((base / "suite.json").read_text(encoding="utf-8"))
-    field_ = load_field(scenario, _source(suite_doc, scenario))
+    field_ = scenario_world(scenario, _source(suite_doc, scenario))
     ls, lt, key = settings[-1]
     frame = np.asarray(field_.snapshots(np.array([0.0]), 50, 50), dtype=float)[0]
     im = ax_map.imshow(frame, origin="lower", extent=_extent(field_), cmap="viridis",

@@ -71,7 +71,6 @@ __all__ = [
     "compute_episode",
     "episode_key",
     "episode_rngs",
-    "load_field",
     "read_episodes",
     "run_episode",
     "run_suite",
@@ -179,13 +178,14 @@ def episode_rngs(seed: int, episode: int) -> tuple[np.random.Generator, np.rando
 
 
 @functools.lru_cache(maxsize=4)
-def load_field(scenario: str, source: Any = None) -> Any:
-    """The ground truth of a scenario, loaded once per process.
+def scenario_world(scenario: str, source: Any = None) -> Any:
+    """The ground truth of a suite's scenario, built once per process by the world factory.
 
     Args:
-        scenario: ``"advection"`` (paper's simulator defaults, cached on disk) or ``"ocean"``;
-            any name with a ``source``.
-        source: A user's raster (:class:`~stipp_planner.simulation.raster_survey.RasterSource`).
+        scenario: A scenario of :func:`stipp_field_sim.worlds.make_world` (``"advection"``:
+            the paper's simulator defaults, cached on disk; ``"ocean"``); any name with a
+            ``source``.
+        source: A user's raster (:class:`stipp_field_sim.worlds.RasterSource`).
 
     Returns:
         The :class:`~stipp_field_sim.field.ScalarField`.
@@ -193,19 +193,11 @@ def load_field(scenario: str, source: Any = None) -> Any:
     Raises:
         ConfigError: If the scenario is unknown.
     """
+    from stipp_field_sim.worlds import WorldSpec, make_world
+
     if source is not None:
-        from stipp_planner.simulation.raster_survey import load_raster
-
-        return load_raster(source)
-    if scenario == "advection":
-        from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig, simulate
-
-        return simulate(AdvectionDiffusionConfig())
-    if scenario == "ocean":
-        from stipp_field_sim.ocean import default_ocean_field
-
-        return default_ocean_field()
-    raise ConfigError(f"unknown scenario {scenario!r}; expected 'advection' or 'ocean'")
+        return make_world(WorldSpec("netcdf", raster=source))
+    return make_world(WorldSpec(scenario))
 
 
 def _grid(field_: Any, config: Any) -> Any:
@@ -218,7 +210,7 @@ def _grid(field_: Any, config: Any) -> Any:
 @functools.lru_cache(maxsize=8)
 def _truth(scenario: str, t_max: float, nx: int, ny: int, nt: int,
            source: Any = None) -> np.ndarray:
-    field_ = load_field(scenario, source)
+    field_ = scenario_world(scenario, source)
     ts = np.linspace(0.0, t_max, nt)
     return np.asarray(field_.snapshots(ts, nx, ny), dtype=float)
 
@@ -226,7 +218,7 @@ def _truth(scenario: str, t_max: float, nx: int, ny: int, nt: int,
 @functools.lru_cache(maxsize=4)
 def _validity(scenario: str, step_length: float, source: Any = None,
               land_check: str = "buffer") -> Callable[[float, float], bool] | None:
-    field_ = load_field(scenario, source)
+    field_ = scenario_world(scenario, source)
     if not has_land(field_):
         return None
     if land_check == "segment":
@@ -295,7 +287,7 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
     tic = time.perf_counter()
     sc, setting = task.scenario, task.setting
     cfg = sc.config_for(setting)
-    field_ = load_field(sc.name, sc.source)
+    field_ = scenario_world(sc.name, sc.source)
     bounds = tuple(float(b) for b in field_.bounds)
     grid = _grid(field_, cfg)
     planner_rng, sensor_rng = episode_rngs(task.seed, task.episode)
@@ -313,13 +305,10 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
         planner = make_planner(task.planner, cfg, planner_rng, bounds=bounds,  # type: ignore[arg-type]
                                grid=grid, is_valid=_validity(sc.name, cfg.step_length,
                                                              sc.source, sc.land_check))
-        start = cfg.start if cfg.start is not None else (
-            0.5 * (bounds[0] + bounds[1]), 0.5 * (bounds[2] + bounds[3]))
-        if sc.source is not None and cfg.start is None:
-            from stipp_planner.simulation.raster_survey import resolve_start
+        from stipp_field_sim.worlds import place_start
 
-            start, _ = resolve_start(field_, None, _validity(sc.name, cfg.step_length,
-                                                              sc.source))
+        start, _ = place_start(field_, cfg.start,
+                               is_valid=_validity(sc.name, cfg.step_length, sc.source))
         budget = None
     result = run_survey(planner, field_, cfg, start=start, rng=sensor_rng)
     truth = _truth(sc.name, cfg.t_max, cfg.grid_nx, cfg.grid_ny, cfg.grid_nt, sc.source)
@@ -417,7 +406,7 @@ def run_fit(scenario: Scenario, seed: int, iterations: int,
 
     tic = time.perf_counter()
     cfg = scenario.config_for(scenario.settings[0])
-    field_ = load_field(scenario.name, scenario.source)
+    field_ = scenario_world(scenario.name, scenario.source)
     bounds = tuple(float(b) for b in field_.bounds)
     fit_rng, sensor_rng = episode_rngs(seed, 10**6)
     cov = CoveragePlanner.from_budget(

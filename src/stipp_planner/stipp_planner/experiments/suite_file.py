@@ -7,7 +7,7 @@ optionally, anything the derived defaults of
 
     name: oahu-chlorophyll              # the results go to results/<name>
     netcdf:
-      path: ../shared/data/oc-cci-chlor_a-oahu-monthly.nc   # relative to this file
+      path: data/oc-cci-chlor_a-oahu-monthly.nc   # relative to this file (one at the root)
       variable: chlor_a
       bbox: null                        # [lon0, lon1, lat0, lat1]; also start, end,
                                         # time_spacing, resample, static (days)
@@ -66,7 +66,8 @@ def load_suite_file(path: str | Path) -> Suite:
     """
     import yaml
 
-    from stipp_planner.simulation.raster_survey import RasterSource, derive_config, load_raster
+    from stipp_field_sim.worlds import RasterSource, WorldSpec, make_world
+    from stipp_planner.simulation.raster_survey import derive_config
 
     p = Path(path)
     try:
@@ -89,7 +90,7 @@ def load_suite_file(path: str | Path) -> Suite:
     overrides = dict(doc.get("config") or {})
     derived = {k: overrides.pop(k, None) for k in ("t_max", "sampling_interval", "max_speed")}
     base = PlannerConfig(**_BASE).replace(**overrides)
-    field_ = load_raster(source)
+    field_ = make_world(WorldSpec("netcdf", raster=source))
     settings_doc = doc.get("settings")
     cfg, _ = derive_config(
         field_, base, t_max=derived["t_max"], sampling_interval=derived["sampling_interval"],

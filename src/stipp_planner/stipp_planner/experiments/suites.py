@@ -172,7 +172,7 @@ class Scenario:
         settings: The fixed priors.
         length_unit: Unit of the map coordinates and ``l_s``.
         time_unit: Unit of time and ``l_t``.
-        source: A user's raster (:class:`~stipp_planner.simulation.raster_survey.RasterSource`,
+        source: A user's raster (:class:`~stipp_field_sim.worlds.RasterSource`,
             from a suite file) instead of the named built-in field; None for the built-ins.
         coverage_rows: ``("matched",)``: one coverage row, :data:`COVERAGE_PLANNER`, at the
             informed median; ``("stated", "matched")``: :data:`COVERAGE_PLANNER` at the

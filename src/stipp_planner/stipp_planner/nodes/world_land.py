@@ -4,12 +4,13 @@
 netcdf:PATH#VARIABLE[@bbox]`` that of a raster ``field_sim`` reads (``scenario:=netcdf``); the
 planner, mapper and coverage nodes of a simulated graph use them so that they plan and admit
 samples against exactly the land field_sim drives on (the headless runner's check, so a lockstep
-survey repeats the headless one). Both read the world through ``stipp_field_sim``, which the
-robot side does not depend on: it is imported here, only for these two names, and without it
-they fail with a :class:`~stipp_planner.errors.ConfigError` that says so. On a robot, land and
-obstacles come as a latched ``nav_msgs/OccupancyGrid`` on ``map`` (``use_map``), and
-``land_mask`` stays ``""``. This is the only module of the nodes that reaches the simulator
-(``tests/lint/test_robot_side_imports.py``).
+survey repeats the headless one). Both build the world with the simulator's one world factory
+(:func:`stipp_field_sim.worlds.make_world`), which the robot side does not depend on: it is
+imported here, inside functions and only for these two names, and without it they fail with a
+:class:`~stipp_planner.errors.ConfigError` that says so (``tests/lint/test_robot_side_imports.py``
+holds the nodes to imports of the simulator inside functions). On a robot, land and obstacles
+come as a latched ``nav_msgs/OccupancyGrid`` on ``map`` (``use_map``), and ``land_mask`` stays
+``""``.
 """
 
 from __future__ import annotations
@@ -81,14 +82,14 @@ def land_mask(name: str, clearance: float = 0.0) -> Any:
     if name == "ocean":
         _require_simulator(name)
         from stipp_field_sim.field import field_region
-        from stipp_field_sim.ocean import default_ocean_field
+        from stipp_field_sim.worlds import WorldSpec, make_world
 
-        return field_region(default_ocean_field(), clearance)
+        return field_region(make_world(WorldSpec("ocean")), clearance)
     if name.startswith("netcdf:"):
         _require_simulator(name)
-        from stipp_planner.simulation.raster_survey import land_mask_source, load_raster
+        from stipp_field_sim.worlds import WorldSpec, land_mask_source, make_world
 
-        return RasterWater(load_raster(land_mask_source(name)))
+        return RasterWater(make_world(WorldSpec("netcdf", raster=land_mask_source(name))))
     raise InvalidInputError(
         f"land_mask must be '', 'ocean' or 'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]', "
         f"got {name!r}")

@@ -32,6 +32,7 @@ from stipp_planner.planning.fleet_rules import vehicle_seed
 from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
 from stipp_planner.planning.safe_water import water_predicate
 from stipp_planner.simulation.fleet import FleetResult, circle_starts, run_fleet_survey
+from stipp_planner.simulation.simulated_survey import START_WORDING
 from stipp_planner.simulation.survey_summary import final_map_metrics, summary
 
 __all__ = ["DEFAULT_SEPARATION_FRACTION", "fleet_summary", "run_fleet", "vehicle_seed"]
@@ -71,14 +72,12 @@ def run_fleet(
         InvalidInputError: On ``robots < 1``, an unknown planner, or starts given to a
             coverage fleet.
     """
-    from stipp_planner.simulation.raster_survey import resolve_start
+    from stipp_field_sim.worlds import WorldSpec, make_world, place_start
 
     if isinstance(robots, bool) or not isinstance(robots, int) or robots < 1:
         raise InvalidInputError(f"robots must be an int >= 1, got {robots!r}")
     if field_ is None:
-        from stipp_field_sim.advection_diffusion import simulate
-
-        field_ = simulate()
+        field_ = make_world(WorldSpec())
     bounds = tuple(float(b) for b in field_.bounds)
     side = min(bounds[1] - bounds[0], bounds[3] - bounds[2])
     is_valid = water_predicate(field_, config.step_length)
@@ -97,7 +96,8 @@ def run_fleet(
                    for i in range(robots)]
         if starts is None:
             if robots == 1:
-                start, _ = resolve_start(field_, config.start, is_valid)
+                start, _ = place_start(field_, config.start, is_valid=is_valid,
+                                       **START_WORDING)
                 starts = np.array([start], dtype=float)
             else:
                 starts = circle_starts(bounds, robots)

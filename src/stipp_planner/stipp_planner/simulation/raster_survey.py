@@ -1,4 +1,4 @@
-r"""Surveys of a user's own CF NetCDF raster: loading, derived defaults, land, metrics.
+r"""Surveys of a user's own CF NetCDF raster: derived defaults, metrics, node parameters.
 
 Booth & Carpin, Sec. IV-C ("Ocean particulate mapping scenario") surveys weekly ocean rasters
 with a Wave Glider; this module sets up the same kind of survey on any raster time series a user
@@ -16,7 +16,9 @@ every setting the user does not give, by the ratios of the paper's two scenarios
   at random water points of ``[0, t_max]``, unless given;
 * **coverage budget** one observation per sampling instant over 80 % of the reachable length
   (ocean scenario);
-* **start** the domain centre if it is water clear of the planners' buffer, else the water
+* **start** (:func:`stipp_field_sim.worlds.place_start`, the raster itself is built by
+  :func:`stipp_field_sim.worlds.make_world`) the domain centre if it is water clear of the
+  planners' buffer, else the water
   point nearest it that is half a step clear of land.
 
 Land is the set of cells that are NaN at every time step (:class:`~stipp_field_sim.ocean.
@@ -28,130 +30,21 @@ error that names the nearest valid start.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from stipp_planner.errors import ConfigError, OutOfDomainError
+from stipp_field_sim.worlds import RasterSource, land_mask_spec
+from stipp_planner.errors import ConfigError
 from stipp_planner.planning.config import PlannerConfig
 
-__all__ = [
-    "RasterSource",
-    "derive_config",
-    "land_mask_source",
-    "land_mask_spec",
-    "load_raster",
-    "map_metrics",
-    "node_params",
-    "resolve_start",
-]
+__all__ = ["derive_config", "map_metrics", "node_params", "quick_fit"]
 
 #: Samples of a derived survey (paper: 21 and 27).
 DEFAULT_SAMPLES = 25
 #: Most raster intervals a derived mission spans.
 MAX_RASTER_INTERVALS = 24
-
-
-@dataclass(frozen=True)
-class RasterSource:
-    """Where the raster comes from and how to read its time axis (all hashable).
-
-    Attributes:
-        path: The NetCDF file.
-        variable: Data variable.
-        bbox: ``(lon0, lon1, lat0, lat1)`` [deg] (or projected axis units), None for all.
-        start: First time kept / t = 0 (ISO date), None for the first raster.
-        end: Last time kept (ISO date), None for the last raster.
-        time_spacing: Override of the rasters' spacing [days] (a wrong time axis).
-        resample: Resample the rasters onto this step [days].
-        static: Hold a single raster constant over this span [days].
-    """
-
-    path: str
-    variable: str
-    bbox: tuple[float, float, float, float] | None = None
-    start: str | None = None
-    end: str | None = None
-    time_spacing: float | None = None
-    resample: float | None = None
-    static: float | None = None
-
-    @classmethod
-    def from_mapping(cls, m: dict[str, Any], base_dir: Path | None = None) -> RasterSource:
-        """From a suite file's ``netcdf`` mapping (relative paths against ``base_dir``).
-
-        Raises:
-            ConfigError: On unknown keys, a missing path or variable, or a bad bbox.
-        """
-        known = {"path", "variable", "bbox", "start", "end", "time_spacing", "resample",
-                 "static"}
-        unknown = sorted(set(m) - known)
-        if unknown:
-            raise ConfigError(f"netcdf: unknown keys {unknown}; known: {sorted(known)}")
-        if not m.get("path") or not m.get("variable"):
-            raise ConfigError("netcdf: 'path' and 'variable' are required")
-        path = Path(str(m["path"]))
-        if base_dir is not None and not path.is_absolute():
-            path = base_dir / path
-        bbox = m.get("bbox")
-        if bbox is not None:
-            if not isinstance(bbox, (list, tuple)) or len(bbox) != 4:
-                raise ConfigError(f"netcdf: bbox must be [lon0, lon1, lat0, lat1], got {bbox!r}")
-            bbox = tuple(float(v) for v in bbox)
-        opt = {k: (None if m.get(k) is None else float(m[k]))
-               for k in ("time_spacing", "resample", "static")}
-        return cls(str(path), str(m["variable"]), bbox,  # type: ignore[arg-type]
-                   None if m.get("start") is None else str(m["start"]),
-                   None if m.get("end") is None else str(m["end"]), **opt)
-
-
-def load_raster(source: RasterSource) -> Any:
-    """The :class:`~stipp_field_sim.ocean.OceanField` of ``source`` (km, days, standardised).
-
-    Raises:
-        DataError: If the file cannot be read as asked (see ``OceanField.from_netcdf``).
-    """
-    from stipp_field_sim.ocean import OceanField
-
-    return OceanField.from_netcdf(
-        source.path, source.variable, bbox=source.bbox, time_step=source.resample,
-        start=source.start, end=source.end, time_spacing=source.time_spacing,
-        static_span=source.static,
-    )
-
-
-def land_mask_spec(source: RasterSource) -> str:
-    """The ``land_mask`` node parameter of ``source``: ``netcdf:PATH#VARIABLE[@bbox]``."""
-    spec = f"netcdf:{Path(source.path).resolve()}#{source.variable}"
-    if source.bbox is not None:
-        spec += "@" + ",".join(f"{v:.12g}" for v in source.bbox)
-    return spec
-
-
-def land_mask_source(spec: str) -> RasterSource:
-    """Parse :func:`land_mask_spec`'s ``netcdf:PATH#VARIABLE[@LON0,LON1,LAT0,LAT1]``.
-
-    Only the file, the variable and the bbox matter for the land (cells NaN at every time).
-
-    Raises:
-        InvalidInputError: If the spec is malformed.
-    """
-    from stipp_planner.errors import InvalidInputError
-
-    body = spec[len("netcdf:"):] if spec.startswith("netcdf:") else ""
-    path, sep, rest = body.rpartition("#")
-    var, _, box = rest.partition("@")
-    try:
-        bbox = tuple(float(v) for v in box.split(",")) if box else None
-    except ValueError:
-        bbox = ()
-    if not (sep and path and var) or (bbox is not None and len(bbox) != 4):
-        raise InvalidInputError(
-            f"land_mask {spec!r} must read netcdf:PATH#VARIABLE or "
-            f"netcdf:PATH#VARIABLE@LON0,LON1,LAT0,LAT1")
-    return RasterSource(path, var, bbox)  # type: ignore[arg-type]
 
 
 def _median_spacing(field_: Any) -> float:
@@ -283,55 +176,6 @@ def derive_config(
         how["lengthscales"] = f"l_s {ls:.4g} km, l_t {lt:.4g} days (given)"
     cfg = cfg.replace(spatial_lengthscale=ls, temporal_lengthscale=lt)
     return cfg, how
-
-
-def resolve_start(field_: Any, start: tuple[float, float] | None, is_valid: Any,
-                  clearance: float = 0.0) -> tuple[tuple[float, float], str]:
-    """The survey's start and how it was chosen.
-
-    Args:
-        field_: The field.
-        start: Given start ``(x, y)`` [km], or None for the default.
-        is_valid: The planners' water predicate (None without land).
-        clearance: Distance a given start must keep from land [km].
-
-    Returns:
-        ``((x, y), description)``.
-
-    Raises:
-        OutOfDomainError: If the given start is outside the domain, on land or closer than
-            ``clearance`` to it; the message names the nearest valid start.
-    """
-    from stipp_field_sim.field import nearest_valid_point
-
-    b = field_.bounds
-    centre = (0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3]))
-    if start is None:
-        x, y = centre
-        if is_valid is None or is_valid(x, y):
-            return centre, f"({x:.2f}, {y:.2f}) km (derived: the domain centre)"
-        # Half a step (twice the planners' buffer) clear of land: a start in a narrow pocket of
-        # water between the buffer and the coast leaves the tree few directions to grow in.
-        clear = 2.0 * float(getattr(is_valid, "buffer", 0.0))
-        x, y = nearest_valid_point(field_, x, y, clearance=clear)
-        return (x, y), (f"({x:.2f}, {y:.2f}) km (derived: the water nearest the centre "
-                        f"({centre[0]:.2f}, {centre[1]:.2f}) that is {clear:.3g} km, half a "
-                        f"step, clear of land)")
-    x, y = float(start[0]), float(start[1])
-    inside = b[0] <= x <= b[1] and b[2] <= y <= b[3]
-    ok = inside and bool(field_.is_valid(x, y))
-    if ok and clearance > 0:
-        nx, ny = nearest_valid_point(field_, x, y, clearance=clearance)
-        ok = math.hypot(nx - x, ny - y) <= 0.5 * field_.cell_size
-    if not ok:
-        nx, ny = nearest_valid_point(field_, x, y, clearance=max(clearance, 0.0))
-        what = ("outside the domain " + str(tuple(round(v, 2) for v in b)) if not inside
-                else "on land" if not field_.is_valid(x, y)
-                else f"closer than the clearance {clearance:g} km to land")
-        raise OutOfDomainError(
-            f"start ({x:g}, {y:g}) km is {what}; the nearest valid start is "
-            f"({nx:.2f}, {ny:.2f}) km (--start-xy {nx:.2f} {ny:.2f})")
-    return (x, y), f"({x:.2f}, {y:.2f}) km (given)"
 
 
 def map_metrics(result: Any, field_: Any, config: PlannerConfig) -> dict[str, float]:

@@ -28,9 +28,12 @@ from stipp_planner.planning.receding_horizon import (
     check_waypoints,
 )
 
-__all__ = ["run_survey", "simulator_missing"]
+__all__ = ["START_WORDING", "run_survey", "simulator_missing"]
 
 _EPS = 1e-9
+#: How ``survey`` words a start error (``stipp_field_sim.worlds.place_start``'s ``unit`` and
+#: ``hint``): map in km, the ``--start-xy`` flag.
+START_WORDING: dict[str, str] = {"unit": " km", "hint": "--start-xy {x:.2f} {y:.2f}"}
 
 
 def simulator_missing(command: str) -> str:

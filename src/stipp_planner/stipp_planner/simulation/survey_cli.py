@@ -51,7 +51,11 @@ from stipp_planner.planning.config import PlannerConfig, load_planner_config
 from stipp_planner.planning.planners import PLANNER_NAMES, CoveragePlanner, make_planner
 from stipp_planner.planning.receding_horizon import SurveyResult, describe_stop
 from stipp_planner.planning.safe_water import water_predicate
-from stipp_planner.simulation.simulated_survey import run_survey, simulator_missing
+from stipp_planner.simulation.simulated_survey import (
+    START_WORDING,
+    run_survey,
+    simulator_missing,
+)
 from stipp_planner.simulation.survey_summary import final_map_metrics, summary
 
 __all__ = ["main", "run"]
@@ -85,14 +89,13 @@ def run(
         OutOfDomainError: If ``config.start`` is on land (the message names the nearest valid
             start).
     """
-    if field_ is None:
-        from stipp_field_sim.advection_diffusion import simulate
+    from stipp_field_sim.worlds import WorldSpec, make_world, place_start
 
-        field_ = simulate()
+    if field_ is None:
+        field_ = make_world(WorldSpec())
     # The node graph's seeding (field_sim's sensor, the planner's per-replanning generator),
     # so `survey --seed S` repeats a lockstep graph survey with seed S.
     sensor_rng = np.random.default_rng(seed)
-    from stipp_planner.simulation.raster_survey import resolve_start
 
     bounds = tuple(float(b) for b in field_.bounds)
     if is_valid == "auto":
@@ -102,7 +105,7 @@ def run(
     if isinstance(planner, CoveragePlanner):
         start = planner.start
     else:
-        start, _ = resolve_start(field_, config.start, is_valid)
+        start, _ = place_start(field_, config.start, is_valid=is_valid, **START_WORDING)
     result = run_survey(planner, field_, config, start=start, rng=sensor_rng)
     result.routed = bool(getattr(planner, "routed", False))
     return result, final_map_metrics(result, field_, config)
@@ -175,12 +178,8 @@ def _parser() -> argparse.ArgumentParser:
 
 def _raster_setup(args: argparse.Namespace, config: PlannerConfig) -> tuple[Any, Any, Any]:
     """Load the raster and derive the settings; print them. Returns (field, config, source)."""
-    from stipp_planner.simulation.raster_survey import (
-        RasterSource,
-        derive_config,
-        load_raster,
-        resolve_start,
-    )
+    from stipp_field_sim.worlds import RasterSource, WorldSpec, make_world, place_start
+    from stipp_planner.simulation.raster_survey import derive_config
 
     if args.variable is None:
         raise ConfigError("--netcdf needs --variable NAME (the data variable to survey)")
@@ -188,7 +187,7 @@ def _raster_setup(args: argparse.Namespace, config: PlannerConfig) -> tuple[Any,
         str(args.netcdf), args.variable, None if args.bbox is None else tuple(args.bbox),
         args.start, args.end, args.time_spacing, args.resample, args.static)
     tic = time.perf_counter()
-    field_ = load_raster(source)
+    field_ = make_world(WorldSpec("netcdf", raster=source))
     load_s = time.perf_counter() - tic
     tic = time.perf_counter()
     config, how = derive_config(
@@ -201,9 +200,9 @@ def _raster_setup(args: argparse.Namespace, config: PlannerConfig) -> tuple[Any,
         # does not depend on the machine's load.
         config = config.replace(max_wall_time=max(config.max_wall_time, 30.0))
     is_valid = water_predicate(field_, config.step_length)
-    start, how["start"] = resolve_start(
-        field_, None if args.start_xy is None else tuple(args.start_xy), is_valid,
-        clearance=args.clearance)
+    start, how["start"] = place_start(
+        field_, None if args.start_xy is None else tuple(args.start_xy), is_valid=is_valid,
+        clearance=args.clearance, **START_WORDING)
     if args.planner in PLANNER_NAMES[3:]:
         how["start"] = "the coverage pattern's first point (its own start)"
     config = config.replace(start=start)
