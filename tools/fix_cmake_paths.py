@@ -4,7 +4,7 @@ The ROS 2 Jazzy wheels were built with Python at ``/opt/python/cp311-cp311``; ab
 ``share/*/cmake/*__rosidl_generator_pyExport.cmake`` files hard-code that Python's include
 directory and numpy's, and CMake refuses to configure a custom interface package
 ("includes non-existent path"). This points them at this venv's real directories.
-Idempotent: run it after every install of message wheels. See ../shared/ros/README.md.
+Idempotent: run it after every install of message wheels (``tools/setup.sh`` does).
 """
 
 from __future__ import annotations

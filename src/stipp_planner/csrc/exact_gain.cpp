@@ -35,12 +35,10 @@
 namespace {
 
 // The vector width and the register file decide how large a rank fits in registers: r
-// accumulators plus T time rows at a time (r + 4 + 2 temporaries); an AVX2 build with 8-double
-// vectors spilled and ran 8x slower. Larger ranks go in chunks of kChunk (benchmarks at n = 100,
-// r = 19: AVX2 chunks of 10 took 64-66 us per candidate, of 8 69-71 us, of 6 77-79 us; with
-// AVX-512, chunks of 12, 16 and 24 were within the noise at r = 32 and 50). On other
-// instruction sets the kernel takes no rank at all (kMaxRank 0): a baseline x86-64 (SSE2)
-// build took 161 us per candidate at r = 9 where torch's vectorised operations take about 70.
+// accumulators plus T time rows at a time (r + 4 + 2 temporaries); wider vectors spill. Larger
+// ranks go in chunks of kChunk. On other instruction sets the kernel takes no rank at all
+// (kMaxRank 0): there it is slower than torch's vectorised operations. The measurements behind
+// these constants: docs/performance.md, "Design measurements".
 #if defined(__AVX512F__)
 constexpr int kVectorBytes = 64, kMaxRank = 24, kChunk = 16;  // 32 zmm registers
 #elif defined(__AVX2__) && defined(__FMA__)
@@ -383,22 +381,14 @@ void run(const Args &a, int n_threads) {
 
 // The tree form: candidate after candidate (shared dynamically among the team), each over all
 // its columns. Every candidate reads its own parent's variance; walking one candidate's columns
-// in order reads it as one stream (tiled_offset; in the row-major layout it came to nt rows
-// read contiguously, where a vector-major order touched nt pages per vector and candidate: with
-// 64 distinct parents that thrashed the TLB, 2.8x slower).
+// in order reads it as one stream (tiled_offset), where a vector-major order touches nt pages
+// per vector and candidate and thrashes the TLB with many distinct parents.
 // Columns in blocks whose past rows (n x block W doubles) fit in kTreeBlockBytes, at least
-// kTreeMinBlock vectors: a block's past rows stay in cache for every candidate. In the row-major
-// layout with its rows prefetched (session 7, AVX2), one block of all columns beat blocks of 32
-// vectors wherever the past rows fit in L2 (bench_tree_kernel.py, 16 distinct parents, children
-// written: 74-79 against 94-96 us at n = 21, r = 9; 157-160 against 163-175 us at n = 100,
-// r = 19, whose past rows take 500 kB); not re-measured with the tiled layout.
+// kTreeMinBlock vectors: a block's past rows stay in cache for every candidate.
 constexpr long kTreeBlockBytes = 1L << 20, kTreeMinBlock = 32;
 // A candidate walks its parent's variance and its child's in the tiled layout (tiled_offset):
-// one sequential stream each, which the hardware prefetchers follow. Measured with
-// bench_tree_kernel.py (AVX-512 build, n = 21, r = 19, 16 candidates of 16 distinct parents not
-// in cache, children's variances written, 2026-12-21): 102-104 us per candidate in the
-// row-major layout with each row prefetched 32 doubles ahead, 74-75 us tiled. (Row-major
-// without the prefetching took 165-183 us on an AVX2 build; streaming stores of the child, 200.)
+// one sequential stream each, which the hardware prefetchers follow (faster than the row-major
+// layout with explicit prefetching; docs/performance.md, "Design measurements").
 template <int R>
 void tree_candidate(const Args &a, long b, double *c, long v0, long v1) {
   const long vectors = a.ns / W;

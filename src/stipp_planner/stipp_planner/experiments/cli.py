@@ -21,7 +21,7 @@ Usage::
 cleanly: exit 130), and then writes the tables (mean (std)), the paired statistics and the
 figures (see :mod:`stipp_planner.experiments.report`). The default ``DIR`` is
 ``results/SUITE``. ``--engine dask --address ADDR`` runs the episodes on the workers of a
-running Dask scheduler instead of a local process pool (README, "Running a suite on a
+running Dask scheduler instead of a local process pool (``docs/guide.md``, "Running a suite on a
 cluster"). ``tree-budget`` runs the tree-budget sensitivity study
 (:mod:`stipp_planner.experiments.tree_budget`). ``mean-sensitivity`` rescores a finished run's
 final maps with a constant prior mean from each episode's samples

@@ -9,7 +9,7 @@ connects to a running scheduler as a client; it never starts one. Imported only 
 
 Each task is pickled by reference to its function, so every worker must import the same
 ``stipp_planner`` (same clone, venv and colcon ``install/`` on each node, or one on a shared
-filesystem; see the README). The episodes' results come back to the driver, which writes the
+filesystem; see docs/guide.md). The episodes' results come back to the driver, which writes the
 CSV and the JSON details; nothing is written on the workers.
 
 When a worker dies, the scheduler runs its tasks again on the others (up to its
@@ -57,7 +57,7 @@ class DaskEngine(Engine):
             raise ConfigError(
                 f"could not connect to the Dask scheduler at {address!r} within {timeout:g} s "
                 f"({type(exc).__name__}: {exc}); start one with `dask scheduler` (see the "
-                "README, 'Running a suite on a cluster')"
+                "docs/guide.md, 'Running a suite on a cluster')"
             ) from exc
         self.address = address
         self.workers = sum(self._client.nthreads().values())

@@ -10,14 +10,9 @@ kernels need r = 21 (l_t = 20) or 9 (l_t = 100) of 50 steps; Matern ones stay fu
 Whether the basis pays is a cost question. Counted in multiply-adds per grid cell, the full
 form (``n nt``) beats a basis (``r (n + nt)``) in small surveys. The compiled kernel keeps ranks
 up to its register limit in registers, where (the likely reason) the time expansion overlaps
-the stream of each tree node's parent variance, which its full form waits on. On the planner's
-mid-survey state (11 observations, l_t = 20, where the count picks the full form; AVX-512 build,
-2026-12-21): ``bench_planner.py --repeats 3 --no-love`` (pruning on), two runs alternated with
-the code before, 52-69 against 79-84 us per evaluated candidate in the kernel. Forcing either
-rule on one build, 2,000-node trees without pruning: 73-87 against 95-108 us in three
-alternated pairs taken while the machine was slow (memory contended), 57-65 against 56-78 in
-four later ones (within the noise); 1,500 pruned iterations, two pairs: 73-80 against 96-97.
-Hence ``register_rank``.
+the stream of each tree node's parent variance, which its full form waits on; measured faster
+there even where the count picks the full form (``docs/performance.md``, "Design
+measurements"). Hence ``register_rank``.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ directory is for reporting only. Do not resume a suite in it.
 
 Usage::
 
-    python merge_halves.py results/table1-advection results/table1-ocean results/table1-rerun
+    python tools/merge_halves.py results/table1-advection results/table1-ocean results/table1-rerun
     tools/run.sh experiments report results/table1-rerun
 """
 

@@ -1,6 +1,6 @@
 """Compare two runs of the table1 suite episode by episode, and their Table 1 means.
 
-Usage: python docs/results_table1/compare_runs.py OLD/episodes.csv NEW/episodes.csv
+Usage: python tools/compare_runs.py OLD/episodes.csv NEW/episodes.csv
 
 Prints, as Markdown: how many episodes have bit-identical metrics, per planner; which differ
 and whether either run hit the 1 s planning wall cap in them (``plan_wall_max``); and the mean

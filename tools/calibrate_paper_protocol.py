@@ -9,7 +9,7 @@ Each call appends a JSON line to ``calibration.jsonl`` beside this file.
 
 Usage (from the repository root)::
 
-    nice -n 10 tools/run.sh python docs/results_table1/paper-protocol/calibrate.py \
+    nice -n 10 tools/run.sh python tools/calibrate_paper_protocol.py \
         --episodes 6 --expand 0.6 --near 0.6 --iterations 200 --batch 16
 """
 
@@ -29,7 +29,8 @@ from stipp_planner.experiments.engines import THREAD_VARS, worker_init
 from stipp_planner.experiments.runner import EpisodeTask, compute_episode
 from stipp_planner.experiments.suites import Setting, advection_scenario
 
-HERE = Path(__file__).resolve().parent
+#: Where the calibration runs are recorded (beside calibration.md).
+HERE = Path(__file__).resolve().parents[1] / "docs" / "results_table1" / "paper-protocol"
 
 
 def _one(task: EpisodeTask) -> dict[str, str]:

@@ -1,6 +1,6 @@
 """Rewrite the run-dependent numbers of docs/results.md's tables from a run directory.
 
-Usage: python docs/results_table1/fill_results_tables.py RUN_DIR [docs/results.md]
+Usage: python tools/fill_results_tables.py RUN_DIR [docs/results.md]
 
 Fills, from ``RUN_DIR`` (``experiments run table1`` output): the "ours" half of every cell of the
 two Table 1 tables (the paper's half is kept), and both columns of the headline paired-statistics
@@ -98,7 +98,8 @@ def fill(doc: str, run: Path) -> str:
 def main(argv: list[str]) -> int:
     """Rewrite the document in place."""
     run = Path(argv[1])
-    path = Path(argv[2]) if len(argv) > 2 else Path(__file__).resolve().parents[1] / "results.md"
+    default = Path(__file__).resolve().parents[1] / "docs" / "results.md"
+    path = Path(argv[2]) if len(argv) > 2 else default
     doc = path.read_text()
     new = fill(doc, run)
     path.write_text(new)
