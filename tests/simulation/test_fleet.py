@@ -12,7 +12,7 @@ from stipp_planner.gp.reference import dense_information_gain
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.planners import make_planner
 from stipp_planner.planning.receding_horizon import SurveyState
-from stipp_planner.simulation.fleet import circle_starts, run_fleet_survey
+from stipp_planner.simulation.fleet import circle_starts, survey_loop
 from stipp_planner.simulation.simulated_survey import run_survey
 
 FIELD = MovingBlob()
@@ -26,7 +26,7 @@ def _planners(n: int, seed: int, cfg: PlannerConfig = FAST):
 
 
 def _fleet(n: int, coordination: str, seed: int = 0, **kw):
-    return run_fleet_survey(_planners(n, seed), FIELD, FAST,
+    return survey_loop(_planners(n, seed), FIELD, FAST,
                             starts=circle_starts(FIELD.bounds, n), rng=np.random.default_rng(seed),
                             coordination=coordination, **kw)
 
@@ -41,7 +41,7 @@ def test_circle_starts_are_distinct_and_inside() -> None:
 def test_one_vehicle_fleet_is_the_single_vehicle_survey() -> None:
     single = run_survey(_planners(1, 4)[0], FIELD, FAST, start=(250.0, 250.0),
                         rng=np.random.default_rng(9))
-    fleet = run_fleet_survey(_planners(1, 4), FIELD, FAST, starts=[[250.0, 250.0]],
+    fleet = survey_loop(_planners(1, 4), FIELD, FAST, starts=[[250.0, 250.0]],
                              rng=np.random.default_rng(9))
     np.testing.assert_array_equal(fleet.samples_X, single.samples_X)
     np.testing.assert_array_equal(fleet.samples_y, single.samples_y)
@@ -81,7 +81,7 @@ def test_coordination_changes_plans() -> None:
         return [make_planner("IIG-ST", FAST, np.random.default_rng(0), bounds=FIELD.bounds,
                              seed=7) for _ in range(2)]
 
-    seq, ind = (run_fleet_survey(same_seed(), FIELD, FAST, starts=starts,
+    seq, ind = (survey_loop(same_seed(), FIELD, FAST, starts=starts,
                                  rng=np.random.default_rng(0), coordination=c)
                 for c in ("sequential", "independent"))
     # Round 0: vehicle 0 sees no plan either way; vehicle 1 sees vehicle 0's in "sequential".
@@ -142,10 +142,10 @@ def test_bad_fleet_inputs_are_rejected() -> None:
     with pytest.raises(InvalidInputError, match="coordination"):
         _fleet(2, "greedy")
     with pytest.raises(InvalidInputError, match=r"starts of shape \(2, 2\)"):
-        run_fleet_survey(_planners(2, 0), FIELD, FAST, starts=[[1.0, 2.0]],
+        survey_loop(_planners(2, 0), FIELD, FAST, starts=[[1.0, 2.0]],
                          rng=np.random.default_rng(0))
     with pytest.raises(InvalidInputError, match="outside the domain"):
-        run_fleet_survey(_planners(1, 0), MovingBlob(), FAST, starts=[[900.0, 2.0]],
+        survey_loop(_planners(1, 0), MovingBlob(), FAST, starts=[[900.0, 2.0]],
                          rng=np.random.default_rng(0))
     with pytest.raises(InvalidInputError, match="min_separation"):
         _fleet(1, "sequential", min_separation=-1.0)

@@ -2,7 +2,8 @@ r"""Fleet receding-horizon survey: N vehicles, one spatiotemporal map, coordinat
 
 Multi-robot extension of Booth & Carpin (Sec. "Conclusions": multi-robot surveys are the named
 next step; Sec. "Problem Formulation" and "Path selection and planning" for the single-vehicle
-loop of :func:`~stipp_planner.simulation.simulated_survey.run_survey`, which this generalises).
+loop, which :func:`survey_loop` is for any number of vehicles:
+:func:`~stipp_planner.simulation.simulated_survey.run_survey` is this loop with one vehicle).
 
 Model. All vehicles' samples go into one posterior: at every replanning instant each planner
 sees the samples of the whole fleet (``SurveyState.samples_X``, in time order and vehicle order
@@ -28,7 +29,7 @@ samples only and no separation is enforced (a vehicle knows nothing of the other
 Execution is in lockstep: after the round every vehicle executes its plan for one replanning
 interval, sampling every sampling interval (vehicle 0 first, then 1, ...; the sensor noise is
 drawn in that order). A vehicle that finds no plan or runs out of distance stops; the others go
-on. With ``N = 1`` the survey is exactly :func:`run_survey`'s.
+on. With ``N = 1`` this is the single-vehicle survey (``run_survey``).
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ __all__ = [
     "circle_starts",
     "plan_one",
     "plan_round",
-    "run_fleet_survey",
+    "survey_loop",
 ]
 
 _EPS = 1e-9
@@ -197,7 +198,7 @@ def plan_round(
     return out
 
 
-def run_fleet_survey(
+def survey_loop(
     sources: Sequence[WaypointSource],
     field_: ScalarField,
     config: PlannerConfig,
@@ -210,7 +211,13 @@ def run_fleet_survey(
     t0: float = 0.0,
     clock: object = time.perf_counter,
 ) -> FleetResult:
-    """Run a receding-horizon survey of ``field_`` with one vehicle per source.
+    """The headless receding-horizon survey of ``field_``: one vehicle per source, N >= 1.
+
+    Booth & Carpin, Sec. "Problem Formulation" and "Path selection and planning": each vehicle
+    takes its first sample at its start and ``t0``; then, until ``t_max`` or its distance
+    budget, the planners plan in order (the module docstring), every vehicle executes its plan
+    for one replanning interval (sampling every ``sampling_interval``) and they replan with the
+    new samples. The one loop of the headless surveys: ``run_survey`` is it with N = 1.
 
     Args:
         sources: One planner per vehicle, in the replanning order (vehicle 0 first). Tree
@@ -240,18 +247,18 @@ def run_fleet_survey(
 
     n = len(sources)
     if n < 1:
-        raise InvalidInputError("run_fleet_survey: expected at least one planner, received 0")
+        raise InvalidInputError("survey_loop: expected at least one planner, received 0")
     if coordination not in COORDINATIONS:
         raise InvalidInputError(
-            f"run_fleet_survey: expected coordination in {list(COORDINATIONS)}, received "
+            f"survey_loop: expected coordination in {list(COORDINATIONS)}, received "
             f"{coordination!r}")
     if not (math.isfinite(min_separation) and min_separation >= 0.0):
         raise InvalidInputError(
-            f"run_fleet_survey: expected min_separation >= 0, received {min_separation!r}")
+            f"survey_loop: expected min_separation >= 0, received {min_separation!r}")
     xy0 = np.asarray(starts, dtype=float)
     if xy0.shape != (n, 2) or not np.all(np.isfinite(xy0)):
         raise InvalidInputError(
-            f"run_fleet_survey: expected finite starts of shape ({n}, 2), received "
+            f"survey_loop: expected finite starts of shape ({n}, 2), received "
             f"{xy0.shape}")
     if not t0 < config.t_max:
         raise InvalidInputError(f"t0 ({t0}) must be before t_max ({config.t_max})")
@@ -286,10 +293,12 @@ def run_fleet_survey(
     t = float(t0)
     tol = _EPS * max(1.0, config.t_max)
     while True:
+        if t >= config.t_max - tol:  # the mission's end, whatever distance is left
+            break
         for i, v in enumerate(vehicles):
             if stops[i] is None and v.budget_exhausted:
                 stops[i] = "distance_budget" if v.remaining_distance <= _EPS else "t_max"
-        if t >= config.t_max - tol or all(s is not None for s in stops):
+        if all(s is not None for s in stops):
             break
         # The planners see the samples in time order, vehicle order within an instant: the
         # order a planner node of the graph keeps them in, whatever order they arrived in.
@@ -328,7 +337,8 @@ def run_fleet_survey(
         X = np.array([[s.x, s.y, s.t] for s in own[i]], dtype=float).reshape(-1, 3)  # noqa: N806
         results.append(SurveyResult(
             planner=sources[i].name, samples_X=X,
-            samples_y=np.array([s.value for s in own[i]], dtype=float), noise_variance=noise,
+            samples_y=np.array([s.value for s in own[i]], dtype=float),
+            noise_variance=float(noise),
             path=X.copy(), path_length=float(v.path_length), replans=replans[i],
             stop=stops[i] or "t_max",
         ))

@@ -1,7 +1,7 @@
 """Headless fleet survey: build N planners and starts, run them on one map, compute metrics.
 
 The driver behind ``survey --robots N`` (:mod:`~stipp_planner.simulation.survey_cli`) and the
-fleet experiments; the loop itself is :func:`~stipp_planner.simulation.fleet.run_fleet_survey`
+fleet experiments; the loop itself is :func:`~stipp_planner.simulation.fleet.survey_loop`
 (multi-robot extension of Booth & Carpin, Sec. "Experimental setting").
 
 Rules (written here once so the CLI, the benchmark and the experiments agree):
@@ -31,7 +31,7 @@ from stipp_planner.planning.fleet_coverage import fleet_coverage_planners
 from stipp_planner.planning.fleet_rules import vehicle_seed
 from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
 from stipp_planner.planning.safe_water import water_predicate
-from stipp_planner.simulation.fleet import FleetResult, circle_starts, run_fleet_survey
+from stipp_planner.simulation.fleet import FleetResult, circle_starts, survey_loop
 from stipp_planner.simulation.simulated_survey import START_WORDING
 from stipp_planner.simulation.survey_summary import final_map_metrics, summary
 
@@ -105,7 +105,7 @@ def run_fleet(
         raise InvalidInputError(
             f"planner must be one of {list(INFORMED_PLANNERS + COVERAGE_PATTERNS)}, got "
             f"{planner_name!r}")
-    result = run_fleet_survey(sources, field_, config, starts=starts,
+    result = survey_loop(sources, field_, config, starts=starts,
                               rng=np.random.default_rng(seed), coordination=coordination,
                               min_separation=float(sep))
     metrics = final_map_metrics(result.as_survey_result(), field_, config)

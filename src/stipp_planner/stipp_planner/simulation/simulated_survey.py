@@ -4,10 +4,11 @@ Booth & Carpin, Sec. "Problem Formulation" and "Path selection and planning": th
 alternates planning and execution, executing 2-3 waypoints per planning interval (paper:
 replanning every 10 time units, one sample every 5), adding the samples taken to the map and
 replanning, until the distance budget ``B`` or the mission time ``t_max`` runs out (paper:
-100 time units). :func:`run_survey` implements this loop once for every planner, on a ground
-truth of ``stipp_field_sim`` (its :class:`~stipp_field_sim.vehicle.Vehicle` and
+100 time units). :func:`run_survey` runs it for one vehicle and any planner, on a ground truth
+of ``stipp_field_sim`` (its :class:`~stipp_field_sim.vehicle.Vehicle` and
 :class:`~stipp_field_sim.sensor.PointSensor`): it is the headless runner of the ``survey`` and
-``experiments`` commands, and needs the simulator installed, unlike the robot side.
+``experiments`` commands, and needs the simulator installed, unlike the robot side. The loop
+itself is :func:`~stipp_planner.simulation.fleet.survey_loop` (N >= 1 vehicles), with N = 1.
 """
 
 from __future__ import annotations
@@ -21,16 +22,12 @@ import numpy as np
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.receding_horizon import (
-    ReplanRecord,
     SurveyResult,
-    SurveyState,
     WaypointSource,
-    check_waypoints,
 )
 
 __all__ = ["START_WORDING", "run_survey", "simulator_missing"]
 
-_EPS = 1e-9
 #: How ``survey`` words a start error (``stipp_field_sim.worlds.place_start``'s ``unit`` and
 #: ``hint``): map in km, the ``--start-xy`` flag.
 START_WORDING: dict[str, str] = {"unit": " km", "hint": "--start-xy {x:.2f} {y:.2f}"}
@@ -84,57 +81,13 @@ def run_survey(
         InvalidInputError: If the start is outside the domain, ``t0`` is not before
             ``t_max``, or the source returns an invalid plan.
     """
-    from stipp_field_sim.sensor import PointSensor
-    from stipp_field_sim.vehicle import Budget, Vehicle
+    from stipp_planner.simulation.fleet import survey_loop
 
-    if not t0 < config.t_max:
-        raise InvalidInputError(f"t0 ({t0}) must be before t_max ({config.t_max})")
     bounds = tuple(float(b) for b in field_.bounds)
     x0, y0 = float(start[0]), float(start[1])
     if not (bounds[0] <= x0 <= bounds[1] and bounds[2] <= y0 <= bounds[3]):
         raise InvalidInputError(f"start {start} lies outside the domain bounds {bounds}")
-    noise = config.noise_variance if sensor_noise_variance is None else sensor_noise_variance
-    sensor = PointSensor(field_, noise, rng)
-    vehicle = Vehicle(
-        x0, y0, t0, config.max_speed, config.sampling_interval,
-        Budget(max_distance=config.max_distance, t_max=config.t_max), field=field_,
-    )
-    samples = [vehicle.measure_here(sensor)]
-    replans: list[ReplanRecord] = []
-    stop = "t_max"
-    while True:
-        if vehicle.t >= config.t_max - _EPS * max(1.0, config.t_max):
-            stop = "t_max"
-            break
-        if vehicle.budget_exhausted:
-            stop = "distance_budget" if vehicle.remaining_distance <= _EPS else "t_max"
-            break
-        state = SurveyState(
-            x=float(vehicle.x), y=float(vehicle.y), t=float(vehicle.t),
-            samples_X=np.array([[s.x, s.y, s.t] for s in samples], dtype=float),
-            samples_y=np.array([s.value for s in samples], dtype=float),
-            path_length=float(vehicle.path_length),
-            remaining_distance=float(vehicle.remaining_distance),
-            t_max=config.t_max, bounds=bounds,  # type: ignore[arg-type]
-        )
-        tic = clock()  # type: ignore[operator]
-        waypoints = check_waypoints(source.plan(state), state, config.max_speed,
-                                    name=source.name)
-        wall = clock() - tic  # type: ignore[operator]
-        replans.append(ReplanRecord(
-            t=state.t, x=state.x, y=state.y, n_samples=state.samples_y.shape[0],
-            wall_time=float(wall), waypoints=waypoints,
-            report=getattr(source, "last_report", None),
-        ))
-        if waypoints.shape[0] == 0:
-            stop = "no_plan"
-            break
-        vehicle.set_waypoints(waypoints)
-        t_next = min(state.t + config.replanning_interval, config.t_max)
-        samples.extend(vehicle.run_until(t_next, sensor))
-    X = np.array([[s.x, s.y, s.t] for s in samples], dtype=float).reshape(-1, 3)
-    y = np.array([s.value for s in samples], dtype=float)
-    return SurveyResult(
-        planner=source.name, samples_X=X, samples_y=y, noise_variance=float(noise),
-        path=X.copy(), path_length=float(vehicle.path_length), replans=replans, stop=stop,
-    )
+    fleet = survey_loop([source], field_, config, starts=[[x0, y0]], rng=rng,
+                        coordination="independent", sensor_noise_variance=sensor_noise_variance,
+                        t0=t0, clock=clock)
+    return fleet.vehicles[0]
