@@ -113,8 +113,16 @@ def fixture_path(name: str) -> Path:
     return DATA / f"baseline_{name}.json"
 
 
+def build() -> str:
+    """The information-gain build the episodes ran on (its arithmetic decides the last bits)."""
+    from stipp_planner.gp import native
+
+    return native.describe()
+
+
 def write_all(tmp: Path) -> None:
     """Compute every baseline episode and write the fixtures."""
+    fixture_path("build").write_text(json.dumps({"kernel": build()}) + "\n", encoding="utf-8")
     for name in SURVEYS:
         fixture_path(f"survey_{name}").write_text(
             json.dumps(survey_episode(name, tmp), indent=0, sort_keys=True) + "\n",

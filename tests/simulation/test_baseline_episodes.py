@@ -4,7 +4,10 @@ Issue 24, item 0: the episodes of ``survey`` (advection, ocean, ``--netcdf``, ``
 and of ``experiments run quick`` were recorded before the house was rebuilt
 (``baseline.py``, ``data/baseline_*.json``); moving the simulated surveys into their wing,
 one world factory and one survey loop must leave every sample, value, plan record and metric
-as it was (wall times aside). Exact equality: the runs are iteration-bound and seeded.
+as it was (wall times aside). Exact equality: the runs are iteration-bound and seeded. On a
+build of the information-gain kernel other than the one the baseline ran on (another CPU: AVX2
+vs AVX-512, or the torch path) the last bits of the gains may differ, so floats there are held to
+a relative 1e-9 and everything else (counts, stops, choices) stays exact.
 """
 
 from __future__ import annotations
@@ -13,14 +16,21 @@ import json
 import math
 
 import pytest
-from baseline import SURVEYS, fixture_path, quick_episode, quick_tasks, survey_episode
+from baseline import SURVEYS, build, fixture_path, quick_episode, quick_tasks, survey_episode
 
 
 def _load(name: str):
     return json.loads(fixture_path(name).read_text(encoding="utf-8"))
 
 
+#: Floats equal to the bit on the baseline's own build, to 1e-9 relative on another.
+RTOL = 0.0 if build() == json.loads(fixture_path("build").read_text())["kernel"] else 1e-9
+
+
 def _first_difference(a, b, where: str = "") -> str:
+    if isinstance(a, float) and isinstance(b, float) and RTOL and math.isclose(a, b,
+                                                                               rel_tol=RTOL):
+        return ""
     if type(a) is not type(b):
         return f"{where}: {a!r} != {b!r}"
     if isinstance(a, dict):
