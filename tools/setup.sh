@@ -41,6 +41,19 @@ source "$ROOT/tools/stipp_env.sh"
 say "colcon build (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, discovery $ROS_AUTOMATIC_DISCOVERY_RANGE)"
 mkdir -p "$ROOT/log"
 start=$(date +%s)
-colcon build --base-paths src --event-handlers console_cohesion- summary- status- \
+# Interface packages of other projects kept in src/ as fallbacks: built only where none is installed.
+FALLBACK_INTERFACES="geographic_msgs"
+skip=()
+for pkg in $FALLBACK_INTERFACES; do
+  found=""
+  IFS=: read -ra prefixes <<< "${AMENT_PREFIX_PATH:-}"
+  for p in "${prefixes[@]}"; do
+    case "$p" in "$ROOT"/install*) continue ;; esac
+    [ -e "$p/share/ament_index/resource_index/packages/$pkg" ] && { found="$p"; break; }
+  done
+  if [ -n "$found" ]; then skip+=(--packages-skip "$pkg"); say "$pkg: using the installed one in $found"
+  else say "$pkg: none installed; building the fallback src/$pkg"; fi
+done
+colcon build --base-paths src --event-handlers console_cohesion- summary- status- "${skip[@]}" \
   > "$ROOT/log/colcon-build.last.log" 2>&1 || { mkdir -p "$ROOT/log"; cat "$ROOT/log/colcon-build.last.log"; say "error: colcon build failed (log above)"; exit 1; }
 say "colcon build done in $(( $(date +%s) - start )) s; workspace in install/"
