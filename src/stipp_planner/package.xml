@@ -32,6 +32,11 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
   <exec_depend>python3-lz4</exec_depend>
+  <!-- GPS vehicles (docs/gps.md): fixes, the lat/lon area and the WGS-84 plan. -->
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geographic_msgs</exec_depend>
+  <exec_depend>python3-pyproj</exec_depend>
+  <exec_depend>python3-shapely</exec_depend>
   <!-- pip-only on ROS installs: gpytorch, rosbags, mcap, mcap-ros2-support (see README) -->
 
   <test_depend>python3-pytest</test_depend>

@@ -43,6 +43,7 @@ setup(
         "console_scripts": [
             "mapper = stipp_planner.nodes.mapper_node:main",
             "planner = stipp_planner.nodes.planner_node:main",
+            "sample_adapter = stipp_planner.nodes.sample_adapter:main",
             "coverage = stipp_planner.nodes.coverage_node:main",
             "recorder = stipp_planner.nodes.recorder_node:main",
             "replay = stipp_planner.nodes.replay_node:main",

@@ -26,6 +26,7 @@ NODES = {
     ("stipp_planner", "coverage"): "coverage",
     ("stipp_planner", "recorder"): "recorder",
     ("stipp_planner", "replay"): "replay",
+    ("stipp_planner", "sample_adapter"): "sample_adapter",
 }
 TOOLS = {
     ("stipp_field_sim", "quicklook"),

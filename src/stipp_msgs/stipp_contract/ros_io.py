@@ -450,7 +450,7 @@ def unknown_parameter_overrides(node: Any) -> str:
 
 #: Node names of every stipp executable (a params-file section must match one of them).
 NODE_NAMES: tuple[str, ...] = ("field_sim", "mapper", "planner", "coverage", "recorder",
-                               "replay")
+                               "replay", "sample_adapter")
 
 
 def params_file_paths(argv: Sequence[str]) -> list[str]:

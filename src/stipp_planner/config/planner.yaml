@@ -68,3 +68,7 @@
     max_planning_samples: 2000      # long missions: a plan uses at most the newest 2,000
     planning_window_epsilon: 0.0    # in (0, 1): also drop samples less correlated in time
     max_memory_mb: 4096.0           # refuse grids / trees whose arrays would need more [MiB]
+    pose_source: pose               # pose (PoseStamped on vehicle/pose) | navsat (NavSatFix on vehicle/fix; docs/gps.md)
+    datum: []                       # map origin [latitude, longitude] [deg]; required with navsat or an area
+    area: ""                        # lat/lon survey area: box:LAT_MIN,LAT_MAX,LON_MIN,LON_MAX | geojson:PATH | plan:PATH
+    geo_waypoints_file: ""          # with a datum: also write each plan as GeoJSON here

@@ -90,6 +90,7 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.geo_frame import GeoFrame
 from stipp_planner.nodes.sample_cdr import decode_sample_array
 from stipp_planner.nodes.world_land import land_mask
 
@@ -200,6 +201,7 @@ class MapperNode(Node):
           1e-9, 1e15)
         d(self, "max_memory_mb", DEFAULT_MAX_MEMORY_MB,
           "refuse a posterior grid whose arrays would need more than this [MiB]", 1.0, 1e9)
+        self._geo = GeoFrame(self)  # pose_source, datum, area (docs/gps.md)
         values = self._values()
         self._hyper = hyperparameters_from_values(values)
         self._bounds = check_bounds(values["bounds"])
@@ -209,7 +211,7 @@ class MapperNode(Node):
         self._guard = CallbackGuard(self.get_logger())
         self._posterior_skipped = 0
 
-        self._land = land_mask(values["land_mask"])
+        self._land = self._geo.within_area(land_mask(values["land_mask"]))
         self._map_msg: Any = None
         self._gate = SampleGate(bounds=self._bounds, frame_id=values["frame_id"],
                                 mission_start=max(values["mission_start"], 0.0),
@@ -572,6 +574,7 @@ class MapperNode(Node):
 
     def _publish_diagnostics(self) -> None:
         counts: dict[str, Any] = dict(self._gate.counts)
+        counts.update(self._geo.counts)
         bounded = isinstance(self._gp, BoundedSpatioTemporalGP)
         counts["samples_in_gp"] = self._gp.stats["absorbed"] if bounded else \
             self._gp.n_observations

@@ -81,6 +81,7 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.geo_frame import GeoFrame
 from stipp_planner.nodes.world_land import land_mask, planning_water
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_rules import COORDINATIONS, plan_one
@@ -324,12 +325,13 @@ class PlannerNode(Node):
             if name == "stop_rules":
                 default = list(default)
             d(self, name, default, desc, low, high)
+        self._geo = GeoFrame(self, plan_output=True)  # pose_source, datum, area (docs/gps.md)
         self._config = check_node_parameters(self._values())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._land = land_mask(self._param("land_mask"), self._param("clearance"))
         self._map_msg: Any = None
-        self._is_valid = self._land
+        self._is_valid = self._geo.within_area(self._land)
         self._guard = CallbackGuard(self.get_logger())
         self._received = 0
         self._first_pose_stamp: float | None = None
@@ -404,8 +406,7 @@ class PlannerNode(Node):
         ros_io.robot_subscription(self, SampleArray, ros_io.TOPIC_SAMPLE_BATCHES,
                                   guard("sample_batches", self._on_sample_batch),
                                   ros_io.QOS_SAMPLES_SUBSCRIPTION)
-        ros_io.robot_subscription(self, PoseStamped, ros_io.TOPIC_POSE,
-                                  guard("pose", self._on_pose), ros_io.QOS_POSE_SUBSCRIPTION)
+        self._geo.subscribe_position(guard, self._on_pose)  # vehicle/pose or vehicle/fix
         # Recovery by a reliable path of our own: the mapper's latched training set brings
         # what a restarted planner (or a lossy best-effort link) missed.
         self.create_subscription(SampleArray, ros_io.TOPIC_TRAINING_SET,
@@ -548,7 +549,7 @@ class PlannerNode(Node):
         """Rebuild the gates and the schedule from the parameters (between plans)."""
         self._params_changed = False
         self._config = check_node_parameters(self._values())
-        self._is_valid = self._free_space()
+        self._is_valid = self._geo.within_area(self._free_space())
         b = self._param("bounds")
         bounds = (b[0], b[1], b[2], b[3])
         old_start = self._start()
@@ -885,6 +886,7 @@ class PlannerNode(Node):
         path = ros_io.waypoints_to_path(shifted, t_k + offset, frame,
                                         start=(job.state.x, job.state.y))
         self._pub_path.publish(path)
+        self._geo.publish_plan(path)
         self._pub_goal.publish(path.poses[0])
         self._publish_fleet_plan(t_k, waypoints)
         tree = getattr(planner, "last_tree", None)
@@ -969,6 +971,7 @@ class PlannerNode(Node):
     def _publish_diagnostics(self) -> None:
         counts: dict[str, Any] = dict(self._gate.counts)
         counts.update(self._poses.counts)
+        counts.update(self._geo.counts)
         counts["samples_in_training_set"] = len(self._y)
         counts["samples_trimmed"] = self._samples_trimmed
         counts["samples_recovered_from_training_set"] = self._recovered
