@@ -1,4 +1,4 @@
-"""The README's GPS recipe ("On a robot", second block), run as written, against a stand-in vehicle.
+"""The README's GPS recipe ("On a robot", second block), run as written against a stand-in vessel.
 
 The two commands of the block (``sample_adapter`` and ``planner`` with ``config/gps_oahu.yaml``:
 NavSatFix fixes, a ``std_msgs/Float64`` sensor, a datum off Waikiki, Oahu, 21.28 N 157.85 W, and
