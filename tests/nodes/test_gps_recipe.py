@@ -180,7 +180,8 @@ def headless_plan(recipe: dict[str, Any]) -> tuple[np.ndarray, PathMsg]:
     assert tuple(values["bounds"]) == pytest.approx(area.bounds)
     planner = make_planner(values["planner"], config, np.random.default_rng(0),
                            bounds=area.bounds,
-                           is_valid=planning_water(area.region(), config.step_length),
+                           is_valid=planning_water(area.region(values["clearance"]),
+                                                   config.step_length),
                            seed=values["seed"])
     sx, sy = recipe["station"]
     state = SurveyState(x=sx, y=sy, t=0.0, samples_X=X, samples_y=y, path_length=0.0,

@@ -128,10 +128,15 @@ class GeoFrame:
     # Inputs ---------------------------------------------------------------------------
 
     def within_area(self, free: Any) -> Any:
-        """``free`` (a Region, a predicate or None) restricted to the area, if there is one."""
+        """``free`` (a Region, a predicate or None) restricted to the area, if there is one.
+
+        Plan legs keep the node's ``clearance`` (if it has one) from the area's boundary too.
+        """
         if self.area is None:
             return free
-        return self.area.region().intersect(free)
+        clearance = (self.node.get_parameter("clearance").value
+                     if self.node.has_parameter("clearance") else 0.0)
+        return self.area.region(clearance).intersect(free)
 
     @property
     def counts(self) -> Counter[str]:
