@@ -20,7 +20,7 @@ def test_a_fix_is_projected() -> None:
 
 
 @pytest.mark.parametrize("status, lat, lon, reason", [
-    (-1, 21.28, -157.85, "no_fix"), (-2, 21.28, -157.85, "no_fix"),
+    (-1, 21.28, -157.85, "no_fix"), (-3, 21.28, -157.85, "no_fix"),
     (0, math.nan, -157.85, "non_finite"), (2, 21.28, math.inf, "non_finite"),
     (0, 91.0, 0.0, "out_of_range")])
 def test_rejected_fixes_are_counted(status: int, lat: float, lon: float, reason: str) -> None:
@@ -29,3 +29,10 @@ def test_rejected_fixes_are_counted(status: int, lat: float, lon: float, reason:
     assert verdict[0] == reason
     assert conv.counts[f"fix_rejected_{reason}"] == 1
     assert conv.counts["fixes_accepted"] == 0
+
+
+def test_an_unset_status_is_used_and_counted() -> None:
+    conv = FixConverter(Datum(21.28, -157.85))
+    assert conv.convert(-2, 21.281, -157.849) == pytest.approx(
+        tuple(float(v) for v in Datum(21.28, -157.85).to_map(21.281, -157.849)))
+    assert conv.counts["fixes_status_unknown"] == 1 and conv.counts["fixes_accepted"] == 1

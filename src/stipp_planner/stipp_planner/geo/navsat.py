@@ -2,8 +2,11 @@
 
 A GPS receiver driver (``nmea_navsat_driver``, ``ublox``, ArduPilot's DDS interface, MAVROS)
 publishes ``sensor_msgs/NavSatFix``: WGS-84 latitude and longitude [deg], altitude [m] and a
-fix status. A fix without a position (``status.status == STATUS_NO_FIX``, -1) or with a
-non-finite latitude or longitude is no position and is rejected, counted by reason; an accepted
+fix status. A fix without a position (``status.status == STATUS_NO_FIX``, -1, or a value below
+``STATUS_UNKNOWN``) or with a non-finite latitude or longitude is no position and is rejected,
+counted by reason. ``STATUS_UNKNOWN`` (-2, "not yet set", the Jazzy message's default) is what a
+driver that never fills the status publishes (one written before Jazzy added the value, whose
+default was 0, ``STATUS_FIX``): such a fix is used and counted as ``fixes_status_unknown``. An accepted
 fix is projected by the :class:`~stipp_planner.geo.datum.Datum` and then goes through the same
 pose rules as a ``PoseStamped`` (frame, domain, land, time order, jumps:
 :mod:`stipp_planner.planning.pose_gate`). The altitude is not used (a planar survey) and may be
@@ -20,10 +23,12 @@ from dataclasses import dataclass, field
 
 from stipp_planner.geo.datum import Datum
 
-__all__ = ["FIX_REJECT_REASONS", "STATUS_NO_FIX", "FixConverter"]
+__all__ = ["FIX_REJECT_REASONS", "STATUS_NO_FIX", "STATUS_UNKNOWN", "FixConverter"]
 
 #: ``sensor_msgs/NavSatStatus.STATUS_NO_FIX``: the receiver has no position.
 STATUS_NO_FIX = -1
+#: ``sensor_msgs/NavSatStatus.STATUS_UNKNOWN``: the status was not set (Jazzy's default).
+STATUS_UNKNOWN = -2
 #: Every reason a fix can be rejected for (counted as ``fix_rejected_<reason>``).
 FIX_REJECT_REASONS: tuple[str, ...] = ("no_fix", "non_finite", "out_of_range")
 
@@ -34,7 +39,8 @@ class FixConverter:
 
     Attributes:
         datum: The map frame's origin.
-        counts: ``fixes_accepted`` and ``fix_rejected_<reason>`` -> count.
+        counts: ``fixes_accepted``, ``fixes_status_unknown`` (accepted, status not set) and
+            ``fix_rejected_<reason>`` -> count.
     """
 
     datum: Datum
@@ -43,6 +49,7 @@ class FixConverter:
     def __post_init__(self) -> None:
         """Start every counter at zero, so diagnostics always list all reasons."""
         self.counts.setdefault("fixes_accepted", 0)
+        self.counts.setdefault("fixes_status_unknown", 0)
         for reason in FIX_REJECT_REASONS:
             self.counts.setdefault(f"fix_rejected_{reason}", 0)
 
@@ -51,7 +58,7 @@ class FixConverter:
         """One fix's position in the map frame, or why it has none.
 
         Args:
-            status: ``NavSatFix.status.status`` (-1 no fix, 0 fix, 1 SBAS, 2 GBAS).
+            status: ``NavSatFix.status.status`` (-2 unknown, -1 no fix, 0 fix, 1 SBAS, 2 GBAS).
             latitude: Latitude [deg].
             longitude: Longitude [deg].
 
@@ -65,12 +72,15 @@ class FixConverter:
             return verdict
         x, y = self.datum.to_map(latitude, longitude)
         self.counts["fixes_accepted"] += 1
+        if status == STATUS_UNKNOWN:
+            self.counts["fixes_status_unknown"] += 1
         return float(x), float(y)
 
     @staticmethod
     def _check(status: int, lat: float, lon: float) -> tuple[str, str] | None:
-        if status <= STATUS_NO_FIX:
-            return "no_fix", f"fix status {status} (STATUS_NO_FIX: the receiver has no position)"
+        if status == STATUS_NO_FIX or status < STATUS_UNKNOWN:
+            return "no_fix", (f"fix status {status} (STATUS_NO_FIX or below STATUS_UNKNOWN: the "
+                              "receiver has no position)")
         if not (math.isfinite(lat) and math.isfinite(lon)):
             return "non_finite", f"fix at latitude {lat}, longitude {lon}"
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
