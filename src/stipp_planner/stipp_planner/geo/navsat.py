@@ -7,8 +7,8 @@ fix status. A fix without a position (``status.status == STATUS_NO_FIX``, -1, or
 counted by reason. ``STATUS_UNKNOWN`` (-2, "not yet set", the Jazzy message's default) is what a
 driver that never fills the status publishes (one written before Jazzy added the value, whose
 default was 0, ``STATUS_FIX``): such a fix is used and counted as ``fixes_status_unknown``.
-An accepted fix is projected by the :class:`~stipp_planner.geo.datum.Datum` and then goes through the same
-pose rules as a ``PoseStamped`` (frame, domain, land, time order, jumps:
+An accepted fix is projected by the :class:`~stipp_planner.geo.datum.Datum` and then goes
+through the same pose rules as a ``PoseStamped`` (frame, domain, land, time order, jumps:
 :mod:`stipp_planner.planning.pose_gate`). The altitude is not used (a planar survey) and may be
 NaN, as the message allows.
 
