@@ -3,8 +3,9 @@
 The mapper gets a QGroundControl ``.plan`` geofence and the planner a GeoJSON polygon (the same
 triangle off Oahu); both take a datum. Checked: the nodes' ``bounds`` become the triangle's
 projected bounding rectangle; samples inside the rectangle but outside the triangle are rejected
-as ``on_land``; a fix outside the triangle is rejected as ``on_land`` by the planner; every
-waypoint of its first plan lies inside the triangle.
+as ``on_land``; a fix outside the triangle is rejected as ``on_land`` by the planner, and one
+stamped before the last accepted fix as ``time_reversed``; every waypoint of its first plan lies
+inside the triangle.
 """
 
 from __future__ import annotations
@@ -95,7 +96,8 @@ def test_outside_the_polygon_is_blocked(nodes: dict[str, Any]) -> None:
             i = state["i"] = state["i"] + 1
             lat, lon = datum.to_geographic(*(corner if i == 3 else inside))
             fix = NavSatFix(latitude=float(lat), longitude=float(lon), altitude=math.nan)
-            fix.header.stamp = ros_io.seconds_to_stamp(t)
+            # The pose rules hold for fixes: one stamped before the last accepted is refused.
+            fix.header.stamp = ros_io.seconds_to_stamp(t - 5.0 if i == 5 else t)
             pub_fix.publish(fix)
             if i <= 6:  # three samples inside, three outside
                 x, y = inside if i % 2 else corner
@@ -105,7 +107,7 @@ def test_outside_the_polygon_is_blocked(nodes: dict[str, Any]) -> None:
         m = diagnostics_values(diag, f"/{NS}/mapper: samples")
         p = diagnostics_values(diag, f"/{NS}/planner: samples")
         return bool(paths) and m.get("on_land") == "3" and m.get("accepted") == "3" and \
-            p.get("pose_rejected_on_land") == "1"
+            p.get("pose_rejected_on_land") == "1" and p.get("pose_rejected_time_reversed") == "1"
     probe.wait(step, 120, "the counts and a plan", nodes["procs"])
     wp = ros_io.path_to_waypoints(paths[0])
     assert wp.shape[0] >= 1
