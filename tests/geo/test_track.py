@@ -71,5 +71,18 @@ def test_pending_readings_time_out_when_positions_stop() -> None:
     tr.add(0.0, 0.0, 0.0)
     pend = PendingReadings()
     pend.offer(0.5, "late")
-    paired, rejected = pend.release(tr, now=1.6)
+    paired, rejected = pend.release(tr, now=2.4)  # within max_gap + in_flight: still waits
+    assert paired == [] and rejected == [] and len(pend) == 1
+    paired, rejected = pend.release(tr, now=2.6)
     assert paired == [] and rejected == [("late", "no_position")]
+
+
+def test_a_late_position_still_pairs_a_waiting_reading() -> None:
+    tr = Track(max_gap=1.0)
+    tr.add(0.0, 0.0, 0.0)
+    pend = PendingReadings()
+    pend.offer(0.5, "r")
+    assert pend.release(tr, now=1.8) == ([], [])  # the position of t = 1.0 is in flight
+    tr.add(1.0, 10.0, 0.0)
+    paired, rejected = pend.release(tr, now=1.9)
+    assert paired == [("r", pytest.approx((5.0, 0.0)))] and rejected == []

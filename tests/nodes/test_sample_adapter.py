@@ -17,6 +17,7 @@ import math
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
@@ -80,8 +81,11 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, object]]
                    60, "the adapters' subscriptions", tuple(procs))
         now = lambda: node.get_clock().now().nanoseconds * 1e-9  # noqa: E731
         t0 = now()
-        next_pos, next_read, k = t0, t0 + 0.07, 0
+        # Readings start 1 s after the positions: a best-effort message sent while the
+        # adapter's reader is still matching may be lost, and the first ones are not checked.
+        next_pos, next_read, k = t0, t0 + 1.07, 0
         float_sent: list[float] = []
+        pos_sent: list[float] = []
         while (t := now()) < t0 + END:
             probe.spin()
             tau = t - t0
@@ -94,6 +98,7 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, object]]
                     pose.pose.position.x, pose.pose.position.y = x, y
                     pose.pose.orientation.w = 1.0
                     pub_pose.publish(pose)
+                    pos_sent.append(t)
                     lat, lon = DATUM.to_geographic(x, y)
                     fix = NavSatFix(latitude=float(lat), longitude=float(lon),
                                     altitude=math.nan)
@@ -121,7 +126,7 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, object]]
         probe.wait(lambda: len(training[-1].samples) >= published, 60,
                    "every published sample in the mapper's training_set", tuple(procs))
         yield {"t0": t0, "training": training[-1], "diag": diag, "sent": k,
-               "float_sent": float_sent}
+               "float_sent": float_sent, "pos_sent": pos_sent}
     finally:
         for p in procs:
             p.interrupt()
@@ -158,11 +163,23 @@ def test_readings_without_a_nearby_position_are_counted_not_paired(run: dict) ->
         tau = ros_io.stamp_to_seconds(m.header.stamp) - t0
         # Positions at most 0.2 s apart outside the outage: inside it, none within MAX_GAP.
         assert not OUTAGE[0] + MAX_GAP < tau < OUTAGE[1] - MAX_GAP, (m.sensor_id, tau)
+    # Temperature readings carry their stamps: exactly those without a position sent within
+    # MAX_GAP before and after them have none (the track's rule, applied to what was sent).
+    pos = np.array(run["pos_sent"])
+    stamps = np.array(run["float_sent"]) - 0.1
+
+    def bracketed(r: float) -> bool:
+        return bool(np.any((pos <= r + 1e-9) & (r - pos <= MAX_GAP)) and
+                    np.any((pos >= r - 1e-9) & (pos - r <= MAX_GAP)))
+    want = sum(not bracketed(r) for r in stamps)
+    counts = diagnostics_values(run["diag"], f"/{NS}/temp_adapter: readings")
+    assert int(counts["reading_rejected_no_position"]) == want, (counts, want)
+    assert int(counts["samples_published"]) == len(stamps) - want
     for name in ("float_adapter", "temp_adapter"):
         counts = diagnostics_values(run["diag"], f"/{NS}/{name}: readings")
         # Every reading between the last position before the outage and the first after it
         # (3 to 3.2 s at 4 readings / s: 11 to 13) has no position on one side within 0.5 s;
-        # so may the first reading (before any position) and the last (after the last one).
+        # so may the last ones (after the last position).
         assert 11 <= int(counts["reading_rejected_no_position"]) <= 13 + 3, counts
     fixes = diagnostics_values(run["diag"], f"/{NS}/temp_adapter: readings")
     assert int(fixes["fixes_accepted"]) > 40 and fixes["fix_rejected_no_fix"] == "0"

@@ -100,15 +100,19 @@ class Track:
 class PendingReadings:
     """Readings waiting for the position after them, released in arrival order.
 
-    A reading newer than the newest position waits (at most ``max_gap`` of its own time past
-    the newest position, or ``capacity`` readings); every other reading is paired or rejected
-    at once.
+    A reading newer than the newest position waits for the next one; every other reading is
+    paired or rejected at once. A waiting reading has no position once the clock is
+    ``max_gap + in_flight`` past it: a position within ``max_gap`` of it, if one was taken, has
+    had ``in_flight`` seconds more to arrive (transport and a busy executor delay it), and if the
+    position stream has stopped the reading is not held for ever.
 
     Attributes:
         capacity: Readings held at most; the oldest is rejected when one more arrives [-].
+        in_flight: Time a position may take to arrive after it was taken [s].
     """
 
     capacity: int = 1000
+    in_flight: float = 1.0
     _held: list[tuple[float, object]] = field(default_factory=list, repr=False)
 
     def __len__(self) -> int:
@@ -129,8 +133,9 @@ class PendingReadings:
 
         Args:
             track: The positions.
-            now: Current time [s]: a reading still waiting after ``now - t > max_gap`` has no
-                position (the position stream is late or dead). None: only the track decides.
+            now: Current time [s]: a reading still waiting when ``now - t > max_gap +
+                in_flight`` has no position (the position stream is late or dead). None: only
+                the track decides.
 
         Returns:
             ``(paired, rejected)``: ``(reading, (x, y))`` and ``(reading, reason)`` lists, in
@@ -141,7 +146,8 @@ class PendingReadings:
         keep: list[tuple[float, object]] = []
         for t, reading in self._held:
             where = track.position_at(t)
-            if where == "wait" and now is not None and now - t > track.max_gap:
+            if where == "wait" and now is not None and \
+                    now - t > track.max_gap + self.in_flight:
                 where = "no_position"
             if isinstance(where, tuple):
                 paired.append((reading, where))

@@ -12,8 +12,9 @@ observation ``y_i`` at the space-time point ``(x_i, t_i)``).
   its receipt, on the node's clock (ROS time).
 * Position: interpolated at the reading's time from the two positions around it
   (:class:`~stipp_planner.geo.track.Track`); a reading newer than the newest position waits
-  for the next one; a reading with no position within ``max_pose_gap`` on both sides is
-  rejected and counted (``no_position``), never paired with a stale position.
+  for the next one (until the clock is ``max_pose_gap`` + 1 s past it); a reading with no
+  position within ``max_pose_gap`` on both sides is rejected and counted (``no_position``),
+  never paired with a stale position.
 * Noise: the message's ``variance`` where it has one (0 = unknown), else ``noise_variance``.
 * Stamp rules (the planner's): a reading stamped more than ``stamp_tolerance`` ahead of the
   node's clock is rejected (``stamp_in_future``); positions older than the newest are
