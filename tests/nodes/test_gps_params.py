@@ -19,6 +19,7 @@ pytestmark = pytest.mark.ros
     ("mapper", ["-p", "area:=box:21.27,21.29,-157.86,-157.84"], "needs a datum"),
     ("planner", ["-p", "datum:=[21.28, -157.85]", "-p", "area:=geojson:/nonexistent.geojson"],
      "cannot read /nonexistent.geojson"),
+    ("planner", ["-p", "geo_waypoints_file:=plan.geojson"], "needs a datum"),
     ("sample_adapter", ["-p", "sensor_type:=std_msgs/String"], "sensor_type must be one of"),
 ])
 def test_bad_gps_parameters_exit_2(tmp_path: Path, exe: str, args: list[str],

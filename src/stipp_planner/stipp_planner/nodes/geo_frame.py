@@ -77,8 +77,8 @@ class GeoFrame:
         plan_output: Declare ``geo_waypoints_file`` and publish ``geo/waypoints`` (planner).
 
     Raises:
-        ConfigError: If ``pose_source`` is unknown, the datum is missing (with ``navsat`` or an
-            area) or invalid, or the area cannot be read.
+        ConfigError: If ``pose_source`` is unknown, the datum is missing (with ``navsat``, an
+            area or a ``geo_waypoints_file``) or invalid, or the area cannot be read.
     """
 
     def __init__(self, node: Any, plan_output: bool = False) -> None:
@@ -113,6 +113,9 @@ class GeoFrame:
             self._geojson = d(node, "geo_waypoints_file", "",
                               "with a datum: also write each plan as GeoJSON to this file "
                               "('' for none)", read_only=True)
+            if self._geojson and self.datum is None:
+                raise ConfigError(f"geo_waypoints_file {self._geojson!r} writes the plan in "
+                                  "WGS-84 and needs a datum: set datum to [latitude, longitude]")
             if self.datum is not None:
                 self._pub_geo = self._geo_publisher()
 
