@@ -127,10 +127,15 @@ def test_plans_like_on_a_robot(robot: Robot) -> None:
     assert 0.0 < status.planning_wall_time <= 5.0 + 1.0
     assert 0.0 < status.predicted_mean_variance <= 1.0 and status.information_gain > 0.0
     robot.probe.wait(lambda: bool(robot.trees), 60, "planner/tree")
-    edges, nodes, plan = robot.trees[-1].markers
+    edges, nodes, plan, goal = robot.trees[-1].markers
     assert len(nodes.points) == status.tree_size
     assert len(edges.points) == 2 * (status.tree_size - 1)
     assert [(p.x, p.y) for p in plan.points[1:]] == [r[:2] for r in rows]
+    assert (goal.pose.position.x, goal.pose.position.y) == rows[0][:2]
+    # Coloured by planned time: one colour per point, the root (t_0) the darkest.
+    assert len(nodes.colors) == len(nodes.points) and len(plan.colors) == len(plan.points)
+    brightness = [max(c.r, c.g, c.b) for c in nodes.colors]
+    assert brightness[0] == min(brightness) < max(brightness)
 
     # t_1 = 2: the vehicle followed the plan; it reports where it is and what it measured.
     x1, y1, _ = rows[1]

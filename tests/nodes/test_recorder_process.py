@@ -21,7 +21,7 @@ from stipp_testing import Process, installed_executable, wait_for  # noqa: E402
 from stipp_planner.bag import BagReader, load_survey, stipp_typestore  # noqa: E402
 from stipp_planner.errors import DataError  # noqa: E402
 from stipp_planner.nodes.evaluate_cli import main as evaluate_main  # noqa: E402
-from stipp_planner.nodes.recorder_node import STREAMS  # noqa: E402
+from stipp_planner.nodes.recorder_node import DEFAULT_STREAMS, STREAMS  # noqa: E402
 
 pytestmark = pytest.mark.ros
 TS = stipp_typestore()
@@ -99,7 +99,9 @@ def test_records_every_topic_raw_and_closes_on_sigint(tmp_path: Path) -> None:
         for c, _, data in rd.messages():
             recorded.setdefault(c.topic, []).append(bytes(data))
         meta_topics = {c.topic for c in rd.connections}
-    assert meta_topics == set(published)
+    # Default streams the fixture does not publish (planner/tree, map_view/*): declared, empty.
+    silent = {f"/{ns}/{s}" for s in DEFAULT_STREAMS if f"/{s}" not in TOPICS}
+    assert silent and meta_topics == set(published) | silent
     for topic, sent in published.items():
         got = recorded[topic]
         # raw: the bytes as published; deep-history streams lose nothing, a latched
@@ -209,7 +211,7 @@ def test_sigterm_closes_the_bag_and_an_empty_one_is_removed(tmp_path: Path) -> N
     finally:
         pub.close()
     with RosbagsReader(split) as rd:  # closed: summary and metadata.yaml written
-        assert rd.message_count == 1 and len(rd.connections) == 9
+        assert rd.message_count == 1 and len(rd.connections) == len(DEFAULT_STREAMS)
 
     empty = _recorder(tmp_path, _ns("empty"), "s4", tag="_empty")
     with empty:

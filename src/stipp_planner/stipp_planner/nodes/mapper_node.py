@@ -90,6 +90,7 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.map_view import MapView
 from stipp_planner.nodes.sample_cdr import decode_sample_array
 from stipp_planner.nodes.world_land import land_mask
 
@@ -249,6 +250,7 @@ class MapperNode(Node):
         self._pub_training = self.create_publisher(SampleArray, ros_io.TOPIC_TRAINING_SET,
                                                    ros_io.QOS_LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._view = MapView(self, self._guard.wrap)  # map_view/*: before survey/config
         ConfigPublisher(self).publish()
         guard = self._guard.wrap  # every callback inside the exception boundary
         # One map for a fleet: every vehicle's samples (docs/graph.md, multi-robot surveys).
@@ -551,6 +553,10 @@ class MapperNode(Node):
                                     stamp=t + self._gate.mission_start)
         self._pub_posterior.publish(msg)
         self._posterior_version = version
+        if self._view.enabled:
+            X, y, _ = self._accepted.arrays(self._gate.mission_start)  # noqa: N806
+            self._view.offer(mean[0], var[0], self._bounds, v["frame_id"],
+                             t + self._gate.mission_start, X, y)
 
     def _publish_training_set(self) -> None:
         self._update()

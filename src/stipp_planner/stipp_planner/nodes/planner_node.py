@@ -18,7 +18,8 @@ generator ``np.random.default_rng([seed, k])``, and publishes
   planned arrival time;
 * ``goal_pose`` (PoseStamped, latched): the next waypoint, for a nav2 bt_navigator;
 * ``planner/tree`` (MarkerArray, latched): the tree's edges (LINE_LIST) and nodes (POINTS),
-  ``z = t * tree_z_scale``;
+  the chosen path and the next goal, ``z = t * tree_z_scale``, coloured by planned time, one
+  hue per vehicle of a fleet (:mod:`~stipp_planner.nodes.plan_markers`);
 * ``planner/status`` (stipp_msgs/PlannerStatus): one per replanning (and one when it holds).
 
 Samples pass the same :class:`~stipp_planner.nodes.common.SampleGate` as the mapper's; poses
@@ -55,15 +56,15 @@ import uuid
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Point, PoseStamped
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import ColorRGBA, Header, String
-from visualization_msgs.msg import Marker, MarkerArray
+from std_msgs.msg import Header, String
+from visualization_msgs.msg import MarkerArray
 
 from stipp_contract import ros_io
 from stipp_contract.callback_guard import CallbackGuard
@@ -71,6 +72,7 @@ from stipp_msgs.msg import PlannerStatus, SampleArray
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.errors import ConfigError, InvalidInputError, StippError
 from stipp_planner.gp.validation import ValueLimits
+from stipp_planner.nodes import plan_markers
 from stipp_planner.nodes.common import (
     ConfigPublisher,
     EarlySamples,
@@ -993,33 +995,10 @@ class PlannerNode(Node):
             level=1 if holding or self._rivals else None,
         ))
 
-    def _tree_markers(self, tree: Any, waypoints: np.ndarray, t_k: float) -> MarkerArray:
-        frame = self._param("frame_id")
-        zs = self._param("tree_z_scale")
-        stamp = self._stamp(t_k)
-        xyt = np.asarray(tree.xyt, dtype=float)
-        parents = np.asarray(tree.parents)
-
-        def point(p: np.ndarray) -> Point:
-            return Point(x=float(p[0]), y=float(p[1]), z=float(p[2] * zs))
-
-        edges = Marker(type=Marker.LINE_LIST, action=Marker.ADD, ns="edges", id=0)
-        nodes = Marker(type=Marker.POINTS, action=Marker.ADD, ns="nodes", id=1)
-        plan = Marker(type=Marker.LINE_STRIP, action=Marker.ADD, ns="plan", id=2)
-        for m in (edges, nodes, plan):
-            m.header.frame_id, m.header.stamp = frame, stamp
-            m.pose.orientation.w = 1.0
-        edges.scale.x = 1.0
-        edges.color = ColorRGBA(r=0.3, g=0.6, b=1.0, a=0.6)
-        nodes.scale.x = nodes.scale.y = 4.0
-        nodes.color = ColorRGBA(r=1.0, g=0.8, b=0.2, a=1.0)
-        plan.scale.x = 3.0
-        plan.color = ColorRGBA(r=1.0, g=0.2, b=0.2, a=1.0)
-        for i in range(1, xyt.shape[0]):
-            edges.points += [point(xyt[parents[i]]), point(xyt[i])]
-        nodes.points = [point(p) for p in xyt]
-        plan.points = [point(xyt[0])] + [point(p) for p in waypoints]
-        return MarkerArray(markers=[edges, nodes, plan])
+    def _tree_markers(self, tree: Any, waypoints: np.ndarray, t_k: float) -> Any:
+        return plan_markers.tree_markers(
+            tree.xyt, tree.parents, waypoints, self._param("frame_id"), self._stamp(t_k),
+            self._param("tree_z_scale"), self._rank, max(len(self._fleet), 1))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -40,6 +40,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
+from visualization_msgs.msg import MarkerArray
 
 from stipp_contract import ros_io
 from stipp_msgs.msg import (
@@ -53,6 +54,7 @@ from stipp_msgs.msg import (
 from stipp_planner.bag import BagWriter, QosSpec, next_split_path
 from stipp_planner.errors import ConfigError, StippError
 from stipp_planner.nodes.common import fleet_namespaces
+from stipp_planner.nodes.map_view import VIEW_STREAMS
 
 __all__ = ["STREAMS", "RecorderNode", "main", "qos_spec"]
 
@@ -74,13 +76,17 @@ STREAMS: dict[str, tuple[type, str, QoSProfile]] = {
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                             history=HistoryPolicy.KEEP_LAST)),
     ros_io.TOPIC_TRAINING_SET: (SampleArray, "stipp_msgs/msg/SampleArray", ros_io.QOS_LATCHED),
+    # What RViz and Foxglove draw (docs/visualisation.md): the tree and the map's views.
+    ros_io.TOPIC_TREE: (MarkerArray, "visualization_msgs/msg/MarkerArray", ros_io.QOS_LATCHED),
+    **VIEW_STREAMS,
     "/clock": (ClockMsg, "rosgraph_msgs/msg/Clock", QoSProfile(depth=100)),
 }
 DEFAULT_STREAMS = [s for s in STREAMS if s not in ("/clock", ros_io.TOPIC_TRAINING_SET)]
 #: Streams each vehicle of a fleet has in its own namespace (the planners latch their
 #: parameters on their namespace's survey/config; field_sim and the mapper on the shared one).
 VEHICLE_STREAMS = (ros_io.TOPIC_SAMPLES, ros_io.TOPIC_POSE, ros_io.TOPIC_WAYPOINTS,
-                   ros_io.TOPIC_GOAL, ros_io.TOPIC_STATUS, ros_io.TOPIC_SURVEY_CONFIG)
+                   ros_io.TOPIC_GOAL, ros_io.TOPIC_STATUS, ros_io.TOPIC_SURVEY_CONFIG,
+                   ros_io.TOPIC_TREE)
 
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
