@@ -31,6 +31,8 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/foxglove", glob("foxglove/*.json")),
+        (f"share/{PACKAGE}/rviz", glob("rviz/*.rviz")),
     ],
     ext_modules=[EXACT_GAIN],
     install_requires=["setuptools"],

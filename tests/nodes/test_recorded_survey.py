@@ -18,6 +18,7 @@ import pytest
 from node_harness import start_node, write_params
 from stipp_testing import installed_executable, wait_for
 from test_survey_graph import FIELD, PLANNER, headless
+from view_checks import check_configs_against_bag, check_mean_image
 
 from stipp_field_sim.field_sim_node import load_field
 from stipp_planner.evaluation.metrics import evaluate_samples
@@ -31,7 +32,9 @@ START = (250.0, 250.0)
 KERNEL = dict(spatial_lengthscale=30.0, temporal_lengthscale=20.0, outputscale=1.0,
               noise_variance=0.01)
 RECORDED = ("samples", "vehicle/pose", "ground_truth", "waypoints", "goal_pose", "posterior",
-            "gp/hyperparameters", "planner/status", "survey/config")
+            "gp/hyperparameters", "planner/status", "survey/config", "planner/tree",
+            "map_view/mean", "map_view/std", "map_view/mean_image", "map_view/std_image",
+            "map_view/samples", "map_view/mean_variance")
 FIELD_SIM_STREAMS = ("samples", "vehicle/pose", "ground_truth", "survey/config")
 
 
@@ -103,6 +106,20 @@ def test_recorded_survey_evaluates_to_the_headless_metrics(tmp_path: Path) -> No
     np.testing.assert_allclose(recorded[:, 1:3], result.samples_X[:, :2], atol=1e-9)
     np.testing.assert_allclose(recorded[:, 0], result.samples_X[:, 2], atol=1e-9)
     np.testing.assert_allclose(recorded[:, 3], result.samples_y, atol=1e-12)
+
+    # The views: the shipped Foxglove layout and RViz config find their topics, with their
+    # types; map_view/mean_image is the posterior mean of the recorded samples.
+    with Reader(splits[0]) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections if c.msgcount}
+    by_topic: dict[str, list] = {}
+    for topic, msg in decoded:
+        by_topic.setdefault(topic, []).append(msg)
+    check_configs_against_bag(types, by_topic, ns)
+    noise = np.array([n for _, n in sorted(
+        (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.noise_variance)
+        for t, m in decoded if t == f"/{ns}/samples")])
+    check_mean_image(by_topic, ns, GPHyperparameters(**KERNEL),
+                     recorded[:, [1, 2, 0, 3]], noise)
 
     # evaluate on the bag = metrics computed directly.
     out = tmp_path / "metrics.json"
