@@ -124,10 +124,15 @@ def test_recorded_survey_evaluates_to_the_headless_metrics(tmp_path: Path) -> No
     # evaluate on the bag = metrics computed directly.
     out = tmp_path / "metrics.json"
     proc = subprocess.run([installed_executable("stipp_planner", "evaluate"), str(bag),
-                           "--json", str(out), "--no-png", "--quiet"],
+                           "--json", str(out), "--no-png", "--quiet", "--animate"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    got = json.loads(out.read_text())["metrics"]
+    doc = json.loads(out.read_text())
+    got = doc["metrics"]
+    from PIL import Image
+
+    with Image.open(doc["gif"]) as gif:  # one frame per time of the survey's grid
+        assert gif.n_frames == FIELD["grid_nt"] == len(got["curves"]["times"])
     field = load_field(FIELD)
     grid = QueryGrid.regular(field.bounds, (0.0, FIELD["t_max"]), nx=FIELD["grid_nx"],
                              ny=FIELD["grid_ny"], nt=FIELD["grid_nt"])

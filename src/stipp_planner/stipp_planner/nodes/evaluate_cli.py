@@ -19,7 +19,9 @@ Usage::
     evaluate bags/demo [--json out.json] [--png out.png] [--spatial-lengthscale 100] ...
 
 Output: JSON (metrics, curves, kernel and its source, the bag's notes) and a PNG report
-(truth, estimate and variance at t_max with the path; RMSE and variance over time). A bad
+(truth, estimate and variance at t_max with the path; RMSE and variance over time); with
+``--animate`` also a GIF beside the PNG: truth, estimate and standard deviation at every time
+of the grid with the path so far, each vehicle of a fleet in its own colour. A bad
 input prints one line ``evaluate: error: ...`` on stderr and exits 1 (2 for bad usage).
 This module is ROS-free: it runs without a ROS installation.
 """
@@ -46,7 +48,7 @@ from stipp_planner.evaluation import MapMetrics, evaluate_map, evaluate_samples,
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.validation import ValueLimits
 
-__all__ = ["evaluate_bag", "main", "parse_args", "write_report_png"]
+__all__ = ["evaluate_bag", "main", "parse_args", "write_animation", "write_report_png"]
 
 _OVERRIDES = ("spatial_lengthscale", "temporal_lengthscale", "outputscale", "noise_variance",
               "spatial_kernel", "spatial_nu", "temporal_kernel", "temporal_nu")
@@ -66,6 +68,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--json", type=Path, help="metrics JSON [default: <bag>.evaluation.json]")
     p.add_argument("--png", type=Path, help="report PNG [default: <bag>.evaluation.png]")
     p.add_argument("--no-png", action="store_true", help="do not draw the report")
+    p.add_argument("--animate", action="store_true",
+                   help="also write an animated GIF of truth, estimate and std over survey "
+                        "time with the path so far, next to the PNG [<bag>.evaluation.gif]")
     for name in _OVERRIDES:
         kind = str if name.endswith("_kernel") else float
         p.add_argument("--" + name.replace("_", "-"), type=kind, dest=name,
@@ -249,6 +254,19 @@ def write_report_png(path: Path, metrics: MapMetrics, rec: SurveyRecording,
     plt.close(fig)
 
 
+def write_animation(path: Path, metrics: MapMetrics, rec: SurveyRecording,
+                    bounds: Sequence[float], title: str) -> int:
+    """The animated report (:func:`~stipp_planner.evaluation.animation.write_survey_gif`).
+
+    Returns:
+        The number of frames: one per time of the evaluation grid.
+    """
+    from stipp_planner.evaluation.animation import write_survey_gif
+
+    return write_survey_gif(path, metrics.times, metrics.mean, metrics.variance, rec.truth,
+                            rec.poses, rec.samples, bounds, title)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns (and exits with) 0 on success, 1 on bad input, 2 on bad usage."""
     args = parse_args(sys.argv[1:] if argv is None else argv)
@@ -272,8 +290,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             if rec.config:
                 title += f", {rec.config.get('planner')} ({rec.config.get('scenario')})"
             write_report_png(png_path, metrics, rec, info["bounds"], title)
+        gif_path = None
+        if args.animate:
+            gif_path = (png_path or _default_output(args.bags[0], ".evaluation.png")
+                        ).with_suffix(".gif")
+            write_animation(gif_path, metrics, rec, info["bounds"],
+                            f"{Path(args.bags[0]).name}: {len(rec.samples)} samples")
         doc["wall_time_s"] = time.perf_counter() - start
         doc["png"] = None if png_path is None else str(png_path)
+        doc["gif"] = None if gif_path is None else str(gif_path)
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps(_json_ready(doc), indent=2, allow_nan=False) + "\n")
     except (StippError, InvalidInputError, DataError) as exc:
@@ -295,6 +320,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"mean variance t_max {m.mean_variance_t_max:.6g}  all {m.mean_variance_all:.6g}")
         print(f"NLPD t_max {m.nlpd_t_max:.6g}  all {m.nlpd_all:.6g}")
         print(f"wrote {json_path}" + (f" and {png_path}" if png_path else "")
+              + (f" and {gif_path}" if gif_path else "")
               + f" in {doc['wall_time_s']:.2f} s")
     return 0
 
