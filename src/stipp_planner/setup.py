@@ -47,6 +47,7 @@ setup(
             "planner = stipp_planner.nodes.planner_node:main",
             "coverage = stipp_planner.nodes.coverage_node:main",
             "recorder = stipp_planner.nodes.recorder_node:main",
+            "live_view = stipp_planner.nodes.live_view_node:main",
             "replay = stipp_planner.nodes.replay_node:main",
             "evaluate = stipp_planner.nodes.evaluate_cli:main",
             "survey = stipp_planner.planning.survey_cli:main",

@@ -26,6 +26,7 @@ NODES = {
     ("stipp_planner", "coverage"): "coverage",
     ("stipp_planner", "recorder"): "recorder",
     ("stipp_planner", "replay"): "replay",
+    ("stipp_planner", "live_view"): "live_view",
 }
 TOOLS = {
     ("stipp_field_sim", "quicklook"),
@@ -87,7 +88,8 @@ def test_node_starts_and_stops(package: str, exe: str, tmp_path: Path) -> None:
     rclpy.init()
     probe = rclpy.create_node("entry_point_probe")
     try:
-        extra = ["-p", f"bag_dir:={tmp_path}"] if exe == "recorder" else []
+        extra = {"recorder": ["-p", f"bag_dir:={tmp_path}"],
+                 "live_view": ["-p", "port:=0"]}.get(exe, [])  # 0: never a busy port
         with Process([installed_executable(package, exe), "--ros-args", "-r",
                       f"__ns:=/{namespace}", *extra], tmp_path / f"{exe}.log") as proc:
             def node_is_up() -> bool:

@@ -56,7 +56,7 @@ from stipp_planner.errors import ConfigError, StippError
 from stipp_planner.nodes.common import fleet_namespaces
 from stipp_planner.nodes.map_view import VIEW_STREAMS
 
-__all__ = ["STREAMS", "RecorderNode", "main", "qos_spec"]
+__all__ = ["STREAMS", "RecorderNode", "main", "qos_spec", "stream_topics"]
 
 #: Stream name (relative topic) -> (message class, ROS type name, subscription/offered QoS).
 STREAMS: dict[str, tuple[type, str, QoSProfile]] = {
@@ -89,6 +89,26 @@ VEHICLE_STREAMS = (ros_io.TOPIC_SAMPLES, ros_io.TOPIC_POSE, ros_io.TOPIC_WAYPOIN
                    ros_io.TOPIC_TREE)
 
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+def stream_topics(streams: list[str], fleet: str) -> list[tuple[str, str]]:
+    """``(stream, topic to subscribe)`` of each stream, a fleet's vehicle streams per vehicle.
+
+    Args:
+        streams: Stream names (keys of :data:`STREAMS`).
+        fleet: The ``fleet`` parameter (vehicle namespaces; '' for one vehicle).
+
+    Raises:
+        ConfigError: If ``fleet`` is malformed.
+    """
+    vehicles = fleet_namespaces(fleet)
+    topics: list[tuple[str, str]] = []
+    for stream in dict.fromkeys(streams):
+        if vehicles and stream in VEHICLE_STREAMS:
+            topics += [(stream, f"{ns}/{stream}") for ns in vehicles]
+        if not vehicles or stream not in VEHICLE_STREAMS or stream == ros_io.TOPIC_SURVEY_CONFIG:
+            topics.append((stream, stream))
+    return topics
 
 
 def qos_spec(profile: QoSProfile) -> QosSpec:
@@ -161,15 +181,7 @@ class RecorderNode(Node):
             self._bag = BagWriter(
                 self.bag_path, chunk_bytes=values["chunk_bytes"],
                 flush_interval=values["flush_interval"], fsync=values["fsync"])
-            fleet = fleet_namespaces(values["fleet"])
-            topics: list[tuple[str, str]] = []  # (stream, topic to subscribe)
-            for stream in dict.fromkeys(streams):
-                if fleet and stream in VEHICLE_STREAMS:
-                    topics += [(stream, f"{ns}/{stream}") for ns in fleet]
-                if not fleet or stream not in VEHICLE_STREAMS or \
-                        stream == ros_io.TOPIC_SURVEY_CONFIG:
-                    topics.append((stream, stream))
-            for stream, topic in topics:
+            for stream, topic in stream_topics(streams, values["fleet"]):
                 msg_cls, msgtype, qos = STREAMS[stream]
                 sub = self.create_subscription(
                     msg_cls, topic, lambda data, t=topic: self._on_message(t, data), qos,
