@@ -13,7 +13,8 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 import yaml
-from node_harness import Probe, start_node, write_params
+from diagnostic_msgs.msg import DiagnosticArray
+from node_harness import Probe, diagnostics_values, start_node, write_params
 from stipp_testing import Process
 
 from stipp_contract import ros_io
@@ -44,6 +45,7 @@ class Views:
                     for topic, (cls, _, qos) in mv.VIEW_STREAMS.items()}
         self.posterior = probe.record(FieldGrid, f"/{NS}/posterior", ros_io.QOS_LATCHED)
         self.config = probe.record(SurveyConfig, f"/{NS}/survey/config", ros_io.QOS_LATCHED)
+        self.diag = probe.record(DiagnosticArray, "/diagnostics", 10)
 
 
 @pytest.fixture(scope="module")
@@ -152,3 +154,21 @@ def test_bad_range_is_refused(views: Views) -> None:
     result = views.probe.set_parameter(f"/{NS}/mapper", "map_view_mean_range", [1.0, 0.0])
     assert not result.successful
     assert "map_view_mean_range must be [low, high]" in result.reason
+
+
+def test_a_grid_over_the_size_limit_is_skipped_and_counted(views: Views) -> None:
+    assert views.probe.set_parameter(f"/{NS}/mapper", "map_view_max_cells", NX * NY - 1
+                                     ).successful
+    try:
+        def skipped() -> bool:
+            return int(diagnostics_values(views.diag, f"/{NS}/mapper: samples")
+                       .get("map_view_skipped", "0")) > 0
+        views.probe.wait(skipped, 60, "map_view_skipped > 0 on /diagnostics", (views.proc,))
+        # The cloud and the curve are still published, the grids are not.
+        n_grids, n_clouds = (len(views.got[t]) for t in (mv.TOPIC_MEAN, mv.TOPIC_SAMPLES))
+        views.probe.wait(lambda: len(views.got[mv.TOPIC_SAMPLES]) > n_clouds + 1, 60,
+                         "two more clouds", (views.proc,))
+        assert len(views.got[mv.TOPIC_MEAN]) <= n_grids + 1  # one may have been in flight
+        assert "grids not published" in views.proc.output()
+    finally:
+        views.probe.set_parameter(f"/{NS}/mapper", "map_view_max_cells", 250_000)

@@ -39,3 +39,9 @@
     max_abs_value: 1.0e+6           # |value| above: rejected as implausible (fill values, DBL_MAX)
     max_abs_coordinate: 1.0e+9      # |x|, |y| above: rejected as implausible [map units]
     max_memory_mb: 4096.0           # refuse a posterior grid that would need more [MiB]
+    map_view: true                  # map_view/*: the posterior as OccupancyGrid, Image, PointCloud2 (docs/visualisation.md)
+    map_view_period: 1.0            # [s wall] least time between two map_view updates
+    map_view_mean_range: [-2.0, 2.0]  # mean drawn as OccupancyGrid 0..100 over this [field units]
+    map_view_std_range: [0.0, 1.0]  # std drawn as OccupancyGrid 0..100 over this [field units]
+    map_view_max_cells: 250000      # larger grids are not published on map_view (counted)
+    map_view_max_samples: 100000    # newest samples in map_view/samples

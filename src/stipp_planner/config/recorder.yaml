@@ -7,7 +7,9 @@
     bag_name: ""                    # "" = survey_<date>_<time>; a fixed name makes a restarted
                                     # recorder continue into split k + 1 of the same survey
     streams: [samples, vehicle/pose, ground_truth, waypoints, goal_pose, posterior,
-              gp/hyperparameters, planner/status, survey/config]
+              gp/hyperparameters, planner/status, survey/config,
+              planner/tree, map_view/mean, map_view/std, map_view/mean_image,  # the views
+              map_view/std_image, map_view/samples, map_view/mean_variance]  # (visualisation.md)
     record_clock: false             # also record /clock
     flush_interval: 1.0             # [s wall] what a SIGKILL can lose at most
     chunk_bytes: 65536              # [bytes] MCAP chunk size before it is closed

@@ -19,6 +19,9 @@ Topics and services (relative names, ``docs/graph.md``):
   refuses is split so only the refused samples are dropped (``gp_refused``);
 * publishes ``posterior`` (stipp_msgs/FieldGrid, latched): mean and variance at the current
   survey time on the ``grid_nx x grid_ny`` evaluation grid, at most every ``posterior_period``;
+* publishes ``map_view/*`` (OccupancyGrid mean and std, 32FC1 images, the samples as a
+  PointCloud2, the mean variance): the same posterior as standard messages for RViz and
+  Foxglove, at most every ``map_view_period`` (:mod:`~stipp_planner.nodes.map_view`);
 * publishes ``gp/hyperparameters`` (latched) at start and after every refit, and
   ``training_set`` (stipp_msgs/SampleArray, latched): every accepted sample, at most every
   ``training_set_period`` and only while it has a subscriber (a late one gets it within a
@@ -591,6 +594,7 @@ class MapperNode(Node):
         # received = accepted + every rejection reason + held_for_clock (a test checks it)
         counts["received"] = self._received
         counts["posterior_skipped_memory"] = self._posterior_skipped
+        counts["map_view_skipped"] = self._view.skipped  # grids > map_view_max_cells
         counts.update(self._guard.diagnostics())
         for key, values in (("update_latency_ms", self._latency),
                             ("update_compute_ms_per_sample", self._compute)):
