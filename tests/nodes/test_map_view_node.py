@@ -172,3 +172,17 @@ def test_a_grid_over_the_size_limit_is_skipped_and_counted(views: Views) -> None
         assert "grids not published" in views.proc.output()
     finally:
         views.probe.set_parameter(f"/{NS}/mapper", "map_view_max_cells", 250_000)
+
+
+def test_map_view_false_stops_the_views(views: Views) -> None:
+    assert views.probe.set_parameter(f"/{NS}/mapper", "map_view", False).successful
+    try:
+        n_posteriors = len(views.posterior)
+        views.probe.wait(lambda: len(views.posterior) > n_posteriors + 5, 60,
+                         "five more posteriors", (views.proc,))
+        n_clouds = len(views.got[mv.TOPIC_SAMPLES])
+        views.probe.wait(lambda: len(views.posterior) > n_posteriors + 10, 60,
+                         "five more posteriors", (views.proc,))
+        assert len(views.got[mv.TOPIC_SAMPLES]) == n_clouds  # none while off
+    finally:
+        views.probe.set_parameter(f"/{NS}/mapper", "map_view", True)
