@@ -11,6 +11,7 @@ completes.
 
 from __future__ import annotations
 
+import colorsys
 import re
 import signal
 from pathlib import Path
@@ -22,6 +23,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 from node_harness import Probe, diagnostics_values, path_rows, start_node, write_params
 from stipp_testing import Process
+from visualization_msgs.msg import MarkerArray
 
 from stipp_contract import ros_io
 from stipp_field_sim.field_sim_node import load_field
@@ -33,6 +35,7 @@ from stipp_planner.nodes.fleet_layout import (
     fleet_planner_parameters,
     robot_namespaces,
 )
+from stipp_planner.nodes.plan_markers import vehicle_hue
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet import FleetResult
 from stipp_planner.planning.fleet_survey import run_fleet
@@ -77,6 +80,8 @@ class Fleet:
                       for ns in self.names]
         self.status = [probe.record(PlannerStatus, f"{ns}/planner/status", ros_io.QOS_HISTORY,
                                     f"{ns}p") for ns in self.names]
+        self.trees = [probe.record(MarkerArray, f"{ns}/planner/tree", ros_io.QOS_LATCHED,
+                                   f"{ns}tree") for ns in self.names]
         self.training = probe.record(SampleArray, f"/{outer}/training_set", ros_io.QOS_LATCHED,
                                      f"{outer}t")
         fp = write_params(tmp / f"{outer}_field_sim.yaml", "field_sim", seed=seed, t_max=t_max,
@@ -182,6 +187,13 @@ def test_two_vehicle_lockstep_graph_repeats_the_headless_fleet(tmp_path: Path,
             (pending[0] if pending else []), log0
         assert re.findall(r"t_(\d) = [\d.]+ s: .*pending points", log1) == \
             (pending[1] if pending else []), log1
+        # planner/tree: each vehicle's markers in its own hue, darkest at the root (t_k).
+        for i in range(2):
+            probe.wait(lambda i=i: bool(fleet.trees[i]), 20, f"vehicle {i}'s planner/tree")
+            root = fleet.trees[i][-1].markers[1].colors[0]
+            hue, _, value = colorsys.rgb_to_hsv(root.r, root.g, root.b)
+            assert hue == pytest.approx(vehicle_hue(i, 2), abs=1e-3)
+            assert value == pytest.approx(0.45, abs=1e-3)
         if coordination == "independent":
             assert "waiting for the plans" not in log1, log1
             return  # the mapper and recorder run in the sequential case only
