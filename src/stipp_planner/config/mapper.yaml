@@ -42,3 +42,9 @@
     pose_source: pose               # pose (PoseStamped on vehicle/pose) | navsat (NavSatFix on vehicle/fix; docs/gps.md)
     datum: []                       # map origin [latitude, longitude] [deg]; required with navsat or an area
     area: ""                        # lat/lon survey area: box:LAT_MIN,LAT_MAX,LON_MIN,LON_MAX | geojson:PATH | plan:PATH
+    map_view: true                  # map_view/*: the posterior as OccupancyGrid, Image, PointCloud2 (docs/visualisation.md)
+    map_view_period: 1.0            # [s wall] least time between two map_view updates
+    map_view_mean_range: [-2.0, 2.0]  # mean drawn as OccupancyGrid 0..100 over this [field units]
+    map_view_std_range: [0.0, 1.0]  # std drawn as OccupancyGrid 0..100 over this [field units]
+    map_view_max_cells: 250000      # larger grids are not published on map_view (counted)
+    map_view_max_samples: 100000    # newest samples in map_view/samples

@@ -19,6 +19,9 @@ Topics and services (relative names, ``docs/graph.md``):
   refuses is split so only the refused samples are dropped (``gp_refused``);
 * publishes ``posterior`` (stipp_msgs/FieldGrid, latched): mean and variance at the current
   survey time on the ``grid_nx x grid_ny`` evaluation grid, at most every ``posterior_period``;
+* publishes ``map_view/*`` (OccupancyGrid mean and std, 32FC1 images, the samples as a
+  PointCloud2, the mean variance): the same posterior as standard messages for RViz and
+  Foxglove, at most every ``map_view_period`` (:mod:`~stipp_planner.nodes.map_view`);
 * publishes ``gp/hyperparameters`` (latched) at start and after every refit, and
   ``training_set`` (stipp_msgs/SampleArray, latched): every accepted sample, at most every
   ``training_set_period`` and only while it has a subscriber (a late one gets it within a
@@ -91,6 +94,7 @@ from stipp_planner.nodes.common import (
     sim_clock_unset,
 )
 from stipp_planner.nodes.geo_frame import GeoFrame
+from stipp_planner.nodes.map_view import MapView
 from stipp_planner.nodes.sample_cdr import decode_sample_array
 from stipp_planner.nodes.world_land import land_mask
 
@@ -251,6 +255,7 @@ class MapperNode(Node):
         self._pub_training = self.create_publisher(SampleArray, ros_io.TOPIC_TRAINING_SET,
                                                    ros_io.QOS_LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._view = MapView(self, self._guard.wrap)  # map_view/*: before survey/config
         ConfigPublisher(self).publish()
         guard = self._guard.wrap  # every callback inside the exception boundary
         # One map for a fleet: every vehicle's samples (docs/graph.md, multi-robot surveys).
@@ -553,6 +558,10 @@ class MapperNode(Node):
                                     stamp=t + self._gate.mission_start)
         self._pub_posterior.publish(msg)
         self._posterior_version = version
+        if self._view.enabled:
+            X, y, _ = self._accepted.arrays(self._gate.mission_start)  # noqa: N806
+            self._view.offer(mean[0], var[0], self._bounds, v["frame_id"],
+                             t + self._gate.mission_start, X, y)
 
     def _publish_training_set(self) -> None:
         self._update()
@@ -588,6 +597,7 @@ class MapperNode(Node):
         # received = accepted + every rejection reason + held_for_clock (a test checks it)
         counts["received"] = self._received
         counts["posterior_skipped_memory"] = self._posterior_skipped
+        counts["map_view_skipped"] = self._view.skipped  # grids > map_view_max_cells
         counts.update(self._guard.diagnostics())
         for key, values in (("update_latency_ms", self._latency),
                             ("update_compute_ms_per_sample", self._compute)):

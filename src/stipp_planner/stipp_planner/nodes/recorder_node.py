@@ -40,6 +40,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
+from visualization_msgs.msg import MarkerArray
 
 from stipp_contract import ros_io
 from stipp_msgs.msg import (
@@ -53,8 +54,9 @@ from stipp_msgs.msg import (
 from stipp_planner.bag import BagWriter, QosSpec, next_split_path
 from stipp_planner.errors import ConfigError, StippError
 from stipp_planner.nodes.common import fleet_namespaces
+from stipp_planner.nodes.map_view import VIEW_STREAMS
 
-__all__ = ["STREAMS", "RecorderNode", "main", "qos_spec"]
+__all__ = ["STREAMS", "RecorderNode", "main", "qos_spec", "stream_topics"]
 
 #: Stream name (relative topic) -> (message class, ROS type name, subscription/offered QoS).
 STREAMS: dict[str, tuple[type, str, QoSProfile]] = {
@@ -74,15 +76,39 @@ STREAMS: dict[str, tuple[type, str, QoSProfile]] = {
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                             history=HistoryPolicy.KEEP_LAST)),
     ros_io.TOPIC_TRAINING_SET: (SampleArray, "stipp_msgs/msg/SampleArray", ros_io.QOS_LATCHED),
+    # What RViz and Foxglove draw (docs/visualisation.md): the tree and the map's views.
+    ros_io.TOPIC_TREE: (MarkerArray, "visualization_msgs/msg/MarkerArray", ros_io.QOS_LATCHED),
+    **VIEW_STREAMS,
     "/clock": (ClockMsg, "rosgraph_msgs/msg/Clock", QoSProfile(depth=100)),
 }
 DEFAULT_STREAMS = [s for s in STREAMS if s not in ("/clock", ros_io.TOPIC_TRAINING_SET)]
 #: Streams each vehicle of a fleet has in its own namespace (the planners latch their
 #: parameters on their namespace's survey/config; field_sim and the mapper on the shared one).
 VEHICLE_STREAMS = (ros_io.TOPIC_SAMPLES, ros_io.TOPIC_POSE, ros_io.TOPIC_WAYPOINTS,
-                   ros_io.TOPIC_GOAL, ros_io.TOPIC_STATUS, ros_io.TOPIC_SURVEY_CONFIG)
+                   ros_io.TOPIC_GOAL, ros_io.TOPIC_STATUS, ros_io.TOPIC_SURVEY_CONFIG,
+                   ros_io.TOPIC_TREE)
 
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+def stream_topics(streams: list[str], fleet: str) -> list[tuple[str, str]]:
+    """``(stream, topic to subscribe)`` of each stream, a fleet's vehicle streams per vehicle.
+
+    Args:
+        streams: Stream names (keys of :data:`STREAMS`).
+        fleet: The ``fleet`` parameter (vehicle namespaces; '' for one vehicle).
+
+    Raises:
+        ConfigError: If ``fleet`` is malformed.
+    """
+    vehicles = fleet_namespaces(fleet)
+    topics: list[tuple[str, str]] = []
+    for stream in dict.fromkeys(streams):
+        if vehicles and stream in VEHICLE_STREAMS:
+            topics += [(stream, f"{ns}/{stream}") for ns in vehicles]
+        if not vehicles or stream not in VEHICLE_STREAMS or stream == ros_io.TOPIC_SURVEY_CONFIG:
+            topics.append((stream, stream))
+    return topics
 
 
 def qos_spec(profile: QoSProfile) -> QosSpec:
@@ -155,15 +181,7 @@ class RecorderNode(Node):
             self._bag = BagWriter(
                 self.bag_path, chunk_bytes=values["chunk_bytes"],
                 flush_interval=values["flush_interval"], fsync=values["fsync"])
-            fleet = fleet_namespaces(values["fleet"])
-            topics: list[tuple[str, str]] = []  # (stream, topic to subscribe)
-            for stream in dict.fromkeys(streams):
-                if fleet and stream in VEHICLE_STREAMS:
-                    topics += [(stream, f"{ns}/{stream}") for ns in fleet]
-                if not fleet or stream not in VEHICLE_STREAMS or \
-                        stream == ros_io.TOPIC_SURVEY_CONFIG:
-                    topics.append((stream, stream))
-            for stream, topic in topics:
+            for stream, topic in stream_topics(streams, values["fleet"]):
                 msg_cls, msgtype, qos = STREAMS[stream]
                 sub = self.create_subscription(
                     msg_cls, topic, lambda data, t=topic: self._on_message(t, data), qos,
