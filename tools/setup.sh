@@ -2,7 +2,8 @@
 # One-command setup of the stipp workspace on a fresh Debian 12 / CPython 3.11 machine:
 #   1. a venv in .venv with the pinned dependencies of requirements.lock (ROS 2 Jazzy wheels, torch CPU, ...),
 #   2. the CMake include-path fix the ROS wheels need for a custom interface build,
-#   3. colcon build of the workspace (stipp_msgs, stipp_field_sim, stipp_planner) into install/.
+#   3. colcon build of the workspace (stipp_msgs, stipp_field_sim, stipp_planner, and nav2_msgs
+#      where no nav2_msgs is installed) into install/.
 # Idempotent: a second run checks the lock's hash, skips pip, and lets colcon rebuild only what changed.
 set -eo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -38,9 +39,24 @@ fi
 
 # shellcheck disable=SC1091
 source "$ROOT/tools/stipp_env.sh"
+# nav2_msgs: Nav2's own where one is installed (a ROS install with Nav2), else the workspace's
+# fallback copy of its Jazzy action definitions (src/nav2_msgs).
+skip=()
+nav2_msgs_prefix=""
+IFS=':' read -r -a _prefixes <<< "${AMENT_PREFIX_PATH:-}"
+for _p in "${_prefixes[@]}"; do
+  case "$_p" in "$ROOT/install"|"$ROOT/install/"*) continue ;; esac
+  if [ -e "$_p/share/ament_index/resource_index/packages/nav2_msgs" ]; then nav2_msgs_prefix="$_p"; break; fi
+done
+if [ -n "$nav2_msgs_prefix" ]; then
+  skip=(--packages-skip nav2_msgs)
+  say "nav2_msgs: using the installed one in $nav2_msgs_prefix (src/nav2_msgs not built)"
+else
+  say "nav2_msgs: none installed; building the workspace's Jazzy copy (src/nav2_msgs)"
+fi
 say "colcon build (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, discovery $ROS_AUTOMATIC_DISCOVERY_RANGE)"
 mkdir -p "$ROOT/log"
 start=$(date +%s)
-colcon build --base-paths src --event-handlers console_cohesion- summary- status- \
+colcon build --base-paths src "${skip[@]}" --event-handlers console_cohesion- summary- status- \
   > "$ROOT/log/colcon-build.last.log" 2>&1 || { mkdir -p "$ROOT/log"; cat "$ROOT/log/colcon-build.last.log"; say "error: colcon build failed (log above)"; exit 1; }
 say "colcon build done in $(( $(date +%s) - start )) s; workspace in install/"

@@ -15,6 +15,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <!-- stipp_msgs: the messages and the shared contract (stipp_contract) -->
   <exec_depend>stipp_msgs</exec_depend>
+  <exec_depend>nav2_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-xarray</exec_depend>

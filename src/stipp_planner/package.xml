@@ -16,6 +16,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <!-- stipp_msgs: the messages and the shared contract (stipp_contract). -->
   <exec_depend>stipp_msgs</exec_depend>
+  <exec_depend>nav2_msgs</exec_depend>
   <!-- No stipp_field_sim: the planner, mapper, coverage, recorder, replay and evaluate nodes do
        not import it (tests/nodes/test_without_simulator.py runs planner and mapper without it).
        The simulated commands (survey, experiments, fleet), land_mask 'ocean' / 'netcdf:' and

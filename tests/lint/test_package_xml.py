@@ -11,9 +11,9 @@ ROOT = Path(__file__).resolve().parents[2]
 PACKAGE_XMLS = sorted((ROOT / "src").glob("*/package.xml"))
 
 
-def test_all_three_packages_present() -> None:
+def test_all_four_packages_present() -> None:
     names = {p.parent.name for p in PACKAGE_XMLS}
-    assert names == {"stipp_msgs", "stipp_field_sim", "stipp_planner"}
+    assert names == {"stipp_msgs", "stipp_field_sim", "stipp_planner", "nav2_msgs"}
 
 
 @pytest.mark.parametrize("path", PACKAGE_XMLS, ids=lambda p: p.parent.name)
@@ -24,7 +24,7 @@ def test_package_xml(path: Path) -> None:
     for tag in ("version", "description", "maintainer", "license"):
         assert (root.findtext(tag) or "").strip(), f"{path}: <{tag}> is empty"
     build_type = root.findtext("export/build_type")
-    if path.parent.name == "stipp_msgs":
+    if path.parent.name in ("stipp_msgs", "nav2_msgs"):  # interface packages
         assert build_type == "ament_cmake"
         assert root.findtext("member_of_group") == "rosidl_interface_packages"
         assert "rosidl_default_generators" in [e.text for e in root.iter("buildtool_depend")]
