@@ -85,6 +85,21 @@ def test_planner_yaml_has_the_paper_defaults() -> None:
     assert differing == {"max_wall_time": (30.0, defaults["max_wall_time"])}
 
 
+def test_planner_robot_yaml_is_planner_yaml_with_anytime_batched_growth(
+        declared: dict[str, dict[str, Parameter]]) -> None:
+    path = INSTALL / "stipp_planner/share/stipp_planner/config/planner_robot.yaml"
+    robot = section(path, "planner")
+    check_types(robot, declared["planner"], str(path))
+    lockstep = section(ROOT / "src/stipp_planner/config/planner.yaml", "planner")
+    assert set(robot) == set(lockstep)
+    differing = {k: robot[k] for k in robot if robot[k] != lockstep[k]}
+    assert differing == {"max_iterations": 100_000_000, "max_wall_time": 2.0,
+                         "max_nodes": 8000, "batch_size": 16}
+    assert robot["max_wall_time"] < robot["replanning_interval"]
+    PlannerConfig(**{k: robot[k] for k in PlannerConfig().to_mapping()
+                     if k in robot and k != "stop_rules"})  # a valid configuration
+
+
 def test_field_sim_yaml_has_the_simulator_defaults() -> None:
     from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig
 

@@ -68,3 +68,7 @@
     max_planning_samples: 2000      # long missions: a plan uses at most the newest 2,000
     planning_window_epsilon: 0.0    # in (0, 1): also drop samples less correlated in time
     max_memory_mb: 4096.0           # refuse grids / trees whose arrays would need more [MiB]
+    output: topics                  # topics | navigate_through_poses | follow_waypoints (docs/nav2.md)
+    action_name: ""                 # the action server; "": Nav2's navigate_through_poses / follow_waypoints
+    goal_retry_period: 2.0          # [s wall] before resending a failed goal / between checks for a server
+    goal_max_retries: 3             # resends of one plan after its goal failed

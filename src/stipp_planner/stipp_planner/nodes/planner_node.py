@@ -81,6 +81,7 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_parameters
 from stipp_planner.nodes.world_land import land_mask, planning_water
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_rules import COORDINATIONS, plan_one
@@ -324,6 +325,7 @@ class PlannerNode(Node):
             if name == "stop_rules":
                 default = list(default)
             d(self, name, default, desc, low, high)
+        declare_goal_parameters(self)
         self._config = check_node_parameters(self._values())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -390,6 +392,7 @@ class PlannerNode(Node):
                                                ros_io.QOS_LATCHED)
         self._pub_status = self.create_publisher(PlannerStatus, ros_io.TOPIC_STATUS,
                                                  ros_io.QOS_LATCHED)
+        self._goals = Nav2GoalSender(self, self._pub_status)  # output: a Nav2 action
         self._pub_claim = self.create_publisher(String, TOPIC_CLAIM, ros_io.QOS_LATCHED)
         self._pub_claim.publish(String(data=f"{self._claim[0]} {self._claim[1]}"))
         from diagnostic_msgs.msg import DiagnosticArray
@@ -773,6 +776,7 @@ class PlannerNode(Node):
         if decision.action == "done":
             self.get_logger().info(f"mission time t_max = {self._config.t_max:g} s reached; "
                                    "no further replanning")
+            self._goals.end_mission()
         elif decision.action == "hold":
             self._publish_hold(decision.k, decision.t_k)
         elif decision.action == "plan":
@@ -886,6 +890,7 @@ class PlannerNode(Node):
                                         start=(job.state.x, job.state.y))
         self._pub_path.publish(path)
         self._pub_goal.publish(path.poses[0])
+        self._goals.send_plan(k, path)
         self._publish_fleet_plan(t_k, waypoints)
         tree = getattr(planner, "last_tree", None)
         if tree is not None:
@@ -928,6 +933,7 @@ class PlannerNode(Node):
                 report.predicted_variance if report.predicted_variance is not None else math.nan
             )
             status.stop_reason = str(report.stop_reason or "")
+        self._goals.fill(status)
         ros_io.publish_latest(self._pub_status, status)
 
     # One planner per vehicle ----------------------------------------------------------
@@ -982,6 +988,7 @@ class PlannerNode(Node):
             counts["fleet_turns_skipped"] = self._turns.skipped_total
             counts["fleet_silent"] = len(self._turns.silent)
         counts.update(self._guard.diagnostics())
+        counts.update(self._goals.diagnostics())
         holding = self._schedule.holding
         message = ("holding the last plan: no samples" if holding else
                    f"{self._gate.counts['accepted']} accepted, {self._gate.rejected} rejected")
