@@ -433,6 +433,8 @@ def unknown_parameter_overrides(node: Any) -> str:
     """
     import difflib
 
+    if getattr(node, "configured", True) is False:
+        return ""  # a managed node not configured yet: it checks when it configures
     overrides = getattr(node, "_parameter_overrides", {})
     unknown = sorted(n for n in overrides
                      if not n.startswith("qos_overrides.") and not node.has_parameter(n))

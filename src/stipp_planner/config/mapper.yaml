@@ -39,3 +39,4 @@
     max_abs_value: 1.0e+6           # |value| above: rejected as implausible (fill values, DBL_MAX)
     max_abs_coordinate: 1.0e+9      # |x|, |y| above: rejected as implausible [map units]
     max_memory_mb: 4096.0           # refuse a posterior grid that would need more [MiB]
+    autostart: true                 # configure + activate at start; false: a managed node (docs/nav2.md)

@@ -74,3 +74,4 @@
     action_name: ""                 # the action server; "": Nav2's navigate_through_poses / follow_waypoints
     goal_retry_period: 2.0          # [s wall] before resending a failed goal / between checks for a server
     goal_max_retries: 3             # resends of one plan after its goal failed
+    autostart: true                 # configure + activate at start; false: a managed node (docs/nav2.md)

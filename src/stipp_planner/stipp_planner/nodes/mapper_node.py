@@ -60,7 +60,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
@@ -90,6 +89,7 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.sample_cdr import decode_sample_array
 from stipp_planner.nodes.world_land import land_mask
 
@@ -127,11 +127,14 @@ def check_bounds(bounds: Any) -> tuple[float, float, float, float]:
     return (b[0], b[1], b[2], b[3])
 
 
-class MapperNode(Node):
+class MapperNode(ManagedNode):
     """Spatiotemporal GP mapper (see the module docstring)."""
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("mapper", **kwargs)
+        super().__init__("mapper", **kwargs)  # a managed node: autostart runs _allocate
+
+    def _allocate(self) -> None:
+        """Configure: parameters, publishers, subscriptions, timers, state (nodes.managed)."""
         d = ros_io.declare
         d(self, "frame_id", "map", "map frame samples must be expressed in")
         d(self, "bounds", [0.0, 500.0, 0.0, 500.0],

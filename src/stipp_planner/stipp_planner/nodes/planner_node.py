@@ -59,7 +59,6 @@ from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import OccupancyGrid, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import ColorRGBA, Header, String
@@ -81,6 +80,7 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_parameters
 from stipp_planner.nodes.world_land import land_mask, planning_water
 from stipp_planner.planning.config import PlannerConfig
@@ -261,11 +261,16 @@ def _run_job(job: _Job) -> None:
     job.done.set()
 
 
-class PlannerNode(Node):
+class PlannerNode(ManagedNode):
     """Receding-horizon informative planner (see the module docstring)."""
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("planner", **kwargs)
+        self._stopping = threading.Event()  # destroy_node reads these in every state
+        self._job: _Job | None = None
+        super().__init__("planner", **kwargs)  # a managed node: autostart runs _allocate
+
+    def _allocate(self) -> None:
+        """Configure: parameters, publishers, subscriptions, timers, state (nodes.managed)."""
         defaults = PlannerConfig()
         d = ros_io.declare
         d(self, "planner", "IIG-ST", "planner: IIG-ST | IIG | IIG-ST-adaptive")
