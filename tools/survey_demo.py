@@ -133,6 +133,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--coordination", default="sequential",
                         choices=["sequential", "independent"],
                         help="fleet planners: plans exchanged in order, or independent")
+    parser.add_argument("--vehicle-input", default="waypoints",
+                        choices=["waypoints", "navigate_through_poses", "follow_waypoints"],
+                        help="what the simulated vehicle follows: the waypoints topic or a Nav2 "
+                             "action (field_sim serves it, the planners send goals)")
     args = parser.parse_args(argv)
     if args.robots < 1:
         parser.error(f"--robots must be >= 1, got {args.robots}")
@@ -165,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
                                "--params-file", params("stipp_planner", "mapper.yaml"), *sim_time,
                                *mapper_args])
         planner_overrides = [a for p in args.extra_planner_param for a in ("-p", p)]
+        if args.vehicle_input != "waypoints":
+            planner_overrides += ["-p", f"output:={args.vehicle_input}"]
         for i, name in enumerate(planners):
             own = (["-r", f"__ns:={names[i]}", *as_arguments(fleet_planner_parameters(
                 "", args.robots, i, args.seed, args.coordination))] if fleet
@@ -177,7 +183,8 @@ def main(argv: list[str] | None = None) -> int:
         graph.start("field_sim", [exe("stipp_field_sim", "field_sim"), "--ros-args",
                                   "--params-file", params("stipp_field_sim", "field_sim.yaml"),
                                   "-p", f"seed:={args.seed}", "-p", "exit_when_done:=true",
-                                  "-p", f"robots:={args.robots}"])
+                                  "-p", f"robots:={args.robots}",
+                                  "-p", f"vehicle_input:={args.vehicle_input}"])
         print(f"[survey] graph started: {', '.join(graph.procs)}; surveying (lockstep)...")
         while graph.procs["field_sim"].poll() is None:
             graph.check_alive("recorder", "mapper", *planners)

@@ -134,7 +134,8 @@ def test_launch_file_arguments_and_targets() -> None:
         if func == "Node":
             executables.add((ast.literal_eval(kw["package"]), ast.literal_eval(kw["executable"])))
     assert set(arguments) == {"namespace", "scenario", "planner", "seed", "use_sim_time",
-                              "params_file", "record", "robots", "coordination"}
+                              "params_file", "record", "robots", "coordination",
+                              "vehicle_input"}
     assert executables == {("stipp_field_sim", "field_sim"), ("stipp_planner", "mapper"),
                            ("stipp_planner", "planner"), ("stipp_planner", "coverage"),
                            ("stipp_planner", "recorder")}

@@ -23,6 +23,7 @@
     planner: IIG-ST                 # recorded in survey/config only
     noise_variance: 0.01            # sensor noise variance [field units^2]
     clock_mode: lockstep            # lockstep (deterministic) | realtime
+    vehicle_input: waypoints        # waypoints (topic) | navigate_through_poses | follow_waypoints (Nav2 actions)
     realtime_factor: 1.0            # realtime mode: sim s per wall s
     lockstep_timeout: 30.0          # [s wall] wait for the plan of t_k, then keep the last one
     planner_wait_timeout: 120.0     # [s wall] wait for a planner to appear before starting

@@ -72,6 +72,7 @@ from stipp_contract.sample import Sample
 from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig
 from stipp_field_sim.field import ScalarField
 from stipp_field_sim.fleet_starts import circle_starts
+from stipp_field_sim.nav2_vehicle_server import topic_handler, vehicle_action_servers
 from stipp_field_sim.resources import advection_diffusion_bytes
 from stipp_field_sim.sensor import PointSensor
 from stipp_field_sim.vehicle import Budget, Vehicle
@@ -308,6 +309,8 @@ class FieldSimNode(Node):
         d(self, "noise_variance", 0.01, "sensor noise variance [field units^2], > 0",
           1e-12, 1e12, read_only=True)
         d(self, "clock_mode", "lockstep", "lockstep | realtime", read_only=True)
+        d(self, "vehicle_input", "waypoints", "what the vehicles follow: waypoints (the topic) | "
+          "navigate_through_poses | follow_waypoints (served as Nav2 actions)", read_only=True)
         d(self, "realtime_factor", 1.0, "sim seconds per wall second in realtime mode",
           1e-3, 1e4)
         d(self, "lockstep_timeout", 30.0,
@@ -379,10 +382,13 @@ class FieldSimNode(Node):
         # Every callback but the one-shot world build (which exits 2 on failure) inside the
         # exception boundary: counted as callback_errors on /diagnostics, the node keeps going.
         self._guard = CallbackGuard(self.get_logger())
-        on_path = self._guard.wrap("waypoints", self._on_path)
+        on_path = topic_handler(self._p("vehicle_input"),
+                                self._guard.wrap("waypoints", self._on_path))
         self._robots = [_Robot(self, i, ns, plans_qos, on_path)
                         for i, ns in enumerate(robot_namespaces(self._p("robots")))]
 
+        self._action_servers = vehicle_action_servers(self, self._p("vehicle_input"),
+                                                      self._robots, self._on_path, lambda: self._t)
         self._counts = {f"path_rejected_{r}": 0 for r in PATH_REJECT_REASONS}
         self._counts.update(paths_accepted=0, lockstep_timeouts=0, samples_published=0)
         self._field: ScalarField | None = None
@@ -606,6 +612,8 @@ class FieldSimNode(Node):
     def _tick(self) -> None:
         if self._state in ("loading", "failed"):
             return
+        for server in self._action_servers:
+            server.step()
         if self._state == "done":
             if time.monotonic() - self._last_clock_wall > 0.5:
                 self._publish_clock(self._t)

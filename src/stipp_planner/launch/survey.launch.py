@@ -95,6 +95,12 @@ def _nodes(context: LaunchContext) -> list[object]:
     record = arg("record").lower() in ("true", "1", "yes")
     params_file, seed = arg("params_file"), int(arg("seed"))
     robots, coordination = int(arg("robots")), arg("coordination")
+    vehicle_input = arg("vehicle_input")
+    if vehicle_input not in ("waypoints", "navigate_through_poses", "follow_waypoints"):
+        raise RuntimeError(f"vehicle_input must be waypoints, navigate_through_poses or "
+                           f"follow_waypoints, got {vehicle_input!r}")
+    # The vehicle follows Nav2 goals: field_sim serves the action, the planner sends them.
+    action = {} if vehicle_input == "waypoints" else {"output": vehicle_input}
     if scenario not in ("advection_diffusion", "ocean", "netcdf"):
         raise RuntimeError(f"scenario must be advection_diffusion, ocean or netcdf, got "
                            f"{scenario!r}")
@@ -125,7 +131,7 @@ def _nodes(context: LaunchContext) -> list[object]:
                      namespace=namespace, output="screen", remappings=remap,
                      parameters=params("stipp_field_sim", "field_sim.yaml", scenario=scenario,
                                        seed=seed, planner=planner, exit_when_done=True,
-                                       **start))
+                                       vehicle_input=vehicle_input, **start))
     nodes: list[object] = [
         field_sim,
         Node(package="stipp_planner", executable="mapper", name="mapper", namespace=namespace,
@@ -136,7 +142,7 @@ def _nodes(context: LaunchContext) -> list[object]:
         nodes.append(Node(package="stipp_planner", executable="planner", name="planner",
                           namespace=namespace, output="screen", remappings=remap,
                           parameters=params("stipp_planner", "planner.yaml", planner=planner,
-                                            seed=seed, **sim)))
+                                            seed=seed, **sim, **action)))
     else:
         nodes.append(Node(package="stipp_planner", executable="coverage", name="coverage",
                           namespace=namespace, output="screen", remappings=remap,
@@ -232,5 +238,10 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument(
             "record", default_value="false",
             description="true: also start `stipp_planner recorder` (rosbag2 MCAP under bags/)"),
+        DeclareLaunchArgument(
+            "vehicle_input", default_value="waypoints",
+            description="what the simulated vehicle follows: waypoints (the topic) or Nav2's "
+                        "navigate_through_poses | follow_waypoints action (field_sim serves "
+                        "it, the planner sends each plan as a goal); single vehicle"),
         OpaqueFunction(function=_nodes),
     ])
