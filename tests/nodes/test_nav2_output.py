@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import re
 import shlex
+import signal
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -65,7 +66,8 @@ def probe() -> Iterator[Probe]:
 class Nav2Mission:
     """The README's Nav2 planner and the stand-in Nav2 stack in namespace ``ns``."""
 
-    def __init__(self, probe: Probe, tmp: Path, ns: str, stand_in: list[str]) -> None:
+    def __init__(self, probe: Probe, tmp: Path, ns: str, stand_in: list[str],
+                 extra: list[str]) -> None:
         self.probe, self.ns = probe, ns
         self.paths: list[PathMsg] = []
         probe.node.create_subscription(PathMsg, f"/{ns}/waypoints", self.paths.append,
@@ -73,7 +75,7 @@ class Nav2Mission:
         self.status = probe.record(PlannerStatus, f"/{ns}/planner/status", STATUS_QOS,
                                    f"{ns}/status")
         self.diag = probe.record(DiagnosticArray, "/diagnostics", 50, "diagnostics")
-        argv = [*readme_nav2_command(), "-r", f"__ns:=/{ns}", "-p", f"t_max:={T_MAX}"]
+        argv = [*readme_nav2_command(), "-r", f"__ns:=/{ns}", "-p", f"t_max:={T_MAX}", *extra]
         self.planner = Process(argv, tmp / f"{ns}_planner.log")
         probe.wait(lambda: "ready; waiting for samples" in self.planner.output(), 60,
                    "the planner's 'ready' log", (self.planner,))
@@ -113,8 +115,9 @@ class Nav2Mission:
 def mission_factory(probe: Probe, tmp_path: Path) -> Iterator[Any]:
     made: list[Nav2Mission] = []
 
-    def make(ns: str, stand_in: list[str] | None = None) -> Nav2Mission:
-        made.append(Nav2Mission(probe, tmp_path, ns, stand_in or []))
+    def make(ns: str, stand_in: list[str] | None = None,
+             extra: list[str] | None = None) -> Nav2Mission:
+        made.append(Nav2Mission(probe, tmp_path, ns, stand_in or [], extra or []))
         return made[-1]
     try:
         yield make
@@ -192,3 +195,23 @@ def test_absent_server_rejected_aborted_lost_goals_are_counted_planning_goes_on(
     reported = [s.message for s in m.status if "goals: " in s.message
                 and "1 rejected, 1 aborted" in s.message]
     assert reported, [s.message for s in m.status]
+
+
+def test_a_held_plan_leaves_the_running_goal_alone(mission_factory: Any) -> None:
+    m = mission_factory("nav2_hold", extra=["-p", "stale_timeout:=4.0"])
+    m.probe.wait(lambda: m.events(r"goal 1 accepted"), 60, "the first goal", m.procs())
+    m.stand_in.popen.send_signal(signal.SIGUSR1)  # the sensor dies; the vehicle drives on
+    m.probe.wait(lambda: any("holding last plan" in s.message for s in m.status), 60,
+                 "a 'holding last plan' status", m.procs())
+    held = max(s.replanning_index for s in m.status if "holding last plan" in s.message)
+    sent = int(m.diagnostics()["goals_sent"])
+    # The next instant passes held: no new goal, the running one is neither canceled nor
+    # replaced, and the vehicle's feedback keeps coming.
+    m.probe.wait(lambda: any("holding last plan" in s.message and s.replanning_index > held
+                             for s in m.status), 60, "the next instant held", m.procs())
+    d = m.diagnostics()
+    assert int(d["goals_sent"]) == sent
+    assert d["goal_state"] == "active"
+    assert not m.events(r"goal \d+ (canceled|preempted)")
+    assert any("holding last plan" in s.message and "vehicle goal active" in s.message
+               for s in m.status)

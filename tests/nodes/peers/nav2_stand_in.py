@@ -11,7 +11,8 @@ Faults, by goal number (1-based, in the order goals arrive): ``--reject N`` reje
 ``--abort M`` aborts goal M at its first feedback. ``--serve-after P`` creates the action server
 only once P ``waypoints`` messages have been seen (the server is absent at start).
 ``--vanish-after G`` destroys the action server once goal G has been accepted (a server that
-goes away); it comes back when the next ``waypoints`` message arrives.
+goes away); it comes back when the next ``waypoints`` message arrives. SIGUSR1 stops the
+samples (a dead sensor); the poses and the running goal go on.
 
 Every event is one log line, ``stand_in: goal N <event> ...``, which the test reads.
 
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import threading
 import time
 
@@ -54,7 +56,7 @@ def main() -> None:  # noqa: C901, PLR0915 - one self-contained peer process
     group = ReentrantCallbackGroup()
     lock = threading.Lock()
     state = {"x": args.x, "y": args.y, "arrived": 0, "active": None, "paths": 0,
-             "server": None}
+             "server": None, "sampling": True}
     numbers: dict[bytes, int] = {}
     pub_pose = node.create_publisher(PoseStamped, "vehicle/pose", 10)
     pub_sample = node.create_publisher(Sample, "samples", 10)
@@ -194,6 +196,8 @@ def main() -> None:  # noqa: C901, PLR0915 - one self-contained peer process
         pub_pose.publish(msg)
 
     def sample() -> None:
+        if not state["sampling"]:
+            return
         with lock:
             x, y = state["x"], state["y"]
         msg = Sample()
@@ -205,6 +209,11 @@ def main() -> None:  # noqa: C901, PLR0915 - one self-contained peer process
         msg.sensor_id = "nav2_stand_in"
         pub_sample.publish(msg)
 
+    def stop_sampling(*_: object) -> None:
+        state["sampling"] = False
+        log.info("stand_in: samples stopped")
+
+    signal.signal(signal.SIGUSR1, stop_sampling)
     node.create_timer(0.2, drive, callback_group=group)
     node.create_timer(2.0, sample, callback_group=group)
     executor = MultiThreadedExecutor(num_threads=4)
