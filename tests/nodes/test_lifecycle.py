@@ -169,10 +169,14 @@ def test_every_transition_of_planner_and_mapper(probe: Probe, nodes: dict[str, A
                    f"{node.name}'s subscriptions back", procs)
         more_from(probe, node, "after re-configuring", procs)
 
-    # shutdown from active: finalized, and the processes still answer nothing wrong.
+    # shutdown: the planner from active, the mapper from inactive; both finalized.
+    assert planner.transition(Transition.TRANSITION_ACTIVE_SHUTDOWN)
+    assert mapper.transition(Transition.TRANSITION_DEACTIVATE)
+    assert mapper.transition(Transition.TRANSITION_INACTIVE_SHUTDOWN)
     for node in (planner, mapper):
-        assert node.transition(Transition.TRANSITION_ACTIVE_SHUTDOWN)
         assert node.state() == "finalized"
+        probe.wait(lambda n=node: not n.subscribes(f"/{NS}/samples"), 30,
+                   f"{node.name}'s subscriptions gone at shutdown", procs)
     for p in procs:
         assert p.alive(), p.output()
 
@@ -192,5 +196,9 @@ def test_a_misspelt_parameter_fails_configure_not_the_process(probe: Probe,
         probe.wait(lambda: "did you mean 'spatial_lengthscale'" in proc.output(), 30,
                    "the configure error", (proc,))
         assert "configure failed" in proc.output()
+        # Shutdown from unconfigured (the failed configure left nothing behind).
+        assert node.transition(Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
+        assert node.state() == "finalized"
+        assert proc.alive()
     finally:
         proc.interrupt()
