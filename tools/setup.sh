@@ -2,7 +2,8 @@
 # One-command setup of the stipp workspace on a fresh Debian 12 / CPython 3.11 machine:
 #   1. a venv in .venv with the pinned dependencies of requirements.lock (ROS 2 Jazzy wheels, torch CPU, ...),
 #   2. the CMake include-path fix the ROS wheels need for a custom interface build,
-#   3. colcon build of the workspace (stipp_msgs, stipp_field_sim, stipp_planner) into install/.
+#   3. colcon build of the workspace (stipp_msgs, stipp_field_sim, stipp_planner, and nav2_msgs
+#      where no nav2_msgs is installed) into install/.
 # Idempotent: a second run checks the lock's hash, skips pip, and lets colcon rebuild only what changed.
 set -eo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -41,8 +42,9 @@ source "$ROOT/tools/stipp_env.sh"
 say "colcon build (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, discovery $ROS_AUTOMATIC_DISCOVERY_RANGE)"
 mkdir -p "$ROOT/log"
 start=$(date +%s)
-# Interface packages of other projects kept in src/ as fallbacks: built only where none is installed.
-FALLBACK_INTERFACES="geographic_msgs"
+# Interface packages of other projects kept in src/ as fallbacks (geographic_info ros2, Nav2 jazzy):
+# built only where none is installed (a ROS install with Nav2 or geographic_msgs has its own).
+FALLBACK_INTERFACES="geographic_msgs nav2_msgs"
 skip=()
 for pkg in $FALLBACK_INTERFACES; do
   found=""

@@ -12,7 +12,7 @@ PACKAGE_XMLS = sorted((ROOT / "src").glob("*/package.xml"))
 
 
 #: Other projects' interface packages kept as fallbacks (tools/setup.sh FALLBACK_INTERFACES).
-FALLBACK_INTERFACES = {"geographic_msgs"}
+FALLBACK_INTERFACES = {"geographic_msgs", "nav2_msgs"}
 
 
 def test_all_three_packages_present() -> None:

@@ -48,3 +48,4 @@
     map_view_std_range: [0.0, 1.0]  # std drawn as OccupancyGrid 0..100 over this [field units]
     map_view_max_cells: 250000      # larger grids are not published on map_view (counted)
     map_view_max_samples: 100000    # newest samples in map_view/samples
+    autostart: true                 # configure + activate at start; false: a managed node (docs/nav2.md)

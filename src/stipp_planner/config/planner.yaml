@@ -72,3 +72,8 @@
     datum: []                       # map origin [latitude, longitude] [deg]; required with navsat or an area
     area: ""                        # lat/lon survey area: box:LAT_MIN,LAT_MAX,LON_MIN,LON_MAX | geojson:PATH | plan:PATH
     geo_waypoints_file: ""          # with a datum: also write each plan as GeoJSON here
+    output: topics                  # topics | navigate_through_poses | follow_waypoints (docs/nav2.md)
+    action_name: ""                 # the action server; "": Nav2's navigate_through_poses / follow_waypoints
+    goal_retry_period: 2.0          # [s wall] before resending a failed goal / between checks for a server
+    goal_max_retries: 3             # resends of one plan after its goal failed
+    autostart: true                 # configure + activate at start; false: a managed node (docs/nav2.md)

@@ -63,7 +63,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
@@ -95,6 +94,7 @@ from stipp_planner.nodes.common import (
 )
 from stipp_planner.nodes.geo_frame import GeoFrame
 from stipp_planner.nodes.map_view import MapView
+from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.sample_cdr import decode_sample_array
 from stipp_planner.nodes.world_land import land_mask
 
@@ -132,11 +132,14 @@ def check_bounds(bounds: Any) -> tuple[float, float, float, float]:
     return (b[0], b[1], b[2], b[3])
 
 
-class MapperNode(Node):
+class MapperNode(ManagedNode):
     """Spatiotemporal GP mapper (see the module docstring)."""
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("mapper", **kwargs)
+        super().__init__("mapper", **kwargs)  # a managed node: autostart runs _allocate
+
+    def _allocate(self) -> None:
+        """Configure: parameters, publishers, subscriptions, timers, state (nodes.managed)."""
         d = ros_io.declare
         d(self, "frame_id", "map", "map frame samples must be expressed in")
         d(self, "bounds", [0.0, 500.0, 0.0, 500.0],

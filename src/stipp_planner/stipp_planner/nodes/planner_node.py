@@ -60,7 +60,6 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header, String
@@ -84,6 +83,8 @@ from stipp_planner.nodes.common import (
     sim_clock_unset,
 )
 from stipp_planner.nodes.geo_frame import GeoFrame
+from stipp_planner.nodes.managed import ManagedNode
+from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_parameters
 from stipp_planner.nodes.world_land import land_mask, planning_water
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_rules import COORDINATIONS, plan_one
@@ -263,11 +264,16 @@ def _run_job(job: _Job) -> None:
     job.done.set()
 
 
-class PlannerNode(Node):
+class PlannerNode(ManagedNode):
     """Receding-horizon informative planner (see the module docstring)."""
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("planner", **kwargs)
+        self._stopping = threading.Event()  # destroy_node reads these in every state
+        self._job: _Job | None = None
+        super().__init__("planner", **kwargs)  # a managed node: autostart runs _allocate
+
+    def _allocate(self) -> None:
+        """Configure: parameters, publishers, subscriptions, timers, state (nodes.managed)."""
         defaults = PlannerConfig()
         d = ros_io.declare
         d(self, "planner", "IIG-ST", "planner: IIG-ST | IIG | IIG-ST-adaptive")
@@ -328,6 +334,7 @@ class PlannerNode(Node):
                 default = list(default)
             d(self, name, default, desc, low, high)
         self._geo = GeoFrame(self, plan_output=True)  # pose_source, datum, area (docs/gps.md)
+        declare_goal_parameters(self)
         self._config = check_node_parameters(self._values())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -394,6 +401,7 @@ class PlannerNode(Node):
                                                ros_io.QOS_LATCHED)
         self._pub_status = self.create_publisher(PlannerStatus, ros_io.TOPIC_STATUS,
                                                  ros_io.QOS_LATCHED)
+        self._goals = Nav2GoalSender(self, self._pub_status)  # output: a Nav2 action
         self._pub_claim = self.create_publisher(String, TOPIC_CLAIM, ros_io.QOS_LATCHED)
         self._pub_claim.publish(String(data=f"{self._claim[0]} {self._claim[1]}"))
         from diagnostic_msgs.msg import DiagnosticArray
@@ -776,6 +784,7 @@ class PlannerNode(Node):
         if decision.action == "done":
             self.get_logger().info(f"mission time t_max = {self._config.t_max:g} s reached; "
                                    "no further replanning")
+            self._goals.end_mission()
         elif decision.action == "hold":
             self._publish_hold(decision.k, decision.t_k)
         elif decision.action == "plan":
@@ -890,6 +899,7 @@ class PlannerNode(Node):
         self._pub_path.publish(path)
         self._geo.publish_plan(path)
         self._pub_goal.publish(path.poses[0])
+        self._goals.send_plan(k, path)
         self._publish_fleet_plan(t_k, waypoints)
         tree = getattr(planner, "last_tree", None)
         if tree is not None:
@@ -932,6 +942,7 @@ class PlannerNode(Node):
                 report.predicted_variance if report.predicted_variance is not None else math.nan
             )
             status.stop_reason = str(report.stop_reason or "")
+        self._goals.fill(status)
         ros_io.publish_latest(self._pub_status, status)
 
     # One planner per vehicle ----------------------------------------------------------
@@ -987,6 +998,7 @@ class PlannerNode(Node):
             counts["fleet_turns_skipped"] = self._turns.skipped_total
             counts["fleet_silent"] = len(self._turns.silent)
         counts.update(self._guard.diagnostics())
+        counts.update(self._goals.diagnostics())
         holding = self._schedule.holding
         message = ("holding the last plan: no samples" if holding else
                    f"{self._gate.counts['accepted']} accepted, {self._gate.rejected} rejected")
