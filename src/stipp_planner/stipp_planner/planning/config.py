@@ -23,7 +23,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from stipp_contract.resources import DEFAULT_MAX_MEMORY_MB, check_memory
-from stipp_planner.errors import ConfigError
+from stipp_planner.errors import ConfigError, InvalidInputError
+from stipp_planner.planning.leg_sensing import check_sensing, readings_per_interval
 
 if TYPE_CHECKING:
     from stipp_planner.gp.hyperparameters import GPHyperparameters
@@ -113,6 +114,13 @@ class PlannerConfig:
             the centre of the domain.
         max_memory_mb: Limit on :meth:`memory_estimate` [MiB]: a query grid or tree whose
             arrays would need more is refused when the configuration is made.
+        sensing: What a tree edge counts (:mod:`~stipp_planner.planning.leg_sensing`):
+            ``"nodes"`` (one reading per waypoint, the paper) or ``"along_legs"`` (every
+            reading the sensor takes on the leg).
+        sample_interval: With ``"along_legs"``: time between two readings [time units]
+            (``sampling_interval`` a whole multiple of it); ``0``: unset.
+        sample_spacing: With ``"along_legs"``: distance between two readings [map units];
+            ``0``: unset. Exactly one of the two is set with ``"along_legs"``.
     """
 
     max_speed: float = 20.0
@@ -157,6 +165,9 @@ class PlannerConfig:
     coverage_path_length: float = 1610.0
     start: tuple[float, float] | None = field(default=None)
     max_memory_mb: float = DEFAULT_MAX_MEMORY_MB
+    sensing: str = "nodes"
+    sample_interval: float = 0.0
+    sample_spacing: float = 0.0
 
     def __post_init__(self) -> None:
         """Validate types, ranges and cross-field rules.
@@ -208,6 +219,12 @@ class PlannerConfig:
             )
         if self.grid_nt < 2:
             raise ConfigError(f"grid_nt must be >= 2, got {self.grid_nt}")
+        try:
+            check_sensing(self.sensing, self.sample_interval, self.sample_spacing)
+            if self.sample_interval > 0:
+                readings_per_interval(self.sampling_interval, self.sample_interval)
+        except InvalidInputError as exc:
+            raise ConfigError(str(exc)) from exc
         check_memory(self.memory_estimate(), self.max_memory_mb,
                      f"planning on a {self.grid_nx} x {self.grid_ny} x {self.grid_nt} query grid "
                      f"with up to {self.max_iterations} tree iterations",
@@ -223,8 +240,11 @@ class PlannerConfig:
         max_near, max_nodes) + 1 + n_obs``, ``n_obs = min(t_max / sampling_interval + 1,
         2 max_planning_samples)``.
         """
-        n_obs = min(self.t_max / self.sampling_interval + 1, 2.0 * self.max_planning_samples)
-        tree = min(float(self.max_iterations) * self.max_near, float(self.max_nodes))
+        # Along the legs every reading is a past sample, and a hidden tree state with rows.
+        r = self.readings_per_leg
+        n_obs = min(self.t_max * r / self.sampling_interval + 1,
+                    2.0 * self.max_planning_samples)
+        tree = min(float(self.max_iterations) * self.max_near, float(self.max_nodes)) * r
         rows = tree + 1 + n_obs
         n_s = float(self.grid_nx) * float(self.grid_ny)
         return 8.0 * (n_s * rows + rows * self.grid_nt + 4.0 * n_s * self.grid_nt)
@@ -233,6 +253,15 @@ class PlannerConfig:
     def step_length(self) -> float:
         """Longest distance between two consecutive waypoints [map units] (paper: 100)."""
         return self.max_speed * self.sampling_interval
+
+    @property
+    def readings_per_leg(self) -> int:
+        """Most readings a tree edge counts (1 with ``"nodes"``)."""
+        if self.sensing != "along_legs":
+            return 1
+        if self.sample_interval > 0:
+            return readings_per_interval(self.sampling_interval, self.sample_interval)
+        return max(1, math.ceil(self.step_length / self.sample_spacing - 1e-9))
 
     @property
     def steps_per_replan(self) -> int:

@@ -13,6 +13,12 @@ forward; ``Steer`` limits an edge to ``max_speed * sampling_interval`` in space 
 units per 5 time units) and to the distance budget left. Space is sampled uniformly (or from a
 finite candidate set) and a node's time is its parent's plus one interval.
 
+Continuous sensing (``settings.sensing``, :mod:`~stipp_planner.planning.leg_sensing`): with
+``"along_legs"`` an edge counts every reading the vehicle's sensor takes on the leg, each at its
+own ``(x, y, t)``, as sequential exact updates of the branch state (the child's information is
+the joint gain of the leg's readings given the branch's earlier ones), and the pruning bound
+sums the root gains of every reading instant; ``"nodes"`` (the default) is the paper's tree.
+
 One iteration of the loop (RIG-tree):
 
 1. sample ``x_samp``; find the nearest open node in space; ``x_feas = Steer(nearest, x_samp)``;
@@ -69,6 +75,7 @@ from numpy.typing import ArrayLike
 
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.leg_sensing import LegSensing, extend_along_legs, readings_per_interval
 from stipp_planner.planning.stopping import RICRule, StoppingCriteria, TreeProgress
 
 __all__ = [
@@ -153,6 +160,8 @@ class TreeSettings:
             step) or ``"rrt"`` (PythonRobotics RRT, see :data:`STEER_MODES`).
         expand_distance: Longest ``Steer(nearest, x_samp)`` move [map units]; the step caps it
             (``inf``: the step, the vehicle's move per sampling interval).
+        sensing: Readings counted per edge (:mod:`~stipp_planner.planning.leg_sensing`): one
+            at the node (``"nodes"``, the paper) or every reading along the leg.
     """
 
     step_length: float = 100.0
@@ -172,6 +181,7 @@ class TreeSettings:
     batch_size: int = 1
     steer: str = "rig"
     expand_distance: float = math.inf
+    sensing: LegSensing = LegSensing()
 
     @property
     def expand_step(self) -> float:
@@ -200,6 +210,7 @@ class TreeSettings:
             batch_size=config.batch_size,
             steer=config.steer,
             expand_distance=config.expand_distance,
+            sensing=LegSensing(config.sensing, config.sample_interval, config.sample_spacing),
         )
 
 
@@ -243,6 +254,8 @@ class PlanningTree:
         t_end: Latest time a node may have [time units].
         evaluated: Candidate extensions evaluated by the model (added, pruned or beyond the
             node cap).
+        readings: Planned readings evaluated by the model (``evaluated`` with ``"nodes"``
+            sensing; every reading of every evaluated leg with ``"along_legs"``).
     """
 
     xyt: np.ndarray
@@ -258,6 +271,7 @@ class PlanningTree:
     wall_time: float
     t_end: float
     evaluated: int = 0
+    readings: int = 0
 
     @property
     def size(self) -> int:
@@ -332,6 +346,7 @@ class _Grower:
         self.pruned = 0
         self.since_added = 0
         self.evaluated = 0
+        self.readings = 0
         self.t_limit = self.t_end + _TIME_EPS * max(1.0, abs(self.t_end))
 
         n_steps = int(math.floor((t_end - self.t0) / self.dt + _TIME_EPS))
@@ -342,8 +357,8 @@ class _Grower:
         self._add(root, -1, 0.0, root_state, closed=n_steps < 1 or max_distance <= 0)
         self.tail: np.ndarray | None = None
         if settings.pruning and n_steps >= 1:
-            times = self.t0 + self.dt * np.arange(1, n_steps + 1)
-            per_step = _step_bounds(model, root_state, times, bounds, settings.bound_lattice, cand)
+            per_step = _leg_bounds(model, root_state, self.t0, self.dt, n_steps, bounds,
+                                   settings, cand)
             # tail[k]: bound on what the instants after instant k can add (k = 0: root time).
             self.tail = np.concatenate([np.cumsum(per_step[::-1])[::-1], [0.0]])
 
@@ -558,18 +573,25 @@ class _Grower:
         xyt[:, 0] = [e[1] for e in flat]
         xyt[:, 1] = [e[2] for e in flat]
         xyt[:, 2] = self.xyt[par, 2] + self.dt
-        cost = self.cost[par] + np.hypot(xyt[:, 0] - self.xyt[par, 0],
-                                         xyt[:, 1] - self.xyt[par, 1])
+        legs = np.hypot(xyt[:, 0] - self.xyt[par, 0], xyt[:, 1] - self.xyt[par, 1])
+        cost = self.cost[par] + legs
         # Children at the horizon or out of budget are never extended: no variance kept.
         keep = (xyt[:, 2] + self.dt <= self.t_limit) & (cost < self.max_distance - 1e-9)
         parents = [self.states[p] for p in par.tolist()]
         extend_batch = getattr(self.model, "extend_batch", None)
-        if extend_batch is not None:
+        if self.s.sensing.along_legs:
+            states, readings = extend_along_legs(
+                self.model, parents, self.xyt[par], xyt, self.s.sensing.counts(legs, self.dt),
+                keep)
+            self.readings += readings
+        elif extend_batch is not None:
             states = extend_batch(parents, xyt, keep_variance=keep)
         else:  # a model without the batched form: one call per parent, same results
             states = [self.model.extend(p, x[None, :])[0] for p, x in zip(parents, xyt,
                                                                           strict=True)]
         self.evaluated += len(flat)
+        if not self.s.sensing.along_legs:
+            self.readings += len(flat)
         out, pos = [], 0
         for plan in plans:
             out.append([(int(par[pos + i]), xyt[pos + i], float(cost[pos + i]), states[pos + i])
@@ -618,7 +640,7 @@ class _Grower:
             information=self.info[:n].copy(), mean_variance=self.mvar[:n].copy(),
             states=self.states, closed=self.closed[:n].copy(), stop_reason=stop_reason,
             iterations=iterations, pruned=self.pruned, wall_time=wall_time,
-            t_end=float(self.t_end), evaluated=self.evaluated,
+            t_end=float(self.t_end), evaluated=self.evaluated, readings=self.readings,
         )
 
 
@@ -698,6 +720,11 @@ def _check_inputs(
             "step_length and sampling_interval must be > 0, got "
             f"{settings.step_length} and {settings.sampling_interval}"
         )
+    if not isinstance(settings.sensing, LegSensing):
+        raise InvalidInputError(
+            f"sensing must be a LegSensing, got {type(settings.sensing).__name__}")
+    if settings.sensing.along_legs and settings.sensing.sample_interval > 0:
+        readings_per_interval(settings.sampling_interval, settings.sensing.sample_interval)
     cand = None
     if candidate_xy is not None:
         cand = np.asarray(candidate_xy, dtype=float)
@@ -721,6 +748,29 @@ def _step_bounds(
     pts = np.column_stack([np.tile(xy, (times.size, 1)), np.repeat(times, xy.shape[0])])
     gains = np.asarray(model.gains(root_state, pts), dtype=float).reshape(times.size, -1)
     return slack * np.maximum(gains.max(axis=1) - float(root_state.gain), 0.0)
+
+
+def _leg_bounds(
+    model: InformationModelLike, root_state: Any, t0: float, dt: float, n_steps: int,
+    bounds: np.ndarray, settings: TreeSettings, candidate_xy: np.ndarray | None,
+) -> np.ndarray:
+    """Bound on what each future step's readings can add, shape ``(n_steps,)``.
+
+    One reading per leg: :func:`_step_bounds` at the node instants, as the paper's tree.
+    ``r > 1`` readings per leg (``"along_legs"``, ``r`` that of a full step): by
+    submodularity each reading gains at most its root gain, so a step's bound is the sum of
+    the largest root gains at its ``r`` reading instants. The readings inside a leg lie between
+    candidates, so they are bounded on the lattice with its slack even with a candidate set.
+    """
+    r = settings.sensing.max_count(settings.step_length, dt)
+    if r == 1:
+        times = t0 + dt * np.arange(1, n_steps + 1)
+        return _step_bounds(model, root_state, times, bounds, settings.bound_lattice,
+                            candidate_xy)
+    frac = np.arange(1, r + 1, dtype=float) / r
+    times = (t0 + dt * (np.arange(n_steps, dtype=float)[:, None] + frac[None, :])).reshape(-1)
+    per_reading = _step_bounds(model, root_state, times, bounds, settings.bound_lattice, None)
+    return per_reading.reshape(n_steps, r).sum(axis=1)
 
 
 def grow_tree(
