@@ -68,3 +68,6 @@
     max_planning_samples: 2000      # long missions: a plan uses at most the newest 2,000
     planning_window_epsilon: 0.0    # in (0, 1): also drop samples less correlated in time
     max_memory_mb: 4096.0           # refuse grids / trees whose arrays would need more [MiB]
+    sensing: nodes                  # nodes | along_legs (every reading on a leg counts)
+    sample_interval: 0.0            # along_legs: [s] between readings (0: unset)
+    sample_spacing: 0.0             # along_legs: [map units] between readings (0: unset)

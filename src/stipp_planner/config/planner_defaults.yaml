@@ -65,3 +65,9 @@ start: null                  # [x, y] start of the informed planners; null = dom
 
 # Resource bound: a query grid / tree whose arrays would need more than this is refused [MiB].
 max_memory_mb: 4096.0
+
+# Continuous sensing (issue 29): nodes = one reading per waypoint (the paper); along_legs = every
+# reading the sensor takes on a leg, sample_interval [time units] or sample_spacing [map units].
+sensing: nodes
+sample_interval: 0.0
+sample_spacing: 0.0

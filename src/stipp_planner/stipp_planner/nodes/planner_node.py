@@ -164,6 +164,12 @@ _CONFIG_PARAMS: dict[str, tuple[str, float | None, float | None]] = {
                                 "[-]", 0.0, 0.999999),
     "max_memory_mb": ("refuse a query grid / tree whose arrays would need more than this "
                       "[MiB]", 1.0, 1e9),
+    "sensing": ("what a tree edge counts: nodes (one reading per waypoint, the paper) | "
+                "along_legs (every reading the sensor takes on the leg)", None, None),
+    "sample_interval": ("along_legs: time between two sensor readings, sampling_interval a "
+                        "whole multiple of it [s]; 0: unset", 0.0, 1e9),
+    "sample_spacing": ("along_legs: distance between two sensor readings [map units]; "
+                       "0: unset", 0.0, 1e12),
 }
 
 

@@ -47,6 +47,7 @@ from stipp_field_sim.fleet_starts import circle_starts
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_rules import COORDINATIONS, pending_points, plan_one
+from stipp_planner.planning.leg_sensing import sensor_interval
 from stipp_planner.planning.receding_horizon import (
     ReplanRecord,
     SurveyResult,
@@ -263,7 +264,7 @@ def run_fleet_survey(
     noise = config.noise_variance if sensor_noise_variance is None else sensor_noise_variance
     sensor = PointSensor(field_, noise, rng)
     vehicles = [
-        Vehicle(float(x0), float(y0), t0, config.max_speed, config.sampling_interval,
+        Vehicle(float(x0), float(y0), t0, config.max_speed, sensor_interval(config),
                 Budget(max_distance=config.max_distance, t_max=config.t_max), field=field_)
         for x0, y0 in xy0
     ]

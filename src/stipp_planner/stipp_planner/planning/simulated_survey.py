@@ -20,6 +20,7 @@ import numpy as np
 
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.leg_sensing import sensor_interval
 from stipp_planner.planning.receding_horizon import (
     ReplanRecord,
     SurveyResult,
@@ -57,6 +58,7 @@ def run_survey(
     sensor_noise_variance: float | None = None,
     t0: float = 0.0,
     clock: object = time.perf_counter,
+    sample_interval: float | None = None,
 ) -> SurveyResult:
     """Run a full receding-horizon survey of ``field_`` driven by ``source``.
 
@@ -73,6 +75,10 @@ def run_survey(
         sensor_noise_variance: Sensor noise variance; ``config.noise_variance`` if ``None``.
         t0: Start time [time units].
         clock: Wall clock [s] for the planning-time records.
+        sample_interval: Time between the vehicle's sensor readings [time units], on its
+            legs as at its waypoints (continuous sensing, issue 29); ``None``: the planner's
+            ``sample_interval`` with ``sensing: along_legs``, else ``sampling_interval``
+            (one reading per waypoint, the paper).
 
     Returns:
         The samples, the path, its length and one record per planning call.
@@ -93,7 +99,7 @@ def run_survey(
     noise = config.noise_variance if sensor_noise_variance is None else sensor_noise_variance
     sensor = PointSensor(field_, noise, rng)
     vehicle = Vehicle(
-        x0, y0, t0, config.max_speed, config.sampling_interval,
+        x0, y0, t0, config.max_speed, sensor_interval(config, sample_interval),
         Budget(max_distance=config.max_distance, t_max=config.t_max), field=field_,
     )
     samples = [vehicle.measure_here(sensor)]

@@ -181,6 +181,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--max-iterations", type=int, default=None,
                    help="tree iteration cap per plan (overrides the config)")
     p.add_argument("--json", type=Path, default=None, help="write the full summary here")
+    p.add_argument("--sensing", choices=("nodes", "along_legs"), default=None,
+                   help="along_legs: the vehicle reads every --sample-interval on its legs and "
+                   "the planner counts every reading (default: the config's, nodes)")
+    p.add_argument("--sample-interval", type=float, default=None, metavar="T",
+                   help="with --sensing along_legs: time between readings (default 1)")
     p.add_argument("--quiet", action="store_true", help="print only the final summary line")
     f = p.add_argument_group("a fleet (--robots)")
     f.add_argument("--robots", type=int, default=None, metavar="N",
@@ -381,6 +386,13 @@ def _planner_config(args: argparse.Namespace) -> PlannerConfig:
         overrides["backend"] = args.backend
     if args.max_iterations is not None:
         overrides["max_iterations"] = args.max_iterations
+    if args.sensing == "along_legs":
+        overrides.update(sensing="along_legs", sample_spacing=0.0, sample_interval=(
+            1.0 if args.sample_interval is None else args.sample_interval))
+    elif args.sensing == "nodes":
+        overrides.update(sensing="nodes", sample_spacing=0.0, sample_interval=0.0)
+    elif args.sample_interval is not None:
+        raise ConfigError("--sample-interval needs --sensing along_legs")
     return config.replace(**overrides) if overrides else config
 
 
