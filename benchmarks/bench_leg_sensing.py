@@ -105,7 +105,7 @@ def main() -> int:
           f"sample_interval {args.sample_interval:g} ({configs['along_legs'].readings_per_leg} "
           f"readings per edge), threads {args.threads}, repeats {args.repeats}")
     print(f"{'n':>5} {'mode':>10} {'median[s]':>9} {'min[s]':>7} {'max[s]':>7} "
-          f"{'nodes':>6} {'readings':>8} {'gain':>7}  stop reasons")
+          f"{'nodes':>6} {'iters':>5} {'pruned':>6} {'readings':>8} {'gain':>7}  stop reasons")
     ok = True
     for n in args.n:
         state = survey_state(n)
@@ -113,7 +113,8 @@ def main() -> int:
                                       np.random.default_rng(0), grid=grid)
                     for mode, cfg in configs.items()}
         rows: dict[str, dict[str, list]] = {
-            m: {"t": [], "nodes": [], "readings": [], "gain": [], "stop": []} for m in configs}
+            m: {"t": [], "nodes": [], "iters": [], "pruned": [], "readings": [], "gain": [],
+                "stop": []} for m in configs}
 
         def call(mode: str, seed: int, keep: bool = True,
                  planners: dict = planners, rows: dict = rows, state: object = state) -> None:
@@ -126,6 +127,8 @@ def main() -> int:
                 r = rows[mode]
                 r["t"].append(wall)
                 r["nodes"].append(planner.last_report.tree_size)
+                r["iters"].append(planner.last_report.iterations)
+                r["pruned"].append(planner.last_report.pruned)
                 r["readings"].append(planner.last_tree.readings)
                 r["gain"].append(planner.last_report.gain)
                 r["stop"].append(planner.last_report.stop_reason)
@@ -139,7 +142,8 @@ def main() -> int:
         med = statistics.median
         for mode, r in rows.items():
             print(f"{n:>5} {mode:>10} {med(r['t']):9.3f} {min(r['t']):7.3f} {max(r['t']):7.3f} "
-                  f"{med(r['nodes']):6.0f} {med(r['readings']):8.0f} {med(r['gain']):7.2f}  "
+                  f"{med(r['nodes']):6.0f} {med(r['iters']):5.0f} {med(r['pruned']):6.0f} "
+                  f"{med(r['readings']):8.0f} {med(r['gain']):7.2f}  "
                   f"{dict(Counter(r['stop']))}")
         legs, nodes = rows["along_legs"], rows["nodes"]
         print(f"{n:>5} ratio along_legs / nodes: wall {med(legs['t']) / med(nodes['t']):.2f}, "

@@ -30,6 +30,7 @@
     exit_when_done: false           # exit 0 at t_max
     t_max: 100.0                    # [s] survey end (paper: 100)
     sampling_interval: 5.0          # [s] (paper: 5)
+    sample_interval: 0.0            # [s] between sensor readings on the legs; 0: sampling_interval
     replanning_interval: 10.0       # [s] (paper: 10)
     max_speed: 20.0                 # [map units / s] (paper: 100 per 5)
     max_distance: .inf              # [map units] distance budget (paper: none)

@@ -322,6 +322,9 @@ class FieldSimNode(Node):
           read_only=True)
         d(self, "sampling_interval", 5.0, "time between samples [s] (paper: 5)", 1e-6, 1e9,
           read_only=True)
+        d(self, "sample_interval", 0.0, "continuous sensing: time between sensor readings on "
+          "the legs [s]; 0: sampling_interval (one reading per waypoint)", 0.0, 1e9,
+          read_only=True)
         d(self, "replanning_interval", 10.0, "time between replanning instants t_k [s] "
           "(paper: 10)", 1e-6, 1e9, read_only=True)
         d(self, "max_speed", 20.0, "vehicle speed limit [map units / s] (paper: 20)",
@@ -446,7 +449,7 @@ class FieldSimNode(Node):
             self._sensor = PointSensor(field, v["noise_variance"], rng)
             for robot, (x0, y0) in zip(self._robots, starts, strict=True):
                 robot.vehicle = Vehicle(
-                    x0, y0, 0.0, v["max_speed"], v["sampling_interval"],
+                    x0, y0, 0.0, v["max_speed"], v["sample_interval"] or v["sampling_interval"],
                     Budget(max_distance=v["max_distance"], t_max=v["t_max"]), field=field,
                     clearance=v["clearance"],
                 )
@@ -681,7 +684,8 @@ class FieldSimNode(Node):
 
     def _step_times(self, target: float) -> list[float]:
         """Sim times of the clock steps to ``target``; they land on the sampling instants."""
-        step, si = self._p("clock_step"), self._p("sampling_interval")
+        step = self._p("clock_step")
+        si = self._p("sample_interval") or self._p("sampling_interval")
         live = [v for v in self._vehicles() if not v.budget_exhausted] or self._vehicles()
         # Every vehicle starts at t = 0 with the same interval: instants k * si (Vehicle's rule).
         k_next = round(min(v.next_sample_time for v in live) / si)
