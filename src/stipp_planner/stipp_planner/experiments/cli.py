@@ -102,6 +102,19 @@ def _parser() -> argparse.ArgumentParser:
     fl = sub.add_parser("fleet", help="1, 2 and 4 vehicles: coordinated vs independent IIG-ST vs "
                         "split coverage (see experiments.fleet_suite)")
     fleet_suite.add_arguments(fl)
+    ls = sub.add_parser("leg-sensing", help="vehicles sensing along their legs: IIG-ST "
+                        "along_legs vs IIG-ST nodes vs IIG along_legs (see "
+                        "experiments.leg_sensing)")
+    ls.add_argument("--out", type=Path, default=Path("results") / "leg-sensing",
+                    help="output directory (default: results/leg-sensing)")
+    ls.add_argument("--episodes", type=int, default=20, help="paired episodes per arm")
+    ls.add_argument("--scenarios", nargs="+", default=["advection", "ocean"],
+                    choices=("advection", "ocean"))
+    ls.add_argument("--rate", type=float, default=1.0,
+                    help="readings per survey time unit of every vehicle (default 1)")
+    ls.add_argument("--max-wall-time", type=float, default=60.0,
+                    help="wall-time cap of a planning call [s] (default 60: not binding)")
+    ls.add_argument("--quick", action="store_true", help="the suites' reduced scenarios")
     sub.add_parser("list", help="list the suites and their settings")
     return p
 
@@ -157,6 +170,19 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print("experiments: interrupted; run the same command again to resume",
                       file=sys.stderr)
                 return 130
+        if args.command == "leg-sensing":
+            from stipp_planner.experiments.leg_sensing import run_leg_study
+
+            try:
+                summary = run_leg_study(args.out, episodes=args.episodes,
+                                        scenarios=args.scenarios, rate=args.rate,
+                                        quick=args.quick, max_wall_time=args.max_wall_time)
+            except KeyboardInterrupt:
+                print(f"experiments: interrupted; run the same command again to resume "
+                      f"({args.out})", file=sys.stderr)
+                return 130
+            print(f"see {summary}")
+            return 0
         if args.command == "tree-budget":
             from stipp_planner.experiments import tree_budget as tb
 

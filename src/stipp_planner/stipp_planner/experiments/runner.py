@@ -107,6 +107,9 @@ class EpisodeTask:
         detail_path: Where to write the episode's JSON detail.
         budget: ``(observations, path_length)`` of a coverage run; ``None`` for the
             scenario config's default budget.
+        sample_interval: Time between the vehicle's sensor readings on its legs [time
+            units] (:func:`~stipp_planner.planning.simulated_survey.run_survey`); ``None``:
+            the planner config's (one per waypoint unless it senses along legs).
     """
 
     suite: str
@@ -117,6 +120,7 @@ class EpisodeTask:
     seed: int
     detail_path: str
     budget: tuple[int, float] | None = None
+    sample_interval: float | None = None
 
     @property
     def key(self) -> tuple[str, str, str, int]:
@@ -366,7 +370,8 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
             start, _ = resolve_start(field_, None, _validity(sc.name, cfg.step_length,
                                                               sc.source))
         budget = None
-    result = run_survey(planner, field_, cfg, start=start, rng=sensor_rng)
+    result = run_survey(planner, field_, cfg, start=start, rng=sensor_rng,
+                        sample_interval=task.sample_interval)
     truth = _truth(sc.name, cfg.t_max, cfg.grid_nx, cfg.grid_ny, cfg.grid_nt, sc.source)
     if result.stop not in ("t_max", "distance_budget"):
         import logging

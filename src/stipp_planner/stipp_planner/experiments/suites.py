@@ -333,7 +333,7 @@ class Suite:
                     "coverage": sc.coverage,
                     "length_unit": sc.length_unit,
                     "time_unit": sc.time_unit,
-                    "config": sc.config.to_mapping(),
+                    "config": _fingerprint_config(sc.config),
                     "settings": [dataclasses.asdict(s) for s in sc.settings],
                     # Only user rasters carry a source: built-in fingerprints stay as they were.
                     **({} if sc.source is None else {"source": dataclasses.asdict(sc.source)}),
@@ -348,6 +348,20 @@ class Suite:
         if self.protocol != "legacy":
             doc["protocol"] = {"name": self.protocol, "choices": dict(PAPER_CHOICES)}
         return doc
+
+
+#: Planner fields added after runs were recorded, left out of a fingerprint at their defaults
+#: so the runs of built-in suites still resume (issue 29's continuous sensing).
+_LATER_FIELDS: dict[str, Any] = {"sensing": "nodes", "sample_interval": 0.0,
+                                 "sample_spacing": 0.0}
+
+
+def _fingerprint_config(config: PlannerConfig) -> dict[str, Any]:
+    doc = config.to_mapping()
+    for key, default in _LATER_FIELDS.items():
+        if doc.get(key) == default:
+            del doc[key]
+    return doc
 
 
 def _paper_tree(step: float) -> dict[str, Any]:
