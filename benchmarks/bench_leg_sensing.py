@@ -16,13 +16,22 @@ both modes stop on the clock at about the same wall time, and the tree sizes say
 costs; with the cap lifted (e.g. 60) both grow to the packaged 120-iteration budget and the wall
 times say it.
 
-Measured (2026-12-25, this 2-core machine shared with five other sessions' work,
-``--repeats 3``, one thread):
+Measured (2026-12-25, this 2-core machine shared with five other sessions' work, load
+average about 5, ``--repeats 3``, one thread; medians, tree nodes, readings evaluated):
 
-- packaged caps, ``tools/run.sh python benchmarks/bench_leg_sensing.py --repeats 3``:
-  MEASURED_CAPPED
-- wall-time cap lifted, ``... --repeats 3 --max-wall-time 60``:
-  MEASURED_LIFTED
+- wall-time cap lifted, ``tools/run.sh python benchmarks/bench_leg_sensing.py --repeats 3
+  --max-wall-time 60`` (both modes grow the 120-iteration tree):
+  n = 21: nodes 0.242 s (159 nodes, 379 readings), along_legs 1.068 s (198 nodes, 1,890
+  readings), ratio 4.41; n = 500: nodes 1.119 s (159 nodes), along_legs 4.109 s (198 nodes,
+  1,890 readings; max 6.10 s), ratio 3.67. Target <= 10 s met at both n.
+- packaged caps, ``tools/run.sh python benchmarks/bench_leg_sensing.py --repeats 3``: n = 21:
+  nodes 0.272 s (159 nodes), along_legs 1.408 s (190 nodes, 1,800 readings; 1 of 3 calls
+  stopped on the 2 s cap), ratio 5.17; n = 500: nodes 0.904 s (159 nodes), along_legs 2.316 s
+  (82 nodes after 54 iterations, 645 readings: the 2 s cap binds in every call), ratio 2.56.
+
+The along_legs tree evaluates 5 readings per edge (4.4-5.0x the readings of nodes), and its
+pruning bound, summed over 5 reading instants per step, prunes less (181 vs 219 pruned at
+n = 21), so its 120 iterations leave more nodes.
 
 Usage: ``tools/run.sh python benchmarks/bench_leg_sensing.py [--n 21 500] [--repeats 3]
 [--threads 1] [--max-wall-time S]``
