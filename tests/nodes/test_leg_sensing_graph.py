@@ -1,10 +1,11 @@
 """Continuous sensing through the node graph: field_sim reads along legs, the planner counts it.
 
-Installed ``field_sim`` (``sample_interval: 1``: one reading per second of sim time on the legs)
-and ``planner`` (``sensing: along_legs``) processes over DDS, lockstep, reduced settings as in
-``test_survey_graph.py``. The oracle is the headless runner
+Installed ``field_sim`` (``sample_interval: 1``: one reading per second of sim time on the legs),
+``planner`` (``sensing: along_legs``) and a bounded ``mapper`` processes over DDS, lockstep,
+reduced settings as in ``test_survey_graph.py``. The oracle is the headless runner
 (:func:`~stipp_planner.planning.simulated_survey.run_survey`) with the same configuration and
-seeds: the graph must reproduce its 21 readings and its plans.
+seeds: the graph must reproduce its 21 readings and its plans, and the mapper must have every
+reading in its GP with nothing left pending.
 """
 
 from __future__ import annotations
@@ -13,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
-from node_harness import Probe, path_rows, start_node, write_params
+from node_harness import Probe, diagnostics_values, path_rows, start_node, write_params
 
 from stipp_contract import ros_io
 from stipp_field_sim.field_sim_node import load_field
@@ -40,14 +42,17 @@ def test_graph_senses_along_legs_as_the_headless_survey(tmp_path: Path) -> None:
     probe = Probe("leg_sensing_graph_probe")
     samples = probe.record(SampleMsg, f"/{ns}/samples", ros_io.QOS_SAMPLES, "samples")
     paths = probe.record(PathMsg, f"/{ns}/waypoints", ros_io.QOS_LATCHED, "paths")
+    diag = probe.record(DiagnosticArray, "/diagnostics", 100)
     fp = write_params(tmp_path / "field_sim.yaml", "field_sim", seed=seed, start_x=start[0],
                       start_y=start[1], planner="IIG-ST", **FIELD)
     pp = write_params(tmp_path / "planner.yaml", "planner", seed=seed, use_sim_time=True,
                       **PLANNER)
+    mp = write_params(tmp_path / "mapper.yaml", "mapper", use_sim_time=True, bounded=True)
     field_sim = start_node("stipp_field_sim", "field_sim", tmp_path, ns, fp)
-    planner = None
+    planner = mapper = None
     try:
         probe.wait(lambda: len(samples) >= 1, 60, "the reading at t = 0", (field_sim,))
+        mapper = start_node("stipp_planner", "mapper", tmp_path, ns, mp)
         planner = start_node("stipp_planner", "planner", tmp_path, ns, pp)
 
         def done() -> bool:
@@ -76,8 +81,15 @@ def test_graph_senses_along_legs_as_the_headless_survey(tmp_path: Path) -> None:
         last = next(p for p in paths if ros_io.stamp_to_seconds(p.header.stamp) == 10.0)
         np.testing.assert_allclose(np.array(path_rows(last)), want.replans[1].waypoints,
                                    rtol=1e-9, atol=1e-9)
+
+        def mapped() -> bool:
+            c = diagnostics_values(diag, f"/{ns}/mapper: samples")
+            return (c.get("accepted"), c.get("samples_in_gp"), c.get("pending")) == (
+                "21", "21", "0")
+        probe.wait(mapped, 60, "the bounded mapper to hold all 21 readings", (mapper,))
     finally:
         field_sim.interrupt()
-        if planner is not None:
-            planner.interrupt()
+        for proc in (planner, mapper):
+            if proc is not None:
+                proc.interrupt()
         probe.close()
