@@ -23,7 +23,8 @@ def test_study_runs_every_arm_on_the_same_readings_and_resumes(tmp_path, capsys)
     # t_max 40 in the quick scenario, one reading per time unit: 41 readings for every arm.
     assert {r["n_observations"] for r in rows} == {"41"}
     for r in rows:
-        detail = json.loads(Path(r["detail"]).read_text())
+        assert not Path(r["detail"]).is_absolute()
+        detail = json.loads((out / r["detail"]).read_text())
         times = [s[2] for s in detail["samples"]]
         assert times == pytest.approx([float(t) for t in range(41)])
     summary = (out / "summary.md").read_text()

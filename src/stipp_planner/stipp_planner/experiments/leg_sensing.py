@@ -17,9 +17,10 @@ a loaded machine does not cut the costlier along-legs trees short. Episode ``i``
 draws its planner and sensor generators from the same seed
 (:func:`~stipp_planner.experiments.runner.episode_rngs`), so the arms are paired.
 
-Output in ``OUT/``: ``episodes.csv`` (the suites' columns; ``planner`` holds the arm label), a
-JSON detail per episode, and ``summary.md``: per arm the medians of the final-map errors, the
-readings and the planning time, and the paired tests (mean difference, Student-t and bootstrap
+Output in ``OUT/``: ``episodes.csv`` (the suites' columns; ``planner`` holds the arm label,
+``detail`` the path of the episode's JSON detail relative to ``OUT``), a JSON detail per
+episode, and ``summary.md``: per arm the medians of the final-map errors, the readings and the
+planning time, and the paired tests (mean difference, Student-t and bootstrap
 95 % intervals, Wilcoxon p; :mod:`~stipp_planner.experiments.statistics`) of IIG-ST along_legs
 against each other arm. A rerun into the same directory resumes (episodes already in the CSV
 are kept), so the episode count can grow.
@@ -167,6 +168,7 @@ def run_leg_study(
                 task = arm_task(sc, setting, arm, ep, rate, seed, out / "episodes")
                 row, detail = compute_episode(task)
                 row["planner"] = arm
+                row["detail"] = Path(task.detail_path).relative_to(out).as_posix()
                 _write_detail(Path(task.detail_path), detail)
                 _append_row(csv_path, row)
                 rows.append({k: str(v) for k, v in row.items()})
