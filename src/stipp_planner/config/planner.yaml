@@ -77,3 +77,6 @@
     goal_retry_period: 2.0          # [s wall] before resending a failed goal / between checks for a server
     goal_max_retries: 3             # resends of one plan after its goal failed
     autostart: true                 # configure + activate at start; false: a managed node (docs/nav2.md)
+    sensing: nodes                  # nodes | along_legs (every reading on a leg counts)
+    sample_interval: 0.0            # along_legs: [s] between readings (0: unset)
+    sample_spacing: 0.0             # along_legs: [map units] between readings (0: unset)

@@ -48,6 +48,7 @@ from stipp_field_sim.fleet_starts import circle_starts
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_rules import COORDINATIONS, pending_points, plan_one
+from stipp_planner.planning.leg_sensing import sensor_interval
 from stipp_planner.planning.receding_horizon import (
     ReplanRecord,
     SurveyResult,
@@ -210,6 +211,7 @@ def survey_loop(
     sensor_noise_variance: float | None = None,
     t0: float = 0.0,
     clock: object = time.perf_counter,
+    sample_interval: float | None = None,
 ) -> FleetResult:
     """The headless receding-horizon survey of ``field_``: one vehicle per source, N >= 1.
 
@@ -233,6 +235,8 @@ def survey_loop(
         sensor_noise_variance: Sensor noise variance; ``config.noise_variance`` if ``None``.
         t0: Start time [time units].
         clock: Wall clock [s] for the planning-time records.
+        sample_interval: Time between each vehicle's sensor readings [time units] (continuous
+            sensing, issue 29); ``None``: :func:`sensor_interval` of ``config``.
 
     Returns:
         The fleet's samples, one :class:`SurveyResult` per vehicle and one record per round.
@@ -270,7 +274,8 @@ def survey_loop(
     noise = config.noise_variance if sensor_noise_variance is None else sensor_noise_variance
     sensor = PointSensor(field_, noise, rng)
     vehicles = [
-        Vehicle(float(x0), float(y0), t0, config.max_speed, config.sampling_interval,
+        Vehicle(float(x0), float(y0), t0, config.max_speed,
+                sensor_interval(config, sample_interval),
                 Budget(max_distance=config.max_distance, t_max=config.t_max), field=field_)
         for x0, y0 in xy0
     ]

@@ -57,6 +57,7 @@ def run_survey(
     sensor_noise_variance: float | None = None,
     t0: float = 0.0,
     clock: object = time.perf_counter,
+    sample_interval: float | None = None,
 ) -> SurveyResult:
     """Run a full receding-horizon survey of ``field_`` driven by ``source``.
 
@@ -73,6 +74,10 @@ def run_survey(
         sensor_noise_variance: Sensor noise variance; ``config.noise_variance`` if ``None``.
         t0: Start time [time units].
         clock: Wall clock [s] for the planning-time records.
+        sample_interval: Time between the vehicle's sensor readings [time units], on its
+            legs as at its waypoints (continuous sensing, issue 29); ``None``: the planner's
+            ``sample_interval`` with ``sensing: along_legs``, else ``sampling_interval``
+            (one reading per waypoint, the paper).
 
     Returns:
         The samples, the path, its length and one record per planning call.
@@ -89,5 +94,5 @@ def run_survey(
         raise InvalidInputError(f"start {start} lies outside the domain bounds {bounds}")
     fleet = survey_loop([source], field_, config, starts=[[x0, y0]], rng=rng,
                         coordination="independent", sensor_noise_variance=sensor_noise_variance,
-                        t0=t0, clock=clock)
+                        t0=t0, clock=clock, sample_interval=sample_interval)
     return fleet.vehicles[0]
