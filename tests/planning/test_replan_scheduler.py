@@ -67,8 +67,8 @@ def test_holds_when_samples_stop_and_resumes() -> None:
     s.decide(0.0, 0.0, 0.0)
     s.planned(0, 1.0)
     s.published(0.0)
-    assert s.check_stale(3.9) is None
-    silent = s.check_stale(4.5)
+    assert s.check_stale(2.9) is None
+    silent = s.check_stale(3.5)
     assert silent == pytest.approx(3.5) and s.holding
     d = s.decide(10.0, 10.0, 5.0)
     assert (d.action, d.k) == ("hold", 1)
@@ -96,3 +96,18 @@ def test_replan_now_after_a_rejection() -> None:
     assert s.replan_now(0) and s.attempt == 1
     d = s.decide(0.0, 0.0, 0.1)
     assert (d.action, d.k) == ("plan", 0)
+
+
+def test_planning_never_restarts_the_silence() -> None:
+    """Issue 25: a plan every 10 s restarted a 30 s stale_timeout, so a dead sensor never held."""
+    s = sched(stale_timeout=8.0)
+    s.sample_arrived(0.0, 0.0)
+    s.decide(0.0, 0.0, 0.0)
+    s.planned(0, 2.0)
+    s.published(0.0)
+    for wall in (3.0, 5.0, 7.9):
+        assert s.check_stale(wall) is None
+    s.planned(1, 7.95)                               # another plan from the old data
+    silent = s.check_stale(8.1)
+    assert silent == pytest.approx(8.1) and s.holding
+    assert s.silence(35.0) == pytest.approx(35.0)    # what the status says: the true silence

@@ -13,7 +13,7 @@
                                     # else the first pose's stamp (a wall-clock robot)
     stamp_tolerance: 1.0            # [s]
     sample_wait_timeout: 5.0        # [s wall] wait for the sample at t_k
-    stale_timeout: 30.0             # [s wall] no samples for this long: hold the last plan
+    stale_timeout: 20.0             # [s wall] no accepted sample for this long: hold the last plan
     land_mask: ""                   # "" | ocean: land the plan may not enter
     pose_jump_tolerance: 50.0       # [map units] slack of the pose-jump check
     clearance: 0.0                  # [map units] legs keep this far from land / obstacles

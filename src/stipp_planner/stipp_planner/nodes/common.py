@@ -27,16 +27,19 @@ from typing import Any
 
 from stipp_planner.errors import ConfigError
 from stipp_planner.gp.validation import ValueLimits, sample_problem
+from stipp_planner.planning.stamp_watch import near_clock, stamp_nanosec_problem
 
 #: Every reason a sample can be rejected for, in the order the checks run.
 SAMPLE_REJECT_REASONS: tuple[str, ...] = (
     "wrong_frame_id",
+    "invalid_stamp",
     "non_finite",
     "bad_noise_variance",
     "implausible_position",
     "implausible_value",
     "out_of_domain",
     "on_land",
+    "stamp_far_from_clock",
     "stamp_before_mission",
     "stamp_in_future",
     "duplicate",
@@ -65,6 +68,9 @@ class SampleGate:
             (:class:`~stipp_planner.gp.validation.ValueLimits`): finite poison such as
             ``DBL_MAX`` or a fill sentinel is rejected as ``implausible_*``.
         counts: ``"accepted"`` and every reason of :data:`SAMPLE_REJECT_REASONS` -> count.
+        awaiting_start: While True (the mission start is still to be set from a sample), a
+            stamp more than ``stamp_tolerance`` from ``now`` is rejected as
+            ``stamp_far_from_clock`` (:func:`~stipp_planner.planning.stamp_watch.near_clock`).
     """
 
     bounds: tuple[float, float, float, float]
@@ -74,6 +80,7 @@ class SampleGate:
     is_valid: Callable[[float, float], bool] | None = None
     limits: ValueLimits = field(default_factory=ValueLimits)
     counts: Counter[str] = field(default_factory=Counter)
+    awaiting_start: bool = False
     _seen: set[bytes] = field(default_factory=set, repr=False)
     _last_key: bytes = field(default=b"", repr=False)
 
@@ -83,7 +90,7 @@ class SampleGate:
             self.counts.setdefault(key, 0)
 
     def check(self, x: float, y: float, stamp: float, value: float, noise_variance: float,
-              frame_id: str, now: float) -> tuple[str, str] | None:
+              frame_id: str, now: float, nanosec: int = 0) -> tuple[str, str] | None:
         """Why a sample must be rejected, or ``None`` if it is admissible (nothing recorded).
 
         Args:
@@ -94,12 +101,16 @@ class SampleGate:
             noise_variance: Sensor noise variance [field units^2].
             frame_id: Frame the position is expressed in.
             now: Current ROS time [s].
+            nanosec: The stamp's ``nanosec`` field (``[0, 1e9)`` or ``invalid_stamp``).
 
         Returns:
             ``(reason, detail)`` with ``reason`` from :data:`SAMPLE_REJECT_REASONS`, or ``None``.
         """
         if frame_id != self.frame_id:
             return "wrong_frame_id", f"frame_id {frame_id!r}, expected {self.frame_id!r}"
+        bad_stamp = stamp_nanosec_problem(nanosec)
+        if bad_stamp is not None:
+            return "invalid_stamp", bad_stamp
         poison = sample_problem(x, y, stamp, value, noise_variance, self.limits)
         if poison is not None:
             return poison
@@ -108,6 +119,10 @@ class SampleGate:
             return "out_of_domain", f"({x:g}, {y:g}) outside the domain {self.bounds}"
         if self.is_valid is not None and not self.is_valid(x, y):
             return "on_land", f"({x:g}, {y:g}) is on land (masked cell)"
+        if self.awaiting_start and not near_clock(stamp, now, self.stamp_tolerance):
+            return ("stamp_far_from_clock",
+                    f"stamp {stamp:.3f} s is {stamp - now:+.1f} s from this node's clock "
+                    f"({now:.3f} s): it cannot start the mission")
         if stamp < self.mission_start - self.stamp_tolerance:
             return ("stamp_before_mission",
                     f"stamp {stamp:.3f} s before the mission start {self.mission_start:.3f} s")
@@ -119,9 +134,9 @@ class SampleGate:
         return None
 
     def admit(self, x: float, y: float, stamp: float, value: float, noise_variance: float,
-              frame_id: str, now: float) -> tuple[str, str] | None:
+              frame_id: str, now: float, nanosec: int = 0) -> tuple[str, str] | None:
         """Like :meth:`check`, and count the outcome; an accepted sample is remembered."""
-        verdict = self.check(x, y, stamp, value, noise_variance, frame_id, now)
+        verdict = self.check(x, y, stamp, value, noise_variance, frame_id, now, nanosec)
         if verdict is None:
             self.counts["accepted"] += 1
             if len(self._seen) < _MAX_SEEN:
@@ -305,7 +320,9 @@ def diagnostic_array(name: str, hardware_id: str, counters: dict[str, int | floa
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
     status = DiagnosticStatus()
-    status.level = DiagnosticStatus.OK if level is None else level
+    # The field is a byte: an int set here arrives garbled (1 was read back as 34).
+    status.level = DiagnosticStatus.OK if level is None else \
+        bytes([level]) if isinstance(level, int) else level
     status.name, status.hardware_id, status.message = name, hardware_id, message
     status.values = [KeyValue(key=str(k), value=str(v)) for k, v in sorted(counters.items())]
     array = DiagnosticArray()

@@ -435,13 +435,15 @@ class MapperNode(Node):
                                                           self._gate.stamp_tolerance, msg):
             return  # released by _update once the clock reaches it
         if not self._mission_start_fixed and self._gate.counts["accepted"] == 0:
+            # Only a stamp near this node's clock may start the mission (planning.stamp_watch).
+            self._gate.awaiting_start = True
             probe = self._gate.check(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
-                                     msg.header.frame_id, now)
+                                     msg.header.frame_id, now, msg.header.stamp.nanosec)
             if probe is None or probe[0] == "stamp_before_mission":
-                self._gate.mission_start = stamp
+                self._gate.mission_start, self._gate.awaiting_start = stamp, False
                 self.get_logger().info(f"mission start set to the first sample, {stamp:.3f} s")
         verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
-                                   msg.header.frame_id, now)
+                                   msg.header.frame_id, now, msg.header.stamp.nanosec)
         if verdict is not None:
             # Throttled here, not by rclpy: its logger inspects the caller (os.path.realpath)
             # on every call, which a burst of bad samples would pay per sample.

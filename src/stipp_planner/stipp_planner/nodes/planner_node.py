@@ -91,6 +91,7 @@ from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
 from stipp_planner.planning.replan_scheduler import ReplanScheduler
 from stipp_planner.planning.sample_window import planning_samples
 from stipp_planner.planning.separation import SeparationRule
+from stipp_planner.planning.stamp_watch import StampWatch
 
 __all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main"]
 
@@ -280,8 +281,9 @@ class PlannerNode(Node):
           "slack on the admissible sample stamps [mission_start, now] [s]", 0.0, 1e9)
         d(self, "sample_wait_timeout", 5.0,
           "wall time to wait for the sample at t_k before planning without it [s]", 0.0, 1e6)
-        d(self, "stale_timeout", 30.0,
-          "wall time without samples after which the last plan is held [s]", 0.1, 1e9)
+        d(self, "stale_timeout", 20.0,
+          "wall time since the last accepted sample after which the last plan is held "
+          "(planning does not restart it; default two replanning intervals) [s]", 0.1, 1e9)
         d(self, "land_mask", "", "land cells the plan may not enter: '' (none) | 'ocean' | "
           "'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]' (a user's raster)",
           read_only=True)
@@ -346,7 +348,11 @@ class PlannerNode(Node):
                                frame_id=self._param("frame_id"),
                                max_speed=self._config.max_speed,
                                jump_tolerance=self._param("pose_jump_tolerance"),
-                               is_valid=self._is_valid)
+                               is_valid=self._is_valid,
+                               stamp_tolerance=self._pose_tolerance())
+        self._pose_clock = StampWatch("vehicle/pose", self._param("stamp_tolerance"),
+                                      2.0 * self._config.replanning_interval)
+        self._clock_problem_at = -math.inf
         self._schedule = ReplanScheduler(
             interval=self._config.replanning_interval, t_max=self._t_max(),
             sample_wait_timeout=self._param("sample_wait_timeout"),
@@ -564,8 +570,10 @@ class PlannerNode(Node):
             mission_start=self._mission_start or 0.0)
         self._poses = self._poses.rebuilt(
             bounds=bounds, frame_id=self._param("frame_id"), max_speed=self._config.max_speed,
-            is_valid=self._is_valid,
+            is_valid=self._is_valid, stamp_tolerance=self._pose_tolerance(),
             jump_tolerance=self._param("pose_jump_tolerance"))
+        self._pose_clock.tolerance = self._param("stamp_tolerance")
+        self._pose_clock.window = 2.0 * self._config.replanning_interval
         self._schedule = self._schedule.rebuilt(
             interval=self._config.replanning_interval, t_max=self._t_max(),
             sample_wait_timeout=self._param("sample_wait_timeout"),
@@ -685,8 +693,9 @@ class PlannerNode(Node):
 
     def _admit(self, msg: SampleMsg, key: tuple[int, float, float, str], vehicle: int) -> bool:
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
+        self._gate.awaiting_start = self._mission_start is None
         verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
-                                   msg.header.frame_id, self._now())
+                                   msg.header.frame_id, self._now(), msg.header.stamp.nanosec)
         if verdict is not None:
             self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}",
                                    throttle_duration_sec=5.0)
@@ -725,10 +734,30 @@ class PlannerNode(Node):
             self.get_logger().info("samples are arriving again; resuming replanning")
         return True
 
+    def _pose_tolerance(self) -> float:
+        """How far after the clock a pose may be stamped [s] (plus a /clock lag on sim time)."""
+        lag = 2.0 * self._config.replanning_interval if self._sim_time() else 0.0
+        return self._param("stamp_tolerance") + lag
+
+    def _check_stamps(self) -> str:
+        """Report (WARN status, log) a pose source whose stamps do not follow the clock."""
+        problem = self._pose_clock.problem(self._now())
+        if problem and time.monotonic() - self._clock_problem_at >= 10.0:
+            self._clock_problem_at = time.monotonic()
+            self.get_logger().warn(problem)
+            k = self._schedule.k
+            self._status(k, k * self._config.replanning_interval, 0.0, None, f"WARN {problem}")
+        return problem or ""
+
     def _on_pose(self, msg: PoseStamped) -> None:
         x, y = msg.pose.position.x, msg.pose.position.y
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
-        verdict = self._poses.admit(x, y, stamp, msg.header.frame_id)
+        now = None if sim_clock_unset(self) else self._now()
+        if now is not None:
+            self._pose_clock.seen(stamp, now)
+        self._poses.awaiting_start = self._mission_start is None
+        verdict = self._poses.admit(x, y, stamp, msg.header.frame_id, now,
+                                    msg.header.stamp.nanosec)
         if verdict is not None:
             self.get_logger().warn(f"rejected pose ({verdict[0]}): {verdict[1]}",
                                    throttle_duration_sec=5.0)
@@ -985,12 +1014,16 @@ class PlannerNode(Node):
         holding = self._schedule.holding
         message = ("holding the last plan: no samples" if holding else
                    f"{self._gate.counts['accepted']} accepted, {self._gate.rejected} rejected")
+        clock_problem = self._check_stamps()
+        counts["pose_stamps_far_from_clock"] = self._pose_clock.far
+        if clock_problem:
+            message = clock_problem
         if self._rivals:
             message = self._rivals
         self._pub_diag.publish(diagnostic_array(
             f"{self.get_fully_qualified_name()}: samples", self.get_fully_qualified_name(),
             counts, self.get_clock().now().to_msg(), message,
-            level=1 if holding or self._rivals else None,
+            level=1 if holding or self._rivals or clock_problem else None,
         ))
 
     def _tree_markers(self, tree: Any, waypoints: np.ndarray, t_k: float) -> MarkerArray:

@@ -60,7 +60,8 @@ class ReplanScheduler:
         done: Whether ``t_max`` was reached.
         last_plan_t: Survey time of the last published plan.
         latest_sample_t: Survey time of the newest sample.
-        last_sample_wall: Wall time of the newest sample (or the end of the last plan).
+        last_sample_wall: Wall time of the newest accepted sample; the silence of the
+            samples is measured from it and nothing else (planning never restarts it).
     """
 
     interval: float
@@ -152,10 +153,17 @@ class ReplanScheduler:
         return Decision("plan", k, t_k, waited_out)
 
     def planned(self, k: int, wall: float) -> None:
-        """The plan for ``k`` was made (or failed): do not plan ``k`` again."""
+        """The plan for ``k`` was made (or failed) at ``wall``: do not plan ``k`` again.
+
+        The silence of the samples is not restarted here: a plan made every interval from old
+        data must not hide a dead sensor (issue 25). A lockstep simulator's pause while we
+        plan is bounded by ``max_wall_time``, well under the default ``stale_timeout``.
+        """
         self.planned_k = k
-        # A simulator in lockstep sends nothing while we plan: silence counts from here.
-        self.last_sample_wall = max(self.last_sample_wall or 0.0, wall)
+
+    def silence(self, wall: float) -> float | None:
+        """Wall time since the newest accepted sample [s], or None before the first."""
+        return None if self.last_sample_wall is None else wall - self.last_sample_wall
 
     def published(self, t_k: float) -> None:
         """A plan for ``t_k`` went out."""
