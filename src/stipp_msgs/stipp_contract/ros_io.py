@@ -564,6 +564,12 @@ def run_or_exit(make_node: Callable[[], Any], name: str, args: list[str] | None 
     import rclpy.logging
     from rclpy.exceptions import ParameterException
 
+    from stipp_contract.layered_params import (
+        check_layers,
+        command_line_layers,
+        declared_parameters,
+    )
+
     def make_checked() -> Any:
         node = make_node()
         try:
@@ -574,6 +580,13 @@ def run_or_exit(make_node: Callable[[], Any], name: str, args: list[str] | None 
         if unknown:
             node.destroy_node()
             raise ConfigError(unknown)
+        try:  # each params file and -p on its own: rcl keeps an earlier value of another type
+            check_layers(command_line_layers(sys.argv if args is None else args,
+                                             node.get_fully_qualified_name()),
+                         declared_parameters(node))
+        except BaseException:
+            node.destroy_node()
+            raise
         return node
 
     try:
