@@ -90,6 +90,7 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.health_levels import HealthLevels, Vitals
 from stipp_planner.nodes.sample_cdr import decode_sample_array
 from stipp_planner.nodes.world_land import land_mask
 
@@ -208,6 +209,7 @@ class MapperNode(Node):
         self.add_post_set_parameters_callback(self._note_parameter_change)
         self._guard = CallbackGuard(self.get_logger())
         self._posterior_skipped = 0
+        self._health = HealthLevels()
 
         self._land = land_mask(values["land_mask"])
         self._map_msg: Any = None
@@ -596,9 +598,17 @@ class MapperNode(Node):
             for key, value in self._gp.summary().items():
                 counts[f"bounded_{key}"] = f"{value:.6g}" if isinstance(value, float) else value
         name = self.get_fully_qualified_name()
+        v = self._values()
+        n = self._gp.n_observations  # the Cholesky factor and the grid's cross-covariances
+        level, reasons = self._health.decide(time.monotonic(), Vitals(
+            received=self._gate.counts["accepted"] + self._gate.rejected,
+            rejected=self._gate.rejected, max_memory_mb=v["max_memory_mb"],
+            memory_mb=(8.0 * n * n + 24.0 * n * v["grid_nx"] * v["grid_ny"]) / 2**20))
         self._pub_diag.publish(diagnostic_array(
             f"{name}: samples", name, counts, self.get_clock().now().to_msg(),
+            "; ".join(reasons) or
             f"{self._gate.counts['accepted']} accepted, {self._gate.rejected} rejected",
+            level=level,
         ))
 
     # Service --------------------------------------------------------------------------

@@ -81,6 +81,7 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.health_levels import HealthLevels, Vitals
 from stipp_planner.nodes.world_land import land_mask, planning_water
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_rules import COORDINATIONS, plan_one
@@ -353,6 +354,8 @@ class PlannerNode(Node):
         self._pose_clock = StampWatch("vehicle/pose", self._param("stamp_tolerance"),
                                       2.0 * self._config.replanning_interval)
         self._clock_problem_at = -math.inf
+        self._health = HealthLevels()
+        self._last_plan_wall: float | None = None
         self._schedule = ReplanScheduler(
             interval=self._config.replanning_interval, t_max=self._t_max(),
             sample_wait_timeout=self._param("sample_wait_timeout"),
@@ -883,6 +886,7 @@ class PlannerNode(Node):
 
     def _finish(self, job: _Job) -> None:
         k, t_k, planner = job.k, job.t_k, job.planner
+        self._last_plan_wall = job.wall
         self._schedule.planned(k, time.monotonic())
         if job.error is not None:
             if not isinstance(job.error, PLAN_FAILURES):
@@ -1016,6 +1020,14 @@ class PlannerNode(Node):
                    f"{self._gate.counts['accepted']} accepted, {self._gate.rejected} rejected")
         clock_problem = self._check_stamps()
         counts["pose_stamps_far_from_clock"] = self._pose_clock.far
+        wall = time.monotonic()
+        health, reasons = self._health.decide(wall, Vitals(
+            received=self._gate.counts["accepted"] + self._gate.rejected,
+            rejected=self._gate.rejected, silence=self._schedule.silence(wall),
+            stale_timeout=self._param("stale_timeout"), mission_over=self._schedule.done,
+            plan_wall=self._last_plan_wall, max_wall_time=self._config.max_wall_time))
+        if reasons:
+            message = "; ".join(reasons)
         if clock_problem:
             message = clock_problem
         if self._rivals:
@@ -1023,7 +1035,7 @@ class PlannerNode(Node):
         self._pub_diag.publish(diagnostic_array(
             f"{self.get_fully_qualified_name()}: samples", self.get_fully_qualified_name(),
             counts, self.get_clock().now().to_msg(), message,
-            level=1 if holding or self._rivals or clock_problem else None,
+            level=max(health, 1 if holding or self._rivals or clock_problem else 0),
         ))
 
     def _tree_markers(self, tree: Any, waypoints: np.ndarray, t_k: float) -> MarkerArray:
