@@ -92,7 +92,10 @@ def test_duplicate_inputs_act_like_one_reading_with_half_the_noise() -> None:
     h = GPHyperparameters(30.0, 20.0, noise_variance=0.04)
     q = np.array([[5.0, 5.0, 1.0], [40.0, 10.0, 3.0]])
     dup = SpatioTemporalGP(h)
-    dup.add_observations([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]], [1.0, 3.0])
+    # Readings that agree within their noise (a contradicting pair, e.g. 1 and 3 with noise
+    # 0.04, is a 7-sigma event the conditioning guard damps: gp.conditioning).
+    dup.add_observations([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]], [1.8, 2.2])
+    assert dup.conditioning_raised == 0
     one = SpatioTemporalGP(h)
     one.add_observations([[0.0, 0.0, 0.0]], [2.0], noise_variance=0.02)
     for a, b in zip(dup.predict(q), one.predict(q), strict=True):

@@ -148,6 +148,10 @@ class IncrementalCholesky:
         self._buf[n : n + k, n : n + k] = lower_s
         self._n = n + k
 
+    def truncate(self, n: int) -> None:
+        """Drop the rows after the first ``n`` (undo an :meth:`append`)."""
+        self._n = min(max(int(n), 0), self._n)
+
     def solve_lower(self, rhs: np.ndarray) -> np.ndarray:
         """``L^{-1} rhs``.
 

@@ -25,8 +25,10 @@ import math
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 
 from stipp_planner.errors import InvalidInputError
+from stipp_planner.gp.conditioning import raised_noise
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.kernels import SeparableKernel
@@ -192,6 +194,9 @@ class SpatioTemporalGP(PosteriorPredictions):
         self._y = np.zeros(0)
         self._noise = np.zeros(0)
         self._alpha: np.ndarray | None = None
+        self._z = np.zeros(0)  # L^{-1} (y - m): standardized innovations, in order
+        #: Readings whose noise variance the conditioning guard raised (gp.conditioning).
+        self.conditioning_raised = 0
 
     @property
     def kernel(self) -> SeparableKernel:
@@ -233,7 +238,11 @@ class SpatioTemporalGP(PosteriorPredictions):
         """Append observations, extending the Cholesky factor in ``O(n^2)`` each.
 
         Duplicate inputs are fine: with positive noise they are ordinary observations (two
-        readings at one point act like one reading with half the noise variance).
+        readings at one point act like one reading with half the noise variance). A reading
+        whose update would move the mean by more than a prior standard deviation through an
+        ill-conditioned Gram matrix (a contradicting near-duplicate with a tiny noise variance)
+        gets its noise variance raised (:mod:`~stipp_planner.gp.conditioning`, counted in
+        :attr:`conditioning_raised`; :attr:`noise_variances` holds the raised values).
 
         Args:
             X: Inputs, shape ``(k, 3)``, columns ``x, y, t`` [map units, time units].
@@ -259,8 +268,31 @@ class SpatioTemporalGP(PosteriorPredictions):
                 "X: the kernel of these inputs is not finite (coordinates so large that their "
                 f"distances overflow: max |X| {float(np.max(np.abs(x_new))):g}); expected "
                 "positions and times of plausible magnitude (gp.validation.ValueLimits)")
-        block[np.diag_indices(k)] += noise
-        self._chol.append(cross, block)
+        n0, resid, asked = self._chol.n, y_new - self._mean, noise
+        for _ in range(4):  # a raised reading changes the innovations of the later ones
+            noisy = block.copy()
+            noisy[np.diag_indices(k)] += noise
+            self._chol.append(cross, noisy)
+            rows = self._chol.lower[n0:, :]
+            lower_s = rows[:, n0:]
+            z_new = scipy.linalg.solve_triangular(lower_s, resid - rows[:, :n0] @ self._z,
+                                                  lower=True)
+            raised = raised_noise(np.diagonal(lower_s).copy(), z_new, noise,
+                                  self._hyper.outputscale)
+            if raised is None:
+                break
+            self._chol.truncate(n0)
+            noise = raised
+        else:
+            self._chol.truncate(n0)
+            noisy = block.copy()
+            noisy[np.diag_indices(k)] += noise
+            self._chol.append(cross, noisy)
+            rows = self._chol.lower[n0:, :]
+            z_new = scipy.linalg.solve_triangular(rows[:, n0:], resid - rows[:, :n0] @ self._z,
+                                                  lower=True)
+        self.conditioning_raised += int(np.count_nonzero(noise > asked))
+        self._z = np.concatenate([self._z, z_new])
         self._x = np.vstack([self._x, x_new])
         self._y = np.concatenate([self._y, y_new])
         self._noise = np.concatenate([self._noise, noise])

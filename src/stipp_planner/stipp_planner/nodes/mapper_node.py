@@ -581,6 +581,8 @@ class MapperNode(Node):
             self._gp.n_observations
         counts["gp_observations"] = self._gp.n_observations
         counts["refit_failures"] = self._refit_failures
+        # Readings whose noise the exact GP's conditioning guard raised (gp.conditioning).
+        counts["gp_conditioning_raised"] = getattr(self._gp, "conditioning_raised", 0)
         # How far the map is behind the stream (time in DDS queues and the inbox included).
         counts["newest_sample_age_s"] = f"{self._now() - self._newest_stamp:.3f}"
         counts["rejected_batches"] = self._bad_batches
