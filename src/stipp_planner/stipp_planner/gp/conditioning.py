@@ -21,10 +21,10 @@ Why a guard and not a noise floor: a floor that tames every such pair must be ab
 prior variance (measured: 1e-6 left an overshoot of 260 sigma, 1e-3 of 8 sigma for readings
 +-sigma apart), which would coarsen every exact sensor's map; the guard touches only the
 readings whose update is both amplified (:math:`a_i > 2`) and large
-(:math:`a_i |e_i| > \sigma`), and raises just their noise variance to
-:math:`n_i' = \sqrt{s_i}\,|e_i| / 1 - s_i`, so that the update moves the mean by at most
-:math:`\sigma` anywhere. Consistent repeated readings (small :math:`e_i`) are untouched, so are
-lone readings, however far from the prior mean. Each raised noise variance is counted
+(:math:`a_i |e_i| > 4\sigma`: about a 4-sigma contradiction of what the earlier readings
+imply), and raises just their noise variance to :math:`n_i' = \sqrt{s_i}\,|e_i| / 4 - s_i`,
+so that the update moves the mean by at most :math:`4\sigma` anywhere. Readings that agree
+within their noise are untouched, so are lone readings, however far from the prior mean. Each raised noise variance is counted
 (:attr:`~stipp_planner.gp.posterior.SpatioTemporalGP.conditioning_raised`).
 """
 
