@@ -306,9 +306,12 @@ def test_corrupted_record_opcode(bag: Path) -> None:
     data = bytearray(f.read_bytes())
     data[chunks[1].chunk_start_offset] = 0x7F  # the opcode of the second chunk
     f.write_bytes(bytes(data))
-    with pytest.raises(DataError, match=r"is corrupted: unknown MCAP record opcode 0x7f at "
-                                        rf"byte {chunks[1].chunk_start_offset}"):
-        BagReader(bag)
+    reader = BagReader(bag)  # issue 25: the intact chunks before and after are recovered
+    assert reader.reports[0].chunks == len(chunks) - 1
+    assert reader.reports[0].chunks_before_damage == 1
+    assert any(f"is corrupted: unknown MCAP record opcode 0x7f at byte "
+               f"{chunks[1].chunk_start_offset}" in n and "1 before and "
+               f"{len(chunks) - 2} after the damage" in n for n in reader.notes), reader.notes
 
 
 def test_corrupted_chunk_contents(bag: Path) -> None:
@@ -320,11 +323,11 @@ def test_corrupted_chunk_contents(bag: Path) -> None:
     body = first.chunk_start_offset + 9 + 8 * 3 + 4 + 4 + 8  # the chunk's first record
     data[body: body + 9] = b"\x05" + (2**40).to_bytes(8, "little")  # a message of 1 TB
     f.write_bytes(bytes(data))
-    with pytest.raises(DataError, match=rf"is corrupted: the chunk at byte "
-                                        rf"{first.chunk_start_offset} does not decode "
-                                        r"\(ValueError: the record at offset 0 in the chunk "
-                                        r"claims 1099511627776 bytes"):
-        BagReader(bag)
+    reader = BagReader(bag)
+    note = next(n for n in reader.notes if "is corrupted" in n)
+    assert (f"is corrupted: the chunk at byte {first.chunk_start_offset} does not decode "
+            "(ValueError: the record at offset 0 in the chunk claims 1099511627776 bytes") in note
+    assert "0 before and" in note and reader.reports[0].chunks >= 1
 
 
 def test_foreign_topics_only(tmp_path: Path) -> None:
@@ -418,3 +421,46 @@ def test_a_fleets_bag_is_merged_into_one_survey(tmp_path: Path, survey) -> None:
     assert rec.poses.shape == (21 + 1 + 4 + 1, 3)
     assert np.all(np.isnan(rec.poses[[21, 26]])) and np.all(np.isfinite(rec.poses[:21]))
     np.testing.assert_allclose(rec.poses[22:26], own[:, :3], atol=1e-9)
+
+
+def _chunks(f: Path) -> list:
+    with f.open("rb") as fh:
+        return sorted(make_reader(fh).get_summary().chunk_indexes,
+                      key=lambda c: c.chunk_start_offset)
+
+
+def test_a_corrupt_chunk_length_is_corruption_not_truncation(bag: Path, survey) -> None:
+    """Issue 25: a chunk whose length field is 2**62 was reported as "truncated"."""
+    f = bag / "survey_0.mcap"
+    chunks = _chunks(f)
+    data = bytearray(f.read_bytes())
+    start = chunks[1].chunk_start_offset
+    data[start + 1: start + 9] = (2**62).to_bytes(8, "little")
+    f.write_bytes(bytes(data))
+    reader = BagReader(bag)
+    assert not any("truncated" in n for n in reader.notes), reader.notes
+    note = next(n for n in reader.notes if "is corrupted" in n)
+    assert f"the chunk at byte {start} claims {2**62} bytes; the whole file has" in note
+    assert f"1 before and {len(chunks) - 2} after the damage" in note
+    got = {(m.topic, m.log_time_ns, m.data) for m in reader.messages()}
+    assert got < set(survey.messages) and len(got) >= len(survey.messages) // 2
+
+
+def test_a_garbage_range_keeps_the_chunks_before_and_after(bag: Path, survey) -> None:
+    """Issue 25: a garbage byte range discarded every intact chunk after it."""
+    f = bag / "survey_0.mcap"
+    chunks = _chunks(f)
+    assert len(chunks) >= 4
+    data = bytearray(f.read_bytes())
+    lo, hi = chunks[1].chunk_start_offset, chunks[3].chunk_start_offset - 5
+    data[lo:hi] = np.random.default_rng(0).integers(0, 256, hi - lo, dtype=np.uint8).tobytes()
+    f.write_bytes(bytes(data))
+    reader = BagReader(bag)
+    rep = reader.reports[0]
+    assert rep.chunks == len(chunks) - 2 and rep.chunks_before_damage == 1, rep
+    assert rep.damaged[0][0] == lo and rep.damaged[0][1] == chunks[3].chunk_start_offset
+    note = next(n for n in reader.notes if "is corrupted" in n)
+    assert f"recovered {len(chunks) - 2} intact chunk(s), 1 before and {len(chunks) - 3} " \
+        "after the damage" in note, note
+    got = {(m.topic, m.log_time_ns, m.data) for m in reader.messages()}
+    assert got < set(survey.messages)

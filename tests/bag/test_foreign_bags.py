@@ -11,13 +11,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pytest
 import yaml
 from bagdata import TOPICS, survey_messages
 from mcap.writer import CompressionType, Writer
 
 from stipp_planner.bag import BagReader, load_survey, stipp_typestore
-from stipp_planner.errors import DataError
 
 TS = stipp_typestore()
 QOS_YAML = ("- history: keep_last\n  depth: 10\n  reliability: reliable\n"
@@ -128,6 +126,8 @@ def test_crc_mismatch_is_corruption(tmp_path: Path) -> None:
     data = bytearray(f.read_bytes())
     data[c.chunk_start_offset + 9 + 8 + 8 + 8] ^= 0xFF  # the stored CRC of chunk 2
     f.write_bytes(bytes(data))
-    with pytest.raises(DataError, match=rf"is corrupted: the chunk at byte {c.chunk_start_offset}"
-                                        r" does not decode \(CRCValidationError: crc validation"):
-        BagReader(f)
+    reader = BagReader(f)  # issue 25: recovered around the damaged chunk, and said so
+    note = next(n for n in reader.notes if "is corrupted" in n)
+    assert f"is corrupted: the chunk at byte {c.chunk_start_offset} does not decode " \
+        "(CRCValidationError: crc validation" in note
+    assert "2 before and" in note

@@ -219,3 +219,28 @@ def test_installed_executable(tmp_path: Path, bag: Path) -> None:
     assert bad.returncode == 1
     assert "Traceback" not in bad.stderr and bad.stderr.count("\n") == 1
     assert "is corrupted: unknown MCAP record opcode 0x7f at byte 8" in bad.stderr
+
+
+def test_corrupt_ranges_keep_the_chunks_before_and_after(tmp_path: Path, survey,
+                                                         capsys) -> None:
+    """Issue 25: a chunk length of 2**62 was "truncated", a garbage range lost what followed."""
+    b = write_survey_bag(tmp_path / "b", survey, TS, chunk_bytes=4096, flush_interval=1e9)
+    f = b / "b.mcap"
+    with f.open("rb") as fh:
+        chunks = sorted(make_reader(fh).get_summary().chunk_indexes,
+                        key=lambda c: c.chunk_start_offset)
+    data = bytearray(f.read_bytes())
+    bad = chunks[len(chunks) // 2].chunk_start_offset
+    data[bad + 1: bad + 9] = (2**62).to_bytes(8, "little")
+    f.write_bytes(bytes(data))
+    out = tmp_path / "m.json"
+    code, _, err = _run(capsys, str(b), "--json", str(out), "--no-png")
+    assert code == 0, err
+    assert "truncated" not in err
+    note = next(line for line in err.splitlines() if "is corrupted" in line)
+    assert f"the chunk at byte {bad} claims {2**62} bytes" in note
+    assert f"{len(chunks) // 2} before and {len(chunks) - len(chunks) // 2 - 1} after" in note
+    doc = json.loads(out.read_text())
+    n_samples = sum(1 for m in survey.messages if m[0] == "/samples")
+    assert 0 < doc["n_samples"] < n_samples
+    assert any("after the damage" in n for n in doc["notes"])

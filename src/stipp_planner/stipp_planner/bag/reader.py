@@ -101,6 +101,9 @@ class FileReport:
         messages: Messages read [-].
         bytes_read: Bytes up to the end of the last complete record [bytes].
         bytes_lost: ``size_bytes - bytes_read`` (a partly written record at the end) [bytes].
+        damaged: ``(start, end, reason)`` of each corrupted byte range skipped [bytes]; reading
+            resumed at the next intact chunk after it.
+        chunks_before_damage: Complete chunks read before the first damaged range [-].
     """
 
     path: Path
@@ -110,6 +113,8 @@ class FileReport:
     messages: int = 0
     bytes_read: int = 0
     bytes_lost: int = 0
+    damaged: list[tuple[int, int, str]] = field(default_factory=list)
+    chunks_before_damage: int = 0
 
 
 @dataclass
@@ -119,6 +124,7 @@ class _ParsedFile:
     channels: dict[int, Channel] = field(default_factory=dict)
     counts: dict[int, int] = field(default_factory=dict)
     messages: list[tuple[int, int, bytes]] = field(default_factory=list)  # (log_time, cid, data)
+    unattributed: int = 0  # messages after damage whose channel was never defined
 
 
 def _split_key(path: Path) -> tuple[str, int, str]:
@@ -254,21 +260,43 @@ def _parse_file(path: Path, keep: frozenset[str] | None) -> _ParsedFile:
             raise DataError(f"{path} is not an MCAP file (it does not start with the MCAP "
                             "magic bytes); is it corrupted, or a different format?")
         offset = len(MCAP_MAGIC)
+        fh.seek(max(size - len(MCAP_MAGIC), 0))
+        whole = size >= 2 * len(MCAP_MAGIC) and fh.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+        fh.seek(offset)
         while True:
             header = fh.read(_RECORD_HEADER)
             if len(header) < _RECORD_HEADER:
                 break  # clean end of data or a cut record header
             opcode, length = struct.unpack("<BQ", header)
+            damage = None
             if opcode not in _KNOWN_OPCODES:
-                raise DataError(f"{path} is corrupted: unknown MCAP record opcode 0x{opcode:02x} "
-                                f"at byte {offset} of {size}")
-            if offset + _RECORD_HEADER + length > size:
-                break  # the writer died while writing this record
-            if opcode in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE, Opcode.CHUNK):
+                damage = f"unknown MCAP record opcode 0x{opcode:02x} at byte {offset} of {size}"
+            elif offset + _RECORD_HEADER + length > size:
+                if not whole:
+                    break  # the writer died while writing this record
+                # The file ends with the MCAP magic (its writer closed it): not a truncation.
+                damage = (f"the {_opcode_name(opcode)} at byte {offset} claims {length} bytes; "
+                          f"the whole file has {size - offset - _RECORD_HEADER} after it")
+            elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE, Opcode.CHUNK):
                 body = fh.read(length)
-                _parse_record(parsed, opcode, body, offset, keep)
+                try:
+                    _parse_record(parsed, opcode, body, offset, keep)
+                except DataError as exc:
+                    if " is corrupted: " not in str(exc):
+                        raise
+                    damage = str(exc).split(" is corrupted: ", 1)[1]
             else:
                 fh.seek(length, os.SEEK_CUR)
+            if damage is not None:
+                resume = _next_intact_chunk(fh, offset + 1, size)
+                if not report.damaged:
+                    report.chunks_before_damage = report.chunks
+                report.damaged.append((offset, size if resume is None else resume, damage))
+                if resume is None:
+                    break
+                offset = resume
+                fh.seek(offset)
+                continue
             offset += _RECORD_HEADER + length
             report.bytes_read = offset
             if opcode == Opcode.FOOTER:
@@ -276,7 +304,53 @@ def _parse_file(path: Path, keep: frozenset[str] | None) -> _ParsedFile:
                 report.bytes_read = size  # the trailing magic
                 break
     report.bytes_lost = size - report.bytes_read
+    if report.damaged:
+        report.bytes_lost = 0  # counted in the damaged ranges instead
+    _attribute_messages(parsed, keep)
     return parsed
+
+
+def _opcode_name(opcode: int) -> str:
+    return "chunk" if opcode == Opcode.CHUNK else Opcode(opcode).name.lower() + " record"
+
+
+def _next_intact_chunk(fh: BinaryIO, start: int, size: int) -> int | None:
+    """Byte offset of the first intact chunk (it decodes, CRC included) at or after ``start``."""
+    fh.seek(start)
+    data = fh.read(size - start)
+    pos = data.find(bytes([Opcode.CHUNK]))
+    while pos >= 0:
+        if pos + _RECORD_HEADER <= len(data):
+            (length,) = struct.unpack_from("<Q", data, pos + 1)
+            end = pos + _RECORD_HEADER + length
+            if end <= len(data):
+                try:
+                    chunk = Chunk.read(ReadDataStream(BytesIO(data[pos + _RECORD_HEADER:end])))
+                    _chunk_records(chunk)
+                except Exception:  # noqa: BLE001, S112 - any failure: not a chunk start
+                    pass
+                else:
+                    return start + pos
+        pos = data.find(bytes([Opcode.CHUNK]), pos + 1)
+    return None
+
+
+def _attribute_messages(parsed: _ParsedFile, keep: frozenset[str] | None) -> None:
+    """Count the file's messages by channel; drop (and count) those of a lost definition."""
+    path, kept = parsed.report.path, []
+    for log_time, cid, data in parsed.messages:
+        channel = parsed.channels.get(cid)
+        if channel is None:
+            if not parsed.report.damaged:
+                raise DataError(f"{path} is corrupted: a message refers to channel {cid}, "
+                                "which was never defined")
+            parsed.unattributed += 1
+            continue
+        parsed.counts[cid] = parsed.counts.get(cid, 0) + 1
+        parsed.report.messages += 1
+        if keep is None or channel.topic in keep:
+            kept.append((log_time, cid, data))
+    parsed.messages = kept
 
 
 def _chunk_records(chunk: Chunk) -> list[Schema | Channel | Message]:
@@ -337,15 +411,8 @@ def _parse_record(parsed: _ParsedFile, opcode: int, body: bytes, offset: int,
             parsed.schemas[rec.id] = rec
         elif isinstance(rec, Channel):
             parsed.channels[rec.id] = rec
-        elif isinstance(rec, Message):
-            channel = parsed.channels.get(rec.channel_id)
-            if channel is None:
-                raise DataError(f"{path} is corrupted: a message at byte {offset} refers to "
-                                f"channel {rec.channel_id}, which was never defined")
-            parsed.counts[rec.channel_id] = parsed.counts.get(rec.channel_id, 0) + 1
-            parsed.report.messages += 1
-            if keep is None or channel.topic in keep:
-                parsed.messages.append((rec.log_time, rec.channel_id, bytes(rec.data)))
+        elif isinstance(rec, Message):  # attributed to its channel at the end of the file
+            parsed.messages.append((rec.log_time, rec.channel_id, bytes(rec.data)))
 
 
 class BagReader:
@@ -388,7 +455,18 @@ class BagReader:
             parsed = _parse_file(path, keep=frozenset())
             rep = parsed.report
             self.reports.append(rep)
-            if not rep.complete:
+            if rep.damaged:
+                first = rep.damaged[0]
+                skipped = sum(b - a for a, b, _ in rep.damaged)
+                self.notes.append(
+                    f"{path} is corrupted: {first[2]}; skipped {len(rep.damaged)} damaged "
+                    f"range(s), {skipped} bytes (first: bytes {first[0]}-{first[1]}); recovered "
+                    f"{rep.chunks} intact chunk(s), {rep.chunks_before_damage} before and "
+                    f"{rep.chunks - rep.chunks_before_damage} after the damage "
+                    f"({rep.messages} messages"
+                    + (f"; {parsed.unattributed} more lost their channel definition"
+                       if parsed.unattributed else "") + ")")
+            elif not rep.complete:
                 what = (f"read {rep.chunks} complete chunk(s) ({rep.messages} messages)"
                         if rep.messages else "no complete chunk: nothing readable")
                 self.notes.append(
@@ -413,6 +491,10 @@ class BagReader:
                         self.notes.append(f"schema mismatch on {channel.topic}: {diff}")
                     register_embedded_schema(self.typestore, msgtype, text, schema.encoding)
         if not any(r.messages for r in self.reports):
+            damaged = [r for r in self.reports if r.damaged]
+            if damaged:
+                raise DataError(f"{damaged[0].path} is corrupted: {damaged[0].damaged[0][2]}; "
+                                "no intact chunk with messages was found after it")
             truncated = [r.path for r in self.reports if not r.complete]
             if truncated and len(truncated) == len(self.reports):
                 raise DataError(f"{truncated[0]} is truncated before its first complete chunk "
