@@ -77,3 +77,16 @@ def test_posterior_mean_stays_within_five_sigma_of_the_samples(
     mean, _ = gp.predict(np.vstack([QUERY, X]))
     low, high = values.min() - 5.0 * sigma, values.max() + 5.0 * sigma
     assert np.all(mean >= low) and np.all(mean <= high), (mean.min(), mean.max(), low, high)
+
+
+def test_hypothesis_example_where_rounding_left_a_judged_reading_unchanged() -> None:
+    """Found by the property test: a judged reading whose raised noise rounded to its own."""
+    hyper = GPHyperparameters(spatial_lengthscale=30.0, temporal_lengthscale=20.0,
+                              outputscale=2.0, spatial_kernel="rbf")
+    X = np.array([[100.0, 100.0, 10.0], [101.5, 100.0, 10.0], [100.0, 103.0, 10.0]])  # noqa: N806
+    values, noise = np.array([0.0, np.sqrt(2.0), 0.0]), np.array([0.2, 0.002, 0.02])
+    gp = SpatioTemporalGP(hyper)
+    for i in range(3):
+        gp.add_observations(X[i:i + 1], values[i:i + 1], noise[i:i + 1])
+    mean, _ = gp.predict(np.vstack([QUERY, X]))
+    assert np.all(np.isfinite(mean)) and np.max(np.abs(mean)) < 5.0 * np.sqrt(2.0)

@@ -67,7 +67,9 @@ def test_exact_predictions_match_gpytorch(hyper: GPHyperparameters) -> None:
     x, y = _xy(rng, 60)
     q = np.column_stack([rng.uniform(0, 150, 40), rng.uniform(0, 150, 40),
                          rng.uniform(0, 50, 40)])
-    ours = SpatioTemporalGP(hyper, mean=0.25)
+    # The textbook posterior on both sides (the spatial-only model sees one reading of 60 as
+    # a contradiction of its neighbours, which the mapper's conditioning guard would damp).
+    ours = SpatioTemporalGP(hyper, mean=0.25, conditioning_guard=False)
     ours.add_observations(x, y)
     mean, var = ours.predict(q)
     model = exact_gp_from_hyperparameters(hyper, x, y, mean=0.25)

@@ -161,7 +161,8 @@ def test_replay_without_a_bag_waits_for_the_parameter(tmp_path: Path) -> None:
         return future.result().results[0]
 
     try:
-        with _replay(tmp_path, ns, None, "-p", "rate:=100.0") as proc:
+        with _replay(tmp_path, ns, None, "-p", "rate:=100.0",
+                     "-p", "wait_for_subscribers:=0") as proc:
             assert client.wait_for_service(timeout_sec=60), proc.output()
             res = set_bag(str(tmp_path / "nope"))
             assert not res.successful and res.reason == f"bag {tmp_path / 'nope'} does not exist"

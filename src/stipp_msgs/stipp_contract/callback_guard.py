@@ -42,6 +42,8 @@ class CallbackGuard:
         self.counts: Counter[str] = Counter()
         self._last_log: dict[tuple[str, str], float] = {}
         self._unlogged: Counter[tuple[str, str]] = Counter()
+        #: The longest any guarded callback held the executor so far [s] (wall time).
+        self.longest = 0.0
 
     def record(self, name: str, exc: BaseException) -> None:
         """Count and (rate-limited) log a failure of callback ``name``."""
@@ -73,6 +75,7 @@ class CallbackGuard:
         """``fn`` inside the boundary; a failed call returns ``None``."""
         @functools.wraps(fn)
         def guarded(*args: Any, **kwargs: Any) -> Any:
+            tic = time.perf_counter()
             try:
                 return fn(*args, **kwargs)
             except (KeyboardInterrupt, SystemExit):
@@ -80,6 +83,8 @@ class CallbackGuard:
             except BaseException as exc:  # noqa: BLE001 - the point of a boundary
                 self.record(name, exc)
                 return None
+            finally:
+                self.longest = max(self.longest, time.perf_counter() - tic)
 
         return guarded
 

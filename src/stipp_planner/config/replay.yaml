@@ -12,7 +12,7 @@
     clock_period: 0.02              # [s wall] between /clock messages
     start_time: -1.0                # [s]; negative = the first message's stamp
     end_time: -1.0                  # [s]; negative = the last message's stamp
-    wait_for_subscribers: 0         # start once `samples` has this many subscribers
+    wait_for_subscribers: 1         # start once `samples` has this many subscribers (0: at once)
     wait_timeout: 30.0              # [s wall]
     exit_when_done: false           # exit 0 after the last message (+ linger)
     linger: 2.0                     # [s wall]

@@ -21,10 +21,13 @@ Why a guard and not a noise floor: a floor that tames every such pair must be ab
 prior variance (measured: 1e-6 left an overshoot of 260 sigma, 1e-3 of 8 sigma for readings
 +-sigma apart), which would coarsen every exact sensor's map; the guard touches only the
 readings whose update is both amplified (:math:`a_i > 2`) and large
-(:math:`a_i |e_i| > 4\sigma`: about a 4-sigma contradiction of what the earlier readings
-imply), and raises just their noise variance to :math:`n_i' = \sqrt{s_i}\,|e_i| / 4 - s_i`,
-so that the update moves the mean by at most :math:`4\sigma` anywhere. Readings that agree
-within their noise are untouched, so are lone readings, however far from the prior mean. Each raised noise variance is counted
+(:math:`a_i |e_i| > 2\sigma`: about a 2-sigma contradiction of what the earlier readings
+imply), and raises just their noise variance to :math:`n_i' = \sqrt{s_i}\,|e_i| / 2 - s_i`,
+so that the update moves the mean by at most :math:`2\sigma` anywhere. Readings that agree
+within their noise are untouched, so are lone readings, however far from the prior mean (on
+200 readings drawn from the prior at 1/3 of a length scale apart, noise 0.01: 2 % raised; a
+step of 4 sigma let a stack of precise readings beside a contradicting one overshoot 5 sigma).
+Each raised noise variance is counted
 (:attr:`~stipp_planner.gp.posterior.SpatioTemporalGP.conditioning_raised`).
 """
 
@@ -37,7 +40,7 @@ __all__ = ["MAX_AMPLIFICATION", "MAX_MEAN_STEP", "raised_noise"]
 #: An update may amplify its innovation at most this much before it is judged (a_i above).
 MAX_AMPLIFICATION = 2.0
 #: Largest move of the posterior mean one judged reading may cause [prior standard deviations].
-MAX_MEAN_STEP = 4.0
+MAX_MEAN_STEP = 2.0
 
 
 def raised_noise(pivots: np.ndarray, standardized: np.ndarray, noise: np.ndarray,
@@ -65,4 +68,5 @@ def raised_noise(pivots: np.ndarray, standardized: np.ndarray, noise: np.ndarray
     if not np.any(judged):
         return None
     want = np.sqrt(s) * e / MAX_MEAN_STEP - s
-    return np.where(judged, np.maximum(want, noise), noise)
+    out = np.where(judged, np.maximum(want, noise), noise)
+    return out if np.any(out > noise) else None  # rounding can leave a judged one as it was

@@ -109,6 +109,11 @@ class IncrementalCholesky:
         return self._n
 
     @property
+    def capacity(self) -> int:
+        """Rows the buffer holds before it grows (it doubles)."""
+        return int(self._buf.shape[0])
+
+    @property
     def lower(self) -> np.ndarray:
         """The factor ``L``, shape ``(n, n)`` (a read-only view)."""
         view = self._buf[: self._n, : self._n]

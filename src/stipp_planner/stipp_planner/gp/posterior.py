@@ -37,6 +37,8 @@ from stipp_planner.gp.validation import as_noise, as_points, as_values
 
 __all__ = ["SpatioTemporalGP", "grid_variance_from_factor"]
 
+#: Readings the conditioning guard judges one by one in a block before judging the rest at once.
+_SEQUENTIAL_ROUNDS = 64
 #: Largest temporary of the chunked grid variance [bytes].
 _CHUNK_BYTES = 32 * 2**20
 
@@ -171,13 +173,17 @@ class SpatioTemporalGP(PosteriorPredictions):
     Args:
         hyper: Kernel and noise hyperparameters.
         mean: Constant prior mean m of the field [field units].
+        conditioning_guard: Raise the noise of readings that would blow up the mean
+            (:mod:`~stipp_planner.gp.conditioning`); False gives the textbook posterior for
+            the noise variances as given (reference comparisons).
 
     Raises:
         InvalidInputError: If ``hyper`` is not a :class:`GPHyperparameters` or ``mean`` is not
             finite.
     """
 
-    def __init__(self, hyper: GPHyperparameters, mean: float = 0.0) -> None:
+    def __init__(self, hyper: GPHyperparameters, mean: float = 0.0,
+                 conditioning_guard: bool = True) -> None:
         if not isinstance(hyper, GPHyperparameters):
             raise InvalidInputError(
                 f"SpatioTemporalGP: expected GPHyperparameters, received {type(hyper).__name__}"
@@ -197,6 +203,7 @@ class SpatioTemporalGP(PosteriorPredictions):
         self._z = np.zeros(0)  # L^{-1} (y - m): standardized innovations, in order
         #: Readings whose noise variance the conditioning guard raised (gp.conditioning).
         self.conditioning_raised = 0
+        self._guard = bool(conditioning_guard)
 
     @property
     def kernel(self) -> SeparableKernel:
@@ -229,6 +236,11 @@ class SpatioTemporalGP(PosteriorPredictions):
         """Number of observations so far."""
         return int(self._y.size)
 
+    @property
+    def factor_capacity(self) -> int:
+        """Rows of the Cholesky buffer (its memory is ``8 * factor_capacity**2`` bytes)."""
+        return self._chol.capacity
+
     def add_observations(
         self,
         X: np.ndarray,  # noqa: N803
@@ -239,7 +251,7 @@ class SpatioTemporalGP(PosteriorPredictions):
 
         Duplicate inputs are fine: with positive noise they are ordinary observations (two
         readings at one point act like one reading with half the noise variance). A reading
-        whose update would move the mean by more than a prior standard deviation through an
+        whose update would move the mean by more than two prior standard deviations through an
         ill-conditioned Gram matrix (a contradicting near-duplicate with a tiny noise variance)
         gets its noise variance raised (:mod:`~stipp_planner.gp.conditioning`, counted in
         :attr:`conditioning_raised`; :attr:`noise_variances` holds the raised values).
@@ -269,30 +281,32 @@ class SpatioTemporalGP(PosteriorPredictions):
                 f"distances overflow: max |X| {float(np.max(np.abs(x_new))):g}); expected "
                 "positions and times of plausible magnitude (gp.validation.ValueLimits)")
         n0, resid, asked = self._chol.n, y_new - self._mean, noise
-        for _ in range(4):  # a raised reading changes the innovations of the later ones
-            noisy = block.copy()
-            noisy[np.diag_indices(k)] += noise
-            self._chol.append(cross, noisy)
-            rows = self._chol.lower[n0:, :]
-            lower_s = rows[:, n0:]
-            z_new = scipy.linalg.solve_triangular(lower_s, resid - rows[:, :n0] @ self._z,
-                                                  lower=True)
-            raised = raised_noise(np.diagonal(lower_s).copy(), z_new, noise,
-                                  self._hyper.outputscale)
+        noise, z, j = noise.copy(), self._z, 0  # readings before j: in, with final noise
+        for rounds in range(_SEQUENTIAL_ROUNDS + 1):
+            noisy = block[j:, j:].copy()
+            noisy[np.diag_indices(k - j)] += noise[j:]
+            self._chol.append(np.vstack([cross[:, j:], block[:j, j:]]), noisy)
+            rows = self._chol.lower[n0 + j:, :]
+            lower_s = rows[:, n0 + j:]
+            z_rest = scipy.linalg.solve_triangular(lower_s, resid[j:] - rows[:, :n0 + j] @ z,
+                                                   lower=True)
+            raised = None if rounds == _SEQUENTIAL_ROUNDS or not self._guard else raised_noise(
+                np.diagonal(lower_s).copy(), z_rest, noise[j:], self._hyper.outputscale)
             if raised is None:
+                z = np.concatenate([z, z_rest])
                 break
-            self._chol.truncate(n0)
-            noise = raised
-        else:
-            self._chol.truncate(n0)
-            noisy = block.copy()
-            noisy[np.diag_indices(k)] += noise
-            self._chol.append(cross, noisy)
-            rows = self._chol.lower[n0:, :]
-            z_new = scipy.linalg.solve_triangular(rows[:, n0:], resid - rows[:, :n0] @ self._z,
-                                                  lower=True)
+            # The first judged reading, given the final noise of those before it (so pieces
+            # and one block give the same map); after many, the rest are judged at once.
+            first = int(np.flatnonzero(raised > noise[j:])[0])
+            z = np.concatenate([z, z_rest[:first]])
+            self._chol.truncate(n0 + j + first)
+            if rounds == _SEQUENTIAL_ROUNDS - 1:
+                noise[j + first:] = raised[first:]
+            else:
+                noise[j + first] = raised[first]
+            j += first
         self.conditioning_raised += int(np.count_nonzero(noise > asked))
-        self._z = np.concatenate([self._z, z_new])
+        self._z = z
         self._x = np.vstack([self._x, x_new])
         self._y = np.concatenate([self._y, y_new])
         self._noise = np.concatenate([self._noise, noise])

@@ -45,6 +45,8 @@ SAMPLE_REJECT_REASONS: tuple[str, ...] = (
     "duplicate",
     # Admitted by the gate, then refused by the GP itself (counted by SampleGate.refuse).
     "gp_refused",
+    # Admitted, then refused because the exact GP is as large as max_memory_mb allows.
+    "over_memory_bound",
 )
 
 #: A sample's duplicate key: stamp [ns], x, y.

@@ -76,6 +76,7 @@ from stipp_planner.gp.admission import GP_REFUSALS, add_each
 from stipp_planner.gp.bounded import BoundedPolicy, BoundedSpatioTemporalGP
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
+from stipp_planner.gp.intake import IntakeSizer
 from stipp_planner.gp.posterior import SpatioTemporalGP
 from stipp_planner.gp.validation import ValueLimits
 from stipp_planner.nodes.accepted_samples import AcceptedSamples
@@ -98,6 +99,8 @@ __all__ = ["MapperNode", "check_bounds", "hyperparameters_from_values", "main"]
 
 #: Most messages one ``samples`` callback takes (0.2 s of a 1 kHz sensor).
 _MAX_DRAIN = 200
+#: Most received samples admitted through the gate per update (the rest wait for the next).
+_MAX_ADMIT = 20_000
 # Sim time: samples at most this far ahead of a lagging /clock are held, not rejected [s]
 # (a lockstep burst is one replanning interval, 10 s by default).
 _CLOCK_LAG_HORIZON = 60.0
@@ -210,6 +213,8 @@ class MapperNode(Node):
         self._guard = CallbackGuard(self.get_logger())
         self._posterior_skipped = 0
         self._health = HealthLevels()
+        self._gp_pieces = 0  # blocks appended to the GP
+        self._intake = IntakeSizer(values["max_memory_mb"], values["grid_nx"] * values["grid_ny"])
 
         self._land = land_mask(values["land_mask"])
         self._map_msg: Any = None
@@ -467,7 +472,8 @@ class MapperNode(Node):
         """Admit the received samples and append the accepted ones to the GP in one block."""
         self._apply_parameter_changes()
         self._unpack_batches()
-        inbox, self._inbox = self._inbox, []
+        # At most _MAX_ADMIT per update: a huge batch is admitted across callbacks.
+        inbox, self._inbox = self._inbox[:_MAX_ADMIT], self._inbox[_MAX_ADMIT:]
         self._on_sim_time = bool(self.get_parameter("use_sim_time").value)
         if self._ahead:
             now = self._now()
@@ -488,11 +494,22 @@ class MapperNode(Node):
                 f"{len(self._early)} samples until it does", throttle_duration_sec=10.0)
         if not self._pending:
             return
-        queued, self._pending = self._pending, []
+        queued, n_before = self._take_piece(), self._gp.n_observations
+        if not queued:
+            return
         batch = [m for m, _ in queued]
         tic = time.monotonic()
         X, y, noise = self._arrays(batch)  # noqa: N806
-        refused = add_each(self._gp, X, y, noise)
+        try:
+            refused = add_each(self._gp, X, y, noise)
+        except MemoryError:  # the estimate was short: put the piece back, take smaller ones
+            self._pending = queued + self._pending
+            self._intake.max_piece = max(1, len(queued) // 2)
+            self.get_logger().error(f"no memory to add {len(queued)} samples to the GP; "
+                                    f"retrying in pieces of {self._intake.max_piece}")
+            return
+        self._intake.took(n_before, len(queued), time.monotonic() - tic)
+        self._gp_pieces += 1
         if refused:  # one poison sample must not cost the others their place in the map
             self._gate.refuse(len(refused))
             self.get_logger().error(
@@ -529,6 +546,33 @@ class MapperNode(Node):
             start = self._gate.mission_start
             self._accepted.keep_from(cut + start)
             self._gate.forget_before(cut + start)
+
+    def _take_piece(self) -> list[tuple[SampleMsg, float]]:
+        """The next piece of the queue that fits the memory bound and the time budget.
+
+        An exact GP as large as ``max_memory_mb`` allows refuses the rest (``over_memory_bound``,
+        counted and logged) instead of losing it (gp.intake).
+        """
+        gp, v = self._gp, self._values()
+        self._intake.max_memory_mb = v["max_memory_mb"]
+        self._intake.grid_cells = v["grid_nx"] * v["grid_ny"]
+        bounded = isinstance(gp, BoundedSpatioTemporalGP)
+        capacity = None if bounded else gp.factor_capacity
+        if capacity is not None:
+            room = self._intake.room(gp.n_observations, capacity)
+            if room < len(self._pending):
+                over = len(self._pending) - room
+                self._pending = self._pending[:room]
+                self._gate.refuse(over, "over_memory_bound")
+                self.get_logger().error(
+                    f"the exact GP holds {gp.n_observations} samples, the most max_memory_mb "
+                    f"{v['max_memory_mb']:g} allows: {over} refused (over_memory_bound); use "
+                    "bounded:=true for long missions or raise max_memory_mb",
+                    throttle_duration_sec=10.0)
+        k = self._intake.piece(len(self._pending), gp.n_observations, capacity,
+                               gp.policy.max_observations if bounded else None)
+        queued, self._pending = self._pending[:k], self._pending[k:]
+        return queued
 
     # Outputs --------------------------------------------------------------------------
 
@@ -586,9 +630,15 @@ class MapperNode(Node):
         # How far the map is behind the stream (time in DDS queues and the inbox included).
         counts["newest_sample_age_s"] = f"{self._now() - self._newest_stamp:.3f}"
         counts["rejected_batches"] = self._bad_batches
-        counts["pending"] = len(self._pending) + len(self._inbox) + 100 * len(self._batches)
+        # accepted = samples_in_gp + pending after every callback (a test checks it); the
+        # received but not yet admitted wait in the inbox (and undecoded batches).
+        counts["pending"] = len(self._pending)
+        counts["inbox"] = len(self._inbox)
+        counts["gp_pieces"] = self._gp_pieces
+        counts["callback_longest_ms"] = f"{1e3 * self._guard.longest:.1f}"
+        counts["batches_queued"] = len(self._batches)
         counts["held_for_clock"] = len(self._early) + len(self._ahead)
-        # received = accepted + every rejection reason + held_for_clock (a test checks it)
+        # received = accepted + every rejection reason + held_for_clock + inbox (a test checks it)
         counts["received"] = self._received
         counts["posterior_skipped_memory"] = self._posterior_skipped
         counts.update(self._guard.diagnostics())

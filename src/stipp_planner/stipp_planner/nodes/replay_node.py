@@ -35,6 +35,8 @@ from stipp_planner.nodes.recorder_node import STREAMS
 
 __all__ = ["ReplayNode", "load_replay", "main"]
 
+#: Wall time between the subscribers matching and the start: their side of discovery [s].
+_SETTLE_S = 1.0
 #: Stream name (relative topic) -> key in :data:`~stipp_planner.bag.survey.SURVEY_TOPICS`.
 _KEYS = {suffix: key for key, (suffix, _) in SURVEY_TOPICS.items()}
 
@@ -117,8 +119,9 @@ class ReplayNode(Node):
         d(self, "end_time", -1.0,
           "simulated time the replay stops at [s]; negative = the last message's stamp",
           -1.0, 1e12, read_only=True)
-        d(self, "wait_for_subscribers", 0,
-          "start the clock once the samples topic has this many subscribers", 0, 1000,
+        d(self, "wait_for_subscribers", 1,
+          "start the clock once the first stream (samples) has this many subscribers, so a "
+          "fresh mapper gets the survey from its start; 0: start at once", 0, 1000,
           read_only=True)
         d(self, "wait_timeout", 30.0, "longest wall time to wait for them [s]", 0.0, 3600.0,
           read_only=True)
@@ -150,6 +153,7 @@ class ReplayNode(Node):
         self._wall_start: float | None = None
         self._wait_deadline = math.inf
         self._done_at: float | None = None
+        self._matched_at: float | None = None
         self.published = 0
         if v["bag"]:
             self._load(v["bag"])  # a bad bag given at start: the node does not start
@@ -209,9 +213,19 @@ class ReplayNode(Node):
             if have < want and time.monotonic() < self._wait_deadline:
                 self._publish_clock_msg(self._t0)
                 return
+            if want and have >= want:
+                # Matched on our side; give the subscribers' side of discovery time too.
+                if self._matched_at is None:
+                    self._matched_at = time.monotonic()
+                    self._report_subscribers()
+                if time.monotonic() - self._matched_at < _SETTLE_S:
+                    self._publish_clock_msg(self._t0)
+                    return
             if have < want:
                 self.get_logger().warning(
-                    f"only {have} of {want} subscribers after the wait; starting")
+                    f"only {have} of {want} subscribers after the wait; starting: a subscriber "
+                    "that joins later gets only the samples published after it joins, unless "
+                    "it subscribes transient local")
             self._wall_start = time.monotonic()
         now = self.sim_time()
         # The clock first: a subscriber then never sees a message stamped after its clock.
@@ -228,6 +242,22 @@ class ReplayNode(Node):
         if (self._exit_when_done and self._done_at is not None
                 and time.monotonic() - self._done_at >= self._linger):
             self.context.try_shutdown()
+
+    def _report_subscribers(self) -> None:
+        """Say whether every subscriber of the first stream gets every message."""
+        from rclpy.qos import ReliabilityPolicy
+
+        pub = self._pubs[next(iter(self._pubs))]
+        infos = self.get_subscriptions_info_by_topic(pub.topic_name)
+        lossy = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos
+                       if i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT)
+        self.get_logger().info(f"{len(infos)} subscriber(s) on {pub.topic_name}; starting the "
+                               "replay")
+        if lossy:
+            self.get_logger().warning(
+                f"{', '.join(lossy)} subscribe(s) {pub.topic_name} best effort: a message lost "
+                "on the way is not resent; for a lossless replay give them reliable QoS "
+                f"(qos_overrides.{pub.topic_name}.subscription.reliability:=reliable)")
 
     def _publish_clock_msg(self, t: float) -> None:
         if self._publish_clock:
