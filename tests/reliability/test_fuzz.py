@@ -38,7 +38,7 @@ from stipp_testing import installed_executable  # noqa: E402
 
 from stipp_contract import ros_io  # noqa: E402
 from stipp_contract.errors import StippError  # noqa: E402
-from stipp_msgs.msg import FieldGrid, PlannerStatus  # noqa: E402
+from stipp_msgs.msg import FieldGrid, PlannerStatus, SampleArray  # noqa: E402
 from stipp_msgs.msg import Sample as SampleMsg  # noqa: E402
 from stipp_planner.nodes.common import SAMPLE_REJECT_REASONS  # noqa: E402
 
@@ -60,8 +60,11 @@ def sample_msgs(draw: st.DrawFn, t0: float) -> SampleMsg:
                     value=draw(floats(-5.0, 5.0)), noise_variance=draw(floats(1e-4, 1.0)),
                     sensor_id=draw(st.text(max_size=8)))
     stamp = draw(st.one_of(st.floats(t0, t0 + 30.0), st.floats(t0, t0 + 30.0),
-                           st.floats(0.0, 2.0**31 - 1)))
+                           st.floats(0.0, 2.0**31 - 1), st.just(0.0),
+                           st.sampled_from([t0 + 3600.0, t0 - 3600.0])))
     msg.header.stamp = ros_io.seconds_to_stamp(stamp)
+    if draw(st.integers(0, 19)) == 0:  # issue 25: nanosec outside [0, 1e9)
+        msg.header.stamp.nanosec = draw(st.integers(1_000_000_000, 2**32 - 1))
     msg.header.frame_id = draw(st.one_of(st.just("map"), st.just("map"), st.text(max_size=6)))
     return msg
 
@@ -87,6 +90,8 @@ class Live:
                                                     ros_io.QOS_SAMPLES)
         self.pose = self.probe.node.create_publisher(PoseStamped, f"/{NS}/vehicle/pose",
                                                      ros_io.QOS_POSE)
+        self.batches = self.probe.node.create_publisher(SampleArray, f"/{NS}/sample_batches",
+                                                        ros_io.QOS_SAMPLES)
         self.diag = self.probe.record(DiagnosticArray, "/diagnostics", 50)
         self.posterior = self.probe.record(FieldGrid, f"/{NS}/posterior", ros_io.QOS_LATCHED)
         self.status = self.probe.record(PlannerStatus, f"/{NS}/planner/status",
@@ -105,6 +110,21 @@ class Live:
         for p in self.procs:
             assert p.alive(), f"{p.argv[0]} died:\n{p.output()[-3000:]}"
 
+    def send_batch(self, msgs: list[SampleMsg]) -> None:
+        self.batches.publish(SampleArray(samples=msgs))
+        self.sent += len(msgs)
+        self.probe.spin()
+
+    def send_poses(self, offsets: list[float], nanosecs: list[int]) -> None:
+        """Poses stamped ``now + offset`` (any order, far off the clock, invalid nanosec)."""
+        now = self.probe.node.get_clock().now().nanoseconds * 1e-9
+        for off, ns in zip(offsets, nanosecs, strict=True):
+            msg = ros_io.pose_msg(50.0, 50.0, max(now + off, 0.0), "map")
+            if ns:
+                msg.header.stamp.nanosec = ns
+            self.pose.publish(msg)
+        self.probe.spin()
+
     def counts(self, node: str) -> dict[str, str]:
         return diagnostics_values(self.diag, f"/{NS}/{node}: samples")
 
@@ -113,6 +133,7 @@ class Live:
         def settled() -> bool:
             return all(self.counts(n).get("received") == str(self.sent)
                        and self.counts(n).get("pending", "0") == "0"
+                       and self.counts(n).get("inbox", "0") == "0"
                        for n in ("mapper", "planner"))
         self.probe.wait(settled, 120, f"both nodes to count {self.sent} samples", self.procs)
         for node in ("mapper", "planner"):
@@ -162,6 +183,44 @@ def test_fuzz_live_mapper_and_planner_short(live: Live) -> None:
     _fuzz_live(live, examples=40, batch=50)
     assert live.sent >= 1000  # thousands of samples in a few seconds
     live.check()
+
+
+@pytest.mark.ros
+def test_fuzz_live_clocks_and_batch_sizes_short(live: Live) -> None:
+    """Issue 25: clocks (pose stamps off the clock, out of order, bad nanosec), batch sizes.
+
+    Afterwards sane poses and samples still yield plans.
+    """
+    @settings(max_examples=25, deadline=None, database=None, derandomize=True,
+              suppress_health_check=list(HealthCheck))
+    @given(offsets=st.lists(st.one_of(st.floats(-2.0, 2.0), st.sampled_from(
+               [3600.0, -3600.0, -1e9, 1e6])), min_size=1, max_size=10),
+           nanosec=st.lists(st.sampled_from([0, 0, 0, 1_000_000_000, 2**32 - 1]),
+                            min_size=10, max_size=10),
+           batch=st.lists(sample_msgs(live.t0), min_size=0, max_size=400))
+    def run(offsets: list[float], nanosec: list[int], batch: list[SampleMsg]) -> None:
+        live.send_poses(offsets, nanosec[:len(offsets)])
+        live.send_batch(batch)
+
+    run()
+    live.send_batch([_good(live.t0, i) for i in range(3000)])  # one big batch
+    live.check()
+    before = len(live.status)
+
+    def planned_again() -> bool:
+        now = live.probe.node.get_clock().now().nanoseconds * 1e-9
+        live.send([_good(live.t0, 0, now)])
+        return any("waypoints" in s.message for s in live.status[before:])
+    live.probe.wait(planned_again, 120, "a plan after the clock fuzzing", live.procs)
+
+
+def _good(t0: float, i: int, stamp: float | None = None) -> SampleMsg:
+    rng = np.random.default_rng(i)
+    msg = SampleMsg(x=float(rng.uniform(1.0, 99.0)), y=float(rng.uniform(1.0, 99.0)),
+                    value=0.5, noise_variance=0.01, sensor_id="good")
+    msg.header.stamp = ros_io.seconds_to_stamp(t0 + 1.0 + i * 1e-3 if stamp is None else stamp)
+    msg.header.frame_id = "map"
+    return msg
 
 
 @pytest.mark.ros
