@@ -331,12 +331,22 @@ def occupancy_grid_msg(free: Callable[[np.ndarray, np.ndarray], np.ndarray],
 
 
 def occupancy_region(msg: Any, occupied_threshold: int, unknown_is_free: bool,
-                     clearance: float = 0.0) -> Any:
+                     clearance: float = 0.0,
+                     bounds: Sequence[float] | None = None) -> Any:
     """A ``nav_msgs/OccupancyGrid`` as a :class:`stipp_contract.segments.Region`.
+
+    Args:
+        msg: The grid.
+        occupied_threshold: Cells above it are blocked [0..100].
+        unknown_is_free: Whether unknown cells (-1) and points off the grid are free.
+        clearance: Distance kept from blocked cells [map units].
+        bounds: The survey domain ``(xmin, xmax, ymin, ymax)``: a grid that does not overlap
+            it (another frame, a wrong origin) would block everything, so it is refused.
 
     Raises:
         InvalidInputError: If the grid is empty, its data does not match width x height, its
-            resolution is not positive, or it is rotated.
+            resolution is not positive, its origin is not finite, it is rotated, or it lies
+            off ``bounds``.
     """
     from stipp_contract.errors import InvalidInputError
     from stipp_contract.segments import grid_region
@@ -347,8 +357,21 @@ def occupancy_region(msg: Any, occupied_threshold: int, unknown_is_free: bool,
         raise InvalidInputError(f"map: {len(msg.data)} cells for {info.width} x {info.height}")
     if not (math.isfinite(info.resolution) and info.resolution > 0):
         raise InvalidInputError(f"map: resolution {info.resolution} must be > 0")
+    ox, oy = info.origin.position.x, info.origin.position.y
+    if not (math.isfinite(ox) and math.isfinite(oy)
+            and all(math.isfinite(c) for c in (q.x, q.y, q.z, q.w))):
+        raise InvalidInputError(f"map: origin ({ox}, {oy}) with orientation ({q.x}, {q.y}, "
+                                f"{q.z}, {q.w}) is not finite")
     if abs(q.x) + abs(q.y) + abs(q.z) > 1e-9:
         raise InvalidInputError("map: a rotated origin is not supported")
+    if bounds is not None:
+        x1, y1 = ox + info.width * info.resolution, oy + info.height * info.resolution
+        b = [float(v) for v in bounds]
+        if x1 <= b[0] or ox >= b[1] or y1 <= b[2] or oy >= b[3]:
+            raise InvalidInputError(
+                f"map: it covers x [{ox:g}, {x1:g}], y [{oy:g}, {y1:g}] (frame "
+                f"{msg.header.frame_id!r}), off the survey domain {b}: every sample and pose "
+                "would be on land; publish the map in the survey's frame")
     data = np.asarray(msg.data, dtype=np.int16).reshape(info.height, info.width)
     return grid_region(data, (info.origin.position.x, info.origin.position.y), info.resolution,
                        occupied_threshold, unknown_is_free, clearance)

@@ -365,7 +365,7 @@ class MapperNode(Node):
             return self._land
         try:
             region = ros_io.occupancy_region(self._map_msg, v["map_occupied_threshold"],
-                                             v["map_unknown_is_free"])
+                                             v["map_unknown_is_free"], bounds=self._bounds)
         except InvalidInputError as exc:
             self.get_logger().warn(f"rejected map: {exc}; mapping without it",
                                    throttle_duration_sec=10.0)

@@ -598,7 +598,8 @@ class PlannerNode(Node):
         try:
             region = ros_io.occupancy_region(self._map_msg, self._param("map_occupied_threshold"),
                                              self._param("map_unknown_is_free"),
-                                             self._param("clearance"))
+                                             self._param("clearance"),
+                                             bounds=self._param("bounds"))
         except InvalidInputError as exc:
             self._gate.counts["map_rejected"] += 1
             self.get_logger().warn(f"rejected map: {exc}; planning without it",
