@@ -109,6 +109,11 @@ class IncrementalCholesky:
         return self._n
 
     @property
+    def capacity(self) -> int:
+        """Rows the buffer holds before it grows (it doubles)."""
+        return int(self._buf.shape[0])
+
+    @property
     def lower(self) -> np.ndarray:
         """The factor ``L``, shape ``(n, n)`` (a read-only view)."""
         view = self._buf[: self._n, : self._n]
@@ -147,6 +152,10 @@ class IncrementalCholesky:
         self._buf[n : n + k, :n] = b.T
         self._buf[n : n + k, n : n + k] = lower_s
         self._n = n + k
+
+    def truncate(self, n: int) -> None:
+        """Drop the rows after the first ``n`` (undo an :meth:`append`)."""
+        self._n = min(max(int(n), 0), self._n)
 
     def solve_lower(self, rhs: np.ndarray) -> np.ndarray:
         """``L^{-1} rhs``.
