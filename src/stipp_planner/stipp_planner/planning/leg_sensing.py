@@ -26,6 +26,9 @@ the branch's earlier readings: :math:`I(z_1, \dots, z_r \mid A) = \sum_j I(z_j \
 path), each of a whole batch of legs at once; the intermediate states are hidden links of the
 child's branch, not tree nodes. With one reading per leg the child is exactly the ``nodes``
 child (same call, same arguments).
+
+Not covered: a fleet's pending observations (other vehicles' plans,
+:mod:`~stipp_planner.planning.fleet_rules`) are still their waypoints, not their leg readings.
 """
 
 from __future__ import annotations
