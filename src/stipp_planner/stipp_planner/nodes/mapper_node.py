@@ -94,9 +94,9 @@ from stipp_planner.nodes.common import (
     sim_clock_unset,
 )
 from stipp_planner.nodes.geo_frame import GeoFrame
-from stipp_planner.nodes.map_view import MapView
-from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.health_levels import HealthLevels, Vitals
+from stipp_planner.nodes.managed import ManagedNode
+from stipp_planner.nodes.map_view import MapView
 from stipp_planner.nodes.sample_cdr import decode_sample_array
 from stipp_planner.nodes.world_land import land_mask
 

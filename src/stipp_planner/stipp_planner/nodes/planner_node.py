@@ -83,9 +83,9 @@ from stipp_planner.nodes.common import (
     sim_clock_unset,
 )
 from stipp_planner.nodes.geo_frame import GeoFrame
+from stipp_planner.nodes.health_levels import HealthLevels, Vitals
 from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_parameters
-from stipp_planner.nodes.health_levels import HealthLevels, Vitals
 from stipp_planner.nodes.world_land import land_mask, planning_water
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_rules import COORDINATIONS, plan_one
