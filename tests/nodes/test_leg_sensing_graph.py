@@ -3,7 +3,7 @@
 Installed ``field_sim`` (``sample_interval: 1``: one reading per second of sim time on the legs),
 ``planner`` (``sensing: along_legs``) and a bounded ``mapper`` processes over DDS, lockstep,
 reduced settings as in ``test_survey_graph.py``. The oracle is the headless runner
-(:func:`~stipp_planner.planning.simulated_survey.run_survey`) with the same configuration and
+(:func:`~stipp_planner.simulation.simulated_survey.run_survey`) with the same configuration and
 seeds: the graph must reproduce its 21 readings and its plans, and the mapper must have every
 reading in its GP with nothing left pending.
 """
@@ -19,11 +19,11 @@ from nav_msgs.msg import Path as PathMsg
 from node_harness import Probe, diagnostics_values, path_rows, start_node, write_params
 
 from stipp_contract import ros_io
-from stipp_field_sim.field_sim_node import load_field
+from stipp_field_sim.worlds import WorldSpec, make_world
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.planners import make_planner
-from stipp_planner.planning.simulated_survey import run_survey
+from stipp_planner.simulation.simulated_survey import run_survey
 
 pytestmark = pytest.mark.ros
 
@@ -65,7 +65,7 @@ def test_graph_senses_along_legs_as_the_headless_survey(tmp_path: Path) -> None:
         got = np.array([[m.x, m.y, ros_io.stamp_to_seconds(m.header.stamp), m.value]
                         for m in samples])
         config = PlannerConfig(**{k: v for k, v in PLANNER.items()})
-        field = load_field(FIELD)
+        field = make_world(WorldSpec.from_parameters(FIELD))
         headless = make_planner("IIG-ST", config, np.random.default_rng(0),
                                 bounds=field.bounds, seed=seed)
         want = run_survey(headless, field, config, start=start,

@@ -109,7 +109,7 @@ class EpisodeTask:
         budget: ``(observations, path_length)`` of a coverage run; ``None`` for the
             scenario config's default budget.
         sample_interval: Time between the vehicle's sensor readings on its legs [time
-            units] (:func:`~stipp_planner.planning.simulated_survey.run_survey`); ``None``:
+            units] (:func:`~stipp_planner.simulation.simulated_survey.run_survey`); ``None``:
             the planner config's (one per waypoint unless it senses along legs).
     """
 

@@ -36,17 +36,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from stipp_planner.errors import InvalidInputError
 
-if TYPE_CHECKING:
-    from stipp_planner.planning.config import PlannerConfig
-
 __all__ = [
-    "SENSING_MODES", "LegSensing", "extend_along_legs", "leg_readings", "sensor_interval",
+    "SENSING_MODES", "LegSensing", "extend_along_legs", "leg_readings",
 ]
 
 #: Sensing models of the planner: one reading per tree node (the paper) or every reading the
@@ -236,29 +233,3 @@ def extend_along_legs(
             if c[i] == j:
                 out[i] = s
     return out, readings
-
-
-def sensor_interval(config: PlannerConfig, sample_interval: float | None = None) -> float:
-    """Time between the simulated vehicle's readings [time units].
-
-    Args:
-        config: The planner's configuration.
-        sample_interval: An explicit rate (e.g. every arm of an experiment senses along its
-            legs, whatever its planner counts); ``None``: the configuration's.
-
-    Raises:
-        InvalidInputError: If the rate is not a positive finite number, or ``None`` with
-            ``sample_spacing``: the simulated sensor reads at a fixed rate in time.
-    """
-    if sample_interval is not None:
-        if not (isinstance(sample_interval, (int, float)) and 0 < sample_interval < math.inf):
-            raise InvalidInputError(
-                f"sample_interval must be a positive finite time, got {sample_interval!r}")
-        return float(sample_interval)
-    if config.sensing != "along_legs":
-        return config.sampling_interval
-    if config.sample_interval > 0:
-        return config.sample_interval
-    raise InvalidInputError(
-        "the simulated vehicle's sensor reads at a fixed rate in time; with sensing: "
-        f"along_legs and sample_spacing={config.sample_spacing} give it a sample_interval")

@@ -48,7 +48,6 @@ from stipp_field_sim.fleet_starts import circle_starts
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_rules import COORDINATIONS, pending_points, plan_one
-from stipp_planner.planning.leg_sensing import sensor_interval
 from stipp_planner.planning.receding_horizon import (
     ReplanRecord,
     SurveyResult,
@@ -197,6 +196,32 @@ def plan_round(
         ))
         plans[i] = wp
     return out
+
+def sensor_interval(config: PlannerConfig, sample_interval: float | None = None) -> float:
+    """Time between the simulated vehicle's readings [time units].
+
+    Args:
+        config: The planner's configuration.
+        sample_interval: An explicit rate (e.g. every arm of an experiment senses along its
+            legs, whatever its planner counts); ``None``: the configuration's.
+
+    Raises:
+        InvalidInputError: If the rate is not a positive finite number, or ``None`` with
+            ``sample_spacing``: the simulated sensor reads at a fixed rate in time.
+    """
+    if sample_interval is not None:
+        if not (isinstance(sample_interval, (int, float)) and 0 < sample_interval < math.inf):
+            raise InvalidInputError(
+                f"sample_interval must be a positive finite time, got {sample_interval!r}")
+        return float(sample_interval)
+    if config.sensing != "along_legs":
+        return config.sampling_interval
+    if config.sample_interval > 0:
+        return config.sample_interval
+    raise InvalidInputError(
+        "the simulated vehicle's sensor reads at a fixed rate in time; with sensing: "
+        f"along_legs and sample_spacing={config.sample_spacing} give it a sample_interval")
+
 
 
 def survey_loop(

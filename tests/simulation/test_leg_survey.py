@@ -12,8 +12,8 @@ from closed_form_fields import MovingBlob
 from stipp_planner.errors import InvalidInputError
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.planners import make_planner
-from stipp_planner.planning.simulated_survey import run_survey
-from stipp_planner.planning.survey_cli import main
+from stipp_planner.simulation.simulated_survey import run_survey
+from stipp_planner.simulation.survey_cli import main
 
 FAST = PlannerConfig(grid_nx=8, grid_ny=8, grid_nt=11, max_iterations=25, bound_lattice=4)
 LEGS = FAST.replace(sensing="along_legs", sample_interval=1.0)
