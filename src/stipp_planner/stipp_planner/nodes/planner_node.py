@@ -697,7 +697,8 @@ class PlannerNode(Node):
 
     def _admit(self, msg: SampleMsg, key: tuple[int, float, float, str], vehicle: int) -> bool:
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
-        self._gate.awaiting_start = self._mission_start is None
+        # Samples never move the planner's mission (poses do), and a restarted planner takes
+        # the mapper's older training_set before its first pose: no awaiting_start here.
         verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
                                    msg.header.frame_id, self._now(), msg.header.stamp.nanosec)
         if verdict is not None:
