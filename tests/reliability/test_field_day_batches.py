@@ -48,7 +48,8 @@ def all_statuses(diag: list, fqn: str) -> list[dict[str, str]]:
 
 
 @pytest.mark.parametrize("case", ["exact", "bounded"])
-def test_one_huge_batch_is_admitted_in_pieces(tmp_path: Path, case: str) -> None:
+def test_one_huge_batch_is_admitted_in_pieces(tmp_path: Path, case: str,
+                                              record_property: object) -> None:
     ns = f"field_day_batch_{case}"
     probe = Probe(f"field_day_batches_{case}")
     t0 = probe.node.get_clock().now().nanoseconds * 1e-9 - 30.0
@@ -78,6 +79,8 @@ def test_one_huge_batch_is_admitted_in_pieces(tmp_path: Path, case: str) -> None
             if case == "bounded":
                 assert int(c["gp_observations"]) <= 1500, c
         c = seen[-1]
+        for key in ("callback_longest_ms", "gp_pieces", "samples_in_gp", "gp_observations"):
+            record_property(key, c[key])  # type: ignore[operator] - figures for the report
         assert c["callback_errors"] == "0", c
         assert int(c["gp_pieces"]) >= 2, c  # the batch went in across callbacks
         if case == "exact":

@@ -100,7 +100,7 @@ __all__ = ["MapperNode", "check_bounds", "hyperparameters_from_values", "main"]
 #: Most messages one ``samples`` callback takes (0.2 s of a 1 kHz sensor).
 _MAX_DRAIN = 200
 #: Most received samples admitted through the gate per update (the rest wait for the next).
-_MAX_ADMIT = 20_000
+_MAX_ADMIT = 4_000
 # Sim time: samples at most this far ahead of a lagging /clock are held, not rejected [s]
 # (a lockstep burst is one replanning interval, 10 s by default).
 _CLOCK_LAG_HORIZON = 60.0
