@@ -1,4 +1,4 @@
-"""The README's GPS recipe ("On a robot", second block), run as written against a stand-in vessel.
+"""The README's GPS recipe (the "On a robot" block with ``sample_adapter``), run as written.
 
 The two commands of the block (``sample_adapter`` and ``planner`` with ``config/gps_oahu.yaml``:
 NavSatFix fixes, a ``std_msgs/Float64`` sensor, a datum off Waikiki, Oahu, 21.28 N 157.85 W, and
@@ -62,13 +62,13 @@ STATUS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 
 
 def readme_commands() -> list[list[str]]:
-    """The commands of the second bash block of the README's "On a robot" section, as argv."""
+    """The commands of the README's GPS recipe (the "On a robot" block with ``sample_adapter``)."""
     text = (ROOT / "README.md").read_text()
     section = text.split("\n## On a robot\n", 1)[1].split("\n## ", 1)[0]
-    blocks = re.findall(r"```bash\n(.*?)```", section, re.S)
-    assert len(blocks) >= 2, "the 'On a robot' section has no GPS recipe (second bash block)"
+    blocks = [b for b in re.findall(r"```bash\n(.*?)```", section, re.S) if "sample_adapter" in b]
+    assert len(blocks) == 1, "the 'On a robot' section needs one GPS recipe (with sample_adapter)"
     commands = []
-    for line in blocks[1].replace("\\\n", " ").splitlines():
+    for line in blocks[0].replace("\\\n", " ").splitlines():
         argv = shlex.split(line)
         if not argv or argv[0].startswith("#"):
             continue

@@ -82,7 +82,7 @@ def test_bad_arguments() -> None:
 def test_nothing_merged_or_dropped_equals_the_exact_posterior() -> None:
     rng = np.random.default_rng(0)
     X, y = stream(rng, 60.0, 0.5)  # noqa: N806 - 30 samples, 40 units apart, inside the window
-    exact = SpatioTemporalGP(HYPER)
+    exact = SpatioTemporalGP(HYPER, conditioning_guard=False)  # the textbook posterior
     exact.add_observations(X, y)
     bounded = BoundedSpatioTemporalGP(HYPER, BoundedPolicy(merge_fraction=0.1))
     for i in range(0, len(y), 4):  # in blocks, as the mapper feeds it
@@ -99,7 +99,7 @@ def test_coincident_readings_merge_exactly() -> None:
     X = np.repeat(pts, 5, axis=0)  # noqa: N806
     y = rng.normal(size=15)
     noise = rng.uniform(0.005, 0.02, size=15)
-    exact = SpatioTemporalGP(HYPER)
+    exact = SpatioTemporalGP(HYPER, conditioning_guard=False)  # the textbook posterior
     exact.add_observations(X, y, noise)
     bounded = BoundedSpatioTemporalGP(HYPER)
     bounded.add_observations(X, y, noise)
@@ -154,7 +154,7 @@ def test_window_drops_only_uncorrelated_data_and_stays_close_to_exact() -> None:
     assert gp.stats["rebuilds"] >= 3 and gp.n_observations < 0.5 * len(y)
     dropped = X[X[:, 2] < gp.t_cut]
     assert np.all(np.exp(-0.5 * ((gp.t_newest - dropped[:, 2]) / 20.0) ** 2) <= 1e-3)
-    exact = SpatioTemporalGP(HYPER)
+    exact = SpatioTemporalGP(HYPER, conditioning_guard=False)  # the textbook posterior
     exact.add_observations(X, y)
     grid = QueryGrid.regular((0.0, 500.0, 0.0, 500.0), (gp.t_newest, gp.t_newest), nx=25,
                              ny=25, nt=1)
@@ -182,7 +182,7 @@ def test_late_sample_for_a_closed_bin_is_kept() -> None:
     gp.add_observations(np.array([[10.0, 10.0, 0.0], [200.0, 200.0, 30.0]]), np.array([1.0, 2.0]))
     gp.add_observations(np.array([[10.5, 10.0, 0.1]]), np.array([1.5]))
     assert gp.n_observations == 3
-    exact = SpatioTemporalGP(HYPER)
+    exact = SpatioTemporalGP(HYPER, conditioning_guard=False)  # the textbook posterior
     exact.add_observations(gp.X, gp.y, gp.noise_variances)
     q = np.array([[12.0, 11.0, 0.0]])
     np.testing.assert_allclose(gp.predict(q), exact.predict(q), rtol=1e-10)

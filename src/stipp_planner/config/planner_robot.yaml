@@ -15,7 +15,7 @@
                                     # else the first pose's stamp (a wall-clock robot)
     stamp_tolerance: 1.0            # [s]
     sample_wait_timeout: 5.0        # [s wall] wait for the sample at t_k
-    stale_timeout: 30.0             # [s wall] no samples for this long: hold the last plan
+    stale_timeout: 20.0             # [s wall] no accepted sample for this long: hold the last plan
     land_mask: ""                   # "" | ocean: land the plan may not enter
     pose_jump_tolerance: 50.0       # [map units] slack of the pose-jump check
     clearance: 0.0                  # [map units] legs keep this far from land / obstacles
@@ -70,8 +70,15 @@
     max_planning_samples: 2000      # long missions: a plan uses at most the newest 2,000
     planning_window_epsilon: 0.0    # in (0, 1): also drop samples less correlated in time
     max_memory_mb: 4096.0           # refuse grids / trees whose arrays would need more [MiB]
+    pose_source: pose               # pose (PoseStamped on vehicle/pose) | navsat (NavSatFix on vehicle/fix; docs/gps.md)
+    datum: []                       # map origin [latitude, longitude] [deg]; required with navsat or an area
+    area: ""                        # lat/lon survey area: box:LAT_MIN,LAT_MAX,LON_MIN,LON_MAX | geojson:PATH | plan:PATH
+    geo_waypoints_file: ""          # with a datum: also write each plan as GeoJSON here
     output: topics                  # topics | navigate_through_poses | follow_waypoints (docs/nav2.md)
     action_name: ""                 # the action server; "": Nav2's navigate_through_poses / follow_waypoints
     goal_retry_period: 2.0          # [s wall] before resending a failed goal / between checks for a server
     goal_max_retries: 3             # resends of one plan after its goal failed
     autostart: true                 # configure + activate at start; false: a managed node (docs/nav2.md)
+    sensing: nodes                  # nodes | along_legs (every reading on a leg counts)
+    sample_interval: 0.0            # along_legs: [s] between readings (0: unset)
+    sample_spacing: 0.0             # along_legs: [map units] between readings (0: unset)
