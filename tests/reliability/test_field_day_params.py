@@ -77,6 +77,14 @@ def test_out_of_range_in_any_layer() -> None:
     check_layers([("params file a.yaml", {"grid_nx": 25, "unknown": "x"})], declared)
 
 
+def test_an_empty_list_fits_any_array() -> None:
+    # planner.yaml's ``datum: []`` (no datum) is a double array to rcl, not a mistyped value.
+    declared = {"datum": Declared("double array"), "stop_rules": Declared("string array")}
+    check_layers([("params file planner.yaml", {"datum": [], "stop_rules": []})], declared)
+    with pytest.raises(ConfigError, match=r"parameter 'datum' is \['north'\]"):
+        check_layers([("params file mine.yaml", {"datum": ["north"]})], declared)
+
+
 @pytest.mark.parametrize("section,fqn,want", [
     ("/**/mapper", "/mapper", True), ("/**/mapper", "/a/b/mapper", True),
     ("/**", "/a/planner", True), ("/a/*", "/a/mapper", True), ("/a/*", "/b/mapper", False),

@@ -79,6 +79,8 @@ def check_layers(layers: Sequence[tuple[str, dict[str, Any]]],
             if want is None:
                 continue
             got = type_name(value)
+            if value == [] and want.type.endswith(" array"):
+                continue  # an empty YAML list fits every array type (rcl takes it as such)
             if got != want.type:
                 raise ConfigError(
                     f"{where}: parameter {name!r} is {value!r} ({got or type(value).__name__}), "
