@@ -36,14 +36,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from stipp_planner.errors import InvalidInputError
-
-if TYPE_CHECKING:
-    from stipp_planner.planning.config import PlannerConfig
 
 __all__ = [
     "SENSING_MODES", "LegSensing", "extend_along_legs", "leg_readings", "sensor_interval",
@@ -238,11 +235,12 @@ def extend_along_legs(
     return out, readings
 
 
-def sensor_interval(config: PlannerConfig, sample_interval: float | None = None) -> float:
+def sensor_interval(config: Any, sample_interval: float | None = None) -> float:
     """Time between the simulated vehicle's readings [time units].
 
     Args:
-        config: The planner's configuration.
+        config: The planner's configuration (a :class:`~stipp_planner.planning.config.
+            PlannerConfig`; not imported: config imports this module).
         sample_interval: An explicit rate (e.g. every arm of an experiment senses along its
             legs, whatever its planner counts); ``None``: the configuration's.
 
