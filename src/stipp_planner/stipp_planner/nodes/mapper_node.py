@@ -93,6 +93,7 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.free_space import free_space
 from stipp_planner.nodes.geo_frame import GeoFrame
 from stipp_planner.nodes.health_levels import HealthLevels, Vitals
 from stipp_planner.nodes.managed import ManagedNode
@@ -371,16 +372,14 @@ class MapperNode(ManagedNode):
         return self._free
 
     def _make_free_space(self, v: dict[str, Any]) -> Any:
-        if self._map_msg is None or not v["use_map"]:
-            return self._land
-        try:
-            region = ros_io.occupancy_region(self._map_msg, v["map_occupied_threshold"],
-                                             v["map_unknown_is_free"], bounds=self._bounds)
-        except InvalidInputError as exc:
-            self.get_logger().warn(f"rejected map: {exc}; mapping without it",
+        region, problem = free_space(
+            self._land, self._map_msg, ros_io.occupancy_region, use_map=v["use_map"],
+            occupied_threshold=v["map_occupied_threshold"],
+            unknown_is_free=v["map_unknown_is_free"], bounds=self._bounds)
+        if problem is not None:
+            self.get_logger().warn(f"rejected map: {problem}; mapping without it",
                                    throttle_duration_sec=10.0)
-            return self._land
-        return region.intersect(self._land)
+        return region
 
     def _on_map(self, msg: Any) -> None:
         self._map_msg = msg

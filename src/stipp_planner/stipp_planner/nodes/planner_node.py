@@ -46,7 +46,6 @@ with the reason :class:`~stipp_planner.planning.config.PlannerConfig` gives.
 
 from __future__ import annotations
 
-import bisect
 import dataclasses
 import math
 import threading
@@ -82,10 +81,13 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.fleet_protocol import FleetArrivals, PlannerClaims, fleet_separation
+from stipp_planner.nodes.free_space import free_space
 from stipp_planner.nodes.geo_frame import GeoFrame
 from stipp_planner.nodes.health_levels import HealthLevels, Vitals
 from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_parameters
+from stipp_planner.nodes.planning_samples import PlanningSamples, SampleKey, sample_key
 from stipp_planner.nodes.world_land import land_mask, planning_water
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_rules import COORDINATIONS, plan_one
@@ -94,7 +96,6 @@ from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
 from stipp_planner.planning.pose_gate import POSE_REJECT_REASONS, PoseGate
 from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
 from stipp_planner.planning.replan_scheduler import ReplanScheduler
-from stipp_planner.planning.sample_window import planning_samples
 from stipp_planner.planning.separation import SeparationRule
 from stipp_planner.planning.stamp_watch import StampWatch
 
@@ -109,8 +110,6 @@ PLAN_FAILURES: tuple[type[BaseException], ...] = (StippError, ArithmeticError, V
 TOPIC_CLAIM = "planner/claim"
 #: Latched nav_msgs/Path of each fleet planner: its plan of ``t_k`` (header.stamp), for the others.
 TOPIC_FLEET_PLAN = "fleet/plan"
-#: Default minimum separation of a fleet: this fraction of the shorter side of ``bounds``.
-FLEET_SEPARATION_FRACTION = 0.05
 #: Re-plans of one instant after rejections by the vehicle, each with its own random tree.
 _MAX_REPLANS = 2
 #: PlannerConfig fields the node exposes as parameters -> (description, low, high).
@@ -196,13 +195,6 @@ def planner_config_from_parameters(values: dict[str, Any]) -> PlannerConfig:
     return PlannerConfig(**fields)
 
 
-def _sample_key(msg: SampleMsg) -> tuple[int, float, float, str]:
-    """The identity of a sample: (stamp [ns], x, y, sensor_id)."""
-    stamp = msg.header.stamp
-    return (stamp.sec * 1_000_000_000 + stamp.nanosec, float(msg.x), float(msg.y),
-            str(msg.sensor_id))
-
-
 def check_node_parameters(values: dict[str, Any]) -> PlannerConfig:
     """Validate the planner node's parameters together.
 
@@ -236,10 +228,6 @@ def check_node_parameters(values: dict[str, Any]) -> PlannerConfig:
     except InvalidInputError as exc:
         raise ConfigError(str(exc)) from exc
     return config
-
-
-_ROBOT_PARAMS = ("bounds", "frame_id", "stamp_tolerance", "mission_start", "pose_jump_tolerance",
-                 "sample_wait_timeout", "stale_timeout", "open_ended", "query_window")
 
 
 @dataclasses.dataclass
@@ -378,28 +366,17 @@ class PlannerNode(ManagedNode):
             sample_wait_timeout=self._param("sample_wait_timeout"),
             stale_timeout=self._param("stale_timeout"))
         self._early = EarlySamples()
-        # Samples in ROS time [s], kept sorted by time: the same list whichever path (the
-        # samples topic or the mapper's training_set) brought them, in whichever order.
-        self._X: list[tuple[float, float, float]] = []
-        self._y: list[float] = []
-        # (stamp, vehicle) of each sample: a fleet's samples in time order, vehicle order
-        # within an instant (the headless fleet's order, whatever order they arrive in).
-        self._order: list[tuple[float, int]] = []
+        self._samples = PlanningSamples()  # in (stamp, vehicle) order, whichever path
         # Sim time: samples ahead of a lagging /clock, as (message, vehicle); more than two
         # replanning intervals ahead is not a lag.
         self._ahead = SamplesAheadOfClock(2.0 * self._config.replanning_interval)
-        self._keys: set[tuple[int, float, float, str]] = set()
-        self._recovered_keys: set[tuple[int, float, float, str]] = set()
         self._mission_start_param = self._param("mission_start")
-        self._samples_trimmed = 0
-        self._recovered = 0
         self._params_changed = False
         self._job: _Job | None = None
         self._stopping = threading.Event()
         self._planner: Any = None
         self._planner_key: tuple[Any, ...] | None = None
-        self._claim = (time.time_ns(), uuid.uuid4().hex)
-        self._claims: dict[str, int] = {}
+        self._claims = PlannerClaims((time.time_ns(), uuid.uuid4().hex))
         self._rivals = ""
         self._standby = False
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -418,7 +395,7 @@ class PlannerNode(ManagedNode):
                                                  ros_io.QOS_LATCHED)
         self._goals = Nav2GoalSender(self, self._pub_status)  # output: a Nav2 action
         self._pub_claim = self.create_publisher(String, TOPIC_CLAIM, ros_io.QOS_LATCHED)
-        self._pub_claim.publish(String(data=f"{self._claim[0]} {self._claim[1]}"))
+        self._pub_claim.publish(String(data=self._claims.message))
         from diagnostic_msgs.msg import DiagnosticArray
 
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -458,7 +435,7 @@ class PlannerNode(ManagedNode):
     def _setup_fleet(self, guard: Any) -> None:
         """Every other vehicle's samples and plans (``fleet``); this vehicle's ``fleet/plan``."""
         self._fleet = fleet_namespaces(self._param("fleet"))
-        self._fleet_latest: dict[int, float] = {}
+        self._arrivals = FleetArrivals(len(self._fleet))
         self._turns: FleetTurns | None = None
         self._waiting_logged: tuple[int, tuple[int, ...]] | None = None
         own = self.get_namespace().rstrip("/") or "/"
@@ -504,13 +481,6 @@ class PlannerNode(ManagedNode):
             self._gate.counts["fleet_plans_rejected"] = \
                 self._gate.counts.get("fleet_plans_rejected", 0) + 1
             self.get_logger().warn(f"rejected a fleet plan: {exc}", throttle_duration_sec=5.0)
-
-    def _separation(self) -> float:
-        sep = self._param("fleet_min_separation")
-        if sep >= 0:
-            return float(sep)
-        b = self._param("bounds")
-        return FLEET_SEPARATION_FRACTION * min(b[1] - b[0], b[3] - b[2])
 
     def _my_turn(self, k: int) -> bool:
         """Sequential coordination: the earlier vehicles' plans of ``t_k`` are in (or skipped)."""
@@ -610,19 +580,16 @@ class PlannerNode(ManagedNode):
         A simulated world's own mask (``ocean``, a raster) stays what the tree plans on, so a
         graph survey repeats the headless one that uses it; a robot gives the map.
         """
-        if self._map_msg is None or not self._param("use_map") or self._land is not None:
-            return self._land
-        try:
-            region = ros_io.occupancy_region(self._map_msg, self._param("map_occupied_threshold"),
-                                             self._param("map_unknown_is_free"),
-                                             self._param("clearance"),
-                                             bounds=self._param("bounds"))
-        except InvalidInputError as exc:
+        region, problem = free_space(
+            self._land, self._map_msg, ros_io.occupancy_region, use_map=self._param("use_map"),
+            occupied_threshold=self._param("map_occupied_threshold"),
+            unknown_is_free=self._param("map_unknown_is_free"), bounds=self._param("bounds"),
+            clearance=self._param("clearance"), land_first=True)
+        if problem is not None:
             self._gate.counts["map_rejected"] += 1
-            self.get_logger().warn(f"rejected map: {exc}; planning without it",
+            self.get_logger().warn(f"rejected map: {problem}; planning without it",
                                    throttle_duration_sec=10.0)
-            return self._land
-        return region.intersect(self._land)
+        return region
 
     def _on_rejected(self, msg: Header) -> None:
         """The vehicle rejected a plan of ours: plan that instant again at once (at most 2x)."""
@@ -689,9 +656,8 @@ class PlannerNode(ManagedNode):
                 ros_io.stamp_to_seconds(msg.header.stamp), self._now(),
                 self._param("stamp_tolerance"), (msg, vehicle)):
             return
-        key = _sample_key(msg)
-        if key in self._recovered_keys:  # the training_set brought it first: no rejection
-            self._recovered_keys.discard(key)
+        key = sample_key(msg)
+        if self._samples.take_recovered(key):  # the training_set brought it first: no rejection
             return
         self._admit(msg, key, vehicle)
 
@@ -700,19 +666,18 @@ class PlannerNode(ManagedNode):
             self._on_sample(m, v, replayed=True)
 
     def _on_training_set(self, msg: SampleArray) -> None:
-        fresh = [m for m in msg.samples if _sample_key(m) not in self._keys]
+        fresh = [m for m in msg.samples if not self._samples.knows(sample_key(m))]
         for m in fresh:
             # Its vehicle is unknown: after the known ones of the same instant.
-            if self._admit(m, _sample_key(m), len(self._fleet)):
-                self._recovered += 1
-                if len(self._recovered_keys) < 1_000_000:
-                    self._recovered_keys.add(_sample_key(m))
+            if self._admit(m, sample_key(m), len(self._fleet)):
+                self._samples.note_recovered(sample_key(m))
         if fresh:
             self.get_logger().info(
                 f"{len(fresh)} samples from the mapper's training_set that samples had not "
-                f"brought ({self._recovered} recovered so far)", throttle_duration_sec=10.0)
+                f"brought ({self._samples.recovered} recovered so far)",
+                throttle_duration_sec=10.0)
 
-    def _admit(self, msg: SampleMsg, key: tuple[int, float, float, str], vehicle: int) -> bool:
+    def _admit(self, msg: SampleMsg, key: SampleKey, vehicle: int) -> bool:
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         self._gate.awaiting_start = self._mission_start is None
         verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
@@ -721,36 +686,13 @@ class PlannerNode(ManagedNode):
             self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}",
                                    throttle_duration_sec=5.0)
             return False
-        self._keys.add(key)
-        order = (stamp, vehicle)
-        i = bisect.bisect_right(self._order, order) \
-            if self._order and order < self._order[-1] else len(self._order)
-        self._X.insert(i, (msg.x, msg.y, stamp))
-        self._y.insert(i, msg.value)
-        self._order.insert(i, order)
         cap = self._config.max_planning_samples
-        if len(self._y) >= 2 * cap:
-            # A plan uses at most the newest `cap` (planning.sample_window): keep only those,
-            # chosen by the same rule, once per `cap` samples, so memory stays bounded.
-            X, y = planning_samples(np.asarray(self._X, dtype=float),  # noqa: N806
-                                    np.asarray(self._y, dtype=float), cap)
-            self._samples_trimmed += len(self._y) - cap
-            rank = {(*row, v): r for row, v, (_, r) in zip(self._X, self._y, self._order,
-                                                            strict=True)}
-            self._X = [tuple(row) for row in X.tolist()]
-            self._y = y.tolist()
-            self._order = [(row[2], rank.get((*row, v), len(self._fleet)))
-                           for row, v in zip(self._X, self._y, strict=True)]
+        if self._samples.add(key, msg.x, msg.y, stamp, msg.value, vehicle, cap,
+                             len(self._fleet)):
             self.get_logger().info(
-                f"kept the newest {cap} samples for planning ({self._samples_trimmed} older "
+                f"kept the newest {cap} samples for planning ({self._samples.trimmed} older "
                 "ones dropped so far; max_planning_samples)", throttle_duration_sec=60.0)
-        arrived = stamp
-        if self._fleet:
-            # A fleet's instant is complete when every vehicle's sample of it is in.
-            if vehicle < len(self._fleet):
-                self._fleet_latest[vehicle] = max(self._fleet_latest.get(vehicle, -math.inf),
-                                                  stamp)
-            arrived = min(self._fleet_latest.get(j, -math.inf) for j in range(len(self._fleet)))
+        arrived = self._arrivals.arrived(vehicle, stamp)  # a fleet's complete instant
         if self._schedule.sample_arrived(self._survey_time(arrived), time.monotonic()):
             self.get_logger().info("samples are arriving again; resuming replanning")
         return True
@@ -834,7 +776,7 @@ class PlannerNode(ManagedNode):
                 self.get_logger().warn(
                     f"no sample stamped >= t_{decision.k} = {decision.t_k:g} s after "
                     f"{self._param('sample_wait_timeout'):g} s; planning with the "
-                    f"{len(self._y)} samples received (latest at {latest:g} s)")
+                    f"{len(self._samples)} samples received (latest at {latest:g} s)")
             self._start_plan(decision.k, decision.t_k)
 
     def _publish_hold(self, k: int, t_k: float) -> None:
@@ -869,12 +811,10 @@ class PlannerNode(ManagedNode):
         pose = self._poses.last
         assert pose is not None  # noqa: S101 - the scheduler checked it
         b = self._param("bounds")
-        X = np.asarray(self._X, dtype=float).reshape(-1, 3).copy()  # noqa: N806
-        X[:, 2] -= self._start()
+        X, y = self._samples.arrays(self._start())  # noqa: N806
         travelled = self._poses.travelled
         state = SurveyState(
-            x=pose.x, y=pose.y, t=t_k, samples_X=X,
-            samples_y=np.asarray(self._y, dtype=float),
+            x=pose.x, y=pose.y, t=t_k, samples_X=X, samples_y=y,
             path_length=travelled,
             remaining_distance=max(cfg.max_distance - travelled, 0.0),
             t_max=self._t_max(), bounds=(b[0], b[1], b[2], b[3]),
@@ -885,7 +825,8 @@ class PlannerNode(ManagedNode):
             pending = self._turns.pending(t_k)
             if pending.shape[0]:
                 self._job.pending = pending
-                sep = self._separation()
+                sep = fleet_separation(self._param("fleet_min_separation"),
+                                       self._param("bounds"))
                 if sep > 0.0:
                     self._job.separation = SeparationRule(pending, sep)
         threading.Thread(target=_run_job, args=(self._job,), name=f"plan-{k}",
@@ -989,8 +930,7 @@ class PlannerNode(ManagedNode):
 
     def _on_claim(self, msg: String) -> None:
         try:
-            start, ident = msg.data.split()
-            self._claims[ident] = int(start)
+            self._claims.heard(msg.data)
         except ValueError:
             self.get_logger().warn(f"ignored a malformed {TOPIC_CLAIM} message {msg.data!r}",
                                    throttle_duration_sec=60.0)
@@ -999,18 +939,8 @@ class PlannerNode(ManagedNode):
         """Another publisher on ``waypoints``: report it; the younger stipp planner stands by."""
         topic = self.resolve_topic_name(ros_io.TOPIC_WAYPOINTS)
         infos = self.get_publishers_info_by_topic(topic)
-        if len(infos) <= 1:
-            rivals, standby = "", False
-            self._claims = {i: s for i, s in self._claims.items() if i == self._claim[1]}
-        else:
-            names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
-            rivals = (f"{len(infos)} publishers on {topic} ({', '.join(names)}): one planner "
-                      "per vehicle")
-            others = [(s, i) for i, s in self._claims.items() if i != self._claim[1]]
-            standby = bool(others) and min(others) < self._claim
-            rivals += ("; this planner stands by (another planner started first)" if standby
-                       else "; this planner keeps publishing (it started first)" if others
-                       else "")
+        rivals, standby = self._claims.verdict(
+            topic, (f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos))
         if rivals != self._rivals:
             if rivals:
                 self.get_logger().error(rivals)
@@ -1025,9 +955,9 @@ class PlannerNode(ManagedNode):
         counts: dict[str, Any] = dict(self._gate.counts)
         counts.update(self._poses.counts)
         counts.update(self._geo.counts)
-        counts["samples_in_training_set"] = len(self._y)
-        counts["samples_trimmed"] = self._samples_trimmed
-        counts["samples_recovered_from_training_set"] = self._recovered
+        counts["samples_in_training_set"] = len(self._samples)
+        counts["samples_trimmed"] = self._samples.trimmed
+        counts["samples_recovered_from_training_set"] = self._samples.recovered
         counts["holding_last_plan"] = str(self._schedule.holding).lower()
         counts["planning"] = str(self._job is not None).lower()
         counts["waypoints_publishers"] = self.count_publishers(ros_io.TOPIC_WAYPOINTS)
