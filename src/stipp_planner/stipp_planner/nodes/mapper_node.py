@@ -68,19 +68,18 @@ from rclpy.serialization import deserialize_message
 
 from stipp_contract import ros_io
 from stipp_contract.callback_guard import CallbackGuard
-from stipp_contract.resources import DEFAULT_MAX_MEMORY_MB, check_memory, grid_message_bytes
+from stipp_contract.resources import DEFAULT_MAX_MEMORY_MB
 from stipp_msgs.msg import FieldGrid, SampleArray
 from stipp_msgs.msg import GPHyperparameters as HyperMsg
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_msgs.srv import QueryPosterior
 from stipp_planner.errors import ConfigError, InvalidInputError, StippError
-from stipp_planner.gp.admission import GP_REFUSALS, add_each
-from stipp_planner.gp.bounded import BoundedPolicy, BoundedSpatioTemporalGP
+from stipp_planner.gp.admission import add_each
+from stipp_planner.gp.bounded import BoundedSpatioTemporalGP
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.intake import IntakeSizer
 from stipp_planner.gp.posterior import SpatioTemporalGP
-from stipp_planner.gp.validation import ValueLimits
 from stipp_planner.nodes.accepted_samples import AcceptedSamples
 from stipp_planner.nodes.common import (
     ConfigPublisher,
@@ -98,6 +97,18 @@ from stipp_planner.nodes.geo_frame import GeoFrame
 from stipp_planner.nodes.health_levels import HealthLevels, Vitals
 from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.map_view import MapView
+from stipp_planner.nodes.mapper_parameters import (
+    BOUNDED_PARAMS,
+    HYPER_PARAMS,
+    REFIT_FAILURES,
+    check_bounds,
+    check_grid_memory,
+    check_mapper_parameters,
+    hyperparameters_from_values,
+    limits_from_values,
+    policy_from_values,
+)
+from stipp_planner.nodes.posterior_query import out_of_domain, query_problem
 from stipp_planner.nodes.sample_cdr import decode_sample_array
 from stipp_planner.nodes.world_land import land_mask
 
@@ -110,33 +121,6 @@ _MAX_ADMIT = 20_000
 # Sim time: samples at most this far ahead of a lagging /clock are held, not rejected [s]
 # (a lockstep burst is one replanning interval, 10 s by default).
 _CLOCK_LAG_HORIZON = 60.0
-_BOUNDED_PARAMS = ("bounded", "bounded_epsilon", "bounded_merge_fraction",
-                   "bounded_max_observations")
-_HYPER_PARAMS = ("spatial_lengthscale", "temporal_lengthscale", "outputscale", "noise_variance",
-                 "spatial_kernel", "spatial_nu", "temporal_kernel", "temporal_nu")
-
-
-def hyperparameters_from_values(values: dict[str, Any]) -> GPHyperparameters:
-    """GP hyperparameters from node parameter values (same names as the dataclass fields).
-
-    Raises:
-        InvalidInputError: If a value is invalid (message from :class:`GPHyperparameters`).
-    """
-    return GPHyperparameters(**{k: values[k] for k in _HYPER_PARAMS})
-
-
-def check_bounds(bounds: Any) -> tuple[float, float, float, float]:
-    """Validate a ``[xmin, xmax, ymin, ymax]`` parameter.
-
-    Raises:
-        InvalidInputError: If it is not 4 finite numbers with min < max.
-    """
-    b = [float(v) for v in bounds]
-    if len(b) != 4 or not all(math.isfinite(v) for v in b) or b[0] >= b[1] or b[2] >= b[3]:
-        raise InvalidInputError(f"bounds must be [xmin, xmax, ymin, ymax] with min < max, got {b}")
-    return (b[0], b[1], b[2], b[3])
-
-
 class MapperNode(ManagedNode):
     """Spatiotemporal GP mapper (see the module docstring)."""
 
@@ -145,6 +129,19 @@ class MapperNode(ManagedNode):
 
     def _allocate(self) -> None:
         """Configure: parameters, publishers, subscriptions, timers, state (nodes.managed)."""
+        self._declare_parameters()
+        self._geo = GeoFrame(self)  # pose_source, datum, area (docs/gps.md)
+        values = self._values()
+        self._hyper = hyperparameters_from_values(values)
+        self._bounds = check_bounds(values["bounds"])
+        check_grid_memory(values)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._note_parameter_change)
+        self._build_state(values)
+        self._wire(values)
+
+    def _declare_parameters(self) -> None:
+        """The parameter table: every parameter, typed, with its description and range."""
         d = ros_io.declare
         d(self, "frame_id", "map", "map frame samples must be expressed in")
         d(self, "bounds", [0.0, 500.0, 0.0, 500.0],
@@ -213,13 +210,9 @@ class MapperNode(ManagedNode):
           1e-9, 1e15)
         d(self, "max_memory_mb", DEFAULT_MAX_MEMORY_MB,
           "refuse a posterior grid whose arrays would need more than this [MiB]", 1.0, 1e9)
-        self._geo = GeoFrame(self)  # pose_source, datum, area (docs/gps.md)
-        values = self._values()
-        self._hyper = hyperparameters_from_values(values)
-        self._bounds = check_bounds(values["bounds"])
-        check_grid_memory(values)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._note_parameter_change)
+
+    def _build_state(self, values: dict[str, Any]) -> None:
+        """The gate, the GP and the queues, from the parameter values."""
         self._guard = CallbackGuard(self.get_logger())
         self._posterior_skipped = 0
         self._health = HealthLevels()
@@ -232,7 +225,7 @@ class MapperNode(ManagedNode):
                                 mission_start=max(values["mission_start"], 0.0),
                                 stamp_tolerance=values["stamp_tolerance"],
                                 is_valid=self._land,
-                                limits=_limits(values))
+                                limits=limits_from_values(values))
         # On simulated time survey time 0 is ROS time 0, also for a mapper started late.
         self._mission_start_fixed = values["mission_start"] >= 0 or values["use_sim_time"]
         self._gp = self._new_gp(self._hyper)
@@ -259,6 +252,8 @@ class MapperNode(ManagedNode):
         self._last_refit_t: float | None = None
         self._refit_failures = 0
 
+    def _wire(self, values: dict[str, Any]) -> None:
+        """Publishers, subscriptions, the service and timers (every callback in the guard)."""
         self._pub_posterior = self.create_publisher(FieldGrid, ros_io.TOPIC_POSTERIOR,
                                                     ros_io.QOS_LATCHED)
         self._pub_hyper = self.create_publisher(HyperMsg, ros_io.TOPIC_HYPERPARAMETERS,
@@ -313,13 +308,7 @@ class MapperNode(ManagedNode):
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         values = self._values(params)
         try:
-            hyperparameters_from_values(values)
-            _policy(values)
-            check_bounds(values["bounds"])
-            if not math.isfinite(values["prior_mean"]):
-                raise InvalidInputError(f"prior_mean must be finite, got {values['prior_mean']}")
-            _limits(values)
-            check_grid_memory(values)
+            check_mapper_parameters(values)
         except (InvalidInputError, ConfigError) as exc:
             self.get_logger().warn(f"rejected parameter update: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
@@ -330,13 +319,13 @@ class MapperNode(ManagedNode):
 
     def _model_key(self) -> tuple[Any, ...]:
         v = self._values()
-        return (tuple(v[k] for k in _HYPER_PARAMS), v["prior_mean"], v["use_sample_noise"],
-                tuple(v[k] for k in _BOUNDED_PARAMS))
+        return (tuple(v[k] for k in HYPER_PARAMS), v["prior_mean"], v["use_sample_noise"],
+                tuple(v[k] for k in BOUNDED_PARAMS))
 
     def _new_gp(self, hyper: GPHyperparameters) -> Any:
         v = self._values()
         if v["bounded"]:
-            return BoundedSpatioTemporalGP(hyper, _policy(v), mean=v["prior_mean"])
+            return BoundedSpatioTemporalGP(hyper, policy_from_values(v), mean=v["prior_mean"])
         return SpatioTemporalGP(hyper, mean=v["prior_mean"])
 
     def _apply_parameter_changes(self) -> None:
@@ -350,7 +339,7 @@ class MapperNode(ManagedNode):
         self._gate.bounds = self._bounds
         self._gate.frame_id = v["frame_id"]
         self._gate.stamp_tolerance = v["stamp_tolerance"]
-        self._gate.limits = _limits(v)
+        self._gate.limits = limits_from_values(v)
         self._gate.is_valid = self._free_space(v)
         if self._mission_start_fixed:
             self._gate.mission_start = max(v["mission_start"], 0.0)
@@ -685,19 +674,8 @@ class MapperNode(ManagedNode):
         response.mean, response.variance, response.out_of_domain = [], [], []
         x, y, t = (np.asarray(a, dtype=float) for a in (request.x, request.y, request.t))
         limit = self.get_parameter("max_query_points").value
-        if not (x.size == y.size == t.size):
-            response.error = (f"x, y and t must have the same length, got {x.size}, {y.size} "
-                              f"and {t.size}")
-        elif x.size == 0:
-            response.error = "empty query: give at least one point"
-        elif x.size > limit:
-            response.error = f"too many points: {x.size} > max_query_points {limit}"
-        elif not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(t))):
-            response.error = "x, y and t must be finite (no NaN or inf)"
-        elif max(np.max(np.abs(x)), np.max(np.abs(y))) > self._gate.limits.max_abs_coordinate:
-            response.error = (f"|x| and |y| must be <= max_abs_coordinate "
-                              f"{self._gate.limits.max_abs_coordinate:g}")
-        else:
+        response.error = query_problem(x, y, t, limit, self._gate.limits.max_abs_coordinate)
+        if not response.error:
             self._update()
             try:
                 mean, var = self._gp.predict(np.column_stack([x, y, t]))
@@ -705,7 +683,8 @@ class MapperNode(ManagedNode):
                 response.error = str(exc)
             else:
                 response.mean, response.variance = mean.tolist(), var.tolist()
-                response.out_of_domain = self._out_of_domain(x, y, t).tolist()
+                response.out_of_domain = out_of_domain(x, y, t, self._bounds,
+                                                       self._gate.is_valid).tolist()
                 response.error = ""
                 n_out = int(np.count_nonzero(response.out_of_domain))
                 if n_out:
@@ -717,16 +696,6 @@ class MapperNode(ManagedNode):
             self.get_logger().warn(f"rejected query_posterior: {response.error}",
                                    throttle_duration_sec=5.0)
         return response
-
-    def _out_of_domain(self, x: np.ndarray, y: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Per point: outside the bounds, on land, or before survey time 0."""
-        xmin, xmax, ymin, ymax = self._bounds
-        out = (x < xmin) | (x > xmax) | (y < ymin) | (y > ymax) | (t < 0.0)
-        valid = self._gate.is_valid
-        if valid is not None:
-            out |= np.array([not out[i] and not valid(float(x[i]), float(y[i]))
-                             for i in range(x.size)], dtype=bool)
-        return out
 
     # Refits ---------------------------------------------------------------------------
 
@@ -765,44 +734,6 @@ class MapperNode(ManagedNode):
             f"l_s {hyper.spatial_lengthscale:.3g}, l_t {hyper.temporal_lengthscale:.3g}, "
             f"sigma^2 {hyper.outputscale:.3g}, sigma_n^2 {hyper.noise_variance:.3g}"
         )
-
-
-#: What a failed refit may raise; the last good hyperparameters are kept on any of them.
-REFIT_FAILURES: tuple[type[BaseException], ...] = GP_REFUSALS
-
-
-def _limits(values: dict[str, Any]) -> ValueLimits:
-    """The plausible sample ranges from node parameter values."""
-    return ValueLimits(max_abs_value=values["max_abs_value"],
-                       max_abs_coordinate=values["max_abs_coordinate"])
-
-
-def check_grid_memory(values: dict[str, Any], n_observations: int = 0) -> None:
-    """Refuse a posterior grid whose arrays would exceed ``max_memory_mb``.
-
-    The Kronecker prediction holds about three ``n x (grid_nx grid_ny)`` float64 factors for
-    ``n`` observations, then the ``FieldGrid`` message (:mod:`stipp_contract.resources`).
-
-    Raises:
-        ResourceLimitError: With the estimate and the limit.
-    """
-    nx, ny = values["grid_nx"], values["grid_ny"]
-    nbytes = 24.0 * n_observations * nx * ny + grid_message_bytes(nx, ny)
-    check_memory(nbytes, values["max_memory_mb"],
-                 f"the {nx} x {ny} posterior grid"
-                 + (f" with {n_observations} observations" if n_observations else ""),
-                 "grid_nx or grid_ny")
-
-
-def _policy(values: dict[str, Any]) -> BoundedPolicy:
-    """The bounded-cost policy from node parameter values.
-
-    Raises:
-        InvalidInputError: If a value is invalid (message from :class:`BoundedPolicy`).
-    """
-    return BoundedPolicy(epsilon=values["bounded_epsilon"],
-                         merge_fraction=values["bounded_merge_fraction"],
-                         max_observations=values["bounded_max_observations"])
 
 
 def main(args: list[str] | None = None) -> None:

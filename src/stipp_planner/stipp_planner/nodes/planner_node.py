@@ -68,7 +68,7 @@ from stipp_contract import ros_io
 from stipp_contract.callback_guard import CallbackGuard
 from stipp_msgs.msg import PlannerStatus, SampleArray
 from stipp_msgs.msg import Sample as SampleMsg
-from stipp_planner.errors import ConfigError, InvalidInputError, StippError
+from stipp_planner.errors import ConfigError, InvalidInputError
 from stipp_planner.gp.validation import ValueLimits
 from stipp_planner.nodes import plan_markers
 from stipp_planner.nodes.common import (
@@ -87,24 +87,27 @@ from stipp_planner.nodes.geo_frame import GeoFrame
 from stipp_planner.nodes.health_levels import HealthLevels, Vitals
 from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_parameters
+from stipp_planner.nodes.plan_job import (
+    PLAN_FAILURES,
+    PlanJob,
+    plan_log_line,
+    plan_message,
+    run_job,
+)
 from stipp_planner.nodes.planning_samples import PlanningSamples, SampleKey, sample_key
 from stipp_planner.nodes.world_land import land_mask, planning_water
 from stipp_planner.planning.config import PlannerConfig
-from stipp_planner.planning.fleet_rules import COORDINATIONS, plan_one
+from stipp_planner.planning.fleet_rules import COORDINATIONS
 from stipp_planner.planning.fleet_turns import FleetTurns
 from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
 from stipp_planner.planning.pose_gate import POSE_REJECT_REASONS, PoseGate
-from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
+from stipp_planner.planning.receding_horizon import SurveyState
 from stipp_planner.planning.replan_scheduler import ReplanScheduler
 from stipp_planner.planning.separation import SeparationRule
 from stipp_planner.planning.stamp_watch import StampWatch
 
 __all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main"]
 
-#: What a failed plan may raise; the last plan is kept (ours, numpy / scipy / torch numerics,
-#: the compiled gain kernel's RuntimeError / ValueError, GPyTorch's NotPSDError).
-PLAN_FAILURES: tuple[type[BaseException], ...] = (StippError, ArithmeticError, ValueError,
-                                                  RuntimeError)
 #: Latched ``std_msgs/String`` "<start ns> <id>" every planner publishes: two planners on one
 #: vehicle see each other, and the one that started later stands by.
 TOPIC_CLAIM = "planner/claim"
@@ -230,46 +233,22 @@ def check_node_parameters(values: dict[str, Any]) -> PlannerConfig:
     return config
 
 
-@dataclasses.dataclass
-class _Job:
-    """One planning call running on the worker thread, and its outcome."""
-
-    k: int
-    t_k: float
-    planner: Any
-    state: SurveyState
-    tic: float
-    name: str
-    done: threading.Event = dataclasses.field(default_factory=threading.Event)
-    waypoints: np.ndarray | None = None
-    error: BaseException | None = None
-    wall: float = 0.0
-    pending: np.ndarray | None = None
-    separation: SeparationRule | None = None
-
-
-def _run_job(job: _Job) -> None:
-    """Plan on the worker thread: the executor keeps serving parameters and diagnostics."""
-    try:
-        wp = plan_one(job.planner, job.state, job.pending, job.separation)
-        job.waypoints = check_waypoints(wp, job.state, job.planner.config.max_speed,
-                                        name=job.planner.name)
-    except Exception as exc:  # noqa: BLE001 - reported by the node on its own thread
-        job.error = exc
-    job.wall = time.perf_counter() - job.tic
-    job.done.set()
-
-
 class PlannerNode(ManagedNode):
     """Receding-horizon informative planner (see the module docstring)."""
 
     def __init__(self, **kwargs: Any) -> None:
         self._stopping = threading.Event()  # destroy_node reads these in every state
-        self._job: _Job | None = None
+        self._job: PlanJob | None = None
         super().__init__("planner", **kwargs)  # a managed node: autostart runs _allocate
 
     def _allocate(self) -> None:
         """Configure: parameters, publishers, subscriptions, timers, state (nodes.managed)."""
+        self._declare_parameters()
+        self._build_state()
+        self._wire()
+
+    def _declare_parameters(self) -> None:
+        """The parameter table: every parameter, typed, with its description and range."""
         defaults = PlannerConfig()
         d = ros_io.declare
         d(self, "planner", "IIG-ST", "planner: IIG-ST | IIG | IIG-ST-adaptive")
@@ -335,6 +314,8 @@ class PlannerNode(ManagedNode):
         self._config = check_node_parameters(self._values())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
+    def _build_state(self) -> None:
+        """The gates, the schedule and the stores, from the parameters."""
         self._land = land_mask(self._param("land_mask"), self._param("clearance"))
         self._map_msg: Any = None
         self._is_valid = self._geo.within_area(self._land)
@@ -372,7 +353,7 @@ class PlannerNode(ManagedNode):
         self._ahead = SamplesAheadOfClock(2.0 * self._config.replanning_interval)
         self._mission_start_param = self._param("mission_start")
         self._params_changed = False
-        self._job: _Job | None = None
+        self._job: PlanJob | None = None
         self._stopping = threading.Event()
         self._planner: Any = None
         self._planner_key: tuple[Any, ...] | None = None
@@ -380,6 +361,9 @@ class PlannerNode(ManagedNode):
         self._rivals = ""
         self._standby = False
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+
+    def _wire(self) -> None:
+        """Publishers, subscriptions and timers (every callback inside the guard)."""
         # Load torch and the compiled gain now, before the subscriptions exist: a node that
         # took seconds to start spinning after subscribing would join the mission late.
         from stipp_planner.gp import native
@@ -820,7 +804,7 @@ class PlannerNode(ManagedNode):
             t_max=self._t_max(), bounds=(b[0], b[1], b[2], b[3]),
         )
         planner.clock = self._plan_clock
-        self._job = _Job(k, t_k, planner, state, time.perf_counter(), self._param("planner"))
+        self._job = PlanJob(k, t_k, planner, state, time.perf_counter(), self._param("planner"))
         if self._turns is not None:
             pending = self._turns.pending(t_k)
             if pending.shape[0]:
@@ -829,7 +813,7 @@ class PlannerNode(ManagedNode):
                                        self._param("bounds"))
                 if sep > 0.0:
                     self._job.separation = SeparationRule(pending, sep)
-        threading.Thread(target=_run_job, args=(self._job,), name=f"plan-{k}",
+        threading.Thread(target=run_job, args=(self._job,), name=f"plan-{k}",
                          daemon=True).start()
 
     def _plan_clock(self) -> float:
@@ -844,7 +828,7 @@ class PlannerNode(ManagedNode):
             self.get_logger().warn("the running plan did not end within 10 s of shutdown")
         super().destroy_node()
 
-    def _finish(self, job: _Job) -> None:
+    def _finish(self, job: PlanJob) -> None:
         k, t_k, planner = job.k, job.t_k, job.planner
         self._last_plan_wall = job.wall
         self._schedule.planned(k, time.monotonic())
@@ -886,24 +870,9 @@ class PlannerNode(ManagedNode):
         if tree is not None:
             self._pub_tree.publish(self._tree_markers(tree, waypoints, t_k))
         self._schedule.published(t_k)
-        n = job.state.samples_y.shape[0]
-        message = f"{waypoints.shape[0]} waypoints to t = {waypoints[-1, 2]:g} s from {n} samples"
-        if job.pending is not None:
-            message += f", {job.pending.shape[0]} pending points of the fleet"
-        fitted = getattr(report, "hyperparameters", None)
-        if fitted:  # IIG-ST-adaptive: the refitted planning kernel
-            message += "; refit " + ", ".join(
-                f"{k} {v:.4g}" for k, v in fitted.items()
-                if k in ("spatial_lengthscale", "temporal_lengthscale", "outputscale",
-                         "noise_variance"))
+        message = plan_message(job, waypoints, report)
         self._status(k, t_k, job.wall, report, message, job.name)
-        self.get_logger().info(
-            f"t_{k} = {t_k:g} s: {waypoints.shape[0]} waypoints, "
-            f"tree {getattr(report, 'tree_size', None)} nodes "
-            f"({getattr(report, 'stop_reason', None)}), {job.wall:.2f} s wall"
-            + ("" if job.pending is None else
-               f", {job.pending.shape[0]} pending points of the fleet")
-        )
+        self.get_logger().info(plan_log_line(job, waypoints, report))
 
     def _status(self, k: int, t_k: float, wall: float, report: Any, message: str,
                 planner: str | None = None) -> None:

@@ -1,0 +1,85 @@
+"""One planning call of the planner node, run off the executor, and how it is reported.
+
+Booth & Carpin, Algorithm 1: at each replanning instant ``t_k`` the tree is grown from the
+vehicle's position on the samples so far. A call takes up to ``max_wall_time``; the node runs
+it on a worker thread (:func:`run_job`) so its executor keeps serving parameters and
+diagnostics, and picks up the outcome on its timer. The status message and the log line of a
+published plan are composed here (:func:`plan_message`, :func:`plan_log_line`).
+
+Pure (no rclpy).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+from stipp_planner.errors import StippError
+from stipp_planner.planning.fleet_rules import plan_one
+from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
+from stipp_planner.planning.separation import SeparationRule
+
+__all__ = ["PLAN_FAILURES", "PlanJob", "plan_log_line", "plan_message", "run_job"]
+
+#: What a failed plan may raise; the last plan is kept (ours, numpy / scipy / torch numerics,
+#: the compiled gain kernel's RuntimeError / ValueError, GPyTorch's NotPSDError).
+PLAN_FAILURES: tuple[type[BaseException], ...] = (StippError, ArithmeticError, ValueError,
+                                                  RuntimeError)
+#: The refitted hyperparameters (IIG-ST-adaptive) a status message names.
+_REFIT_NAMES = ("spatial_lengthscale", "temporal_lengthscale", "outputscale", "noise_variance")
+
+
+@dataclasses.dataclass
+class PlanJob:
+    """One planning call running on the worker thread, and its outcome."""
+
+    k: int
+    t_k: float
+    planner: Any
+    state: SurveyState
+    tic: float
+    name: str
+    done: threading.Event = dataclasses.field(default_factory=threading.Event)
+    waypoints: np.ndarray | None = None
+    error: BaseException | None = None
+    wall: float = 0.0
+    pending: np.ndarray | None = None
+    separation: SeparationRule | None = None
+
+
+def run_job(job: PlanJob) -> None:
+    """Plan on the worker thread: the executor keeps serving parameters and diagnostics."""
+    try:
+        wp = plan_one(job.planner, job.state, job.pending, job.separation)
+        job.waypoints = check_waypoints(wp, job.state, job.planner.config.max_speed,
+                                        name=job.planner.name)
+    except Exception as exc:  # noqa: BLE001 - reported by the node on its own thread
+        job.error = exc
+    job.wall = time.perf_counter() - job.tic
+    job.done.set()
+
+
+def plan_message(job: PlanJob, waypoints: np.ndarray, report: Any) -> str:
+    """The ``planner/status`` message of a published plan (``waypoints``: n x 3, n >= 1)."""
+    n = job.state.samples_y.shape[0]
+    message = f"{waypoints.shape[0]} waypoints to t = {waypoints[-1, 2]:g} s from {n} samples"
+    if job.pending is not None:
+        message += f", {job.pending.shape[0]} pending points of the fleet"
+    fitted = getattr(report, "hyperparameters", None)
+    if fitted:  # IIG-ST-adaptive: the refitted planning kernel
+        message += "; refit " + ", ".join(
+            f"{k} {v:.4g}" for k, v in fitted.items() if k in _REFIT_NAMES)
+    return message
+
+
+def plan_log_line(job: PlanJob, waypoints: np.ndarray, report: Any) -> str:
+    """The log line of a published plan."""
+    return (f"t_{job.k} = {job.t_k:g} s: {waypoints.shape[0]} waypoints, "
+            f"tree {getattr(report, 'tree_size', None)} nodes "
+            f"({getattr(report, 'stop_reason', None)}), {job.wall:.2f} s wall"
+            + ("" if job.pending is None else
+               f", {job.pending.shape[0]} pending points of the fleet"))
