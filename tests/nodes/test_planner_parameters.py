@@ -1,0 +1,47 @@
+"""The planner node's parameter rules (nodes.planner_parameters), without DDS."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from stipp_planner.errors import ConfigError
+from stipp_planner.nodes.planner_parameters import (
+    CONFIG_PARAMS,
+    check_node_parameters,
+    planner_config_from_parameters,
+)
+from stipp_planner.planning.config import PlannerConfig
+
+
+def values(**change: Any) -> dict[str, Any]:
+    defaults = PlannerConfig()
+    v: dict[str, Any] = {k: getattr(defaults, k) for k in CONFIG_PARAMS}
+    v["stop_rules"] = list(v["stop_rules"])
+    v |= {"planner": "IIG-ST", "bounds": [0.0, 500.0, 0.0, 500.0],
+          "fleet_coordination": "sequential", "fleet": ""}
+    return v | change
+
+
+def test_every_exposed_parameter_is_a_config_field_with_a_description() -> None:
+    fields = set(PlannerConfig.__dataclass_fields__)
+    assert set(CONFIG_PARAMS) <= fields
+    assert all(desc for desc, _, _ in CONFIG_PARAMS.values())
+
+
+def test_the_defaults_give_the_default_config() -> None:
+    assert check_node_parameters(values()) == PlannerConfig()
+    assert planner_config_from_parameters(values(max_speed=7.0)).max_speed == 7.0
+
+
+@pytest.mark.parametrize("change,match", [
+    ({"planner": "RRT"}, r"planner must be one of \['IIG-ST'"),
+    ({"variance_threshold": 0.0}, r"variance_threshold must be in \(0, 1\], got 0.0"),
+    ({"bounds": [0.0, 500.0, 10.0, 10.0]}, "bounds must be"),
+    ({"fleet_coordination": "chaos"}, "fleet_coordination must be one of"),
+    ({"spatial_lengthscale": -1.0}, "spatial_lengthscale"),
+])
+def test_an_invalid_value_is_refused_with_its_name(change: dict[str, Any], match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        check_node_parameters(values(**change))
