@@ -10,6 +10,7 @@ from stipp_planner.errors import ConfigError
 from stipp_planner.nodes.planner_parameters import (
     CONFIG_PARAMS,
     check_node_parameters,
+    config_summary,
     planner_config_from_parameters,
 )
 from stipp_planner.planning.config import PlannerConfig
@@ -45,3 +46,12 @@ def test_the_defaults_give_the_default_config() -> None:
 def test_an_invalid_value_is_refused_with_its_name(change: dict[str, Any], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         check_node_parameters(values(**change))
+
+
+def test_the_summary_names_the_planner_the_end_and_the_caps() -> None:
+    cfg = PlannerConfig()
+    assert config_summary("IIG", cfg, False) == (
+        f"IIG (t_max {cfg.t_max:g} s, replanning every {cfg.replanning_interval:g} s, "
+        f"sampling every {cfg.sampling_interval:g} s, speed {cfg.max_speed:g}, grid "
+        f"{cfg.grid_nx}x{cfg.grid_ny}x{cfg.grid_nt}, max_iterations {cfg.max_iterations})")
+    assert config_summary("IIG", cfg, True).startswith("IIG (open-ended, replanning every")

@@ -12,6 +12,7 @@ Pure (no rclpy).
 from __future__ import annotations
 
 import dataclasses
+import math
 import threading
 import time
 from typing import Any
@@ -23,7 +24,7 @@ from stipp_planner.planning.fleet_rules import plan_one
 from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
 from stipp_planner.planning.separation import SeparationRule
 
-__all__ = ["PLAN_FAILURES", "PlanJob", "plan_log_line", "plan_message", "run_job"]
+__all__ = ["PLAN_FAILURES", "PlanJob", "fill_report", "plan_log_line", "plan_message", "run_job"]
 
 #: What a failed plan may raise; the last plan is kept (ours, numpy / scipy / torch numerics,
 #: the compiled gain kernel's RuntimeError / ValueError, GPyTorch's NotPSDError).
@@ -83,3 +84,19 @@ def plan_log_line(job: PlanJob, waypoints: np.ndarray, report: Any) -> str:
             f"({getattr(report, 'stop_reason', None)}), {job.wall:.2f} s wall"
             + ("" if job.pending is None else
                f", {job.pending.shape[0]} pending points of the fleet"))
+
+
+def fill_report(status: Any, report: Any) -> None:
+    """Copy a planner's report (tree size, gain, predicted variance, stop) into a status.
+
+    Args:
+        status: A ``stipp_msgs/PlannerStatus``; left as it is when ``report`` is ``None``.
+        report: The planner's ``last_report``, or ``None`` (a hold, a failure, a standby).
+    """
+    if report is None:
+        return
+    status.tree_size = int(report.tree_size or 0)
+    status.information_gain = float(report.gain or 0.0)
+    status.predicted_mean_variance = float(
+        report.predicted_variance if report.predicted_variance is not None else math.nan)
+    status.stop_reason = str(report.stop_reason or "")

@@ -86,10 +86,12 @@ from stipp_planner.nodes.free_space import free_space
 from stipp_planner.nodes.geo_frame import GeoFrame
 from stipp_planner.nodes.health_levels import HealthLevels, Vitals
 from stipp_planner.nodes.managed import ManagedNode
+from stipp_planner.nodes.mission_start import MissionStart
 from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_parameters
 from stipp_planner.nodes.plan_job import (
     PLAN_FAILURES,
     PlanJob,
+    fill_report,
     plan_log_line,
     plan_message,
     run_job,
@@ -97,6 +99,7 @@ from stipp_planner.nodes.plan_job import (
 from stipp_planner.nodes.planner_parameters import (
     CONFIG_PARAMS,
     check_node_parameters,
+    config_summary,
     planner_config_from_parameters,
 )
 from stipp_planner.nodes.planning_samples import PlanningSamples, SampleKey, sample_key
@@ -208,11 +211,10 @@ class PlannerNode(ManagedNode):
         self._is_valid = self._geo.within_area(self._land)
         self._guard = CallbackGuard(self.get_logger())
         self._received = 0
-        self._first_pose_stamp: float | None = None
-        self._mission_start = self._resolve_mission_start()
+        self._mission = MissionStart(self._param("mission_start"), self._sim_time())
         b = self._param("bounds")
         self._gate = SampleGate(bounds=(b[0], b[1], b[2], b[3]), frame_id=self._param("frame_id"),
-                                mission_start=self._mission_start or 0.0,
+                                mission_start=self._mission.value or 0.0,
                                 stamp_tolerance=self._param("stamp_tolerance"),
                                 is_valid=self._is_valid,
                                 limits=ValueLimits(
@@ -238,7 +240,6 @@ class PlannerNode(ManagedNode):
         # Sim time: samples ahead of a lagging /clock, as (message, vehicle); more than two
         # replanning intervals ahead is not a lag.
         self._ahead = SamplesAheadOfClock(2.0 * self._config.replanning_interval)
-        self._mission_start_param = self._param("mission_start")
         self._params_changed = False
         self._job: PlanJob | None = None
         self._stopping = threading.Event()
@@ -341,9 +342,9 @@ class PlannerNode(ManagedNode):
     def _on_plan(self, msg: Path, j: int) -> None:
         if self._turns is None:
             return
-        t_k = self._survey_time(ros_io.stamp_to_seconds(msg.header.stamp))
+        t_k = self._mission.survey_time(ros_io.stamp_to_seconds(msg.header.stamp))
         pts = ros_io.path_to_waypoints(msg).reshape(-1, 3).copy()
-        pts[:, 2] -= self._start()
+        pts[:, 2] -= self._mission.start
         try:
             if self._turns.received(j, t_k, pts, time.monotonic()):
                 self.get_logger().info(f"{self._fleet[j]} publishes plans again; waiting for "
@@ -376,8 +377,9 @@ class PlannerNode(ManagedNode):
         if not self._fleet:
             return
         shifted = np.asarray(waypoints, dtype=float).reshape(-1, 3).copy()
-        shifted[:, 2] += self._start()
-        path = ros_io.waypoints_to_path(shifted, t_k + self._start(), self._param("frame_id"))
+        shifted[:, 2] += self._mission.start
+        path = ros_io.waypoints_to_path(shifted, t_k + self._mission.start,
+                                        self._param("frame_id"))
         self._pub_fleet_plan.publish(path)
 
     # Parameters -----------------------------------------------------------------------
@@ -401,12 +403,7 @@ class PlannerNode(ManagedNode):
         return self.get_parameter(name).value
 
     def _config_summary(self) -> str:
-        c = self._config
-        end = "open-ended" if self._param("open_ended") else f"t_max {c.t_max:g} s"
-        return (f"{self._param('planner')} ({end}, replanning every "
-                f"{c.replanning_interval:g} s, sampling every {c.sampling_interval:g} s, "
-                f"speed {c.max_speed:g}, grid {c.grid_nx}x{c.grid_ny}x{c.grid_nt}, "
-                f"max_iterations {c.max_iterations})")
+        return config_summary(self._param("planner"), self._config, self._param("open_ended"))
 
     def _t_max(self) -> float:
         return math.inf if self._param("open_ended") else self._config.t_max
@@ -418,17 +415,13 @@ class PlannerNode(ManagedNode):
         self._is_valid = self._geo.within_area(self._free_space())
         b = self._param("bounds")
         bounds = (b[0], b[1], b[2], b[3])
-        old_start = self._start()
-        param = self._param("mission_start")
-        if param < 0 <= self._mission_start_param and not self._sim_time():
-            self._first_pose_stamp = None  # re-armed: the next pose starts the mission
+        old_start = self._mission.start
+        if self._mission.update(self._param("mission_start"), self._sim_time()):
             self.get_logger().info("mission_start is negative: the next pose starts the mission")
-        self._mission_start_param = param
-        self._mission_start = self._resolve_mission_start()
         self._gate = dataclasses.replace(
             self._gate, bounds=bounds, frame_id=self._param("frame_id"), is_valid=self._is_valid,
             stamp_tolerance=self._param("stamp_tolerance"),
-            mission_start=self._mission_start or 0.0)
+            mission_start=self._mission.value or 0.0)
         self._poses = self._poses.rebuilt(
             bounds=bounds, frame_id=self._param("frame_id"), max_speed=self._config.max_speed,
             is_valid=self._is_valid, stamp_tolerance=self._pose_tolerance(),
@@ -440,9 +433,9 @@ class PlannerNode(ManagedNode):
             sample_wait_timeout=self._param("sample_wait_timeout"),
             stale_timeout=self._param("stale_timeout"))
         self._ahead.horizon = 2.0 * self._config.replanning_interval
-        if self._mission_start is not None and abs(self._start() - old_start) > 1e-9:
-            self._schedule.shift(self._start() - old_start)
-            self.get_logger().info(f"mission start moved to {self._start():.3f} s")
+        if self._mission.value is not None and abs(self._mission.start - old_start) > 1e-9:
+            self._schedule.shift(self._mission.start - old_start)
+            self.get_logger().info(f"mission start moved to {self._mission.start:.3f} s")
         self.get_logger().info(f"parameters applied; now {self._config_summary()}")
 
     def _free_space(self) -> Any:
@@ -466,7 +459,7 @@ class PlannerNode(ManagedNode):
         """The vehicle rejected a plan of ours: plan that instant again at once (at most 2x)."""
         if self._standby:
             return
-        t_k = self._survey_time(ros_io.stamp_to_seconds(msg.stamp))
+        t_k = self._mission.survey_time(ros_io.stamp_to_seconds(msg.stamp))
         k = round(t_k / self._config.replanning_interval)
         if abs(k * self._config.replanning_interval - t_k) > 1e-6 or \
                 self._schedule.attempt >= _MAX_REPLANS:
@@ -487,27 +480,12 @@ class PlannerNode(ManagedNode):
     def _sim_time(self) -> bool:
         return bool(self._param("use_sim_time"))
 
-    def _resolve_mission_start(self) -> float | None:
-        """ROS time of survey time 0, or None until the first pose fixes it."""
-        start = self._param("mission_start")
-        if start >= 0:
-            return float(start)
-        if self._sim_time():
-            return 0.0
-        return self._first_pose_stamp
-
-    def _start(self) -> float:
-        return self._mission_start if self._mission_start is not None else 0.0
-
-    def _survey_time(self, stamp_s: float) -> float:
-        return stamp_s - self._start()
-
     def _now(self) -> float:
         """Current ROS time [s] (``/clock`` under ``use_sim_time``)."""
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _stamp(self, survey_t: float) -> Any:
-        return ros_io.seconds_to_stamp(survey_t + self._start())
+        return ros_io.seconds_to_stamp(survey_t + self._mission.start)
 
     # Inputs ---------------------------------------------------------------------------
 
@@ -550,7 +528,7 @@ class PlannerNode(ManagedNode):
 
     def _admit(self, msg: SampleMsg, key: SampleKey, vehicle: int) -> bool:
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
-        self._gate.awaiting_start = self._mission_start is None
+        self._gate.awaiting_start = self._mission.value is None
         verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
                                    msg.header.frame_id, self._now(), msg.header.stamp.nanosec)
         if verdict is not None:
@@ -564,7 +542,7 @@ class PlannerNode(ManagedNode):
                 f"kept the newest {cap} samples for planning ({self._samples.trimmed} older "
                 "ones dropped so far; max_planning_samples)", throttle_duration_sec=60.0)
         arrived = self._arrivals.arrived(vehicle, stamp)  # a fleet's complete instant
-        if self._schedule.sample_arrived(self._survey_time(arrived), time.monotonic()):
+        if self._schedule.sample_arrived(self._mission.survey_time(arrived), time.monotonic()):
             self.get_logger().info("samples are arriving again; resuming replanning")
         return True
 
@@ -589,7 +567,7 @@ class PlannerNode(ManagedNode):
         now = None if sim_clock_unset(self) else self._now()
         if now is not None:
             self._pose_clock.seen(stamp, now)
-        self._poses.awaiting_start = self._mission_start is None
+        self._poses.awaiting_start = self._mission.value is None
         verdict = self._poses.admit(x, y, stamp, msg.header.frame_id, now,
                                     msg.header.stamp.nanosec)
         if verdict is not None:
@@ -599,9 +577,8 @@ class PlannerNode(ManagedNode):
         if self._poses.relocalised:
             self.get_logger().warn(f"accepting the vehicle at ({x:g}, {y:g}) after 3 consistent "
                                    "poses away from the last one (re-localisation?)")
-        if self._mission_start is None:
-            old = self._start()
-            self._first_pose_stamp = self._mission_start = stamp
+        old = self._mission.start
+        if self._mission.first_pose(stamp):
             self._gate.mission_start = stamp
             self._schedule.shift(stamp - old)
             self.get_logger().info(f"mission start set to the first pose stamp, {stamp:.3f} s")
@@ -628,11 +605,11 @@ class PlannerNode(ManagedNode):
             self._publish_hold(self._schedule.k,
                                self._schedule.k * self._config.replanning_interval)
         pose = self._poses.last
-        if self._mission_start is None:
+        if self._mission.value is None:
             return
-        decision = self._schedule.decide(self._survey_time(self._now()),
-                                         None if pose is None else self._survey_time(pose.stamp),
-                                         wall)
+        survey_time = self._mission.survey_time
+        decision = self._schedule.decide(survey_time(self._now()),
+                                         None if pose is None else survey_time(pose.stamp), wall)
         if decision.action == "done":
             self.get_logger().info(f"mission time t_max = {self._config.t_max:g} s reached; "
                                    "no further replanning")
@@ -682,7 +659,7 @@ class PlannerNode(ManagedNode):
         pose = self._poses.last
         assert pose is not None  # noqa: S101 - the scheduler checked it
         b = self._param("bounds")
-        X, y = self._samples.arrays(self._start())  # noqa: N806
+        X, y = self._samples.arrays(self._mission.start)  # noqa: N806
         travelled = self._poses.travelled
         state = SurveyState(
             x=pose.x, y=pose.y, t=t_k, samples_X=X, samples_y=y,
@@ -743,7 +720,7 @@ class PlannerNode(ManagedNode):
                          f"standby: {self._rivals}; this plan was not published", job.name)
             return
         frame = self._param("frame_id")
-        offset = self._start()
+        offset = self._mission.start
         shifted = waypoints.copy()
         shifted[:, 2] += offset
         path = ros_io.waypoints_to_path(shifted, t_k + offset, frame,
@@ -772,13 +749,7 @@ class PlannerNode(ManagedNode):
         if self._rivals and not message.startswith("standby"):
             message += f"; WARNING {self._rivals}"
         status.message = message
-        if report is not None:
-            status.tree_size = int(report.tree_size or 0)
-            status.information_gain = float(report.gain or 0.0)
-            status.predicted_mean_variance = float(
-                report.predicted_variance if report.predicted_variance is not None else math.nan
-            )
-            status.stop_reason = str(report.stop_reason or "")
+        fill_report(status, report)
         self._goals.fill(status)
         ros_io.publish_latest(self._pub_status, status)
 

@@ -22,7 +22,8 @@ from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_rules import COORDINATIONS
 from stipp_planner.planning.planners import INFORMED_PLANNERS
 
-__all__ = ["CONFIG_PARAMS", "check_node_parameters", "planner_config_from_parameters"]
+__all__ = ["CONFIG_PARAMS", "check_node_parameters", "config_summary",
+           "planner_config_from_parameters"]
 
 #: PlannerConfig fields the node exposes as parameters -> (description, low, high).
 CONFIG_PARAMS: dict[str, tuple[str, float | None, float | None]] = {
@@ -140,3 +141,13 @@ def check_node_parameters(values: dict[str, Any]) -> PlannerConfig:
     except InvalidInputError as exc:
         raise ConfigError(str(exc)) from exc
     return config
+
+
+def config_summary(planner: str, config: PlannerConfig, open_ended: bool) -> str:
+    """The one-line account of a configuration the node logs at start and after changes."""
+    c = config
+    end = "open-ended" if open_ended else f"t_max {c.t_max:g} s"
+    return (f"{planner} ({end}, replanning every "
+            f"{c.replanning_interval:g} s, sampling every {c.sampling_interval:g} s, "
+            f"speed {c.max_speed:g}, grid {c.grid_nx}x{c.grid_ny}x{c.grid_nt}, "
+            f"max_iterations {c.max_iterations})")

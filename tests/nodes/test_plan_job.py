@@ -1,0 +1,93 @@
+"""The planner node's plan job and its report text (nodes.plan_job), without DDS."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from stipp_msgs.msg import PlannerStatus
+from stipp_planner.nodes.plan_job import (
+    PLAN_FAILURES,
+    PlanJob,
+    fill_report,
+    plan_log_line,
+    plan_message,
+    run_job,
+)
+from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.planners import make_planner
+from stipp_planner.planning.receding_horizon import SurveyState
+
+BOUNDS = (0.0, 500.0, 0.0, 500.0)
+
+
+@dataclasses.dataclass
+class Report:
+    tree_size: int | None = 40
+    gain: float | None = 1.5
+    predicted_variance: float | None = 0.25
+    stop_reason: str | None = "max_iterations"
+    hyperparameters: dict[str, float] | None = None
+
+
+def state(t_max: float = 100.0) -> SurveyState:
+    X = np.array([[250.0, 250.0, 0.0], [260.0, 250.0, 0.0]])  # noqa: N806
+    return SurveyState(x=250.0, y=250.0, t=0.0, samples_X=X, samples_y=np.zeros(2),
+                       path_length=0.0, remaining_distance=math.inf, t_max=t_max,
+                       bounds=BOUNDS)
+
+
+def job(planner: object = None, **kw: object) -> PlanJob:
+    return PlanJob(3, 30.0, planner, state(), time.perf_counter(), "IIG-ST", **kw)
+
+
+def test_a_job_plans_on_its_thread_and_reports_feasible_waypoints() -> None:
+    cfg = PlannerConfig(max_iterations=20)
+    planner = make_planner("IIG-ST", cfg, np.random.default_rng(0), bounds=BOUNDS)
+    j = job(planner)
+    run_job(j)
+    assert j.done.is_set() and j.error is None and j.wall > 0.0
+    assert j.waypoints is not None and j.waypoints.shape[1] == 3
+    assert np.all(np.diff(j.waypoints[:, 2]) > 0)
+
+
+def test_a_failing_plan_is_kept_as_the_job_error_and_the_job_ends() -> None:
+    cfg = PlannerConfig(max_iterations=20)
+    planner = make_planner("IIG-ST", cfg, np.random.default_rng(0), bounds=BOUNDS)
+    j = job(planner)
+    j.state = dataclasses.replace(j.state, x=math.nan)
+    run_job(j)
+    assert j.done.is_set() and j.waypoints is None
+    assert isinstance(j.error, PLAN_FAILURES), j.error
+
+
+def test_the_message_and_log_line_of_a_plan() -> None:
+    wp = np.array([[260.0, 250.0, 35.0], [270.0, 250.0, 40.0]])
+    j = job(wall=0.5)
+    assert plan_message(j, wp, Report()) == "2 waypoints to t = 40 s from 2 samples"
+    assert plan_log_line(j, wp, Report()) == ("t_3 = 30 s: 2 waypoints, tree 40 nodes "
+                                              "(max_iterations), 0.50 s wall")
+    j.pending = np.zeros((4, 3))
+    refit = Report(hyperparameters={"spatial_lengthscale": 31.234567, "jitter": 1.0,
+                                    "outputscale": 2.0})
+    assert plan_message(j, wp, refit) == ("2 waypoints to t = 40 s from 2 samples, 4 pending "
+                                          "points of the fleet; refit spatial_lengthscale "
+                                          "31.23, outputscale 2")
+    assert plan_log_line(j, wp, None).endswith("tree None nodes (None), 0.50 s wall, "
+                                               "4 pending points of the fleet")
+
+
+def test_a_report_fills_the_status_and_none_leaves_it() -> None:
+    status = PlannerStatus()
+    fill_report(status, None)
+    assert status.tree_size == 0 and status.stop_reason == ""
+    fill_report(status, Report())
+    assert (status.tree_size, status.information_gain, status.predicted_mean_variance,
+            status.stop_reason) == (40, 1.5, 0.25, "max_iterations")
+    fill_report(status, Report(tree_size=None, gain=None, predicted_variance=None,
+                               stop_reason=None))
+    assert status.tree_size == 0 and status.information_gain == 0.0
+    assert math.isnan(status.predicted_mean_variance) and status.stop_reason == ""
