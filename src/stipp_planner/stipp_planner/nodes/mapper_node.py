@@ -110,6 +110,7 @@ from stipp_planner.nodes.mapper_parameters import (
 )
 from stipp_planner.nodes.posterior_query import out_of_domain, query_problem
 from stipp_planner.nodes.sample_cdr import decode_sample_array
+from stipp_planner.nodes.sample_inbox import SampleInbox
 from stipp_planner.nodes.world_land import land_mask
 
 __all__ = ["MapperNode", "check_bounds", "hyperparameters_from_values", "main"]
@@ -230,12 +231,9 @@ class MapperNode(ManagedNode):
         self._mission_start_fixed = values["mission_start"] >= 0 or values["use_sim_time"]
         self._gp = self._new_gp(self._hyper)
         self._gp_key = self._model_key()
-        self._inbox: list[tuple[SampleMsg, float]] = []  # received, not yet admitted
+        self._inbox = SampleInbox()  # received (and batches undecoded), not yet admitted
         self._pending: list[tuple[SampleMsg, float]] = []  # admitted, not yet in the GP
-        self._received = 0  # samples received on either topic (before admission)
         self._newest_stamp = -math.inf  # ROS time of the newest sample in the GP [s]
-        self._batches: list[tuple[bytes, float]] = []  # serialized SampleArray, arrival time
-        self._bad_batches = 0
         self._params_changed = False
         self._next_progress_log = 0.0
         self._next_reject_log = 0.0
@@ -398,36 +396,27 @@ class MapperNode(ManagedNode):
         messages that are already waiting, the way the executor takes them (at most
         ``_MAX_DRAIN``, so the timers still run under any load).
         """
-        arrived = time.monotonic()
-        self._inbox.append((msg, arrived))
-        taken = 1
-        with sub.handle:
-            while taken < _MAX_DRAIN:
-                got = sub.handle.take_message(sub.msg_type, sub.raw)
-                if got is None:
-                    break
-                self._inbox.append((got[0], arrived))
-                taken += 1
-        self._received += taken
+        arrived, msgs = time.monotonic(), [msg]
+        try:
+            with sub.handle:
+                while len(msgs) < _MAX_DRAIN:
+                    got = sub.handle.take_message(sub.msg_type, sub.raw)
+                    if got is None:
+                        break
+                    msgs.append(got[0])
+        finally:
+            self._inbox.put(msgs, arrived)
 
     def _receive_batch(self, raw: bytes) -> None:
         """Subscription callback of ``sample_batches`` (serialized): queue, decode later."""
-        self._batches.append((raw, time.monotonic()))
+        self._inbox.put_batch(raw, time.monotonic())
 
     def _unpack_batches(self) -> None:
         """Decode the queued batches into the inbox; a malformed one is counted and logged."""
-        batches, self._batches = self._batches, []
-        for raw, arrived in batches:
-            try:
-                samples = decode_sample_array(
-                    raw, fallback=lambda b: deserialize_message(b, SampleArray))
-            except InvalidInputError as exc:
-                self._bad_batches += 1
-                self.get_logger().warn(f"rejected a sample_batches message: {exc}",
-                                       throttle_duration_sec=5.0)
-                continue
-            self._inbox.extend((m, arrived) for m in samples)
-            self._received += len(samples)
+        for exc in self._inbox.unpack(lambda raw: decode_sample_array(
+                raw, fallback=lambda b: deserialize_message(b, SampleArray))):
+            self.get_logger().warn(f"rejected a sample_batches message: {exc}",
+                                   throttle_duration_sec=5.0)
 
     def _on_sample(self, msg: SampleMsg, replayed: bool = False,
                    arrived: float | None = None, now: float | None = None) -> None:
@@ -471,7 +460,7 @@ class MapperNode(ManagedNode):
         self._apply_parameter_changes()
         self._unpack_batches()
         # At most _MAX_ADMIT per update: a huge batch is admitted across callbacks.
-        inbox, self._inbox = self._inbox[:_MAX_ADMIT], self._inbox[_MAX_ADMIT:]
+        inbox = self._inbox.take(_MAX_ADMIT)
         self._on_sim_time = bool(self.get_parameter("use_sim_time").value)
         if self._ahead:
             now = self._now()
@@ -632,17 +621,17 @@ class MapperNode(ManagedNode):
         counts["gp_conditioning_raised"] = getattr(self._gp, "conditioning_raised", 0)
         # How far the map is behind the stream (time in DDS queues and the inbox included).
         counts["newest_sample_age_s"] = f"{self._now() - self._newest_stamp:.3f}"
-        counts["rejected_batches"] = self._bad_batches
+        counts["rejected_batches"] = self._inbox.bad_batches
         # accepted = samples_in_gp + pending after every callback (a test checks it); the
         # received but not yet admitted wait in the inbox (and undecoded batches).
         counts["pending"] = len(self._pending)
         counts["inbox"] = len(self._inbox)
         counts["gp_pieces"] = self._gp_pieces
         counts["callback_longest_ms"] = f"{1e3 * self._guard.longest:.1f}"
-        counts["batches_queued"] = len(self._batches)
+        counts["batches_queued"] = self._inbox.batches_queued
         counts["held_for_clock"] = len(self._early) + len(self._ahead)
         # received = accepted + every rejection reason + held_for_clock + inbox (a test checks it)
-        counts["received"] = self._received
+        counts["received"] = self._inbox.received
         counts["posterior_skipped_memory"] = self._posterior_skipped
         counts["map_view_skipped"] = self._view.skipped  # grids > map_view_max_cells
         counts.update(self._guard.diagnostics())
