@@ -46,7 +46,6 @@ with the reason :class:`~stipp_planner.planning.config.PlannerConfig` gives.
 
 from __future__ import annotations
 
-import bisect
 import dataclasses
 import math
 import threading
@@ -69,7 +68,7 @@ from stipp_contract import ros_io
 from stipp_contract.callback_guard import CallbackGuard
 from stipp_msgs.msg import PlannerStatus, SampleArray
 from stipp_msgs.msg import Sample as SampleMsg
-from stipp_planner.errors import ConfigError, InvalidInputError, StippError
+from stipp_planner.errors import ConfigError, InvalidInputError
 from stipp_planner.gp.validation import ValueLimits
 from stipp_planner.nodes import plan_markers
 from stipp_planner.nodes.common import (
@@ -82,206 +81,64 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.fleet_protocol import FleetArrivals, PlannerClaims, fleet_separation
+from stipp_planner.nodes.free_space import free_space
 from stipp_planner.nodes.geo_frame import GeoFrame
 from stipp_planner.nodes.health_levels import HealthLevels, Vitals
 from stipp_planner.nodes.managed import ManagedNode
+from stipp_planner.nodes.mission_start import MissionStart
 from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_parameters
+from stipp_planner.nodes.plan_job import (
+    PLAN_FAILURES,
+    PlanJob,
+    fill_report,
+    plan_log_line,
+    plan_message,
+    run_job,
+)
+from stipp_planner.nodes.planner_parameters import (
+    CONFIG_PARAMS,
+    check_node_parameters,
+    config_summary,
+    planner_config_from_parameters,
+)
+from stipp_planner.nodes.planning_samples import PlanningSamples, SampleKey, sample_key
 from stipp_planner.nodes.world_land import land_mask, planning_water
 from stipp_planner.planning.config import PlannerConfig
-from stipp_planner.planning.fleet_rules import COORDINATIONS, plan_one
 from stipp_planner.planning.fleet_turns import FleetTurns
-from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
+from stipp_planner.planning.planners import make_planner
 from stipp_planner.planning.pose_gate import POSE_REJECT_REASONS, PoseGate
-from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
+from stipp_planner.planning.receding_horizon import SurveyState
 from stipp_planner.planning.replan_scheduler import ReplanScheduler
-from stipp_planner.planning.sample_window import planning_samples
 from stipp_planner.planning.separation import SeparationRule
 from stipp_planner.planning.stamp_watch import StampWatch
 
-__all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main"]
+__all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main",
+           "planner_config_from_parameters"]
 
-#: What a failed plan may raise; the last plan is kept (ours, numpy / scipy / torch numerics,
-#: the compiled gain kernel's RuntimeError / ValueError, GPyTorch's NotPSDError).
-PLAN_FAILURES: tuple[type[BaseException], ...] = (StippError, ArithmeticError, ValueError,
-                                                  RuntimeError)
 #: Latched ``std_msgs/String`` "<start ns> <id>" every planner publishes: two planners on one
 #: vehicle see each other, and the one that started later stands by.
 TOPIC_CLAIM = "planner/claim"
 #: Latched nav_msgs/Path of each fleet planner: its plan of ``t_k`` (header.stamp), for the others.
 TOPIC_FLEET_PLAN = "fleet/plan"
-#: Default minimum separation of a fleet: this fraction of the shorter side of ``bounds``.
-FLEET_SEPARATION_FRACTION = 0.05
 #: Re-plans of one instant after rejections by the vehicle, each with its own random tree.
 _MAX_REPLANS = 2
-#: PlannerConfig fields the node exposes as parameters -> (description, low, high).
-_CONFIG_PARAMS: dict[str, tuple[str, float | None, float | None]] = {
-    "max_speed": ("vehicle speed limit [map units / s] (paper: 100 per 5 s = 20)", 1e-9, 1e12),
-    "sampling_interval": ("time between samples; every tree edge spans it [s] (paper: 5)",
-                          1e-6, 1e9),
-    "replanning_interval": ("time between replanning instants t_k, a multiple of "
-                            "sampling_interval [s] (paper: 10)", 1e-6, 1e9),
-    "t_max": ("mission end, survey time [s] (paper: 100)", 1e-6, 1e12),
-    "max_distance": ("distance budget of the whole survey [map units]; .inf for none",
-                     1e-9, math.inf),
-    "planning_horizon": ("how far ahead one plan looks [s]", 1e-6, 1e12),
-    "variance_threshold": ("stop growing when the predicted mean posterior variance reaches "
-                           "this fraction of the prior variance (outputscale), in (0, 1] "
-                           "(paper: 0.15, eq. 11)", 0.0, 1.0),
-    "ric_threshold": ("IIG relative-information-contribution threshold [-]", 0.0, 1e9),
-    "ric_window": ("RIC values averaged [-]", 1, 1_000_000),
-    "stop_rules": ("optional stopping rules, a subset of [variance_threshold, ric]", None, None),
-    "max_iterations": ("cap on tree iterations per plan (lockstep surveys are capped by it)",
-                       1, 100_000_000),
-    "max_wall_time": ("cap on the wall time of one planning call [s]", 1e-6, 1e9),
-    "max_nodes": ("cap on tree nodes per plan, root included [-]", 1, 100_000_000),
-    "batch_size": ("tree iterations per batched information-model call (1: one at a time, "
-                   "node for node) [-]", 1, 100_000),
-    "steer": ("tree steering: rig (every move cut at the step) | rrt (PythonRobotics RRT: "
-              "x_feas within expand_distance, near nodes connect to it exactly)", None, None),
-    "expand_distance": ("longest Steer(nearest, sample) move [map units], capped by the step; "
-                        ".inf for the step", 1e-9, math.inf),
-    "near_radius": ("near-neighbour radius of the tree [map units]", 1e-9, 1e12),
-    "max_near": ("near nodes extended per iteration [-]", 1, 1_000_000),
-    "min_child_separation": ("smallest distance between two children of a node [map units]",
-                             0.0, 1e12),
-    "pruning": ("branch-and-bound pruning on/off", None, None),
-    "bound_lattice": ("lattice points per axis of the pruning bound [-]", 1, 10_000),
-    "path_length_fraction": ("path selection keeps paths longer than this fraction of the "
-                             "longest, in [0, 1)", 0.0, 1.0),
-    "path_similarity": ("similarity ratio above which two paths compete, in [0, 1)", 0.0, 1.0),
-    "spatial_lengthscale": ("GP spatial length scale l_s [map units] (paper: 30)", 1e-9, 1e12),
-    "temporal_lengthscale": ("GP temporal length scale l_t [s] (paper: 20)", 1e-9, 1e12),
-    "outputscale": ("GP prior variance sigma^2 [field units^2]", 1e-12, 1e12),
-    "noise_variance": ("GP observation noise variance sigma_n^2 [field units^2]", 1e-12, 1e12),
-    "spatial_kernel": ("spatial kernel: matern | rbf", None, None),
-    "spatial_nu": ("Matern smoothness of the spatial kernel: 0.5 | 1.5 | 2.5", 0.5, 2.5),
-    "temporal_kernel": ("temporal kernel: rbf | matern | none", None, None),
-    "grid_nx": ("query grid points along x [-] (paper: 25)", 1, 10_000),
-    "grid_ny": ("query grid points along y [-] (paper: 25)", 1, 10_000),
-    "grid_nt": ("query grid points along t over [0, t_max] [-] (paper: 50)", 2, 100_000),
-    "backend": ("information backend: exact | love", None, None),
-    "adaptive_iterations": ("optimiser iterations per refit (IIG-ST-adaptive) [-]", 0, 100_000),
-    "adaptive_min_samples": ("samples needed before IIG-ST-adaptive refits [-]", 0, 100_000_000),
-    "max_planning_samples": ("most past observations one replanning uses, the newest: bounds "
-                             "a plan's cost and the node's memory on long missions [-]",
-                             1, 100_000_000),
-    "planning_window_epsilon": ("0: plan with observations of every time; in (0, 1): leave out "
-                                "those whose temporal correlation with the newest is below it "
-                                "[-]", 0.0, 0.999999),
-    "max_memory_mb": ("refuse a query grid / tree whose arrays would need more than this "
-                      "[MiB]", 1.0, 1e9),
-    "sensing": ("what a tree edge counts: nodes (one reading per waypoint, the paper) | "
-                "along_legs (every reading the sensor takes on the leg)", None, None),
-    "sample_interval": ("along_legs: time between two sensor readings, sampling_interval a "
-                        "whole multiple of it [s]; 0: unset", 0.0, 1e9),
-    "sample_spacing": ("along_legs: distance between two sensor readings [map units]; "
-                       "0: unset", 0.0, 1e12),
-}
-
-
-def planner_config_from_parameters(values: dict[str, Any]) -> PlannerConfig:
-    """Build the :class:`PlannerConfig` that a set of node parameter values describes.
-
-    Args:
-        values: Parameter name -> value (at least every key of ``_CONFIG_PARAMS``).
-
-    Returns:
-        The validated configuration.
-
-    Raises:
-        ConfigError: If a value or a cross-parameter rule is invalid.
-    """
-    fields = {k: values[k] for k in _CONFIG_PARAMS}
-    fields["stop_rules"] = tuple(fields["stop_rules"])
-    return PlannerConfig(**fields)
-
-
-def _sample_key(msg: SampleMsg) -> tuple[int, float, float, str]:
-    """The identity of a sample: (stamp [ns], x, y, sensor_id)."""
-    stamp = msg.header.stamp
-    return (stamp.sec * 1_000_000_000 + stamp.nanosec, float(msg.x), float(msg.y),
-            str(msg.sensor_id))
-
-
-def check_node_parameters(values: dict[str, Any]) -> PlannerConfig:
-    """Validate the planner node's parameters together.
-
-    Args:
-        values: Parameter name -> value.
-
-    Returns:
-        The planner configuration they describe.
-
-    Raises:
-        ConfigError: On the first invalid value, with a message naming it.
-    """
-    if values["planner"] not in INFORMED_PLANNERS:
-        raise ConfigError(
-            f"planner must be one of {list(INFORMED_PLANNERS)}, got {values['planner']!r}"
-        )
-    if not 0.0 < values["variance_threshold"] <= 1.0:
-        raise ConfigError(
-            f"variance_threshold must be in (0, 1], got {values['variance_threshold']!r}"
-        )
-    b = list(values["bounds"])
-    if len(b) != 4 or not all(math.isfinite(v) for v in b) or b[0] >= b[1] or b[2] >= b[3]:
-        raise ConfigError(f"bounds must be [xmin, xmax, ymin, ymax] with min < max, got {b}")
-    if values["fleet_coordination"] not in COORDINATIONS:
-        raise ConfigError(f"fleet_coordination must be one of {list(COORDINATIONS)}, got "
-                          f"{values['fleet_coordination']!r}")
-    fleet_namespaces(values["fleet"])
-    config = planner_config_from_parameters(values)
-    try:
-        config.hyperparameters()
-    except InvalidInputError as exc:
-        raise ConfigError(str(exc)) from exc
-    return config
-
-
-_ROBOT_PARAMS = ("bounds", "frame_id", "stamp_tolerance", "mission_start", "pose_jump_tolerance",
-                 "sample_wait_timeout", "stale_timeout", "open_ended", "query_window")
-
-
-@dataclasses.dataclass
-class _Job:
-    """One planning call running on the worker thread, and its outcome."""
-
-    k: int
-    t_k: float
-    planner: Any
-    state: SurveyState
-    tic: float
-    name: str
-    done: threading.Event = dataclasses.field(default_factory=threading.Event)
-    waypoints: np.ndarray | None = None
-    error: BaseException | None = None
-    wall: float = 0.0
-    pending: np.ndarray | None = None
-    separation: SeparationRule | None = None
-
-
-def _run_job(job: _Job) -> None:
-    """Plan on the worker thread: the executor keeps serving parameters and diagnostics."""
-    try:
-        wp = plan_one(job.planner, job.state, job.pending, job.separation)
-        job.waypoints = check_waypoints(wp, job.state, job.planner.config.max_speed,
-                                        name=job.planner.name)
-    except Exception as exc:  # noqa: BLE001 - reported by the node on its own thread
-        job.error = exc
-    job.wall = time.perf_counter() - job.tic
-    job.done.set()
-
-
 class PlannerNode(ManagedNode):
     """Receding-horizon informative planner (see the module docstring)."""
 
     def __init__(self, **kwargs: Any) -> None:
         self._stopping = threading.Event()  # destroy_node reads these in every state
-        self._job: _Job | None = None
+        self._job: PlanJob | None = None
         super().__init__("planner", **kwargs)  # a managed node: autostart runs _allocate
 
     def _allocate(self) -> None:
         """Configure: parameters, publishers, subscriptions, timers, state (nodes.managed)."""
+        self._declare_parameters()
+        self._build_state()
+        self._wire()
+
+    def _declare_parameters(self) -> None:
+        """The parameter table: every parameter, typed, with its description and range."""
         defaults = PlannerConfig()
         d = ros_io.declare
         d(self, "planner", "IIG-ST", "planner: IIG-ST | IIG | IIG-ST-adaptive")
@@ -337,7 +194,7 @@ class PlannerNode(ManagedNode):
           "with time over [t_k - query_window, t_k + planning_horizon]")
         d(self, "query_window", 30.0,
           "open_ended: past time the query grid covers before t_k [s]", 0.0, 1e12)
-        for name, (desc, low, high) in _CONFIG_PARAMS.items():
+        for name, (desc, low, high) in CONFIG_PARAMS.items():
             default = getattr(defaults, name)
             if name == "stop_rules":
                 default = list(default)
@@ -347,16 +204,17 @@ class PlannerNode(ManagedNode):
         self._config = check_node_parameters(self._values())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
+    def _build_state(self) -> None:
+        """The gates, the schedule and the stores, from the parameters."""
         self._land = land_mask(self._param("land_mask"), self._param("clearance"))
         self._map_msg: Any = None
         self._is_valid = self._geo.within_area(self._land)
         self._guard = CallbackGuard(self.get_logger())
         self._received = 0
-        self._first_pose_stamp: float | None = None
-        self._mission_start = self._resolve_mission_start()
+        self._mission = MissionStart(self._param("mission_start"), self._sim_time())
         b = self._param("bounds")
         self._gate = SampleGate(bounds=(b[0], b[1], b[2], b[3]), frame_id=self._param("frame_id"),
-                                mission_start=self._mission_start or 0.0,
+                                mission_start=self._mission.value or 0.0,
                                 stamp_tolerance=self._param("stamp_tolerance"),
                                 is_valid=self._is_valid,
                                 limits=ValueLimits(
@@ -378,31 +236,22 @@ class PlannerNode(ManagedNode):
             sample_wait_timeout=self._param("sample_wait_timeout"),
             stale_timeout=self._param("stale_timeout"))
         self._early = EarlySamples()
-        # Samples in ROS time [s], kept sorted by time: the same list whichever path (the
-        # samples topic or the mapper's training_set) brought them, in whichever order.
-        self._X: list[tuple[float, float, float]] = []
-        self._y: list[float] = []
-        # (stamp, vehicle) of each sample: a fleet's samples in time order, vehicle order
-        # within an instant (the headless fleet's order, whatever order they arrive in).
-        self._order: list[tuple[float, int]] = []
+        self._samples = PlanningSamples()  # in (stamp, vehicle) order, whichever path
         # Sim time: samples ahead of a lagging /clock, as (message, vehicle); more than two
         # replanning intervals ahead is not a lag.
         self._ahead = SamplesAheadOfClock(2.0 * self._config.replanning_interval)
-        self._keys: set[tuple[int, float, float, str]] = set()
-        self._recovered_keys: set[tuple[int, float, float, str]] = set()
-        self._mission_start_param = self._param("mission_start")
-        self._samples_trimmed = 0
-        self._recovered = 0
         self._params_changed = False
-        self._job: _Job | None = None
+        self._job: PlanJob | None = None
         self._stopping = threading.Event()
         self._planner: Any = None
         self._planner_key: tuple[Any, ...] | None = None
-        self._claim = (time.time_ns(), uuid.uuid4().hex)
-        self._claims: dict[str, int] = {}
+        self._claims = PlannerClaims((time.time_ns(), uuid.uuid4().hex))
         self._rivals = ""
         self._standby = False
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+
+    def _wire(self) -> None:
+        """Publishers, subscriptions and timers (every callback inside the guard)."""
         # Load torch and the compiled gain now, before the subscriptions exist: a node that
         # took seconds to start spinning after subscribing would join the mission late.
         from stipp_planner.gp import native
@@ -418,7 +267,7 @@ class PlannerNode(ManagedNode):
                                                  ros_io.QOS_LATCHED)
         self._goals = Nav2GoalSender(self, self._pub_status)  # output: a Nav2 action
         self._pub_claim = self.create_publisher(String, TOPIC_CLAIM, ros_io.QOS_LATCHED)
-        self._pub_claim.publish(String(data=f"{self._claim[0]} {self._claim[1]}"))
+        self._pub_claim.publish(String(data=self._claims.message))
         from diagnostic_msgs.msg import DiagnosticArray
 
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -458,7 +307,7 @@ class PlannerNode(ManagedNode):
     def _setup_fleet(self, guard: Any) -> None:
         """Every other vehicle's samples and plans (``fleet``); this vehicle's ``fleet/plan``."""
         self._fleet = fleet_namespaces(self._param("fleet"))
-        self._fleet_latest: dict[int, float] = {}
+        self._arrivals = FleetArrivals(len(self._fleet))
         self._turns: FleetTurns | None = None
         self._waiting_logged: tuple[int, tuple[int, ...]] | None = None
         own = self.get_namespace().rstrip("/") or "/"
@@ -493,9 +342,9 @@ class PlannerNode(ManagedNode):
     def _on_plan(self, msg: Path, j: int) -> None:
         if self._turns is None:
             return
-        t_k = self._survey_time(ros_io.stamp_to_seconds(msg.header.stamp))
+        t_k = self._mission.survey_time(ros_io.stamp_to_seconds(msg.header.stamp))
         pts = ros_io.path_to_waypoints(msg).reshape(-1, 3).copy()
-        pts[:, 2] -= self._start()
+        pts[:, 2] -= self._mission.start
         try:
             if self._turns.received(j, t_k, pts, time.monotonic()):
                 self.get_logger().info(f"{self._fleet[j]} publishes plans again; waiting for "
@@ -504,13 +353,6 @@ class PlannerNode(ManagedNode):
             self._gate.counts["fleet_plans_rejected"] = \
                 self._gate.counts.get("fleet_plans_rejected", 0) + 1
             self.get_logger().warn(f"rejected a fleet plan: {exc}", throttle_duration_sec=5.0)
-
-    def _separation(self) -> float:
-        sep = self._param("fleet_min_separation")
-        if sep >= 0:
-            return float(sep)
-        b = self._param("bounds")
-        return FLEET_SEPARATION_FRACTION * min(b[1] - b[0], b[3] - b[2])
 
     def _my_turn(self, k: int) -> bool:
         """Sequential coordination: the earlier vehicles' plans of ``t_k`` are in (or skipped)."""
@@ -535,8 +377,9 @@ class PlannerNode(ManagedNode):
         if not self._fleet:
             return
         shifted = np.asarray(waypoints, dtype=float).reshape(-1, 3).copy()
-        shifted[:, 2] += self._start()
-        path = ros_io.waypoints_to_path(shifted, t_k + self._start(), self._param("frame_id"))
+        shifted[:, 2] += self._mission.start
+        path = ros_io.waypoints_to_path(shifted, t_k + self._mission.start,
+                                        self._param("frame_id"))
         self._pub_fleet_plan.publish(path)
 
     # Parameters -----------------------------------------------------------------------
@@ -560,12 +403,7 @@ class PlannerNode(ManagedNode):
         return self.get_parameter(name).value
 
     def _config_summary(self) -> str:
-        c = self._config
-        end = "open-ended" if self._param("open_ended") else f"t_max {c.t_max:g} s"
-        return (f"{self._param('planner')} ({end}, replanning every "
-                f"{c.replanning_interval:g} s, sampling every {c.sampling_interval:g} s, "
-                f"speed {c.max_speed:g}, grid {c.grid_nx}x{c.grid_ny}x{c.grid_nt}, "
-                f"max_iterations {c.max_iterations})")
+        return config_summary(self._param("planner"), self._config, self._param("open_ended"))
 
     def _t_max(self) -> float:
         return math.inf if self._param("open_ended") else self._config.t_max
@@ -577,17 +415,13 @@ class PlannerNode(ManagedNode):
         self._is_valid = self._geo.within_area(self._free_space())
         b = self._param("bounds")
         bounds = (b[0], b[1], b[2], b[3])
-        old_start = self._start()
-        param = self._param("mission_start")
-        if param < 0 <= self._mission_start_param and not self._sim_time():
-            self._first_pose_stamp = None  # re-armed: the next pose starts the mission
+        old_start = self._mission.start
+        if self._mission.update(self._param("mission_start"), self._sim_time()):
             self.get_logger().info("mission_start is negative: the next pose starts the mission")
-        self._mission_start_param = param
-        self._mission_start = self._resolve_mission_start()
         self._gate = dataclasses.replace(
             self._gate, bounds=bounds, frame_id=self._param("frame_id"), is_valid=self._is_valid,
             stamp_tolerance=self._param("stamp_tolerance"),
-            mission_start=self._mission_start or 0.0)
+            mission_start=self._mission.value or 0.0)
         self._poses = self._poses.rebuilt(
             bounds=bounds, frame_id=self._param("frame_id"), max_speed=self._config.max_speed,
             is_valid=self._is_valid, stamp_tolerance=self._pose_tolerance(),
@@ -599,9 +433,9 @@ class PlannerNode(ManagedNode):
             sample_wait_timeout=self._param("sample_wait_timeout"),
             stale_timeout=self._param("stale_timeout"))
         self._ahead.horizon = 2.0 * self._config.replanning_interval
-        if self._mission_start is not None and abs(self._start() - old_start) > 1e-9:
-            self._schedule.shift(self._start() - old_start)
-            self.get_logger().info(f"mission start moved to {self._start():.3f} s")
+        if self._mission.value is not None and abs(self._mission.start - old_start) > 1e-9:
+            self._schedule.shift(self._mission.start - old_start)
+            self.get_logger().info(f"mission start moved to {self._mission.start:.3f} s")
         self.get_logger().info(f"parameters applied; now {self._config_summary()}")
 
     def _free_space(self) -> Any:
@@ -610,25 +444,22 @@ class PlannerNode(ManagedNode):
         A simulated world's own mask (``ocean``, a raster) stays what the tree plans on, so a
         graph survey repeats the headless one that uses it; a robot gives the map.
         """
-        if self._map_msg is None or not self._param("use_map") or self._land is not None:
-            return self._land
-        try:
-            region = ros_io.occupancy_region(self._map_msg, self._param("map_occupied_threshold"),
-                                             self._param("map_unknown_is_free"),
-                                             self._param("clearance"),
-                                             bounds=self._param("bounds"))
-        except InvalidInputError as exc:
+        region, problem = free_space(
+            self._land, self._map_msg, ros_io.occupancy_region, use_map=self._param("use_map"),
+            occupied_threshold=self._param("map_occupied_threshold"),
+            unknown_is_free=self._param("map_unknown_is_free"), bounds=self._param("bounds"),
+            clearance=self._param("clearance"), land_first=True)
+        if problem is not None:
             self._gate.counts["map_rejected"] += 1
-            self.get_logger().warn(f"rejected map: {exc}; planning without it",
+            self.get_logger().warn(f"rejected map: {problem}; planning without it",
                                    throttle_duration_sec=10.0)
-            return self._land
-        return region.intersect(self._land)
+        return region
 
     def _on_rejected(self, msg: Header) -> None:
         """The vehicle rejected a plan of ours: plan that instant again at once (at most 2x)."""
         if self._standby:
             return
-        t_k = self._survey_time(ros_io.stamp_to_seconds(msg.stamp))
+        t_k = self._mission.survey_time(ros_io.stamp_to_seconds(msg.stamp))
         k = round(t_k / self._config.replanning_interval)
         if abs(k * self._config.replanning_interval - t_k) > 1e-6 or \
                 self._schedule.attempt >= _MAX_REPLANS:
@@ -649,27 +480,12 @@ class PlannerNode(ManagedNode):
     def _sim_time(self) -> bool:
         return bool(self._param("use_sim_time"))
 
-    def _resolve_mission_start(self) -> float | None:
-        """ROS time of survey time 0, or None until the first pose fixes it."""
-        start = self._param("mission_start")
-        if start >= 0:
-            return float(start)
-        if self._sim_time():
-            return 0.0
-        return self._first_pose_stamp
-
-    def _start(self) -> float:
-        return self._mission_start if self._mission_start is not None else 0.0
-
-    def _survey_time(self, stamp_s: float) -> float:
-        return stamp_s - self._start()
-
     def _now(self) -> float:
         """Current ROS time [s] (``/clock`` under ``use_sim_time``)."""
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _stamp(self, survey_t: float) -> Any:
-        return ros_io.seconds_to_stamp(survey_t + self._start())
+        return ros_io.seconds_to_stamp(survey_t + self._mission.start)
 
     # Inputs ---------------------------------------------------------------------------
 
@@ -689,9 +505,8 @@ class PlannerNode(ManagedNode):
                 ros_io.stamp_to_seconds(msg.header.stamp), self._now(),
                 self._param("stamp_tolerance"), (msg, vehicle)):
             return
-        key = _sample_key(msg)
-        if key in self._recovered_keys:  # the training_set brought it first: no rejection
-            self._recovered_keys.discard(key)
+        key = sample_key(msg)
+        if self._samples.take_recovered(key):  # the training_set brought it first: no rejection
             return
         self._admit(msg, key, vehicle)
 
@@ -700,19 +515,18 @@ class PlannerNode(ManagedNode):
             self._on_sample(m, v, replayed=True)
 
     def _on_training_set(self, msg: SampleArray) -> None:
-        fresh = [m for m in msg.samples if _sample_key(m) not in self._keys]
+        fresh = [m for m in msg.samples if not self._samples.knows(sample_key(m))]
         for m in fresh:
             # Its vehicle is unknown: after the known ones of the same instant.
-            if self._admit(m, _sample_key(m), len(self._fleet)):
-                self._recovered += 1
-                if len(self._recovered_keys) < 1_000_000:
-                    self._recovered_keys.add(_sample_key(m))
+            if self._admit(m, sample_key(m), len(self._fleet)):
+                self._samples.note_recovered(sample_key(m))
         if fresh:
             self.get_logger().info(
                 f"{len(fresh)} samples from the mapper's training_set that samples had not "
-                f"brought ({self._recovered} recovered so far)", throttle_duration_sec=10.0)
+                f"brought ({self._samples.recovered} recovered so far)",
+                throttle_duration_sec=10.0)
 
-    def _admit(self, msg: SampleMsg, key: tuple[int, float, float, str], vehicle: int) -> bool:
+    def _admit(self, msg: SampleMsg, key: SampleKey, vehicle: int) -> bool:
         stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         # Samples never move the planner's mission (poses do), and a restarted planner takes
         # the mapper's older training_set before its first pose: no awaiting_start here.
@@ -722,37 +536,14 @@ class PlannerNode(ManagedNode):
             self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}",
                                    throttle_duration_sec=5.0)
             return False
-        self._keys.add(key)
-        order = (stamp, vehicle)
-        i = bisect.bisect_right(self._order, order) \
-            if self._order and order < self._order[-1] else len(self._order)
-        self._X.insert(i, (msg.x, msg.y, stamp))
-        self._y.insert(i, msg.value)
-        self._order.insert(i, order)
         cap = self._config.max_planning_samples
-        if len(self._y) >= 2 * cap:
-            # A plan uses at most the newest `cap` (planning.sample_window): keep only those,
-            # chosen by the same rule, once per `cap` samples, so memory stays bounded.
-            X, y = planning_samples(np.asarray(self._X, dtype=float),  # noqa: N806
-                                    np.asarray(self._y, dtype=float), cap)
-            self._samples_trimmed += len(self._y) - cap
-            rank = {(*row, v): r for row, v, (_, r) in zip(self._X, self._y, self._order,
-                                                            strict=True)}
-            self._X = [tuple(row) for row in X.tolist()]
-            self._y = y.tolist()
-            self._order = [(row[2], rank.get((*row, v), len(self._fleet)))
-                           for row, v in zip(self._X, self._y, strict=True)]
+        if self._samples.add(key, msg.x, msg.y, stamp, msg.value, vehicle, cap,
+                             len(self._fleet)):
             self.get_logger().info(
-                f"kept the newest {cap} samples for planning ({self._samples_trimmed} older "
+                f"kept the newest {cap} samples for planning ({self._samples.trimmed} older "
                 "ones dropped so far; max_planning_samples)", throttle_duration_sec=60.0)
-        arrived = stamp
-        if self._fleet:
-            # A fleet's instant is complete when every vehicle's sample of it is in.
-            if vehicle < len(self._fleet):
-                self._fleet_latest[vehicle] = max(self._fleet_latest.get(vehicle, -math.inf),
-                                                  stamp)
-            arrived = min(self._fleet_latest.get(j, -math.inf) for j in range(len(self._fleet)))
-        if self._schedule.sample_arrived(self._survey_time(arrived), time.monotonic()):
+        arrived = self._arrivals.arrived(vehicle, stamp)  # a fleet's complete instant
+        if self._schedule.sample_arrived(self._mission.survey_time(arrived), time.monotonic()):
             self.get_logger().info("samples are arriving again; resuming replanning")
         return True
 
@@ -777,7 +568,7 @@ class PlannerNode(ManagedNode):
         now = None if sim_clock_unset(self) else self._now()
         if now is not None:
             self._pose_clock.seen(stamp, now)
-        self._poses.awaiting_start = self._mission_start is None
+        self._poses.awaiting_start = self._mission.value is None
         verdict = self._poses.admit(x, y, stamp, msg.header.frame_id, now,
                                     msg.header.stamp.nanosec)
         if verdict is not None:
@@ -787,9 +578,8 @@ class PlannerNode(ManagedNode):
         if self._poses.relocalised:
             self.get_logger().warn(f"accepting the vehicle at ({x:g}, {y:g}) after 3 consistent "
                                    "poses away from the last one (re-localisation?)")
-        if self._mission_start is None:
-            old = self._start()
-            self._first_pose_stamp = self._mission_start = stamp
+        old = self._mission.start
+        if self._mission.first_pose(stamp):
             self._gate.mission_start = stamp
             self._schedule.shift(stamp - old)
             self.get_logger().info(f"mission start set to the first pose stamp, {stamp:.3f} s")
@@ -816,11 +606,11 @@ class PlannerNode(ManagedNode):
             self._publish_hold(self._schedule.k,
                                self._schedule.k * self._config.replanning_interval)
         pose = self._poses.last
-        if self._mission_start is None:
+        if self._mission.value is None:
             return
-        decision = self._schedule.decide(self._survey_time(self._now()),
-                                         None if pose is None else self._survey_time(pose.stamp),
-                                         wall)
+        survey_time = self._mission.survey_time
+        decision = self._schedule.decide(survey_time(self._now()),
+                                         None if pose is None else survey_time(pose.stamp), wall)
         if decision.action == "done":
             self.get_logger().info(f"mission time t_max = {self._config.t_max:g} s reached; "
                                    "no further replanning")
@@ -835,7 +625,7 @@ class PlannerNode(ManagedNode):
                 self.get_logger().warn(
                     f"no sample stamped >= t_{decision.k} = {decision.t_k:g} s after "
                     f"{self._param('sample_wait_timeout'):g} s; planning with the "
-                    f"{len(self._y)} samples received (latest at {latest:g} s)")
+                    f"{len(self._samples)} samples received (latest at {latest:g} s)")
             self._start_plan(decision.k, decision.t_k)
 
     def _publish_hold(self, k: int, t_k: float) -> None:
@@ -870,26 +660,25 @@ class PlannerNode(ManagedNode):
         pose = self._poses.last
         assert pose is not None  # noqa: S101 - the scheduler checked it
         b = self._param("bounds")
-        X = np.asarray(self._X, dtype=float).reshape(-1, 3).copy()  # noqa: N806
-        X[:, 2] -= self._start()
+        X, y = self._samples.arrays(self._mission.start)  # noqa: N806
         travelled = self._poses.travelled
         state = SurveyState(
-            x=pose.x, y=pose.y, t=t_k, samples_X=X,
-            samples_y=np.asarray(self._y, dtype=float),
+            x=pose.x, y=pose.y, t=t_k, samples_X=X, samples_y=y,
             path_length=travelled,
             remaining_distance=max(cfg.max_distance - travelled, 0.0),
             t_max=self._t_max(), bounds=(b[0], b[1], b[2], b[3]),
         )
         planner.clock = self._plan_clock
-        self._job = _Job(k, t_k, planner, state, time.perf_counter(), self._param("planner"))
+        self._job = PlanJob(k, t_k, planner, state, time.perf_counter(), self._param("planner"))
         if self._turns is not None:
             pending = self._turns.pending(t_k)
             if pending.shape[0]:
                 self._job.pending = pending
-                sep = self._separation()
+                sep = fleet_separation(self._param("fleet_min_separation"),
+                                       self._param("bounds"))
                 if sep > 0.0:
                     self._job.separation = SeparationRule(pending, sep)
-        threading.Thread(target=_run_job, args=(self._job,), name=f"plan-{k}",
+        threading.Thread(target=run_job, args=(self._job,), name=f"plan-{k}",
                          daemon=True).start()
 
     def _plan_clock(self) -> float:
@@ -904,7 +693,7 @@ class PlannerNode(ManagedNode):
             self.get_logger().warn("the running plan did not end within 10 s of shutdown")
         super().destroy_node()
 
-    def _finish(self, job: _Job) -> None:
+    def _finish(self, job: PlanJob) -> None:
         k, t_k, planner = job.k, job.t_k, job.planner
         self._last_plan_wall = job.wall
         self._schedule.planned(k, time.monotonic())
@@ -932,7 +721,7 @@ class PlannerNode(ManagedNode):
                          f"standby: {self._rivals}; this plan was not published", job.name)
             return
         frame = self._param("frame_id")
-        offset = self._start()
+        offset = self._mission.start
         shifted = waypoints.copy()
         shifted[:, 2] += offset
         path = ros_io.waypoints_to_path(shifted, t_k + offset, frame,
@@ -946,24 +735,9 @@ class PlannerNode(ManagedNode):
         if tree is not None:
             self._pub_tree.publish(self._tree_markers(tree, waypoints, t_k))
         self._schedule.published(t_k)
-        n = job.state.samples_y.shape[0]
-        message = f"{waypoints.shape[0]} waypoints to t = {waypoints[-1, 2]:g} s from {n} samples"
-        if job.pending is not None:
-            message += f", {job.pending.shape[0]} pending points of the fleet"
-        fitted = getattr(report, "hyperparameters", None)
-        if fitted:  # IIG-ST-adaptive: the refitted planning kernel
-            message += "; refit " + ", ".join(
-                f"{k} {v:.4g}" for k, v in fitted.items()
-                if k in ("spatial_lengthscale", "temporal_lengthscale", "outputscale",
-                         "noise_variance"))
+        message = plan_message(job, waypoints, report)
         self._status(k, t_k, job.wall, report, message, job.name)
-        self.get_logger().info(
-            f"t_{k} = {t_k:g} s: {waypoints.shape[0]} waypoints, "
-            f"tree {getattr(report, 'tree_size', None)} nodes "
-            f"({getattr(report, 'stop_reason', None)}), {job.wall:.2f} s wall"
-            + ("" if job.pending is None else
-               f", {job.pending.shape[0]} pending points of the fleet")
-        )
+        self.get_logger().info(plan_log_line(job, waypoints, report))
 
     def _status(self, k: int, t_k: float, wall: float, report: Any, message: str,
                 planner: str | None = None) -> None:
@@ -976,13 +750,7 @@ class PlannerNode(ManagedNode):
         if self._rivals and not message.startswith("standby"):
             message += f"; WARNING {self._rivals}"
         status.message = message
-        if report is not None:
-            status.tree_size = int(report.tree_size or 0)
-            status.information_gain = float(report.gain or 0.0)
-            status.predicted_mean_variance = float(
-                report.predicted_variance if report.predicted_variance is not None else math.nan
-            )
-            status.stop_reason = str(report.stop_reason or "")
+        fill_report(status, report)
         self._goals.fill(status)
         ros_io.publish_latest(self._pub_status, status)
 
@@ -990,8 +758,7 @@ class PlannerNode(ManagedNode):
 
     def _on_claim(self, msg: String) -> None:
         try:
-            start, ident = msg.data.split()
-            self._claims[ident] = int(start)
+            self._claims.heard(msg.data)
         except ValueError:
             self.get_logger().warn(f"ignored a malformed {TOPIC_CLAIM} message {msg.data!r}",
                                    throttle_duration_sec=60.0)
@@ -1000,18 +767,8 @@ class PlannerNode(ManagedNode):
         """Another publisher on ``waypoints``: report it; the younger stipp planner stands by."""
         topic = self.resolve_topic_name(ros_io.TOPIC_WAYPOINTS)
         infos = self.get_publishers_info_by_topic(topic)
-        if len(infos) <= 1:
-            rivals, standby = "", False
-            self._claims = {i: s for i, s in self._claims.items() if i == self._claim[1]}
-        else:
-            names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
-            rivals = (f"{len(infos)} publishers on {topic} ({', '.join(names)}): one planner "
-                      "per vehicle")
-            others = [(s, i) for i, s in self._claims.items() if i != self._claim[1]]
-            standby = bool(others) and min(others) < self._claim
-            rivals += ("; this planner stands by (another planner started first)" if standby
-                       else "; this planner keeps publishing (it started first)" if others
-                       else "")
+        rivals, standby = self._claims.verdict(
+            topic, (f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos))
         if rivals != self._rivals:
             if rivals:
                 self.get_logger().error(rivals)
@@ -1026,9 +783,9 @@ class PlannerNode(ManagedNode):
         counts: dict[str, Any] = dict(self._gate.counts)
         counts.update(self._poses.counts)
         counts.update(self._geo.counts)
-        counts["samples_in_training_set"] = len(self._y)
-        counts["samples_trimmed"] = self._samples_trimmed
-        counts["samples_recovered_from_training_set"] = self._recovered
+        counts["samples_in_training_set"] = len(self._samples)
+        counts["samples_trimmed"] = self._samples.trimmed
+        counts["samples_recovered_from_training_set"] = self._samples.recovered
         counts["holding_last_plan"] = str(self._schedule.holding).lower()
         counts["planning"] = str(self._job is not None).lower()
         counts["waypoints_publishers"] = self.count_publishers(ros_io.TOPIC_WAYPOINTS)
