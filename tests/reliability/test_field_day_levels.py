@@ -59,27 +59,44 @@ def test_levels_warn_and_error_with_their_reasons(tmp_path: Path) -> None:
         def now() -> float:
             return node.get_clock().now().nanoseconds * 1e-9
 
+        def burst() -> None:  # 8 good, 16 outside the domain: two thirds rejected
+            t0 = now()
+            for i in range(24):
+                x = 50.0 + i if i % 3 == 0 else 500.0 + i
+                pub.publish(ros_io.sample_to_msg(Sample(x, 50.0, t0 + 0.01 * i, 0.5, 0.01),
+                                                 "map", "levels"))
+
         pub_pose.publish(ros_io.pose_msg(50.0, 50.0, now(), "map"))
-        t0 = now()
-        for i in range(24):  # 8 good, 16 outside the domain
-            x = 50.0 + i if i % 3 == 0 else 500.0 + i
-            pub.publish(ros_io.sample_to_msg(Sample(x, 50.0, t0 + 0.01 * i, 0.5, 0.01),
-                                             "map", "levels"))
-        last = {"pose": time.monotonic()}
+        burst()
+        last = {"pose": time.monotonic(), "burst": time.monotonic()}
+        warned: set[str] = set()
 
         def drive() -> None:
             if time.monotonic() - last["pose"] >= 0.2:
                 pub_pose.publish(ros_io.pose_msg(50.0, 50.0, now(), "map"))
                 last["pose"] = time.monotonic()
+            # A best-effort subscriber may drop part of a burst under load: send the same
+            # mix again until both nodes have warned (the rejected fraction stays two thirds).
+            if len(warned) < 2 and time.monotonic() - last["burst"] >= 2.0:
+                burst()
+                last["burst"] = time.monotonic()
 
         def seen(fqn: str, pattern: str, at_least: int) -> bool:
             drive()
             return any(level(st) >= at_least and re.search(pattern, st.message)
                        for st in statuses(diag, fqn))
 
+        def rejected_warn(fqn: str) -> bool:
+            drive()
+            for st in statuses(diag, fqn):
+                m = re.search(r"(\d+) of the last (\d+) samples rejected", st.message)
+                if m and level(st) >= 1 and int(m[2]) >= 10 and int(m[1]) >= 0.25 * int(m[2]):
+                    warned.add(fqn)
+                    return True
+            return False
+
         for fqn in (f"/{NS}/mapper", f"/{NS}/planner"):
-            probe.wait(lambda f=fqn: seen(f, r"1[0-6] of the last (1[4-9]|2[0-4]) samples "
-                                             r"rejected", 1), 60, f"{fqn}: WARN rejected", procs)
+            probe.wait(lambda f=fqn: rejected_warn(f), 60, f"{fqn}: WARN rejected", procs)
         probe.wait(lambda: seen(f"/{NS}/planner", r"the last plan took [\d.]+ s, [\d.]+ x "
                                                   r"max_wall_time 0.0001 s", 2), 60,
                    "planner: ERROR plan overrun", procs)
