@@ -171,10 +171,22 @@ def test_readings_without_a_nearby_position_are_counted_not_paired(run: dict) ->
     def bracketed(r: float) -> bool:
         return bool(np.any((pos <= r + 1e-9) & (r - pos <= MAX_GAP)) and
                     np.any((pos >= r - 1e-9) & (pos - r <= MAX_GAP)))
-    want = sum(not bracketed(r) for r in stamps)
+    unbracketed = {k for k, r in enumerate(stamps, start=1) if not bracketed(r)}
+    published = {round((m.value - 20.0) / 0.1) for m in run["training"].samples
+                 if m.sensor_id == "temperature"}
+    # No reading without a position either side is paired, whatever the transport lost.
+    assert not published & unbracketed, sorted(published & unbracketed)
     counts = diagnostics_values(run["diag"], f"/{NS}/temp_adapter: readings")
-    assert int(counts["reading_rejected_no_position"]) == want, (counts, want)
-    assert int(counts["samples_published"]) == len(stamps) - want
+    # Best-effort readings and fixes may be dropped under load (the adapter's sensor-data
+    # queue is 5 deep): each lost reading lowers the count by at most one, each lost fix may
+    # leave a reading unbracketed. Exact when nothing is lost.
+    lost_readings = len(stamps) - int(counts["readings_received"])
+    lost_fixes = len(pos) - int(counts["fixes_accepted"])
+    assert lost_readings + lost_fixes <= 4, counts
+    rejected = int(counts["reading_rejected_no_position"])
+    assert len(unbracketed) - lost_readings <= rejected <= len(unbracketed) + lost_fixes, \
+        (counts, len(unbracketed))
+    assert int(counts["samples_published"]) == len(published)
     for name in ("float_adapter", "temp_adapter"):
         counts = diagnostics_values(run["diag"], f"/{NS}/{name}: readings")
         # Every reading between the last position before the outage and the first after it
