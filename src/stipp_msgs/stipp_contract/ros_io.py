@@ -306,17 +306,20 @@ def occupancy_grid_msg(free: Callable[[np.ndarray, np.ndarray], np.ndarray],
                        stamp: float = 0.0) -> Any:
     """A ``nav_msgs/OccupancyGrid`` of ``bounds`` at ``resolution``: 100 blocked, 0 free.
 
-    Each cell is judged at its centre by the vectorised ``free(x, y)`` predicate (a field's
-    ``is_valid``: inside the domain and off land).
+    The grid covers the whole domain from its lower-left corner: a span that is not a whole
+    number of cells ends in a partial last column or row, which reaches past the domain (a
+    rounded count cut the northern 0.84 km of a 74.13 km domain off the map, and every sample
+    there was ``on_land`` for the mapper, issue 25). Each cell is judged by the vectorised
+    ``free(x, y)`` predicate (a field's ``is_valid``: inside the domain and off land) at the
+    centre of its part inside the domain, and a point is judged by the cell that contains it
+    (:func:`stipp_contract.segments.grid_region`; the far edges belong to the last cells).
     """
     from nav_msgs.msg import OccupancyGrid
 
     xmin, xmax, ymin, ymax = (float(b) for b in bounds)
     res = float(resolution)
-    w = max(1, int(round((xmax - xmin) / res)))
-    h = max(1, int(round((ymax - ymin) / res)))
-    xs = np.minimum(xmin + (np.arange(w) + 0.5) * res, xmax)
-    ys = np.minimum(ymin + (np.arange(h) + 0.5) * res, ymax)
+    w, xs = _cells_covering(xmin, xmax, res)
+    h, ys = _cells_covering(ymin, ymax, res)
     gx, gy = np.meshgrid(xs, ys)
     ok = np.asarray(free(gx.ravel(), gy.ravel()), dtype=bool)
     msg = OccupancyGrid()
@@ -328,6 +331,18 @@ def occupancy_grid_msg(free: Callable[[np.ndarray, np.ndarray], np.ndarray],
     msg.info.origin.orientation.w = 1.0
     msg.data = np.where(ok, 0, 100).astype(np.int8).tolist()
     return msg
+
+
+def _cells_covering(lo: float, hi: float, res: float) -> tuple[int, np.ndarray]:
+    """Cells of side ``res`` from ``lo`` that cover ``[lo, hi]``, and where each is judged.
+
+    Returns:
+        ``(count, points)``: the fewest cells reaching ``hi`` (a span within 1e-9 cells of a
+        whole number is that number), and the centre of each cell's part inside ``[lo, hi]``.
+    """
+    n = max(1, math.ceil((hi - lo) / res - 1e-9))
+    edges = np.minimum(lo + np.arange(n + 1) * res, hi)
+    return n, 0.5 * (edges[:-1] + edges[1:])
 
 
 def occupancy_region(msg: Any, occupied_threshold: int, unknown_is_free: bool,

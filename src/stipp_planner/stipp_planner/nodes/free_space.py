@@ -2,10 +2,16 @@
 
 One rule for the planner (the water its tree may enter) and the mapper (where a sample may
 lie), ``docs/graph.md``: without a map, or with ``use_map`` false, the free space is the land
-mask (``None``: everywhere); with one, it is the map's free cells intersected with the mask. The
-planner keeps a simulated world's own mask when one is set (``land_first``), so a graph survey
-repeats the headless one. A map that cannot be read is no free space of its own: the mask stays
-and the problem is returned for the node to count and log.
+mask (``None``: everywhere); with one, it is the map's free cells intersected with the mask.
+Both nodes pass ``land_first``: a simulated world's own mask, when one is set, is the free
+space and the map is not read, so planner, mapper and field_sim judge every point of the domain
+by one land model (field_sim's ``is_valid``), and a graph survey repeats the headless one. The
+map field_sim publishes is square cells resampled from the world's land and cannot match a
+raster's own cells everywhere (the Oahu file's are 4.31 by 4.63 km); intersected with the mask,
+its rounded extent rejected water samples at the domain's northern edge as ``on_land`` in the
+mapper while the planner took them (issue 25). A robot (``land_mask ''``) judges by the map
+alone, a point by the cell that contains it. A map that cannot be read is no free space of its
+own: the mask stays and the problem is returned for the node to count and log.
 
 Pure: the node passes the map message and the function that reads it
 (:func:`stipp_contract.ros_io.occupancy_region`).

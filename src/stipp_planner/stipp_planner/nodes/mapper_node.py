@@ -81,6 +81,7 @@ from stipp_planner.gp.hyperparameters import GPHyperparameters
 from stipp_planner.gp.intake import IntakeSizer
 from stipp_planner.gp.posterior import SpatioTemporalGP
 from stipp_planner.nodes.accepted_samples import AcceptedSamples
+from stipp_planner.nodes.blas_threads import limit_blas_threads
 from stipp_planner.nodes.common import (
     ConfigPublisher,
     EarlySamples,
@@ -211,10 +212,12 @@ class MapperNode(ManagedNode):
           1e-9, 1e15)
         d(self, "max_memory_mb", DEFAULT_MAX_MEMORY_MB,
           "refuse a posterior grid whose arrays would need more than this [MiB]", 1.0, 1e9)
+        d(self, "blas_threads", 1, "BLAS threads per library (0: its own choice)", 0, 256)
 
     def _build_state(self, values: dict[str, Any]) -> None:
         """The gate, the GP and the queues, from the parameter values."""
         self._guard = CallbackGuard(self.get_logger())
+        limit_blas_threads(values["blas_threads"])
         self._posterior_skipped = 0
         self._health = HealthLevels()
         self._gp_pieces = 0  # blocks appended to the GP
@@ -351,7 +354,7 @@ class MapperNode(ManagedNode):
                                f"{len(self._accepted)} samples")
 
     def _free_space(self, v: dict[str, Any]) -> Any:
-        """The land mask, intersected with the latched map when there is one (use_map)."""
+        """The land mask when one is set, else the latched map (use_map): ``free_space``."""
         key = (id(self._map_msg), v["use_map"], v["map_occupied_threshold"],
                v["map_unknown_is_free"])
         if key != getattr(self, "_free_key", None):
@@ -362,8 +365,9 @@ class MapperNode(ManagedNode):
         region, problem = free_space(
             self._land, self._map_msg, ros_io.occupancy_region, use_map=v["use_map"],
             occupied_threshold=v["map_occupied_threshold"],
-            unknown_is_free=v["map_unknown_is_free"], bounds=self._bounds)
+            unknown_is_free=v["map_unknown_is_free"], bounds=self._bounds, land_first=True)
         if problem is not None:
+            self._gate.counts["map_rejected"] += 1
             self.get_logger().warn(f"rejected map: {problem}; mapping without it",
                                    throttle_duration_sec=10.0)
         return region
