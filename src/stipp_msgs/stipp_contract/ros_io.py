@@ -308,8 +308,8 @@ def occupancy_grid_msg(free: Callable[[np.ndarray, np.ndarray], np.ndarray],
 
     The grid covers the whole domain from its lower-left corner: a span that is not a whole
     number of cells ends in a partial last column or row, which reaches past the domain (a
-    rounded count cut the northern 0.84 km of a 74.13 km domain off the map, and every sample
-    there was ``on_land`` for the mapper, issue 25). Each cell is judged by the vectorised
+    rounded count left the domain's far edge off the map, where every point is blocked when
+    unknown cells are, issue 25). Each cell is judged by the vectorised
     ``free(x, y)`` predicate (a field's ``is_valid``: inside the domain and off land) at the
     centre of its part inside the domain, and a point is judged by the cell that contains it
     (:func:`stipp_contract.segments.grid_region`; the far edges belong to the last cells).

@@ -39,6 +39,7 @@
     max_abs_value: 1.0e+6           # |value| above: rejected as implausible (fill values, DBL_MAX)
     max_abs_coordinate: 1.0e+9      # |x|, |y| above: rejected as implausible [map units]
     max_memory_mb: 4096.0           # refuse a posterior grid that would need more [MiB]
+    blas_threads: 1                 # BLAS threads (0: the library's own; more threads stall a shared CPU)
     pose_source: pose               # pose (PoseStamped on vehicle/pose) | navsat (NavSatFix on vehicle/fix; docs/gps.md)
     datum: []                       # map origin [latitude, longitude] [deg]; required with navsat or an area
     area: ""                        # lat/lon survey area: box:LAT_MIN,LAT_MAX,LON_MIN,LON_MAX | geojson:PATH | plan:PATH

@@ -1,12 +1,12 @@
 """The BLAS thread count of a node process (the mapper's Cholesky factors and solves).
 
 OpenBLAS starts one thread per core and spins them on every factorisation. On a robot's shared
-computer (the planner, the drivers and the mapper on a few cores) the threads wait for each other:
-here, on 2 loaded cores, one 1,125 x 1,125 Cholesky factor (the bounded GP's rebuild at its cap,
-``gp/bounded.py``) took 1.8 s with 2 threads and 0.06-0.11 s with one, so one callback held the
-executor for 2.5 s. A node therefore pins its BLAS to ``blas_threads`` threads (default 1) at
-runtime with ``threadpoolctl``, which works after numpy has loaded (the environment variables
-``OPENBLAS_NUM_THREADS`` and friends are read only when the library loads).
+computer (the planner, the drivers and the mapper on a few cores) those threads wait for each
+other, and one factorisation of the bounded GP's rebuild at its cap (``gp/bounded.py``) held the
+mapper's executor for seconds instead of a tenth of one (issue 25, item 3; the figures are in
+``docs/reliability.md``, section 6). A node therefore pins its BLAS to ``blas_threads`` threads
+(default 1) at runtime with ``threadpoolctl``, which works after numpy has loaded (the
+environment variables ``OPENBLAS_NUM_THREADS`` and friends are read only when the library loads).
 
 Plain Python (no rclpy).
 """

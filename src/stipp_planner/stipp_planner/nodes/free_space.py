@@ -6,10 +6,9 @@ mask (``None``: everywhere); with one, it is the map's free cells intersected wi
 Both nodes pass ``land_first``: a simulated world's own mask, when one is set, is the free
 space and the map is not read, so planner, mapper and field_sim judge every point of the domain
 by one land model (field_sim's ``is_valid``), and a graph survey repeats the headless one. The
-map field_sim publishes is square cells resampled from the world's land and cannot match a
-raster's own cells everywhere (the Oahu file's are 4.31 by 4.63 km); intersected with the mask,
-its rounded extent rejected water samples at the domain's northern edge as ``on_land`` in the
-mapper while the planner took them (issue 25). A robot (``land_mask ''``) judges by the map
+map field_sim publishes is square cells resampled from the world's land, which cannot match a
+raster's own (often not square) cells everywhere, so intersecting it with the mask made the
+mapper reject water the planner took (issue 25). A robot (``land_mask ''``) judges by the map
 alone, a point by the cell that contains it. A map that cannot be read is no free space of its
 own: the mask stays and the problem is returned for the node to count and log.
 

@@ -212,7 +212,8 @@ class MapperNode(ManagedNode):
           1e-9, 1e15)
         d(self, "max_memory_mb", DEFAULT_MAX_MEMORY_MB,
           "refuse a posterior grid whose arrays would need more than this [MiB]", 1.0, 1e9)
-        d(self, "blas_threads", 1, "BLAS threads per library (0: its own choice)", 0, 256)
+        d(self, "blas_threads", 1, "BLAS threads per library (0: its own choice)", 0, 256,
+          read_only=True)
 
     def _build_state(self, values: dict[str, Any]) -> None:
         """The gate, the GP and the queues, from the parameter values."""
