@@ -114,9 +114,11 @@ def test_field_sim_planner_and_mapper_judge_the_edge_cells_alike(tmp_path: Path)
     planner_params = write_params(tmp_path / "planner.yaml", "planner", bounds=b,
                                   land_mask=mask, t_max=1e6, max_iterations=10, grid_nx=6,
                                   grid_ny=6, grid_nt=3, max_speed=1.0, planning_horizon=5.0,
-                                  near_radius=5.0, sample_wait_timeout=1e6)
+                                  near_radius=5.0, sample_wait_timeout=1e6,
+                                  stamp_tolerance=60.0)
+    # stamp_tolerance: under load a burst may be judged seconds after it was stamped.
     mapper_params = write_params(tmp_path / "mapper.yaml", "mapper", bounds=b, land_mask=mask,
-                                 grid_nx=5, grid_ny=5)
+                                 grid_nx=5, grid_ny=5, stamp_tolerance=60.0)
     remap = ["-r", "map:=/field_day_edges_sim/map"]  # field_sim's latched map, as in a graph
     probe = Probe("field_day_edges_probe")
     procs = [start_node("stipp_field_sim", "field_sim", tmp_path, "field_day_edges_sim", sim)]
