@@ -251,8 +251,11 @@ def test_loader_errors(tmp_path: Path, modis_files: list[Path]) -> None:
         OceanField.from_netcdf(bad, "Rrs_443")
     with pytest.raises(DataError, match=r"bbox \(10.0, 20.0, 0.0, 5.0\) selects 0 x 0 cells"):
         OceanField.from_netcdf(modis_files, "Rrs_443", bbox=(10.0, 20.0, 0.0, 5.0))
-    with pytest.raises(ConfigError, match="bbox must be .*antimeridian"):
+    # Across the dateline is a box (issue 25), here one off the data.
+    with pytest.raises(DataError, match=r"bbox \(170.0, -170.0, 0.0, 5.0\) selects 0 x 0"):
         OceanField.from_netcdf(modis_files, "Rrs_443", bbox=(170.0, -170.0, 0.0, 5.0))
+    with pytest.raises(ConfigError, match="bbox must be .*ymin < ymax"):
+        OceanField.from_netcdf(modis_files, "Rrs_443", bbox=(230.0, 240.0, 5.0, 0.0))
     with pytest.raises(DataError, match="time window .* inside the data's"):
         OceanField.from_netcdf(modis_files, "Rrs_443", start="2019-06-01")
     with pytest.raises(ConfigError, match="time_unit must be one of"):

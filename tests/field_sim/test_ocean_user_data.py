@@ -23,15 +23,22 @@ from stipp_field_sim.ocean import OceanField
 R = 6371.0
 
 
-def test_a_time_axis_in_wrong_units_warns_and_time_spacing_overrides_it(tmp_path: Path) -> None:
-    # OC-CCI style: the months written as 1..12 "seconds since 1970".
+def test_a_time_axis_in_wrong_units_is_an_error_and_time_spacing_overrides_it(
+        tmp_path: Path) -> None:
+    # OC-CCI style: the months written as 1..12 "seconds since 1970" (issue 25: an error now).
     path = write_cf(tmp_path / "s.nc", np.arange(0.0, 2.01, 0.5), times=np.arange(1.0, 13.0),
                     units="seconds since 1970-01-01")
-    with pytest.warns(RuntimeWarning, match=r"12 rasters decoded 1.157e-05 days apart.*"
-                      r"'seconds since 1970-01-01'.*time_spacing \[days\] "
+    with pytest.raises(DataError, match=r"counts seconds \('seconds since 1970-01-01'\) and "
+                       r"its 12 rasters are 1 s apart.*--time-spacing DAYS"):
+        OceanField.from_netcdf(path, "v", standardise=False)
+    # Hours 1..12 since an origin are odd (a spacing of an hour is not a survey's) but data.
+    hours = write_cf(tmp_path / "h.nc", np.arange(0.0, 2.01, 0.5), times=np.arange(1.0, 13.0),
+                     units="hours since 1970-01-01", resolution="P1M")
+    with pytest.warns(RuntimeWarning, match=r"12 rasters decoded 0.04167 days apart.*"
+                      r"'hours since 1970-01-01'.*time_spacing \[days\] "
                       r"\(survey --time-spacing"):
-        f = OceanField.from_netcdf(path, "v", standardise=False)
-    assert f.t_range[1] == pytest.approx(11.0 / 86400.0)
+        f = OceanField.from_netcdf(hours, "v", standardise=False)
+    assert f.t_range[1] == pytest.approx(11.0 / 24.0)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         g = OceanField.from_netcdf(path, "v", standardise=False, time_spacing=30.0)

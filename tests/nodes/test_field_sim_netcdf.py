@@ -73,3 +73,36 @@ def test_field_sim_refuses_bad_netcdf_settings(tmp_path: Path, extra: dict, want
     assert proc.popen.returncode == 2, out
     assert "cannot build the netcdf world" in out and want in out, out
     assert "Traceback" not in out
+
+
+def test_field_sim_names_a_seconds_time_axis_in_a_fatal_and_exits(tmp_path: Path) -> None:
+    # Issue 25: monthly rasters written as 1 ... 300 s once ended field_sim with "clock_step
+    # ... out of range"; now the FATAL names the cause and the parameter that fixes it.
+    vals = np.ones((300, LAT.size, LON.size))
+    path = write_cf(tmp_path / "seconds.nc", LON, values=vals, times=np.arange(1.0, 301.0),
+                    units="seconds since 1970-01-01")
+    settings = {"scenario": "netcdf", "netcdf": str(path), "variable": "v", "max_speed": 10.0,
+                "sampling_interval": 1.0, "replanning_interval": 2.0, "clock_step": 0.5,
+                "t_max": 20.0}
+    params = write_params(tmp_path / "fs.yaml", "field_sim", **settings)
+    proc = start_node("stipp_field_sim", "field_sim", tmp_path, "fs_seconds", params)
+    try:
+        proc.popen.wait(90)
+    finally:
+        out = proc.output()
+        proc.interrupt()
+    assert proc.popen.returncode == 2, out
+    fatal = [line for line in out.splitlines() if "FATAL" in line]
+    assert fatal and "counts seconds ('seconds since 1970-01-01')" in fatal[0], out
+    assert "300 rasters are 1 s apart" in fatal[0] and "time_spacing_days" in fatal[0], out
+    assert "Traceback" not in out
+
+
+def test_the_fill_value_parameter_is_missing_data(tmp_path: Path) -> None:
+    vals = np.ones((4, LAT.size, LON.size))
+    vals[:, :, 0] = 555.0  # the western column, the user's own fill
+    path = write_cf(tmp_path / "own.nc", LON, values=vals)
+    assert not make_world(WorldSpec.from_parameters(values(path))).land.any()
+    field = make_world(WorldSpec.from_parameters(values(path, fill_value=555.0)))
+    assert field.land[:, 0].all() and int(field.land.sum()) == LAT.size
+    assert not make_world(WorldSpec.from_parameters(values(path, fill_value=math.nan))).land.any()

@@ -51,5 +51,10 @@ def test_one_robot_is_the_survey_command(tmp_path) -> None:  # noqa: ANN001
 def test_robots_errors(capsys) -> None:  # noqa: ANN001
     assert main(["--robots", "0", "--planner", "circle"]) == 2
     assert "robots must be an int >= 1" in capsys.readouterr().err
+    # A fleet on one's own raster runs (tests/simulation/test_raster_survey_rules.py); one
+    # vehicle's node graph is not a fleet's.
+    assert main(["--robots", "2", "--netcdf", "x.nc", "--variable", "v", "--write-params",
+                 "p.yaml"]) == 2
+    assert "--write-params writes one vehicle's node graph" in capsys.readouterr().err
     assert main(["--robots", "2", "--netcdf", "x.nc", "--variable", "v"]) == 2
-    assert "--robots is not supported with --netcdf" in capsys.readouterr().err
+    assert "NetCDF file not found: x.nc" in capsys.readouterr().err

@@ -139,6 +139,12 @@ def test_land_mask_spec_round_trips() -> None:
     assert land_mask_source("netcdf:/x.nc#v") == RasterSource("/x.nc", "v")
     with pytest.raises(InvalidInputError, match="must read netcdf:PATH#VARIABLE"):
         land_mask_source("netcdf:/x.nc")
+    # The user's own fill sentinel travels with the land (issue 25).
+    own = RasterSource("/x.nc", "v", (175.0, -175.0, 1.0, 2.0), fill_value=-1.5)
+    assert land_mask_spec(own) == "netcdf:/x.nc#v@175,-175,1,2!-1.5"
+    assert land_mask_source(land_mask_spec(own)) == own
+    with pytest.raises(InvalidInputError, match="optionally !FILL"):
+        land_mask_source("netcdf:/x.nc#v!nan")
 
 
 def write_island_file(path: Path) -> Path:

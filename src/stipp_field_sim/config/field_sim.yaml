@@ -18,6 +18,8 @@
     resample_days: 0.0              # scenario netcdf: resample in time [days]; 0: native times
     static_days: 0.0                # scenario netcdf: a single raster held constant this long
                                     # [days]; 0: a single raster is an error
+    fill_value: .nan                # scenario netcdf: one more fill sentinel (missing data);
+                                    # .nan: none (-999, -9999, -32768, 9.96921e36 are anyway)
     seed: 0                         # sensor noise: np.random.default_rng(seed)
     field_seed: 0                   # advection-diffusion perturbation seed
     planner: IIG-ST                 # recorded in survey/config only

@@ -71,12 +71,17 @@ from stipp_contract.resources import DEFAULT_MAX_MEMORY_MB, check_memory, grid_m
 from stipp_contract.sample import Sample
 from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig
 from stipp_field_sim.field import ScalarField
-from stipp_field_sim.fleet_starts import circle_starts
 from stipp_field_sim.nav2_vehicle_server import topic_handler, vehicle_action_servers
 from stipp_field_sim.resources import advection_diffusion_bytes
 from stipp_field_sim.sensor import PointSensor
 from stipp_field_sim.vehicle import Budget, Vehicle
-from stipp_field_sim.worlds import SCENARIOS, WorldSpec, make_world, place_start
+from stipp_field_sim.worlds import (
+    SCENARIOS,
+    WorldSpec,
+    make_world,
+    place_fleet_starts,
+    place_start,
+)
 from stipp_msgs.msg import FieldGrid, SurveyConfig
 from stipp_msgs.msg import Sample as SampleMsg
 
@@ -200,6 +205,9 @@ class FieldSimNode(Node):
         d(self, "static_days", 0.0,
           "scenario netcdf: hold a single raster constant this long [days]; 0: an error",
           0.0, 1e12, read_only=True)
+        d(self, "fill_value", math.nan, "scenario netcdf: one more fill sentinel of the "
+          "variable, missing data; NaN: none (-999, -9999, -32768, 9.96921e36 are anyway)",
+          read_only=True)
         d(self, "seed", 0, "seed of the sensor noise, np.random.default_rng(seed)", 0, 2**62,
           read_only=True)
         d(self, "field_seed", 0, "seed of the advection-diffusion perturbation", 0, 2**31,
@@ -346,8 +354,8 @@ class FieldSimNode(Node):
                 self.get_logger().warn(f"{w.category.__name__}: {w.message}")
             half_step = 0.5 * v["max_speed"] * v["sampling_interval"]
             starts = [place_start(field, (v["start_x"], v["start_y"]),
-                                  default_clearance=half_step)[0]] if len(self._robots) == 1 else [
-                (float(x), float(y)) for x, y in circle_starts(field.bounds, len(self._robots))]
+                                  default_clearance=half_step)[0]] if len(self._robots) == 1 else (
+                place_fleet_starts(field, len(self._robots), default_clearance=half_step))
             for (x, y) in starts:
                 if not bool(field.is_valid(x, y)):
                     raise InvalidInputError(f"the fleet start ({x:g}, {y:g}) is on land or "

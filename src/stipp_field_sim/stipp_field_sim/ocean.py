@@ -50,9 +50,14 @@ from stipp_field_sim.field import ScalarField
 
 #: Raster values beyond this magnitude are fill values or faults, not data [physical units].
 MAX_ABS_RASTER_VALUE = 1e30
+#: Fill sentinels common in rasters whose files do not declare them (no ``_FillValue`` or
+#: ``missing_value``): treated as missing data, with a warning (issue 25). 9.96921e36 is
+#: netCDF's default float fill.
+FILL_SENTINELS: tuple[float, ...] = (-999.0, -9999.0, -32768.0, 9.969209968386869e36)
 
 __all__ = [
     "EARTH_RADIUS_KM",
+    "FILL_SENTINELS",
     "MAX_ABS_RASTER_VALUE",
     "WAVE_GLIDER_KM_PER_WEEK",
     "WAVE_GLIDER_SPEED_KM_PER_DAY",
@@ -318,6 +323,7 @@ class OceanField(ScalarField):
         land: np.ndarray | None = None,
         time_spacing: float | None = None,
         static_span: float | None = None,
+        fill_value: float | None = None,
     ) -> OceanField:
         """Load a raster time series from CF-convention NetCDF files (via xarray).
 
@@ -356,7 +362,12 @@ class OceanField(ScalarField):
                 [``time_unit``] apart from the first decoded time, whatever the file says.
             static_span: If given and the data hold a single raster, the field is that raster
                 held constant over ``[0, static_span]`` [``time_unit``]; without it a single
-                raster is an error.
+                raster is an error. A file with no time at all (no time axis, coordinate or
+                ``time_coverage_*`` attributes) is then a static field from ``start`` (default
+                1970-01-01).
+            fill_value: One more fill sentinel of the variable [physical units], missing data
+                like ``_FillValue``, ``missing_value`` and :data:`FILL_SENTINELS` (which warn
+                with their count when the file does not declare them).
 
         Returns:
             The field on a metric grid [km] with t in ``time_unit`` since ``start``.
@@ -394,6 +405,8 @@ class OceanField(ScalarField):
                 raise DataError(f"cannot read {path} as NetCDF: {exc}") from exc
             with ds:
                 file_time = None if times is None else np.datetime64(times[n], "ns")
+                if file_time is None and static_span is not None and not _has_time(ds):
+                    file_time = np.datetime64(start or "1970-01-01", "ns")
                 kind, sx, sy, vals, tvals, units = _read_variable(ds, variable, path, file_time,
                                                                    bbox)
                 meta.setdefault("long_name", str(ds[variable].attrs.get("long_name", variable)))
@@ -414,6 +427,7 @@ class OceanField(ScalarField):
         vall = np.concatenate([p[1] for p in pieces], axis=0)
         order = np.argsort(tall, kind="stable")
         tall, vall = tall[order], vall[order]
+        _mask_fill_sentinels(vall, variable, path_list[0], fill_value)
         if np.any(np.diff(tall) == np.timedelta64(0)):
             raise DataError("two rasters have the same time; pass each time step once")
         unit_ns = _TIME_UNITS[time_unit] * 86400e9
@@ -477,7 +491,8 @@ class OceanField(ScalarField):
             source={"paths": [str(p) for p in path_list], "variable": variable,
                     "bbox": bbox, "start": str(t0), "end": str(t1), "time_step": time_step,
                     "time_spacing": time_spacing, "static_span": static_span,
-                    "time_units": meta.get("time_units", "")},
+                    "time_units": meta.get("time_units", ""),
+                    **({} if fill_value is None else {"fill_value": fill_value})},
         )
 
 
@@ -507,15 +522,40 @@ def _iso_duration_days(text: str) -> float | None:
     return 365.25 * y + 30.4375 * mo + 7.0 * w + d + h / 24.0 + mi / 1440.0 + sec / 86400.0
 
 
+def _in_seconds(units: str) -> bool:
+    """Whether CF time units count seconds (``seconds since ...``, ``s since ...``)."""
+    import re
+
+    return re.match(r"\s*(s|sec|secs|second|seconds)\s+since\b", units.lower()) is not None
+
+
 def _check_time_spacing(tall: np.ndarray, meta: dict[str, str], path: Path,
                         time_unit: str) -> None:
-    """Warn when the decoded raster spacing is implausible (a mis-declared time axis)."""
+    """Refuse a time axis of seconds since an arbitrary origin; warn on other odd spacings.
+
+    Raises:
+        DataError: If the rasters are under one hour apart while the time units count seconds
+            and no ``time_coverage_resolution`` of the file declares that spacing: rasters
+            counted 1, 2, 3 ... written as seconds (issue 25: an OC-CCI copy with 300 monthly
+            rasters 1 s apart), which would make a survey of a fraction of a second.
+    """
     import warnings
 
     spacing = float(np.median(np.diff(tall).astype("timedelta64[ns]").astype(float))) / 86400e9
     declared = _iso_duration_days(meta.get("time_resolution", ""))
+    units = meta.get("time_units", "")
+    agrees = declared is not None and declared / 3.0 <= spacing <= 3.0 * declared
+    if spacing < _PLAUSIBLE_SPACING_DAYS[0] and _in_seconds(units) and not agrees:
+        raise DataError(
+            f"{path}: the time axis counts seconds ({units!r}) and its {tall.size} rasters are "
+            f"{spacing * 86400.0:.4g} s apart (span {spacing * 86400.0 * (tall.size - 1):.4g} "
+            f"s, {tall[0]} .. {tall[-1]}): raster numbers (months? days?) written as seconds "
+            f"since an arbitrary origin, not a time axis; give the rasters' true spacing with "
+            f"--time-spacing DAYS (survey), time_spacing_days (field_sim) or time_spacing "
+            f"(Python), e.g. 30.44 for monthly rasters"
+        )
     if declared is not None:
-        bad = not (declared / 3.0 <= spacing <= 3.0 * declared)
+        bad = not agrees
         expect = (f"the file's time_coverage_resolution {meta['time_resolution']} "
                   f"({declared:.4g} d)")
     else:
@@ -532,6 +572,43 @@ def _check_time_spacing(tall: np.ndarray, meta: dict[str, str], path: Path,
             f"time_spacing_days)",
             RuntimeWarning, stacklevel=3,
         )
+
+
+def _has_time(ds: Any) -> bool:
+    """Whether a dataset says when its rasters are (a time variable or coverage attributes)."""
+    return any(n in ds.variables for n in _TIME_NAMES) or (
+        "time_coverage_start" in ds.attrs and "time_coverage_end" in ds.attrs)
+
+
+def _mask_fill_sentinels(vals: np.ndarray, variable: str, path: Path,
+                         fill_value: float | None) -> None:
+    """Set the common fill sentinels and ``fill_value`` to NaN in place; warn with the count.
+
+    Declared fills (``_FillValue``, ``missing_value``) are NaN already (xarray decodes them);
+    these are the undeclared ones, which would otherwise be surveyed as data (issue 25).
+    """
+    def hits(sentinel: float) -> np.ndarray:
+        return np.isclose(vals, sentinel, rtol=1e-6, atol=0.0)
+
+    if fill_value is not None:
+        if not math.isfinite(fill_value):
+            raise ConfigError(f"fill_value must be a finite number, got {fill_value!r}")
+        vals[hits(fill_value)] = np.nan
+    found = {s: int(hits(s).sum()) for s in FILL_SENTINELS}
+    found = {s: n for s, n in found.items() if n}
+    if not found:
+        return
+    for s in found:
+        vals[hits(s)] = np.nan
+    total = sum(found.values())
+    listed = ", ".join(f"{n} x {s:g}" for s, n in found.items())
+    warnings.warn(
+        f"{path}: {total} cell value(s) of {variable!r} equal a common fill sentinel ({listed}) "
+        f"that the file does not declare (_FillValue / missing_value); treated as missing data "
+        f"(land where missing at every time). A fill value other than "
+        f"{', '.join(f'{s:g}' for s in FILL_SENTINELS)}: name it with --fill-value VALUE "
+        f"(survey), fill_value (field_sim) or fill_value= (Python)",
+        RuntimeWarning, stacklevel=3)
 
 
 def _interp_time(frames: np.ndarray, t: np.ndarray, tnew: np.ndarray) -> np.ndarray:
@@ -558,6 +635,41 @@ def _unwrap_longitudes(lon: np.ndarray) -> np.ndarray:
         return lon  # already contiguous in its own convention
     west = srt[(k + 1) % srt.size]  # first longitude after the largest gap
     return np.where(m >= west, m, m + 360.0) - (360.0 if west > 180.0 else 0.0)
+
+
+def _wrap_lon_box(b: np.ndarray, lon: np.ndarray, bbox: Any,
+                  tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """A longitude box in any form, across the dateline or not, against a grid's longitudes.
+
+    The box runs east from ``b[0]`` to ``b[1]``: ``-185..-175``, ``175..185`` and ``175..-175``
+    are one box, 10 degrees across the dateline, whether the grid is on -180..180 or 0..360.
+    Grid longitudes are shifted by multiples of 360 into ``[b[0], b[0] + 360)``, so the cells
+    inside the box are one contiguous run from ``b[0]``.
+
+    Args:
+        b: ``(lon0, lon1, lat0, lat1)`` [deg].
+        lon: Grid longitudes ``(nx,)`` [deg].
+        bbox: The box as given (for messages).
+        tol: Tolerance [deg].
+
+    Returns:
+        The box with ``lon1`` east of ``lon0`` (``lon0 < lon1 <= lon0 + 360``), and the grid's
+        longitudes in the box's convention.
+
+    Raises:
+        ConfigError: If the box is empty (``lon0`` and ``lon1`` the same meridian) or wider
+            than 360 degrees.
+    """
+    width = b[1] - b[0]
+    if width <= -360.0 or width > 360.0 + tol:
+        raise ConfigError(f"bbox {tuple(bbox)!r} spans {abs(width):g} degrees of longitude; "
+                          f"expected at most 360")
+    if abs(width) <= tol:
+        raise ConfigError(f"bbox {tuple(bbox)!r} is empty: lon0 and lon1 are one meridian")
+    if width < 0:  # lon1 west of lon0: the box crosses the dateline (170 .. -170)
+        width += 360.0
+    shifted = b[0] + np.mod(lon - b[0] + tol, 360.0) - tol
+    return np.array([b[0], b[0] + width, b[2], b[3]]), shifted
 
 
 def _find_dim(da: Any, names: tuple[str, ...], standard_name: str, units: tuple[str, ...]) -> str:
@@ -636,20 +748,18 @@ def _read_variable(
     ysel = np.arange(sy.size)
     if bbox is not None:
         b = np.asarray(bbox, dtype=float)
-        if b.shape != (4,) or not np.all(np.isfinite(b)) or b[0] >= b[1] or b[2] >= b[3]:
+        geo = kind == "geographic"
+        if (b.shape != (4,) or not np.all(np.isfinite(b)) or b[2] >= b[3]
+                or (not geo and b[0] >= b[1])):
             raise ConfigError(
                 f"bbox must be (xmin, xmax, ymin, ymax) with xmin < xmax and ymin < ymax, got "
-                f"{bbox!r} (a bbox across the antimeridian is not supported: use 0..360 "
-                f"longitudes)"
+                f"{bbox!r}"
             )
-        if kind == "geographic":
-            if b[0] < 0 and sx.max() > 180:
-                sx = np.where(sx > 180, sx - 360, sx)
-            elif b[1] > 180 and sx.min() < 0:
-                sx = np.where(sx < 0, sx + 360, sx)
+        tol = 1e-6 * max(1.0, float(np.abs(b).max()))
+        if geo:
+            b, sx = _wrap_lon_box(b, sx, bbox, tol)
         else:
             b = b * scale
-        tol = 1e-6 * max(1.0, float(np.abs(b).max()))
         xsel = np.flatnonzero((sx >= b[0] - tol) & (sx <= b[1] + tol))
         ysel = np.flatnonzero((sy >= b[2] - tol) & (sy <= b[3] + tol))
         if xsel.size < 2 or ysel.size < 2:
@@ -694,7 +804,8 @@ def _read_variable(
     else:
         raise DataError(
             f"{path} has no time axis, no scalar time coordinate and no time_coverage_start/"
-            f"time_coverage_end attributes; pass times=[...] (one per file)"
+            f"time_coverage_end attributes; pass times=[...] (one per file), or survey it as "
+            f"a static field held constant in time (--static DAYS, static_span=)"
         )
     units = str(da.attrs.get("units", ""))
     return kind, sx, sy, vals, tvals, units

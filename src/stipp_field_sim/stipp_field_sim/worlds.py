@@ -34,6 +34,7 @@ __all__ = [
     "land_mask_source",
     "land_mask_spec",
     "make_world",
+    "place_fleet_starts",
     "place_start",
     "scenario_name",
 ]
@@ -71,7 +72,10 @@ class RasterSource:
         end: Last time kept (ISO date), None for the last raster.
         time_spacing: Override of the rasters' spacing [days] (a wrong time axis).
         resample: Resample the rasters onto this step [days].
-        static: Hold a single raster constant over this span [days].
+        static: Hold a single raster constant over this span [days] (also a file with no
+            time axis).
+        fill_value: One more fill sentinel of the variable (undeclared in the file) [physical
+            units]; the common ones (-999, -9999, -32768, 9.96921e36) are missing data anyway.
     """
 
     path: str
@@ -82,6 +86,7 @@ class RasterSource:
     time_spacing: float | None = None
     resample: float | None = None
     static: float | None = None
+    fill_value: float | None = None
 
     @classmethod
     def from_mapping(cls, m: dict[str, Any], base_dir: Path | None = None) -> RasterSource:
@@ -91,7 +96,7 @@ class RasterSource:
             ConfigError: On unknown keys, a missing path or variable, or a bad bbox.
         """
         known = {"path", "variable", "bbox", "start", "end", "time_spacing", "resample",
-                 "static"}
+                 "static", "fill_value"}
         unknown = sorted(set(m) - known)
         if unknown:
             raise ConfigError(f"netcdf: unknown keys {unknown}; known: {sorted(known)}")
@@ -106,7 +111,7 @@ class RasterSource:
                 raise ConfigError(f"netcdf: bbox must be [lon0, lon1, lat0, lat1], got {bbox!r}")
             bbox = tuple(float(v) for v in bbox)
         opt = {k: (None if m.get(k) is None else float(m[k]))
-               for k in ("time_spacing", "resample", "static")}
+               for k in ("time_spacing", "resample", "static", "fill_value")}
         return cls(str(path), str(m["variable"]), bbox,  # type: ignore[arg-type]
                    None if m.get("start") is None else str(m["start"]),
                    None if m.get("end") is None else str(m["end"]), **opt)
@@ -168,11 +173,13 @@ def _raster_of_parameters(values: Mapping[str, Any]) -> RasterSource:
     def opt(name: str) -> float | None:
         return values[name] if values[name] > 0 else None
 
+    fill = float(values.get("fill_value", math.nan))
     return RasterSource(
         values["netcdf"], values["variable"],
         None if math.isnan(bbox[0]) else tuple(bbox),  # type: ignore[arg-type]
         values["start_date"] or None, values["end_date"] or None,
-        opt("time_spacing_days"), opt("resample_days"), opt("static_days"))
+        opt("time_spacing_days"), opt("resample_days"), opt("static_days"),
+        None if math.isnan(fill) else fill)
 
 
 def make_world(spec: WorldSpec) -> ScalarField:
@@ -213,7 +220,7 @@ def make_world(spec: WorldSpec) -> ScalarField:
     r = spec.raster
     field = OceanField.from_netcdf(
         r.path, r.variable, bbox=r.bbox, time_step=r.resample, start=r.start, end=r.end,
-        time_spacing=r.time_spacing, static_span=r.static)
+        time_spacing=r.time_spacing, static_span=r.static, fill_value=r.fill_value)
     if spec.t_max is not None and spec.t_max > field.t_range[1] + _EPS:
         raise ConfigError(
             f"t_max {spec.t_max:g} days is beyond the data of {r.path}, which end at "
@@ -222,33 +229,46 @@ def make_world(spec: WorldSpec) -> ScalarField:
 
 
 def land_mask_spec(source: RasterSource) -> str:
-    """The ``land_mask`` node parameter of ``source``: ``netcdf:PATH#VARIABLE[@bbox]``."""
+    """The ``land_mask`` node parameter of ``source``: ``netcdf:PATH#VARIABLE[@bbox][!FILL]``.
+
+    ``!FILL`` carries the raster's extra fill sentinel (``--fill-value``), so the planners'
+    land is the simulator's.
+    """
     spec = f"netcdf:{Path(source.path).resolve()}#{source.variable}"
     if source.bbox is not None:
         spec += "@" + ",".join(f"{v:.12g}" for v in source.bbox)
+    if source.fill_value is not None:
+        spec += f"!{source.fill_value:.17g}"
     return spec
 
 
 def land_mask_source(spec: str) -> RasterSource:
-    """Parse :func:`land_mask_spec`'s ``netcdf:PATH#VARIABLE[@LON0,LON1,LAT0,LAT1]``.
+    """Parse :func:`land_mask_spec`'s ``netcdf:PATH#VARIABLE[@LON0,LON1,LAT0,LAT1][!FILL]``.
 
-    Only the file, the variable and the bbox matter for the land (cells NaN at every time).
+    Only the file, the variable, the bbox and the fill sentinel matter for the land (cells
+    NaN at every time).
 
     Raises:
         InvalidInputError: If the spec is malformed.
     """
     body = spec[len("netcdf:"):] if spec.startswith("netcdf:") else ""
     path, sep, rest = body.rpartition("#")
+    rest, bang, fill_text = rest.partition("!")
     var, _, box = rest.partition("@")
     try:
         bbox = tuple(float(v) for v in box.split(",")) if box else None
     except ValueError:
         bbox = ()
-    if not (sep and path and var) or (bbox is not None and len(bbox) != 4):
+    try:
+        fill = float(fill_text) if bang else None
+    except ValueError:
+        fill = math.nan
+    if (not (sep and path and var) or (bbox is not None and len(bbox) != 4)
+            or (fill is not None and not math.isfinite(fill))):
         raise InvalidInputError(
-            f"land_mask {spec!r} must read netcdf:PATH#VARIABLE or "
-            f"netcdf:PATH#VARIABLE@LON0,LON1,LAT0,LAT1")
-    return RasterSource(path, var, bbox)  # type: ignore[arg-type]
+            f"land_mask {spec!r} must read netcdf:PATH#VARIABLE, "
+            f"netcdf:PATH#VARIABLE@LON0,LON1,LAT0,LAT1 and optionally !FILL at the end")
+    return RasterSource(path, var, bbox, fill_value=fill)  # type: ignore[arg-type]
 
 
 def place_start(
@@ -274,8 +294,9 @@ def place_start(
         is_valid: The planners' water predicate for the default start (e.g. their buffered
             water), or ``None`` for the field's.
         clearance: Distance a given start must keep from land [map units].
-        default_clearance: Clearance of a default start moved off land [map units]; ``None``:
-            twice ``is_valid.buffer`` (half a step for the planners' quarter-step buffer).
+        default_clearance: Clearance of a default start moved off land, and of the valid
+            start an error suggests [map units]; ``None``: twice ``is_valid.buffer`` (half a
+            step for the planners' quarter-step buffer).
         unit: Unit written after coordinates in messages (e.g. ``" km"``).
         hint: How to ask for the nearest valid start, formatted with ``x`` and ``y``.
 
@@ -284,20 +305,23 @@ def place_start(
 
     Raises:
         OutOfDomainError: If the given start is outside the domain, on land or closer than
-            ``clearance`` to it; the message names the nearest valid start.
+            ``clearance`` to it; the message names the nearest valid start: ``clearance`` and
+            ``default_clearance`` clear of land and accepted by ``is_valid``, so a survey
+            from it can plan (issue 25: one on the coast was inside the planners' buffer).
     """
     from stipp_field_sim.field import nearest_valid_point
 
     b = field.bounds
     cx, cy = 0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3])
+    buffered = (2.0 * float(getattr(is_valid, "buffer", 0.0)) if default_clearance is None
+                else float(default_clearance))
     if start is not None and math.isnan(start[0]) and math.isnan(start[1]):
         start = None
     if start is None:
         water = is_valid if is_valid is not None else field.is_valid
         if bool(water(cx, cy)):
             return (cx, cy), f"({cx:.2f}, {cy:.2f}){unit} (derived: the domain centre)"
-        clear = (2.0 * float(getattr(is_valid, "buffer", 0.0)) if default_clearance is None
-                 else float(default_clearance))
+        clear = buffered
         x, y = nearest_valid_point(field, cx, cy, clearance=clear)
         return (x, y), (f"({x:.2f}, {y:.2f}){unit} (derived: the water nearest the centre "
                         f"({cx:.2f}, {cy:.2f}) that is {clear:.3g}{unit}, half a step, clear "
@@ -310,7 +334,7 @@ def place_start(
         nx, ny = nearest_valid_point(field, x, y, clearance=clearance)
         ok = math.hypot(nx - x, ny - y) <= 0.5 * field.cell_size
     if not ok:
-        nx, ny = nearest_valid_point(field, x, y, clearance=max(clearance, 0.0))
+        nx, ny = _suggested_start(field, x, y, max(clearance, buffered, 0.0), is_valid)
         what = ("outside the domain " + str(tuple(round(v, 2) for v in b)) if not inside
                 else "on land" if not field.is_valid(x, y)
                 else f"closer than the clearance {clearance:g}{unit} to land")
@@ -318,3 +342,64 @@ def place_start(
             f"start ({x:g}, {y:g}){unit} is {what}; the nearest valid start is "
             f"({nx:.2f}, {ny:.2f}){unit} ({hint.format(x=nx, y=ny)})")
     return (x, y), f"({x:.2f}, {y:.2f}){unit} (given)"
+
+
+def _suggested_start(field: ScalarField, x: float, y: float, clearance: float,
+                     is_valid: Callable[[float, float], bool] | None) -> tuple[float, float]:
+    """The water nearest ``(x, y)`` that is ``clearance`` clear of land and ``is_valid``.
+
+    The clearance grows by half until ``is_valid`` (the planners' buffered water) accepts the
+    point, so the start an error names is one the planners can plan from.
+    """
+    from stipp_field_sim.field import nearest_valid_point
+
+    clear = clearance
+    for _ in range(8):
+        nx, ny = nearest_valid_point(field, x, y, clearance=clear)
+        if is_valid is None or bool(is_valid(nx, ny)):
+            return nx, ny
+        clear = 1.5 * clear if clear > 0 else 0.5 * field.cell_size
+    return nx, ny
+
+
+def place_fleet_starts(
+    field: ScalarField,
+    n: int,
+    *,
+    is_valid: Callable[[float, float], bool] | None = None,
+    default_clearance: float | None = None,
+) -> list[tuple[float, float]]:
+    """Where the ``n`` vehicles of a fleet start: on a circle round the centre, off land.
+
+    Vehicle ``i`` starts at :func:`~stipp_field_sim.fleet_starts.circle_starts`' point ``i``
+    if ``is_valid`` (the field's own ``is_valid`` if ``None``) accepts it, else at the water
+    nearest it that is ``default_clearance`` clear of land and accepted by ``is_valid`` (as
+    :func:`place_start` moves a start). Used by ``field_sim robots:=N`` and ``survey --robots N``
+    alike, so a raster with land is surveyed from the same starts by both.
+
+    Args:
+        field: The world.
+        n: Number of vehicles (``>= 1``).
+        is_valid: The planners' water predicate, or ``None``.
+        default_clearance: Clearance of a start moved off land [map units]; ``None``: twice
+            ``is_valid.buffer``.
+
+    Returns:
+        ``n`` starts ``(x, y)`` [map units].
+
+    Raises:
+        InvalidInputError: If ``n < 1``.
+        OutOfDomainError: If the domain has no water clear enough.
+    """
+    from stipp_field_sim.fleet_starts import circle_starts
+
+    water = is_valid if is_valid is not None else field.is_valid
+    clear = (2.0 * float(getattr(is_valid, "buffer", 0.0)) if default_clearance is None
+             else float(default_clearance))
+    out = []
+    for x, y in circle_starts(field.bounds, n):
+        x, y = float(x), float(y)
+        if not bool(water(x, y)):
+            x, y = _suggested_start(field, x, y, clear, is_valid)
+        out.append((x, y))
+    return out

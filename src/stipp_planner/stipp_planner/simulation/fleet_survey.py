@@ -11,7 +11,8 @@ Rules (written here once so the CLI, the benchmark and the experiments agree):
   ``default_rng(seed)`` as in ``survey``.
 * Starts: one vehicle starts where ``survey`` does (``config.start`` or the domain centre);
   ``N > 1`` vehicles start on a circle of radius a quarter of the shorter side around the
-  centre (:func:`~stipp_planner.simulation.fleet.circle_starts`); coverage patterns start at
+  centre (:func:`~stipp_planner.simulation.fleet.circle_starts`), each moved off a raster's land
+  (:func:`stipp_field_sim.worlds.place_fleet_starts`); coverage patterns start at
   their phase points (:mod:`~stipp_planner.planning.fleet_coverage`).
 * Minimum separation: by default 5 % of the shorter domain side (25 map units on the paper's
   500 x 500 domain), enforced by the coordinated planners only.
@@ -31,7 +32,7 @@ from stipp_planner.planning.fleet_coverage import fleet_coverage_planners
 from stipp_planner.planning.fleet_rules import vehicle_seed
 from stipp_planner.planning.planners import INFORMED_PLANNERS, make_planner
 from stipp_planner.planning.safe_water import water_predicate
-from stipp_planner.simulation.fleet import FleetResult, circle_starts, survey_loop
+from stipp_planner.simulation.fleet import FleetResult, survey_loop
 from stipp_planner.simulation.simulated_survey import START_WORDING
 from stipp_planner.simulation.survey_summary import final_map_metrics, summary
 
@@ -72,7 +73,7 @@ def run_fleet(
         InvalidInputError: On ``robots < 1``, an unknown planner, or starts given to a
             coverage fleet.
     """
-    from stipp_field_sim.worlds import WorldSpec, make_world, place_start
+    from stipp_field_sim.worlds import WorldSpec, make_world, place_fleet_starts, place_start
 
     if isinstance(robots, bool) or not isinstance(robots, int) or robots < 1:
         raise InvalidInputError(f"robots must be an int >= 1, got {robots!r}")
@@ -99,8 +100,9 @@ def run_fleet(
                 start, _ = place_start(field_, config.start, is_valid=is_valid,
                                        **START_WORDING)
                 starts = np.array([start], dtype=float)
-            else:
-                starts = circle_starts(bounds, robots)
+            else:  # on a circle round the centre, moved off land (a raster's)
+                starts = np.array(place_fleet_starts(field_, robots, is_valid=is_valid),
+                                  dtype=float)
     else:
         raise InvalidInputError(
             f"planner must be one of {list(INFORMED_PLANNERS + COVERAGE_PATTERNS)}, got "

@@ -15,7 +15,8 @@ kept clear by the tree planners and routed around by the coverage patterns.
 With ``--robots N`` a fleet of N vehicles surveys the field on one map
 (:mod:`~stipp_planner.simulation.fleet`, :mod:`~stipp_planner.simulation.fleet_survey`): the JSON
 has the same metrics for the fleet's pooled samples plus a ``robots`` list with each vehicle's
-``n_samples`` and ``path_length``.
+``n_samples`` and ``path_length``. With ``--netcdf`` too, the fleet surveys the raster with the
+settings derived for one vehicle, its starts moved off land.
 
 A survey that ends before ``t_max`` (no plan found, the distance budget) says why on stderr,
 in the log and in ``--json`` (``stop``, ``stop_detail``); the command exits 3 when no plan was
@@ -28,8 +29,8 @@ Usage::
     survey --netcdf FILE --variable NAME [--bbox LON0 LON1 LAT0 LAT1] [--start DATE]
            [--t-max DAYS] [--sampling-interval DAYS] [--speed KM_PER_DAY]
            [--lengthscales LS_KM LT_DAYS | --fit] [--start-xy X Y] [--time-spacing DAYS]
-           [--resample DAYS] [--static DAYS] [--clearance KM] [--planner P] [--json OUT]
-           [--write-params YAML]
+           [--resample DAYS] [--static DAYS] [--fill-value V] [--clearance KM] [--planner P]
+           [--robots N] [--json OUT] [--write-params YAML]
 """
 
 from __future__ import annotations
@@ -136,7 +137,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="print only the final summary line")
     f = p.add_argument_group("a fleet (--robots)")
     f.add_argument("--robots", type=int, default=None, metavar="N",
-                   help="survey with N vehicles on one map (advection field only)")
+                   help="survey with N vehicles on one map (the advection field or, with "
+                   "--netcdf, your raster)")
     f.add_argument("--coordination", choices=("sequential", "independent"),
                    default="sequential",
                    help="sequential: each planner conditions on the others' plans (default); "
@@ -175,7 +177,11 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--resample", type=float, default=None, metavar="DAYS",
                    help="resample the rasters in time onto this step")
     r.add_argument("--static", type=float, default=None, metavar="DAYS",
-                   help="a single raster: hold it constant over this span")
+                   help="a single raster, or a file with no time axis: hold it constant over "
+                   "this span")
+    r.add_argument("--fill-value", type=float, default=None, metavar="V",
+                   help="one more fill sentinel of the variable, missing data (the file's "
+                   "_FillValue / missing_value and -999, -9999, -32768, 9.96921e36 are anyway)")
     r.add_argument("--write-params", type=Path, default=None, metavar="YAML",
                    help="write a ROS 2 params file that runs the node graph on these settings")
     return p
@@ -190,7 +196,7 @@ def _raster_setup(args: argparse.Namespace, config: PlannerConfig) -> tuple[Any,
         raise ConfigError("--netcdf needs --variable NAME (the data variable to survey)")
     source = RasterSource(
         str(args.netcdf), args.variable, None if args.bbox is None else tuple(args.bbox),
-        args.start, args.end, args.time_spacing, args.resample, args.static)
+        args.start, args.end, args.time_spacing, args.resample, args.static, args.fill_value)
     tic = time.perf_counter()
     field_ = make_world(WorldSpec("netcdf", raster=source))
     load_s = time.perf_counter() - tic
@@ -236,7 +242,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     raster_options = [k for k in (
         "variable", "bbox", "start", "end", "t_max", "sampling_interval", "speed",
-        "lengthscales", "start_xy", "time_spacing", "resample", "static", "write_params")
+        "lengthscales", "start_xy", "time_spacing", "resample", "static", "fill_value",
+        "write_params")
         if getattr(args, k) is not None] + (["clearance"] if args.clearance else [])
     if args.netcdf is None and raster_options:
         print(f"survey: error: the raster options need --netcdf PATH (got "
@@ -244,8 +251,9 @@ def main(argv: Sequence[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     if args.robots is not None:
-        if args.netcdf is not None:
-            print("survey: error: --robots is not supported with --netcdf yet", file=sys.stderr)
+        if args.netcdf is not None and args.write_params is not None:
+            print("survey: error: --write-params writes one vehicle's node graph; drop it or "
+                  "--robots", file=sys.stderr)
             return 2
         return _main_fleet(args)
     field_ = None
@@ -343,13 +351,20 @@ def _main_fleet(args: argparse.Namespace) -> int:
     from stipp_planner.simulation.fleet_survey import fleet_summary, run_fleet
 
     wall = time.perf_counter()
+    field_ = None
     try:
         config = _planner_config(args)
+        if args.netcdf is not None:
+            field_, config, _ = _raster_setup(args, config)
         tic = time.perf_counter()
         result, metrics = run_fleet(args.planner, config, args.seed, args.robots,
                                     coordination=args.coordination,
-                                    min_separation=args.min_separation)
+                                    min_separation=args.min_separation, field_=field_)
         survey_s = time.perf_counter() - tic
+        if field_ is not None:
+            from stipp_planner.simulation.raster_survey import map_metrics
+
+            metrics = {**metrics, **map_metrics(result.as_survey_result(), field_, config)}
     except StippError as exc:
         print(f"survey: error: {exc}", file=sys.stderr)
         return 2
