@@ -162,3 +162,21 @@ def test_a_file_with_no_time_at_all_is_a_static_field_when_asked(tmp_path: Path)
     assert f.value(0.0, 0.0, 21.0) == pytest.approx(200.0 + 100.0)
     g = OceanField.from_netcdf(path, "v", static_span=7.0, start="2024-03-01")
     assert g.time_origin == np.datetime64("2024-03-01", "ns") and g.t_range == (0.0, 7.0)
+
+
+def test_the_broken_oc_cci_copy_is_refused_and_time_spacing_repairs_it(tmp_path: Path) -> None:
+    # The measured case of issue 25: the real file with its 300 months written as 1 ... 300 s.
+    from stipp_testing import data_file
+
+    with xr.open_dataset(data_file("oc-cci-chlor_a-oahu-monthly.nc"),
+                         decode_times=False) as ds:
+        ds = ds.load()
+    ds["time"] = ("time", np.arange(1.0, 301.0), {"units": "seconds since 1970-01-01",
+                                                  "standard_name": "time"})
+    broken = tmp_path / "oc-cci-seconds.nc"
+    ds.to_netcdf(broken)
+    with pytest.raises(DataError, match=r"its 300 rasters are 1 s apart \(span 299 s"):
+        OceanField.from_netcdf(broken, "chlor_a")
+    f = OceanField.from_netcdf(broken, "chlor_a", time_spacing=30.44)
+    assert f.times.size == 300 and int(f.land.sum()) == 45
+    assert f.t_range[1] == pytest.approx(299 * 30.44)
