@@ -180,3 +180,12 @@ def test_the_broken_oc_cci_copy_is_refused_and_time_spacing_repairs_it(tmp_path:
     f = OceanField.from_netcdf(broken, "chlor_a", time_spacing=30.44)
     assert f.times.size == 300 and int(f.land.sum()) == 45
     assert f.t_range[1] == pytest.approx(299 * 30.44)
+
+
+def test_a_static_variable_named_t_is_not_taken_for_a_time_axis(tmp_path: Path) -> None:
+    lon = np.arange(200.0, 203.1, 1.0)
+    path = write(tmp_path / "temp.nc", linear(1, lon)[0], lon)
+    with xr.open_dataset(path) as ds:
+        ds.load().rename({"v": "t"}).to_netcdf(tmp_path / "t.nc")
+    f = OceanField.from_netcdf(tmp_path / "t.nc", "t", standardise=False, static_span=5.0)
+    assert f.t_range == (0.0, 5.0) and f.value(0.0, 0.0, 2.0) == pytest.approx(300.0)

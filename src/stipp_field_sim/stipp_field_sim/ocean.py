@@ -576,7 +576,7 @@ def _check_time_spacing(tall: np.ndarray, meta: dict[str, str], path: Path,
 
 def _has_time(ds: Any) -> bool:
     """Whether a dataset says when its rasters are (a time variable or coverage attributes)."""
-    return any(n in ds.variables for n in _TIME_NAMES) or (
+    return any(n in ds.coords or n in ds.dims for n in _TIME_NAMES) or (
         "time_coverage_start" in ds.attrs and "time_coverage_end" in ds.attrs)
 
 
