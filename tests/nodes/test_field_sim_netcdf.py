@@ -7,6 +7,8 @@ the pure start rule of the node.
 from __future__ import annotations
 
 import math
+import re
+import time
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +17,7 @@ from cf_files import LAT, write_cf
 from node_harness import start_node, write_params
 
 from stipp_contract.errors import OutOfDomainError
-from stipp_field_sim.worlds import WorldSpec, make_world, place_start
+from stipp_field_sim.worlds import WorldSpec, make_world, place_fleet_starts, place_start
 
 pytestmark = pytest.mark.ros
 
@@ -106,3 +108,31 @@ def test_the_fill_value_parameter_is_missing_data(tmp_path: Path) -> None:
     field = make_world(WorldSpec.from_parameters(values(path, fill_value=555.0)))
     assert field.land[:, 0].all() and int(field.land.sum()) == LAT.size
     assert not make_world(WorldSpec.from_parameters(values(path, fill_value=math.nan))).land.any()
+
+
+def test_field_sim_moves_a_fleet_start_off_the_island(tmp_path: Path) -> None:
+    # robots:=4 on the island: two of the circle's starts are on land (the node refused them
+    # with a FATAL); now each moves to water half a step clear, as survey --robots places them.
+    path = island_file(tmp_path)
+    field = make_world(WorldSpec.from_parameters(values(path)))
+    settings = {"scenario": "netcdf", "netcdf": str(path), "variable": "v", "max_speed": 10.0,
+                "sampling_interval": 1.0, "replanning_interval": 2.0, "clock_step": 0.5,
+                "t_max": 20.0, "robots": 4, "planner_wait_timeout": 60.0}
+    params = write_params(tmp_path / "fs.yaml", "field_sim", **settings)
+    proc = start_node("stipp_field_sim", "field_sim", tmp_path, "fs_fleet", params)
+    pattern = re.compile(r"robot_(\d)/?:? ?vehicle starts at \(([-\d.e+]+), ([-\d.e+]+)\)")
+    try:
+        for _ in range(120):  # up to 60 s for the world to load and be logged
+            out = proc.output()
+            if len(pattern.findall(out)) >= 4 or "FATAL" in out or not proc.alive():
+                break
+            time.sleep(0.5)
+    finally:
+        out = proc.output()
+        proc.interrupt()
+    assert "FATAL" not in out, out
+    starts = [(float(x), float(y)) for _, x, y in pattern.findall(out)]
+    assert len(starts) == 4, out
+    assert all(bool(field.is_valid(x, y)) for x, y in starts), starts
+    want = place_fleet_starts(field, 4, default_clearance=5.0)  # half a step: 10 km/d x 1 d
+    np.testing.assert_allclose(starts, want, rtol=1e-5)
