@@ -39,3 +39,16 @@ def test_batches_are_decoded_in_order_and_a_malformed_one_is_counted() -> None:
     assert inbox.received == 4
     assert [(m.x, t) for m, t in inbox.take(10)] == [(5.0, 1.0), (6.0, 1.0), (5.0, 3.0),
                                                      (6.0, 3.0)]
+
+
+def test_a_spent_budget_leaves_later_batches_queued_for_the_next_update() -> None:
+    inbox = SampleInbox()
+    for k in range(3):
+        inbox.put_batch(serialize_message(SampleArray(samples=[sample(float(k))])), float(k))
+    # A zero budget still decodes one batch per call, so a queue always drains.
+    assert inbox.unpack(decode_sample_array, budget_s=0.0) == []
+    assert inbox.batches_queued == 2 and inbox.received == 1 and inbox.unpack_seconds >= 0.0
+    inbox.unpack(decode_sample_array, budget_s=0.0)
+    inbox.unpack(decode_sample_array)
+    assert inbox.batches_queued == 0
+    assert [(m.x, t) for m, t in inbox.take(10)] == [(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)]

@@ -3,15 +3,19 @@
 The mapper's subscription callbacks only queue (``nodes/mapper_node.py``): a sample with its
 arrival time [s, monotonic], a ``sample_batches`` message still serialized. Every update the
 node decodes the batches (:meth:`SampleInbox.unpack`, a malformed one is counted and reported)
-and admits at most a bounded number of samples (:meth:`SampleInbox.take`), so one huge burst
-is spread across updates and the timers keep running. ``received`` counts every sample put in,
-for the ``/diagnostics`` balance (received = accepted + rejections + held + inbox).
+within a time budget and admits at most a bounded number of samples (:meth:`SampleInbox.take`),
+so one huge burst is spread across updates and the timers keep running: batches left over are
+decoded in later updates, and an update whose decoding used its budget admits fewer
+(:attr:`SampleInbox.unpack_seconds`; a 100,000-sample batch takes about 0.5 s to decode here).
+``received`` counts every sample put in, for the ``/diagnostics`` balance
+(received = accepted + rejections + held + inbox).
 
 Pure (no rclpy): the node passes the decoder.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -33,6 +37,7 @@ class SampleInbox:
         self._batches: list[tuple[bytes, float]] = []
         self.received = 0
         self.bad_batches = 0
+        self.unpack_seconds = 0.0
 
     def __len__(self) -> int:
         return len(self._samples)
@@ -52,26 +57,32 @@ class SampleInbox:
         """A serialized ``stipp_msgs/SampleArray`` that arrived at ``arrived`` [s, monotonic]."""
         self._batches.append((raw, arrived))
 
-    def unpack(self, decode: Callable[[bytes], list[Any]]) -> list[InvalidInputError]:
-        """Decode the queued batches into the inbox.
+    def unpack(self, decode: Callable[[bytes], list[Any]],
+               budget_s: float = float("inf")) -> list[InvalidInputError]:
+        """Decode queued batches into the inbox, oldest first, until ``budget_s`` is spent.
 
         Args:
             decode: Serialized batch -> its samples; raises :class:`InvalidInputError` on a
                 malformed one.
+            budget_s: Wall time [s] after which no further batch is started (the one under
+                way is finished: a batch decodes whole or not at all; at least one is decoded
+                per call); the rest stay queued. The time taken is :attr:`unpack_seconds`.
 
         Returns:
             The problem of each batch that could not be decoded (counted in ``bad_batches``).
         """
-        batches, self._batches = self._batches, []
+        start = time.perf_counter()
         problems = []
-        for raw, arrived in batches:
+        while self._batches:
+            raw, arrived = self._batches.pop(0)
             try:
-                samples = decode(raw)
+                self.put(decode(raw), arrived)
             except InvalidInputError as exc:
                 self.bad_batches += 1
                 problems.append(exc)
-                continue
-            self.put(samples, arrived)
+            if time.perf_counter() - start >= budget_s:
+                break
+        self.unpack_seconds = time.perf_counter() - start
         return problems
 
     def take(self, limit: int) -> list[tuple[Any, float]]:
