@@ -55,7 +55,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from typing import Any
 
 import numpy as np
@@ -74,11 +73,9 @@ from stipp_msgs.msg import GPHyperparameters as HyperMsg
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_msgs.srv import QueryPosterior
 from stipp_planner.errors import ConfigError, InvalidInputError, StippError
-from stipp_planner.gp.admission import add_each
 from stipp_planner.gp.bounded import BoundedSpatioTemporalGP
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
-from stipp_planner.gp.intake import IntakeSizer
 from stipp_planner.gp.posterior import SpatioTemporalGP
 from stipp_planner.nodes.accepted_samples import AcceptedSamples
 from stipp_planner.nodes.common import (
@@ -94,6 +91,7 @@ from stipp_planner.nodes.common import (
 )
 from stipp_planner.nodes.free_space import free_space
 from stipp_planner.nodes.geo_frame import GeoFrame
+from stipp_planner.nodes.gp_feed import GPFeed
 from stipp_planner.nodes.health_levels import HealthLevels, Vitals
 from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.map_view import MapView
@@ -217,8 +215,8 @@ class MapperNode(ManagedNode):
         self._guard = CallbackGuard(self.get_logger())
         self._posterior_skipped = 0
         self._health = HealthLevels()
-        self._gp_pieces = 0  # blocks appended to the GP
-        self._intake = IntakeSizer(values["max_memory_mb"], values["grid_nx"] * values["grid_ny"])
+        # Admitted samples on their way into the GP, in pieces that fit (nodes.gp_feed).
+        self._feed = GPFeed(values["max_memory_mb"], values["grid_nx"] * values["grid_ny"])
 
         self._land = self._geo.within_area(land_mask(values["land_mask"]))
         self._map_msg: Any = None
@@ -232,14 +230,8 @@ class MapperNode(ManagedNode):
         self._gp = self._new_gp(self._hyper)
         self._gp_key = self._model_key()
         self._inbox = SampleInbox()  # received (and batches undecoded), not yet admitted
-        self._pending: list[tuple[SampleMsg, float]] = []  # admitted, not yet in the GP
-        self._newest_stamp = -math.inf  # ROS time of the newest sample in the GP [s]
         self._params_changed = False
-        self._next_progress_log = 0.0
         self._next_reject_log = 0.0
-        self._latency = deque(maxlen=10_000)  # arrival -> in the GP [s]
-        self._compute = deque(maxlen=10_000)  # block update time per sample [s]
-        self._t_cut = -math.inf
         self._early = EarlySamples()
         self._ahead = SamplesAheadOfClock(_CLOCK_LAG_HORIZON)
         self._on_sim_time = bool(values["use_sim_time"])
@@ -445,15 +437,7 @@ class MapperNode(ManagedNode):
                 self._next_reject_log = time.monotonic() + 5.0
                 self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}")
             return
-        self._pending.append((msg, time.monotonic() if arrived is None else arrived))
-
-    def _arrays(self, msgs: list[SampleMsg]) -> tuple[np.ndarray, np.ndarray, Any]:
-        cols = np.array([(m.x, m.y, ros_io.stamp_to_seconds(m.header.stamp), m.value,
-                          m.noise_variance) for m in msgs], dtype=float).reshape(-1, 5)
-        X = cols[:, :3].copy()  # noqa: N806
-        X[:, 2] -= self._gate.mission_start
-        noise = cols[:, 4].copy() if self.get_parameter("use_sample_noise").value else None
-        return X, cols[:, 3].copy(), noise
+        self._feed.pending.append((msg, time.monotonic() if arrived is None else arrived))
 
     def _update(self) -> None:
         """Admit the received samples and append the accepted ones to the GP in one block."""
@@ -479,87 +463,12 @@ class MapperNode(ManagedNode):
                 f"use_sim_time is true but /clock has not run for "
                 f"{self._early.overdue() + self._early.max_wait:.0f} s: holding "
                 f"{len(self._early)} samples until it does", throttle_duration_sec=10.0)
-        if not self._pending:
+        if not self._feed.pending:
             return
-        queued, n_before = self._take_piece(), self._gp.n_observations
-        if not queued:
-            return
-        batch = [m for m, _ in queued]
-        tic = time.monotonic()
-        X, y, noise = self._arrays(batch)  # noqa: N806
-        try:
-            refused = add_each(self._gp, X, y, noise)
-        except MemoryError:  # the estimate was short: put the piece back, take smaller ones
-            self._pending = queued + self._pending
-            self._intake.max_piece = max(1, len(queued) // 2)
-            self.get_logger().error(f"no memory to add {len(queued)} samples to the GP; "
-                                    f"retrying in pieces of {self._intake.max_piece}")
-            return
-        self._intake.took(n_before, len(queued), time.monotonic() - tic)
-        self._gp_pieces += 1
-        if refused:  # one poison sample must not cost the others their place in the map
-            self._gate.refuse(len(refused))
-            self.get_logger().error(
-                f"the GP refused {len(refused)} of {len(batch)} samples, counted as "
-                f"gp_refused (first: {refused[0][1]})", throttle_duration_sec=5.0)
-            bad = {i for i, _ in refused}
-            keep = [i for i in range(len(queued)) if i not in bad]
-            queued = [queued[i] for i in keep]
-            batch = [m for m, _ in queued]
-            X = X[keep]  # noqa: N806
-            if not batch:
-                return
-        done = time.monotonic()
-        first = not self._latency  # nothing reached the GP before this batch
-        self._compute.extend([(done - tic) / len(batch)] * len(batch))
-        self._latency.extend(done - arrived for _, arrived in queued)
-        self._newest_stamp = max(self._newest_stamp,
-                                 float(X[:, 2].max()) + self._gate.mission_start)
-        self._accepted.extend(batch)
-        self._data_version += 1
-        # An operator replaying a bag or starting a robot wants to see data arrive.
-        n_gp = self._gate.counts["accepted"]
-        # rclpy's logger inspects the caller's frame (os.path.realpath) on every call, even a
-        # throttled one: at 100 updates/s that was a tenth of the mapper's time. Throttle here.
-        if first:
-            self.get_logger().info(f"first samples in the GP ({len(batch)})")
-        elif done >= self._next_progress_log:
-            self.get_logger().info(f"{n_gp} samples accepted so far")
-        if first or done >= self._next_progress_log:
-            self._next_progress_log = done + 10.0
-        cut = getattr(self._gp, "t_cut", -math.inf)
-        if cut > self._t_cut:  # bounded: keep only the window of raw samples and their keys
-            self._t_cut = cut
-            start = self._gate.mission_start
-            self._accepted.keep_from(cut + start)
-            self._gate.forget_before(cut + start)
-
-    def _take_piece(self) -> list[tuple[SampleMsg, float]]:
-        """The next piece of the queue that fits the memory bound and the time budget.
-
-        An exact GP as large as ``max_memory_mb`` allows refuses the rest (``over_memory_bound``,
-        counted and logged) instead of losing it (gp.intake).
-        """
-        gp, v = self._gp, self._values()
-        self._intake.max_memory_mb = v["max_memory_mb"]
-        self._intake.grid_cells = v["grid_nx"] * v["grid_ny"]
-        bounded = isinstance(gp, BoundedSpatioTemporalGP)
-        capacity = None if bounded else gp.factor_capacity
-        if capacity is not None:
-            room = self._intake.room(gp.n_observations, capacity)
-            if room < len(self._pending):
-                over = len(self._pending) - room
-                self._pending = self._pending[:room]
-                self._gate.refuse(over, "over_memory_bound")
-                self.get_logger().error(
-                    f"the exact GP holds {gp.n_observations} samples, the most max_memory_mb "
-                    f"{v['max_memory_mb']:g} allows: {over} refused (over_memory_bound); use "
-                    "bounded:=true for long missions or raise max_memory_mb",
-                    throttle_duration_sec=10.0)
-        k = self._intake.piece(len(self._pending), gp.n_observations, capacity,
-                               gp.policy.max_observations if bounded else None)
-        queued, self._pending = self._pending[:k], self._pending[k:]
-        return queued
+        v = self._values()
+        if self._feed.feed(self._gp, self._gate, self._accepted, v["use_sample_noise"],
+                           v["max_memory_mb"], v["grid_nx"] * v["grid_ny"], self.get_logger()):
+            self._data_version += 1
 
     # Outputs --------------------------------------------------------------------------
 
@@ -620,13 +529,13 @@ class MapperNode(ManagedNode):
         # Readings whose noise the exact GP's conditioning guard raised (gp.conditioning).
         counts["gp_conditioning_raised"] = getattr(self._gp, "conditioning_raised", 0)
         # How far the map is behind the stream (time in DDS queues and the inbox included).
-        counts["newest_sample_age_s"] = f"{self._now() - self._newest_stamp:.3f}"
+        counts["newest_sample_age_s"] = f"{self._now() - self._feed.newest_stamp:.3f}"
         counts["rejected_batches"] = self._inbox.bad_batches
         # accepted = samples_in_gp + pending after every callback (a test checks it); the
         # received but not yet admitted wait in the inbox (and undecoded batches).
-        counts["pending"] = len(self._pending)
+        counts["pending"] = len(self._feed.pending)
         counts["inbox"] = len(self._inbox)
-        counts["gp_pieces"] = self._gp_pieces
+        counts["gp_pieces"] = self._feed.pieces
         counts["callback_longest_ms"] = f"{1e3 * self._guard.longest:.1f}"
         counts["batches_queued"] = self._inbox.batches_queued
         counts["held_for_clock"] = len(self._early) + len(self._ahead)
@@ -635,8 +544,8 @@ class MapperNode(ManagedNode):
         counts["posterior_skipped_memory"] = self._posterior_skipped
         counts["map_view_skipped"] = self._view.skipped  # grids > map_view_max_cells
         counts.update(self._guard.diagnostics())
-        for key, values in (("update_latency_ms", self._latency),
-                            ("update_compute_ms_per_sample", self._compute)):
+        for key, values in (("update_latency_ms", self._feed.latency),
+                            ("update_compute_ms_per_sample", self._feed.compute)):
             p50, p99 = (np.percentile(values, [50, 99]) * 1e3 if values else (math.nan,) * 2)
             counts[f"{key}_p50"], counts[f"{key}_p99"] = f"{p50:.3f}", f"{p99:.3f}"
         if bounded:
