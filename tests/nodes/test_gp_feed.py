@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from stipp_testing import LogLines
 
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_planner.gp.bounded import BoundedPolicy, BoundedSpatioTemporalGP
@@ -17,22 +18,6 @@ from stipp_planner.nodes.gp_feed import GPFeed, sample_arrays
 
 HYPER = GPHyperparameters(spatial_lengthscale=30.0, temporal_lengthscale=20.0)
 START = 100.0  # mission start [s, ROS time]
-
-
-class Lines:
-    """Records what would be logged: (level, text)."""
-
-    def __init__(self) -> None:
-        self.lines: list[tuple[str, str]] = []
-
-    def info(self, text: str, **_kw: object) -> None:
-        self.lines.append(("info", text))
-
-    def warn(self, text: str, **_kw: object) -> None:
-        self.lines.append(("warn", text))
-
-    def error(self, text: str, **_kw: object) -> None:
-        self.lines.append(("error", text))
 
 
 def msg(x: float, t: float, value: float = 1.0, noise: float = 0.1) -> SampleMsg:
@@ -59,7 +44,8 @@ def test_sample_arrays_are_survey_time_inputs_with_or_without_their_noise() -> N
 
 
 def test_a_piece_goes_into_the_gp_the_store_and_the_statistics() -> None:
-    feed, gp, store, log = GPFeed(512.0, 625), SpatioTemporalGP(HYPER), AcceptedSamples(), Lines()
+    feed, gp, store = GPFeed(512.0, 625), SpatioTemporalGP(HYPER), AcceptedSamples()
+    log = LogLines()
     g = gate(3)
     for i in range(3):
         feed.pending.append((msg(10.0 * i, float(i)), 0.0))
@@ -74,7 +60,8 @@ def test_a_piece_goes_into_the_gp_the_store_and_the_statistics() -> None:
 
 
 def test_samples_the_gp_refuses_are_counted_and_only_they_are_dropped() -> None:
-    feed, gp, store, log = GPFeed(512.0, 625), SpatioTemporalGP(HYPER), AcceptedSamples(), Lines()
+    feed, gp, store = GPFeed(512.0, 625), SpatioTemporalGP(HYPER), AcceptedSamples()
+    log = LogLines()
     g = gate(3)
     feed.pending = [(msg(1.0, 1.0), 0.0), (msg(2.0, 1.0, value=math.nan), 0.0),
                     (msg(3.0, 1.0), 0.0)]
@@ -85,7 +72,8 @@ def test_samples_the_gp_refuses_are_counted_and_only_they_are_dropped() -> None:
 
 
 def test_an_exact_gp_at_the_memory_bound_refuses_the_rest_and_says_how_to_fix_it() -> None:
-    feed, gp, store, log = GPFeed(1e-3, 625), SpatioTemporalGP(HYPER), AcceptedSamples(), Lines()
+    feed, gp, store = GPFeed(1e-3, 625), SpatioTemporalGP(HYPER), AcceptedSamples()
+    log = LogLines()
     g = gate(5)
     feed.pending = [(msg(float(i), 1.0), 0.0) for i in range(5)]
     assert not feed.feed(gp, g, store, True, 1e-3, 625, log)
@@ -97,7 +85,7 @@ def test_an_exact_gp_at_the_memory_bound_refuses_the_rest_and_says_how_to_fix_it
 def test_a_bounded_gp_cut_also_cuts_the_store_and_the_duplicate_memory() -> None:
     policy = BoundedPolicy(epsilon=1e-3, merge_fraction=0.0, max_observations=1500)
     gp = BoundedSpatioTemporalGP(HYPER, policy)
-    feed, store, log = GPFeed(512.0, 625), AcceptedSamples(), Lines()
+    feed, store, log = GPFeed(512.0, 625), AcceptedSamples(), LogLines()
     g = gate(0)
     for t in (0.0, 1000.0):  # far apart in time: the first falls out of the window
         m = msg(10.0, t)

@@ -92,3 +92,24 @@ class Process:
 
     def __exit__(self, *exc: object) -> None:
         self.interrupt()
+
+
+class LogLines:
+    """A logger for objects that log through one (``info``, ``warn``, ``error``): the lines.
+
+    Attributes:
+        lines: ``(level, text)`` in order; rclpy's ``throttle_duration_sec`` is accepted and
+            not applied (every line is kept).
+    """
+
+    def __init__(self) -> None:
+        self.lines: list[tuple[str, str]] = []
+
+    def info(self, text: str, **_kw: object) -> None:
+        self.lines.append(("info", text))
+
+    def warn(self, text: str, **_kw: object) -> None:
+        self.lines.append(("warn", text))
+
+    def error(self, text: str, **_kw: object) -> None:
+        self.lines.append(("error", text))

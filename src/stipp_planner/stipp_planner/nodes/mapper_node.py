@@ -89,10 +89,11 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.diagnostics_summary import mapper_summary
 from stipp_planner.nodes.free_space import free_space
 from stipp_planner.nodes.geo_frame import GeoFrame
 from stipp_planner.nodes.gp_feed import GPFeed
-from stipp_planner.nodes.health_levels import HealthLevels, Vitals
+from stipp_planner.nodes.health_levels import HealthLevels
 from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.map_view import MapView
 from stipp_planner.nodes.mapper_parameters import (
@@ -519,51 +520,16 @@ class MapperNode(ManagedNode):
         self._pub_hyper.publish(hyperparameters_msg(self._hyper, self.get_clock().now().to_msg()))
 
     def _publish_diagnostics(self) -> None:
-        counts: dict[str, Any] = dict(self._gate.counts)
-        counts.update(self._geo.counts)
-        bounded = isinstance(self._gp, BoundedSpatioTemporalGP)
-        counts["samples_in_gp"] = self._gp.stats["absorbed"] if bounded else \
-            self._gp.n_observations
-        counts["gp_observations"] = self._gp.n_observations
-        counts["refit_failures"] = self._refit_failures
-        # Readings whose noise the exact GP's conditioning guard raised (gp.conditioning).
-        counts["gp_conditioning_raised"] = getattr(self._gp, "conditioning_raised", 0)
-        # How far the map is behind the stream (time in DDS queues and the inbox included).
-        counts["newest_sample_age_s"] = f"{self._now() - self._feed.newest_stamp:.3f}"
-        counts["rejected_batches"] = self._inbox.bad_batches
-        # accepted = samples_in_gp + pending after every callback (a test checks it); the
-        # received but not yet admitted wait in the inbox (and undecoded batches).
-        counts["pending"] = len(self._feed.pending)
-        counts["inbox"] = len(self._inbox)
-        counts["gp_pieces"] = self._feed.pieces
-        counts["callback_longest_ms"] = f"{1e3 * self._guard.longest:.1f}"
-        counts["batches_queued"] = self._inbox.batches_queued
-        counts["held_for_clock"] = len(self._early) + len(self._ahead)
-        # received = accepted + every rejection reason + held_for_clock + inbox (a test checks it)
-        counts["received"] = self._inbox.received
-        counts["posterior_skipped_memory"] = self._posterior_skipped
-        counts["map_view_skipped"] = self._view.skipped  # grids > map_view_max_cells
-        counts.update(self._guard.diagnostics())
-        for key, values in (("update_latency_ms", self._feed.latency),
-                            ("update_compute_ms_per_sample", self._feed.compute)):
-            p50, p99 = (np.percentile(values, [50, 99]) * 1e3 if values else (math.nan,) * 2)
-            counts[f"{key}_p50"], counts[f"{key}_p99"] = f"{p50:.3f}", f"{p99:.3f}"
-        if bounded:
-            for key, value in self._gp.summary().items():
-                counts[f"bounded_{key}"] = f"{value:.6g}" if isinstance(value, float) else value
+        counts, message, level = mapper_summary(
+            self._gate, self._gp, self._feed, self._inbox, self._guard, self._health,
+            geo_counts=self._geo.counts, held_for_clock=len(self._early) + len(self._ahead),
+            refit_failures=self._refit_failures, posterior_skipped=self._posterior_skipped,
+            map_view_skipped=self._view.skipped, wall=time.monotonic(), now=self._now(),
+            values=self._values())
         name = self.get_fully_qualified_name()
-        v = self._values()
-        n = self._gp.n_observations  # the Cholesky factor and the grid's cross-covariances
-        level, reasons = self._health.decide(time.monotonic(), Vitals(
-            received=self._gate.counts["accepted"] + self._gate.rejected,
-            rejected=self._gate.rejected, max_memory_mb=v["max_memory_mb"],
-            memory_mb=(8.0 * n * n + 24.0 * n * v["grid_nx"] * v["grid_ny"]) / 2**20))
-        self._pub_diag.publish(diagnostic_array(
-            f"{name}: samples", name, counts, self.get_clock().now().to_msg(),
-            "; ".join(reasons) or
-            f"{self._gate.counts['accepted']} accepted, {self._gate.rejected} rejected",
-            level=level,
-        ))
+        self._pub_diag.publish(diagnostic_array(f"{name}: samples", name, counts,
+                                                self.get_clock().now().to_msg(), message,
+                                                level=level))
 
     # Service --------------------------------------------------------------------------
 

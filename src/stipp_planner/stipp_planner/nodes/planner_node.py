@@ -81,10 +81,11 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.diagnostics_summary import PlannerState, planner_summary
 from stipp_planner.nodes.fleet_protocol import FleetArrivals, PlannerClaims, fleet_separation
 from stipp_planner.nodes.free_space import free_space
 from stipp_planner.nodes.geo_frame import GeoFrame
-from stipp_planner.nodes.health_levels import HealthLevels, Vitals
+from stipp_planner.nodes.health_levels import HealthLevels
 from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.mission_start import MissionStart
 from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_parameters
@@ -780,45 +781,23 @@ class PlannerNode(ManagedNode):
                          rivals or "one planner on waypoints again")
 
     def _publish_diagnostics(self) -> None:
-        counts: dict[str, Any] = dict(self._gate.counts)
-        counts.update(self._poses.counts)
-        counts.update(self._geo.counts)
-        counts["samples_in_training_set"] = len(self._samples)
-        counts["samples_trimmed"] = self._samples.trimmed
-        counts["samples_recovered_from_training_set"] = self._samples.recovered
-        counts["holding_last_plan"] = str(self._schedule.holding).lower()
-        counts["planning"] = str(self._job is not None).lower()
-        counts["waypoints_publishers"] = self.count_publishers(ros_io.TOPIC_WAYPOINTS)
-        counts["standby"] = str(self._standby).lower()
-        counts["received"] = self._received
-        counts["held_for_clock"] = len(self._early) + len(self._ahead)
-        if self._turns is not None:
-            counts["fleet_turns_skipped"] = self._turns.skipped_total
-            counts["fleet_silent"] = len(self._turns.silent)
-        counts.update(self._guard.diagnostics())
-        counts.update(self._goals.diagnostics())
-        holding = self._schedule.holding
-        message = ("holding the last plan: no samples" if holding else
-                   f"{self._gate.counts['accepted']} accepted, {self._gate.rejected} rejected")
         clock_problem = self._check_stamps()
-        counts["pose_stamps_far_from_clock"] = self._pose_clock.far
-        wall = time.monotonic()
-        health, reasons = self._health.decide(wall, Vitals(
-            received=self._gate.counts["accepted"] + self._gate.rejected,
-            rejected=self._gate.rejected, silence=self._schedule.silence(wall),
-            stale_timeout=self._param("stale_timeout"), mission_over=self._schedule.done,
-            plan_wall=self._last_plan_wall, max_wall_time=self._config.max_wall_time))
-        if reasons:
-            message = "; ".join(reasons)
-        if clock_problem:
-            message = clock_problem
-        if self._rivals:
-            message = self._rivals
-        self._pub_diag.publish(diagnostic_array(
-            f"{self.get_fully_qualified_name()}: samples", self.get_fully_qualified_name(),
-            counts, self.get_clock().now().to_msg(), message,
-            level=max(health, 1 if holding or self._rivals or clock_problem else 0),
-        ))
+        counts, message, level = planner_summary(
+            self._gate, self._samples, self._schedule, self._turns, self._health,
+            time.monotonic(), PlannerState(
+                planning=self._job is not None, standby=self._standby, rivals=self._rivals,
+                received=self._received, held_for_clock=len(self._early) + len(self._ahead),
+                waypoints_publishers=self.count_publishers(ros_io.TOPIC_WAYPOINTS),
+                clock_problem=clock_problem, pose_stamps_far=self._pose_clock.far,
+                last_plan_wall=self._last_plan_wall,
+                stale_timeout=self._param("stale_timeout"),
+                max_wall_time=self._config.max_wall_time),
+            pose_counts=self._poses.counts, geo_counts=self._geo.counts,
+            guard_counts=self._guard.diagnostics(), goal_counts=self._goals.diagnostics())
+        name = self.get_fully_qualified_name()
+        self._pub_diag.publish(diagnostic_array(f"{name}: samples", name, counts,
+                                                self.get_clock().now().to_msg(), message,
+                                                level=level))
 
     def _tree_markers(self, tree: Any, waypoints: np.ndarray, t_k: float) -> Any:
         return plan_markers.tree_markers(
