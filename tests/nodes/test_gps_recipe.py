@@ -38,7 +38,7 @@ from node_harness import Probe, diagnostics_values
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import NavSatFix
 from std_msgs.msg import Float64
-from stipp_testing import ROOT, Process, installed_executable
+from stipp_testing import Process, installed_command, readme_blocks
 
 from stipp_contract import ros_io
 from stipp_msgs.msg import PlannerStatus, SurveyConfig
@@ -63,12 +63,10 @@ STATUS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 
 def readme_commands() -> list[list[str]]:
     """The commands of the README's GPS recipe (the "On a robot" block with ``sample_adapter``)."""
-    text = (ROOT / "README.md").read_text()
-    section = text.split("\n## On a robot\n", 1)[1].split("\n## ", 1)[0]
-    blocks = [b for b in re.findall(r"```bash\n(.*?)```", section, re.S) if "sample_adapter" in b]
+    blocks = readme_blocks("On a robot", "sample_adapter")
     assert len(blocks) == 1, "the 'On a robot' section needs one GPS recipe (with sample_adapter)"
     commands = []
-    for line in blocks[0].replace("\\\n", " ").splitlines():
+    for line in blocks[0].splitlines():
         argv = shlex.split(line)
         if not argv or argv[0].startswith("#"):
             continue
@@ -82,14 +80,9 @@ def readme_commands() -> list[list[str]]:
 
 def as_installed(argv: list[str], tmp: Path) -> list[str]:
     """``ros2 run stipp_planner <exe> ...`` as the installed executable, paths resolved."""
-    out = [str(installed_executable("stipp_planner", argv[0]))]
-    for a in argv[1:]:
-        if a.startswith("install/"):
-            a = str(ROOT / a)
-        elif a.startswith("geo_waypoints_file:="):
-            a = f"geo_waypoints_file:={tmp / a.split(':=', 1)[1]}"
-        out.append(a)
-    return out
+    return [f"geo_waypoints_file:={tmp / a.split(':=', 1)[1]}"
+            if a.startswith("geo_waypoints_file:=") else a
+            for a in installed_command(["ros2", "run", "stipp_planner", *argv])]
 
 
 def field(x: float, y: float, t: float) -> float:

@@ -28,7 +28,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 from node_harness import Probe, diagnostics_values
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from stipp_testing import ROOT, Process, installed_executable
+from stipp_testing import Process, installed_command, readme_blocks
 
 from stipp_contract import ros_io
 from stipp_msgs.msg import PlannerStatus
@@ -43,15 +43,11 @@ T_MAX = 40.0  # four plans, t_0 .. t_3
 
 def readme_nav2_command() -> list[str]:
     """The README's ``output:=navigate_through_poses`` planner command, as argv."""
-    text = (ROOT / "README.md").read_text()
-    section = text.split("\n## On a robot\n", 1)[1].split("\n## ", 1)[0]
-    blocks = [b for b in re.findall(r"```bash\n(.*?)```", section, re.S)
-              if "output:=navigate_through_poses" in b]
+    blocks = readme_blocks("On a robot", "output:=navigate_through_poses")
     assert len(blocks) == 1, "the 'On a robot' section needs one Nav2 bash block"
-    argv = shlex.split(blocks[0].replace("\\\n", " "))
+    argv = shlex.split(blocks[0])
     assert argv[:4] == ["ros2", "run", "stipp_planner", "planner"], argv
-    rest = [str(ROOT / a) if a.startswith("install/") else a for a in argv[4:]]
-    return [str(installed_executable("stipp_planner", "planner")), *rest]
+    return installed_command(argv)
 
 
 @pytest.fixture(scope="module")

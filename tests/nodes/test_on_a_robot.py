@@ -31,7 +31,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
 from node_harness import Probe
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from stipp_testing import ROOT, Process, installed_executable
+from stipp_testing import ROOT, Process, installed_command, readme_blocks
 
 from stipp_contract import ros_io
 from stipp_msgs.msg import PlannerStatus
@@ -47,14 +47,11 @@ INTERVAL = yaml.safe_load((ROOT / "src/stipp_planner/config/planner.yaml").read_
 
 def readme_command() -> list[str]:
     """The planner command of the README's "On a robot" section, as argv."""
-    text = (ROOT / "README.md").read_text()
-    section = text.split("\n## On a robot\n", 1)[1].split("\n## ", 1)[0]
-    block = re.search(r"```bash\n(.*?)```", section, re.S)
-    assert block, "the 'On a robot' section has no bash block"
-    argv = shlex.split(block.group(1).replace("\\\n", " "))
+    blocks = readme_blocks("On a robot")
+    assert blocks, "the 'On a robot' section has no bash block"
+    argv = shlex.split(blocks[0])
     assert argv[:4] == ["ros2", "run", "stipp_planner", "planner"], argv
-    rest = [str(ROOT / a) if a.startswith("install/") else a for a in argv[4:]]
-    return [str(installed_executable("stipp_planner", "planner")), *rest]
+    return installed_command(argv)
 
 
 @pytest.fixture(scope="module")

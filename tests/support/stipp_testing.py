@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import time
@@ -33,6 +34,24 @@ def data_file(name: str) -> Path:
 def installed_executable(package: str, name: str) -> Path:
     """Where ``ros2 run <package> <name>`` finds the executable."""
     return INSTALL / package / "lib" / package / name
+
+
+def readme_blocks(section: str, containing: str = "") -> list[str]:
+    """The ``bash`` blocks of the README's ``## <section>`` that contain ``containing``.
+
+    Line continuations (backslash-newline) are joined, so a block reads as its commands.
+    """
+    text = (ROOT / "README.md").read_text()
+    part = text.split(f"\n## {section}\n", 1)[1].split("\n## ", 1)[0]
+    return [b.replace("\\\n", " ") for b in re.findall(r"```bash\n(.*?)```", part, re.S)
+            if containing in b]
+
+
+def installed_command(argv: Sequence[str]) -> list[str]:
+    """``ros2 run <package> <exe> ARGS`` as the installed executable (``install/`` in ROOT)."""
+    assert list(argv[:2]) == ["ros2", "run"], argv  # noqa: S101 - a test helper
+    rest = [str(ROOT / a) if a.startswith("install/") else a for a in argv[4:]]
+    return [str(installed_executable(argv[2], argv[3])), *rest]
 
 
 def wait_for(condition: Callable[[], bool], timeout: float, what: str,
