@@ -99,7 +99,6 @@ from stipp_planner.nodes.map_view import MapView
 from stipp_planner.nodes.mapper_parameters import (
     BOUNDED_PARAMS,
     HYPER_PARAMS,
-    REFIT_FAILURES,
     check_bounds,
     check_grid_memory,
     check_mapper_parameters,
@@ -107,6 +106,7 @@ from stipp_planner.nodes.mapper_parameters import (
     limits_from_values,
     policy_from_values,
 )
+from stipp_planner.nodes.online_refit import OnlineRefit
 from stipp_planner.nodes.posterior_query import out_of_domain, query_problem
 from stipp_planner.nodes.sample_cdr import decode_sample_array
 from stipp_planner.nodes.sample_inbox import SampleInbox
@@ -240,8 +240,7 @@ class MapperNode(ManagedNode):
         self._data_version = 0
         self._posterior_version = (-1, math.nan)
         self._training_version = -1
-        self._last_refit_t: float | None = None
-        self._refit_failures = 0
+        self._refit = OnlineRefit()  # when refits are due, and their failures
 
     def _wire(self, values: dict[str, Any]) -> None:
         """Publishers, subscriptions, the service and timers (every callback in the guard)."""
@@ -523,7 +522,7 @@ class MapperNode(ManagedNode):
         counts, message, level = mapper_summary(
             self._gate, self._gp, self._feed, self._inbox, self._guard, self._health,
             geo_counts=self._geo.counts, held_for_clock=len(self._early) + len(self._ahead),
-            refit_failures=self._refit_failures, posterior_skipped=self._posterior_skipped,
+            refit_failures=self._refit.failures, posterior_skipped=self._posterior_skipped,
             map_view_skipped=self._view.skipped, wall=time.monotonic(), now=self._now(),
             values=self._values())
         name = self.get_fully_qualified_name()
@@ -565,31 +564,18 @@ class MapperNode(ManagedNode):
 
     def _maybe_refit(self) -> None:
         v = self._values()
-        period = v["refit_period"]
-        if period <= 0 or self._gp.n_observations < v["refit_min_samples"]:
+        if not self._refit.due(v["refit_period"], self._gp.n_observations,
+                               v["refit_min_samples"], self._survey_now()):
             return
-        now_t = self._survey_now()
-        if self._last_refit_t is not None and now_t - self._last_refit_t < period:
-            return
-        self._last_refit_t = now_t
-        try:
-            from stipp_planner.gp.gpytorch_model import fit_hyperparameters
-        except ImportError as exc:
-            self._refit_failures += 1
-            self.get_logger().error(f"online refits need stipp_planner.gp.gpytorch_model: {exc}",
-                                    throttle_duration_sec=60.0)
+        fit = self._refit.fitter(self.get_logger())
+        if fit is None:
             return
         self._update()
         X, y = np.array(self._gp.X), np.array(self._gp.y)  # noqa: N806
         tic = time.perf_counter()
-        try:
-            hyper = fit_hyperparameters(X, y, init=self._hyper,
-                                        iterations=v["refit_iterations"])
-            self._rebuild(hyper)
-        except REFIT_FAILURES as exc:  # GPyTorch's NotPSDError is a RuntimeError
-            self._refit_failures += 1
-            self.get_logger().warn(f"hyperparameter refit failed, keeping the previous ones: "
-                                   f"{type(exc).__name__}: {exc}", throttle_duration_sec=30.0)
+        hyper = self._refit.run(fit, X, y, self._hyper, v["refit_iterations"], self._rebuild,
+                                self.get_logger())
+        if hyper is None:
             return
         self._hyper = hyper
         self._publish_hyperparameters()
