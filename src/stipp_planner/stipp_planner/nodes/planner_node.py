@@ -29,14 +29,9 @@ poses are taken as a re-localisation) are rejected. Every rejection is counted b
 ``/diagnostics`` and logged, rate-limited.
 
 A fleet (``fleet``: the vehicles' namespaces in replanning order, this node's among them;
-multi-robot extension, ``docs/graph.md`` "Multi-robot surveys"): the node also subscribes every
-other vehicle's ``samples`` (all of them go into its one list, ordered by time and vehicle),
-publishes each plan on its namespace's ``fleet/plan`` (nav_msgs/Path, latched, header.stamp =
-``t_k``) and, with ``fleet_coordination: sequential``, plans ``t_k`` only after the vehicles
-before it in the order have published theirs (``fleet_turn_timeout`` per turn; a silent one is
-skipped, logged and counted), conditioning its tree on the others' planned points after ``t_k``
-as pending observations and keeping ``fleet_min_separation`` from them
-(:mod:`~stipp_planner.planning.fleet_turns`, :mod:`~stipp_planner.simulation.fleet`).
+``docs/graph.md`` "Multi-robot surveys"): the node also takes the other vehicles' ``samples``,
+publishes each plan on ``fleet/plan`` and, with ``fleet_coordination: sequential``, plans in
+turn (:mod:`~stipp_planner.nodes.fleet_link`).
 
 If no sample arrives for ``stale_timeout`` s of wall time (a dead simulator or sensor), it holds
 its last plan, says so in a status message and in the log, and resumes when samples return.
@@ -82,7 +77,8 @@ from stipp_planner.nodes.common import (
     sim_clock_unset,
 )
 from stipp_planner.nodes.diagnostics_summary import PlannerState, planner_summary
-from stipp_planner.nodes.fleet_protocol import FleetArrivals, PlannerClaims, fleet_separation
+from stipp_planner.nodes.fleet_link import TOPIC_FLEET_PLAN, FleetLink
+from stipp_planner.nodes.fleet_protocol import PlannerClaims, fleet_separation
 from stipp_planner.nodes.free_space import free_space
 from stipp_planner.nodes.geo_frame import GeoFrame
 from stipp_planner.nodes.health_levels import HealthLevels
@@ -120,8 +116,6 @@ __all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main"
 #: Latched ``std_msgs/String`` "<start ns> <id>" every planner publishes: two planners on one
 #: vehicle see each other, and the one that started later stands by.
 TOPIC_CLAIM = "planner/claim"
-#: Latched nav_msgs/Path of each fleet planner: its plan of ``t_k`` (header.stamp), for the others.
-TOPIC_FLEET_PLAN = "fleet/plan"
 #: Re-plans of one instant after rejections by the vehicle, each with its own random tree.
 _MAX_REPLANS = 2
 class PlannerNode(ManagedNode):
@@ -307,24 +301,17 @@ class PlannerNode(ManagedNode):
 
     def _setup_fleet(self, guard: Any) -> None:
         """Every other vehicle's samples and plans (``fleet``); this vehicle's ``fleet/plan``."""
-        self._fleet = fleet_namespaces(self._param("fleet"))
-        self._arrivals = FleetArrivals(len(self._fleet))
-        self._turns: FleetTurns | None = None
-        self._waiting_logged: tuple[int, tuple[int, ...]] | None = None
-        own = self.get_namespace().rstrip("/") or "/"
-        if not self._fleet:
-            self._rank = 0
+        self._fleet_link = link = FleetLink(
+            fleet_namespaces(self._param("fleet")), self.get_namespace().rstrip("/") or "/",
+            self._param("fleet_coordination"), self._param("fleet_turn_timeout"),
+            self._config.replanning_interval)
+        self._fleet, self._rank, self._arrivals = link.fleet, link.rank, link.arrivals
+        if not link.fleet:
             return
-        if own not in self._fleet:
-            raise ConfigError(f"fleet {self._fleet} does not name this planner's namespace "
-                              f"{own!r}")
-        self._rank = self._fleet.index(own)
         self._pub_fleet_plan = self.create_publisher(Path, TOPIC_FLEET_PLAN, ros_io.QOS_LATCHED)
         plans_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        for j, ns in enumerate(self._fleet):
-            if j == self._rank:
-                continue
+        for j, ns in link.others():
             ros_io.robot_subscription(
                 self, SampleMsg, f"{ns}/{ros_io.TOPIC_SAMPLES}",
                 guard(f"samples of {ns}", lambda m, j=j: self._on_sample_msg(m, j)),
@@ -332,13 +319,11 @@ class PlannerNode(ManagedNode):
             self.create_subscription(Path, f"{ns}/{TOPIC_FLEET_PLAN}",
                                      guard(f"plan of {ns}", lambda m, j=j: self._on_plan(m, j)),
                                      plans_qos)
-        if self._param("fleet_coordination") == "sequential":
-            self._turns = FleetTurns(len(self._fleet), self._rank,
-                                     self._param("fleet_turn_timeout"),
-                                     self._config.replanning_interval)
-        self.get_logger().info(
-            f"vehicle {self._rank} of a fleet of {len(self._fleet)} ({' '.join(self._fleet)}), "
-            f"{self._param('fleet_coordination')} coordination")
+        self.get_logger().info(link.describe(self._param("fleet_coordination")))
+
+    @property
+    def _turns(self) -> FleetTurns | None:
+        return self._fleet_link.turns
 
     def _on_plan(self, msg: Path, j: int) -> None:
         if self._turns is None:
@@ -346,32 +331,9 @@ class PlannerNode(ManagedNode):
         t_k = self._mission.survey_time(ros_io.stamp_to_seconds(msg.header.stamp))
         pts = ros_io.path_to_waypoints(msg).reshape(-1, 3).copy()
         pts[:, 2] -= self._mission.start
-        try:
-            if self._turns.received(j, t_k, pts, time.monotonic()):
-                self.get_logger().info(f"{self._fleet[j]} publishes plans again; waiting for "
-                                       "its turn again")
-        except InvalidInputError as exc:
+        if not self._fleet_link.plan_heard(j, t_k, pts, time.monotonic(), self.get_logger()):
             self._gate.counts["fleet_plans_rejected"] = \
                 self._gate.counts.get("fleet_plans_rejected", 0) + 1
-            self.get_logger().warn(f"rejected a fleet plan: {exc}", throttle_duration_sec=5.0)
-
-    def _my_turn(self, k: int) -> bool:
-        """Sequential coordination: the earlier vehicles' plans of ``t_k`` are in (or skipped)."""
-        if self._turns is None:
-            return True
-        self._turns.timeout = self._param("fleet_turn_timeout")
-        verdict = self._turns.ready(k, time.monotonic())
-        for j in verdict.skipped:
-            self.get_logger().warn(
-                f"no plan of t_{k} from {self._fleet[j]} within fleet_turn_timeout "
-                f"{self._turns.timeout:g} s: skipping its turn (its last plan, if any, stays "
-                "pending); not waiting for it again until it publishes")
-        if not verdict.ready and self._waiting_logged != (k, verdict.waiting_for):
-            self._waiting_logged = (k, verdict.waiting_for)
-            self.get_logger().info(
-                f"t_{k}: waiting for the plans of "
-                f"{', '.join(self._fleet[j] for j in verdict.waiting_for)}")
-        return verdict.ready
 
     def _publish_fleet_plan(self, t_k: float, waypoints: np.ndarray) -> None:
         """This vehicle's plan of ``t_k`` (empty: none) for the others, on ``fleet/plan``."""
@@ -619,7 +581,8 @@ class PlannerNode(ManagedNode):
         elif decision.action == "hold":
             self._publish_hold(decision.k, decision.t_k)
         elif decision.action == "plan":
-            if not self._my_turn(decision.k):
+            if not self._fleet_link.my_turn(decision.k, self._param("fleet_turn_timeout"),
+                                            time.monotonic(), self.get_logger()):
                 return
             if decision.waited_out:
                 latest = self._schedule.latest_sample_t
