@@ -78,7 +78,7 @@ from stipp_planner.nodes.common import (
 )
 from stipp_planner.nodes.diagnostics_summary import PlannerState, planner_summary
 from stipp_planner.nodes.fleet_link import TOPIC_FLEET_PLAN, FleetLink
-from stipp_planner.nodes.fleet_protocol import PlannerClaims, fleet_separation
+from stipp_planner.nodes.fleet_protocol import PlannerClaims
 from stipp_planner.nodes.free_space import free_space
 from stipp_planner.nodes.geo_frame import GeoFrame
 from stipp_planner.nodes.health_levels import HealthLevels
@@ -91,8 +91,8 @@ from stipp_planner.nodes.plan_job import (
     fill_report,
     plan_log_line,
     plan_message,
-    run_job,
 )
+from stipp_planner.nodes.plan_start import PlannerCache, start_job
 from stipp_planner.nodes.planner_parameters import (
     CONFIG_PARAMS,
     check_node_parameters,
@@ -100,14 +100,11 @@ from stipp_planner.nodes.planner_parameters import (
     planner_config_from_parameters,
 )
 from stipp_planner.nodes.planning_samples import PlanningSamples, SampleKey, sample_key
-from stipp_planner.nodes.world_land import land_mask, planning_water
+from stipp_planner.nodes.world_land import land_mask
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_turns import FleetTurns
-from stipp_planner.planning.planners import make_planner
 from stipp_planner.planning.pose_gate import POSE_REJECT_REASONS, PoseGate
-from stipp_planner.planning.receding_horizon import SurveyState
 from stipp_planner.planning.replan_scheduler import ReplanScheduler
-from stipp_planner.planning.separation import SeparationRule
 from stipp_planner.planning.stamp_watch import StampWatch
 
 __all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main",
@@ -238,8 +235,7 @@ class PlannerNode(ManagedNode):
         self._params_changed = False
         self._job: PlanJob | None = None
         self._stopping = threading.Event()
-        self._planner: Any = None
-        self._planner_key: tuple[Any, ...] | None = None
+        self._planners = PlannerCache()
         self._claims = PlannerClaims((time.time_ns(), uuid.uuid4().hex))
         self._rivals = ""
         self._standby = False
@@ -600,50 +596,19 @@ class PlannerNode(ManagedNode):
                      f"holding last plan (made at t = {last if last is not None else math.nan:g}"
                      f" s): no sample for {silent:.0f} s; field simulator or sensor down?")
 
-    def _get_planner(self) -> Any:
-        values = self._values()
-        config = self._config
-        key = (values["planner"], config, tuple(values["bounds"]), values["seed"],
-               id(self._is_valid))
-        if key != self._planner_key:
-            b = values["bounds"]
-            self._planner = make_planner(values["planner"], config, np.random.default_rng(0),
-                                         bounds=(b[0], b[1], b[2], b[3]),
-                                         is_valid=planning_water(self._is_valid,
-                                                                 config.step_length),
-                                         seed=values["seed"])
-            self._planner_key = key
-        self._planner.query_window = self._param("query_window") \
-            if self._param("open_ended") else None
-        return self._planner
-
     def _start_plan(self, k: int, t_k: float) -> None:
-        planner = self._get_planner()
+        values = self._values()
+        planner = self._planners.get(
+            values["planner"], self._config, values["bounds"], values["seed"], self._is_valid,
+            values["query_window"] if values["open_ended"] else None)
         planner.attempt = self._schedule.attempt
-        cfg = self._config
+        planner.clock = self._plan_clock
         pose = self._poses.last
         assert pose is not None  # noqa: S101 - the scheduler checked it
-        b = self._param("bounds")
-        X, y = self._samples.arrays(self._mission.start)  # noqa: N806
-        travelled = self._poses.travelled
-        state = SurveyState(
-            x=pose.x, y=pose.y, t=t_k, samples_X=X, samples_y=y,
-            path_length=travelled,
-            remaining_distance=max(cfg.max_distance - travelled, 0.0),
-            t_max=self._t_max(), bounds=(b[0], b[1], b[2], b[3]),
-        )
-        planner.clock = self._plan_clock
-        self._job = PlanJob(k, t_k, planner, state, time.perf_counter(), self._param("planner"))
-        if self._turns is not None:
-            pending = self._turns.pending(t_k)
-            if pending.shape[0]:
-                self._job.pending = pending
-                sep = fleet_separation(self._param("fleet_min_separation"),
-                                       self._param("bounds"))
-                if sep > 0.0:
-                    self._job.separation = SeparationRule(pending, sep)
-        threading.Thread(target=run_job, args=(self._job,), name=f"plan-{k}",
-                         daemon=True).start()
+        self._job = start_job(planner, k, t_k, pose, self._samples.arrays(self._mission.start),
+                              self._poses.travelled, self._config.max_distance, self._t_max(),
+                              values["bounds"], values["planner"], self._turns,
+                              values["fleet_min_separation"])
 
     def _plan_clock(self) -> float:
         """The tree's wall clock: it jumps past any max_wall_time once the node shuts down."""
