@@ -7,13 +7,20 @@ from typing import Any
 import pytest
 
 from stipp_planner.errors import ConfigError
+from stipp_planner.nodes.common import SampleGate
 from stipp_planner.nodes.planner_parameters import (
     CONFIG_PARAMS,
     check_node_parameters,
     config_summary,
     planner_config_from_parameters,
+    pose_gate_settings,
+    sample_gate_settings,
+    schedule_settings,
+    survey_t_max,
 )
 from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.pose_gate import PoseGate
+from stipp_planner.planning.replan_scheduler import ReplanScheduler
 
 
 def values(**change: Any) -> dict[str, Any]:
@@ -55,3 +62,30 @@ def test_the_summary_names_the_planner_the_end_and_the_caps() -> None:
         f"sampling every {cfg.sampling_interval:g} s, speed {cfg.max_speed:g}, grid "
         f"{cfg.grid_nx}x{cfg.grid_ny}x{cfg.grid_nt}, max_iterations {cfg.max_iterations})")
     assert config_summary("IIG", cfg, True).startswith("IIG (open-ended, replanning every")
+
+
+def node_values(**change: Any) -> dict[str, Any]:
+    return values(frame_id="map", stamp_tolerance=1.0, pose_jump_tolerance=50.0,
+                  sample_wait_timeout=5.0, stale_timeout=20.0, open_ended=False,
+                  use_sim_time=False) | change
+
+
+def test_the_gates_and_the_schedule_follow_the_parameters() -> None:
+    v, cfg = node_values(bounds=[1.0, 2.0, 3.0, 4.0]), PlannerConfig(replanning_interval=10.0)
+    gate = SampleGate(**sample_gate_settings(v))
+    assert (gate.bounds, gate.frame_id, gate.stamp_tolerance) == ((1.0, 2.0, 3.0, 4.0), "map",
+                                                                  1.0)
+    poses = PoseGate(**pose_gate_settings(v, cfg))
+    assert (poses.max_speed, poses.jump_tolerance, poses.stamp_tolerance) == \
+        (cfg.max_speed, 50.0, 1.0)
+    schedule = ReplanScheduler(**schedule_settings(v, cfg))
+    assert (schedule.interval, schedule.t_max, schedule.sample_wait_timeout,
+            schedule.stale_timeout) == (10.0, cfg.t_max, 5.0, 20.0)
+
+
+def test_sim_time_widens_the_pose_stamps_and_open_ended_has_no_end() -> None:
+    cfg = PlannerConfig(replanning_interval=10.0)
+    assert pose_gate_settings(node_values(use_sim_time=True), cfg)["stamp_tolerance"] == 21.0
+    assert survey_t_max(node_values(), cfg) == cfg.t_max
+    assert survey_t_max(node_values(open_ended=True), cfg) == float("inf")
+    assert schedule_settings(node_values(open_ended=True), cfg)["t_max"] == float("inf")

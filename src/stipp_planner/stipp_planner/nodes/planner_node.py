@@ -98,6 +98,10 @@ from stipp_planner.nodes.planner_parameters import (
     check_node_parameters,
     config_summary,
     planner_config_from_parameters,
+    pose_gate_settings,
+    sample_gate_settings,
+    schedule_settings,
+    survey_t_max,
 )
 from stipp_planner.nodes.planning_samples import PlanningSamples, SampleKey, sample_key
 from stipp_planner.nodes.world_land import land_mask
@@ -204,29 +208,18 @@ class PlannerNode(ManagedNode):
         self._guard = CallbackGuard(self.get_logger())
         self._received = 0
         self._mission = MissionStart(self._param("mission_start"), self._sim_time())
-        b = self._param("bounds")
-        self._gate = SampleGate(bounds=(b[0], b[1], b[2], b[3]), frame_id=self._param("frame_id"),
-                                mission_start=self._mission.value or 0.0,
-                                stamp_tolerance=self._param("stamp_tolerance"),
-                                is_valid=self._is_valid,
-                                limits=ValueLimits(
-                                    max_abs_value=self._param("max_abs_value"),
-                                    max_abs_coordinate=self._param("max_abs_coordinate")))
-        self._poses = PoseGate(bounds=(b[0], b[1], b[2], b[3]),
-                               frame_id=self._param("frame_id"),
-                               max_speed=self._config.max_speed,
-                               jump_tolerance=self._param("pose_jump_tolerance"),
-                               is_valid=self._is_valid,
-                               stamp_tolerance=self._pose_tolerance())
+        v = self._values()
+        self._gate = SampleGate(**sample_gate_settings(v),
+                                mission_start=self._mission.value or 0.0, is_valid=self._is_valid,
+                                limits=ValueLimits(max_abs_value=v["max_abs_value"],
+                                                   max_abs_coordinate=v["max_abs_coordinate"]))
+        self._poses = PoseGate(**pose_gate_settings(v, self._config), is_valid=self._is_valid)
         self._pose_clock = StampWatch("vehicle/pose", self._param("stamp_tolerance"),
                                       2.0 * self._config.replanning_interval)
         self._clock_problem_at = -math.inf
         self._health = HealthLevels()
         self._last_plan_wall: float | None = None
-        self._schedule = ReplanScheduler(
-            interval=self._config.replanning_interval, t_max=self._t_max(),
-            sample_wait_timeout=self._param("sample_wait_timeout"),
-            stale_timeout=self._param("stale_timeout"))
+        self._schedule = ReplanScheduler(**schedule_settings(v, self._config))
         self._early = EarlySamples()
         self._samples = PlanningSamples()  # in (stamp, vehicle) order, whichever path
         # Sim time: samples ahead of a lagging /clock, as (message, vehicle); more than two
@@ -364,33 +357,23 @@ class PlannerNode(ManagedNode):
     def _config_summary(self) -> str:
         return config_summary(self._param("planner"), self._config, self._param("open_ended"))
 
-    def _t_max(self) -> float:
-        return math.inf if self._param("open_ended") else self._config.t_max
-
     def _apply_parameters(self) -> None:
         """Rebuild the gates and the schedule from the parameters (between plans)."""
         self._params_changed = False
         self._config = check_node_parameters(self._values())
         self._is_valid = self._geo.within_area(self._free_space())
-        b = self._param("bounds")
-        bounds = (b[0], b[1], b[2], b[3])
+        v = self._values()
         old_start = self._mission.start
-        if self._mission.update(self._param("mission_start"), self._sim_time()):
+        if self._mission.update(v["mission_start"], self._sim_time()):
             self.get_logger().info("mission_start is negative: the next pose starts the mission")
-        self._gate = dataclasses.replace(
-            self._gate, bounds=bounds, frame_id=self._param("frame_id"), is_valid=self._is_valid,
-            stamp_tolerance=self._param("stamp_tolerance"),
-            mission_start=self._mission.value or 0.0)
-        self._poses = self._poses.rebuilt(
-            bounds=bounds, frame_id=self._param("frame_id"), max_speed=self._config.max_speed,
-            is_valid=self._is_valid, stamp_tolerance=self._pose_tolerance(),
-            jump_tolerance=self._param("pose_jump_tolerance"))
+        self._gate = dataclasses.replace(self._gate, **sample_gate_settings(v),
+                                         is_valid=self._is_valid,
+                                         mission_start=self._mission.value or 0.0)
+        self._poses = self._poses.rebuilt(**pose_gate_settings(v, self._config),
+                                          is_valid=self._is_valid)
         self._pose_clock.tolerance = self._param("stamp_tolerance")
         self._pose_clock.window = 2.0 * self._config.replanning_interval
-        self._schedule = self._schedule.rebuilt(
-            interval=self._config.replanning_interval, t_max=self._t_max(),
-            sample_wait_timeout=self._param("sample_wait_timeout"),
-            stale_timeout=self._param("stale_timeout"))
+        self._schedule = self._schedule.rebuilt(**schedule_settings(v, self._config))
         self._ahead.horizon = 2.0 * self._config.replanning_interval
         if self._mission.value is not None and abs(self._mission.start - old_start) > 1e-9:
             self._schedule.shift(self._mission.start - old_start)
@@ -506,11 +489,6 @@ class PlannerNode(ManagedNode):
             self.get_logger().info("samples are arriving again; resuming replanning")
         return True
 
-    def _pose_tolerance(self) -> float:
-        """How far after the clock a pose may be stamped [s] (plus a /clock lag on sim time)."""
-        lag = 2.0 * self._config.replanning_interval if self._sim_time() else 0.0
-        return self._param("stamp_tolerance") + lag
-
     def _check_stamps(self) -> str:
         """Report (WARN status, log) a pose source whose stamps do not follow the clock."""
         problem = self._pose_clock.problem(self._now())
@@ -606,7 +584,8 @@ class PlannerNode(ManagedNode):
         pose = self._poses.last
         assert pose is not None  # noqa: S101 - the scheduler checked it
         self._job = start_job(planner, k, t_k, pose, self._samples.arrays(self._mission.start),
-                              self._poses.travelled, self._config.max_distance, self._t_max(),
+                              self._poses.travelled, self._config.max_distance,
+                              survey_t_max(values, self._config),
                               values["bounds"], values["planner"], self._turns,
                               values["fleet_min_separation"])
 

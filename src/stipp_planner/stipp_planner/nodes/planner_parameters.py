@@ -6,7 +6,9 @@ query grid) are :class:`~stipp_planner.planning.config.PlannerConfig` fields; th
 each of :data:`CONFIG_PARAMS` as a ROS parameter of the same name, with this description and
 range, beside its own (``planner``, ``bounds``, ``fleet``, ...), and checks a set of values with
 :func:`check_node_parameters` (its on-set callback, so rclpy rejects a bad value with the
-reason).
+reason). The gates' and the schedule's settings follow from the parameters by
+:func:`sample_gate_settings`, :func:`pose_gate_settings` and :func:`schedule_settings`, at
+start and after every change.
 
 Pure (no rclpy).
 """
@@ -23,7 +25,8 @@ from stipp_planner.planning.fleet_rules import COORDINATIONS
 from stipp_planner.planning.planners import INFORMED_PLANNERS
 
 __all__ = ["CONFIG_PARAMS", "check_node_parameters", "config_summary",
-           "planner_config_from_parameters"]
+           "planner_config_from_parameters", "pose_gate_settings", "pose_tolerance",
+           "sample_gate_settings", "schedule_settings", "survey_t_max"]
 
 #: PlannerConfig fields the node exposes as parameters -> (description, low, high).
 CONFIG_PARAMS: dict[str, tuple[str, float | None, float | None]] = {
@@ -151,3 +154,36 @@ def config_summary(planner: str, config: PlannerConfig, open_ended: bool) -> str
             f"{c.replanning_interval:g} s, sampling every {c.sampling_interval:g} s, "
             f"speed {c.max_speed:g}, grid {c.grid_nx}x{c.grid_ny}x{c.grid_nt}, "
             f"max_iterations {c.max_iterations})")
+
+
+def survey_t_max(values: dict[str, Any], config: PlannerConfig) -> float:
+    """The mission end [s]: ``t_max``, or ``inf`` when ``open_ended``."""
+    return math.inf if values["open_ended"] else config.t_max
+
+
+def pose_tolerance(values: dict[str, Any], config: PlannerConfig) -> float:
+    """How far after the clock a pose may be stamped [s] (plus a /clock lag on sim time)."""
+    lag = 2.0 * config.replanning_interval if values["use_sim_time"] else 0.0
+    return values["stamp_tolerance"] + lag
+
+
+def sample_gate_settings(values: dict[str, Any]) -> dict[str, Any]:
+    """The sample gate's settings from the parameters (``SampleGate`` fields)."""
+    b = values["bounds"]
+    return {"bounds": (b[0], b[1], b[2], b[3]), "frame_id": values["frame_id"],
+            "stamp_tolerance": values["stamp_tolerance"]}
+
+
+def pose_gate_settings(values: dict[str, Any], config: PlannerConfig) -> dict[str, Any]:
+    """The pose gate's settings from the parameters (``PoseGate`` fields but ``is_valid``)."""
+    b = values["bounds"]
+    return {"bounds": (b[0], b[1], b[2], b[3]), "frame_id": values["frame_id"],
+            "max_speed": config.max_speed, "jump_tolerance": values["pose_jump_tolerance"],
+            "stamp_tolerance": pose_tolerance(values, config)}
+
+
+def schedule_settings(values: dict[str, Any], config: PlannerConfig) -> dict[str, Any]:
+    """The replanning schedule's settings from the parameters (``ReplanScheduler`` fields)."""
+    return {"interval": config.replanning_interval, "t_max": survey_t_max(values, config),
+            "sample_wait_timeout": values["sample_wait_timeout"],
+            "stale_timeout": values["stale_timeout"]}
