@@ -15,6 +15,7 @@ from stipp_planner.nodes.plan_job import (
     fill_report,
     plan_log_line,
     plan_message,
+    planner_status,
     run_job,
 )
 from stipp_planner.planning.config import PlannerConfig
@@ -91,3 +92,17 @@ def test_a_report_fills_the_status_and_none_leaves_it() -> None:
                                stop_reason=None))
     assert status.tree_size == 0 and status.information_gain == 0.0
     assert math.isnan(status.predicted_mean_variance) and status.stop_reason == ""
+
+
+def test_a_status_names_its_instant_and_warns_of_rivals_but_to_a_standby() -> None:
+    from builtin_interfaces.msg import Time
+
+    status = planner_status(Time(sec=30), "map", 3, "IIG-ST", 1.5, "5 waypoints",
+                            "2 publishers on /waypoints", Report())
+    assert (status.header.stamp.sec, status.header.frame_id, status.replanning_index) == \
+        (30, "map", 3)
+    assert (status.planner, status.planning_wall_time, status.tree_size) == ("IIG-ST", 1.5, 40)
+    assert status.message == "5 waypoints; WARNING 2 publishers on /waypoints"
+    standby = planner_status(Time(sec=30), "map", 3, "IIG-ST", 0.0, "standby: rivals", "x",
+                             None)
+    assert standby.message == "standby: rivals" and standby.tree_size == 0

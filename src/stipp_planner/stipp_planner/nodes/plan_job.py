@@ -4,7 +4,8 @@ Booth & Carpin, Algorithm 1: at each replanning instant ``t_k`` the tree is grow
 vehicle's position on the samples so far. A call takes up to ``max_wall_time``; the node runs
 it on a worker thread (:func:`run_job`) so its executor keeps serving parameters and
 diagnostics, and picks up the outcome on its timer. The status message and the log line of a
-published plan are composed here (:func:`plan_message`, :func:`plan_log_line`).
+published plan are composed here (:func:`plan_message`, :func:`plan_log_line`), and every
+``planner/status`` message (:func:`planner_status`).
 
 Pure (no rclpy).
 """
@@ -19,12 +20,14 @@ from typing import Any
 
 import numpy as np
 
+from stipp_msgs.msg import PlannerStatus
 from stipp_planner.errors import StippError
 from stipp_planner.planning.fleet_rules import plan_one
 from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
 from stipp_planner.planning.separation import SeparationRule
 
-__all__ = ["PLAN_FAILURES", "PlanJob", "fill_report", "plan_log_line", "plan_message", "run_job"]
+__all__ = ["PLAN_FAILURES", "PlanJob", "fill_report", "plan_log_line", "plan_message",
+           "planner_status", "run_job"]
 
 #: What a failed plan may raise; the last plan is kept (ours, numpy / scipy / torch numerics,
 #: the compiled gain kernel's RuntimeError / ValueError, GPyTorch's NotPSDError).
@@ -100,3 +103,33 @@ def fill_report(status: Any, report: Any) -> None:
     status.predicted_mean_variance = float(
         report.predicted_variance if report.predicted_variance is not None else math.nan)
     status.stop_reason = str(report.stop_reason or "")
+
+
+def planner_status(stamp: Any, frame_id: str, k: int, planner: str, wall: float, message: str,
+                   rivals: str, report: Any) -> Any:
+    """A ``stipp_msgs/PlannerStatus`` of replanning ``k``.
+
+    Args:
+        stamp: ``builtin_interfaces/Time`` of ``t_k`` (ROS time).
+        frame_id: The map frame.
+        k: Replanning index.
+        planner: The planner's name.
+        wall: Wall time of the planning call [s] (0: none).
+        message: What happened; a rival verdict is appended as a WARNING, but to a standby.
+        rivals: The rival verdict ('' if this is the only planner on ``waypoints``).
+        report: The planner's ``last_report``, or ``None``.
+
+    Returns:
+        The message (the node adds the Nav2 goal fields and publishes it).
+    """
+    status = PlannerStatus()
+    status.header.stamp = stamp
+    status.header.frame_id = frame_id
+    status.replanning_index = k
+    status.planner = planner
+    status.planning_wall_time = float(wall)
+    if rivals and not message.startswith("standby"):
+        message += f"; WARNING {rivals}"
+    status.message = message
+    fill_report(status, report)
+    return status

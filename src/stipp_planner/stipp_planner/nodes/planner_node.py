@@ -88,9 +88,9 @@ from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_pa
 from stipp_planner.nodes.plan_job import (
     PLAN_FAILURES,
     PlanJob,
-    fill_report,
     plan_log_line,
     plan_message,
+    planner_status,
 )
 from stipp_planner.nodes.plan_start import PlannerCache, start_job
 from stipp_planner.nodes.planner_parameters import (
@@ -649,16 +649,9 @@ class PlannerNode(ManagedNode):
 
     def _status(self, k: int, t_k: float, wall: float, report: Any, message: str,
                 planner: str | None = None) -> None:
-        status = PlannerStatus()
-        status.header.stamp = self._stamp(t_k)
-        status.header.frame_id = self._param("frame_id")
-        status.replanning_index = k
-        status.planner = planner if planner is not None else self._param("planner")
-        status.planning_wall_time = float(wall)
-        if self._rivals and not message.startswith("standby"):
-            message += f"; WARNING {self._rivals}"
-        status.message = message
-        fill_report(status, report)
+        status = planner_status(self._stamp(t_k), self._param("frame_id"), k,
+                                planner if planner is not None else self._param("planner"),
+                                wall, message, self._rivals, report)
         self._goals.fill(status)
         ros_io.publish_latest(self._pub_status, status)
 
