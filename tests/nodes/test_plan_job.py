@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -15,6 +16,7 @@ from stipp_planner.nodes.plan_job import (
     fill_report,
     plan_log_line,
     plan_message,
+    plan_outcome,
     planner_status,
     run_job,
 )
@@ -106,3 +108,32 @@ def test_a_status_names_its_instant_and_warns_of_rivals_but_to_a_standby() -> No
     standby = planner_status(Time(sec=30), "map", 3, "IIG-ST", 0.0, "standby: rivals", "x",
                              None)
     assert standby.message == "standby: rivals" and standby.tree_size == 0
+
+
+def test_what_becomes_of_a_failed_an_infeasible_a_held_back_and_a_good_plan() -> None:
+    failed = job(SimpleNamespace(), error=ValueError("singular"), wall=0.5)
+    out = plan_outcome(failed, False, "")
+    assert out.logs == (("error", "planning at t_3 = 30 s failed: singular; keeping the last "
+                                  "plan"),)
+    assert not out.publish and out.report is None and out.done_log is None
+    assert out.message == "planning failed: singular; keeping the last plan"
+    assert out.fleet_points is not None and out.fleet_points.shape == (0, 3)  # turn passes on
+    crashed = plan_outcome(job(SimpleNamespace(), error=KeyError("bug")), False, "")
+    assert crashed.logs[0] == ("error", "planning raised KeyError: 'bug'\n")  # not a failure
+    assert len(crashed.logs) == 2
+
+    planner = SimpleNamespace(last_report=Report())
+    empty = plan_outcome(job(planner, waypoints=np.zeros((0, 3))), False, "")
+    assert empty.logs == (("warn", "no feasible plan at t_3 = 30 s; keeping the last"),)
+    assert empty.message == "no feasible plan; keeping the last plan" and not empty.publish
+    assert empty.fleet_points is not None and empty.fleet_points.shape == (0, 3)
+
+    wp = np.array([[260.0, 250.0, 35.0], [270.0, 250.0, 40.0]])
+    held = plan_outcome(job(planner, waypoints=wp), True, "2 publishers")
+    assert (held.logs, held.publish, held.fleet_points) == ((), False, None)
+    assert held.message == "standby: 2 publishers; this plan was not published"
+    good = plan_outcome(job(planner, waypoints=wp, wall=0.5), False, "")
+    assert good.publish and good.fleet_points is None and good.report is planner.last_report
+    assert good.message == "2 waypoints to t = 40 s from 2 samples"
+    assert good.done_log == ("t_3 = 30 s: 2 waypoints, tree 40 nodes (max_iterations), "
+                             "0.50 s wall")

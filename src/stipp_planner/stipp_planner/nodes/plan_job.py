@@ -5,7 +5,8 @@ vehicle's position on the samples so far. A call takes up to ``max_wall_time``; 
 it on a worker thread (:func:`run_job`) so its executor keeps serving parameters and
 diagnostics, and picks up the outcome on its timer. The status message and the log line of a
 published plan are composed here (:func:`plan_message`, :func:`plan_log_line`), and every
-``planner/status`` message (:func:`planner_status`).
+``planner/status`` message (:func:`planner_status`); what becomes of a finished job (a
+failure, no feasible plan, a standby, a plan to publish) is :func:`plan_outcome`.
 
 Pure (no rclpy).
 """
@@ -16,6 +17,7 @@ import dataclasses
 import math
 import threading
 import time
+import traceback
 from typing import Any
 
 import numpy as np
@@ -26,8 +28,8 @@ from stipp_planner.planning.fleet_rules import plan_one
 from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
 from stipp_planner.planning.separation import SeparationRule
 
-__all__ = ["PLAN_FAILURES", "PlanJob", "fill_report", "plan_log_line", "plan_message",
-           "planner_status", "run_job"]
+__all__ = ["PLAN_FAILURES", "PlanJob", "PlanOutcome", "fill_report", "plan_log_line",
+           "plan_message", "plan_outcome", "planner_status", "run_job"]
 
 #: What a failed plan may raise; the last plan is kept (ours, numpy / scipy / torch numerics,
 #: the compiled gain kernel's RuntimeError / ValueError, GPyTorch's NotPSDError).
@@ -133,3 +135,57 @@ def planner_status(stamp: Any, frame_id: str, k: int, planner: str, wall: float,
     status.message = message
     fill_report(status, report)
     return status
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanOutcome:
+    """What the node does with a finished job, in this order.
+
+    Attributes:
+        logs: ``(level, text)`` lines logged first (``error`` or ``warn``).
+        publish: Whether the plan goes out (waypoints, goal, Nav2, ``fleet/plan``, tree).
+        message: The ``planner/status`` message, published next.
+        report: The report the status carries (None for a failure).
+        fleet_points: What ``fleet/plan`` carries after the status when the plan does not go
+            out (``n x 3``, possibly empty: the turn passes on), or None (nothing).
+        done_log: The info line of a published plan, logged last (None otherwise).
+    """
+
+    logs: tuple[tuple[str, str], ...]
+    publish: bool
+    message: str
+    report: Any
+    fleet_points: np.ndarray | None = None
+    done_log: str | None = None
+
+
+def plan_outcome(job: PlanJob, standby: bool, rivals: str) -> PlanOutcome:
+    """A failed plan, no feasible plan, a plan held back in standby, or a plan to publish.
+
+    Args:
+        job: The finished job (``done`` set).
+        standby: Whether the node stands by for an older planner of its vehicle.
+        rivals: The rival verdict (named by a standby's status).
+    """
+    k, t_k = job.k, job.t_k
+    if job.error is not None:
+        logs: list[tuple[str, str]] = []
+        if not isinstance(job.error, PLAN_FAILURES):
+            logs.append(("error",
+                         "planning raised " + "".join(traceback.format_exception(job.error))))
+        logs.append(("error", f"planning at t_{k} = {t_k:g} s failed: {job.error}; "
+                              "keeping the last plan"))
+        return PlanOutcome(tuple(logs), False,
+                           f"planning failed: {job.error}; keeping the last plan", None,
+                           np.zeros((0, 3)))
+    waypoints = job.waypoints
+    assert waypoints is not None  # noqa: S101 - set when error is None
+    report = getattr(job.planner, "last_report", None)
+    if waypoints.shape[0] == 0:
+        return PlanOutcome((("warn", f"no feasible plan at t_{k} = {t_k:g} s; keeping the "
+                                     "last"),), False,
+                           "no feasible plan; keeping the last plan", report, waypoints)
+    if standby:
+        return PlanOutcome((), False, f"standby: {rivals}; this plan was not published", report)
+    return PlanOutcome((), True, plan_message(job, waypoints, report), report,
+                       done_log=plan_log_line(job, waypoints, report))

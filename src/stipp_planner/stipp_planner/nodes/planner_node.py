@@ -45,7 +45,6 @@ import dataclasses
 import math
 import threading
 import time
-import traceback
 import uuid
 from typing import Any
 
@@ -85,13 +84,7 @@ from stipp_planner.nodes.health_levels import HealthLevels
 from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.mission_start import MissionStart
 from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_parameters
-from stipp_planner.nodes.plan_job import (
-    PLAN_FAILURES,
-    PlanJob,
-    plan_log_line,
-    plan_message,
-    planner_status,
-)
+from stipp_planner.nodes.plan_job import PlanJob, plan_outcome, planner_status
 from stipp_planner.nodes.plan_start import PlannerCache, start_job
 from stipp_planner.nodes.planner_parameters import (
     CONFIG_PARAMS,
@@ -602,50 +595,35 @@ class PlannerNode(ManagedNode):
         super().destroy_node()
 
     def _finish(self, job: PlanJob) -> None:
-        k, t_k, planner = job.k, job.t_k, job.planner
         self._last_plan_wall = job.wall
-        self._schedule.planned(k, time.monotonic())
-        if job.error is not None:
-            if not isinstance(job.error, PLAN_FAILURES):
-                self.get_logger().error(
-                    "planning raised " + "".join(traceback.format_exception(job.error)))
-            self.get_logger().error(f"planning at t_{k} = {t_k:g} s failed: {job.error}; "
-                                    "keeping the last plan")
-            self._status(k, t_k, job.wall, None,
-                         f"planning failed: {job.error}; keeping the last plan", job.name)
-            self._publish_fleet_plan(t_k, np.zeros((0, 3)))  # the turn passes on
-            return
-        waypoints = job.waypoints
-        assert waypoints is not None  # noqa: S101 - set when error is None
-        report = getattr(planner, "last_report", None)
-        if waypoints.shape[0] == 0:
-            self.get_logger().warn(f"no feasible plan at t_{k} = {t_k:g} s; keeping the last")
-            self._status(k, t_k, job.wall, report, "no feasible plan; keeping the last plan",
-                         job.name)
-            self._publish_fleet_plan(t_k, waypoints)
-            return
-        if self._standby:
-            self._status(k, t_k, job.wall, report,
-                         f"standby: {self._rivals}; this plan was not published", job.name)
-            return
-        frame = self._param("frame_id")
-        offset = self._mission.start
+        self._schedule.planned(job.k, time.monotonic())
+        out = plan_outcome(job, self._standby, self._rivals)
+        for level, text in out.logs:
+            getattr(self.get_logger(), level)(text)
+        if out.publish:
+            self._publish_plan(job)
+        self._status(job.k, job.t_k, job.wall, out.report, out.message, job.name)
+        if out.fleet_points is not None:
+            self._publish_fleet_plan(job.t_k, out.fleet_points)
+        if out.done_log is not None:
+            self.get_logger().info(out.done_log)
+
+    def _publish_plan(self, job: PlanJob) -> None:
+        """A plan on waypoints, goal_pose, Nav2, fleet/plan and planner/tree (ROS time)."""
+        waypoints, t_k, offset = job.waypoints, job.t_k, self._mission.start
         shifted = waypoints.copy()
         shifted[:, 2] += offset
-        path = ros_io.waypoints_to_path(shifted, t_k + offset, frame,
+        path = ros_io.waypoints_to_path(shifted, t_k + offset, self._param("frame_id"),
                                         start=(job.state.x, job.state.y))
         self._pub_path.publish(path)
         self._geo.publish_plan(path)
         self._pub_goal.publish(path.poses[0])
-        self._goals.send_plan(k, path)
+        self._goals.send_plan(job.k, path)
         self._publish_fleet_plan(t_k, waypoints)
-        tree = getattr(planner, "last_tree", None)
+        tree = getattr(job.planner, "last_tree", None)
         if tree is not None:
             self._pub_tree.publish(self._tree_markers(tree, waypoints, t_k))
         self._schedule.published(t_k)
-        message = plan_message(job, waypoints, report)
-        self._status(k, t_k, job.wall, report, message, job.name)
-        self.get_logger().info(plan_log_line(job, waypoints, report))
 
     def _status(self, k: int, t_k: float, wall: float, report: Any, message: str,
                 planner: str | None = None) -> None:
