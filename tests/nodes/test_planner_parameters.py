@@ -10,6 +10,7 @@ from stipp_planner.errors import ConfigError
 from stipp_planner.nodes.common import SampleGate
 from stipp_planner.nodes.planner_parameters import (
     CONFIG_PARAMS,
+    NODE_PARAMS,
     check_node_parameters,
     config_summary,
     planner_config_from_parameters,
@@ -89,3 +90,14 @@ def test_sim_time_widens_the_pose_stamps_and_open_ended_has_no_end() -> None:
     assert survey_t_max(node_values(), cfg) == cfg.t_max
     assert survey_t_max(node_values(open_ended=True), cfg) == float("inf")
     assert schedule_settings(node_values(open_ended=True), cfg)["t_max"] == float("inf")
+
+
+def test_the_node_table_is_apart_from_the_config_and_its_defaults_are_in_range() -> None:
+    assert not set(NODE_PARAMS) & set(CONFIG_PARAMS)
+    for name, (default, desc, low, high, read_only) in NODE_PARAMS.items():
+        assert desc and isinstance(read_only, bool), name
+        if low is not None:
+            assert low <= default <= high, name
+    # The defaults are valid parameters of a node (check_node_parameters accepts them).
+    defaults = {k: v[0] for k, v in NODE_PARAMS.items()}
+    check_node_parameters(values() | defaults)

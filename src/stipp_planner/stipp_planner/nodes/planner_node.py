@@ -88,6 +88,7 @@ from stipp_planner.nodes.plan_job import PlanJob, plan_outcome, planner_status
 from stipp_planner.nodes.plan_start import PlannerCache, start_job
 from stipp_planner.nodes.planner_parameters import (
     CONFIG_PARAMS,
+    NODE_PARAMS,
     check_node_parameters,
     config_summary,
     planner_config_from_parameters,
@@ -127,62 +128,15 @@ class PlannerNode(ManagedNode):
         self._wire()
 
     def _declare_parameters(self) -> None:
-        """The parameter table: every parameter, typed, with its description and range."""
+        """The parameter table: every parameter, typed, with its description and range.
+
+        The node's own (:data:`~stipp_planner.nodes.planner_parameters.NODE_PARAMS`), the
+        planner settings (``CONFIG_PARAMS``), then those of the GPS frame and the Nav2 output.
+        """
         defaults = PlannerConfig()
         d = ros_io.declare
-        d(self, "planner", "IIG-ST", "planner: IIG-ST | IIG | IIG-ST-adaptive")
-        d(self, "seed", 0, "seed; replanning k uses np.random.default_rng([seed, k])",
-          0, 2**62)
-        d(self, "frame_id", "map", "map frame of samples, poses and the plan")
-        d(self, "bounds", [0.0, 500.0, 0.0, 500.0],
-          "survey domain [xmin, xmax, ymin, ymax] [map units]")
-        d(self, "mission_start", -1.0,
-          "ROS time of survey time 0 [s]; negative: 0 under use_sim_time, else the stamp of "
-          "the first pose received (wall-clock robots); changeable at run time", -1.0, 1e12)
-        d(self, "stamp_tolerance", 1.0,
-          "slack on the admissible sample stamps [mission_start, now] [s]", 0.0, 1e9)
-        d(self, "sample_wait_timeout", 5.0,
-          "wall time to wait for the sample at t_k before planning without it [s]", 0.0, 1e6)
-        d(self, "stale_timeout", 20.0,
-          "wall time since the last accepted sample after which the last plan is held "
-          "(planning does not restart it; default two replanning intervals) [s]", 0.1, 1e9)
-        d(self, "land_mask", "", "land cells the plan may not enter: '' (none) | 'ocean' | "
-          "'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]' (a user's raster)",
-          read_only=True)
-        d(self, "pose_jump_tolerance", 50.0,
-          "a pose farther than max_speed * dt + this from the last one is rejected as a jump; "
-          "3 consistent jumped poses in a row are accepted (re-localisation) [map units]",
-          0.0, 1e12)
-        d(self, "tree_z_scale", 1.0, "z of tree markers per s of node time [map units / s]",
-          0.0, 1e9)
-        d(self, "max_abs_value", 1e6, "samples with |value| above this are rejected as "
-          "implausible (DBL_MAX, fill sentinels) [field units]", 1e-12, 1e30, read_only=True)
-        d(self, "max_abs_coordinate", 1e9, "samples with |x| or |y| above this are rejected "
-          "as implausible [map units]", 1e-9, 1e15, read_only=True)
-        d(self, "clearance", 0.0,
-          "distance plan legs keep from land and obstacles [map units]; field_sim checks "
-          "legs with the same function (stipp_contract.segments)", 0.0, 1e12, read_only=True)
-        d(self, "use_map", True,
-          "plan around the latched nav_msgs/OccupancyGrid on 'map' when one is published "
-          "(a land_mask, if set, takes precedence)")
-        d(self, "map_occupied_threshold", 65,
-          "map cells with a value above this are blocked [0..100]", 0, 100)
-        d(self, "map_unknown_is_free", False,
-          "treat unknown map cells (-1) and points off the map as free (default: blocked)")
-        d(self, "fleet", "", "the fleet's vehicle namespaces in replanning order, this node's "
-          "among them, e.g. '/robot_0 /robot_1'; '': a single vehicle", read_only=True)
-        d(self, "fleet_coordination", "sequential", "fleet: sequential (plans exchanged on "
-          "fleet/plan, pending observations, separation) | independent", read_only=True)
-        d(self, "fleet_turn_timeout", 30.0, "fleet: wall time to wait for each earlier "
-          "vehicle's plan of t_k before skipping it [s]", 0.0, 1e6)
-        d(self, "fleet_min_separation", -1.0, "fleet: distance kept from the others' planned "
-          "positions at the same time [map units]; negative: 5% of the shorter side of bounds",
-          -1.0, 1e12)
-        d(self, "open_ended", False,
-          "continuous operation: replan until stopped (t_max ignored); the query grid slides "
-          "with time over [t_k - query_window, t_k + planning_horizon]")
-        d(self, "query_window", 30.0,
-          "open_ended: past time the query grid covers before t_k [s]", 0.0, 1e12)
+        for name, (default, desc, low, high, read_only) in NODE_PARAMS.items():
+            d(self, name, default, desc, low, high, read_only=read_only)
         for name, (desc, low, high) in CONFIG_PARAMS.items():
             default = getattr(defaults, name)
             if name == "stop_rules":

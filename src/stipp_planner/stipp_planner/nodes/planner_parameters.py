@@ -3,12 +3,12 @@
 Booth & Carpin, Sec. "Informative Planning" and "Experiments": the planner's settings (speed,
 sampling and replanning intervals, horizon, stopping rules, tree caps, GP hyperparameters,
 query grid) are :class:`~stipp_planner.planning.config.PlannerConfig` fields; the node declares
-each of :data:`CONFIG_PARAMS` as a ROS parameter of the same name, with this description and
-range, beside its own (``planner``, ``bounds``, ``fleet``, ...), and checks a set of values with
-:func:`check_node_parameters` (its on-set callback, so rclpy rejects a bad value with the
-reason). The gates' and the schedule's settings follow from the parameters by
-:func:`sample_gate_settings`, :func:`pose_gate_settings` and :func:`schedule_settings`, at
-start and after every change.
+its own (:data:`NODE_PARAMS`: ``planner``, ``bounds``, ``fleet``, ...), then each of
+:data:`CONFIG_PARAMS` as a ROS parameter of the same name, with this description and range,
+and checks a set of values with :func:`check_node_parameters` (its on-set callback, so rclpy
+rejects a bad value with the reason). The gates' and the schedule's settings follow from the
+parameters by :func:`sample_gate_settings`, :func:`pose_gate_settings` and
+:func:`schedule_settings`, at start and after every change.
 
 Pure (no rclpy).
 """
@@ -24,9 +24,67 @@ from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_rules import COORDINATIONS
 from stipp_planner.planning.planners import INFORMED_PLANNERS
 
-__all__ = ["CONFIG_PARAMS", "check_node_parameters", "config_summary",
+__all__ = ["CONFIG_PARAMS", "NODE_PARAMS", "check_node_parameters", "config_summary",
            "planner_config_from_parameters", "pose_gate_settings", "pose_tolerance",
            "sample_gate_settings", "schedule_settings", "survey_t_max"]
+
+#: The node's own parameters, in declaration order (before :data:`CONFIG_PARAMS`) ->
+#: (default, description, low, high, read_only). Those of the GPS frame and the Nav2 output
+#: are declared by :class:`~stipp_planner.nodes.geo_frame.GeoFrame` and
+#: :func:`~stipp_planner.nodes.nav2_goal_sender.declare_goal_parameters`.
+NODE_PARAMS: dict[str, tuple[Any, str, float | None, float | None, bool]] = {
+    "planner": ("IIG-ST", "planner: IIG-ST | IIG | IIG-ST-adaptive", None, None, False),
+    "seed": (0, "seed; replanning k uses np.random.default_rng([seed, k])", 0, 2**62, False),
+    "frame_id": ("map", "map frame of samples, poses and the plan", None, None, False),
+    "bounds": ([0.0, 500.0, 0.0, 500.0], "survey domain [xmin, xmax, ymin, ymax] [map units]",
+               None, None, False),
+    "mission_start": (-1.0, "ROS time of survey time 0 [s]; negative: 0 under use_sim_time, "
+                      "else the stamp of the first pose received (wall-clock robots); "
+                      "changeable at run time", -1.0, 1e12, False),
+    "stamp_tolerance": (1.0, "slack on the admissible sample stamps [mission_start, now] [s]",
+                        0.0, 1e9, False),
+    "sample_wait_timeout": (5.0, "wall time to wait for the sample at t_k before planning "
+                            "without it [s]", 0.0, 1e6, False),
+    "stale_timeout": (20.0, "wall time since the last accepted sample after which the last "
+                      "plan is held (planning does not restart it; default two replanning "
+                      "intervals) [s]", 0.1, 1e9, False),
+    "land_mask": ("", "land cells the plan may not enter: '' (none) | 'ocean' | "
+                  "'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]' (a user's raster)",
+                  None, None, True),
+    "pose_jump_tolerance": (50.0, "a pose farther than max_speed * dt + this from the last one "
+                            "is rejected as a jump; 3 consistent jumped poses in a row are "
+                            "accepted (re-localisation) [map units]", 0.0, 1e12, False),
+    "tree_z_scale": (1.0, "z of tree markers per s of node time [map units / s]", 0.0, 1e9,
+                     False),
+    "max_abs_value": (1e6, "samples with |value| above this are rejected as implausible "
+                      "(DBL_MAX, fill sentinels) [field units]", 1e-12, 1e30, True),
+    "max_abs_coordinate": (1e9, "samples with |x| or |y| above this are rejected as "
+                           "implausible [map units]", 1e-9, 1e15, True),
+    "clearance": (0.0, "distance plan legs keep from land and obstacles [map units]; field_sim "
+                  "checks legs with the same function (stipp_contract.segments)", 0.0, 1e12,
+                  True),
+    "use_map": (True, "plan around the latched nav_msgs/OccupancyGrid on 'map' when one is "
+                "published (a land_mask, if set, takes precedence)", None, None, False),
+    "map_occupied_threshold": (65, "map cells with a value above this are blocked [0..100]",
+                               0, 100, False),
+    "map_unknown_is_free": (False, "treat unknown map cells (-1) and points off the map as "
+                            "free (default: blocked)", None, None, False),
+    "fleet": ("", "the fleet's vehicle namespaces in replanning order, this node's among them, "
+              "e.g. '/robot_0 /robot_1'; '': a single vehicle", None, None, True),
+    "fleet_coordination": ("sequential", "fleet: sequential (plans exchanged on fleet/plan, "
+                           "pending observations, separation) | independent", None, None,
+                           True),
+    "fleet_turn_timeout": (30.0, "fleet: wall time to wait for each earlier vehicle's plan of "
+                           "t_k before skipping it [s]", 0.0, 1e6, False),
+    "fleet_min_separation": (-1.0, "fleet: distance kept from the others' planned positions "
+                             "at the same time [map units]; negative: 5% of the shorter side "
+                             "of bounds", -1.0, 1e12, False),
+    "open_ended": (False, "continuous operation: replan until stopped (t_max ignored); the "
+                   "query grid slides with time over [t_k - query_window, t_k + "
+                   "planning_horizon]", None, None, False),
+    "query_window": (30.0, "open_ended: past time the query grid covers before t_k [s]", 0.0,
+                     1e12, False),
+}
 
 #: PlannerConfig fields the node exposes as parameters -> (description, low, high).
 CONFIG_PARAMS: dict[str, tuple[str, float | None, float | None]] = {
