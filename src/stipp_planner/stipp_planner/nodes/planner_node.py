@@ -98,6 +98,7 @@ from stipp_planner.nodes.planner_parameters import (
     survey_t_max,
 )
 from stipp_planner.nodes.planning_samples import PlanningSamples, SampleKey, sample_key
+from stipp_planner.nodes.pose_intake import admit_pose
 from stipp_planner.nodes.world_land import land_mask
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_turns import FleetTurns
@@ -447,21 +448,11 @@ class PlannerNode(ManagedNode):
         return problem or ""
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        x, y = msg.pose.position.x, msg.pose.position.y
-        stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         now = None if sim_clock_unset(self) else self._now()
-        if now is not None:
-            self._pose_clock.seen(stamp, now)
-        self._poses.awaiting_start = self._mission.value is None
-        verdict = self._poses.admit(x, y, stamp, msg.header.frame_id, now,
-                                    msg.header.stamp.nanosec)
-        if verdict is not None:
-            self.get_logger().warn(f"rejected pose ({verdict[0]}): {verdict[1]}",
-                                   throttle_duration_sec=5.0)
+        stamp = admit_pose(self._poses, self._pose_clock, msg, now, self._mission.value is None,
+                           self.get_logger())
+        if stamp is None:
             return
-        if self._poses.relocalised:
-            self.get_logger().warn(f"accepting the vehicle at ({x:g}, {y:g}) after 3 consistent "
-                                   "poses away from the last one (re-localisation?)")
         old = self._mission.start
         if self._mission.first_pose(stamp):
             self._gate.mission_start = stamp
