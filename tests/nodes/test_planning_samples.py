@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+from stipp_testing import LogLines
 
 from stipp_msgs.msg import Sample as SampleMsg
-from stipp_planner.nodes.planning_samples import PlanningSamples, sample_key
+from stipp_planner.nodes.common import SampleGate
+from stipp_planner.nodes.planning_samples import PlanningSamples, admit_sample, sample_key
 from stipp_planner.planning.sample_window import planning_samples
 
 
@@ -63,3 +65,27 @@ def test_recovered_samples_are_counted_and_forgotten_once_they_arrive() -> None:
     assert store.recovered == 1
     assert store.take_recovered(key)
     assert not store.take_recovered(key)
+
+
+def test_an_admitted_sample_is_stored_and_a_rejected_one_is_counted_and_logged() -> None:
+    gate = SampleGate(bounds=(0.0, 500.0, 0.0, 500.0), frame_id="map")
+    store, log = PlanningSamples(), LogLines()
+    msg = SampleMsg(x=10.0, y=20.0, value=1.5, noise_variance=0.1, sensor_id="ctd")
+    msg.header.frame_id, msg.header.stamp.sec, msg.header.stamp.nanosec = "map", 5, 250_000_000
+    assert admit_sample(gate, store, msg, sample_key(msg), 0, 5.25, 100, 1, log) == 5.25
+    assert len(store) == 1 and store.knows(sample_key(msg)) and log.lines == []
+    assert admit_sample(gate, store, msg, sample_key(msg), 0, 5.25, 100, 1, log) is None
+    assert gate.counts["duplicate"] == 1 and len(store) == 1
+    assert log.lines[0][0] == "warn" and log.lines[0][1].startswith("rejected sample (duplicate)")
+
+
+def test_a_trim_is_logged_with_the_cap() -> None:
+    gate = SampleGate(bounds=(0.0, 500.0, 0.0, 500.0), frame_id="map")
+    store, log = PlanningSamples(), LogLines()
+    for i in range(4):
+        msg = SampleMsg(x=float(i), y=0.0, value=0.0, noise_variance=0.1)
+        msg.header.frame_id, msg.header.stamp.sec = "map", i
+        admit_sample(gate, store, msg, sample_key(msg), 0, 10.0, 2, 1, log)
+    assert len(store) == 2 and store.trimmed == 2
+    assert log.lines == [("info", "kept the newest 2 samples for planning (2 older ones "
+                                  "dropped so far; max_planning_samples)")]

@@ -97,7 +97,12 @@ from stipp_planner.nodes.planner_parameters import (
     schedule_settings,
     survey_t_max,
 )
-from stipp_planner.nodes.planning_samples import PlanningSamples, SampleKey, sample_key
+from stipp_planner.nodes.planning_samples import (
+    PlanningSamples,
+    SampleKey,
+    admit_sample,
+    sample_key,
+)
 from stipp_planner.nodes.pose_intake import admit_pose
 from stipp_planner.nodes.world_land import land_mask
 from stipp_planner.planning.config import PlannerConfig
@@ -417,21 +422,11 @@ class PlannerNode(ManagedNode):
                 throttle_duration_sec=10.0)
 
     def _admit(self, msg: SampleMsg, key: SampleKey, vehicle: int) -> bool:
-        stamp = ros_io.stamp_to_seconds(msg.header.stamp)
-        # Samples never move the planner's mission (poses do), and a restarted planner takes
-        # the mapper's older training_set before its first pose: no awaiting_start here.
-        verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
-                                   msg.header.frame_id, self._now(), msg.header.stamp.nanosec)
-        if verdict is not None:
-            self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}",
-                                   throttle_duration_sec=5.0)
+        stamp = admit_sample(self._gate, self._samples, msg, key, vehicle, self._now(),
+                             self._config.max_planning_samples, len(self._fleet),
+                             self.get_logger())
+        if stamp is None:
             return False
-        cap = self._config.max_planning_samples
-        if self._samples.add(key, msg.x, msg.y, stamp, msg.value, vehicle, cap,
-                             len(self._fleet)):
-            self.get_logger().info(
-                f"kept the newest {cap} samples for planning ({self._samples.trimmed} older "
-                "ones dropped so far; max_planning_samples)", throttle_duration_sec=60.0)
         arrived = self._arrivals.arrived(vehicle, stamp)  # a fleet's complete instant
         if self._schedule.sample_arrived(self._mission.survey_time(arrived), time.monotonic()):
             self.get_logger().info("samples are arriving again; resuming replanning")

@@ -8,7 +8,8 @@ within an instant). Once it holds ``2 * max_planning_samples`` it keeps the newe
 ``max_planning_samples`` by the rule a plan uses (:func:`~stipp_planner.planning.sample_window.
 planning_samples`), so memory stays bounded on long missions.
 
-Pure (no rclpy): the node admits a sample through its gate and then stores it here.
+Pure (no rclpy): the node admits a sample through its gate and stores it here
+(:func:`admit_sample`).
 """
 
 from __future__ import annotations
@@ -18,9 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from stipp_planner.nodes.common import SampleGate
 from stipp_planner.planning.sample_window import planning_samples
 
-__all__ = ["MAX_RECOVERED_KEYS", "PlanningSamples", "SampleKey", "sample_key"]
+__all__ = ["MAX_RECOVERED_KEYS", "PlanningSamples", "SampleKey", "admit_sample", "sample_key"]
 
 #: A sample's identity: (stamp [ns], x, y, sensor_id).
 SampleKey = tuple[int, float, float, str]
@@ -117,3 +119,37 @@ class PlanningSamples:
         X = np.asarray(self._X, dtype=float).reshape(-1, 3).copy()  # noqa: N806
         X[:, 2] -= mission_start
         return X, np.asarray(self._y, dtype=float)
+
+
+def admit_sample(gate: SampleGate, samples: PlanningSamples, msg: Any, key: SampleKey,
+                 vehicle: int, now: float, cap: int, unknown_rank: int,
+                 logger: Any) -> float | None:
+    """Admit one ``stipp_msgs/Sample`` through ``gate`` into ``samples``.
+
+    Samples never move the planner's mission (poses do), and a restarted planner takes the
+    mapper's older ``training_set`` before its first pose: the gate is not awaiting a start.
+
+    Args:
+        gate: The planner's sample gate (counts by outcome).
+        samples: The planner's store.
+        msg: The sample.
+        key: Its identity (:func:`sample_key`).
+        vehicle: Its vehicle's rank in the fleet (0 for a single vehicle).
+        now: ROS time [s].
+        cap: ``max_planning_samples``.
+        unknown_rank: The rank of a sample whose vehicle is unknown.
+        logger: Where a rejection and a trim are logged (rate-limited).
+
+    Returns:
+        Its stamp [s, ROS time] if it was admitted, else None.
+    """
+    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9  # as ros_io.stamp_to_seconds
+    verdict = gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
+                         msg.header.frame_id, now, msg.header.stamp.nanosec)
+    if verdict is not None:
+        logger.warn(f"rejected sample ({verdict[0]}): {verdict[1]}", throttle_duration_sec=5.0)
+        return None
+    if samples.add(key, msg.x, msg.y, stamp, msg.value, vehicle, cap, unknown_rank):
+        logger.info(f"kept the newest {cap} samples for planning ({samples.trimmed} older ones "
+                    "dropped so far; max_planning_samples)", throttle_duration_sec=60.0)
+    return stamp
