@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from stipp_testing import LogLines
 
 from stipp_planner.nodes.fleet_protocol import FleetArrivals, PlannerClaims, fleet_separation
 
@@ -68,3 +69,17 @@ def test_a_single_vehicle_completes_every_instant_a_fleet_when_all_sampled_it() 
     assert fleet.arrived(0, 4.0) == 5.0  # an older sample moves nothing back
     assert fleet.arrived(2, 99.0) == 5.0  # an unknown vehicle completes nothing
     assert fleet.arrived(0, 12.0) == 10.0
+
+
+def test_a_check_logs_rivals_once_and_their_end_and_keeps_the_standby() -> None:
+    claims, log = PlannerClaims((200, "me")), LogLines()
+    assert not claims.check("/waypoints", ["/a/planner"], log) and log.lines == []
+    claims.heard("100 older")  # heard after: one publisher forgets the others' claims
+    assert claims.check("/waypoints", ["/a/planner", "/b/planner"], log)
+    assert claims.standby and claims.rivals.startswith("2 publishers on /waypoints")
+    assert log.lines == [("error", claims.rivals)]
+    assert not claims.check("/waypoints", ["/a/planner", "/b/planner"], log)  # no news
+    assert len(log.lines) == 1
+    assert claims.check("/waypoints", ["/a/planner"], log)
+    assert (claims.rivals, claims.standby) == ("", False)
+    assert log.lines[-1] == ("info", "/waypoints has one publisher again (this planner)")

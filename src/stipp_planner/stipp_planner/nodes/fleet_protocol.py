@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from typing import Any
 
 __all__ = ["FLEET_SEPARATION_FRACTION", "FleetArrivals", "PlannerClaims", "fleet_separation"]
 
@@ -43,11 +44,17 @@ class PlannerClaims:
 
     Args:
         own: This planner's claim: (start time [ns, wall clock], unique id).
+
+    Attributes:
+        rivals: The current verdict of :meth:`check` ('' with one publisher).
+        standby: Whether this planner stands by (another planner started first).
     """
 
     def __init__(self, own: tuple[int, str]) -> None:
         self.own = own
         self._claims: dict[str, int] = {}
+        self.rivals = ""
+        self.standby = False
 
     @property
     def message(self) -> str:
@@ -86,6 +93,27 @@ class PlannerClaims:
                    else "; this planner keeps publishing (it started first)" if others
                    else "")
         return rivals, standby
+
+    def check(self, topic: str, publishers: Iterable[str], logger: Any) -> bool:
+        """Take the :meth:`verdict` on ``topic`` now; log it if it changed.
+
+        Args:
+            topic: The resolved ``waypoints`` topic.
+            publishers: ``namespace/name`` of each node publishing on it (this one included).
+            logger: Where new rivals (error) and their end (info) are logged.
+
+        Returns:
+            Whether :attr:`rivals` changed (the node reports it in a status).
+        """
+        rivals, standby = self.verdict(topic, publishers)
+        if rivals == self.rivals:
+            return False
+        if rivals:
+            logger.error(rivals)
+        elif self.rivals:
+            logger.info(f"{topic} has one publisher again (this planner)")
+        self.rivals, self.standby = rivals, standby
+        return True
 
 
 class FleetArrivals:

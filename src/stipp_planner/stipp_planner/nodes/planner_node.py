@@ -183,8 +183,6 @@ class PlannerNode(ManagedNode):
         self._stopping = threading.Event()
         self._planners = PlannerCache()
         self._claims = PlannerClaims((time.time_ns(), uuid.uuid4().hex))
-        self._rivals = ""
-        self._standby = False
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
     def _wire(self) -> None:
@@ -352,7 +350,7 @@ class PlannerNode(ManagedNode):
 
     def _on_rejected(self, msg: Header) -> None:
         """The vehicle rejected a plan of ours: plan that instant again at once (at most 2x)."""
-        if self._standby:
+        if self._claims.standby:
             return
         t_k = self._mission.survey_time(ros_io.stamp_to_seconds(msg.stamp))
         k = round(t_k / self._config.replanning_interval)
@@ -537,7 +535,7 @@ class PlannerNode(ManagedNode):
     def _finish(self, job: PlanJob) -> None:
         self._last_plan_wall = job.wall
         self._schedule.planned(job.k, time.monotonic())
-        out = plan_outcome(job, self._standby, self._rivals)
+        out = plan_outcome(job, self._claims.standby, self._claims.rivals)
         for level, text in out.logs:
             getattr(self.get_logger(), level)(text)
         if out.publish:
@@ -569,7 +567,7 @@ class PlannerNode(ManagedNode):
                 planner: str | None = None) -> None:
         status = planner_status(self._stamp(t_k), self._param("frame_id"), k,
                                 planner if planner is not None else self._param("planner"),
-                                wall, message, self._rivals, report)
+                                wall, message, self._claims.rivals, report)
         self._goals.fill(status)
         ros_io.publish_latest(self._pub_status, status)
 
@@ -586,25 +584,20 @@ class PlannerNode(ManagedNode):
         """Another publisher on ``waypoints``: report it; the younger stipp planner stands by."""
         topic = self.resolve_topic_name(ros_io.TOPIC_WAYPOINTS)
         infos = self.get_publishers_info_by_topic(topic)
-        rivals, standby = self._claims.verdict(
-            topic, (f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos))
-        if rivals != self._rivals:
-            if rivals:
-                self.get_logger().error(rivals)
-            elif self._rivals:
-                self.get_logger().info(f"{topic} has one publisher again (this planner)")
-            self._rivals, self._standby = rivals, standby
+        if self._claims.check(topic, (f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                                      for i in infos), self.get_logger()):
             k = self._schedule.k
             self._status(k, k * self._config.replanning_interval, 0.0, None,
-                         rivals or "one planner on waypoints again")
+                         self._claims.rivals or "one planner on waypoints again")
 
     def _publish_diagnostics(self) -> None:
         clock_problem = self._check_stamps()
         counts, message, level = planner_summary(
             self._gate, self._samples, self._schedule, self._turns, self._health,
             time.monotonic(), PlannerState(
-                planning=self._job is not None, standby=self._standby, rivals=self._rivals,
-                received=self._received, held_for_clock=len(self._early) + len(self._ahead),
+                planning=self._job is not None, standby=self._claims.standby,
+                rivals=self._claims.rivals, received=self._received,
+                held_for_clock=len(self._early) + len(self._ahead),
                 waypoints_publishers=self.count_publishers(ros_io.TOPIC_WAYPOINTS),
                 clock_problem=clock_problem, pose_stamps_far=self._pose_clock.far,
                 last_plan_wall=self._last_plan_wall,
