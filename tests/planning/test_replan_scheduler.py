@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from stipp_planner.planning.replan_scheduler import ReplanScheduler
+from stipp_planner.planning.replan_scheduler import ReplanScheduler, instant_index, nearest_index
 
 
 def sched(**kw: float) -> ReplanScheduler:
@@ -111,3 +111,13 @@ def test_planning_never_restarts_the_silence() -> None:
     silent = s.check_stale(8.1)
     assert silent == pytest.approx(8.1) and s.holding
     assert s.silence(35.0) == pytest.approx(35.0)    # what the status says: the true silence
+
+
+def test_one_rule_for_the_index_of_an_instant() -> None:
+    assert [instant_index(t, 10.0) for t in (0.0, 9.999, 9.9999995, 10.0, 25.0)] == \
+        [0, 0, 1, 1, 2]
+    assert [nearest_index(t, 10.0) for t in (4.0, 6.0, 19.9999, 20.0)] == [0, 1, 2, 2]
+    s = sched(interval=10.0)
+    s.k = 3
+    assert s.t_k == 30.0
+    assert s.instant_at(20.0000005) == 2 and s.instant_at(20.5) is None

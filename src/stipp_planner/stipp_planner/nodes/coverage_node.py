@@ -42,6 +42,7 @@ from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.coverage import COVERAGE_PATTERNS
 from stipp_planner.planning.planners import CoveragePlanner
 from stipp_planner.planning.receding_horizon import SurveyState, check_waypoints
+from stipp_planner.planning.replan_scheduler import instant_index
 
 __all__ = ["CoverageNode", "build_pattern", "coverage_defaults", "main"]
 
@@ -176,7 +177,7 @@ class CoverageNode(Node):
         x, y, t_pose = self._pose
         v = self._values()
         now_t = self.get_clock().now().nanoseconds * 1e-9 - v["mission_start"]
-        k = int(math.floor((max(now_t, t_pose) + _EPS) / v["replanning_interval"]))
+        k = instant_index(max(now_t, t_pose), v["replanning_interval"])
         t_k = k * v["replanning_interval"]
         if k <= self._k or t_pose < t_k - _EPS or now_t < t_k - _EPS:
             return

@@ -353,9 +353,8 @@ class PlannerNode(ManagedNode):
         if self._claims.standby:
             return
         t_k = self._mission.survey_time(ros_io.stamp_to_seconds(msg.stamp))
-        k = round(t_k / self._config.replanning_interval)
-        if abs(k * self._config.replanning_interval - t_k) > 1e-6 or \
-                self._schedule.attempt >= _MAX_REPLANS:
+        k = self._schedule.instant_at(t_k)
+        if k is None or self._schedule.attempt >= _MAX_REPLANS:
             return
         if self._schedule.replan_now(k):
             self.get_logger().warn(f"the plan of t_{k} = {t_k:g} s was rejected "
@@ -436,8 +435,7 @@ class PlannerNode(ManagedNode):
         if problem and time.monotonic() - self._clock_problem_at >= 10.0:
             self._clock_problem_at = time.monotonic()
             self.get_logger().warn(problem)
-            k = self._schedule.k
-            self._status(k, k * self._config.replanning_interval, 0.0, None, f"WARN {problem}")
+            self._status(self._schedule.k, self._schedule.t_k, 0.0, None, f"WARN {problem}")
         return problem or ""
 
     def _on_pose(self, msg: PoseStamped) -> None:
@@ -471,8 +469,7 @@ class PlannerNode(ManagedNode):
             self.get_logger().warn(
                 f"no sample for {silent:.0f} s (field simulator or sensor down?): holding the "
                 f"last plan, made at t = {self._schedule.last_plan_t:g} s")
-            self._publish_hold(self._schedule.k,
-                               self._schedule.k * self._config.replanning_interval)
+            self._publish_hold(self._schedule.k, self._schedule.t_k)
         pose = self._poses.last
         if self._mission.value is None:
             return
@@ -586,8 +583,7 @@ class PlannerNode(ManagedNode):
         infos = self.get_publishers_info_by_topic(topic)
         if self._claims.check(topic, (f"{i.node_namespace.rstrip('/')}/{i.node_name}"
                                       for i in infos), self.get_logger()):
-            k = self._schedule.k
-            self._status(k, k * self._config.replanning_interval, 0.0, None,
+            self._status(self._schedule.k, self._schedule.t_k, 0.0, None,
                          self._claims.rivals or "one planner on waypoints again")
 
     def _publish_diagnostics(self) -> None:

@@ -33,6 +33,7 @@ from stipp_planner.planning.coverage import COVERAGE_PATTERNS, coverage_waypoint
 from stipp_planner.planning.iig_tree import PlanningTree, TreeSettings, grow_tree
 from stipp_planner.planning.path_selection import select_path
 from stipp_planner.planning.receding_horizon import PlanReport, SurveyState
+from stipp_planner.planning.replan_scheduler import nearest_index
 
 if TYPE_CHECKING:
     from stipp_planner.gp.grid import QueryGrid
@@ -214,7 +215,7 @@ class TreePlanner:
 
         cfg = self.config
         if self.seed is not None:
-            k = round(state.t / cfg.replanning_interval)
+            k = nearest_index(state.t, cfg.replanning_interval)
             key = [self.seed, k] + ([self.attempt] if self.attempt else [])
             self.rng = np.random.default_rng(key)
         state = self._bounded(state)

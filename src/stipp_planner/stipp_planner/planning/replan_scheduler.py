@@ -21,9 +21,24 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Decision", "ReplanScheduler"]
+__all__ = ["Decision", "ReplanScheduler", "instant_index", "nearest_index"]
 
 _EPS = 1e-6
+
+
+def instant_index(t: float, interval: float) -> int:
+    """``k`` of the newest replanning instant ``t_k = k * interval <= t`` (1e-6 s of slack).
+
+    Args:
+        t: Survey time [s].
+        interval: The replanning interval [s], > 0.
+    """
+    return int(math.floor((t + _EPS) / interval))
+
+
+def nearest_index(t: float, interval: float) -> int:
+    """``k`` of the replanning instant nearest survey time ``t`` [s] (``interval`` [s] > 0)."""
+    return round(t / interval)
 
 
 @dataclass(frozen=True)
@@ -79,13 +94,23 @@ class ReplanScheduler:
     last_sample_wall: float | None = None
     wait_since: float | None = None
 
+    @property
+    def t_k(self) -> float:
+        """The current replanning instant ``k * interval`` [s, survey time]."""
+        return self.k * self.interval
+
+    def instant_at(self, t: float) -> int | None:
+        """``k`` if survey time ``t`` [s] is a replanning instant ``t_k`` (within 1e-6 s)."""
+        k = nearest_index(t, self.interval)
+        return k if abs(k * self.interval - t) <= _EPS else None
+
     def rebuilt(self, **settings: Any) -> ReplanScheduler:
         """A scheduler with new settings (``interval``, ``t_max``, ...) and this one's state.
 
         A longer ``t_max`` re-opens a finished mission.
         """
         new = dataclasses.replace(self, **settings)
-        if new.done and new.k * new.interval < new.t_max - _EPS:
+        if new.done and new.t_k < new.t_max - _EPS:
             new.done = False
         return new
 
@@ -129,10 +154,10 @@ class ReplanScheduler:
         """
         if self.done or pose_t is None:
             return Decision("idle")
-        k_now = int(math.floor((max(now_t, pose_t) + _EPS) / self.interval))
+        k_now = instant_index(max(now_t, pose_t), self.interval)
         if k_now > self.k:  # a (re)started planner joins at the current instant
             self.k, self.wait_since, self.attempt = k_now, None, 0
-        k, t_k = self.k, self.k * self.interval
+        k, t_k = self.k, self.t_k
         if t_k >= self.t_max - _EPS:
             self.done = True
             return Decision("done", k, t_k)
