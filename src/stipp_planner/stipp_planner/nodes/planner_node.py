@@ -12,15 +12,9 @@ Protocol (``docs/graph.md``): the replanning instants are ``t_k = k * replanning
 survey time (ROS time minus ``mission_start``). At ``t_k`` the node waits for a pose stamped
 ``>= t_k`` and a sample stamped ``>= t_k`` (at most ``sample_wait_timeout`` s of wall time for
 the sample), runs the planner from :mod:`stipp_planner.planning.planners` with the random
-generator ``np.random.default_rng([seed, k])``, and publishes
-
-* ``waypoints`` (nav_msgs/Path, latched): header.stamp = ``t_k``, each pose stamped with its
-  planned arrival time;
-* ``goal_pose`` (PoseStamped, latched): the next waypoint, for a nav2 bt_navigator;
-* ``planner/tree`` (MarkerArray, latched): the tree's edges (LINE_LIST) and nodes (POINTS),
-  the chosen path and the next goal, ``z = t * tree_z_scale``, coloured by planned time, one
-  hue per vehicle of a fleet (:mod:`~stipp_planner.nodes.plan_markers`);
-* ``planner/status`` (stipp_msgs/PlannerStatus): one per replanning (and one when it holds).
+generator ``np.random.default_rng([seed, k])``, and publishes the plan on ``waypoints``,
+``goal_pose``, ``planner/tree`` and ``planner/status``, all latched
+(:mod:`~stipp_planner.nodes.plan_outputs`).
 
 Samples pass the same :class:`~stipp_planner.nodes.common.SampleGate` as the mapper's; poses
 that are in another frame, non-finite, outside the domain or on land, older than the last one,
@@ -48,7 +42,6 @@ import time
 import uuid
 from typing import Any
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Path
 from rcl_interfaces.msg import SetParametersResult
@@ -56,15 +49,13 @@ from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header, String
-from visualization_msgs.msg import MarkerArray
 
 from stipp_contract import ros_io
 from stipp_contract.callback_guard import CallbackGuard
-from stipp_msgs.msg import PlannerStatus, SampleArray
 from stipp_msgs.msg import Sample as SampleMsg
+from stipp_msgs.msg import SampleArray
 from stipp_planner.errors import ConfigError, InvalidInputError
 from stipp_planner.gp.validation import ValueLimits
-from stipp_planner.nodes import plan_markers
 from stipp_planner.nodes.common import (
     ConfigPublisher,
     EarlySamples,
@@ -85,6 +76,7 @@ from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.mission_start import MissionStart
 from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_parameters
 from stipp_planner.nodes.plan_job import PlanJob, plan_outcome, planner_status
+from stipp_planner.nodes.plan_outputs import PlanOutputs
 from stipp_planner.nodes.plan_start import PlannerCache, start_job
 from stipp_planner.nodes.planner_parameters import (
     CONFIG_PARAMS,
@@ -193,14 +185,8 @@ class PlannerNode(ManagedNode):
 
         self.get_logger().info(f"information gain: {native.describe()}")
 
-        self._pub_path = self.create_publisher(Path, ros_io.TOPIC_WAYPOINTS, ros_io.QOS_LATCHED)
-        self._pub_goal = self.create_publisher(PoseStamped, ros_io.TOPIC_GOAL,
-                                               ros_io.QOS_LATCHED)
-        self._pub_tree = self.create_publisher(MarkerArray, ros_io.TOPIC_TREE,
-                                               ros_io.QOS_LATCHED)
-        self._pub_status = self.create_publisher(PlannerStatus, ros_io.TOPIC_STATUS,
-                                                 ros_io.QOS_LATCHED)
-        self._goals = Nav2GoalSender(self, self._pub_status)  # output: a Nav2 action
+        self._out = PlanOutputs(self)  # waypoints, goal_pose, planner/tree, planner/status
+        self._goals = Nav2GoalSender(self, self._out.status)  # output: a Nav2 action
         self._pub_claim = self.create_publisher(String, TOPIC_CLAIM, ros_io.QOS_LATCHED)
         self._pub_claim.publish(String(data=self._claims.message))
         from diagnostic_msgs.msg import DiagnosticArray
@@ -248,7 +234,7 @@ class PlannerNode(ManagedNode):
         self._fleet, self._rank, self._arrivals = link.fleet, link.rank, link.arrivals
         if not link.fleet:
             return
-        self._pub_fleet_plan = self.create_publisher(Path, TOPIC_FLEET_PLAN, ros_io.QOS_LATCHED)
+        self._out.add_fleet(self)
         plans_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
         for j, ns in link.others():
@@ -274,16 +260,6 @@ class PlannerNode(ManagedNode):
         if not self._fleet_link.plan_heard(j, t_k, pts, time.monotonic(), self.get_logger()):
             self._gate.counts["fleet_plans_rejected"] = \
                 self._gate.counts.get("fleet_plans_rejected", 0) + 1
-
-    def _publish_fleet_plan(self, t_k: float, waypoints: np.ndarray) -> None:
-        """This vehicle's plan of ``t_k`` (empty: none) for the others, on ``fleet/plan``."""
-        if not self._fleet:
-            return
-        shifted = np.asarray(waypoints, dtype=float).reshape(-1, 3).copy()
-        shifted[:, 2] += self._mission.start
-        path = ros_io.waypoints_to_path(shifted, t_k + self._mission.start,
-                                        self._param("frame_id"))
-        self._pub_fleet_plan.publish(path)
 
     # Parameters -----------------------------------------------------------------------
 
@@ -539,25 +515,25 @@ class PlannerNode(ManagedNode):
             self._publish_plan(job)
         self._status(job.k, job.t_k, job.wall, out.report, out.message, job.name)
         if out.fleet_points is not None:
-            self._publish_fleet_plan(job.t_k, out.fleet_points)
+            self._out.fleet_plan(out.fleet_points, job.t_k, self._mission.start,
+                                 self._param("frame_id"))
         if out.done_log is not None:
             self.get_logger().info(out.done_log)
 
     def _publish_plan(self, job: PlanJob) -> None:
         """A plan on waypoints, goal_pose, Nav2, fleet/plan and planner/tree (ROS time)."""
         waypoints, t_k, offset = job.waypoints, job.t_k, self._mission.start
-        shifted = waypoints.copy()
-        shifted[:, 2] += offset
-        path = ros_io.waypoints_to_path(shifted, t_k + offset, self._param("frame_id"),
-                                        start=(job.state.x, job.state.y))
-        self._pub_path.publish(path)
+        frame = self._param("frame_id")
+        path = self._out.plan(waypoints, t_k, offset, frame, (job.state.x, job.state.y))
         self._geo.publish_plan(path)
-        self._pub_goal.publish(path.poses[0])
+        self._out.goal.publish(path.poses[0])
         self._goals.send_plan(job.k, path)
-        self._publish_fleet_plan(t_k, waypoints)
+        self._out.fleet_plan(waypoints, t_k, offset, frame)
         tree = getattr(job.planner, "last_tree", None)
         if tree is not None:
-            self._pub_tree.publish(self._tree_markers(tree, waypoints, t_k))
+            self._out.tree_markers(tree, waypoints, frame, self._stamp(t_k),
+                                   self._param("tree_z_scale"), self._rank,
+                                   max(len(self._fleet), 1))
         self._schedule.published(t_k)
 
     def _status(self, k: int, t_k: float, wall: float, report: Any, message: str,
@@ -566,7 +542,7 @@ class PlannerNode(ManagedNode):
                                 planner if planner is not None else self._param("planner"),
                                 wall, message, self._claims.rivals, report)
         self._goals.fill(status)
-        ros_io.publish_latest(self._pub_status, status)
+        self._out.publish_status(status)
 
     # One planner per vehicle ----------------------------------------------------------
 
@@ -605,11 +581,6 @@ class PlannerNode(ManagedNode):
         self._pub_diag.publish(diagnostic_array(f"{name}: samples", name, counts,
                                                 self.get_clock().now().to_msg(), message,
                                                 level=level))
-
-    def _tree_markers(self, tree: Any, waypoints: np.ndarray, t_k: float) -> Any:
-        return plan_markers.tree_markers(
-            tree.xyt, tree.parents, waypoints, self._param("frame_id"), self._stamp(t_k),
-            self._param("tree_z_scale"), self._rank, max(len(self._fleet), 1))
 
 
 def main(args: list[str] | None = None) -> None:
