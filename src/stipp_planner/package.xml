@@ -29,6 +29,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-torch</exec_depend>
+  <!-- matplotlib: the evaluate command's report PNG and GIF (nodes/evaluate_cli.py,
+       evaluation/animation.py) and the experiments' plots import it, inside the functions that
+       draw; the planner and mapper nodes do not. -->
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
