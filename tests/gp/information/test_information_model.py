@@ -18,7 +18,7 @@ def test_root_variance_and_gains_match_dense(name: str, kernel: str) -> None:
     rng = np.random.default_rng(20)
     past = points(rng, 30, (0.0, 30.0))
     cand = points(rng, 11, (30.0, 60.0))
-    model = InformationModel(hyper, past, GRID, batch_size=4, kernel=kernel)
+    model = InformationModel(hyper, past, GRID, candidate_batch=4, kernel=kernel)
     root = model.root()
     pts = GRID.points()
     v0 = dense_variance(hyper, past, pts)

@@ -28,7 +28,7 @@ def test_sliced_grid_and_worker_threads_match_dense(
     caller = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:
-        model = InformationModel(hyper, past, grid, batch_size=3, workers=workers,
+        model = InformationModel(hyper, past, grid, candidate_batch=3, workers=workers,
                                  kernel=kernel)
         ref = [dense_information_gain(hyper, past, c[None, :], pts) for c in cand]
         np.testing.assert_allclose(model.gains(model.root(), cand), ref, rtol=1e-10)

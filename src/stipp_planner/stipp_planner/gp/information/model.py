@@ -55,8 +55,9 @@ class InformationModel:
             ``hyper.noise_variance`` [field units^2].
         cache_bytes: Budget of the LRU cache of node grid variances [bytes]; evicted nodes are
             recomputed exactly when needed.
-        batch_size: Candidates per batched product of the torch path (``None``: about 2 MB of
-            grid buffer).
+        candidate_batch: Candidates per batched product of the torch path (``None``: about 2 MB
+            of grid buffer); not the planner's ``batch_size``, the tree iterations per model
+            call (:class:`~stipp_planner.planning.config.PlannerConfig`).
         love_dtype: ``"float32"`` (GPyTorch's default, as in the paper) or ``"float64"``; only
             for ``backend="love"``.
         workers: ``None`` (default): the exact path uses the caller's torch intra-op threads;
@@ -91,7 +92,7 @@ class InformationModel:
         noise_variance: float | None = None,
         *,
         cache_bytes: int = 256 * 2**20,
-        batch_size: int | None = None,
+        candidate_batch: int | None = None,
         love_dtype: str = "float32",
         workers: int | None = None,
         kernel: str = "auto",
@@ -127,7 +128,7 @@ class InformationModel:
                 f"InformationModel: expected cache_bytes a non-negative int, received "
                 f"{cache_bytes!r}"
             )
-        _positive_int("batch_size", batch_size, allow_none=True)
+        _positive_int("candidate_batch", candidate_batch, allow_none=True)
         _positive_int("workers", workers, allow_none=True)
         if kernel not in KERNELS:
             raise InvalidInputError(
@@ -160,7 +161,7 @@ class InformationModel:
             self._backend = LoveBackend(hyper, x_past, grid, self._noise, cache_bytes,
                                         love_dtype, variance_pool)
         else:
-            batch = batch_size or max(1, _BATCH_BYTES // (8 * grid.size))
+            batch = candidate_batch or max(1, _BATCH_BYTES // (8 * grid.size))
             compiled = kernel != "torch" and native.usable()
             self._backend = ExactBackend(hyper, x_past, grid, self._noise, cache_bytes, batch,
                                          ThreadPolicy(workers), compiled, variance_pool)
