@@ -67,6 +67,7 @@ from std_msgs.msg import Header
 from stipp_contract import ros_io
 from stipp_contract.callback_guard import CallbackGuard
 from stipp_contract.errors import ConfigError, InvalidInputError, StippError
+from stipp_contract.fleet_names import robot_names
 from stipp_contract.resources import DEFAULT_MAX_MEMORY_MB, check_memory, grid_message_bytes
 from stipp_contract.sample import Sample
 from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig
@@ -80,22 +81,13 @@ from stipp_field_sim.worlds import SCENARIOS, WorldSpec, make_world, place_start
 from stipp_msgs.msg import FieldGrid, SurveyConfig
 from stipp_msgs.msg import Sample as SampleMsg
 
-__all__ = ["FieldSimNode", "PATH_REJECT_REASONS", "main", "robot_namespaces"]
+__all__ = ["FieldSimNode", "PATH_REJECT_REASONS", "main"]
 
 _EPS = 1e-9
 CLOCK_MODES = ("lockstep", "realtime")
 #: Every reason a Path can be rejected for.
 PATH_REJECT_REASONS = ("empty", "wrong_frame_id", "non_finite", "time_reversed", "stale",
                        "out_of_domain_or_land", "second_source")
-
-
-def robot_namespaces(robots: int) -> list[str]:
-    """The vehicles' namespaces, relative to field_sim's (``[""]``: one vehicle, its topics).
-
-    Args:
-        robots: Number of vehicles; N > 1 gives ``robot_0 .. robot_{N-1}``.
-    """
-    return [""] if robots <= 1 else [f"robot_{i}" for i in range(robots)]
 
 
 class _Robot:
@@ -286,8 +278,9 @@ class FieldSimNode(Node):
         self._guard = CallbackGuard(self.get_logger())
         on_path = topic_handler(self._p("vehicle_input"),
                                 self._guard.wrap("waypoints", self._on_path))
+        robots = self._p("robots")  # one vehicle: this node's own topics
         self._robots = [_Robot(self, i, ns, plans_qos, on_path)
-                        for i, ns in enumerate(robot_namespaces(self._p("robots")))]
+                        for i, ns in enumerate([""] if robots <= 1 else robot_names(robots))]
 
         self._action_servers = vehicle_action_servers(self, self._p("vehicle_input"),
                                                       self._robots, self._on_path, lambda: self._t)

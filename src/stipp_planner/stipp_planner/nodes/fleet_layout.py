@@ -5,7 +5,8 @@ fleet's graph from these functions (``docs/graph.md``, "Multi-robot surveys"; mu
 extension of Booth & Carpin, Sec. "Conclusions"):
 
 * ``field_sim`` (``robots: N``) and the one ``mapper`` run in the outer namespace (``""`` or
-  the launch's ``namespace``); vehicle ``i``'s topics are ``<outer>/robot_i/...``;
+  the launch's ``namespace``); vehicle ``i``'s topics are ``<outer>/robot_i/...``
+  (:mod:`stipp_contract.fleet_names`);
 * planner ``i`` runs in ``<outer>/robot_i`` with ``fleet`` = every vehicle's namespace in
   replanning order and the seed of the headless fleet's vehicle ``i``
   (:func:`~stipp_planner.planning.fleet_rules.vehicle_seed`);
@@ -20,22 +21,11 @@ from __future__ import annotations
 from typing import Any
 
 from stipp_contract import ros_io
+from stipp_contract.fleet_names import robot_namespaces  # re-exported: the launch uses it
 from stipp_planner.errors import ConfigError
 from stipp_planner.planning.fleet_rules import COORDINATIONS, vehicle_seed
 
 __all__ = ["fleet_mapper_parameters", "fleet_planner_parameters", "robot_namespaces"]
-
-
-def robot_namespaces(outer: str, robots: int) -> list[str]:
-    """Absolute namespaces of the vehicles: ``/<outer>/robot_i``, ``i = 0 .. robots-1``.
-
-    Raises:
-        ConfigError: If ``robots < 2`` (one vehicle keeps the single-vehicle layout).
-    """
-    if isinstance(robots, bool) or not isinstance(robots, int) or robots < 2:
-        raise ConfigError(f"a fleet needs robots >= 2, got {robots!r}")
-    base = outer.strip("/")
-    return [f"/{base}/robot_{i}" if base else f"/robot_{i}" for i in range(robots)]
 
 
 def _graph_qos(namespaces: list[str]) -> dict[str, Any]:
