@@ -72,7 +72,7 @@ from stipp_msgs.msg import FieldGrid, SampleArray
 from stipp_msgs.msg import GPHyperparameters as HyperMsg
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_msgs.srv import QueryPosterior
-from stipp_planner.errors import ConfigError, InvalidInputError, StippError
+from stipp_planner.errors import ConfigError, InvalidInputError
 from stipp_planner.gp.bounded import BoundedSpatioTemporalGP
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
@@ -107,7 +107,7 @@ from stipp_planner.nodes.mapper_parameters import (
     policy_from_values,
 )
 from stipp_planner.nodes.online_refit import OnlineRefit
-from stipp_planner.nodes.posterior_query import out_of_domain, query_problem
+from stipp_planner.nodes.posterior_query import answer_query, query_problem
 from stipp_planner.nodes.sample_cdr import decode_sample_array
 from stipp_planner.nodes.sample_inbox import SampleInbox
 from stipp_planner.nodes.world_land import land_mask
@@ -540,21 +540,9 @@ class MapperNode(ManagedNode):
         response.error = query_problem(x, y, t, limit, self._gate.limits.max_abs_coordinate)
         if not response.error:
             self._update()
-            try:
-                mean, var = self._gp.predict(np.column_stack([x, y, t]))
-            except StippError as exc:
-                response.error = str(exc)
-            else:
-                response.mean, response.variance = mean.tolist(), var.tolist()
-                response.out_of_domain = out_of_domain(x, y, t, self._bounds,
-                                                       self._gate.is_valid).tolist()
-                response.error = ""
-                n_out = int(np.count_nonzero(response.out_of_domain))
-                if n_out:
-                    self.get_logger().warn(
-                        f"query_posterior: {n_out} of {x.size} points outside the domain "
-                        f"{self._bounds} (or on land, or before t = 0): flagged in "
-                        "out_of_domain; their values are the prior's", throttle_duration_sec=5.0)
+            response.mean, response.variance, response.out_of_domain, response.error = \
+                answer_query(self._gp, x, y, t, self._bounds, self._gate.is_valid,
+                             self.get_logger())
         if response.error:
             self.get_logger().warn(f"rejected query_posterior: {response.error}",
                                    throttle_duration_sec=5.0)

@@ -4,7 +4,7 @@ Booth & Carpin, Methods B (eq. 6-7): the posterior can be asked at any space-tim
 request is refused with a reason (:func:`query_problem`) unless its arrays are equally long,
 non-empty, at most ``max_query_points``, finite and plausible; an answered point outside the
 bounds, on land or before survey time 0 gets the prior's values and is flagged
-(:func:`out_of_domain`).
+(:func:`out_of_domain`); :func:`answer_query` predicts and flags an admitted request.
 
 Pure (no rclpy).
 """
@@ -12,10 +12,13 @@ Pure (no rclpy).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
-__all__ = ["out_of_domain", "query_problem"]
+from stipp_planner.errors import StippError
+
+__all__ = ["answer_query", "out_of_domain", "query_problem"]
 
 
 def query_problem(x: np.ndarray, y: np.ndarray, t: np.ndarray, max_points: int,
@@ -51,3 +54,34 @@ def out_of_domain(x: np.ndarray, y: np.ndarray, t: np.ndarray, bounds: Sequence[
         out |= np.array([not out[i] and not is_valid(float(x[i]), float(y[i]))
                          for i in range(x.size)], dtype=bool)
     return out
+
+
+def answer_query(gp: Any, x: np.ndarray, y: np.ndarray, t: np.ndarray,
+                 bounds: Sequence[float], is_valid: Callable[[float, float], bool] | None,
+                 logger: Any) -> tuple[list[float], list[float], list[bool], str]:
+    """The posterior at an admitted request's points (:func:`query_problem` said ``""``).
+
+    Args:
+        gp: The mapper's GP (``predict(X)`` of ``n x 3`` survey-time inputs).
+        x: Query x (n,) [map units].
+        y: Query y (n,) [map units].
+        t: Query survey times (n,) [s].
+        bounds: ``(xmin, xmax, ymin, ymax)`` [map units].
+        is_valid: The free-space predicate (False on land), or None.
+        logger: Where flagged points are logged (rate-limited).
+
+    Returns:
+        ``(mean, variance, out_of_domain, error)`` as the response's lists; on a GP error
+        (:class:`~stipp_planner.errors.StippError`) empty lists and its message.
+    """
+    try:
+        mean, var = gp.predict(np.column_stack([x, y, t]))
+    except StippError as exc:
+        return [], [], [], str(exc)
+    flags = out_of_domain(x, y, t, bounds, is_valid).tolist()
+    n_out = int(np.count_nonzero(flags))
+    if n_out:
+        logger.warn(f"query_posterior: {n_out} of {x.size} points outside the domain "
+                    f"{bounds} (or on land, or before t = 0): flagged in out_of_domain; their "
+                    "values are the prior's", throttle_duration_sec=5.0)
+    return mean.tolist(), var.tolist(), flags, ""
