@@ -55,7 +55,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from typing import Any
 
 import numpy as np
@@ -73,12 +72,10 @@ from stipp_msgs.msg import FieldGrid, SampleArray
 from stipp_msgs.msg import GPHyperparameters as HyperMsg
 from stipp_msgs.msg import Sample as SampleMsg
 from stipp_msgs.srv import QueryPosterior
-from stipp_planner.errors import ConfigError, InvalidInputError, StippError
-from stipp_planner.gp.admission import add_each
+from stipp_planner.errors import ConfigError, InvalidInputError
 from stipp_planner.gp.bounded import BoundedSpatioTemporalGP
 from stipp_planner.gp.grid import QueryGrid
 from stipp_planner.gp.hyperparameters import GPHyperparameters
-from stipp_planner.gp.intake import IntakeSizer
 from stipp_planner.gp.posterior import SpatioTemporalGP
 from stipp_planner.nodes.accepted_samples import AcceptedSamples
 from stipp_planner.nodes.blas_threads import limit_blas_threads
@@ -93,15 +90,16 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
+from stipp_planner.nodes.diagnostics_summary import mapper_summary
 from stipp_planner.nodes.free_space import free_space
 from stipp_planner.nodes.geo_frame import GeoFrame
-from stipp_planner.nodes.health_levels import HealthLevels, Vitals
+from stipp_planner.nodes.gp_feed import GPFeed
+from stipp_planner.nodes.health_levels import HealthLevels
 from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.map_view import MapView
 from stipp_planner.nodes.mapper_parameters import (
     BOUNDED_PARAMS,
     HYPER_PARAMS,
-    REFIT_FAILURES,
     check_bounds,
     check_grid_memory,
     check_mapper_parameters,
@@ -109,7 +107,8 @@ from stipp_planner.nodes.mapper_parameters import (
     limits_from_values,
     policy_from_values,
 )
-from stipp_planner.nodes.posterior_query import out_of_domain, query_problem
+from stipp_planner.nodes.online_refit import OnlineRefit
+from stipp_planner.nodes.posterior_query import answer_query, query_problem
 from stipp_planner.nodes.sample_cdr import decode_sample_array
 from stipp_planner.nodes.sample_inbox import SampleInbox
 from stipp_planner.nodes.world_land import land_mask
@@ -221,8 +220,8 @@ class MapperNode(ManagedNode):
         limit_blas_threads(values["blas_threads"])
         self._posterior_skipped = 0
         self._health = HealthLevels()
-        self._gp_pieces = 0  # blocks appended to the GP
-        self._intake = IntakeSizer(values["max_memory_mb"], values["grid_nx"] * values["grid_ny"])
+        # Admitted samples on their way into the GP, in pieces that fit (nodes.gp_feed).
+        self._feed = GPFeed(values["max_memory_mb"], values["grid_nx"] * values["grid_ny"])
 
         self._land = self._geo.within_area(land_mask(values["land_mask"]))
         self._map_msg: Any = None
@@ -236,14 +235,8 @@ class MapperNode(ManagedNode):
         self._gp = self._new_gp(self._hyper)
         self._gp_key = self._model_key()
         self._inbox = SampleInbox()  # received (and batches undecoded), not yet admitted
-        self._pending: list[tuple[SampleMsg, float]] = []  # admitted, not yet in the GP
-        self._newest_stamp = -math.inf  # ROS time of the newest sample in the GP [s]
         self._params_changed = False
-        self._next_progress_log = 0.0
         self._next_reject_log = 0.0
-        self._latency = deque(maxlen=10_000)  # arrival -> in the GP [s]
-        self._compute = deque(maxlen=10_000)  # block update time per sample [s]
-        self._t_cut = -math.inf
         self._early = EarlySamples()
         self._ahead = SamplesAheadOfClock(_CLOCK_LAG_HORIZON)
         self._on_sim_time = bool(values["use_sim_time"])
@@ -251,8 +244,7 @@ class MapperNode(ManagedNode):
         self._data_version = 0
         self._posterior_version = (-1, math.nan)
         self._training_version = -1
-        self._last_refit_t: float | None = None
-        self._refit_failures = 0
+        self._refit = OnlineRefit()  # when refits are due, and their failures
 
     def _wire(self, values: dict[str, Any]) -> None:
         """Publishers, subscriptions, the service and timers (every callback in the guard)."""
@@ -450,15 +442,7 @@ class MapperNode(ManagedNode):
                 self._next_reject_log = time.monotonic() + 5.0
                 self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}")
             return
-        self._pending.append((msg, time.monotonic() if arrived is None else arrived))
-
-    def _arrays(self, msgs: list[SampleMsg]) -> tuple[np.ndarray, np.ndarray, Any]:
-        cols = np.array([(m.x, m.y, ros_io.stamp_to_seconds(m.header.stamp), m.value,
-                          m.noise_variance) for m in msgs], dtype=float).reshape(-1, 5)
-        X = cols[:, :3].copy()  # noqa: N806
-        X[:, 2] -= self._gate.mission_start
-        noise = cols[:, 4].copy() if self.get_parameter("use_sample_noise").value else None
-        return X, cols[:, 3].copy(), noise
+        self._feed.pending.append((msg, time.monotonic() if arrived is None else arrived))
 
     def _update(self) -> None:
         """Admit the received samples and append the accepted ones to the GP in one block."""
@@ -484,87 +468,12 @@ class MapperNode(ManagedNode):
                 f"use_sim_time is true but /clock has not run for "
                 f"{self._early.overdue() + self._early.max_wait:.0f} s: holding "
                 f"{len(self._early)} samples until it does", throttle_duration_sec=10.0)
-        if not self._pending:
+        if not self._feed.pending:
             return
-        queued, n_before = self._take_piece(), self._gp.n_observations
-        if not queued:
-            return
-        batch = [m for m, _ in queued]
-        tic = time.monotonic()
-        X, y, noise = self._arrays(batch)  # noqa: N806
-        try:
-            refused = add_each(self._gp, X, y, noise)
-        except MemoryError:  # the estimate was short: put the piece back, take smaller ones
-            self._pending = queued + self._pending
-            self._intake.max_piece = max(1, len(queued) // 2)
-            self.get_logger().error(f"no memory to add {len(queued)} samples to the GP; "
-                                    f"retrying in pieces of {self._intake.max_piece}")
-            return
-        self._intake.took(n_before, len(queued), time.monotonic() - tic)
-        self._gp_pieces += 1
-        if refused:  # one poison sample must not cost the others their place in the map
-            self._gate.refuse(len(refused))
-            self.get_logger().error(
-                f"the GP refused {len(refused)} of {len(batch)} samples, counted as "
-                f"gp_refused (first: {refused[0][1]})", throttle_duration_sec=5.0)
-            bad = {i for i, _ in refused}
-            keep = [i for i in range(len(queued)) if i not in bad]
-            queued = [queued[i] for i in keep]
-            batch = [m for m, _ in queued]
-            X = X[keep]  # noqa: N806
-            if not batch:
-                return
-        done = time.monotonic()
-        first = not self._latency  # nothing reached the GP before this batch
-        self._compute.extend([(done - tic) / len(batch)] * len(batch))
-        self._latency.extend(done - arrived for _, arrived in queued)
-        self._newest_stamp = max(self._newest_stamp,
-                                 float(X[:, 2].max()) + self._gate.mission_start)
-        self._accepted.extend(batch)
-        self._data_version += 1
-        # An operator replaying a bag or starting a robot wants to see data arrive.
-        n_gp = self._gate.counts["accepted"]
-        # rclpy's logger inspects the caller's frame (os.path.realpath) on every call, even a
-        # throttled one: at 100 updates/s that was a tenth of the mapper's time. Throttle here.
-        if first:
-            self.get_logger().info(f"first samples in the GP ({len(batch)})")
-        elif done >= self._next_progress_log:
-            self.get_logger().info(f"{n_gp} samples accepted so far")
-        if first or done >= self._next_progress_log:
-            self._next_progress_log = done + 10.0
-        cut = getattr(self._gp, "t_cut", -math.inf)
-        if cut > self._t_cut:  # bounded: keep only the window of raw samples and their keys
-            self._t_cut = cut
-            start = self._gate.mission_start
-            self._accepted.keep_from(cut + start)
-            self._gate.forget_before(cut + start)
-
-    def _take_piece(self) -> list[tuple[SampleMsg, float]]:
-        """The next piece of the queue that fits the memory bound and the time budget.
-
-        An exact GP as large as ``max_memory_mb`` allows refuses the rest (``over_memory_bound``,
-        counted and logged) instead of losing it (gp.intake).
-        """
-        gp, v = self._gp, self._values()
-        self._intake.max_memory_mb = v["max_memory_mb"]
-        self._intake.grid_cells = v["grid_nx"] * v["grid_ny"]
-        bounded = isinstance(gp, BoundedSpatioTemporalGP)
-        capacity = None if bounded else gp.factor_capacity
-        if capacity is not None:
-            room = self._intake.room(gp.n_observations, capacity)
-            if room < len(self._pending):
-                over = len(self._pending) - room
-                self._pending = self._pending[:room]
-                self._gate.refuse(over, "over_memory_bound")
-                self.get_logger().error(
-                    f"the exact GP holds {gp.n_observations} samples, the most max_memory_mb "
-                    f"{v['max_memory_mb']:g} allows: {over} refused (over_memory_bound); use "
-                    "bounded:=true for long missions or raise max_memory_mb",
-                    throttle_duration_sec=10.0)
-        k = self._intake.piece(len(self._pending), gp.n_observations, capacity,
-                               gp.policy.max_observations if bounded else None)
-        queued, self._pending = self._pending[:k], self._pending[k:]
-        return queued
+        v = self._values()
+        if self._feed.feed(self._gp, self._gate, self._accepted, v["use_sample_noise"],
+                           v["max_memory_mb"], v["grid_nx"] * v["grid_ny"], self.get_logger()):
+            self._data_version += 1
 
     # Outputs --------------------------------------------------------------------------
 
@@ -615,51 +524,16 @@ class MapperNode(ManagedNode):
         self._pub_hyper.publish(hyperparameters_msg(self._hyper, self.get_clock().now().to_msg()))
 
     def _publish_diagnostics(self) -> None:
-        counts: dict[str, Any] = dict(self._gate.counts)
-        counts.update(self._geo.counts)
-        bounded = isinstance(self._gp, BoundedSpatioTemporalGP)
-        counts["samples_in_gp"] = self._gp.stats["absorbed"] if bounded else \
-            self._gp.n_observations
-        counts["gp_observations"] = self._gp.n_observations
-        counts["refit_failures"] = self._refit_failures
-        # Readings whose noise the exact GP's conditioning guard raised (gp.conditioning).
-        counts["gp_conditioning_raised"] = getattr(self._gp, "conditioning_raised", 0)
-        # How far the map is behind the stream (time in DDS queues and the inbox included).
-        counts["newest_sample_age_s"] = f"{self._now() - self._newest_stamp:.3f}"
-        counts["rejected_batches"] = self._inbox.bad_batches
-        # accepted = samples_in_gp + pending after every callback (a test checks it); the
-        # received but not yet admitted wait in the inbox (and undecoded batches).
-        counts["pending"] = len(self._pending)
-        counts["inbox"] = len(self._inbox)
-        counts["gp_pieces"] = self._gp_pieces
-        counts["callback_longest_ms"] = f"{1e3 * self._guard.longest:.1f}"
-        counts["batches_queued"] = self._inbox.batches_queued
-        counts["held_for_clock"] = len(self._early) + len(self._ahead)
-        # received = accepted + every rejection reason + held_for_clock + inbox (a test checks it)
-        counts["received"] = self._inbox.received
-        counts["posterior_skipped_memory"] = self._posterior_skipped
-        counts["map_view_skipped"] = self._view.skipped  # grids > map_view_max_cells
-        counts.update(self._guard.diagnostics())
-        for key, values in (("update_latency_ms", self._latency),
-                            ("update_compute_ms_per_sample", self._compute)):
-            p50, p99 = (np.percentile(values, [50, 99]) * 1e3 if values else (math.nan,) * 2)
-            counts[f"{key}_p50"], counts[f"{key}_p99"] = f"{p50:.3f}", f"{p99:.3f}"
-        if bounded:
-            for key, value in self._gp.summary().items():
-                counts[f"bounded_{key}"] = f"{value:.6g}" if isinstance(value, float) else value
+        counts, message, level = mapper_summary(
+            self._gate, self._gp, self._feed, self._inbox, self._guard, self._health,
+            geo_counts=self._geo.counts, held_for_clock=len(self._early) + len(self._ahead),
+            refit_failures=self._refit.failures, posterior_skipped=self._posterior_skipped,
+            map_view_skipped=self._view.skipped, wall=time.monotonic(), now=self._now(),
+            values=self._values())
         name = self.get_fully_qualified_name()
-        v = self._values()
-        n = self._gp.n_observations  # the Cholesky factor and the grid's cross-covariances
-        level, reasons = self._health.decide(time.monotonic(), Vitals(
-            received=self._gate.counts["accepted"] + self._gate.rejected,
-            rejected=self._gate.rejected, max_memory_mb=v["max_memory_mb"],
-            memory_mb=(8.0 * n * n + 24.0 * n * v["grid_nx"] * v["grid_ny"]) / 2**20))
-        self._pub_diag.publish(diagnostic_array(
-            f"{name}: samples", name, counts, self.get_clock().now().to_msg(),
-            "; ".join(reasons) or
-            f"{self._gate.counts['accepted']} accepted, {self._gate.rejected} rejected",
-            level=level,
-        ))
+        self._pub_diag.publish(diagnostic_array(f"{name}: samples", name, counts,
+                                                self.get_clock().now().to_msg(), message,
+                                                level=level))
 
     # Service --------------------------------------------------------------------------
 
@@ -671,21 +545,9 @@ class MapperNode(ManagedNode):
         response.error = query_problem(x, y, t, limit, self._gate.limits.max_abs_coordinate)
         if not response.error:
             self._update()
-            try:
-                mean, var = self._gp.predict(np.column_stack([x, y, t]))
-            except StippError as exc:
-                response.error = str(exc)
-            else:
-                response.mean, response.variance = mean.tolist(), var.tolist()
-                response.out_of_domain = out_of_domain(x, y, t, self._bounds,
-                                                       self._gate.is_valid).tolist()
-                response.error = ""
-                n_out = int(np.count_nonzero(response.out_of_domain))
-                if n_out:
-                    self.get_logger().warn(
-                        f"query_posterior: {n_out} of {x.size} points outside the domain "
-                        f"{self._bounds} (or on land, or before t = 0): flagged in "
-                        "out_of_domain; their values are the prior's", throttle_duration_sec=5.0)
+            response.mean, response.variance, response.out_of_domain, response.error = \
+                answer_query(self._gp, x, y, t, self._bounds, self._gate.is_valid,
+                             self.get_logger())
         if response.error:
             self.get_logger().warn(f"rejected query_posterior: {response.error}",
                                    throttle_duration_sec=5.0)
@@ -695,31 +557,18 @@ class MapperNode(ManagedNode):
 
     def _maybe_refit(self) -> None:
         v = self._values()
-        period = v["refit_period"]
-        if period <= 0 or self._gp.n_observations < v["refit_min_samples"]:
+        if not self._refit.due(v["refit_period"], self._gp.n_observations,
+                               v["refit_min_samples"], self._survey_now()):
             return
-        now_t = self._survey_now()
-        if self._last_refit_t is not None and now_t - self._last_refit_t < period:
-            return
-        self._last_refit_t = now_t
-        try:
-            from stipp_planner.gp.gpytorch_model import fit_hyperparameters
-        except ImportError as exc:
-            self._refit_failures += 1
-            self.get_logger().error(f"online refits need stipp_planner.gp.gpytorch_model: {exc}",
-                                    throttle_duration_sec=60.0)
+        fit = self._refit.fitter(self.get_logger())
+        if fit is None:
             return
         self._update()
         X, y = np.array(self._gp.X), np.array(self._gp.y)  # noqa: N806
         tic = time.perf_counter()
-        try:
-            hyper = fit_hyperparameters(X, y, init=self._hyper,
-                                        iterations=v["refit_iterations"])
-            self._rebuild(hyper)
-        except REFIT_FAILURES as exc:  # GPyTorch's NotPSDError is a RuntimeError
-            self._refit_failures += 1
-            self.get_logger().warn(f"hyperparameter refit failed, keeping the previous ones: "
-                                   f"{type(exc).__name__}: {exc}", throttle_duration_sec=30.0)
+        hyper = self._refit.run(fit, X, y, self._hyper, v["refit_iterations"], self._rebuild,
+                                self.get_logger())
+        if hyper is None:
             return
         self._hyper = hyper
         self._publish_hyperparameters()

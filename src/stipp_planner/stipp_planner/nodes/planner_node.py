@@ -12,15 +12,9 @@ Protocol (``docs/graph.md``): the replanning instants are ``t_k = k * replanning
 survey time (ROS time minus ``mission_start``). At ``t_k`` the node waits for a pose stamped
 ``>= t_k`` and a sample stamped ``>= t_k`` (at most ``sample_wait_timeout`` s of wall time for
 the sample), runs the planner from :mod:`stipp_planner.planning.planners` with the random
-generator ``np.random.default_rng([seed, k])``, and publishes
-
-* ``waypoints`` (nav_msgs/Path, latched): header.stamp = ``t_k``, each pose stamped with its
-  planned arrival time;
-* ``goal_pose`` (PoseStamped, latched): the next waypoint, for a nav2 bt_navigator;
-* ``planner/tree`` (MarkerArray, latched): the tree's edges (LINE_LIST) and nodes (POINTS),
-  the chosen path and the next goal, ``z = t * tree_z_scale``, coloured by planned time, one
-  hue per vehicle of a fleet (:mod:`~stipp_planner.nodes.plan_markers`);
-* ``planner/status`` (stipp_msgs/PlannerStatus): one per replanning (and one when it holds).
+generator ``np.random.default_rng([seed, k])``, and publishes the plan on ``waypoints``,
+``goal_pose``, ``planner/tree`` and ``planner/status``, all latched
+(:mod:`~stipp_planner.nodes.plan_outputs`).
 
 Samples pass the same :class:`~stipp_planner.nodes.common.SampleGate` as the mapper's; poses
 that are in another frame, non-finite, outside the domain or on land, older than the last one,
@@ -29,14 +23,9 @@ poses are taken as a re-localisation) are rejected. Every rejection is counted b
 ``/diagnostics`` and logged, rate-limited.
 
 A fleet (``fleet``: the vehicles' namespaces in replanning order, this node's among them;
-multi-robot extension, ``docs/graph.md`` "Multi-robot surveys"): the node also subscribes every
-other vehicle's ``samples`` (all of them go into its one list, ordered by time and vehicle),
-publishes each plan on its namespace's ``fleet/plan`` (nav_msgs/Path, latched, header.stamp =
-``t_k``) and, with ``fleet_coordination: sequential``, plans ``t_k`` only after the vehicles
-before it in the order have published theirs (``fleet_turn_timeout`` per turn; a silent one is
-skipped, logged and counted), conditioning its tree on the others' planned points after ``t_k``
-as pending observations and keeping ``fleet_min_separation`` from them
-(:mod:`~stipp_planner.planning.fleet_turns`, :mod:`~stipp_planner.simulation.fleet`).
+``docs/graph.md`` "Multi-robot surveys"): the node also takes the other vehicles' ``samples``,
+publishes each plan on ``fleet/plan`` and, with ``fleet_coordination: sequential``, plans in
+turn (:mod:`~stipp_planner.nodes.fleet_link`).
 
 If no sample arrives for ``stale_timeout`` s of wall time (a dead simulator or sensor), it holds
 its last plan, says so in a status message and in the log, and resumes when samples return.
@@ -50,11 +39,9 @@ import dataclasses
 import math
 import threading
 import time
-import traceback
 import uuid
 from typing import Any
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Path
 from rcl_interfaces.msg import SetParametersResult
@@ -62,15 +49,13 @@ from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header, String
-from visualization_msgs.msg import MarkerArray
 
 from stipp_contract import ros_io
 from stipp_contract.callback_guard import CallbackGuard
-from stipp_msgs.msg import PlannerStatus, SampleArray
 from stipp_msgs.msg import Sample as SampleMsg
+from stipp_msgs.msg import SampleArray
 from stipp_planner.errors import ConfigError, InvalidInputError
 from stipp_planner.gp.validation import ValueLimits
-from stipp_planner.nodes import plan_markers
 from stipp_planner.nodes.common import (
     ConfigPublisher,
     EarlySamples,
@@ -81,36 +66,41 @@ from stipp_planner.nodes.common import (
     parameter_values,
     sim_clock_unset,
 )
-from stipp_planner.nodes.fleet_protocol import FleetArrivals, PlannerClaims, fleet_separation
+from stipp_planner.nodes.diagnostics_summary import PlannerState, planner_summary
+from stipp_planner.nodes.fleet_link import TOPIC_FLEET_PLAN, FleetLink
+from stipp_planner.nodes.fleet_protocol import PlannerClaims
 from stipp_planner.nodes.free_space import free_space
 from stipp_planner.nodes.geo_frame import GeoFrame
-from stipp_planner.nodes.health_levels import HealthLevels, Vitals
+from stipp_planner.nodes.health_levels import HealthLevels
 from stipp_planner.nodes.managed import ManagedNode
 from stipp_planner.nodes.mission_start import MissionStart
 from stipp_planner.nodes.nav2_goal_sender import Nav2GoalSender, declare_goal_parameters
-from stipp_planner.nodes.plan_job import (
-    PLAN_FAILURES,
-    PlanJob,
-    fill_report,
-    plan_log_line,
-    plan_message,
-    run_job,
-)
+from stipp_planner.nodes.plan_job import PlanJob, plan_outcome, planner_status
+from stipp_planner.nodes.plan_outputs import PlanOutputs
+from stipp_planner.nodes.plan_start import PlannerCache, start_job
 from stipp_planner.nodes.planner_parameters import (
     CONFIG_PARAMS,
+    NODE_PARAMS,
     check_node_parameters,
     config_summary,
     planner_config_from_parameters,
+    pose_gate_settings,
+    sample_gate_settings,
+    schedule_settings,
+    survey_t_max,
 )
-from stipp_planner.nodes.planning_samples import PlanningSamples, SampleKey, sample_key
-from stipp_planner.nodes.world_land import land_mask, planning_water
+from stipp_planner.nodes.planning_samples import (
+    PlanningSamples,
+    SampleKey,
+    admit_sample,
+    sample_key,
+)
+from stipp_planner.nodes.pose_intake import admit_pose
+from stipp_planner.nodes.world_land import land_mask
 from stipp_planner.planning.config import PlannerConfig
 from stipp_planner.planning.fleet_turns import FleetTurns
-from stipp_planner.planning.planners import make_planner
 from stipp_planner.planning.pose_gate import POSE_REJECT_REASONS, PoseGate
-from stipp_planner.planning.receding_horizon import SurveyState
 from stipp_planner.planning.replan_scheduler import ReplanScheduler
-from stipp_planner.planning.separation import SeparationRule
 from stipp_planner.planning.stamp_watch import StampWatch
 
 __all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main",
@@ -119,8 +109,6 @@ __all__ = ["POSE_REJECT_REASONS", "PlannerNode", "check_node_parameters", "main"
 #: Latched ``std_msgs/String`` "<start ns> <id>" every planner publishes: two planners on one
 #: vehicle see each other, and the one that started later stands by.
 TOPIC_CLAIM = "planner/claim"
-#: Latched nav_msgs/Path of each fleet planner: its plan of ``t_k`` (header.stamp), for the others.
-TOPIC_FLEET_PLAN = "fleet/plan"
 #: Re-plans of one instant after rejections by the vehicle, each with its own random tree.
 _MAX_REPLANS = 2
 class PlannerNode(ManagedNode):
@@ -138,62 +126,15 @@ class PlannerNode(ManagedNode):
         self._wire()
 
     def _declare_parameters(self) -> None:
-        """The parameter table: every parameter, typed, with its description and range."""
+        """The parameter table: every parameter, typed, with its description and range.
+
+        The node's own (:data:`~stipp_planner.nodes.planner_parameters.NODE_PARAMS`), the
+        planner settings (``CONFIG_PARAMS``), then those of the GPS frame and the Nav2 output.
+        """
         defaults = PlannerConfig()
         d = ros_io.declare
-        d(self, "planner", "IIG-ST", "planner: IIG-ST | IIG | IIG-ST-adaptive")
-        d(self, "seed", 0, "seed; replanning k uses np.random.default_rng([seed, k])",
-          0, 2**62)
-        d(self, "frame_id", "map", "map frame of samples, poses and the plan")
-        d(self, "bounds", [0.0, 500.0, 0.0, 500.0],
-          "survey domain [xmin, xmax, ymin, ymax] [map units]")
-        d(self, "mission_start", -1.0,
-          "ROS time of survey time 0 [s]; negative: 0 under use_sim_time, else the stamp of "
-          "the first pose received (wall-clock robots); changeable at run time", -1.0, 1e12)
-        d(self, "stamp_tolerance", 1.0,
-          "slack on the admissible sample stamps [mission_start, now] [s]", 0.0, 1e9)
-        d(self, "sample_wait_timeout", 5.0,
-          "wall time to wait for the sample at t_k before planning without it [s]", 0.0, 1e6)
-        d(self, "stale_timeout", 20.0,
-          "wall time since the last accepted sample after which the last plan is held "
-          "(planning does not restart it; default two replanning intervals) [s]", 0.1, 1e9)
-        d(self, "land_mask", "", "land cells the plan may not enter: '' (none) | 'ocean' | "
-          "'netcdf:PATH#VARIABLE[@lon0,lon1,lat0,lat1]' (a user's raster)",
-          read_only=True)
-        d(self, "pose_jump_tolerance", 50.0,
-          "a pose farther than max_speed * dt + this from the last one is rejected as a jump; "
-          "3 consistent jumped poses in a row are accepted (re-localisation) [map units]",
-          0.0, 1e12)
-        d(self, "tree_z_scale", 1.0, "z of tree markers per s of node time [map units / s]",
-          0.0, 1e9)
-        d(self, "max_abs_value", 1e6, "samples with |value| above this are rejected as "
-          "implausible (DBL_MAX, fill sentinels) [field units]", 1e-12, 1e30, read_only=True)
-        d(self, "max_abs_coordinate", 1e9, "samples with |x| or |y| above this are rejected "
-          "as implausible [map units]", 1e-9, 1e15, read_only=True)
-        d(self, "clearance", 0.0,
-          "distance plan legs keep from land and obstacles [map units]; field_sim checks "
-          "legs with the same function (stipp_contract.segments)", 0.0, 1e12, read_only=True)
-        d(self, "use_map", True,
-          "plan around the latched nav_msgs/OccupancyGrid on 'map' when one is published "
-          "(a land_mask, if set, takes precedence)")
-        d(self, "map_occupied_threshold", 65,
-          "map cells with a value above this are blocked [0..100]", 0, 100)
-        d(self, "map_unknown_is_free", False,
-          "treat unknown map cells (-1) and points off the map as free (default: blocked)")
-        d(self, "fleet", "", "the fleet's vehicle namespaces in replanning order, this node's "
-          "among them, e.g. '/robot_0 /robot_1'; '': a single vehicle", read_only=True)
-        d(self, "fleet_coordination", "sequential", "fleet: sequential (plans exchanged on "
-          "fleet/plan, pending observations, separation) | independent", read_only=True)
-        d(self, "fleet_turn_timeout", 30.0, "fleet: wall time to wait for each earlier "
-          "vehicle's plan of t_k before skipping it [s]", 0.0, 1e6)
-        d(self, "fleet_min_separation", -1.0, "fleet: distance kept from the others' planned "
-          "positions at the same time [map units]; negative: 5% of the shorter side of bounds",
-          -1.0, 1e12)
-        d(self, "open_ended", False,
-          "continuous operation: replan until stopped (t_max ignored); the query grid slides "
-          "with time over [t_k - query_window, t_k + planning_horizon]")
-        d(self, "query_window", 30.0,
-          "open_ended: past time the query grid covers before t_k [s]", 0.0, 1e12)
+        for name, (default, desc, low, high, read_only) in NODE_PARAMS.items():
+            d(self, name, default, desc, low, high, read_only=read_only)
         for name, (desc, low, high) in CONFIG_PARAMS.items():
             default = getattr(defaults, name)
             if name == "stop_rules":
@@ -212,29 +153,18 @@ class PlannerNode(ManagedNode):
         self._guard = CallbackGuard(self.get_logger())
         self._received = 0
         self._mission = MissionStart(self._param("mission_start"), self._sim_time())
-        b = self._param("bounds")
-        self._gate = SampleGate(bounds=(b[0], b[1], b[2], b[3]), frame_id=self._param("frame_id"),
-                                mission_start=self._mission.value or 0.0,
-                                stamp_tolerance=self._param("stamp_tolerance"),
-                                is_valid=self._is_valid,
-                                limits=ValueLimits(
-                                    max_abs_value=self._param("max_abs_value"),
-                                    max_abs_coordinate=self._param("max_abs_coordinate")))
-        self._poses = PoseGate(bounds=(b[0], b[1], b[2], b[3]),
-                               frame_id=self._param("frame_id"),
-                               max_speed=self._config.max_speed,
-                               jump_tolerance=self._param("pose_jump_tolerance"),
-                               is_valid=self._is_valid,
-                               stamp_tolerance=self._pose_tolerance())
+        v = self._values()
+        self._gate = SampleGate(**sample_gate_settings(v),
+                                mission_start=self._mission.value or 0.0, is_valid=self._is_valid,
+                                limits=ValueLimits(max_abs_value=v["max_abs_value"],
+                                                   max_abs_coordinate=v["max_abs_coordinate"]))
+        self._poses = PoseGate(**pose_gate_settings(v, self._config), is_valid=self._is_valid)
         self._pose_clock = StampWatch("vehicle/pose", self._param("stamp_tolerance"),
                                       2.0 * self._config.replanning_interval)
         self._clock_problem_at = -math.inf
         self._health = HealthLevels()
         self._last_plan_wall: float | None = None
-        self._schedule = ReplanScheduler(
-            interval=self._config.replanning_interval, t_max=self._t_max(),
-            sample_wait_timeout=self._param("sample_wait_timeout"),
-            stale_timeout=self._param("stale_timeout"))
+        self._schedule = ReplanScheduler(**schedule_settings(v, self._config))
         self._early = EarlySamples()
         self._samples = PlanningSamples()  # in (stamp, vehicle) order, whichever path
         # Sim time: samples ahead of a lagging /clock, as (message, vehicle); more than two
@@ -243,11 +173,8 @@ class PlannerNode(ManagedNode):
         self._params_changed = False
         self._job: PlanJob | None = None
         self._stopping = threading.Event()
-        self._planner: Any = None
-        self._planner_key: tuple[Any, ...] | None = None
+        self._planners = PlannerCache()
         self._claims = PlannerClaims((time.time_ns(), uuid.uuid4().hex))
-        self._rivals = ""
-        self._standby = False
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
     def _wire(self) -> None:
@@ -258,14 +185,8 @@ class PlannerNode(ManagedNode):
 
         self.get_logger().info(f"information gain: {native.describe()}")
 
-        self._pub_path = self.create_publisher(Path, ros_io.TOPIC_WAYPOINTS, ros_io.QOS_LATCHED)
-        self._pub_goal = self.create_publisher(PoseStamped, ros_io.TOPIC_GOAL,
-                                               ros_io.QOS_LATCHED)
-        self._pub_tree = self.create_publisher(MarkerArray, ros_io.TOPIC_TREE,
-                                               ros_io.QOS_LATCHED)
-        self._pub_status = self.create_publisher(PlannerStatus, ros_io.TOPIC_STATUS,
-                                                 ros_io.QOS_LATCHED)
-        self._goals = Nav2GoalSender(self, self._pub_status)  # output: a Nav2 action
+        self._out = PlanOutputs(self)  # waypoints, goal_pose, planner/tree, planner/status
+        self._goals = Nav2GoalSender(self, self._out.status)  # output: a Nav2 action
         self._pub_claim = self.create_publisher(String, TOPIC_CLAIM, ros_io.QOS_LATCHED)
         self._pub_claim.publish(String(data=self._claims.message))
         from diagnostic_msgs.msg import DiagnosticArray
@@ -306,24 +227,17 @@ class PlannerNode(ManagedNode):
 
     def _setup_fleet(self, guard: Any) -> None:
         """Every other vehicle's samples and plans (``fleet``); this vehicle's ``fleet/plan``."""
-        self._fleet = fleet_namespaces(self._param("fleet"))
-        self._arrivals = FleetArrivals(len(self._fleet))
-        self._turns: FleetTurns | None = None
-        self._waiting_logged: tuple[int, tuple[int, ...]] | None = None
-        own = self.get_namespace().rstrip("/") or "/"
-        if not self._fleet:
-            self._rank = 0
+        self._fleet_link = link = FleetLink(
+            fleet_namespaces(self._param("fleet")), self.get_namespace().rstrip("/") or "/",
+            self._param("fleet_coordination"), self._param("fleet_turn_timeout"),
+            self._config.replanning_interval)
+        self._fleet, self._rank, self._arrivals = link.fleet, link.rank, link.arrivals
+        if not link.fleet:
             return
-        if own not in self._fleet:
-            raise ConfigError(f"fleet {self._fleet} does not name this planner's namespace "
-                              f"{own!r}")
-        self._rank = self._fleet.index(own)
-        self._pub_fleet_plan = self.create_publisher(Path, TOPIC_FLEET_PLAN, ros_io.QOS_LATCHED)
+        self._out.add_fleet(self)
         plans_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        for j, ns in enumerate(self._fleet):
-            if j == self._rank:
-                continue
+        for j, ns in link.others():
             ros_io.robot_subscription(
                 self, SampleMsg, f"{ns}/{ros_io.TOPIC_SAMPLES}",
                 guard(f"samples of {ns}", lambda m, j=j: self._on_sample_msg(m, j)),
@@ -331,13 +245,11 @@ class PlannerNode(ManagedNode):
             self.create_subscription(Path, f"{ns}/{TOPIC_FLEET_PLAN}",
                                      guard(f"plan of {ns}", lambda m, j=j: self._on_plan(m, j)),
                                      plans_qos)
-        if self._param("fleet_coordination") == "sequential":
-            self._turns = FleetTurns(len(self._fleet), self._rank,
-                                     self._param("fleet_turn_timeout"),
-                                     self._config.replanning_interval)
-        self.get_logger().info(
-            f"vehicle {self._rank} of a fleet of {len(self._fleet)} ({' '.join(self._fleet)}), "
-            f"{self._param('fleet_coordination')} coordination")
+        self.get_logger().info(link.describe(self._param("fleet_coordination")))
+
+    @property
+    def _turns(self) -> FleetTurns | None:
+        return self._fleet_link.turns
 
     def _on_plan(self, msg: Path, j: int) -> None:
         if self._turns is None:
@@ -345,42 +257,9 @@ class PlannerNode(ManagedNode):
         t_k = self._mission.survey_time(ros_io.stamp_to_seconds(msg.header.stamp))
         pts = ros_io.path_to_waypoints(msg).reshape(-1, 3).copy()
         pts[:, 2] -= self._mission.start
-        try:
-            if self._turns.received(j, t_k, pts, time.monotonic()):
-                self.get_logger().info(f"{self._fleet[j]} publishes plans again; waiting for "
-                                       "its turn again")
-        except InvalidInputError as exc:
+        if not self._fleet_link.plan_heard(j, t_k, pts, time.monotonic(), self.get_logger()):
             self._gate.counts["fleet_plans_rejected"] = \
                 self._gate.counts.get("fleet_plans_rejected", 0) + 1
-            self.get_logger().warn(f"rejected a fleet plan: {exc}", throttle_duration_sec=5.0)
-
-    def _my_turn(self, k: int) -> bool:
-        """Sequential coordination: the earlier vehicles' plans of ``t_k`` are in (or skipped)."""
-        if self._turns is None:
-            return True
-        self._turns.timeout = self._param("fleet_turn_timeout")
-        verdict = self._turns.ready(k, time.monotonic())
-        for j in verdict.skipped:
-            self.get_logger().warn(
-                f"no plan of t_{k} from {self._fleet[j]} within fleet_turn_timeout "
-                f"{self._turns.timeout:g} s: skipping its turn (its last plan, if any, stays "
-                "pending); not waiting for it again until it publishes")
-        if not verdict.ready and self._waiting_logged != (k, verdict.waiting_for):
-            self._waiting_logged = (k, verdict.waiting_for)
-            self.get_logger().info(
-                f"t_{k}: waiting for the plans of "
-                f"{', '.join(self._fleet[j] for j in verdict.waiting_for)}")
-        return verdict.ready
-
-    def _publish_fleet_plan(self, t_k: float, waypoints: np.ndarray) -> None:
-        """This vehicle's plan of ``t_k`` (empty: none) for the others, on ``fleet/plan``."""
-        if not self._fleet:
-            return
-        shifted = np.asarray(waypoints, dtype=float).reshape(-1, 3).copy()
-        shifted[:, 2] += self._mission.start
-        path = ros_io.waypoints_to_path(shifted, t_k + self._mission.start,
-                                        self._param("frame_id"))
-        self._pub_fleet_plan.publish(path)
 
     # Parameters -----------------------------------------------------------------------
 
@@ -405,33 +284,23 @@ class PlannerNode(ManagedNode):
     def _config_summary(self) -> str:
         return config_summary(self._param("planner"), self._config, self._param("open_ended"))
 
-    def _t_max(self) -> float:
-        return math.inf if self._param("open_ended") else self._config.t_max
-
     def _apply_parameters(self) -> None:
         """Rebuild the gates and the schedule from the parameters (between plans)."""
         self._params_changed = False
         self._config = check_node_parameters(self._values())
         self._is_valid = self._geo.within_area(self._free_space())
-        b = self._param("bounds")
-        bounds = (b[0], b[1], b[2], b[3])
+        v = self._values()
         old_start = self._mission.start
-        if self._mission.update(self._param("mission_start"), self._sim_time()):
+        if self._mission.update(v["mission_start"], self._sim_time()):
             self.get_logger().info("mission_start is negative: the next pose starts the mission")
-        self._gate = dataclasses.replace(
-            self._gate, bounds=bounds, frame_id=self._param("frame_id"), is_valid=self._is_valid,
-            stamp_tolerance=self._param("stamp_tolerance"),
-            mission_start=self._mission.value or 0.0)
-        self._poses = self._poses.rebuilt(
-            bounds=bounds, frame_id=self._param("frame_id"), max_speed=self._config.max_speed,
-            is_valid=self._is_valid, stamp_tolerance=self._pose_tolerance(),
-            jump_tolerance=self._param("pose_jump_tolerance"))
+        self._gate = dataclasses.replace(self._gate, **sample_gate_settings(v),
+                                         is_valid=self._is_valid,
+                                         mission_start=self._mission.value or 0.0)
+        self._poses = self._poses.rebuilt(**pose_gate_settings(v, self._config),
+                                          is_valid=self._is_valid)
         self._pose_clock.tolerance = self._param("stamp_tolerance")
         self._pose_clock.window = 2.0 * self._config.replanning_interval
-        self._schedule = self._schedule.rebuilt(
-            interval=self._config.replanning_interval, t_max=self._t_max(),
-            sample_wait_timeout=self._param("sample_wait_timeout"),
-            stale_timeout=self._param("stale_timeout"))
+        self._schedule = self._schedule.rebuilt(**schedule_settings(v, self._config))
         self._ahead.horizon = 2.0 * self._config.replanning_interval
         if self._mission.value is not None and abs(self._mission.start - old_start) > 1e-9:
             self._schedule.shift(self._mission.start - old_start)
@@ -457,12 +326,11 @@ class PlannerNode(ManagedNode):
 
     def _on_rejected(self, msg: Header) -> None:
         """The vehicle rejected a plan of ours: plan that instant again at once (at most 2x)."""
-        if self._standby:
+        if self._claims.standby:
             return
         t_k = self._mission.survey_time(ros_io.stamp_to_seconds(msg.stamp))
-        k = round(t_k / self._config.replanning_interval)
-        if abs(k * self._config.replanning_interval - t_k) > 1e-6 or \
-                self._schedule.attempt >= _MAX_REPLANS:
+        k = self._schedule.instant_at(t_k)
+        if k is None or self._schedule.attempt >= _MAX_REPLANS:
             return
         if self._schedule.replan_now(k):
             self.get_logger().warn(f"the plan of t_{k} = {t_k:g} s was rejected "
@@ -527,30 +395,15 @@ class PlannerNode(ManagedNode):
                 throttle_duration_sec=10.0)
 
     def _admit(self, msg: SampleMsg, key: SampleKey, vehicle: int) -> bool:
-        stamp = ros_io.stamp_to_seconds(msg.header.stamp)
-        # Samples never move the planner's mission (poses do), and a restarted planner takes
-        # the mapper's older training_set before its first pose: no awaiting_start here.
-        verdict = self._gate.admit(msg.x, msg.y, stamp, msg.value, msg.noise_variance,
-                                   msg.header.frame_id, self._now(), msg.header.stamp.nanosec)
-        if verdict is not None:
-            self.get_logger().warn(f"rejected sample ({verdict[0]}): {verdict[1]}",
-                                   throttle_duration_sec=5.0)
+        stamp = admit_sample(self._gate, self._samples, msg, key, vehicle, self._now(),
+                             self._config.max_planning_samples, len(self._fleet),
+                             self.get_logger())
+        if stamp is None:
             return False
-        cap = self._config.max_planning_samples
-        if self._samples.add(key, msg.x, msg.y, stamp, msg.value, vehicle, cap,
-                             len(self._fleet)):
-            self.get_logger().info(
-                f"kept the newest {cap} samples for planning ({self._samples.trimmed} older "
-                "ones dropped so far; max_planning_samples)", throttle_duration_sec=60.0)
         arrived = self._arrivals.arrived(vehicle, stamp)  # a fleet's complete instant
         if self._schedule.sample_arrived(self._mission.survey_time(arrived), time.monotonic()):
             self.get_logger().info("samples are arriving again; resuming replanning")
         return True
-
-    def _pose_tolerance(self) -> float:
-        """How far after the clock a pose may be stamped [s] (plus a /clock lag on sim time)."""
-        lag = 2.0 * self._config.replanning_interval if self._sim_time() else 0.0
-        return self._param("stamp_tolerance") + lag
 
     def _check_stamps(self) -> str:
         """Report (WARN status, log) a pose source whose stamps do not follow the clock."""
@@ -558,26 +411,15 @@ class PlannerNode(ManagedNode):
         if problem and time.monotonic() - self._clock_problem_at >= 10.0:
             self._clock_problem_at = time.monotonic()
             self.get_logger().warn(problem)
-            k = self._schedule.k
-            self._status(k, k * self._config.replanning_interval, 0.0, None, f"WARN {problem}")
+            self._status(self._schedule.k, self._schedule.t_k, 0.0, None, f"WARN {problem}")
         return problem or ""
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        x, y = msg.pose.position.x, msg.pose.position.y
-        stamp = ros_io.stamp_to_seconds(msg.header.stamp)
         now = None if sim_clock_unset(self) else self._now()
-        if now is not None:
-            self._pose_clock.seen(stamp, now)
-        self._poses.awaiting_start = self._mission.value is None
-        verdict = self._poses.admit(x, y, stamp, msg.header.frame_id, now,
-                                    msg.header.stamp.nanosec)
-        if verdict is not None:
-            self.get_logger().warn(f"rejected pose ({verdict[0]}): {verdict[1]}",
-                                   throttle_duration_sec=5.0)
+        stamp = admit_pose(self._poses, self._pose_clock, msg, now, self._mission.value is None,
+                           self.get_logger())
+        if stamp is None:
             return
-        if self._poses.relocalised:
-            self.get_logger().warn(f"accepting the vehicle at ({x:g}, {y:g}) after 3 consistent "
-                                   "poses away from the last one (re-localisation?)")
         old = self._mission.start
         if self._mission.first_pose(stamp):
             self._gate.mission_start = stamp
@@ -603,8 +445,7 @@ class PlannerNode(ManagedNode):
             self.get_logger().warn(
                 f"no sample for {silent:.0f} s (field simulator or sensor down?): holding the "
                 f"last plan, made at t = {self._schedule.last_plan_t:g} s")
-            self._publish_hold(self._schedule.k,
-                               self._schedule.k * self._config.replanning_interval)
+            self._publish_hold(self._schedule.k, self._schedule.t_k)
         pose = self._poses.last
         if self._mission.value is None:
             return
@@ -618,7 +459,8 @@ class PlannerNode(ManagedNode):
         elif decision.action == "hold":
             self._publish_hold(decision.k, decision.t_k)
         elif decision.action == "plan":
-            if not self._my_turn(decision.k):
+            if not self._fleet_link.my_turn(decision.k, self._param("fleet_turn_timeout"),
+                                            time.monotonic(), self.get_logger()):
                 return
             if decision.waited_out:
                 latest = self._schedule.latest_sample_t
@@ -636,50 +478,20 @@ class PlannerNode(ManagedNode):
                      f"holding last plan (made at t = {last if last is not None else math.nan:g}"
                      f" s): no sample for {silent:.0f} s; field simulator or sensor down?")
 
-    def _get_planner(self) -> Any:
-        values = self._values()
-        config = self._config
-        key = (values["planner"], config, tuple(values["bounds"]), values["seed"],
-               id(self._is_valid))
-        if key != self._planner_key:
-            b = values["bounds"]
-            self._planner = make_planner(values["planner"], config, np.random.default_rng(0),
-                                         bounds=(b[0], b[1], b[2], b[3]),
-                                         is_valid=planning_water(self._is_valid,
-                                                                 config.step_length),
-                                         seed=values["seed"])
-            self._planner_key = key
-        self._planner.query_window = self._param("query_window") \
-            if self._param("open_ended") else None
-        return self._planner
-
     def _start_plan(self, k: int, t_k: float) -> None:
-        planner = self._get_planner()
+        values = self._values()
+        planner = self._planners.get(
+            values["planner"], self._config, values["bounds"], values["seed"], self._is_valid,
+            values["query_window"] if values["open_ended"] else None)
         planner.attempt = self._schedule.attempt
-        cfg = self._config
+        planner.clock = self._plan_clock
         pose = self._poses.last
         assert pose is not None  # noqa: S101 - the scheduler checked it
-        b = self._param("bounds")
-        X, y = self._samples.arrays(self._mission.start)  # noqa: N806
-        travelled = self._poses.travelled
-        state = SurveyState(
-            x=pose.x, y=pose.y, t=t_k, samples_X=X, samples_y=y,
-            path_length=travelled,
-            remaining_distance=max(cfg.max_distance - travelled, 0.0),
-            t_max=self._t_max(), bounds=(b[0], b[1], b[2], b[3]),
-        )
-        planner.clock = self._plan_clock
-        self._job = PlanJob(k, t_k, planner, state, time.perf_counter(), self._param("planner"))
-        if self._turns is not None:
-            pending = self._turns.pending(t_k)
-            if pending.shape[0]:
-                self._job.pending = pending
-                sep = fleet_separation(self._param("fleet_min_separation"),
-                                       self._param("bounds"))
-                if sep > 0.0:
-                    self._job.separation = SeparationRule(pending, sep)
-        threading.Thread(target=run_job, args=(self._job,), name=f"plan-{k}",
-                         daemon=True).start()
+        self._job = start_job(planner, k, t_k, pose, self._samples.arrays(self._mission.start),
+                              self._poses.travelled, self._config.max_distance,
+                              survey_t_max(values, self._config),
+                              values["bounds"], values["planner"], self._turns,
+                              values["fleet_min_separation"])
 
     def _plan_clock(self) -> float:
         """The tree's wall clock: it jumps past any max_wall_time once the node shuts down."""
@@ -694,65 +506,43 @@ class PlannerNode(ManagedNode):
         super().destroy_node()
 
     def _finish(self, job: PlanJob) -> None:
-        k, t_k, planner = job.k, job.t_k, job.planner
         self._last_plan_wall = job.wall
-        self._schedule.planned(k, time.monotonic())
-        if job.error is not None:
-            if not isinstance(job.error, PLAN_FAILURES):
-                self.get_logger().error(
-                    "planning raised " + "".join(traceback.format_exception(job.error)))
-            self.get_logger().error(f"planning at t_{k} = {t_k:g} s failed: {job.error}; "
-                                    "keeping the last plan")
-            self._status(k, t_k, job.wall, None,
-                         f"planning failed: {job.error}; keeping the last plan", job.name)
-            self._publish_fleet_plan(t_k, np.zeros((0, 3)))  # the turn passes on
-            return
-        waypoints = job.waypoints
-        assert waypoints is not None  # noqa: S101 - set when error is None
-        report = getattr(planner, "last_report", None)
-        if waypoints.shape[0] == 0:
-            self.get_logger().warn(f"no feasible plan at t_{k} = {t_k:g} s; keeping the last")
-            self._status(k, t_k, job.wall, report, "no feasible plan; keeping the last plan",
-                         job.name)
-            self._publish_fleet_plan(t_k, waypoints)
-            return
-        if self._standby:
-            self._status(k, t_k, job.wall, report,
-                         f"standby: {self._rivals}; this plan was not published", job.name)
-            return
+        self._schedule.planned(job.k, time.monotonic())
+        out = plan_outcome(job, self._claims.standby, self._claims.rivals)
+        for level, text in out.logs:
+            getattr(self.get_logger(), level)(text)
+        if out.publish:
+            self._publish_plan(job)
+        self._status(job.k, job.t_k, job.wall, out.report, out.message, job.name)
+        if out.fleet_points is not None:
+            self._out.fleet_plan(out.fleet_points, job.t_k, self._mission.start,
+                                 self._param("frame_id"))
+        if out.done_log is not None:
+            self.get_logger().info(out.done_log)
+
+    def _publish_plan(self, job: PlanJob) -> None:
+        """A plan on waypoints, goal_pose, Nav2, fleet/plan and planner/tree (ROS time)."""
+        waypoints, t_k, offset = job.waypoints, job.t_k, self._mission.start
         frame = self._param("frame_id")
-        offset = self._mission.start
-        shifted = waypoints.copy()
-        shifted[:, 2] += offset
-        path = ros_io.waypoints_to_path(shifted, t_k + offset, frame,
-                                        start=(job.state.x, job.state.y))
-        self._pub_path.publish(path)
+        path = self._out.plan(waypoints, t_k, offset, frame, (job.state.x, job.state.y))
         self._geo.publish_plan(path)
-        self._pub_goal.publish(path.poses[0])
-        self._goals.send_plan(k, path)
-        self._publish_fleet_plan(t_k, waypoints)
-        tree = getattr(planner, "last_tree", None)
+        self._out.goal.publish(path.poses[0])
+        self._goals.send_plan(job.k, path)
+        self._out.fleet_plan(waypoints, t_k, offset, frame)
+        tree = getattr(job.planner, "last_tree", None)
         if tree is not None:
-            self._pub_tree.publish(self._tree_markers(tree, waypoints, t_k))
+            self._out.tree_markers(tree, waypoints, frame, self._stamp(t_k),
+                                   self._param("tree_z_scale"), self._rank,
+                                   max(len(self._fleet), 1))
         self._schedule.published(t_k)
-        message = plan_message(job, waypoints, report)
-        self._status(k, t_k, job.wall, report, message, job.name)
-        self.get_logger().info(plan_log_line(job, waypoints, report))
 
     def _status(self, k: int, t_k: float, wall: float, report: Any, message: str,
                 planner: str | None = None) -> None:
-        status = PlannerStatus()
-        status.header.stamp = self._stamp(t_k)
-        status.header.frame_id = self._param("frame_id")
-        status.replanning_index = k
-        status.planner = planner if planner is not None else self._param("planner")
-        status.planning_wall_time = float(wall)
-        if self._rivals and not message.startswith("standby"):
-            message += f"; WARNING {self._rivals}"
-        status.message = message
-        fill_report(status, report)
+        status = planner_status(self._stamp(t_k), self._param("frame_id"), k,
+                                planner if planner is not None else self._param("planner"),
+                                wall, message, self._claims.rivals, report)
         self._goals.fill(status)
-        ros_io.publish_latest(self._pub_status, status)
+        self._out.publish_status(status)
 
     # One planner per vehicle ----------------------------------------------------------
 
@@ -767,63 +557,30 @@ class PlannerNode(ManagedNode):
         """Another publisher on ``waypoints``: report it; the younger stipp planner stands by."""
         topic = self.resolve_topic_name(ros_io.TOPIC_WAYPOINTS)
         infos = self.get_publishers_info_by_topic(topic)
-        rivals, standby = self._claims.verdict(
-            topic, (f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos))
-        if rivals != self._rivals:
-            if rivals:
-                self.get_logger().error(rivals)
-            elif self._rivals:
-                self.get_logger().info(f"{topic} has one publisher again (this planner)")
-            self._rivals, self._standby = rivals, standby
-            k = self._schedule.k
-            self._status(k, k * self._config.replanning_interval, 0.0, None,
-                         rivals or "one planner on waypoints again")
+        if self._claims.check(topic, (f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                                      for i in infos), self.get_logger()):
+            self._status(self._schedule.k, self._schedule.t_k, 0.0, None,
+                         self._claims.rivals or "one planner on waypoints again")
 
     def _publish_diagnostics(self) -> None:
-        counts: dict[str, Any] = dict(self._gate.counts)
-        counts.update(self._poses.counts)
-        counts.update(self._geo.counts)
-        counts["samples_in_training_set"] = len(self._samples)
-        counts["samples_trimmed"] = self._samples.trimmed
-        counts["samples_recovered_from_training_set"] = self._samples.recovered
-        counts["holding_last_plan"] = str(self._schedule.holding).lower()
-        counts["planning"] = str(self._job is not None).lower()
-        counts["waypoints_publishers"] = self.count_publishers(ros_io.TOPIC_WAYPOINTS)
-        counts["standby"] = str(self._standby).lower()
-        counts["received"] = self._received
-        counts["held_for_clock"] = len(self._early) + len(self._ahead)
-        if self._turns is not None:
-            counts["fleet_turns_skipped"] = self._turns.skipped_total
-            counts["fleet_silent"] = len(self._turns.silent)
-        counts.update(self._guard.diagnostics())
-        counts.update(self._goals.diagnostics())
-        holding = self._schedule.holding
-        message = ("holding the last plan: no samples" if holding else
-                   f"{self._gate.counts['accepted']} accepted, {self._gate.rejected} rejected")
         clock_problem = self._check_stamps()
-        counts["pose_stamps_far_from_clock"] = self._pose_clock.far
-        wall = time.monotonic()
-        health, reasons = self._health.decide(wall, Vitals(
-            received=self._gate.counts["accepted"] + self._gate.rejected,
-            rejected=self._gate.rejected, silence=self._schedule.silence(wall),
-            stale_timeout=self._param("stale_timeout"), mission_over=self._schedule.done,
-            plan_wall=self._last_plan_wall, max_wall_time=self._config.max_wall_time))
-        if reasons:
-            message = "; ".join(reasons)
-        if clock_problem:
-            message = clock_problem
-        if self._rivals:
-            message = self._rivals
-        self._pub_diag.publish(diagnostic_array(
-            f"{self.get_fully_qualified_name()}: samples", self.get_fully_qualified_name(),
-            counts, self.get_clock().now().to_msg(), message,
-            level=max(health, 1 if holding or self._rivals or clock_problem else 0),
-        ))
-
-    def _tree_markers(self, tree: Any, waypoints: np.ndarray, t_k: float) -> Any:
-        return plan_markers.tree_markers(
-            tree.xyt, tree.parents, waypoints, self._param("frame_id"), self._stamp(t_k),
-            self._param("tree_z_scale"), self._rank, max(len(self._fleet), 1))
+        counts, message, level = planner_summary(
+            self._gate, self._samples, self._schedule, self._turns, self._health,
+            time.monotonic(), PlannerState(
+                planning=self._job is not None, standby=self._claims.standby,
+                rivals=self._claims.rivals, received=self._received,
+                held_for_clock=len(self._early) + len(self._ahead),
+                waypoints_publishers=self.count_publishers(ros_io.TOPIC_WAYPOINTS),
+                clock_problem=clock_problem, pose_stamps_far=self._pose_clock.far,
+                last_plan_wall=self._last_plan_wall,
+                stale_timeout=self._param("stale_timeout"),
+                max_wall_time=self._config.max_wall_time),
+            pose_counts=self._poses.counts, geo_counts=self._geo.counts,
+            guard_counts=self._guard.diagnostics(), goal_counts=self._goals.diagnostics())
+        name = self.get_fully_qualified_name()
+        self._pub_diag.publish(diagnostic_array(f"{name}: samples", name, counts,
+                                                self.get_clock().now().to_msg(), message,
+                                                level=level))
 
 
 def main(args: list[str] | None = None) -> None:
