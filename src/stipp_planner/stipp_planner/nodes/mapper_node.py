@@ -117,8 +117,10 @@ __all__ = ["MapperNode", "check_bounds", "hyperparameters_from_values", "main"]
 
 #: Most messages one ``samples`` callback takes (0.2 s of a 1 kHz sensor).
 _MAX_DRAIN = 200
-#: Most received samples admitted through the gate per update (the rest wait for the next).
-_MAX_ADMIT = 4_000
+#: Most received samples admitted through the gate per update (the rest wait for the next);
+#: an eighth of it after decoding that used its budget [s], so no update holds the executor
+#: near 1 s (issue 25, item 3).
+_MAX_ADMIT, _DECODE_BUDGET = 4_000, 0.25
 # Sim time: samples at most this far ahead of a lagging /clock are held, not rejected [s]
 # (a lockstep burst is one replanning interval, 10 s by default).
 _CLOCK_LAG_HORIZON = 60.0
@@ -411,7 +413,7 @@ class MapperNode(ManagedNode):
     def _unpack_batches(self) -> None:
         """Decode the queued batches into the inbox; a malformed one is counted and logged."""
         for exc in self._inbox.unpack(lambda raw: decode_sample_array(
-                raw, fallback=lambda b: deserialize_message(b, SampleArray))):
+                raw, fallback=lambda b: deserialize_message(b, SampleArray)), _DECODE_BUDGET):
             self.get_logger().warn(f"rejected a sample_batches message: {exc}",
                                    throttle_duration_sec=5.0)
 
@@ -449,7 +451,8 @@ class MapperNode(ManagedNode):
         self._apply_parameter_changes()
         self._unpack_batches()
         # At most _MAX_ADMIT per update: a huge batch is admitted across callbacks.
-        inbox = self._inbox.take(_MAX_ADMIT)
+        slow = self._inbox.unpack_seconds >= _DECODE_BUDGET
+        inbox = self._inbox.take(_MAX_ADMIT // 8 if slow else _MAX_ADMIT)
         self._on_sim_time = bool(self.get_parameter("use_sim_time").value)
         if self._ahead:
             now = self._now()
