@@ -53,6 +53,21 @@ def test_default_start_leaves_the_island_and_a_start_on_it_names_a_valid_one(
         place_start(field, (cx, cy))
 
 
+def field_sim_exit(tmp_path: Path, ns: str, path: Path, extra: dict) -> tuple[int, str]:
+    """Run field_sim on the raster ``path`` with ``extra`` settings until it exits: (rc, log)."""
+    settings = {"scenario": "netcdf", "netcdf": str(path), "variable": "v", "max_speed": 10.0,
+                "sampling_interval": 1.0, "replanning_interval": 2.0, "clock_step": 0.5,
+                **extra}
+    params = write_params(tmp_path / "fs.yaml", "field_sim", **settings)
+    proc = start_node("stipp_field_sim", "field_sim", tmp_path, ns, params)
+    try:
+        proc.popen.wait(90)
+    finally:
+        out = proc.output()
+        proc.interrupt()
+    return proc.popen.returncode, out
+
+
 @pytest.mark.parametrize("extra,want", [
     ({"t_max": 100.0}, "t_max 100 days is beyond the data of"),
     ({"t_max": 20.0, "start_x": 100.0, "start_y": 110.0},
@@ -62,17 +77,8 @@ def test_default_start_leaves_the_island_and_a_start_on_it_names_a_valid_one(
 ], ids=["t_max-beyond-data", "start-on-land", "no-variable", "half-bbox"])
 def test_field_sim_refuses_bad_netcdf_settings(tmp_path: Path, extra: dict, want: str) -> None:
     path = island_file(tmp_path)
-    settings = {"scenario": "netcdf", "netcdf": str(path), "variable": "v", "max_speed": 10.0,
-                "sampling_interval": 1.0, "replanning_interval": 2.0, "clock_step": 0.5,
-                **extra}
-    params = write_params(tmp_path / "fs.yaml", "field_sim", **settings)
-    proc = start_node("stipp_field_sim", "field_sim", tmp_path, "fs_bad", params)
-    try:
-        proc.popen.wait(90)
-    finally:
-        out = proc.output()
-        proc.interrupt()
-    assert proc.popen.returncode == 2, out
+    rc, out = field_sim_exit(tmp_path, "fs_bad", path, extra)
+    assert rc == 2, out
     assert "cannot build the netcdf world" in out and want in out, out
     assert "Traceback" not in out
 
@@ -83,17 +89,8 @@ def test_field_sim_names_a_seconds_time_axis_in_a_fatal_and_exits(tmp_path: Path
     vals = np.ones((300, LAT.size, LON.size))
     path = write_cf(tmp_path / "seconds.nc", LON, values=vals, times=np.arange(1.0, 301.0),
                     units="seconds since 1970-01-01")
-    settings = {"scenario": "netcdf", "netcdf": str(path), "variable": "v", "max_speed": 10.0,
-                "sampling_interval": 1.0, "replanning_interval": 2.0, "clock_step": 0.5,
-                "t_max": 20.0}
-    params = write_params(tmp_path / "fs.yaml", "field_sim", **settings)
-    proc = start_node("stipp_field_sim", "field_sim", tmp_path, "fs_seconds", params)
-    try:
-        proc.popen.wait(90)
-    finally:
-        out = proc.output()
-        proc.interrupt()
-    assert proc.popen.returncode == 2, out
+    rc, out = field_sim_exit(tmp_path, "fs_seconds", path, {"t_max": 20.0})
+    assert rc == 2, out
     fatal = [line for line in out.splitlines() if "FATAL" in line]
     assert fatal and "counts seconds ('seconds since 1970-01-01')" in fatal[0], out
     assert "300 rasters are 1 s apart" in fatal[0] and "time_spacing_days" in fatal[0], out

@@ -86,7 +86,11 @@ def test_graph_senses_along_legs_as_the_headless_survey(tmp_path: Path) -> None:
             c = diagnostics_values(diag, f"/{ns}/mapper: samples")
             return (c.get("accepted"), c.get("samples_in_gp"), c.get("pending")) == (
                 "21", "21", "0")
-        probe.wait(mapped, 60, "the bounded mapper to hold all 21 readings", (mapper,))
+        try:
+            probe.wait(mapped, 60, "the bounded mapper to hold all 21 readings", (mapper,))
+        except TimeoutError as exc:
+            counts = diagnostics_values(diag, f"/{ns}/mapper: samples")
+            raise AssertionError(f"{exc}; its newest counts: {counts}") from exc
     finally:
         field_sim.interrupt()
         for proc in (planner, mapper):

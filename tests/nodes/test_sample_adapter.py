@@ -121,10 +121,17 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, object]]
                 int(v) for key, v in c.items() if key.startswith("reading_rejected"))
                 and int(c["readings_waiting"]) == 0 for c in counts) and bool(training)
         probe.wait(done, 60, "every reading published or rejected", tuple(procs))
-        published = sum(int(diagnostics_values(diag, f"/{NS}/{n}: readings")[
-            "samples_published"]) for n in ("float_adapter", "temp_adapter"))
-        probe.wait(lambda: len(training[-1].samples) >= published, 60,
-                   "every published sample in the mapper's training_set", tuple(procs))
+        # The training set (every 0.2 s) may run ahead of an adapter's last /diagnostics (every
+        # second): wait until both say the same, adapter by adapter.
+        def in_training() -> bool:
+            for name, sensor in (("float_adapter", "float64"), ("temp_adapter", "temperature")):
+                c = diagnostics_values(diag, f"/{NS}/{name}: readings")
+                if sum(m.sensor_id == sensor for m in training[-1].samples) != int(
+                        c["samples_published"]):
+                    return False
+            return done()
+        probe.wait(in_training, 60, "every published sample in the mapper's training_set",
+                   tuple(procs))
         yield {"t0": t0, "training": training[-1], "diag": diag, "sent": k,
                "float_sent": float_sent, "pos_sent": pos_sent}
     finally:

@@ -664,7 +664,9 @@ class FieldSimNode(Node):
         )
         self._publish_diagnostics()
         pubs = [p for r in self._robots for p in (r.pub_samples, r.pub_pose)]
-        for pub in (*pubs, self._pub_truth, self._pub_config, self._pub_diag):
+        # The final /clock too: a node on sim time holds a sample stamped ahead of its clock
+        # until the clock reaches it, and no clock follows once this node has exited.
+        for pub in (*pubs, self._pub_clock, self._pub_truth, self._pub_config, self._pub_diag):
             pub.wait_for_all_acked(Duration(seconds=5.0))
         if self._p("exit_when_done"):
             self.context.try_shutdown()
