@@ -70,7 +70,9 @@ __all__ = [
     "AdvectionDiffusionConfig",
     "FluidState",
     "AdvectionDiffusionField",
+    "ParcelLayout",
     "initial_state",
+    "parcel_layout",
     "step",
     "project",
     "divergence",
@@ -111,6 +113,13 @@ class AdvectionDiffusionConfig:
         output_resolution: Cells per side of the stored frames (block means of the simulation
             grid); must divide ``resolution``.
         standardise: Scale stored values to mean 0, std 1 over the space-time volume.
+        time_scale: Simulated time per survey time unit (the solver advances
+            ``dt * time_scale`` per stored frame; frames stay at survey times). Equivalent to
+            scaling speed, viscosity and diffusivity together; 1 is the paper's reading.
+        world_seed: ``None``: the paper's fixed layout (parcels at the two corners of the
+            main diagonal). An integer: a seeded world (:func:`parcel_layout`), whose parcel
+            centres, radii, heading and velocity perturbation are drawn from
+            ``numpy.random.default_rng(world_seed)`` (``seed`` is then unused).
     """
 
     domain_size: float = 500.0
@@ -128,6 +137,8 @@ class AdvectionDiffusionConfig:
     seed: int = 0
     output_resolution: int = 125
     standardise: bool = True
+    time_scale: float = 1.0
+    world_seed: int | None = None
 
     def __post_init__(self) -> None:
         """Validate the parameters.
@@ -139,6 +150,13 @@ class AdvectionDiffusionConfig:
             val = getattr(self, name)
             if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
                 raise ConfigError(f"{name} must be a finite number > 0, got {val!r}")
+        scale = self.time_scale
+        if isinstance(scale, bool) or not (isinstance(scale, (int, float))
+                                           and math.isfinite(scale) and scale > 0):
+            raise ConfigError(f"time_scale must be a finite number > 0, got {scale!r}")
+        ws = self.world_seed
+        if ws is not None and (isinstance(ws, bool) or not isinstance(ws, int) or ws < 0):
+            raise ConfigError(f"world_seed must be None or a non-negative integer, got {ws!r}")
         for name in ("viscosity", "diffusivity", "parcel_speed", "perturbation"):
             val = getattr(self, name)
             if not (isinstance(val, (int, float)) and math.isfinite(val) and val >= 0):
@@ -176,12 +194,14 @@ class AdvectionDiffusionConfig:
         """Number of stored frames, ``t_end / dt + 1`` (t = 0 included)."""
         return int(round(self.t_end / self.dt)) + 1
 
+    @property
+    def solver_dt(self) -> float:
+        """Simulated time per solver step, ``dt * time_scale / substeps`` [sim. time units]."""
+        return self.dt * self.time_scale / self.substeps
+
     def cache_key(self) -> str:
         """Hex SHA-256 of the parameters and :data:`SCHEME_VERSION` (the on-disk cache key)."""
-        payload = json.dumps(
-            {"scheme": SCHEME_VERSION, **dataclasses.asdict(self)}, sort_keys=True
-        )
-        return hashlib.sha256(payload.encode()).hexdigest()
+        return hashlib.sha256(_config_json(self).encode()).hexdigest()
 
 
 @dataclass(frozen=True)
@@ -221,13 +241,81 @@ def _smooth_noise(rng: np.random.Generator, n: int, length_cells: float) -> np.n
     return out / std if std > 0 else out
 
 
+@dataclass(frozen=True)
+class ParcelLayout:
+    """Where the two parcels start and how they move (:func:`parcel_layout`).
+
+    Attributes:
+        centres: ``((xa, ya), (xb, yb))`` [map units].
+        radii: Gaussian standard deviations ``(ra, rb)`` [map units].
+        velocity: Parcel A's velocity ``(u, v)`` [map units / sim. time unit]; parcel B's is
+            ``-velocity_ratio`` times it.
+        perturbation_seed: Seed of the velocity perturbation.
+    """
+
+    centres: tuple[tuple[float, float], tuple[float, float]]
+    radii: tuple[float, float]
+    velocity: tuple[float, float]
+    perturbation_seed: int
+
+
+#: Ranges of a seeded world's draws (:func:`parcel_layout`): each parcel's distance from its
+#: corner per axis and its radius, as factors of ``parcel_offset`` and ``parcel_radius``, and
+#: the heading's deviation from the line to the domain centre [deg].
+WORLD_SEED_OFFSET_RANGE = (0.5, 1.5)
+WORLD_SEED_RADIUS_RANGE = (0.75, 1.25)
+WORLD_SEED_HEADING_DEG = 20.0
+
+
+def parcel_layout(config: AdvectionDiffusionConfig) -> ParcelLayout:
+    """The initial parcels of ``config``: the paper's fixed layout or a seeded one.
+
+    Paper (``world_seed=None``): parcel A at ``(offset, offset)``, B at
+    ``(L - offset, L - offset)``, both of radius ``parcel_radius``, A heading to the centre at
+    ``parcel_speed``; the perturbation drawn from ``seed``. Seeded: the diagonal (main or
+    anti), each parcel's distance from its corner along x and y (uniform in
+    :data:`WORLD_SEED_OFFSET_RANGE` times ``parcel_offset``), each radius (uniform in
+    :data:`WORLD_SEED_RADIUS_RANGE` times ``parcel_radius``), A's heading (the line to the
+    centre turned by a uniform angle within :data:`WORLD_SEED_HEADING_DEG`) and the
+    perturbation's seed, all from ``numpy.random.default_rng(world_seed)``. B still moves at
+    ``-velocity_ratio`` times A (the paper's "inversely-proportional velocities").
+
+    Args:
+        config: Simulation parameters.
+
+    Returns:
+        The layout.
+    """
+    size, off, r = config.domain_size, config.parcel_offset, config.parcel_radius
+    if config.world_seed is None:
+        a, b = (off, off), (size - off, size - off)
+        s = config.parcel_speed / math.sqrt(2.0)
+        return ParcelLayout((a, b), (r, r), (s, s), config.seed)
+    rng = np.random.default_rng(config.world_seed)
+    anti = bool(rng.integers(2))
+    da = rng.uniform(*WORLD_SEED_OFFSET_RANGE, size=2) * off
+    db = rng.uniform(*WORLD_SEED_OFFSET_RANGE, size=2) * off
+    radii = rng.uniform(*WORLD_SEED_RADIUS_RANGE, size=2) * r
+    turn = math.radians(rng.uniform(-WORLD_SEED_HEADING_DEG, WORLD_SEED_HEADING_DEG))
+    pseed = int(rng.integers(2**31))
+    lim = 0.5 * size
+    ax, ay = float(min(da[0], lim)), float(min(da[1], lim))
+    bx, by = size - float(min(db[0], lim)), size - float(min(db[1], lim))
+    if anti:  # mirror x: the parcels sit on the anti-diagonal
+        ax, bx = size - ax, size - bx
+    heading = math.atan2(0.5 * size - ay, 0.5 * size - ax) + turn
+    vel = (config.parcel_speed * math.cos(heading), config.parcel_speed * math.sin(heading))
+    return ParcelLayout(((ax, ay), (bx, by)), (float(radii[0]), float(radii[1])), vel, pseed)
+
+
 def initial_state(config: AdvectionDiffusionConfig) -> FluidState:
     """Two Gaussian parcels at opposite corners moving towards each other, projected.
 
-    Parcel A is centred at ``(offset, offset)`` with velocity
-    ``parcel_speed * (1, 1) / sqrt(2)``; parcel B at ``(L - offset, L - offset)`` with
-    ``-velocity_ratio`` times that. Each parcel carries concentration with peak 1. The velocity
-    (plus the seeded perturbation) is projected onto divergence-free fields.
+    The layout is :func:`parcel_layout`'s (the paper's: parcel A centred at
+    ``(offset, offset)`` with velocity ``parcel_speed * (1, 1) / sqrt(2)``; parcel B at
+    ``(L - offset, L - offset)`` with ``-velocity_ratio`` times that). Each parcel carries
+    concentration with peak 1. The velocity (plus the seeded perturbation) is projected onto
+    divergence-free fields.
 
     Args:
         config: Simulation parameters.
@@ -235,23 +323,24 @@ def initial_state(config: AdvectionDiffusionConfig) -> FluidState:
     Returns:
         The state at t = 0 (float64 arrays ``(n, n)``).
     """
-    n, h, size = config.resolution, config.cell_size, config.domain_size
+    n, h = config.resolution, config.cell_size
     xc = _grid(config)
     xcc, ycc = np.meshgrid(xc, xc)
-    a, b = config.parcel_offset, size - config.parcel_offset
-    r = config.parcel_radius
-    c = _gauss(xcc, ycc, a, a, r) + _gauss(xcc, ycc, b, b, r)
-    va = config.parcel_speed / math.sqrt(2.0)
-    vb = -config.velocity_ratio * va
+    lay = parcel_layout(config)
+    (ax, ay), (bx, by) = lay.centres
+    ra, rb = lay.radii
+    c = _gauss(xcc, ycc, ax, ay, ra) + _gauss(xcc, ycc, bx, by, rb)
+    ua, va = lay.velocity
+    ub, vb = -config.velocity_ratio * ua, -config.velocity_ratio * va
     # Face positions: u on right faces (x + h/2), v on top faces (y + h/2).
-    env_u = (_gauss(xcc + h / 2, ycc, a, a, r), _gauss(xcc + h / 2, ycc, b, b, r))
-    env_v = (_gauss(xcc, ycc + h / 2, a, a, r), _gauss(xcc, ycc + h / 2, b, b, r))
-    u = va * env_u[0] + vb * env_u[1]
+    env_u = (_gauss(xcc + h / 2, ycc, ax, ay, ra), _gauss(xcc + h / 2, ycc, bx, by, rb))
+    env_v = (_gauss(xcc, ycc + h / 2, ax, ay, ra), _gauss(xcc, ycc + h / 2, bx, by, rb))
+    u = ua * env_u[0] + ub * env_u[1]
     v = va * env_v[0] + vb * env_v[1]
     if config.perturbation > 0:
-        rng = np.random.default_rng(config.seed)
+        rng = np.random.default_rng(lay.perturbation_seed)
         amp = config.perturbation * config.parcel_speed
-        length = 0.5 * r / h
+        length = 0.5 * config.parcel_radius / h
         u = u + amp * _smooth_noise(rng, n, length) * (env_u[0] + env_u[1])
         v = v + amp * _smooth_noise(rng, n, length) * (env_v[0] + env_v[1])
     u, v = project(u, v, h)
@@ -584,7 +673,7 @@ def run_frames(
             initial maximum, which a stable step cannot produce).
     """
     state = initial_state(config)
-    h = config.dt / config.substeps
+    h = config.solver_dt
     times = np.arange(config.n_frames, dtype=float) * config.dt
     frames = np.empty((config.n_frames, config.output_resolution, config.output_resolution),
                       dtype=np.float32)
@@ -662,8 +751,17 @@ def simulate(
     return AdvectionDiffusionField(frames, times, config)
 
 
+#: Fields added after caches were written, left out of the key at their defaults so the paper
+#: world's cache files (and their keys) stay as they were.
+_LATER_FIELDS: dict[str, object] = {"time_scale": 1.0, "world_seed": None}
+
+
 def _config_json(config: AdvectionDiffusionConfig) -> str:
-    return json.dumps({"scheme": SCHEME_VERSION, **dataclasses.asdict(config)}, sort_keys=True)
+    doc = dataclasses.asdict(config)
+    for key, default in _LATER_FIELDS.items():
+        if doc[key] == default:
+            del doc[key]
+    return json.dumps({"scheme": SCHEME_VERSION, **doc}, sort_keys=True)
 
 
 def _load_cache(

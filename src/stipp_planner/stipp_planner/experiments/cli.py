@@ -12,6 +12,7 @@ Usage::
     experiments mean-sensitivity --run DIR [--out DIR]
     experiments fleet [--quick] [--episodes N] [--robots N ...] [--protocol P] [--workers N]
                       [--out DIR]
+    experiments calibrate-world [--out DIR] [--max-minutes M] [--workers N] [--quick]
     experiments list
 
 ``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves), ``table1-quick``
@@ -26,7 +27,9 @@ cluster"). ``tree-budget`` runs the tree-budget sensitivity study
 (:mod:`stipp_planner.experiments.tree_budget`). ``mean-sensitivity`` rescores a finished run's
 final maps with a constant prior mean from each episode's samples
 (:mod:`stipp_planner.experiments.mean_sensitivity`). ``fleet`` compares fleets of 1, 2 and 4
-vehicles (:mod:`stipp_planner.experiments.fleet_suite`).
+vehicles (:mod:`stipp_planner.experiments.fleet_suite`). ``calibrate-world`` searches the
+advection world's free parameters against the paper's coverage row, resumably
+(:mod:`stipp_planner.experiments.world_calibration`).
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from stipp_planner.errors import ConfigError as StippConfigError
 from stipp_planner.errors import StippError
 from stipp_planner.experiments import fleet_suite
 from stipp_planner.experiments.suites import PROTOCOLS, SUITE_NAMES, get_suite
@@ -115,6 +119,20 @@ def _parser() -> argparse.ArgumentParser:
     ls.add_argument("--max-wall-time", type=float, default=60.0,
                     help="wall-time cap of a planning call [s] (default 60: not binding)")
     ls.add_argument("--quick", action="store_true", help="the suites' reduced scenarios")
+    cw = sub.add_parser("calibrate-world", help="fit the advection world's free parameters to "
+                        "the paper's coverage row, coarse to fine, resumable (see "
+                        "experiments.world_calibration)")
+    cw.add_argument("--out", type=Path,
+                    default=Path("docs") / "results_table1" / "world-calibration",
+                    help="directory of the calibration file (default: "
+                         "docs/results_table1/world-calibration)")
+    cw.add_argument("--max-minutes", type=float, default=55.0,
+                    help="stop submitting candidates after this wall time [min] (default 55); "
+                         "run again to resume")
+    cw.add_argument("--workers", type=int, default=1, help="candidates scored at once")
+    cw.add_argument("--fine-stages", type=int, default=None,
+                    help="refinement stages after the coarse grid (default 2; quick 1)")
+    cw.add_argument("--quick", action="store_true", help="a two-candidate grid (smoke run)")
     sub.add_parser("list", help="list the suites and their settings")
     return p
 
@@ -157,6 +175,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         if missing:
             print(f"experiments: error: {missing}", file=sys.stderr)
             return 2
+        if args.command == "calibrate-world":
+            from stipp_planner.experiments import world_calibration as wc
+
+            if args.workers < 1:
+                raise StippConfigError(f"--workers must be >= 1, got {args.workers}")
+            try:
+                summary = wc.run_calibration(
+                    args.out, grid=wc.QUICK_GRID if args.quick else None,
+                    fine_stages=(args.fine_stages if args.fine_stages is not None
+                                 else 1 if args.quick else wc.FINE_STAGES),
+                    max_minutes=args.max_minutes, workers=args.workers, log=print)
+            except KeyboardInterrupt:
+                print(f"experiments: interrupted; run the same command again to resume "
+                      f"({args.out})", file=sys.stderr)
+                return 130
+            best = summary["best"]
+            print(f"scored {summary['scored']} candidates; complete: {summary['complete']}; "
+                  f"best objective {best['objective'] if best else float('nan'):.3f}, "
+                  f"targets met: {summary['meets']}; see {args.out / 'calibration.md'}")
+            return 0
         if args.command == "mean-sensitivity":
             from stipp_planner.experiments.mean_sensitivity import run_mean_sensitivity
 

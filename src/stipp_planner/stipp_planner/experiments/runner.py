@@ -79,7 +79,7 @@ __all__ = [
 #: Columns of ``episodes.csv``, in order. Curves are space-separated floats over the grid times.
 COLUMNS: tuple[str, ...] = (
     "suite", "scenario", "setting", "spatial_lengthscale", "temporal_lengthscale", "in_table",
-    "planner", "pattern", "episode", "seed",
+    "planner", "pattern", "episode", "seed", "world_seed",
     "n_observations", "path_length", "stop", "budget_observations", "budget_path_length",
     "rmse_t_max", "rmse_all", "variance_t_max", "variance_all", "nlpd_t_max", "nlpd_all",
     "n_replans", "plan_wall_median", "plan_wall_max", "plan_wall_total",
@@ -87,6 +87,9 @@ COLUMNS: tuple[str, ...] = (
     "final_spatial_lengthscale", "final_temporal_lengthscale",
     "episode_wall", "grid", "curve_times", "rmse_curve", "variance_curve", "detail",
 )
+
+#: Columns of files written before ``world_seed`` (issue 30): read with ``world_seed`` empty.
+LEGACY_COLUMNS: tuple[str, ...] = tuple(c for c in COLUMNS if c != "world_seed")
 
 #: Attempts per task: a task that raises is submitted once more.
 MAX_ATTEMPTS = 2
@@ -111,6 +114,8 @@ class EpisodeTask:
         sample_interval: Time between the vehicle's sensor readings on its legs [time
             units] (:func:`~stipp_planner.simulation.simulated_survey.run_survey`); ``None``:
             the planner config's (one per waypoint unless it senses along legs).
+        world_seed: The seeded world this episode runs on (one of the scenario's
+            ``world_seeds``); ``None``: the scenario's one unseeded world.
     """
 
     suite: str
@@ -122,6 +127,7 @@ class EpisodeTask:
     detail_path: str
     budget: tuple[int, float] | None = None
     sample_interval: float | None = None
+    world_seed: int | None = None
 
     @property
     def key(self) -> tuple[str, str, str, int]:
@@ -181,8 +187,9 @@ def episode_rngs(seed: int, episode: int) -> tuple[np.random.Generator, np.rando
     return np.random.default_rng(planner_ss), np.random.default_rng(sensor_ss)
 
 
-@functools.lru_cache(maxsize=4)
-def scenario_world(scenario: str, source: Any = None) -> Any:
+@functools.lru_cache(maxsize=8)
+def scenario_world(scenario: str, source: Any = None, world: Any = None,
+                   world_seed: int | None = None) -> Any:
     """The ground truth of a suite's scenario, built once per process by the world factory.
 
     Args:
@@ -190,18 +197,34 @@ def scenario_world(scenario: str, source: Any = None) -> Any:
             the paper's simulator defaults, cached on disk; ``"ocean"``); any name with a
             ``source``.
         source: A user's raster (:class:`stipp_field_sim.worlds.RasterSource`).
+        world: The advection world's settings
+            (:class:`~stipp_field_sim.advection_diffusion.AdvectionDiffusionConfig`, e.g. a
+            calibrated one); ``None``: the paper's defaults.
+        world_seed: Seed of the advection world's layout (``world_seed`` of the config);
+            ``None``: the config's own.
 
     Returns:
         The :class:`~stipp_field_sim.field.ScalarField`.
 
     Raises:
-        ConfigError: If the scenario is unknown.
+        ConfigError: If the scenario is unknown, or a world or seed is given for a scenario
+            other than the advection one.
     """
-    from stipp_field_sim.worlds import WorldSpec, make_world
+    from stipp_field_sim.worlds import WorldSpec, make_world, scenario_name
 
     if source is not None:
         return make_world(WorldSpec("netcdf", raster=source))
-    return make_world(WorldSpec(scenario))
+    if world is None and world_seed is None:
+        return make_world(WorldSpec(scenario))
+    if scenario_name(scenario) != "advection_diffusion":
+        raise ConfigError(f"world settings and world seeds are for the advection scenario, "
+                          f"not {scenario!r}")
+    from stipp_field_sim.advection_diffusion import AdvectionDiffusionConfig
+
+    config = world if world is not None else AdvectionDiffusionConfig()
+    if world_seed is not None:
+        config = dataclasses.replace(config, world_seed=int(world_seed))
+    return make_world(WorldSpec(scenario, advection=config))
 
 
 def _grid(field_: Any, config: Any) -> Any:
@@ -213,8 +236,8 @@ def _grid(field_: Any, config: Any) -> Any:
 
 @functools.lru_cache(maxsize=8)
 def _truth(scenario: str, t_max: float, nx: int, ny: int, nt: int,
-           source: Any = None) -> np.ndarray:
-    field_ = scenario_world(scenario, source)
+           source: Any = None, world: Any = None, world_seed: int | None = None) -> np.ndarray:
+    field_ = scenario_world(scenario, source, world, world_seed)
     ts = np.linspace(0.0, t_max, nt)
     return np.asarray(field_.snapshots(ts, nx, ny), dtype=float)
 
@@ -291,7 +314,7 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
     tic = time.perf_counter()
     sc, setting = task.scenario, task.setting
     cfg = sc.config_for(setting)
-    field_ = scenario_world(sc.name, sc.source)
+    field_ = scenario_world(sc.name, sc.source, sc.world, task.world_seed)
     bounds = tuple(float(b) for b in field_.bounds)
     grid = _grid(field_, cfg)
     planner_rng, sensor_rng = episode_rngs(task.seed, task.episode)
@@ -316,7 +339,8 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
         budget = None
     result = run_survey(planner, field_, cfg, start=start, rng=sensor_rng,
                         sample_interval=task.sample_interval)
-    truth = _truth(sc.name, cfg.t_max, cfg.grid_nx, cfg.grid_ny, cfg.grid_nt, sc.source)
+    truth = _truth(sc.name, cfg.t_max, cfg.grid_nx, cfg.grid_ny, cfg.grid_nt, sc.source,
+                   sc.world, task.world_seed)
     if result.stop not in ("t_max", "distance_budget"):
         import logging
 
@@ -359,6 +383,7 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
         "in_table": int(setting.in_table), "planner": task.planner,
         "pattern": sc.coverage if _is_coverage(task.planner) else "",
         "episode": task.episode, "seed": task.seed,
+        "world_seed": "" if task.world_seed is None else task.world_seed,
         "n_observations": result.n_observations, "path_length": f"{result.path_length:.6g}",
         "stop": result.stop,
         "budget_observations": "" if budget is None else budget[0],
@@ -411,7 +436,8 @@ def run_fit(scenario: Scenario, seed: int, iterations: int,
 
     tic = time.perf_counter()
     cfg = scenario.config_for(scenario.settings[0])
-    field_ = scenario_world(scenario.name, scenario.source)
+    field_ = scenario_world(scenario.name, scenario.source, scenario.world,
+                            scenario.world_seeds[0] if scenario.world_seeds else None)
     bounds = tuple(float(b) for b in field_.bounds)
     fit_rng, sensor_rng = episode_rngs(seed, 10**6)
     cov = CoveragePlanner.from_budget(
@@ -449,11 +475,15 @@ def read_episodes(csv_path: Path | str, *, repair: bool = False) -> list[dict[st
         csv_path: The CSV.
         repair: Rewrite the file without the dropped rows.
 
+    A file written before the ``world_seed`` column (:data:`LEGACY_COLUMNS`) is read with
+    ``world_seed`` empty (its one unseeded world); ``repair`` then rewrites it with the column.
+
     Returns:
         The complete rows (empty if the file does not exist).
 
     Raises:
-        InvalidInputError: If the header is not :data:`COLUMNS`.
+        InvalidInputError: If the header is neither :data:`COLUMNS` nor
+            :data:`LEGACY_COLUMNS`.
     """
     path = Path(csv_path)
     if not path.is_file():
@@ -462,13 +492,16 @@ def read_episodes(csv_path: Path | str, *, repair: bool = False) -> list[dict[st
     reader = csv.DictReader(io.StringIO(text))
     if reader.fieldnames is None:
         return []
-    if tuple(reader.fieldnames) != COLUMNS:
+    legacy = tuple(reader.fieldnames) == LEGACY_COLUMNS
+    if tuple(reader.fieldnames) != COLUMNS and not legacy:
         raise InvalidInputError(
             f"{path}: expected the columns {list(COLUMNS)}, found {reader.fieldnames}"
         )
     rows, dropped, last_ok = [], 0, False
     for row in reader:
         last_ok = False
+        if legacy and None not in row:
+            row = {c: ("" if c == "world_seed" else row.get(c)) for c in COLUMNS}
         if None in row or any(row.get(c) is None for c in COLUMNS) or not row["detail"]:
             dropped += 1
             continue
@@ -483,7 +516,7 @@ def read_episodes(csv_path: Path | str, *, repair: bool = False) -> list[dict[st
         # The last line lacks its newline: it may be cut inside its final field.
         rows.pop()
         dropped += 1
-    if dropped and repair:
+    if (dropped or legacy) and repair:
         _write_rows(path, rows)
     return rows
 
@@ -588,9 +621,9 @@ def run_suite(
             informed_rows.setdefault((r["scenario"], r["setting"]), []).append(r)
 
     tasks: list[EpisodeTask] = []
-    # Coverage runs at the informed median, keyed (scenario, setting, label): they wait for
-    # every informed episode of their setting.
-    waiting: dict[tuple[str, str, str], EpisodeTask] = {}
+    # Coverage runs at the informed median, keyed (scenario, setting, label, world index):
+    # they wait for every informed episode of their setting.
+    waiting: dict[tuple[str, str, str, int], EpisodeTask] = {}
     need: dict[tuple[str, str], set[tuple[str, str, str, int]]] = {}
     for sc in suite.scenarios:
         for setting in sc.settings:
@@ -599,19 +632,22 @@ def run_suite(
             for planner in suite.planners:
                 for ep in range(suite.episodes):
                     task = EpisodeTask(suite.name, sc, setting, planner, ep, suite.seed,
-                                       _detail_path(out, sc, setting, planner, ep))
+                                       _detail_path(out, sc, setting, planner, ep),
+                                       world_seed=sc.episode_world_seed(ep))
                     need[sk].add(task.key)
                     if task.key not in done:
                         tasks.append(task)
+            # One coverage run per world (its path is deterministic, its world is not).
             for label, budget in sc.coverage_planners.items():
-                cov = EpisodeTask(suite.name, sc, setting, label, 0, suite.seed,
-                                  _detail_path(out, sc, setting, label, 0))
-                if cov.key in done:
-                    continue
-                if budget == "stated":  # the config's budget: no need to wait
-                    tasks.append(cov)
-                else:
-                    waiting[(*sk, label)] = cov
+                for k, ws in enumerate(sc.world_seeds or (None,)):
+                    cov = EpisodeTask(suite.name, sc, setting, label, k, suite.seed,
+                                      _detail_path(out, sc, setting, label, k), world_seed=ws)
+                    if cov.key in done:
+                        continue
+                    if budget == "stated":  # the config's budget: no need to wait
+                        tasks.append(cov)
+                    else:
+                        waiting[(*sk, label, k)] = cov
     fit_path = out / "hyperparameter_fit.json"
     fits: dict[str, Any] = (json.loads(fit_path.read_text(encoding="utf-8"))
                             if fit_path.is_file() else {})
@@ -707,8 +743,11 @@ def run_suite(
 
 
 def _record_run(out: Path, suite: Suite, report: RunReport, *, interrupted: bool) -> None:
+    from stipp_planner.experiments.provenance import run_metadata
+
     with (out / "runs.jsonl").open("a", encoding="utf-8") as fh:
         fh.write(json.dumps({
+            **run_metadata(),
             "suite": suite.name, "episodes": suite.episodes, "engine": report.engine,
             "workers": report.workers, "cpu_count": os.cpu_count(), "skipped": report.skipped,
             "computed": report.computed, "fits": report.fits, "retried": report.retried,

@@ -180,6 +180,13 @@ class Scenario:
         land_check: ``"buffer"``: informed planners keep 1/4 step off land
             (:class:`~stipp_planner.experiments.runner.SafeWater`); ``"segment"``: planner and
             vehicle apply the one shared segment check, no buffer.
+        world: The advection world's settings
+            (:class:`~stipp_field_sim.advection_diffusion.AdvectionDiffusionConfig`, e.g. the
+            calibrated world of ``experiments calibrate-world``); ``None``: the paper's
+            defaults.
+        world_seeds: Seeds of the advection worlds (issue 30): episode ``i`` runs on world
+            ``world_seeds[i % len(world_seeds)]``, every planner of episode ``i`` on the same
+            one, and the coverage pattern once per world; empty: the one unseeded world.
     """
 
     name: str
@@ -191,13 +198,24 @@ class Scenario:
     source: Any = None
     coverage_rows: tuple[str, ...] = ("matched",)
     land_check: str = "buffer"
+    world: Any = None
+    world_seeds: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
-        """Validate the coverage rows and the land check.
+        """Validate the coverage rows, the land check and the world seeds.
 
         Raises:
-            ConfigError: On an unknown value.
+            ConfigError: On an unknown value, world settings or seeds outside the advection
+                scenario, or a negative or repeated world seed.
         """
+        if (self.world is not None or self.world_seeds) and self.name != "advection":
+            raise ConfigError(f"world settings and world seeds are for the advection scenario, "
+                              f"not {self.name!r}")
+        seeds = self.world_seeds
+        if (not isinstance(seeds, tuple) or len(set(seeds)) != len(seeds) or any(
+                isinstance(w, bool) or not isinstance(w, int) or w < 0 for w in seeds)):
+            raise ConfigError(f"world_seeds must be a tuple of distinct non-negative integers, "
+                              f"got {seeds!r}")
         if self.coverage_rows not in (("matched",), ("stated", "matched")):
             raise ConfigError(f"coverage_rows must be ('matched',) or ('stated', 'matched'), "
                               f"got {self.coverage_rows!r}")
@@ -211,6 +229,12 @@ class Scenario:
         if self.coverage_rows == ("matched",):
             return {COVERAGE_PLANNER: "matched"}
         return {COVERAGE_PLANNER: "stated", COVERAGE_MATCHED: "matched"}
+
+    def episode_world_seed(self, episode: int) -> int | None:
+        """The world seed of informed episode ``episode`` (``None``: the unseeded world)."""
+        if not self.world_seeds:
+            return None
+        return self.world_seeds[episode % len(self.world_seeds)]
 
     def config_for(self, setting: Setting) -> PlannerConfig:
         """The scenario's config with the setting's length scales."""
@@ -341,6 +365,9 @@ class Suite:
                     **({} if sc.coverage_rows == ("matched",) else {
                         "coverage_rows": dict(sc.coverage_planners)}),
                     **({} if sc.land_check == "buffer" else {"land_check": sc.land_check}),
+                    # And the seeded / calibrated worlds of issue 30.
+                    **({} if sc.world is None else {"world": dataclasses.asdict(sc.world)}),
+                    **({} if not sc.world_seeds else {"world_seeds": list(sc.world_seeds)}),
                 }
                 for sc in self.scenarios
             ],
