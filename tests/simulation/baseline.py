@@ -106,6 +106,9 @@ def quick_episode(task: Any) -> dict[str, Any]:
 
     row, detail = compute_episode(task)
     row.pop("detail")  # where the detail would be written
+    # The baseline ran before the world_seed column (issue 30); empty = its one unseeded world.
+    if row.get("world_seed") == "":
+        row.pop("world_seed")
     return strip_walls(json.loads(json.dumps({"row": row, "detail": detail})))
 
 

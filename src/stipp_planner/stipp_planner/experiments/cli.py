@@ -4,6 +4,7 @@ Usage::
 
     experiments run SUITE [--protocol {paper,legacy}] [--episodes N] [--workers N]
                           [--max-wall-time S] [--out DIR]
+                          [--world CALIBRATION.json] [--world-seeds S ...]
                           [--engine {process,dask}] [--address ADDR] [--no-report]
                           [--no-progress]
     experiments report DIR [--no-figures]
@@ -75,6 +76,12 @@ def _parser() -> argparse.ArgumentParser:
                           "workers of a running Dask scheduler, see --address)")
     run.add_argument("--address", default=None, metavar="ADDR",
                      help="Dask scheduler address for --engine dask, e.g. tcp://10.0.0.5:8786")
+    run.add_argument("--world", type=Path, default=None, metavar="CALIBRATION.json",
+                     help="run the advection scenario on the world chosen in this calibration "
+                          "file (experiments calibrate-world); default: the paper's world")
+    run.add_argument("--world-seeds", type=int, nargs="+", default=None, metavar="S",
+                     help="seeds of the advection worlds: episode i runs on world "
+                          "S[i %% len(S)], every planner of it on the same one")
     run.add_argument("--no-report", action="store_true", help="skip tables and figures")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep = sub.add_parser("report", help="write tables, statistics and figures of a run")
@@ -249,6 +256,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             suite = suite.with_episodes(args.episodes)
         if args.max_wall_time is not None:
             suite = suite.with_max_wall_time(args.max_wall_time)
+        if args.world is not None or args.world_seeds:
+            from stipp_planner.experiments.world_calibration import calibrated_world
+
+            suite = suite.with_world(
+                None if args.world is None else calibrated_world(args.world),
+                tuple(args.world_seeds or ()))
         out = args.out if args.out is not None else Path("results") / suite.name
         try:
             report = run_suite(suite, out, workers=args.workers, progress=not args.no_progress,

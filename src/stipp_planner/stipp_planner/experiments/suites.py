@@ -326,6 +326,28 @@ class Suite:
             max_wall_time=float(seconds))) for sc in self.scenarios)
         return dataclasses.replace(self, scenarios=scenarios)
 
+    def with_world(self, world: Any = None, world_seeds: tuple[int, ...] = ()) -> Suite:
+        """Copy whose advection scenario runs on ``world`` over the worlds ``world_seeds``.
+
+        The opt-in of issue 30: e.g. the calibrated world of ``experiments calibrate-world``
+        (:func:`~stipp_planner.experiments.world_calibration.calibrated_world`) over five world
+        seeds; the default suites keep the paper's one world.
+
+        Args:
+            world: :class:`~stipp_field_sim.advection_diffusion.AdvectionDiffusionConfig`, or
+                ``None`` for the paper's defaults.
+            world_seeds: Seeds of the worlds (empty: the one unseeded world).
+
+        Raises:
+            ConfigError: If the suite has no advection scenario, or the seeds are invalid.
+        """
+        if not any(sc.name == "advection" for sc in self.scenarios):
+            raise ConfigError(f"suite {self.name!r} has no advection scenario to set a world of")
+        scenarios = tuple(
+            dataclasses.replace(sc, world=world, world_seeds=tuple(world_seeds))
+            if sc.name == "advection" else sc for sc in self.scenarios)
+        return dataclasses.replace(self, scenarios=scenarios)
+
     def scenario(self, name: str) -> Scenario:
         """The scenario called ``name``.
 

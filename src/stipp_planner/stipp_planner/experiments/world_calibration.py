@@ -483,7 +483,7 @@ def _markdown(summary: dict[str, Any], records: list[dict[str, Any]]) -> str:
         head = (f"| {r['stage']} | {p['parcel_radius']:g} | {p['parcel_speed']:g} | "
                 f"{p['viscosity']:g} | {p['diffusivity']:g} | {p['time_scale']:g} | "
                 f"{p['span']:g} | ")
-        if "error" in r:
+        if "rmse_t_max" not in r:  # diverged
             lines.append(head + " | ".join(["-"] * 10) + " | diverged |")
             continue
         cells = [f"{v:.3f}" for v in r["rmse_t_max"] + r["rmse_all"]]

@@ -1,0 +1,90 @@
+"""The world calibration: scores of the coverage circle, resumable, coarse to fine (issue 30)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from stipp_planner.errors import ConfigError
+from stipp_planner.experiments import world_calibration as wc
+from stipp_planner.experiments.world_calibration import Candidate, run_calibration
+
+TINY = {"parcel_radius": (30.0,), "parcel_speed": (5.0,), "viscosity": (0.2,),
+        "diffusivity": (0.2, 2.0), "time_scale": (0.5,), "span": (120.0,)}
+
+
+def _refuse(candidate, seeds):
+    raise AssertionError(f"recomputed {candidate.key()} on {seeds}")
+
+
+def test_a_tiny_grid_scores_the_circle_and_a_rerun_recomputes_nothing(tmp_path) -> None:
+    first = run_calibration(tmp_path, grid=TINY, world_seeds=(1,), fine_stages=0)
+    assert first["complete"] and first["computed_now"] == 2 and first["scored"] == 2
+    lines = (tmp_path / "calibration.jsonl").read_text().splitlines()
+    recs = [json.loads(ln) for ln in lines]
+    assert {r["params"]["diffusivity"] for r in recs} == {0.2, 2.0}
+    for r in recs:
+        assert len(r["rmse_t_max"]) == len(r["rmse_all"]) == 4
+        assert all(0.0 < v < 3.0 for v in r["rmse_t_max"] + r["rmse_all"])
+        # The score is what the record says it is, against the paper's coverage row.
+        paper = [v for prior in wc.PRIORS for v in wc.PAPER_COVERAGE[prior]]
+        mine = [v for pair in zip(r["rmse_t_max"], r["rmse_all"], strict=True) for v in pair]
+        assert r["worst_relative_error"] == pytest.approx(
+            max(abs(m - p) / p for m, p in zip(mine, paper, strict=True)))
+        assert r["prior_gap"] == pytest.approx(r["rmse_t_max"][0] - r["rmse_t_max"][1])
+        assert r["commit"] and isinstance(r["dirty"], bool) and r["cpu_model"]
+        assert r["kernel_build"] and r["world"]["resolution"] == wc.FIXED["resolution"]
+    before = (tmp_path / "calibration.jsonl").read_bytes()
+    again = run_calibration(tmp_path, grid=TINY, world_seeds=(1,), fine_stages=0,
+                            scorer=_refuse)
+    assert again["computed_now"] == 0 and again["complete"]
+    assert again["best"] == first["best"]
+    assert (tmp_path / "calibration.jsonl").read_bytes() == before
+    chosen = wc.calibrated_world(tmp_path / "calibration.json")
+    assert chosen.world_seed is None and chosen.t_end == 120.0
+    assert "targets met" in (tmp_path / "calibration.md").read_text()
+
+
+def _fake(candidate: Candidate, seeds) -> dict:
+    # A smooth bowl with its minimum at radius 20, impulse 8: the fine stages walk to it.
+    obj = abs(math.log(candidate.parcel_radius / 20.0)) + abs(
+        math.log(candidate.parcel_speed / 8.0))
+    return {"key": candidate.key(), "params": {**vars(candidate)}, "world_seeds": list(seeds),
+            "world": {}, "objective": obj, "meets": obj < 0.01, "wall_s": 0.0}
+
+
+GRID = {"parcel_radius": (10.0, 40.0), "parcel_speed": (4.0, 16.0), "viscosity": (0.2,),
+        "diffusivity": (0.2,), "time_scale": (1.0,), "span": (100.0,)}
+
+
+def test_a_capped_search_resumes_where_it_stopped_and_refines_deterministically(
+        tmp_path) -> None:
+    calls: list[str] = []
+
+    def counting(c, s):
+        calls.append(c.key())
+        return _fake(c, s)
+
+    capped = run_calibration(tmp_path / "a", grid=GRID, fine_stages=2, fine_top=1,
+                             max_minutes=0.0, scorer=counting)
+    assert not capped["complete"] and capped["scored"] == 0 and not calls
+    resumed = run_calibration(tmp_path / "a", grid=GRID, fine_stages=2, fine_top=1,
+                              scorer=counting)
+    whole = run_calibration(tmp_path / "b", grid=GRID, fine_stages=2, fine_top=1,
+                            scorer=_fake)
+    assert resumed["complete"] and resumed["best"]["key"] == whole["best"]["key"]
+    assert len(calls) == len(set(calls)) == whole["scored"]
+    # Coarse 4, then one-at-a-time moves around the best: it gets closer each stage.
+    stages = [json.loads(ln)["stage"] for ln in
+              (tmp_path / "b" / "calibration.jsonl").read_text().splitlines()]
+    assert stages.count("coarse") == 4 and "fine-1" in stages and "fine-2" in stages
+    coarse_best = min(_fake(Candidate(r, s, 0.2, 0.2, 1.0, 100.0), ())["objective"]
+                      for r in (10.0, 40.0) for s in (4.0, 16.0))
+    assert whole["best"]["objective"] < coarse_best
+
+
+def test_a_grid_without_every_parameter_is_refused(tmp_path) -> None:
+    with pytest.raises(ConfigError, match="grid must give positive values for each of"):
+        run_calibration(tmp_path, grid={"parcel_radius": (10.0,)}, scorer=_fake)
