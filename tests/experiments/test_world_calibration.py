@@ -20,11 +20,17 @@ def _refuse(candidate, seeds):
 
 
 def test_a_tiny_grid_scores_the_circle_and_a_rerun_recomputes_nothing(tmp_path) -> None:
-    first = run_calibration(tmp_path, grid=TINY, world_seeds=(1,), fine_stages=0)
-    assert first["complete"] and first["computed_now"] == 2 and first["scored"] == 2
+    first = run_calibration(tmp_path, grid=TINY, world_seeds=(1,), fine_stages=0,
+                            confirm_top=1, confirm_seeds=(2,))
+    assert first["complete"] and first["computed_now"] == 3 and first["scored"] == 3
     lines = (tmp_path / "calibration.jsonl").read_text().splitlines()
     recs = [json.loads(ln) for ln in lines]
-    assert {r["params"]["diffusivity"] for r in recs} == {0.2, 2.0}
+    assert [r["stage"] for r in recs] == ["coarse", "coarse", "confirm"]
+    assert {r["params"]["diffusivity"] for r in recs[:2]} == {0.2, 2.0}
+    # The confirmation rescored the search's best on the other world, and the choice is it.
+    search_best = min(recs[:2], key=lambda r: r["objective"])
+    assert recs[2]["key"] == search_best["key"] and recs[2]["world_seeds"] == [2]
+    assert first["chosen_from"] == "confirm" and first["best"]["world_seeds"] == [2]
     for r in recs:
         assert len(r["rmse_t_max"]) == len(r["rmse_all"]) == 4
         assert all(0.0 < v < 3.0 for v in r["rmse_t_max"] + r["rmse_all"])
@@ -38,7 +44,7 @@ def test_a_tiny_grid_scores_the_circle_and_a_rerun_recomputes_nothing(tmp_path) 
         assert r["kernel_build"] and r["world"]["resolution"] == wc.FIXED["resolution"]
     before = (tmp_path / "calibration.jsonl").read_bytes()
     again = run_calibration(tmp_path, grid=TINY, world_seeds=(1,), fine_stages=0,
-                            scorer=_refuse)
+                            confirm_top=1, confirm_seeds=(2,), scorer=_refuse)
     assert again["computed_now"] == 0 and again["complete"]
     assert again["best"] == first["best"]
     assert (tmp_path / "calibration.jsonl").read_bytes() == before
@@ -61,10 +67,10 @@ GRID = {"parcel_radius": (10.0, 40.0), "parcel_speed": (4.0, 16.0), "viscosity":
 
 def test_a_capped_search_resumes_where_it_stopped_and_refines_deterministically(
         tmp_path) -> None:
-    calls: list[str] = []
+    calls: list[tuple] = []
 
     def counting(c, s):
-        calls.append(c.key())
+        calls.append((c.key(), tuple(s)))
         return _fake(c, s)
 
     capped = run_calibration(tmp_path / "a", grid=GRID, fine_stages=2, fine_top=1,
@@ -80,6 +86,7 @@ def test_a_capped_search_resumes_where_it_stopped_and_refines_deterministically(
     stages = [json.loads(ln)["stage"] for ln in
               (tmp_path / "b" / "calibration.jsonl").read_text().splitlines()]
     assert stages.count("coarse") == 4 and "fine-1" in stages and "fine-2" in stages
+    assert stages.count("confirm") == 3 and stages[-3:] == ["confirm"] * 3
     coarse_best = min(_fake(Candidate(r, s, 0.2, 0.2, 1.0, 100.0), ())["objective"]
                       for r in (10.0, 40.0) for s in (4.0, 16.0))
     assert whole["best"]["objective"] < coarse_best

@@ -192,6 +192,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     args.out, grid=wc.QUICK_GRID if args.quick else None,
                     fine_stages=(args.fine_stages if args.fine_stages is not None
                                  else 1 if args.quick else wc.FINE_STAGES),
+                    confirm_top=1 if args.quick else wc.CONFIRM_TOP,
                     max_minutes=args.max_minutes, workers=args.workers, log=print)
             except KeyboardInterrupt:
                 print(f"experiments: interrupted; run the same command again to resume "

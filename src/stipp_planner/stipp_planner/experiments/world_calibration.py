@@ -53,6 +53,7 @@ from stipp_planner.errors import ConfigError
 
 __all__ = [
     "CALIBRATION_WORLD_SEEDS",
+    "CONFIRM_WORLD_SEEDS",
     "COARSE_GRID",
     "PAPER_COVERAGE",
     "PRIORS",
@@ -89,6 +90,9 @@ COARSE_GRID: dict[str, tuple[float, ...]] = {
 QUICK_GRID: dict[str, tuple[float, ...]] = {
     "parcel_radius": (30.0,), "parcel_speed": (5.0,), "viscosity": (0.2,),
     "diffusivity": (0.2, 2.0), "time_scale": (0.5,), "span": (200.0,)}
+#: The search's best candidates scored again on the worlds of Table 1 (stage ``confirm``).
+CONFIRM_TOP = 3
+CONFIRM_WORLD_SEEDS: tuple[int, ...] = (1, 2, 3, 4, 5)
 #: Candidates refined per fine stage, and the stages after the coarse one.
 FINE_TOP = 3
 FINE_STAGES = 2
@@ -255,12 +259,16 @@ def _coarse(grid: dict[str, Sequence[float]]) -> list[Candidate]:
             for values in itertools.product(*(grid[n] for n in names))]
 
 
+def _ranked(records: list[dict[str, Any]], stages: Sequence[str]) -> list[dict[str, Any]]:
+    """The finite records of ``stages``, best (lowest objective) first."""
+    return sorted((r for r in records if math.isfinite(r["objective"]) and r["stage"] in stages),
+                  key=lambda r: (r["objective"], r["key"]))
+
+
 def _fine(records: list[dict[str, Any]], grid: dict[str, Sequence[float]],
           stage: int, top: int) -> list[Candidate]:
     """One-at-a-time moves around the ``top`` best so far, by the grid's ratio ** (1/2**k)."""
-    earlier = {"coarse", *(f"fine-{k}" for k in range(1, stage))}
-    ok = sorted((r for r in records if math.isfinite(r["objective"]) and r["stage"] in earlier),
-                key=lambda r: (r["objective"], r["key"]))
+    ok = _ranked(records, ["coarse", *(f"fine-{k}" for k in range(1, stage))])
     out: list[Candidate] = []
     for rec in ok[:top]:
         base = Candidate(**rec["params"])
@@ -318,6 +326,8 @@ def run_calibration(
     world_seeds: Sequence[int] = CALIBRATION_WORLD_SEEDS,
     fine_stages: int = FINE_STAGES,
     fine_top: int = FINE_TOP,
+    confirm_top: int = CONFIRM_TOP,
+    confirm_seeds: Sequence[int] = CONFIRM_WORLD_SEEDS,
     max_minutes: float | None = None,
     workers: int = 1,
     scorer: Callable[[Candidate, Sequence[int]], dict[str, Any]] | None = None,
@@ -333,6 +343,10 @@ def run_calibration(
         world_seeds: Worlds each candidate is scored on.
         fine_stages: Refinement stages after the coarse grid.
         fine_top: Candidates refined per stage.
+        confirm_top: The best candidates of the search scored again on ``confirm_seeds``
+            (stage ``confirm``); the choice is the best of these. 0: no confirmation, the
+            choice is the search's best.
+        confirm_seeds: The worlds of the confirmation (those of Table 1).
         max_minutes: Stop submitting candidates after this wall time [min] (what is scored is
             kept; a rerun resumes); ``None``: no cap.
         workers: Candidates scored at once (processes; 1 = this process).
@@ -361,15 +375,25 @@ def run_calibration(
     path = out / "calibration.jsonl"
     gid = _grid_id(grid, world_seeds)
     records = _read_records(path, gid)
-    done = {r["key"] for r in records}
+    done = {(r["key"], tuple(r["world_seeds"])) for r in records}
     meta = run_metadata()
     computed = 0
     complete = True
-    for stage in range(fine_stages + 1):
-        name = "coarse" if stage == 0 else f"fine-{stage}"
-        todo = [c for c in (_coarse(grid) if stage == 0 else
-                            _fine(records, grid, stage, fine_top)) if c.key() not in done]
-        say(f"{name}: {len(todo)} candidates to score ({len(records)} scored before)")
+    stages = ["coarse", *(f"fine-{k}" for k in range(1, fine_stages + 1))]
+    if confirm_top > 0:
+        stages.append("confirm")
+    for name in stages:
+        seeds = tuple(confirm_seeds if name == "confirm" else world_seeds)
+        if name == "coarse":
+            cands = _coarse(grid)
+        elif name == "confirm":
+            cands = [Candidate(**r["params"]) for r in _ranked(records, stages[:-1])]
+            cands = cands[:confirm_top]
+        else:
+            cands = _fine(records, grid, int(name.split("-")[1]), fine_top)
+        todo = [c for c in cands if (c.key(), seeds) not in done]
+        say(f"{name}: {len(todo)} candidates to score on world seeds {list(seeds)} "
+            f"({len(records)} scored before)")
         if not todo:
             continue
         pool = ProcessPoolExecutor(workers, initializer=_init_worker) if workers > 1 else None
@@ -384,12 +408,12 @@ def run_calibration(
                     if pool is None:
                         running[cand] = cand
                     else:
-                        running[pool.submit(score, cand, tuple(world_seeds))] = cand
+                        running[pool.submit(score, cand, seeds)] = cand
                 if not running:
                     break
                 if pool is None:
                     cand = running.pop(next(iter(running)))
-                    results = [(cand, score(cand, tuple(world_seeds)))]
+                    results = [(cand, score(cand, seeds))]
                 else:
                     from concurrent.futures import FIRST_COMPLETED, wait
 
@@ -399,7 +423,7 @@ def run_calibration(
                     rec = {**rec, "stage": name, "grid_id": gid, **meta}
                     _append(path, rec)
                     records.append(rec)
-                    done.add(cand.key())
+                    done.add((cand.key(), seeds))
                     computed += 1
                     say(f"  {name} {cand.key()}: objective {rec['objective']:.3f} "
                         f"({rec['wall_s']:.0f} s)")
@@ -410,8 +434,8 @@ def run_calibration(
                 pool.shutdown(cancel_futures=True)
         if not complete:
             break
-    summary = _summary(records, grid, world_seeds, gid, complete, computed, meta,
-                       time.perf_counter() - tic)
+    summary = _summary(records, grid, world_seeds, confirm_seeds, gid, complete, computed,
+                       meta, time.perf_counter() - tic)
     (out / "calibration.json").write_text(json.dumps(summary, indent=1) + "\n",
                                           encoding="utf-8")
     (out / "calibration.md").write_text(_markdown(summary, records), encoding="utf-8")
@@ -419,10 +443,11 @@ def run_calibration(
 
 
 def _summary(records: list[dict[str, Any]], grid: dict[str, Sequence[float]],
-             seeds: Sequence[int], gid: str, complete: bool, computed: int,
-             meta: dict[str, Any], wall: float) -> dict[str, Any]:
-    ok = sorted((r for r in records if math.isfinite(r["objective"])),
-                key=lambda r: (r["objective"], r["key"]))
+             seeds: Sequence[int], confirm_seeds: Sequence[int], gid: str, complete: bool,
+             computed: int, meta: dict[str, Any], wall: float) -> dict[str, Any]:
+    confirmed = _ranked(records, ["confirm"])
+    search = _ranked(records, sorted({r["stage"] for r in records} - {"confirm"}))
+    ok = confirmed or search
     best = ok[0] if ok else None
     return {
         "grid_id": gid,
@@ -430,7 +455,9 @@ def _summary(records: list[dict[str, Any]], grid: dict[str, Sequence[float]],
                                       for k, v in PAPER_COVERAGE.items()},
                     "tolerance": TOLERANCE, "min_prior_gap": MIN_PRIOR_GAP},
         "grid": {k: list(v) for k, v in grid.items()}, "fixed": FIXED, "cfl_target": CFL_TARGET,
-        "world_seeds": list(seeds), "scored": len(records),
+        "world_seeds": list(seeds), "confirm_seeds": list(confirm_seeds),
+        "chosen_from": "confirm" if confirmed else "search",
+        "search_best": search[0] if search else None, "scored": len(records),
         "diverged": sum(1 for r in records if not math.isfinite(r["objective"])),
         "complete": complete, "computed_now": computed, "wall_s_now": round(wall, 1),
         "best": best, "meets": bool(best and best["meets"]),
@@ -469,15 +496,17 @@ def _markdown(summary: dict[str, Any], records: list[dict[str, Any]]) -> str:
                     summary["targets"]["coverage_rmse"].values())
         + f"; each within {summary['targets']['tolerance']:.0%}, and RMSE t_max (30, 20) - "
         f"(30, 100) >= {summary['targets']['min_prior_gap']:g}.", "",
-        f"Scored {summary['scored']} candidates ({summary['diverged']} diverged) on world seeds "
-        f"{summary['world_seeds']}; search complete: {summary['complete']}; "
-        f"targets met: {summary['meets']}.", "",
+        f"Scored {summary['scored']} candidates ({summary['diverged']} diverged); the search on "
+        f"world seeds {summary['world_seeds']}, its best {CONFIRM_TOP} again on "
+        f"{summary['confirm_seeds']} (stage confirm; the choice is the best of those, or of the "
+        f"search while none is confirmed: now from the {summary['chosen_from']}). All stages "
+        f"complete: {summary['complete']}; targets met by the choice: {summary['meets']}.", "",
         "| stage | radius | impulse | viscosity | diffusivity | time scale | span | "
         "t_max (30,20) | (30,100) | (100,20) | (100,100) | t_all (30,20) | (30,100) | "
         "(100,20) | (100,100) | gap | worst rel. | objective |",
         "|---|" + "---:|" * 17,
     ]
-    ok = sorted(records, key=lambda r: (r["objective"], r["key"]))
+    ok = sorted(records, key=lambda r: (r["stage"] != "confirm", r["objective"], r["key"]))
     for r in ok[:25]:
         p = r["params"]
         head = (f"| {r['stage']} | {p['parcel_radius']:g} | {p['parcel_speed']:g} | "
