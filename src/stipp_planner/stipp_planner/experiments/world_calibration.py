@@ -28,8 +28,8 @@ a time scale :math:`s` is the same world as impulse, viscosity and diffusivity a
 :math:`s` (up to the solver's step count). The grid searches it anyway, as the issue asks,
 and the file says so. The ``span`` (how long the world is simulated and standardised over) is a
 free parameter too: the paper states neither its simulation's length nor any standardisation,
-and with a span of exactly ``t_max`` the circle's RMSE t_all stays below 1 (the paper's is 1.10
-to 1.19) whatever the other parameters (the first probes, in the results page's section).
+and with a span of exactly ``t_max`` the circle's RMSE t_all stayed at or below 0.96 in all
+eight probes we ran (the paper's is 1.10 to 1.19; docs/results.md, section 9).
 """
 
 from __future__ import annotations
