@@ -31,6 +31,13 @@ def test_a_tiny_grid_scores_the_circle_and_a_rerun_recomputes_nothing(tmp_path) 
     search_best = min(recs[:2], key=lambda r: r["objective"])
     assert recs[2]["key"] == search_best["key"] and recs[2]["world_seeds"] == [2]
     assert first["chosen_from"] == "confirm" and first["best"]["world_seeds"] == [2]
+    # What each target alone would pick, from the search's records.
+    trade = first["tradeoff"]
+    assert trade["fit_only"]["worst_relative_error"] == min(
+        r["worst_relative_error"] for r in recs[:2])
+    gapped = [r for r in recs[:2] if r["prior_gap"] >= wc.MIN_PRIOR_GAP]
+    assert trade["n_with_gap"] == len(gapped)
+    assert (trade["gap_only"] is None) == (not gapped)
     for r in recs:
         assert len(r["rmse_t_max"]) == len(r["rmse_all"]) == 4
         assert all(0.0 < v < 3.0 for v in r["rmse_t_max"] + r["rmse_all"])

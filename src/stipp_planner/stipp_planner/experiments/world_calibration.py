@@ -461,10 +461,34 @@ def _summary(records: list[dict[str, Any]], grid: dict[str, Sequence[float]],
         "diverged": sum(1 for r in records if not math.isfinite(r["objective"])),
         "complete": complete, "computed_now": computed, "wall_s_now": round(wall, 1),
         "best": best, "meets": bool(best and best["meets"]),
+        "tradeoff": _tradeoff(search),
         "choice": (None if best is None else {"params": best["params"], "world": best["world"],
                                               "meets": best["meets"]}),
         "last_run": meta,
     }
+
+
+def _tradeoff(ranked: list[dict[str, Any]]) -> dict[str, Any]:
+    """Why the targets are (not) met: the best of each target alone, from the search's records.
+
+    ``fit_only``: the least worst relative error whatever the prior gap; ``gap_only``: the
+    least worst relative error among candidates whose gap reaches :data:`MIN_PRIOR_GAP`.
+    When the two are different candidates far apart, the two targets pull the world apart.
+    """
+    def brief(r: dict[str, Any] | None) -> dict[str, Any] | None:
+        return None if r is None else {
+            "key": r["key"], "stage": r["stage"], "worst_relative_error":
+            r["worst_relative_error"], "prior_gap": r["prior_gap"],
+            "rmse_t_max": r["rmse_t_max"], "rmse_all": r["rmse_all"]}
+
+    ranked = [r for r in ranked if "worst_relative_error" in r]  # scored, not diverged
+    fit = min(ranked, key=lambda r: r["worst_relative_error"], default=None)
+    gapped = [r for r in ranked if r["prior_gap"] >= MIN_PRIOR_GAP]
+    return {"fit_only": brief(fit),
+            "gap_only": brief(min(gapped, key=lambda r: r["worst_relative_error"],
+                                  default=None)),
+            "n_with_gap": len(gapped), "n_within_tolerance": sum(
+                1 for r in ranked if r["worst_relative_error"] <= TOLERANCE)}
 
 
 def calibrated_world(path: Path | str) -> Any:
@@ -487,6 +511,23 @@ def calibrated_world(path: Path | str) -> Any:
     return AdvectionDiffusionConfig(**doc["choice"]["world"])
 
 
+def _tradeoff_lines(t: dict[str, Any]) -> list[str]:
+    def say(r: dict[str, Any] | None) -> str:
+        if r is None:
+            return "none"
+        return (f"{r['key']} ({r['stage']}): worst relative error "
+                f"{r['worst_relative_error']:.1%}, prior gap {r['prior_gap']:+.3f}, RMSE t_max "
+                + " / ".join(f"{v:.3f}" for v in r["rmse_t_max"]) + ", t_all "
+                + " / ".join(f"{v:.3f}" for v in r["rmse_all"]))
+
+    return [
+        "**The two targets alone** (search records, world seeds of the search). "
+        f"{t['n_within_tolerance']} candidates have every number within the tolerance and "
+        f"{t['n_with_gap']} reach the prior gap.", "",
+        f"- Best fit whatever the gap: {say(t['fit_only'])}.",
+        f"- Best fit among those with the gap: {say(t['gap_only'])}.", ""]
+
+
 def _markdown(summary: dict[str, Any], records: list[dict[str, Any]]) -> str:
     hdr = " | ".join(f"({k}) t_max / t_all" for k in summary["targets"]["coverage_rmse"])
     lines = [
@@ -501,6 +542,7 @@ def _markdown(summary: dict[str, Any], records: list[dict[str, Any]]) -> str:
         f"{summary['confirm_seeds']} (stage confirm; the choice is the best of those, or of the "
         f"search while none is confirmed: now from the {summary['chosen_from']}). All stages "
         f"complete: {summary['complete']}; targets met by the choice: {summary['meets']}.", "",
+        *_tradeoff_lines(summary["tradeoff"]),
         "| stage | radius | impulse | viscosity | diffusivity | time scale | span | "
         "t_max (30,20) | (30,100) | (100,20) | (100,100) | t_all (30,20) | (30,100) | "
         "(100,20) | (100,100) | gap | worst rel. | objective |",
