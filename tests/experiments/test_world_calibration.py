@@ -102,3 +102,10 @@ def test_a_capped_search_resumes_where_it_stopped_and_refines_deterministically(
 def test_a_grid_without_every_parameter_is_refused(tmp_path) -> None:
     with pytest.raises(ConfigError, match="grid must give positive values for each of"):
         run_calibration(tmp_path, grid={"parcel_radius": (10.0,)}, scorer=_fake)
+
+
+def test_a_moved_span_stays_a_whole_number_of_frames() -> None:
+    c = Candidate(30.0, 10.0, 0.2, 2.0, 1.0, 150.0)
+    assert c.moved("span", 1.278).span == 192.0 and c.moved("span", 1 / 1.278).span == 117.0
+    assert c.moved("parcel_radius", 1.278).parcel_radius == 38.34
+    wc.candidate_world(c.moved("span", 1.278), 1)  # a valid world

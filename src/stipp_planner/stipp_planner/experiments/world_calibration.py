@@ -131,8 +131,14 @@ class Candidate:
         return ",".join(f"{k}={v:.6g}" for k, v in dataclasses.asdict(self).items())
 
     def moved(self, name: str, factor: float) -> Candidate:
-        """A copy with ``name`` multiplied by ``factor`` (rounded to 4 significant digits)."""
+        """A copy with ``name`` multiplied by ``factor`` (rounded to 4 significant digits).
+
+        The span is rounded to whole time units: the world stores a frame every time unit,
+        and a span that is not a whole number of frames is refused.
+        """
         value = float(f"{getattr(self, name) * factor:.4g}")
+        if name == "span":
+            value = float(round(value))
         return dataclasses.replace(self, **{name: value})
 
 
@@ -220,7 +226,7 @@ def score_candidate(candidate: Candidate,
         the relative errors against :data:`PAPER_COVERAGE`, the prior gap, ``objective``
         (worst relative error plus the gap's shortfall below :data:`MIN_PRIOR_GAP`; lower is
         better), ``meets`` and the wall time. A world that diverges is recorded with
-        ``error`` and an infinite objective.
+        ``error`` and an infinite objective, as is one the simulator refuses.
     """
     from stipp_field_sim.advection_diffusion import simulate
 
@@ -232,7 +238,7 @@ def score_candidate(candidate: Candidate,
         for ws in world_seeds:
             cfg = candidate_world(candidate, ws)
             per_seed.append(_coverage_rmse(simulate(cfg, cache_dir=None)))
-    except ConfigError as exc:  # diverged
+    except ConfigError as exc:  # refused (e.g. a span of no whole frames) or diverged
         rec.update(error=str(exc), objective=math.inf, meets=False,
                    wall_s=round(time.perf_counter() - tic, 2))
         return rec
@@ -420,7 +426,8 @@ def run_calibration(
                     finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
                     results = [(running.pop(f), f.result()) for f in finished]
                 for cand, rec in results:
-                    rec = {**rec, "stage": name, "grid_id": gid, **meta}
+                    rec = {**rec, "stage": name, "grid_id": gid, **meta,
+                           "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
                     _append(path, rec)
                     records.append(rec)
                     done.add((cand.key(), seeds))
@@ -458,7 +465,7 @@ def _summary(records: list[dict[str, Any]], grid: dict[str, Sequence[float]],
         "world_seeds": list(seeds), "confirm_seeds": list(confirm_seeds),
         "chosen_from": "confirm" if confirmed else "search",
         "search_best": search[0] if search else None, "scored": len(records),
-        "diverged": sum(1 for r in records if not math.isfinite(r["objective"])),
+        "failed": sum(1 for r in records if not math.isfinite(r["objective"])),
         "complete": complete, "computed_now": computed, "wall_s_now": round(wall, 1),
         "best": best, "meets": bool(best and best["meets"]),
         "tradeoff": _tradeoff(search),
@@ -537,7 +544,8 @@ def _markdown(summary: dict[str, Any], records: list[dict[str, Any]]) -> str:
                     summary["targets"]["coverage_rmse"].values())
         + f"; each within {summary['targets']['tolerance']:.0%}, and RMSE t_max (30, 20) - "
         f"(30, 100) >= {summary['targets']['min_prior_gap']:g}.", "",
-        f"Scored {summary['scored']} candidates ({summary['diverged']} diverged); the search on "
+        f"Scored {summary['scored']} candidates ({summary['failed']} refused by the simulator "
+        f"or diverged, their error in calibration.jsonl); the search on "
         f"world seeds {summary['world_seeds']}, its best {CONFIRM_TOP} again on "
         f"{summary['confirm_seeds']} (stage confirm; the choice is the best of those, or of the "
         f"search while none is confirmed: now from the {summary['chosen_from']}). All stages "
@@ -554,8 +562,8 @@ def _markdown(summary: dict[str, Any], records: list[dict[str, Any]]) -> str:
         head = (f"| {r['stage']} | {p['parcel_radius']:g} | {p['parcel_speed']:g} | "
                 f"{p['viscosity']:g} | {p['diffusivity']:g} | {p['time_scale']:g} | "
                 f"{p['span']:g} | ")
-        if "rmse_t_max" not in r:  # diverged
-            lines.append(head + " | ".join(["-"] * 10) + " | diverged |")
+        if "rmse_t_max" not in r:  # refused or diverged
+            lines.append(head + " | ".join(["-"] * 10) + " | failed |")
             continue
         cells = [f"{v:.3f}" for v in r["rmse_t_max"] + r["rmse_all"]]
         lines.append(head + " | ".join(cells) + f" | {r['prior_gap']:.3f} | "
