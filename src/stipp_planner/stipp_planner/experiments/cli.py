@@ -139,6 +139,9 @@ def _parser() -> argparse.ArgumentParser:
     cw.add_argument("--workers", type=int, default=1, help="candidates scored at once")
     cw.add_argument("--fine-stages", type=int, default=None,
                     help="refinement stages after the coarse grid (default 2; quick 1)")
+    cw.add_argument("--confirm-top", type=int, default=None,
+                    help="the search's best candidates scored again on the five worlds of "
+                         "Table 1 (default 3; quick 1)")
     cw.add_argument("--quick", action="store_true", help="a two-candidate grid (smoke run)")
     sub.add_parser("list", help="list the suites and their settings")
     return p
@@ -192,7 +195,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     args.out, grid=wc.QUICK_GRID if args.quick else None,
                     fine_stages=(args.fine_stages if args.fine_stages is not None
                                  else 1 if args.quick else wc.FINE_STAGES),
-                    confirm_top=1 if args.quick else wc.CONFIRM_TOP,
+                    confirm_top=(args.confirm_top if args.confirm_top is not None
+                                 else 1 if args.quick else wc.CONFIRM_TOP),
                     max_minutes=args.max_minutes, workers=args.workers, log=print)
             except KeyboardInterrupt:
                 print(f"experiments: interrupted; run the same command again to resume "

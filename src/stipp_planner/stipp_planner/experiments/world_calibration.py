@@ -463,7 +463,7 @@ def _summary(records: list[dict[str, Any]], grid: dict[str, Sequence[float]],
                     "tolerance": TOLERANCE, "min_prior_gap": MIN_PRIOR_GAP},
         "grid": {k: list(v) for k, v in grid.items()}, "fixed": FIXED, "cfl_target": CFL_TARGET,
         "world_seeds": list(seeds), "confirm_seeds": list(confirm_seeds),
-        "chosen_from": "confirm" if confirmed else "search",
+        "chosen_from": "confirm" if confirmed else "search", "confirmed": len(confirmed),
         "search_best": search[0] if search else None, "scored": len(records),
         "failed": sum(1 for r in records if not math.isfinite(r["objective"])),
         "complete": complete, "computed_now": computed, "wall_s_now": round(wall, 1),
@@ -546,7 +546,7 @@ def _markdown(summary: dict[str, Any], records: list[dict[str, Any]]) -> str:
         f"(30, 100) >= {summary['targets']['min_prior_gap']:g}.", "",
         f"Scored {summary['scored']} candidates ({summary['failed']} refused by the simulator "
         f"or diverged, their error in calibration.jsonl); the search on "
-        f"world seeds {summary['world_seeds']}, its best {CONFIRM_TOP} again on "
+        f"world seeds {summary['world_seeds']}, its best {summary['confirmed']} again on "
         f"{summary['confirm_seeds']} (stage confirm; the choice is the best of those, or of the "
         f"search while none is confirmed: now from the {summary['chosen_from']}). All stages "
         f"complete: {summary['complete']}; targets met by the choice: {summary['meets']}.", "",
