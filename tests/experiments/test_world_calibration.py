@@ -109,3 +109,17 @@ def test_a_moved_span_stays_a_whole_number_of_frames() -> None:
     assert c.moved("span", 1.278).span == 192.0 and c.moved("span", 1 / 1.278).span == 117.0
     assert c.moved("parcel_radius", 1.278).parcel_radius == 38.34
     wc.candidate_world(c.moved("span", 1.278), 1)  # a valid world
+
+
+def test_the_committed_choice_reproduces_its_recorded_score_on_a_world() -> None:
+    from pathlib import Path
+
+    path = (Path(__file__).resolve().parents[2] / "docs" / "results_table1"
+            / "world-calibration" / "calibration.json")
+    doc = json.loads(path.read_text())
+    best = doc["best"]
+    world = wc.calibrated_world(path)
+    cand = Candidate(**best["params"])
+    assert wc.candidate_world(cand) == world  # the choice is the candidate's world
+    again = wc.score_candidate(cand, best["world_seeds"][:1])
+    assert again["per_seed"][0] == best["per_seed"][0]
