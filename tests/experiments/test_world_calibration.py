@@ -123,3 +123,20 @@ def test_the_committed_choice_reproduces_its_recorded_score_on_a_world() -> None
     assert wc.candidate_world(cand) == world  # the choice is the candidate's world
     again = wc.score_candidate(cand, best["world_seeds"][:1])
     assert again["per_seed"][0] == best["per_seed"][0]
+
+
+def test_a_suite_runs_each_calibrated_world_with_the_step_it_was_scored_with() -> None:
+    from pathlib import Path
+
+    from stipp_field_sim.advection_diffusion import resolved_substeps
+    from stipp_planner.experiments.runner import scenario_world
+
+    path = (Path(__file__).resolve().parents[2] / "docs" / "results_table1"
+            / "world-calibration" / "calibration.json")
+    world = wc.calibrated_world(path)
+    assert world.substeps == 0  # automatic: sized per world
+    cand = Candidate(**json.loads(path.read_text())["best"]["params"])
+    for seed in (1, 3):
+        suite_world = scenario_world("advection", None, world, seed).config
+        assert suite_world == wc.candidate_world(cand, seed)
+        assert resolved_substeps(suite_world) == wc.stable_substeps(suite_world)

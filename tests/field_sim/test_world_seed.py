@@ -102,3 +102,24 @@ def test_a_seeded_world_conserves_its_mass() -> None:
 def test_bad_world_seeds_and_time_scales_are_refused(kw, text) -> None:
     with pytest.raises(ConfigError, match=text.replace(".", r"\.")):
         AdvectionDiffusionConfig(**kw)
+
+
+def test_automatic_substeps_size_each_seeded_world_for_its_own_flow() -> None:
+    from stipp_field_sim.advection_diffusion import cfl_number, resolved_substeps
+
+    auto = dataclasses.replace(SMALL, substeps=0, parcel_speed=30.0)
+    counts = set()
+    for seed in range(6):
+        cfg = dataclasses.replace(auto, world_seed=seed)
+        n = resolved_substeps(cfg)
+        counts.add(n)
+        assert 1.5 * cfl_number(initial_state(cfg), cfg.dt / n, cfg) <= 0.7 + 1e-12
+        assert cfg.solver_dt == pytest.approx(cfg.dt / n)
+    # The auto world equals the same world with its count written out.
+    cfg = dataclasses.replace(auto, world_seed=2)
+    fixed = dataclasses.replace(cfg, substeps=resolved_substeps(cfg))
+    np.testing.assert_array_equal(simulate(cfg, cache_dir=None).frames,
+                                  simulate(fixed, cache_dir=None).frames)
+    assert resolved_substeps(SMALL) == SMALL.substeps
+    with pytest.raises(ConfigError, match="substeps must be an integer >= 0, got -1"):
+        dataclasses.replace(SMALL, substeps=-1)

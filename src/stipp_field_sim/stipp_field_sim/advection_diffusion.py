@@ -75,6 +75,7 @@ __all__ = [
     "parcel_layout",
     "step",
     "project",
+    "resolved_substeps",
     "divergence",
     "cfl_number",
     "check_cfl",
@@ -96,7 +97,9 @@ class AdvectionDiffusionConfig:
         resolution: Simulation cells per side (cell size ``L / resolution``; default 2 units).
         t_end: Simulated duration, from t = 0 [time units] (paper: time budget 100).
         dt: Interval between stored frames [time units]; must divide ``t_end``.
-        substeps: Explicit solver steps per frame (solver step ``dt / substeps``).
+        substeps: Explicit solver steps per frame (solver step ``dt * time_scale / substeps``);
+            0: sized automatically for this world's initial flow (:func:`resolved_substeps`),
+            so seeded worlds of one configuration each get a stable step.
         viscosity: Kinematic viscosity :math:`\nu` [map units^2 / time unit].
         diffusivity: Scalar diffusivity :math:`\kappa` [map units^2 / time unit].
         parcel_radius: Gaussian standard deviation of each parcel [map units].
@@ -164,7 +167,7 @@ class AdvectionDiffusionConfig:
         ratio = self.velocity_ratio
         if not (isinstance(ratio, (int, float)) and math.isfinite(ratio)):
             raise ConfigError(f"velocity_ratio must be finite, got {self.velocity_ratio!r}")
-        for name, low in (("resolution", 8), ("substeps", 1), ("output_resolution", 1)):
+        for name, low in (("resolution", 8), ("substeps", 0), ("output_resolution", 1)):
             val = getattr(self, name)
             if isinstance(val, bool) or not isinstance(val, int) or val < low:
                 raise ConfigError(f"{name} must be an integer >= {low}, got {val!r}")
@@ -196,8 +199,11 @@ class AdvectionDiffusionConfig:
 
     @property
     def solver_dt(self) -> float:
-        """Simulated time per solver step, ``dt * time_scale / substeps`` [sim. time units]."""
-        return self.dt * self.time_scale / self.substeps
+        """Simulated time per solver step, ``dt * time_scale / substeps`` [sim. time units].
+
+        With ``substeps=0`` this is :func:`resolved_substeps`'s (it builds the initial state).
+        """
+        return self.dt * self.time_scale / resolved_substeps(self)
 
     def cache_key(self) -> str:
         """Hex SHA-256 of the parameters and :data:`SCHEME_VERSION` (the on-disk cache key)."""
@@ -474,6 +480,31 @@ def cfl_number(state: FluidState, dt: float, config: AdvectionDiffusionConfig) -
     return dt * speed / h + 4.0 * dt * max(config.viscosity, config.diffusivity) / (h * h)
 
 
+#: CFL number an automatic step count (``substeps=0``) is sized for, and its margin over the
+#: initial flow's (the local maxima of the upwind stencil can grow a little).
+AUTO_CFL_TARGET = 0.7
+AUTO_CFL_MARGIN = 1.5
+
+
+def resolved_substeps(config: AdvectionDiffusionConfig) -> int:
+    """Solver steps per frame: ``config.substeps``, or for 0 the automatic count.
+
+    The automatic count keeps ``AUTO_CFL_MARGIN`` times the initial CFL number below
+    :data:`AUTO_CFL_TARGET` (the initial flow is the fastest: nothing forces it later). It
+    depends on the world's layout, so each seeded world gets its own.
+
+    Args:
+        config: Simulation parameters.
+
+    Returns:
+        Steps per frame (at least 1).
+    """
+    if config.substeps > 0:
+        return config.substeps
+    per_frame = cfl_number(initial_state(config), config.dt * config.time_scale, config)
+    return max(1, math.ceil(AUTO_CFL_MARGIN * per_frame / AUTO_CFL_TARGET))
+
+
 def check_cfl(
     state: FluidState, dt: float, config: AdvectionDiffusionConfig, limit: float = 1.0
 ) -> float:
@@ -494,7 +525,8 @@ def check_cfl(
     """
     cfl = cfl_number(state, dt, config)
     if cfl > limit:
-        needed = math.ceil(config.substeps * cfl / limit * 1.1)
+        per_frame = max(1, round(config.dt * config.time_scale / dt))  # the steps in use
+        needed = math.ceil(per_frame * cfl / limit * 1.1)
         warnings.warn(
             f"CFL number {cfl:.3g} exceeds {limit:g} at t={state.t:g} (solver step {dt:g}, cell "
             f"size {config.cell_size:g}, max |u|+|v| = "
@@ -673,7 +705,8 @@ def run_frames(
             initial maximum, which a stable step cannot produce).
     """
     state = initial_state(config)
-    h = config.solver_dt
+    nsub = resolved_substeps(config)
+    h = config.dt * config.time_scale / nsub
     times = np.arange(config.n_frames, dtype=float) * config.dt
     frames = np.empty((config.n_frames, config.output_resolution, config.output_resolution),
                       dtype=np.float32)
@@ -683,14 +716,14 @@ def run_frames(
     # A stable (monotone) step keeps c inside its initial range; far outside means blow-up.
     c_limit = 2.0 * float(np.abs(state.c).max()) + 1e-30
     for k in range(1, config.n_frames):
-        stepper.advance(h, config.substeps)
+        stepper.advance(h, nsub)
         frames[k] = _block_mean(stepper.c, config.output_resolution)
         c_max = float(np.abs(stepper.c).max())
         if not (math.isfinite(c_max) and c_max <= c_limit):
             raise ConfigError(
                 f"advection-diffusion simulation diverged (max |c| = {c_max:.3g} at "
                 f"t={times[k]:g}, initially {c_limit / 2:.3g}); "
-                f"the explicit scheme is unstable: increase substeps (now {config.substeps}) or "
+                f"the explicit scheme is unstable: increase substeps (now {nsub}) or "
                 f"reduce dt, parcel_speed, viscosity or diffusivity"
             )
         if not warned:

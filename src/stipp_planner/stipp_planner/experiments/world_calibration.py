@@ -101,7 +101,8 @@ FINE_STAGES = 2
 #: and 64 times this), frames every time unit, stored on a 50 x 50 raster (10-unit cells;
 #: the final maps are scored on 25 x 25).
 FIXED: dict[str, Any] = {"resolution": 100, "output_resolution": 50, "parcel_offset": 100.0}
-#: Largest CFL number a calibrated world's solver step is sized for.
+#: Largest CFL number a calibrated world's solver step is sized for (the simulator's
+#: automatic step count; part of the record's identity).
 CFL_TARGET = 0.7
 
 
@@ -142,28 +143,28 @@ class Candidate:
         return dataclasses.replace(self, **{name: value})
 
 
-def stable_substeps(config: Any, target: float = CFL_TARGET) -> int:
-    """Solver steps per frame that keep the initial CFL number below ``target``.
+def stable_substeps(config: Any) -> int:
+    """Solver steps per frame of a calibrated world: the simulator's automatic count.
 
-    The initial flow is the fastest (nothing forces it later), so the margin of 1.5 covers
-    the growth of the upwind stencil's local maxima.
+    :func:`~stipp_field_sim.advection_diffusion.resolved_substeps` of ``config`` with
+    ``substeps=0`` (initial CFL number times 1.5 below 0.7); each seeded world gets its own.
 
     Args:
         config: An :class:`~stipp_field_sim.advection_diffusion.AdvectionDiffusionConfig`.
-        target: The CFL number to stay below.
 
     Returns:
         ``substeps`` (at least 1).
     """
-    from stipp_field_sim.advection_diffusion import cfl_number, initial_state
+    from stipp_field_sim.advection_diffusion import resolved_substeps
 
-    state = initial_state(dataclasses.replace(config, substeps=1))
-    per_frame = cfl_number(state, config.dt * config.time_scale, config)
-    return max(1, math.ceil(1.5 * per_frame / target))
+    return resolved_substeps(dataclasses.replace(config, substeps=0))
 
 
 def candidate_world(candidate: Candidate, world_seed: int | None = None) -> Any:
-    """The simulator configuration of ``candidate`` (with a stable step count).
+    """The simulator configuration of ``candidate``, its step count automatic (``substeps=0``).
+
+    Every world of the candidate, whatever its seed, then gets the stable step the
+    calibration scored it with, also when a suite runs it (``experiments run --world``).
 
     Args:
         candidate: The free parameters.
@@ -176,8 +177,8 @@ def candidate_world(candidate: Candidate, world_seed: int | None = None) -> Any:
 
     params = dataclasses.asdict(candidate)
     span = params.pop("span")
-    cfg = AdvectionDiffusionConfig(**FIXED, **params, t_end=span, world_seed=world_seed)
-    return dataclasses.replace(cfg, substeps=stable_substeps(cfg))
+    return AdvectionDiffusionConfig(**FIXED, **params, t_end=span, world_seed=world_seed,
+                                    substeps=0)
 
 
 def _coverage_rmse(field_: Any) -> dict[str, list[float]]:
@@ -469,7 +470,9 @@ def _summary(records: list[dict[str, Any]], grid: dict[str, Sequence[float]],
         "complete": complete, "computed_now": computed, "wall_s_now": round(wall, 1),
         "best": best, "meets": bool(best and best["meets"]),
         "tradeoff": _tradeoff(search),
-        "choice": (None if best is None else {"params": best["params"], "world": best["world"],
+        # Older records name the last world's step count; the choice sizes each world's.
+        "choice": (None if best is None else {"params": best["params"],
+                                              "world": {**best["world"], "substeps": 0},
                                               "meets": best["meets"]}),
         "last_run": meta,
     }
