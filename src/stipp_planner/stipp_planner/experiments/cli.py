@@ -4,6 +4,7 @@ Usage::
 
     experiments run SUITE [--protocol {paper,legacy}] [--episodes N] [--workers N]
                           [--max-wall-time S] [--out DIR]
+                          [--world CALIBRATION.json] [--world-seeds S ...]
                           [--engine {process,dask}] [--address ADDR] [--no-report]
                           [--no-progress]
     experiments report DIR [--no-figures]
@@ -12,6 +13,7 @@ Usage::
     experiments mean-sensitivity --run DIR [--out DIR]
     experiments fleet [--quick] [--episodes N] [--robots N ...] [--protocol P] [--workers N]
                       [--out DIR]
+    experiments calibrate-world [--out DIR] [--max-minutes M] [--workers N] [--quick]
     experiments list
 
 ``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves), ``table1-quick``
@@ -26,7 +28,9 @@ cluster"). ``tree-budget`` runs the tree-budget sensitivity study
 (:mod:`stipp_planner.experiments.tree_budget`). ``mean-sensitivity`` rescores a finished run's
 final maps with a constant prior mean from each episode's samples
 (:mod:`stipp_planner.experiments.mean_sensitivity`). ``fleet`` compares fleets of 1, 2 and 4
-vehicles (:mod:`stipp_planner.experiments.fleet_suite`).
+vehicles (:mod:`stipp_planner.experiments.fleet_suite`). ``calibrate-world`` searches the
+advection world's free parameters against the paper's coverage row, resumably
+(:mod:`stipp_planner.experiments.world_calibration`).
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from stipp_planner.errors import ConfigError as StippConfigError
 from stipp_planner.errors import StippError
 from stipp_planner.experiments import fleet_suite
 from stipp_planner.experiments.suites import PROTOCOLS, SUITE_NAMES, get_suite
@@ -71,6 +76,12 @@ def _parser() -> argparse.ArgumentParser:
                           "workers of a running Dask scheduler, see --address)")
     run.add_argument("--address", default=None, metavar="ADDR",
                      help="Dask scheduler address for --engine dask, e.g. tcp://10.0.0.5:8786")
+    run.add_argument("--world", type=Path, default=None, metavar="CALIBRATION.json",
+                     help="run the advection scenario on the world chosen in this calibration "
+                          "file (experiments calibrate-world); default: the paper's world")
+    run.add_argument("--world-seeds", type=int, nargs="+", default=None, metavar="S",
+                     help="seeds of the advection worlds: episode i runs on world "
+                          "S[i %% len(S)], every planner of it on the same one")
     run.add_argument("--no-report", action="store_true", help="skip tables and figures")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep = sub.add_parser("report", help="write tables, statistics and figures of a run")
@@ -115,6 +126,23 @@ def _parser() -> argparse.ArgumentParser:
     ls.add_argument("--max-wall-time", type=float, default=60.0,
                     help="wall-time cap of a planning call [s] (default 60: not binding)")
     ls.add_argument("--quick", action="store_true", help="the suites' reduced scenarios")
+    cw = sub.add_parser("calibrate-world", help="fit the advection world's free parameters to "
+                        "the paper's coverage row, coarse to fine, resumable (see "
+                        "experiments.world_calibration)")
+    cw.add_argument("--out", type=Path,
+                    default=Path("docs") / "results_table1" / "world-calibration",
+                    help="directory of the calibration file (default: "
+                         "docs/results_table1/world-calibration)")
+    cw.add_argument("--max-minutes", type=float, default=55.0,
+                    help="stop submitting candidates after this wall time [min] (default 55); "
+                         "run again to resume")
+    cw.add_argument("--workers", type=int, default=1, help="candidates scored at once")
+    cw.add_argument("--fine-stages", type=int, default=None,
+                    help="refinement stages after the coarse grid (default 2; quick 1)")
+    cw.add_argument("--confirm-top", type=int, default=None,
+                    help="the search's best candidates scored again on the five worlds of "
+                         "Table 1 (default 3; quick 1)")
+    cw.add_argument("--quick", action="store_true", help="a two-candidate grid (smoke run)")
     sub.add_parser("list", help="list the suites and their settings")
     return p
 
@@ -157,6 +185,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         if missing:
             print(f"experiments: error: {missing}", file=sys.stderr)
             return 2
+        if args.command == "calibrate-world":
+            from stipp_planner.experiments import world_calibration as wc
+
+            if args.workers < 1:
+                raise StippConfigError(f"--workers must be >= 1, got {args.workers}")
+            try:
+                summary = wc.run_calibration(
+                    args.out, grid=wc.QUICK_GRID if args.quick else None,
+                    fine_stages=(args.fine_stages if args.fine_stages is not None
+                                 else 1 if args.quick else wc.FINE_STAGES),
+                    confirm_top=(args.confirm_top if args.confirm_top is not None
+                                 else 1 if args.quick else wc.CONFIRM_TOP),
+                    max_minutes=args.max_minutes, workers=args.workers, log=print)
+            except KeyboardInterrupt:
+                print(f"experiments: interrupted; run the same command again to resume "
+                      f"({args.out})", file=sys.stderr)
+                return 130
+            best = summary["best"]
+            print(f"scored {summary['scored']} candidates; complete: {summary['complete']}; "
+                  f"best objective {best['objective'] if best else float('nan'):.3f}, "
+                  f"targets met: {summary['meets']}; see {args.out / 'calibration.md'}")
+            return 0
         if args.command == "mean-sensitivity":
             from stipp_planner.experiments.mean_sensitivity import run_mean_sensitivity
 
@@ -211,6 +261,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             suite = suite.with_episodes(args.episodes)
         if args.max_wall_time is not None:
             suite = suite.with_max_wall_time(args.max_wall_time)
+        if args.world is not None or args.world_seeds:
+            from stipp_planner.experiments.world_calibration import calibrated_world
+
+            suite = suite.with_world(
+                None if args.world is None else calibrated_world(args.world),
+                tuple(args.world_seeds or ()))
         out = args.out if args.out is not None else Path("results") / suite.name
         try:
             report = run_suite(suite, out, workers=args.workers, progress=not args.no_progress,
