@@ -51,10 +51,22 @@ def test_parameters_answer_during_a_plan(tmp_path: Path) -> None:
                    "the planner's 'ready' log", (planner,))
         probe.wait(lambda: pub_pose.get_subscription_count() > 0
                    and pub_sample.get_subscription_count() > 0, 30, "the subscriptions")
-        t0 = math.floor(node.get_clock().now().nanoseconds * 1e-9)
-        pub_sample.publish(ros_io.sample_to_msg(Sample(50.0, 50.0, t0, 0.3, 0.01), "map", "r"))
-        pub_pose.publish(ros_io.pose_msg(50.0, 50.0, t0, "map"))
-        probe.wait(lambda: "mission start set" in planner.output(), 20, "the first pose")
+        # Only a pose stamped within stamp_tolerance (1 s) of the planner's clock starts the
+        # mission; under load one can arrive later than that, so the pose (and a sample of the
+        # same instant) is sent again every 0.5 s until one has started it.
+        sent = [-math.inf]
+
+        def started() -> bool:
+            if "mission start set" in planner.output():
+                return True
+            if time.monotonic() - sent[0] >= 0.5:
+                sent[0] = time.monotonic()
+                t = node.get_clock().now().nanoseconds * 1e-9
+                pub_pose.publish(ros_io.pose_msg(50.0, 50.0, t, "map"))
+                pub_sample.publish(ros_io.sample_to_msg(Sample(50.0, 50.0, t, 0.3, 0.01), "map",
+                                                        "r"))
+            return False
+        probe.wait(started, 30, "the first pose", (planner,))
         fqn = f"/{ns}/planner"
         latencies: list[float] = []
         changed = False
