@@ -42,6 +42,16 @@ def test_candidate_paths_drop_short_ones() -> None:
     assert candidate_paths([-1]) == [[0]]
 
 
+def test_a_large_fraction_of_a_shallow_tree_keeps_the_longest_paths() -> None:
+    # Two 4-node paths and a 3-node one: ceil(0.8 * 4) = 4 would keep no path (select_path
+    # then raised on an empty vote); the longest are always kept.
+    parents = [-1, 0, 1, 2, 0, 4, 5, 0, 7]
+    assert candidate_paths(parents, 0.8) == [[0, 1, 2, 3], [0, 4, 5, 6]]
+    assert candidate_paths([-1, 0], 0.9) == [[0, 1]]
+    assert select_path(parents, np.arange(9.0), length_fraction=0.8, similarity=0.9) == [
+        0, 4, 5, 6]
+
+
 def _votes_reference(paths: list[list[int]], sim: float) -> list[int]:
     """Direct transcription of the rule: similar pairs vote for the longer path."""
     votes = [0] * len(paths)

@@ -14,6 +14,8 @@ Usage::
     experiments fleet [--quick] [--episodes N] [--robots N ...] [--protocol P] [--workers N]
                       [--out DIR]
     experiments calibrate-world [--out DIR] [--max-minutes M] [--workers N] [--quick]
+    experiments calibrate-planner [--out DIR] [--max-minutes M] [--workers N] [--episodes N]
+                                  [--quick]
     experiments list
 
 ``SUITE`` is ``table1-advection``, ``table1-ocean``, ``table1`` (both halves), ``table1-quick``
@@ -30,7 +32,9 @@ final maps with a constant prior mean from each episode's samples
 (:mod:`stipp_planner.experiments.mean_sensitivity`). ``fleet`` compares fleets of 1, 2 and 4
 vehicles (:mod:`stipp_planner.experiments.fleet_suite`). ``calibrate-world`` searches the
 advection world's free parameters against the paper's coverage row, resumably
-(:mod:`stipp_planner.experiments.world_calibration`).
+(:mod:`stipp_planner.experiments.world_calibration`). ``calibrate-planner`` sweeps the informed
+planners' unstated geometry against the paper's 16 V values, resumably
+(:mod:`stipp_planner.experiments.planner_calibration`).
 """
 
 from __future__ import annotations
@@ -143,6 +147,20 @@ def _parser() -> argparse.ArgumentParser:
                     help="the search's best candidates scored again on the five worlds of "
                          "Table 1 (default 3; quick 1)")
     cw.add_argument("--quick", action="store_true", help="a two-candidate grid (smoke run)")
+    cp = sub.add_parser("calibrate-planner", help="sweep the informed planners' unstated "
+                        "geometry against the paper's V values, resumable (see "
+                        "experiments.planner_calibration)")
+    cp.add_argument("--out", type=Path,
+                    default=Path("docs") / "results_table1" / "planner-calibration",
+                    help="directory of the calibration file (default: "
+                         "docs/results_table1/planner-calibration)")
+    cp.add_argument("--max-minutes", type=float, default=55.0,
+                    help="start no candidate after this wall time [min] (default 55); run "
+                         "again to resume")
+    cp.add_argument("--workers", type=int, default=1, help="candidates scored at once")
+    cp.add_argument("--episodes", type=int, default=None,
+                    help="episodes per planner and prior (default 3)")
+    cp.add_argument("--quick", action="store_true", help="a two-candidate grid (smoke run)")
     sub.add_parser("list", help="list the suites and their settings")
     return p
 
@@ -159,6 +177,26 @@ def _list() -> None:
                   f"max_iterations={cfg.max_iterations}, max_nodes={cfg.max_nodes}, "
                   f"steer={cfg.steer}): "
                   + ", ".join(s.key for s in sc.settings))
+
+
+def _calibrate_planner(args: argparse.Namespace) -> int:
+    from stipp_planner.experiments import planner_calibration as pc
+
+    try:
+        summary = pc.run_planner_calibration(
+            args.out, grid=pc.QUICK_GRID if args.quick else None,
+            episodes=pc.EPISODES if args.episodes is None else args.episodes,
+            max_minutes=args.max_minutes, workers=args.workers, log=print)
+    except KeyboardInterrupt:
+        print(f"experiments: interrupted; run the same command again to resume ({args.out})",
+              file=sys.stderr)
+        return 130
+    best = summary["best"]
+    print(f"scored {summary['scored']} of {summary['candidates']} candidates; complete: "
+          f"{summary['complete']}; best worst relative error "
+          f"{best['worst_relative_error'] if best else float('nan'):.1%}; see "
+          f"{args.out / 'planner_calibration.md'}")
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -207,6 +245,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"best objective {best['objective'] if best else float('nan'):.3f}, "
                   f"targets met: {summary['meets']}; see {args.out / 'calibration.md'}")
             return 0
+        if args.command == "calibrate-planner":
+            return _calibrate_planner(args)
         if args.command == "mean-sensitivity":
             from stipp_planner.experiments.mean_sensitivity import run_mean_sensitivity
 

@@ -80,7 +80,9 @@ def candidate_paths(parents: Sequence[int], length_fraction: float = 0.4) -> lis
     """Root-to-leaf paths (DFS leaf order) longer than a fraction of the longest.
 
     A path's length is its number of nodes, root included. Paths with length
-    ``> ceil(length_fraction * longest)`` are kept; a root-only tree yields ``[[0]]``.
+    ``> ceil(length_fraction * longest)`` are kept, and always the longest ones (for a large
+    fraction of a shallow tree, e.g. 0.8 of 4 nodes, that cut is the longest length itself and
+    would keep none); a root-only tree yields ``[[0]]``.
 
     Args:
         parents: Parent array as in :func:`dfs_preorder`.
@@ -99,7 +101,7 @@ def candidate_paths(parents: Sequence[int], length_fraction: float = 0.4) -> lis
     longest = max(len(p) for p in paths)
     if longest == 1:
         return [[0]]
-    cut = math.ceil(length_fraction * longest)
+    cut = min(math.ceil(length_fraction * longest), longest - 1)
     return [p for p in paths if len(p) > cut]
 
 
