@@ -95,6 +95,15 @@ def test_a_capped_sweep_is_partial_unfrozen_and_resumes_only_what_is_missing(
     assert more["scored"] == 8 and len(calls) == 2
 
 
+def test_equal_scores_go_to_the_fewest_changes_from_the_paper_protocol(tmp_path) -> None:
+    now = pc.paper_protocol_candidate()
+    assert now.key() == "v_rule=outputscale,planning_horizon=30,start=centre,votes=0.4/0.6"
+    # The fake ignores the votes: 0.2/0.6 sorts first by key, the protocol's 0.4/0.6 wins.
+    grid = {**GRID, "planning_horizon": (40.0,), "votes": ((0.2, 0.6), (0.4, 0.6))}
+    done = run_planner_calibration(tmp_path, grid=grid, scorer=_fake)
+    assert done["choice"]["votes"] == [0.4, 0.6] and done["choice"]["start"] == "centre"
+
+
 def test_a_candidate_sets_the_planners_fields() -> None:
     from stipp_planner.experiments.suites import advection_scenario
 

@@ -24,10 +24,11 @@ suites (seed 2024, episodes ``0 .. n-1``: the planners' and sensors' generators 
 on the paper's one world (the field does not enter V).
 
 The objective is the **worst** relative error of the 16 numbers against the paper's (the
-mean relative error breaks ties and is recorded too). The worst, not the mean: the issue's
-gap is concentrated in a few cells (V t_max at (100, 20) is 0.06-0.08 below the paper while
-(30, 20) is within 0.015), and a mean over 16 cells would let the choice keep such a cell
-off while improving the many that already agree; it is also the measure of the world
+mean relative error breaks ties, then the fewest changes from the ``paper`` protocol's
+current choices, since some axes leave the samples exactly unchanged). The worst, not the
+mean: the gap is concentrated in a few cells (at l_s = 100 our V t_max is 7-16 % below the
+paper's, at (30, 20) about 2 %), and a mean over 16 cells would let a choice leave such a
+cell off while improving the many that already agree; it is also the measure of the world
 calibration (:mod:`~stipp_planner.experiments.world_calibration`).
 
 The sweep is resumable in the pattern of ``calibrate-world``: every scored candidate is
@@ -66,6 +67,7 @@ __all__ = [
     "GeometryCandidate",
     "candidate_config",
     "grid_candidates",
+    "paper_protocol_candidate",
     "run_planner_calibration",
     "score_candidate",
 ]
@@ -405,29 +407,41 @@ def run_planner_calibration(
     return summary
 
 
-def _rank(r: dict[str, Any]) -> tuple[float, float, str]:
-    return (r["worst_relative_error"], r["mean_relative_error"], r["key"])
+def paper_protocol_candidate() -> GeometryCandidate:
+    """The ``paper`` protocol's current choices as a candidate."""
+    cfg = _base_scenario().config
+    return GeometryCandidate(
+        v_rule="outputscale", planning_horizon=cfg.planning_horizon,
+        start="centre" if cfg.start is None else "corner",
+        votes=(cfg.path_length_fraction, cfg.path_similarity))
+
+
+def _rank(r: dict[str, Any], current: dict[str, Any]) -> tuple[float, float, int, str]:
+    # Equal scores (several axes leave the samples exactly unchanged) go to the candidate
+    # with the fewest changes from the protocol's current choices.
+    changed = sum(r["candidate"][k] != v for k, v in current.items())
+    return (r["worst_relative_error"], r["mean_relative_error"], changed, r["key"])
 
 
 def _summary(records: list[dict[str, Any]], cands: list[GeometryCandidate],
              grid: dict[str, Sequence[Any]], episodes: int, sid: str, computed: int,
              meta: dict[str, Any], wall: float) -> dict[str, Any]:
     keys = {c.key() for c in cands}
-    mine = sorted((r for r in records if r["key"] in keys), key=_rank)
+    current = paper_protocol_candidate()
+    now = current.to_mapping()
+    mine = sorted((r for r in records if r["key"] in keys), key=lambda r: _rank(r, now))
     complete = len({r["key"] for r in mine}) == len(keys)
     best = mine[0] if mine else None
-    current = GeometryCandidate(
-        v_rule="outputscale", planning_horizon=_base_scenario().config.planning_horizon,
-        start="centre", votes=(0.4, 0.6)).key()
     return {
-        "setup_id": sid, "objective": "worst relative error of the 16 V values (ties: mean)",
+        "setup_id": sid, "objective": "worst relative error of the 16 V values (ties: the "
+        "mean relative error, then the fewest changes from the paper protocol's choices)",
         "targets": {f"{k[0]} ({k[1]:g}, {k[2]:g})": list(v) for k, v in PAPER_V.items()},
         "grid": {k: [list(v) if isinstance(v, tuple) else v for v in vals]
                  for k, vals in grid.items()},
         "episodes": episodes, "seed": SEED, "candidates": len(keys), "scored": len(mine),
         "complete": complete, "computed_now": computed, "wall_s_now": round(wall, 1),
-        "paper_protocol_now": current,
-        "paper_protocol_score": next((r for r in mine if r["key"] == current), None),
+        "paper_protocol_now": current.key(),
+        "paper_protocol_score": next((r for r in mine if r["key"] == current.key()), None),
         "best": best, "frozen": complete,
         "choice": best["candidate"] if complete and best else None,
         "ranking": [{"key": r["key"], "worst_relative_error": r["worst_relative_error"],
