@@ -88,10 +88,11 @@ SEED = 2024
 EPISODES = 3
 #: The sweep's grid. The ``paper`` protocol's current values come first in each axis, so a
 #: partial run scores them first; ``v_rule`` varies slowest (the V rule has not ended a plan
-#: of the committed Table 1: its stop_reasons are all max_iterations).
+#: of the committed Table 1: its stop_reasons are all max_iterations). A horizon of 100 is
+#: the whole mission (a tree never plans past t_max).
 GRID: dict[str, tuple[Any, ...]] = {
     "v_rule": V_RULES,
-    "planning_horizon": (30.0, 20.0, 50.0),
+    "planning_horizon": (30.0, 20.0, 50.0, 70.0, 100.0),
     "start": START_CHOICES,
     "votes": ((0.4, 0.6), (0.0, 0.6), (0.8, 0.6), (0.4, 0.9)),
 }
