@@ -62,8 +62,12 @@ class Robot:
         # for that (the 'ready' line is its last before spin) before the mission clock starts.
         probe.wait(lambda: "ready; waiting for samples" in planner.output(), 30,
                    "the planner's 'ready' log", (planner,))
-        # The mission starts now; an integral start keeps t_k = T0 + 2k exact in float seconds.
-        self.t0 = float(math.floor(node.get_clock().now().nanoseconds * 1e-9))
+        # The mission starts at the next whole second (an integral start keeps t_k = T0 + 2k
+        # exact in float seconds), waited for: only a first pose within stamp_tolerance (1 s)
+        # of the planner's clock starts the mission, and a start up to 1 s in the past (the
+        # last whole second) left no slack for delivery under load.
+        self.t0 = float(math.ceil(self.now()))
+        probe.wait(lambda: self.now() >= self.t0, 5, "the next whole second", (planner,))
 
     def now(self) -> float:
         return self.probe.node.get_clock().now().nanoseconds * 1e-9
