@@ -89,6 +89,8 @@ from stipp_msgs.msg import Sample as SampleMsg
 __all__ = ["FieldSimNode", "PATH_REJECT_REASONS", "main"]
 
 _EPS = 1e-9
+# The final /clock is repeated this many times, this far apart [s], before exit_when_done exits.
+_FINAL_CLOCK_REPEATS, _FINAL_CLOCK_SPACING = 10, 0.1
 CLOCK_MODES = ("lockstep", "realtime")
 #: Every reason a Path can be rejected for.
 PATH_REJECT_REASONS = ("empty", "wrong_frame_id", "non_finite", "time_reversed", "stale",
@@ -668,6 +670,11 @@ class FieldSimNode(Node):
         # until the clock reaches it, and no clock follows once this node has exited.
         for pub in (*pubs, self._pub_clock, self._pub_truth, self._pub_config, self._pub_diag):
             pub.wait_for_all_acked(Duration(seconds=5.0))
+        # rclpy's clock subscription is best effort (depth 1), so no ack covers it and a busy
+        # subscriber can lose the last /clock of a burst: repeat it for a while before exiting.
+        for _ in range(_FINAL_CLOCK_REPEATS):
+            time.sleep(_FINAL_CLOCK_SPACING)
+            self._publish_clock(self._t)
         if self._p("exit_when_done"):
             self.context.try_shutdown()
 
