@@ -27,3 +27,20 @@ from pathlib import Path  # noqa: E402
 
 # Shared helpers (process management, waiting on conditions) for every test directory.
 sys.path.insert(0, str(Path(__file__).resolve().parent / "support"))
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Start from a clean ``/dev/shm``: files of dead Fast DDS processes can break delivery."""
+    from dds_shm import remove_stale_shm
+
+    removed = remove_stale_shm()
+    if removed:
+        config.stash[_SHM_REMOVED] = removed
+
+
+_SHM_REMOVED = pytest.StashKey[int]()
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    """Say what the clean-up removed (the header of every run)."""
+    return f"stale Fast DDS shared-memory files removed: {config.stash.get(_SHM_REMOVED, 0)}"
