@@ -47,7 +47,6 @@ import dataclasses
 import hashlib
 import itertools
 import json
-import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -55,6 +54,8 @@ from pathlib import Path
 from typing import Any
 
 from stipp_planner.errors import ConfigError
+from stipp_planner.experiments.engines import worker_init
+from stipp_planner.experiments.jsonl_log import append_record, read_records
 
 __all__ = [
     "GRID",
@@ -284,33 +285,6 @@ def _setup_id(episodes: int) -> str:
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-def _read_records(path: Path, setup_id: str) -> list[dict[str, Any]]:
-    if not path.is_file():
-        return []
-    out = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            rec = json.loads(line)
-        except json.JSONDecodeError:  # a line cut by a kill
-            continue
-        if rec.get("setup_id") == setup_id:
-            out.append(rec)
-    return out
-
-
-def _append(path: Path, rec: dict[str, Any]) -> None:
-    with path.open("a", encoding="utf-8") as fh:
-        fh.write(json.dumps(rec) + "\n")
-        fh.flush()
-        os.fsync(fh.fileno())
-
-
-def _init_worker() -> None:
-    import torch
-
-    torch.set_num_threads(1)
-
-
 def run_planner_calibration(
     out_dir: Path | str,
     *,
@@ -354,20 +328,20 @@ def run_planner_calibration(
     out.mkdir(parents=True, exist_ok=True)
     path = out / "planner_calibration.jsonl"
     sid = _setup_id(episodes)
-    records = _read_records(path, sid)
+    records = read_records(path, "setup_id", sid)
     done = {r["key"] for r in records}
     todo = [c for c in cands if c.key() not in done]
     say(f"{len(todo)} of {len(cands)} candidates to score ({len(records)} records reused)")
     meta = run_metadata()
     score = scorer or score_candidate
     if scorer is None and workers == 1 and todo:
-        _init_worker()
+        worker_init()
     computed = 0
     pool = None
     if workers > 1 and todo:
         from concurrent.futures import ProcessPoolExecutor
 
-        pool = ProcessPoolExecutor(workers, initializer=_init_worker)
+        pool = ProcessPoolExecutor(workers, initializer=worker_init)
     try:
         pending = list(todo)
         running: dict[Any, GeometryCandidate] = {}
@@ -390,7 +364,7 @@ def run_planner_calibration(
             for cand, rec in results:
                 rec = {**rec, "setup_id": sid, **meta,
                        "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-                _append(path, rec)
+                append_record(path, rec)
                 records.append(rec)
                 done.add(cand.key())
                 computed += 1

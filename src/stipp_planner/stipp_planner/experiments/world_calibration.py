@@ -39,7 +39,6 @@ import hashlib
 import itertools
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -50,6 +49,8 @@ from typing import Any
 import numpy as np
 
 from stipp_planner.errors import ConfigError
+from stipp_planner.experiments.engines import worker_init
+from stipp_planner.experiments.jsonl_log import append_record, read_records
 
 __all__ = [
     "CALIBRATION_WORLD_SEEDS",
@@ -299,33 +300,6 @@ def _grid_id(grid: dict[str, Sequence[float]], seeds: Sequence[int]) -> str:
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _read_records(path: Path, grid_id: str) -> list[dict[str, Any]]:
-    if not path.is_file():
-        return []
-    out = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            rec = json.loads(line)
-        except json.JSONDecodeError:  # a line cut by a kill
-            continue
-        if rec.get("grid_id") == grid_id:
-            out.append(rec)
-    return out
-
-
-def _append(path: Path, rec: dict[str, Any]) -> None:
-    with path.open("a", encoding="utf-8") as fh:
-        fh.write(json.dumps(rec) + "\n")
-        fh.flush()
-        os.fsync(fh.fileno())
-
-
-def _init_worker() -> None:
-    import torch
-
-    torch.set_num_threads(1)
-
-
 def run_calibration(
     out_dir: Path | str,
     *,
@@ -381,7 +355,7 @@ def run_calibration(
     out.mkdir(parents=True, exist_ok=True)
     path = out / "calibration.jsonl"
     gid = _grid_id(grid, world_seeds)
-    records = _read_records(path, gid)
+    records = read_records(path, "grid_id", gid)
     done = {(r["key"], tuple(r["world_seeds"])) for r in records}
     meta = run_metadata()
     computed = 0
@@ -403,7 +377,7 @@ def run_calibration(
             f"({len(records)} scored before)")
         if not todo:
             continue
-        pool = ProcessPoolExecutor(workers, initializer=_init_worker) if workers > 1 else None
+        pool = ProcessPoolExecutor(workers, initializer=worker_init) if workers > 1 else None
         try:
             pending = list(todo)
             running: dict[Any, Candidate] = {}
@@ -429,7 +403,7 @@ def run_calibration(
                 for cand, rec in results:
                     rec = {**rec, "stage": name, "grid_id": gid, **meta,
                            "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-                    _append(path, rec)
+                    append_record(path, rec)
                     records.append(rec)
                     done.add((cand.key(), seeds))
                     computed += 1
