@@ -132,3 +132,12 @@ def test_a_bad_candidate_or_grid_is_refused(bad, tmp_path) -> None:
         GeometryCandidate(**doc)
     with pytest.raises(ConfigError, match="grid must give"):
         run_planner_calibration(tmp_path, grid={"v_rule": ("outputscale",)}, scorer=_fake)
+
+
+@pytest.mark.parametrize("command", ["calibrate-world", "calibrate-planner"])
+def test_both_searches_refuse_no_workers_before_scoring(tmp_path, capsys, command) -> None:
+    from stipp_planner.experiments.cli import main
+
+    assert main([command, "--out", str(tmp_path), "--workers", "0"]) == 2
+    assert "--workers must be >= 1, got 0" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())

@@ -41,8 +41,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from stipp_planner.errors import ConfigError as StippConfigError
 from stipp_planner.errors import StippError
@@ -130,39 +131,67 @@ def _parser() -> argparse.ArgumentParser:
     ls.add_argument("--max-wall-time", type=float, default=60.0,
                     help="wall-time cap of a planning call [s] (default 60: not binding)")
     ls.add_argument("--quick", action="store_true", help="the suites' reduced scenarios")
-    cw = sub.add_parser("calibrate-world", help="fit the advection world's free parameters to "
-                        "the paper's coverage row, coarse to fine, resumable (see "
-                        "experiments.world_calibration)")
-    cw.add_argument("--out", type=Path,
-                    default=Path("docs") / "results_table1" / "world-calibration",
-                    help="directory of the calibration file (default: "
-                         "docs/results_table1/world-calibration)")
-    cw.add_argument("--max-minutes", type=float, default=55.0,
-                    help="stop submitting candidates after this wall time [min] (default 55); "
-                         "run again to resume")
-    cw.add_argument("--workers", type=int, default=1, help="candidates scored at once")
+    cw = _search_parser(sub, "calibrate-world", "world-calibration",
+                        "fit the advection world's free parameters to the paper's coverage row, "
+                        "coarse to fine, resumable (see experiments.world_calibration)")
     cw.add_argument("--fine-stages", type=int, default=None,
                     help="refinement stages after the coarse grid (default 2; quick 1)")
     cw.add_argument("--confirm-top", type=int, default=None,
                     help="the search's best candidates scored again on the five worlds of "
                          "Table 1 (default 3; quick 1)")
-    cw.add_argument("--quick", action="store_true", help="a two-candidate grid (smoke run)")
-    cp = sub.add_parser("calibrate-planner", help="sweep the informed planners' unstated "
-                        "geometry against the paper's V values, resumable (see "
-                        "experiments.planner_calibration)")
-    cp.add_argument("--out", type=Path,
-                    default=Path("docs") / "results_table1" / "planner-calibration",
-                    help="directory of the calibration file (default: "
-                         "docs/results_table1/planner-calibration)")
-    cp.add_argument("--max-minutes", type=float, default=55.0,
-                    help="start no candidate after this wall time [min] (default 55); run "
-                         "again to resume")
-    cp.add_argument("--workers", type=int, default=1, help="candidates scored at once")
+    cp = _search_parser(sub, "calibrate-planner", "planner-calibration",
+                        "sweep the informed planners' unstated geometry against the paper's V "
+                        "values, resumable (see experiments.planner_calibration)")
     cp.add_argument("--episodes", type=int, default=None,
                     help="episodes per planner and prior (default 3)")
-    cp.add_argument("--quick", action="store_true", help="a two-candidate grid (smoke run)")
     sub.add_parser("list", help="list the suites and their settings")
     return p
+
+
+def _search_parser(sub: Any, name: str, out_dir: str, about: str) -> argparse.ArgumentParser:
+    """A resumable search's subcommand with the options every search shares."""
+    sp = sub.add_parser(name, help=about)
+    default = Path("docs") / "results_table1" / out_dir
+    sp.add_argument("--out", type=Path, default=default,
+                    help=f"directory of the calibration file (default: {default})")
+    sp.add_argument("--max-minutes", type=float, default=55.0,
+                    help="start no candidate after this wall time [min] (default 55); run "
+                         "again to resume")
+    sp.add_argument("--workers", type=int, default=1, help="candidates scored at once")
+    sp.add_argument("--quick", action="store_true", help="a two-candidate grid (smoke run)")
+    return sp
+
+
+def _resumable(args: argparse.Namespace, search: Callable[[], dict[str, Any]]) -> \
+        dict[str, Any] | None:
+    """Run ``search``; on Ctrl-C say how to resume and return None."""
+    if args.workers < 1:
+        raise StippConfigError(f"--workers must be >= 1, got {args.workers}")
+    try:
+        return search()
+    except KeyboardInterrupt:
+        print(f"experiments: interrupted; run the same command again to resume ({args.out})",
+              file=sys.stderr)
+        return None
+
+
+def _calibrate_world(args: argparse.Namespace) -> int:
+    from stipp_planner.experiments import world_calibration as wc
+
+    summary = _resumable(args, lambda: wc.run_calibration(
+        args.out, grid=wc.QUICK_GRID if args.quick else None,
+        fine_stages=(args.fine_stages if args.fine_stages is not None
+                     else 1 if args.quick else wc.FINE_STAGES),
+        confirm_top=(args.confirm_top if args.confirm_top is not None
+                     else 1 if args.quick else wc.CONFIRM_TOP),
+        max_minutes=args.max_minutes, workers=args.workers, log=print))
+    if summary is None:
+        return 130
+    best = summary["best"]
+    print(f"scored {summary['scored']} candidates; complete: {summary['complete']}; "
+          f"best objective {best['objective'] if best else float('nan'):.3f}, "
+          f"targets met: {summary['meets']}; see {args.out / 'calibration.md'}")
+    return 0
 
 
 def _list() -> None:
@@ -182,14 +211,11 @@ def _list() -> None:
 def _calibrate_planner(args: argparse.Namespace) -> int:
     from stipp_planner.experiments import planner_calibration as pc
 
-    try:
-        summary = pc.run_planner_calibration(
-            args.out, grid=pc.QUICK_GRID if args.quick else None,
-            episodes=pc.EPISODES if args.episodes is None else args.episodes,
-            max_minutes=args.max_minutes, workers=args.workers, log=print)
-    except KeyboardInterrupt:
-        print(f"experiments: interrupted; run the same command again to resume ({args.out})",
-              file=sys.stderr)
+    summary = _resumable(args, lambda: pc.run_planner_calibration(
+        args.out, grid=pc.QUICK_GRID if args.quick else None,
+        episodes=pc.EPISODES if args.episodes is None else args.episodes,
+        max_minutes=args.max_minutes, workers=args.workers, log=print))
+    if summary is None:
         return 130
     best = summary["best"]
     print(f"scored {summary['scored']} of {summary['candidates']} candidates; complete: "
@@ -224,27 +250,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"experiments: error: {missing}", file=sys.stderr)
             return 2
         if args.command == "calibrate-world":
-            from stipp_planner.experiments import world_calibration as wc
-
-            if args.workers < 1:
-                raise StippConfigError(f"--workers must be >= 1, got {args.workers}")
-            try:
-                summary = wc.run_calibration(
-                    args.out, grid=wc.QUICK_GRID if args.quick else None,
-                    fine_stages=(args.fine_stages if args.fine_stages is not None
-                                 else 1 if args.quick else wc.FINE_STAGES),
-                    confirm_top=(args.confirm_top if args.confirm_top is not None
-                                 else 1 if args.quick else wc.CONFIRM_TOP),
-                    max_minutes=args.max_minutes, workers=args.workers, log=print)
-            except KeyboardInterrupt:
-                print(f"experiments: interrupted; run the same command again to resume "
-                      f"({args.out})", file=sys.stderr)
-                return 130
-            best = summary["best"]
-            print(f"scored {summary['scored']} candidates; complete: {summary['complete']}; "
-                  f"best objective {best['objective'] if best else float('nan'):.3f}, "
-                  f"targets met: {summary['meets']}; see {args.out / 'calibration.md'}")
-            return 0
+            return _calibrate_world(args)
         if args.command == "calibrate-planner":
             return _calibrate_planner(args)
         if args.command == "mean-sensitivity":
