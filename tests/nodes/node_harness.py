@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -109,6 +109,21 @@ class Probe:
         """Destroy the node and shut rclpy down."""
         self.node.destroy_node()
         rclpy.try_shutdown()
+
+
+def assert_healthy(procs: Sequence[Process]) -> None:
+    """Every process still runs and has printed no traceback."""
+    for p in procs:
+        assert p.alive() and "Traceback" not in p.output(), p.output()
+
+
+def stop_graph(procs: Sequence[Process | None], probe: Probe | None = None) -> None:
+    """Teardown of a graph test: Ctrl-C every started process, then close the probe."""
+    for p in procs:
+        if p is not None:
+            p.interrupt()
+    if probe is not None:
+        probe.close()
 
 
 def parameter_value(value: Any) -> ParameterValue:

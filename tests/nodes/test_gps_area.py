@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
-from node_harness import Probe, diagnostics_values, start_node, write_params
+from node_harness import Probe, diagnostics_values, start_node, stop_graph, write_params
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import NavSatFix
 
@@ -60,9 +60,7 @@ def nodes(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
         yield {"probe": probe, "procs": procs, "area": load_area(f"plan:{plan}",
                                                                  Datum(*DATUM))}
     finally:
-        for p in procs:
-            p.interrupt()
-        probe.close()
+        stop_graph(procs, probe)
 
 
 def test_bounds_follow_the_polygon(nodes: dict[str, Any]) -> None:

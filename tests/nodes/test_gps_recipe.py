@@ -34,7 +34,7 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
-from node_harness import Probe, diagnostics_values
+from node_harness import Probe, diagnostics_values, stop_graph
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import NavSatFix
 from std_msgs.msg import Float64
@@ -145,9 +145,7 @@ def recipe(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]
         got.update(tmp=tmp, station=(sx, sy), datum=datum, planner_log=planner.output())
         yield got
     finally:
-        for p in procs:
-            p.interrupt()
-        probe.close()
+        stop_graph(procs, probe)
 
 
 def headless_plan(recipe: dict[str, Any]) -> tuple[np.ndarray, PathMsg]:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from node_harness import Probe, start_node, write_params
+from node_harness import Probe, start_node, stop_graph, write_params
 from stipp_testing import Process, installed_executable
 
 from stipp_contract import ros_io
@@ -140,9 +140,7 @@ def test_a_foxglove_client_decodes_the_live_map(tmp_path: Path) -> None:
         for p in procs:
             assert p.interrupt() == 0, p.output()  # Ctrl-C stops the server cleanly
     finally:
-        for p in procs:
-            p.interrupt()
-        probe.close()
+        stop_graph(procs, probe)
 
 
 @pytest.mark.ros

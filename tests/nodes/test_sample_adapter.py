@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from node_harness import Probe, diagnostics_values, start_node, write_params
+from node_harness import Probe, diagnostics_values, start_node, stop_graph, write_params
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import NavSatFix, Temperature
 from std_msgs.msg import Float64
@@ -135,9 +135,7 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, object]]
         yield {"t0": t0, "training": training[-1], "diag": diag, "sent": k,
                "float_sent": float_sent, "pos_sent": pos_sent}
     finally:
-        for p in procs:
-            p.interrupt()
-        probe.close()
+        stop_graph(procs, probe)
 
 
 def test_every_sample_lies_on_the_track_at_its_stamp(run: dict) -> None:

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from node_harness import Probe, start_node, write_params
+from node_harness import Probe, assert_healthy, start_node, stop_graph, write_params
 
 from stipp_contract import ros_io
 from stipp_contract.sample import Sample
@@ -102,9 +102,6 @@ def test_levels_warn_and_error_with_their_reasons(tmp_path: Path) -> None:
                    "planner: ERROR plan overrun", procs)
         probe.wait(lambda: seen(f"/{NS}/planner", r"mission over \(t_max reached\)", 1), 60,
                    "planner: WARN mission over", procs)
-        for p in procs:
-            assert p.alive() and "Traceback" not in p.output(), p.output()
+        assert_healthy(procs)
     finally:
-        for p in procs:
-            p.interrupt()
-        probe.close()
+        stop_graph(procs, probe)

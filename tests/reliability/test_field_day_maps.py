@@ -20,7 +20,14 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid
-from node_harness import Probe, diagnostics_values, start_node, write_params
+from node_harness import (
+    Probe,
+    assert_healthy,
+    diagnostics_values,
+    start_node,
+    stop_graph,
+    write_params,
+)
 from stipp_testing import data_file
 
 from stipp_contract import ros_io
@@ -166,9 +173,6 @@ def test_field_sim_planner_and_mapper_judge_the_edge_cells_alike(tmp_path: Path)
             c = diagnostics_values(diag, f"/field_day_edges/{name}: samples")
             assert (int(c["on_land"]), int(c["accepted"])) == (n_land, len(pts) - n_land), \
                 (name, c)
-        for p in procs:
-            assert p.alive() and "Traceback" not in p.output(), p.output()
+        assert_healthy(procs)
     finally:
-        for p in procs:
-            p.interrupt()
-        probe.close()
+        stop_graph(procs, probe)
