@@ -97,7 +97,7 @@ def test_a_capped_sweep_is_partial_unfrozen_and_resumes_only_what_is_missing(
 
 def test_equal_scores_go_to_the_fewest_changes_from_the_paper_protocol(tmp_path) -> None:
     now = pc.paper_protocol_candidate()
-    assert now.key() == "v_rule=outputscale,planning_horizon=30,start=centre,votes=0.4/0.6"
+    assert now.key() == "v_rule=outputscale,planning_horizon=50,start=centre,votes=0.4/0.6"
     # The fake ignores the votes: 0.2/0.6 sorts first by key, the protocol's 0.4/0.6 wins.
     grid = {**GRID, "planning_horizon": (40.0,), "votes": ((0.2, 0.6), (0.4, 0.6))}
     done = run_planner_calibration(tmp_path, grid=grid, scorer=_fake)
@@ -141,3 +141,14 @@ def test_both_searches_refuse_no_workers_before_scoring(tmp_path, capsys, comman
     assert main([command, "--out", str(tmp_path), "--workers", "0"]) == 2
     assert "--workers must be >= 1, got 0" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+def test_the_paper_protocol_is_the_committed_calibrations_frozen_choice() -> None:
+    from pathlib import Path
+
+    out = Path(__file__).resolve().parents[2] / "docs" / "results_table1" / "planner-calibration"
+    summary = json.loads((out / "planner_calibration.json").read_text(encoding="utf-8"))
+    assert summary["complete"] and summary["frozen"]
+    assert summary["choice"] == pc.paper_protocol_candidate().to_mapping()
+    # Freezing changed the protocol, not the setup the records were scored under.
+    assert summary["setup_id"] == pc._setup_id(summary["episodes"])

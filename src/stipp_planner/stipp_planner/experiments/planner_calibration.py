@@ -88,11 +88,14 @@ PAPER_V_THRESHOLD = 0.15
 SEED = 2024
 EPISODES = 3
 #: The sweep's grid. The ``paper`` protocol's current values come first in each axis, so a
-#: partial run scores them first; ``v_rule`` varies slowest (the V rule has not ended a plan
-#: of the committed Table 1: its stop_reasons are all max_iterations). A horizon of 100 is
-#: the whole mission (a tree never plans past t_max).
+#: partial run scores them first. A horizon of 100 is the whole mission (a tree never plans
+#: past t_max). The V rule is not an axis: it cannot change a plan here. Both thresholds
+#: (0.104 and 0.15) lie far below the lowest V any candidate reached (0.351), every tree of
+#: every scored candidate stopped on max_iterations, and the 14 ``absolute`` candidates scored
+#: before the axis was dropped equal their ``outputscale`` twins in all 16 cells
+#: (``planner_calibration.jsonl`` keeps them; the summary lists them as well).
 GRID: dict[str, tuple[Any, ...]] = {
-    "v_rule": V_RULES,
+    "v_rule": ("outputscale",),
     "planning_horizon": (30.0, 20.0, 50.0, 70.0, 100.0),
     "start": START_CHOICES,
     "votes": ((0.4, 0.6), (0.0, 0.6), (0.8, 0.6), (0.4, 0.9)),
@@ -279,7 +282,12 @@ def grid_candidates(grid: dict[str, Sequence[Any]]) -> list[GeometryCandidate]:
 def _setup_id(episodes: int) -> str:
     from stipp_planner.experiments.suites import _fingerprint_config
 
-    doc = {"base": _fingerprint_config(_base_scenario().config), "episodes": episodes,
+    # The fields a candidate sets are fixed here, so freezing a choice into the protocol
+    # (which changes them in the base) keeps the records scored before it.
+    base = _base_scenario().config.replace(
+        planning_horizon=30.0, start=None, path_length_fraction=0.4, path_similarity=0.6,
+        variance_threshold=PAPER_V_THRESHOLD)
+    doc = {"base": _fingerprint_config(base), "episodes": episodes,
            "seed": SEED, "planners": list(PLANNERS),
            "targets": {f"{k[0]},{k[1]:g},{k[2]:g}": list(v) for k, v in PAPER_V.items()}}
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
@@ -421,14 +429,31 @@ def _summary(records: list[dict[str, Any]], cands: list[GeometryCandidate],
         "choice": best["candidate"] if complete and best else None,
         "ranking": [{"key": r["key"], "worst_relative_error": r["worst_relative_error"],
                      "mean_relative_error": r["mean_relative_error"]} for r in mine],
+        "outside_grid": sorted({r["key"] for r in records} - keys),
         "last_run": meta,
     }
+
+
+def _markdown_row(r: dict[str, Any]) -> str:
+    c = r["candidate"]
+    cells = [f"{x['v_t_max']:.3f} / {x['v_all']:.3f}" for x in r["cells"]]
+    stops = ", ".join(f"{k} {v}" for k, v in sorted(r["stop_reasons"].items()))
+    return (f"| {c['v_rule']} | {c['planning_horizon']:g} | {c['start']} | "
+            f"{c['votes'][0]:g} / {c['votes'][1]:g} | "
+            f"{r['worst_relative_error']:.1%} | {r['mean_relative_error']:.1%} | "
+            + " | ".join(cells) + f" | {stops} | {r['wall_s']:.0f} |")
 
 
 def _markdown(summary: dict[str, Any], records: list[dict[str, Any]]) -> str:
     head = ("complete: the choice is frozen" if summary["complete"] else
             f"PARTIAL: {summary['scored']} of {summary['candidates']} candidates scored; "
             "no choice is frozen until the whole grid is")
+    header = [
+        "| v_rule | horizon | start | votes | worst rel. | mean rel. | "
+        + " | ".join(f"{p} ({ls:g},{lt:g})" for p in PLANNERS for ls, lt in PRIORS)
+        + " | stops | wall [s] |",
+        "|---|---:|---|---|---:|---:|" + "---:|" * (len(PLANNERS) * len(PRIORS)) + "---|---:|",
+    ]
     lines = [
         "# Planner geometry calibrated on V (issue 30, item 2)", "",
         f"**{head}.** Objective: {summary['objective']}, against the paper's Table 1 "
@@ -436,21 +461,14 @@ def _markdown(summary: dict[str, Any], records: list[dict[str, Any]]) -> str:
         f"per planner and prior (seed {summary['seed']}), the `paper` protocol otherwise.", "",
         "Grid: " + "; ".join(f"{k} {v}" for k, v in summary["grid"].items())
         + f". The `paper` protocol now: `{summary['paper_protocol_now']}`.", "",
-        "| v_rule | horizon | start | votes | worst rel. | mean rel. | "
-        + " | ".join(f"{p} ({ls:g},{lt:g})" for p in PLANNERS for ls, lt in PRIORS)
-        + " | stops | wall [s] |",
-        "|---|---:|---|---|---:|---:|" + "---:|" * (len(PLANNERS) * len(PRIORS)) + "---|---:|",
+        *header,
     ]
     scored = {r["key"]: r for r in records}
-    for item in summary["ranking"]:
-        r = scored[item["key"]]
-        c = r["candidate"]
-        cells = [f"{x['v_t_max']:.3f} / {x['v_all']:.3f}" for x in r["cells"]]
-        stops = ", ".join(f"{k} {v}" for k, v in sorted(r["stop_reasons"].items()))
-        lines.append(f"| {c['v_rule']} | {c['planning_horizon']:g} | {c['start']} | "
-                     f"{c['votes'][0]:g} / {c['votes'][1]:g} | "
-                     f"{r['worst_relative_error']:.1%} | {r['mean_relative_error']:.1%} | "
-                     + " | ".join(cells) + f" | {stops} | {r['wall_s']:.0f} |")
+    lines += [_markdown_row(scored[item["key"]]) for item in summary["ranking"]]
+    outside = summary.get("outside_grid", [])
+    if outside:
+        lines += ["", f"Scored by an earlier, wider grid and kept ({len(outside)}; not ranked):",
+                  "", *header, *(_markdown_row(scored[k]) for k in outside)]
     lines += ["", "Paper: " + ", ".join(f"{k} {v[0]:.3f} / {v[1]:.3f}"
                                         for k, v in summary["targets"].items()) + "."]
     return "\n".join(lines) + "\n"

@@ -95,6 +95,11 @@ PAPER_ITERATIONS = 200
 PAPER_BATCH_SIZE = 16
 #: Wall-time cap per call of the ``paper`` protocol [s]: a safety net that must not bind.
 PAPER_WALL = 60.0
+#: Planning horizon of the ``paper`` protocol's advection scenario [time units], which the
+#: paper does not state: frozen from the V calibration (``experiments calibrate-planner``,
+#: docs/results_table1/planner-calibration: the best of 60 candidates, worst relative error
+#: of the 16 V values 11.6 % against 15.7 % at the earlier 30; start and votes unchanged).
+PAPER_ADVECTION_HORIZON = 50.0
 
 #: What the ``paper`` protocol chooses and why (written into ``suite.json``).
 PAPER_CHOICES: dict[str, str] = {
@@ -444,7 +449,8 @@ def advection_scenario(*, quick: bool = False, protocol: str = "legacy") -> Scen
                          adaptive_iterations=_ADAPTIVE_ITERATIONS)
     extra: dict[str, Any] = {}
     if protocol == "paper":
-        base = base.replace(**_paper_tree(base.step_length))
+        base = base.replace(**_paper_tree(base.step_length),
+                            planning_horizon=PAPER_ADVECTION_HORIZON)
         extra = dict(coverage_rows=("stated", "matched"))
     settings = tuple(
         Setting(float(ls), float(lt), in_table=lt != 200)
