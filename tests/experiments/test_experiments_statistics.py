@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 
 from stipp_planner.errors import InvalidInputError
-from stipp_planner.experiments.statistics import compare_planners, paired_test
+from stipp_planner.experiments.statistics import (
+    compare_planners,
+    holm_adjust,
+    paired_test,
+    write_statistics,
+)
 
 
 def test_paired_t_interval_and_exact_wilcoxon_by_hand() -> None:
@@ -83,3 +88,39 @@ def test_compare_planners_pairs_by_episode_and_uses_coverage_as_reference() -> N
     (v,) = compare_planners(rows, "IIG-ST", "coverage", metrics=("rmse_t_max",))
     # Against coverage every IIG-ST episode counts: d = [8, 0, 1].
     assert v.result.n == 3 and v.result.mean_diff == pytest.approx(3.0)
+
+
+def test_holm_adjusts_in_step_down_order_and_keeps_the_input_order() -> None:
+    # Sorted 0.005, 0.01, 0.03, 0.04 -> 4x, 3x, 2x, 1x -> 0.02, 0.03, 0.06, max(0.04, 0.06).
+    got = holm_adjust([0.01, 0.04, 0.03, 0.005])
+    np.testing.assert_allclose(got, [0.03, 0.06, 0.06, 0.02])
+    # A NaN (too few pairs) stays NaN and is not counted in m; nothing exceeds 1.
+    got = holm_adjust([0.5, math.nan, 0.4])
+    assert math.isnan(got[1]) and got[0] == got[2] == pytest.approx(0.8)
+    assert holm_adjust([0.9, 0.8]) == [1.0, 1.0]  # 2 x 0.8 capped at 1
+    assert holm_adjust([]) == []
+
+
+def test_the_statistics_files_carry_the_holm_p_of_each_family(tmp_path) -> None:
+    rng = np.random.default_rng(3)
+    rows = []
+    for setting, shift in (("a", -0.05), ("b", 0.0)):
+        for ep in range(12):
+            base = rng.normal(1.0, 0.1)
+            for planner, value in (("IIG-ST", base + shift + rng.normal(0, 0.01)),
+                                   ("IIG", base)):
+                rows.append({"scenario": "advection", "setting": setting, "planner": planner,
+                             "episode": str(ep), "spatial_lengthscale": "30",
+                             "temporal_lengthscale": "20" if setting == "a" else "100",
+                             **{m: str(value) for m in ("rmse_t_max", "rmse_all",
+                                                        "variance_t_max", "variance_all")}})
+    import csv
+
+    _, csv_path = write_statistics(rows, tmp_path, pairs=(("IIG-ST", "IIG"),))
+    got = list(csv.DictReader(csv_path.open(encoding="utf-8")))
+    assert len(got) == 8 and {r["family_size"] for r in got} == {"8"}
+    raw = [float(r["p_value"]) for r in got]
+    np.testing.assert_allclose([float(r["p_holm"]) for r in got], holm_adjust(raw))
+    assert all(float(r["p_holm"]) >= float(r["p_value"]) for r in got)
+    md = (tmp_path / "statistics.md").read_text(encoding="utf-8")
+    assert "a family of 8 tests" in md and "p (Holm)" in md and "paired t CI" in md

@@ -17,6 +17,12 @@ IIG-ST is better) are paired samples. Reported per setting and metric:
 
 Against the deterministic coverage baseline (one run per setting) the same is done with
 :math:`d_i = a_i - c` for the coverage value :math:`c` (a one-sample test).
+
+A table tests many settings and metrics at once, so :func:`write_statistics` also corrects
+for multiplicity within each **family**: one comparison (e.g. IIG-ST - IIG) across every
+setting and metric it is reported for. The correction is Holm's step-down method (Holm 1979,
+"A simple sequentially rejective multiple test procedure"), which controls the family-wise
+error rate without assuming independent tests; the verdicts use the corrected p-values.
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ __all__ = [
     "PairedResult",
     "compare_planners",
     "comparisons_markdown",
+    "holm_adjust",
     "paired_test",
     "t_half_width",
     "write_statistics",
@@ -256,37 +263,69 @@ def _lengthscales(group: dict[str, dict[int, dict[str, str]]]) -> tuple[float, f
     return float(row["spatial_lengthscale"]), float(row["temporal_lengthscale"])
 
 
-def _verdict(r: PairedResult, alpha: float = 0.05) -> str:
-    if math.isnan(r.p_value):
+def holm_adjust(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values of one family, in the input order.
+
+    The i-th smallest of m p-values becomes ``max_{j <= i} min(1, (m - j + 1) p_(j))``;
+    rejecting where the adjusted value is below alpha controls the family-wise error rate at
+    alpha. NaN p-values (too few pairs) stay NaN and do not count towards m.
+
+    Args:
+        p_values: The family's p-values.
+
+    Returns:
+        The adjusted p-values.
+    """
+    p = np.asarray(p_values, dtype=float).reshape(-1)
+    out = np.full(p.shape, math.nan)
+    idx = np.flatnonzero(~np.isnan(p))
+    if idx.size:
+        order = idx[np.argsort(p[idx], kind="stable")]
+        m = idx.size
+        scaled = np.minimum(1.0, (m - np.arange(m)) * p[order])
+        out[order] = np.maximum.accumulate(scaled)
+    return [float(v) for v in out]
+
+
+def _verdict(r: PairedResult, alpha: float = 0.05, p: float | None = None) -> str:
+    p = r.p_value if p is None else p
+    if math.isnan(p):
         return "n/a"
-    if r.p_value >= alpha:
+    if p >= alpha:
         return "no significant difference"
     return "a better" if r.mean_diff < 0 else "b better"
 
 
-def comparisons_markdown(comparisons: Sequence[Comparison], *, alpha: float = 0.05) -> str:
+def comparisons_markdown(comparisons: Sequence[Comparison], *, alpha: float = 0.05,
+                         adjusted: Sequence[float] | None = None) -> str:
     """Markdown table of comparisons: mean difference, both intervals, Wilcoxon p, verdict.
 
     Args:
         comparisons: From :func:`compare_planners`.
         alpha: Significance level of the verdict column.
+        adjusted: The comparisons' family-corrected p-values (:func:`holm_adjust`): shown
+            beside the raw ones and used for the verdict; ``None``: raw p only.
 
     Returns:
         The table with a trailing newline (a header line if there is nothing to show).
     """
+    holm = adjusted is not None
     lines = ["| scenario | l_s | l_t | metric | a - b | n | mean a | mean b | mean diff | "
-             "t CI | bootstrap CI | Wilcoxon W | p | a better in | verdict |",
-             "|---|---:|---:|---|---|---:|---:|---:|---:|---|---|---:|---:|---:|---|"]
-    for c in comparisons:
+             "paired t CI | bootstrap CI | Wilcoxon W | p |" + (" p (Holm) |" if holm else "")
+             + " a better in | verdict |",
+             "|---|---:|---:|---|---|---:|---:|---:|---:|---|---|---:|---:|"
+             + ("---:|" if holm else "") + "---:|---|"]
+    for i, c in enumerate(comparisons):
         r = c.result
-        verdict = _verdict(r, alpha).replace("a better", f"{c.planner_a} better").replace(
-            "b better", f"{c.planner_b} better")
+        p_used = adjusted[i] if holm else None
+        verdict = _verdict(r, alpha, p_used).replace(
+            "a better", f"{c.planner_a} better").replace("b better", f"{c.planner_b} better")
         lines.append(
             f"| {c.scenario} | {c.spatial_lengthscale:g} | {c.temporal_lengthscale:g} | "
             f"{c.metric} | {c.planner_a} - {c.planner_b} | {r.n} | {r.mean_a:.3f} | "
             f"{r.mean_b:.3f} | {r.mean_diff:+.4f} | [{r.t_low:+.4f}, {r.t_high:+.4f}] | "
             f"[{r.boot_low:+.4f}, {r.boot_high:+.4f}] | {r.statistic:g} | {r.p_value:.3g} | "
-            f"{r.a_better}/{r.n} | {verdict} |"
+            + (f"{p_used:.3g} | " if holm else "") + f"{r.a_better}/{r.n} | {verdict} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -318,17 +357,23 @@ def write_statistics(
         if a not in present or b not in present:
             continue
         comps = compare_planners(rows, a, b, seed=seed + k)
-        sections.append(f"### {a} vs {b}\n\n{comparisons_markdown(comps)}")
-        for c in comps:
+        adjusted = holm_adjust([c.result.p_value for c in comps])
+        family = sum(not math.isnan(c.result.p_value) for c in comps)
+        sections.append(f"### {a} vs {b} (a family of {family} tests)\n\n"
+                        f"{comparisons_markdown(comps, adjusted=adjusted)}")
+        for c, p_holm in zip(comps, adjusted, strict=True):
             flat.append({"scenario": c.scenario, "setting": c.setting,
                          "spatial_lengthscale": c.spatial_lengthscale,
                          "temporal_lengthscale": c.temporal_lengthscale, "metric": c.metric,
                          "planner_a": c.planner_a, "planner_b": c.planner_b,
-                         **asdict(c.result)})
+                         **asdict(c.result), "p_holm": p_holm, "family_size": family})
     md = out / "statistics.md"
     md.write_text(
         "Differences a - b (lower RMSE / variance is better, so a negative difference favours "
-        "a); 95 % intervals; two-sided Wilcoxon signed-rank test on paired episodes.\n\n"
+        "a); 95 % intervals (paired Student t, and percentile bootstrap over episodes); "
+        "two-sided Wilcoxon signed-rank test on paired episodes, its p-value also corrected "
+        "by Holm's method within each family (one comparison across every setting and metric "
+        "below); the verdict uses the corrected p at 0.05.\n\n"
         + "\n".join(sections), encoding="utf-8")
     path = out / "statistics.csv"
     fields = (list(flat[0]) if flat else
