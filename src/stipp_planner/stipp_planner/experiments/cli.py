@@ -9,6 +9,7 @@ Usage::
                           [--no-progress]
     experiments report DIR [--no-figures]
     experiments tree-budget [--quick] [--episodes N] [--budgets B ...] [--settings LS:LT ...]
+    experiments time-awareness [--axes A ...] [--episodes N] [--workers N] [--out DIR]
                             [--workers N] [--out DIR]
     experiments mean-sensitivity --run DIR [--out DIR]
     experiments fleet [--quick] [--episodes N] [--robots N ...] [--protocol P] [--workers N]
@@ -27,7 +28,9 @@ figures (see :mod:`stipp_planner.experiments.report`). The default ``DIR`` is
 ``results/SUITE``. ``--engine dask --address ADDR`` runs the episodes on the workers of a
 running Dask scheduler instead of a local process pool (``docs/guide.md``, "Running a suite on a
 cluster"). ``tree-budget`` runs the tree-budget sensitivity study
-(:mod:`stipp_planner.experiments.tree_budget`). ``mean-sensitivity`` rescores a finished run's
+(:mod:`stipp_planner.experiments.tree_budget`); ``time-awareness`` moves the field's speed, the
+mission's length and the domain's size (:mod:`stipp_planner.experiments.time_awareness`).
+``mean-sensitivity`` rescores a finished run's
 final maps with a constant prior mean from each episode's samples
 (:mod:`stipp_planner.experiments.mean_sensitivity`). ``fleet`` compares fleets of 1, 2 and 4
 vehicles (:mod:`stipp_planner.experiments.fleet_suite`). ``calibrate-world`` searches the
@@ -92,6 +95,23 @@ def _parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="write tables, statistics and figures of a run")
     rep.add_argument("dir", type=Path, help="run directory (with episodes.csv)")
     rep.add_argument("--no-figures", action="store_true", help="tables and statistics only")
+    ta = sub.add_parser("time-awareness", help="IIG-ST vs IIG as the field changes faster, "
+                        "the mission lasts longer and the domain grows (calibrated world; see "
+                        "experiments.time_awareness)")
+    ta.add_argument("--axes", nargs="+", default=None, choices=["temporal", "mission", "domain"],
+                    help="axes to run (default all three)")
+    ta.add_argument("--episodes", type=int, default=20,
+                    help="paired episodes per point (default 20: 5 worlds x 4)")
+    ta.add_argument("--world", type=Path,
+                    default=Path("docs") / "results_table1" / "world-calibration" /
+                    "calibration.json", help="the world calibration file (default: "
+                    "docs/results_table1/world-calibration/calibration.json)")
+    ta.add_argument("--workers", type=int, default=None,
+                    help="worker processes (default: the available cores)")
+    ta.add_argument("--out", type=Path,
+                    default=Path("docs") / "results_table1" / "time-awareness",
+                    help="output directory (default: docs/results_table1/time-awareness)")
+    ta.add_argument("--no-progress", action="store_true", help="no progress bar")
     tb = sub.add_parser("tree-budget", help="IIG-ST vs IIG against the tree budget "
                         "(paper protocol; see experiments.tree_budget)")
     tb.add_argument("--quick", action="store_true",
@@ -225,6 +245,23 @@ def _calibrate_planner(args: argparse.Namespace) -> int:
     return 0
 
 
+def _time_awareness(args: argparse.Namespace) -> int:
+    from stipp_planner.experiments.time_awareness import run_time_awareness
+
+    if args.episodes < 1:
+        raise StippConfigError(f"--episodes must be >= 1, got {args.episodes}")
+    try:
+        files = run_time_awareness(args.out, args.world, axes=args.axes,
+                                   episodes=args.episodes, workers=args.workers,
+                                   progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"experiments: interrupted; run the same command again to resume ({args.out})",
+              file=sys.stderr)
+        return 130
+    print(f"wrote {len(files)} files; see {args.out / 'summary.md'}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``experiments`` console script.
 
@@ -279,6 +316,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 return 130
             print(f"see {summary}")
             return 0
+        if args.command == "time-awareness":
+            return _time_awareness(args)
         if args.command == "tree-budget":
             from stipp_planner.experiments import tree_budget as tb
 
