@@ -165,8 +165,8 @@ def point_suite(point: AxisPoint, base_world: Any, *, episodes: int = EPISODES,
         settings=(Setting(BASE_SPATIAL_LENGTHSCALE, v["temporal"]),),
         coverage_rows=("matched",))
     suite = Suite(f"time-awareness-{point.name}", (sc,), planners=PLANNERS,
-                  episodes=episodes, seed=2024, fit_iterations=fit_iterations, fit_dense_points=500,
-                  protocol="paper")
+                  episodes=episodes, seed=2024, fit_iterations=fit_iterations,
+                  fit_dense_points=500, protocol="paper")
     return suite.with_world(point_world(point, base_world), tuple(world_seeds))
 
 
