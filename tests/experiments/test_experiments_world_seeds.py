@@ -109,3 +109,25 @@ def test_the_calibrated_world_is_an_opt_in_of_the_advection_scenario_only(tmp_pa
     (tmp_path / "empty.json").write_text(json.dumps({"choice": None}))
     with pytest.raises(ConfigError, match="has no chosen world"):
         calibrated_world(tmp_path / "empty.json")
+
+
+def test_a_run_that_changed_only_docs_is_not_dirty(tmp_path) -> None:
+    import subprocess
+
+    from stipp_planner.experiments.provenance import git_state
+
+    def git(*args: str) -> None:
+        subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args],
+                       cwd=tmp_path, check=True, capture_output=True)
+
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "code.py").write_text("x = 1\n")
+    (tmp_path / "docs" / "results.md").write_text("old\n")
+    git("init", "-q")
+    git("add", ".")
+    git("commit", "-qm", "one")
+    assert git_state(tmp_path)["dirty"] is False
+    (tmp_path / "docs" / "results.md").write_text("new results\n")  # what a run writes
+    assert git_state(tmp_path)["dirty"] is False
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert git_state(tmp_path)["dirty"] is True

@@ -10,6 +10,7 @@ Usage::
     experiments report DIR [--no-figures]
     experiments tree-budget [--quick] [--episodes N] [--budgets B ...] [--settings LS:LT ...]
     experiments time-awareness [--axes A ...] [--episodes N] [--workers N] [--out DIR]
+    experiments gain-vs-error DIR SUITE [--world CALIBRATION.json] [--world-seeds S ...]
                             [--workers N] [--out DIR]
     experiments mean-sensitivity --run DIR [--out DIR]
     experiments fleet [--quick] [--episodes N] [--robots N ...] [--protocol P] [--workers N]
@@ -112,6 +113,17 @@ def _parser() -> argparse.ArgumentParser:
                     default=Path("docs") / "results_table1" / "time-awareness",
                     help="output directory (default: docs/results_table1/time-awareness)")
     ta.add_argument("--no-progress", action="store_true", help="no progress bar")
+    gv = sub.add_parser("gain-vs-error", help="each plan's information gain against the map "
+                        "improvement it realised, from a finished run (see "
+                        "experiments.gain_vs_error)")
+    gv.add_argument("dir", type=Path, help="the run directory")
+    gv.add_argument("suite", help="the suite it ran (as given to 'run')")
+    gv.add_argument("--world", type=Path, default=None, metavar="CALIBRATION.json",
+                    help="the world file the run was given")
+    gv.add_argument("--world-seeds", type=int, nargs="+", default=None, metavar="S",
+                    help="the world seeds the run was given")
+    gv.add_argument("--settings", nargs="+", default=None, metavar="KEY",
+                    help="setting keys to include, e.g. ls30-lt20 (default all)")
     tb = sub.add_parser("tree-budget", help="IIG-ST vs IIG against the tree budget "
                         "(paper protocol; see experiments.tree_budget)")
     tb.add_argument("--quick", action="store_true",
@@ -262,6 +274,21 @@ def _time_awareness(args: argparse.Namespace) -> int:
     return 0
 
 
+def _gain_vs_error(args: argparse.Namespace) -> int:
+    from stipp_planner.experiments.gain_vs_error import plan_outcomes, write_gain_vs_error
+
+    suite = get_suite(args.suite, protocol="paper")
+    if args.world is not None or args.world_seeds:
+        from stipp_planner.experiments.world_calibration import calibrated_world
+
+        suite = suite.with_world(None if args.world is None else calibrated_world(args.world),
+                                 tuple(args.world_seeds or ()))
+    rows = plan_outcomes(suite, args.dir, settings=args.settings)
+    files = write_gain_vs_error(rows, args.dir)
+    print(f"{len(rows)} plans; see {files[1]}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``experiments`` console script.
 
@@ -316,6 +343,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 return 130
             print(f"see {summary}")
             return 0
+        if args.command == "gain-vs-error":
+            return _gain_vs_error(args)
         if args.command == "time-awareness":
             return _time_awareness(args)
         if args.command == "tree-budget":

@@ -14,9 +14,15 @@ from typing import Any
 
 __all__ = ["cpu_model", "git_state", "run_metadata"]
 
+#: Tracked directories that runs write into; a change there does not make the code dirty.
+_OUTPUT_DIRS = ("docs/",)
+
 
 def git_state(path: Path | str | None = None) -> dict[str, Any]:
-    """The commit of the repository holding ``path`` and whether its tree is dirty.
+    """The commit of the repository holding ``path`` and whether its code is dirty.
+
+    Dirty: a tracked file outside ``docs/`` differs from the commit (``docs/`` holds the
+    results pages and run data that runs themselves write).
 
     Args:
         path: A file or directory inside the clone; ``None``: this module's.
@@ -35,7 +41,10 @@ def git_state(path: Path | str | None = None) -> dict[str, Any]:
                                 check=True).stdout
     except (OSError, subprocess.SubprocessError):
         return {"commit": None, "dirty": None}
-    return {"commit": commit or None, "dirty": bool(status.strip())}
+    # Results pages and run data (docs/) are what runs write, not the code they ran.
+    changed = [line[3:] for line in status.splitlines() if line.strip()]
+    return {"commit": commit or None,
+            "dirty": any(not p.startswith(_OUTPUT_DIRS) for p in changed)}
 
 
 def cpu_model() -> str:

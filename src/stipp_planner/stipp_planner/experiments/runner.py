@@ -70,6 +70,7 @@ __all__ = [
     "RunReport",
     "compute_episode",
     "episode_key",
+    "episode_truth",
     "episode_rngs",
     "read_episodes",
     "run_episode",
@@ -254,6 +255,19 @@ def _validity(scenario: str, step_length: float, source: Any = None,
 
         return field_region(field_)
     return water_predicate(field_, step_length)
+
+
+def episode_truth(sc: Scenario, setting: Setting, world_seed: int | None) -> tuple[Any, Any]:
+    """``(truth, grid)`` an episode of ``sc`` at ``setting`` on ``world_seed`` is scored on.
+
+    The same cube and grid :func:`compute_episode` uses (cached per process), for analyses
+    that rescore an episode's samples (e.g. :mod:`~stipp_planner.experiments.gain_vs_error`).
+    """
+    cfg = sc.config_for(setting)
+    field_ = scenario_world(sc.name, sc.source, sc.world, world_seed)
+    truth = _truth(sc.name, cfg.t_max, cfg.grid_nx, cfg.grid_ny, cfg.grid_nt, sc.source,
+                   sc.world, world_seed)
+    return truth, _grid(field_, cfg)
 
 
 def _is_coverage(planner: str) -> bool:
@@ -607,8 +621,11 @@ def run_suite(
     from tqdm import tqdm
     from tqdm.contrib.logging import logging_redirect_tqdm
 
+    from stipp_planner.experiments.provenance import run_metadata
+
     tic = time.perf_counter()
     check_engine_options(engine, workers=workers, address=address)  # before any output
+    started = {**run_metadata(), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     _check_suite_file(out, suite)
@@ -738,16 +755,16 @@ def run_suite(
                            wall_time=wall, workers=runner.workers, engine=runner.name,
                            retried=counts["retried"])
         if interrupted or not pending:
-            _record_run(out, suite, report, interrupted=interrupted)
+            _record_run(out, suite, report, started, interrupted=interrupted)
     return report
 
 
-def _record_run(out: Path, suite: Suite, report: RunReport, *, interrupted: bool) -> None:
-    from stipp_planner.experiments.provenance import run_metadata
-
+def _record_run(out: Path, suite: Suite, report: RunReport, started: dict[str, Any], *,
+                interrupted: bool) -> None:
+    # The code of the run is the code at its start (commit, dirty flag, kernel build).
     with (out / "runs.jsonl").open("a", encoding="utf-8") as fh:
         fh.write(json.dumps({
-            **run_metadata(),
+            **started,
             "suite": suite.name, "episodes": suite.episodes, "engine": report.engine,
             "workers": report.workers, "cpu_count": os.cpu_count(), "skipped": report.skipped,
             "computed": report.computed, "fits": report.fits, "retried": report.retried,

@@ -335,7 +335,8 @@ def write_statistics(
     out_dir: Path | str,
     *,
     pairs: Sequence[tuple[str, str]] = (("IIG-ST", "IIG"), ("IIG-ST", "coverage"),
-                                        ("IIG", "coverage"), ("IIG-ST-adaptive", "IIG-ST")),
+                                        ("IIG", "coverage"), ("IIG-ST-adaptive", "IIG-ST"),
+                                        ("IIG-ST-adaptive", "IIG")),
     seed: int = 0,
 ) -> list[Path]:
     """Write ``statistics.md`` and ``statistics.csv`` with every requested comparison.
