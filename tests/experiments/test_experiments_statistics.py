@@ -90,6 +90,17 @@ def test_compare_planners_pairs_by_episode_and_uses_coverage_as_reference() -> N
     assert v.result.n == 3 and v.result.mean_diff == pytest.approx(3.0)
 
 
+def test_over_seeded_worlds_each_episode_meets_the_coverage_run_of_its_own_world() -> None:
+    rows = [{**_row("IIG-ST", e, v), "world_seed": w}
+            for e, (v, w) in enumerate([(1.0, "1"), (5.0, "2"), (2.0, "1"), (6.0, "2")])]
+    rows += [{**_row("coverage", 0, 1.5), "world_seed": "1"},
+             {**_row("coverage", 1, 5.5), "world_seed": "2"}]
+    (v,) = compare_planners(rows, "IIG-ST", "coverage", metrics=("rmse_t_max",))
+    # d = [1 - 1.5, 5 - 5.5, 2 - 1.5, 6 - 5.5]; against the mean 3.5 it would be -2.5 / +2.5.
+    assert v.result.n == 4 and v.result.mean_diff == pytest.approx(0.0)
+    assert v.result.std_diff == pytest.approx(np.std([-0.5, -0.5, 0.5, 0.5], ddof=1))
+
+
 def test_holm_adjusts_in_step_down_order_and_keeps_the_input_order() -> None:
     # Sorted 0.005, 0.01, 0.03, 0.04 -> 4x, 3x, 2x, 1x -> 0.02, 0.03, 0.06, max(0.04, 0.06).
     got = holm_adjust([0.01, 0.04, 0.03, 0.005])

@@ -16,7 +16,8 @@ IIG-ST is better) are paired samples. Reported per setting and metric:
 * how many episodes ``a`` beat ``b``.
 
 Against the deterministic coverage baseline (one run per setting) the same is done with
-:math:`d_i = a_i - c` for the coverage value :math:`c` (a one-sample test).
+:math:`d_i = a_i - c` for the coverage value :math:`c` (a one-sample test); over seeded worlds
+(one coverage run per world), :math:`c` is the coverage run on episode ``i``'s own world.
 
 A table tests many settings and metrics at once, so :func:`write_statistics` also corrects
 for multiplicity within each **family**: one comparison (e.g. IIG-ST - IIG) across every
@@ -32,6 +33,7 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import scipy.stats
@@ -240,7 +242,13 @@ def compare_planners(
             rng = np.random.default_rng(streams[i * len(metrics) + j])
             if planner_b == "coverage":
                 eps = sorted(ra)
-                ref = float(np.mean([float(r[m]) for r in rb.values()]))
+                # Seeded worlds: each episode against the coverage run on its own world.
+                by_world = {r.get("world_seed", ""): float(r[m]) for r in rb.values()}
+                if "" not in by_world and all(ra[e].get("world_seed", "") in by_world
+                                              for e in eps):
+                    ref: Any = [by_world[ra[e]["world_seed"]] for e in eps]
+                else:
+                    ref = float(np.mean([float(r[m]) for r in rb.values()]))
                 res = paired_test([float(ra[e][m]) for e in eps], ref, rng=rng,
                                   confidence=confidence, n_boot=n_boot)
             else:
