@@ -146,8 +146,17 @@ def test_a_driver_that_stamps_zero_gets_a_warn_status_with_cause_and_fix(
         tmp_path: Path, probe: Probe) -> None:
     robot = Robot(probe, tmp_path, "field_day_zero")
     try:
+        last = [0.0]
+
+        def pose_stamped_zero() -> None:
+            # A driver's rate (10 Hz), not one per poll: a flood starved the planner's timers
+            # in a loaded CI run, so its 1 s status never came.
+            if time.monotonic() - last[0] >= 0.1:
+                robot.pub_pose.publish(ros_io.pose_msg(50.0, 50.0, 0.0, "map"))
+                last[0] = time.monotonic()
+
         def zero_stamped() -> bool:
-            robot.pub_pose.publish(ros_io.pose_msg(50.0, 50.0, 0.0, "map"))
+            pose_stamped_zero()
             return any("0 is the default stamp of ros2 topic pub" in s.message
                        for s in robot.status)
         robot.sampling = False
@@ -157,7 +166,7 @@ def test_a_driver_that_stamps_zero_gets_a_warn_status_with_cause_and_fix(
         assert "{header: {stamp: now}}" in status.message and "use_sim_time" in status.message
 
         def warn_level() -> bool:
-            robot.pub_pose.publish(ros_io.pose_msg(50.0, 50.0, 0.0, "map"))
+            pose_stamped_zero()
             return any(st.name == f"{robot.fqn}: samples" and st.level in (1, b"\x01")
                        and "stamped 0.000 s" in st.message
                        for a in robot.diag for st in a.status)
