@@ -364,6 +364,7 @@ def _figure(stats: list[dict[str, Any]], path: Path) -> Path:
                         label=label)
         ax.axhline(0.0, color="0.5", linewidth=0.8)
         ax.set_xscale("log")
+        ax.minorticks_off()
         ax.set_xticks(x)
         ax.set_xticklabels([f"{v:g}" for v in x])
         ax.set_xlabel(_UNITS[axis])
