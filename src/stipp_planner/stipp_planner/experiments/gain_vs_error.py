@@ -87,11 +87,18 @@ def _map_scores(samples: np.ndarray, noise: np.ndarray, hyper: Any, truth: np.nd
 
 
 def _correlations(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per planner over every plan ("all"), then per planner and setting."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["planner"], "all"), []).append(r)
+        groups.setdefault((r["planner"], r["setting"]), []).append(r)
     out = []
-    for planner in sorted({r["planner"] for r in rows}):
-        mine = [r for r in rows if r["planner"] == planner]
+    for (planner, setting), mine in sorted(groups.items(), key=lambda kv: (
+            kv[0][0], kv[0][1] != "all", kv[0][1])):
         gain = np.array([r["gain"] for r in mine])
-        line: dict[str, Any] = {"planner": planner, "plans": len(mine)}
+        rmse = np.array([r["rmse_reduction"] for r in mine])
+        line: dict[str, Any] = {"planner": planner, "setting": setting, "plans": len(mine),
+                                "worse_share": float(np.mean(rmse < 0.0))}
         for col in ("rmse_reduction", "variance_reduction"):
             rho, p = scipy.stats.spearmanr(gain, np.array([r[col] for r in mine]))
             line[f"{col}_spearman"], line[f"{col}_p"] = float(rho), float(p)
@@ -115,13 +122,16 @@ def write_gain_vs_error(rows: list[dict[str, Any]], out_dir: Path | str) -> list
         writer.writerows(rows)
     corr = _correlations(rows)
     lines = ["# A plan's information gain against the map improvement it realised", "",
-             "Spearman rank correlation over every replanning (one point per plan).", "",
-             "| planner | plans | rho (gain, RMSE t_all reduction) | p | "
-             "rho (gain, mean-variance reduction) | p |", "|---|---:|---:|---:|---:|---:|"]
+             "Spearman rank correlation over the replannings (one point per plan), over every "
+             "plan and per setting; 'worse' is the share of plans after whose samples the "
+             "map's RMSE t_all was higher than before.", "",
+             "| planner | setting | plans | worse | rho (gain, RMSE t_all reduction) | p | "
+             "rho (gain, mean-variance reduction) | p |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
     for c in corr:
-        lines.append(f"| {c['planner']} | {c['plans']} | {c['rmse_reduction_spearman']:+.3f} "
-                     f"| {c['rmse_reduction_p']:.3g} | "
-                     f"{c['variance_reduction_spearman']:+.3f} | "
+        lines.append(f"| {c['planner']} | {c['setting']} | {c['plans']} | "
+                     f"{c['worse_share']:.0%} | {c['rmse_reduction_spearman']:+.3f} | "
+                     f"{c['rmse_reduction_p']:.3g} | {c['variance_reduction_spearman']:+.3f} | "
                      f"{c['variance_reduction_p']:.3g} |")
     files[1].write_text("\n".join(lines) + "\n", encoding="utf-8")
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
