@@ -31,7 +31,6 @@ are Holm-corrected within the study's one family (every point, both metrics;
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from collections.abc import Sequence
@@ -43,6 +42,7 @@ import numpy as np
 from stipp_planner.errors import ConfigError
 from stipp_planner.experiments.runner import COLUMNS, read_episodes, run_suite
 from stipp_planner.experiments.statistics import holm_adjust, paired_test
+from stipp_planner.experiments.study_files import cell, write_csv
 from stipp_planner.experiments.suites import (
     COVERAGE_MATCHED,
     COVERAGE_PLANNER,
@@ -292,27 +292,13 @@ def summarise(out: Path | str) -> list[Path]:
     out = Path(out)
     rows = _merged_rows(out)
     files = [out / "episodes.csv", out / "statistics.csv", out / "summary.md"]
-    with files[0].open("w", encoding="utf-8", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=AXIS_COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows)
+    write_csv(files[0], rows, AXIS_COLUMNS)
     stats = _statistics(out, rows) if rows else []
-    with files[1].open("w", encoding="utf-8", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(stats[0]) if stats else ["axis"])
-        writer.writeheader()
-        writer.writerows(stats)
+    write_csv(files[1], stats, empty=("axis",))
     files[2].write_text(_markdown(stats), encoding="utf-8")
     if stats:
         files.append(_figure(stats, out / "difference_vs_axis.png"))
     return files
-
-
-def _fmt(v: Any, spec: str) -> str:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        return str(v)
-    return "-" if math.isnan(f) else format(f, spec)
 
 
 _UNITS = {"temporal": "prior and world l_t [time units]", "mission": "t_max [time units]",
@@ -330,13 +316,13 @@ def _markdown(stats: list[dict[str, Any]]) -> str:
         "| RMSE t_all IIG-ST / IIG | diff | p | p Holm | IIG-ST better (t_max) |",
         "|---|---:|---:|---:|---|---|---:|---:|---|---|---:|---:|---:|"]
     for s in stats:
-        cells = [s["axis"], _fmt(s["value"], "g"), str(s["pairs"]),
-                 _fmt(s["fitted_temporal_lengthscale"], ".1f")]
+        cells = [s["axis"], cell(s["value"], "g"), str(s["pairs"]),
+                 cell(s["fitted_temporal_lengthscale"], ".1f")]
         for m in _METRICS:
-            cells += [f"{_fmt(s[f'{m}_st'], '.3f')} / {_fmt(s[f'{m}_iig'], '.3f')}",
-                      f"{_fmt(s[f'{m}_diff'], '+.3f')} [{_fmt(s[f'{m}_low'], '+.3f')}, "
-                      f"{_fmt(s[f'{m}_high'], '+.3f')}]",
-                      _fmt(s[f"{m}_p"], ".3g"), _fmt(s[f"{m}_p_holm"], ".3g")]
+            cells += [f"{cell(s[f'{m}_st'], '.3f')} / {cell(s[f'{m}_iig'], '.3f')}",
+                      f"{cell(s[f'{m}_diff'], '+.3f')} [{cell(s[f'{m}_low'], '+.3f')}, "
+                      f"{cell(s[f'{m}_high'], '+.3f')}]",
+                      cell(s[f"{m}_p"], ".3g"), cell(s[f"{m}_p_holm"], ".3g")]
         cells.append(f"{s['rmse_t_max_st_better']}/{s['pairs']}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -22,7 +22,6 @@ here (20 Adam steps; it is reported, never used for planning).
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from collections.abc import Sequence
@@ -34,6 +33,7 @@ import numpy as np
 from stipp_planner.errors import ConfigError
 from stipp_planner.experiments.runner import COLUMNS, read_episodes, run_suite
 from stipp_planner.experiments.statistics import paired_test
+from stipp_planner.experiments.study_files import cell, write_csv
 from stipp_planner.experiments.suites import (
     COVERAGE_MATCHED,
     COVERAGE_PLANNER,
@@ -150,15 +150,9 @@ def summarise(out: Path | str) -> list[Path]:
     out = Path(out)
     rows = _merged_rows(out)
     files = [out / "episodes.csv", out / "statistics.csv", out / "summary.md"]
-    with files[0].open("w", encoding="utf-8", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=BUDGET_COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows)
+    write_csv(files[0], rows, BUDGET_COLUMNS)
     stats = _statistics(rows)
-    with files[1].open("w", encoding="utf-8", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(stats[0]) if stats else ["tree_budget"])
-        writer.writeheader()
-        writer.writerows(stats)
+    write_csv(files[1], stats, empty=("tree_budget",))
     files[2].write_text(_markdown(stats), encoding="utf-8")
     if stats:
         files.append(_figure(stats, out / "difference_vs_budget.png"))
@@ -211,14 +205,6 @@ def _statistics(rows: list[dict[str, str]]) -> list[dict[str, Any]]:
     return out
 
 
-def _fmt(v: Any, spec: str) -> str:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        return str(v)
-    return "-" if math.isnan(f) else format(f, spec)
-
-
 def _markdown(stats: list[dict[str, Any]]) -> str:
     lines = [
         "# Tree-budget sensitivity: IIG-ST minus IIG (paired episodes)", "",
@@ -233,13 +219,13 @@ def _markdown(stats: list[dict[str, Any]]) -> str:
     for s in stats:
         cells = [str(s["tree_budget"]), s["setting"], str(s["pairs"])]
         for m in _METRICS:
-            cells.append(f"{_fmt(s[f'{m}_diff'], '+.3f')} [{_fmt(s[f'{m}_low'], '+.3f')}, "
-                         f"{_fmt(s[f'{m}_high'], '+.3f')}]")
-            cells.append(_fmt(s[f"{m}_p"], ".3g"))
+            cells.append(f"{cell(s[f'{m}_diff'], '+.3f')} [{cell(s[f'{m}_low'], '+.3f')}, "
+                         f"{cell(s[f'{m}_high'], '+.3f')}]")
+            cells.append(cell(s[f"{m}_p"], ".3g"))
         for col, spec in (("plan_wall_median", ".2f"), ("tree_size_median", ".0f"),
                           ("path_length", ".0f"), ("n_observations", ".1f"),
                           ("episode_wall", ".1f")):
-            cells.append(f"{_fmt(s[f'st_{col}'], spec)} / {_fmt(s[f'iig_{col}'], spec)}")
+            cells.append(f"{cell(s[f'st_{col}'], spec)} / {cell(s[f'iig_{col}'], spec)}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
