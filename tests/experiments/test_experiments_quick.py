@@ -59,7 +59,7 @@ def test_quick_suite_end_to_end(tmp_path, capsys) -> None:
         stats = list(csv.DictReader(fh))
     assert {(s["planner_a"], s["planner_b"]) for s in stats} == {
         ("IIG-ST", "IIG"), ("IIG-ST", "coverage"), ("IIG", "coverage"),
-        ("IIG-ST-adaptive", "IIG-ST")}
+        ("IIG-ST-adaptive", "IIG-ST"), ("IIG-ST-adaptive", "IIG")}
     figures = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert figures == ["fig2_coverage.png", "fig3_advection.png", "fig3_ocean.png",
                        "fig4_ocean.png", "paths_advection.png", "paths_ocean.png"]

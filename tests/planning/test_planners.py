@@ -121,6 +121,28 @@ def test_adaptive_refits_warm_started_once_enough_samples() -> None:
     assert few.hyperparameters == cfg.hyperparameters()
 
 
+def test_iig_adaptive_refits_its_time_blind_model_and_plans_time_blind() -> None:
+    cfg = SMALL.replace(adaptive_iterations=5, adaptive_min_samples=3)
+    planner, wp = _plan("IIG-adaptive", cfg)
+    assert wp.shape[1] == 3 and wp.shape[0] >= 1
+    assert planner.adaptive and planner.spatial_only
+    assert planner.planning_hyperparameters().temporal_kernel == "none"
+    fitted = planner.hyperparameters
+    assert fitted.spatial_lengthscale != cfg.hyperparameters().spatial_lengthscale
+    # The samples' times are dropped before the fit: the spatial fit is the one of the same
+    # samples all at one time (the temporal part, whatever the fit makes of it, is not used).
+    from stipp_planner.gp.gpytorch_model import fit_hyperparameters
+
+    state = _tree_planner_state()
+    at_once = np.column_stack([state.samples_X[:, :2], np.zeros(len(state.samples_y))])
+    want = fit_hyperparameters(at_once, state.samples_y, init=cfg.hyperparameters(),
+                               iterations=5)
+    assert fitted.spatial_lengthscale == pytest.approx(want.spatial_lengthscale, rel=1e-6)
+    st, _ = _plan("IIG-ST-adaptive", cfg)
+    assert st.hyperparameters.spatial_lengthscale != pytest.approx(fitted.spatial_lengthscale,
+                                                                   rel=1e-6)
+
+
 def test_a_map_already_below_the_threshold_still_gets_a_plan() -> None:
     # Threshold 1.0 is met by the prior itself: the rule ends planning only once a branch
     # covers the replanning interval, so the plan still does.

@@ -7,7 +7,7 @@
 # speed. Lockstep (repeatable) surveys use planner.yaml. Doubles need a decimal point.
 /**/planner:   # any namespace
   ros__parameters:
-    planner: IIG-ST                 # IIG-ST | IIG | IIG-ST-adaptive
+    planner: IIG-ST                 # IIG-ST | IIG | IIG-ST-adaptive | IIG-adaptive
     seed: 0                         # replanning k uses np.random.default_rng([seed, k])
     frame_id: map
     bounds: [0.0, 500.0, 0.0, 500.0]  # [xmin, xmax, ymin, ymax] [map units]

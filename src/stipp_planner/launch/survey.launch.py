@@ -45,9 +45,11 @@ from stipp_planner.nodes.fleet_layout import (
     fleet_planner_parameters,
     robot_namespaces,
 )
+from stipp_planner.planning.coverage import COVERAGE_PATTERNS
+from stipp_planner.planning.planners import INFORMED_PLANNERS
 
-INFORMED = ("IIG-ST", "IIG", "IIG-ST-adaptive")
-COVERAGE = ("circle", "lemniscate", "lawnmower")
+INFORMED = INFORMED_PLANNERS
+COVERAGE = COVERAGE_PATTERNS
 
 
 def _config(package: str, name: str) -> str:

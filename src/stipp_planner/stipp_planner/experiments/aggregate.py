@@ -43,7 +43,7 @@ METRICS: tuple[tuple[str, str], ...] = (
     ("variance_all", "V t_all"),
 )
 #: Row order of the planners.
-PLANNER_ORDER: tuple[str, ...] = ("IIG", "IIG-ST", "IIG-ST-adaptive", "coverage",
+PLANNER_ORDER: tuple[str, ...] = ("IIG", "IIG-ST", "IIG-adaptive", "IIG-ST-adaptive", "coverage",
                                   "coverage-matched")
 
 

@@ -91,6 +91,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--world-seeds", type=int, nargs="+", default=None, metavar="S",
                      help="seeds of the advection worlds: episode i runs on world "
                           "S[i %% len(S)], every planner of it on the same one")
+    run.add_argument("--planners", nargs="+", default=None, metavar="P",
+                     help="informed planners to run (default: the suite's; any of "
+                          "IIG-ST, IIG, IIG-ST-adaptive, IIG-adaptive)")
     run.add_argument("--no-report", action="store_true", help="skip tables and figures")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep = sub.add_parser("report", help="write tables, statistics and figures of a run")
@@ -375,6 +378,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             suite = suite.with_episodes(args.episodes)
         if args.max_wall_time is not None:
             suite = suite.with_max_wall_time(args.max_wall_time)
+        if args.planners:
+            import dataclasses
+
+            suite = dataclasses.replace(suite, planners=tuple(args.planners))
         if args.world is not None or args.world_seeds:
             from stipp_planner.experiments.world_calibration import calibrated_world
 

@@ -185,7 +185,7 @@ def side_by_side_markdown(rows: Sequence[dict[str, str]], scenario: str) -> str:
     ours = {(r.planner, r.spatial_lengthscale, r.temporal_lengthscale): r
             for r in aggregate(rows, scenario=scenario)}
     paper = {(k[1], k[2], k[3]): v for k, v in PAPER_TABLE1.items() if k[0] == scenario}
-    order = ("IIG", "IIG-ST", "IIG-ST-adaptive", "coverage", "coverage-matched")
+    order = ("IIG", "IIG-ST", "IIG-adaptive", "IIG-ST-adaptive", "coverage", "coverage-matched")
     keys = sorted(set(ours) | set(paper),
                   key=lambda k: (order.index(k[0]) if k[0] in order else 9, k[1], k[2]))
     lines = ["| planner | l_s | l_t | " + " | ".join(f"{h} ours / paper" for _, h in METRICS)

@@ -42,10 +42,11 @@ PLANNER_STYLE: dict[str, dict[str, Any]] = {
     "IIG-ST": {"color": "tab:blue", "linestyle": "-"},
     "IIG": {"color": "tab:orange", "linestyle": "-"},
     "IIG-ST-adaptive": {"color": "tab:green", "linestyle": "-."},
+    "IIG-adaptive": {"color": "tab:red", "linestyle": "-."},
     "coverage": {"color": "0.25", "linestyle": "--"},
     "coverage-matched": {"color": "0.55", "linestyle": ":"},
 }
-_ORDER = ("IIG-ST", "IIG", "IIG-ST-adaptive", "coverage", "coverage-matched")
+_ORDER = ("IIG-ST", "IIG", "IIG-ST-adaptive", "IIG-adaptive", "coverage", "coverage-matched")
 
 
 def _floats(text: str) -> np.ndarray:

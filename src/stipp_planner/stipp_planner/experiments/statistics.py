@@ -344,7 +344,8 @@ def write_statistics(
     *,
     pairs: Sequence[tuple[str, str]] = (("IIG-ST", "IIG"), ("IIG-ST", "coverage"),
                                         ("IIG", "coverage"), ("IIG-ST-adaptive", "IIG-ST"),
-                                        ("IIG-ST-adaptive", "IIG")),
+                                        ("IIG-ST-adaptive", "IIG"), ("IIG-adaptive", "IIG"),
+                                        ("IIG-ST-adaptive", "IIG-adaptive")),
     seed: int = 0,
 ) -> list[Path]:
     """Write ``statistics.md`` and ``statistics.csv`` with every requested comparison.

@@ -44,6 +44,7 @@ from typing import Any
 
 from stipp_planner.errors import ConfigError
 from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.planners import INFORMED_PLANNERS
 
 __all__ = [
     "COVERAGE_MATCHED",
@@ -61,7 +62,9 @@ __all__ = [
     "ocean_scenario",
 ]
 
-#: Informed planners, in the order of the paper's table plus the adaptive row.
+#: Informed planners of the suites, in the order of the paper's table plus the adaptive row (a
+#: suite may run any of :data:`~stipp_planner.planning.planners.INFORMED_PLANNERS`, e.g.
+#: ``experiments run --planners``).
 INFORMED: tuple[str, ...] = ("IIG-ST", "IIG", "IIG-ST-adaptive")
 #: Label of the coverage baseline in tables and figures (the pattern is per scenario). Under
 #: the ``paper`` protocol it runs the scenario's stated budget (advection: the paper's 21
@@ -295,10 +298,10 @@ class Suite:
         """
         if not self.scenarios:
             raise ConfigError(f"suite {self.name!r} has no scenarios")
-        unknown = [p for p in self.planners if p not in INFORMED]
+        unknown = [p for p in self.planners if p not in INFORMED_PLANNERS]
         if unknown or not self.planners:
             raise ConfigError(
-                f"suite planners must be a non-empty subset of {list(INFORMED)}, got "
+                f"suite planners must be a non-empty subset of {list(INFORMED_PLANNERS)}, got "
                 f"{list(self.planners)}"
             )
         if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) or (

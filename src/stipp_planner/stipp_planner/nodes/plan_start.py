@@ -45,7 +45,7 @@ class PlannerCache:
         """The planner for these settings (the same object while they stay).
 
         Args:
-            name: ``IIG-ST``, ``IIG`` or ``IIG-ST-adaptive``.
+            name: ``IIG-ST``, ``IIG``, ``IIG-ST-adaptive`` or ``IIG-adaptive``.
             config: The planner settings.
             bounds: ``(xmin, xmax, ymin, ymax)`` [map units].
             seed: The ``seed`` parameter (plan ``k`` uses ``default_rng([seed, k])``).

@@ -33,7 +33,8 @@ __all__ = ["CONFIG_PARAMS", "NODE_PARAMS", "check_node_parameters", "config_summ
 #: are declared by :class:`~stipp_planner.nodes.geo_frame.GeoFrame` and
 #: :func:`~stipp_planner.nodes.nav2_goal_sender.declare_goal_parameters`.
 NODE_PARAMS: dict[str, tuple[Any, str, float | None, float | None, bool]] = {
-    "planner": ("IIG-ST", "planner: IIG-ST | IIG | IIG-ST-adaptive", None, None, False),
+    "planner": ("IIG-ST", "planner: IIG-ST | IIG | IIG-ST-adaptive | IIG-adaptive", None, None,
+                False),
     "seed": (0, "seed; replanning k uses np.random.default_rng([seed, k])", 0, 2**62, False),
     "frame_id": ("map", "map frame of samples, poses and the plan", None, None, False),
     "bounds": ([0.0, 500.0, 0.0, 500.0], "survey domain [xmin, xmax, ymin, ymax] [map units]",

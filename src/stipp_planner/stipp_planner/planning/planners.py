@@ -1,4 +1,4 @@
-"""The planners behind one interface: IIG-ST, IIG, IIG-ST-adaptive and coverage baselines.
+"""The planners behind one interface: IIG-ST, IIG, their adaptive variants and coverage baselines.
 
 Booth & Carpin, Sec. "Informative Planning", "Experimental setting" and "Consequences of the
 temporal prior":
@@ -9,6 +9,9 @@ temporal prior":
 * ``"IIG-ST-adaptive"`` refits the hyperparameters to the samples so far at each replanning,
   warm-started from the previous fit with a bounded number of optimiser iterations (the
   adaptive planning the paper names as the remedy for unrepresentative priors).
+* ``"IIG-adaptive"`` is IIG with the same online refit, of its own time-blind model: the
+  samples' times are dropped before the fit, so the refit spatial kernel is the one a
+  time-blind GP finds (not part of the paper; issue 30's fitted-prior comparison).
 * ``"circle"``, ``"lemniscate"`` and ``"lawnmower"`` follow a fixed coverage pattern with a
   path-length and observation budget (paper: 21 observations, 1,610 map units).
 
@@ -49,7 +52,7 @@ __all__ = [
 ]
 
 #: Informed (tree) planners.
-INFORMED_PLANNERS: tuple[str, ...] = ("IIG-ST", "IIG", "IIG-ST-adaptive")
+INFORMED_PLANNERS: tuple[str, ...] = ("IIG-ST", "IIG", "IIG-ST-adaptive", "IIG-adaptive")
 #: Every planner name :func:`make_planner` accepts.
 PLANNER_NAMES: tuple[str, ...] = INFORMED_PLANNERS + COVERAGE_PATTERNS
 
@@ -161,15 +164,20 @@ class TreePlanner:
         fit = self._fit
         if fit is None:
             from stipp_planner.gp.gpytorch_model import fit_hyperparameters as fit
+        X = state.samples_X  # noqa: N806
+        if self.spatial_only:
+            # The time-blind model's own fit: every sample at one time (the temporal kernel
+            # is then 1 between all of them and the fit moves only the spatial part).
+            X = np.column_stack([X[:, :2], np.zeros(X.shape[0])])  # noqa: N806
         try:
             self.hyperparameters = fit(
-                state.samples_X, state.samples_y, init=self.hyperparameters,
+                X, state.samples_y, init=self.hyperparameters,
                 iterations=self.config.adaptive_iterations,
             )
         except (StippError, ArithmeticError, ValueError, RuntimeError) as exc:
             # GPyTorch's NotPSDError is a RuntimeError: plan with the last good kernel.
             self.refit_failures += 1
-            warnings.warn(f"IIG-ST-adaptive refit failed ({type(exc).__name__}: {exc}); "
+            warnings.warn(f"{self.name} refit failed ({type(exc).__name__}: {exc}); "
                           "planning with the previous hyperparameters", RuntimeWarning,
                           stacklevel=2)
 
@@ -382,7 +390,7 @@ def make_planner(
         raise InvalidInputError(f"planner must be one of {list(PLANNER_NAMES)}, got {name!r}")
     hyper = config.hyperparameters() if hyperparameters is None else hyperparameters
     planner = TreePlanner(
-        name, hyper, config, rng, adaptive=name == "IIG-ST-adaptive",
-        spatial_only=name == "IIG", grid=grid, is_valid=is_valid, seed=seed,
+        name, hyper, config, rng, adaptive=name.endswith("-adaptive"),
+        spatial_only=name in ("IIG", "IIG-adaptive"), grid=grid, is_valid=is_valid, seed=seed,
     )
     return planner

@@ -38,6 +38,7 @@ import numpy as np
 from stipp_field_sim.worlds import RasterSource, land_mask_spec
 from stipp_planner.errors import ConfigError
 from stipp_planner.planning.config import PlannerConfig
+from stipp_planner.planning.planners import INFORMED_PLANNERS
 
 __all__ = ["derive_config", "map_metrics", "node_params", "quick_fit"]
 
@@ -255,8 +256,7 @@ def node_params(source: RasterSource, field_: Any, config: PlannerConfig,
         "/**/mapper": {"ros__parameters": {"bounds": b, "land_mask": mask, **kernel}},
         "/**/planner": {"ros__parameters": {
             "bounds": b, "land_mask": mask, "seed": seed, **planner_cfg,
-            **({"planner": planner} if planner in ("IIG-ST", "IIG", "IIG-ST-adaptive")
-               else {})}},
+            **({"planner": planner} if planner in INFORMED_PLANNERS else {})}},
         "/**/coverage": {"ros__parameters": {
             "bounds": b, "land_mask": mask, **common,
             "coverage_observations": config.coverage_observations,

@@ -49,7 +49,12 @@ import numpy as np
 
 from stipp_planner.errors import ConfigError, StippError
 from stipp_planner.planning.config import PlannerConfig, load_planner_config
-from stipp_planner.planning.planners import PLANNER_NAMES, CoveragePlanner, make_planner
+from stipp_planner.planning.planners import (
+    INFORMED_PLANNERS,
+    PLANNER_NAMES,
+    CoveragePlanner,
+    make_planner,
+)
 from stipp_planner.planning.receding_horizon import SurveyResult, describe_stop
 from stipp_planner.planning.safe_water import water_predicate
 from stipp_planner.simulation.simulated_survey import (
@@ -214,7 +219,7 @@ def _raster_setup(args: argparse.Namespace, config: PlannerConfig) -> tuple[Any,
     start, how["start"] = place_start(
         field_, None if args.start_xy is None else tuple(args.start_xy), is_valid=is_valid,
         clearance=args.clearance, **START_WORDING)
-    if args.planner in PLANNER_NAMES[3:]:
+    if args.planner not in INFORMED_PLANNERS:
         how["start"] = "the coverage pattern's first point (its own start)"
     config = config.replace(start=start)
     print(f"survey of {args.netcdf} :: {args.variable} [{field_.physical_units}] "
