@@ -187,7 +187,7 @@ BAD_VALUES = [
     ("variance_threshold", 0.0, "variance_threshold must be in (0, 1], got 0.0"),
     ("spatial_lengthscale", -3.0, "Parameter spatial_lengthscale out of range Min: 1e-09"),
     ("planner", "RRT*",
-     "planner must be one of ['IIG-ST', 'IIG', 'IIG-ST-adaptive'], got 'RRT*'"),
+     "planner must be one of ['IIG-ST', 'IIG', 'IIG-ST-adaptive', 'IIG-adaptive'], got 'RRT*'"),
     ("spatial_kernel", "cubic", "spatial_kernel must be one of ['matern', 'rbf'], got 'cubic'"),
     ("temporal_kernel", "linear", "temporal_kernel must be one of ['rbf', 'matern', 'none']"),
     ("spatial_nu", 1.0, "expected one of (0.5, 1.5, 2.5), received 1.0"),
@@ -284,6 +284,6 @@ def test_invalid_params_file_exits_with_a_reason(tmp_path_factory: pytest.TempPa
         out = proc.output()
         proc.interrupt()
     assert proc.popen.returncode == 2, out
-    assert ("cannot start: planner must be one of ['IIG-ST', 'IIG', 'IIG-ST-adaptive'], "
-            "got 'RRT*'") in out
+    assert ("cannot start: planner must be one of ['IIG-ST', 'IIG', 'IIG-ST-adaptive', "
+            "'IIG-adaptive'], got 'RRT*'") in out
     assert "Traceback" not in out
