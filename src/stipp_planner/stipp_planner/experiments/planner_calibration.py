@@ -56,6 +56,7 @@ from typing import Any
 from stipp_planner.errors import ConfigError
 from stipp_planner.experiments.engines import worker_init
 from stipp_planner.experiments.jsonl_log import append_record, read_records
+from stipp_planner.experiments.search_pool import score_in_turn
 
 __all__ = [
     "GRID",
@@ -345,42 +346,17 @@ def run_planner_calibration(
     if scorer is None and workers == 1 and todo:
         worker_init()
     computed = 0
-    pool = None
-    if workers > 1 and todo:
-        from concurrent.futures import ProcessPoolExecutor
-
-        pool = ProcessPoolExecutor(workers, initializer=worker_init)
-    try:
-        pending = list(todo)
-        running: dict[Any, GeometryCandidate] = {}
-        while pending or running:
-            timed_out = max_minutes is not None and (
-                time.perf_counter() - tic) / 60.0 >= max_minutes
-            while pending and not timed_out and len(running) < workers:
-                cand = pending.pop(0)
-                running[cand if pool is None else pool.submit(score, cand, episodes)] = cand
-            if not running:
-                break
-            if pool is None:
-                cand = running.pop(next(iter(running)))
-                results = [(cand, score(cand, episodes))]
-            else:
-                from concurrent.futures import FIRST_COMPLETED, wait
-
-                finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
-                results = [(running.pop(f), f.result()) for f in finished]
-            for cand, rec in results:
-                rec = {**rec, "setup_id": sid, **meta,
-                       "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-                append_record(path, rec)
-                records.append(rec)
-                done.add(cand.key())
-                computed += 1
-                say(f"  {cand.key()}: worst {rec['worst_relative_error']:.1%}, mean "
-                    f"{rec['mean_relative_error']:.1%} ({rec['wall_s']:.0f} s)")
-    finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
+    for cand, rec in score_in_turn(
+            todo, score, (episodes,), workers=workers,
+            out_of_time=lambda: max_minutes is not None and (
+                time.perf_counter() - tic) / 60.0 >= max_minutes):
+        rec = {**rec, "setup_id": sid, **meta, "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        append_record(path, rec)
+        records.append(rec)
+        done.add(cand.key())
+        computed += 1
+        say(f"  {cand.key()}: worst {rec['worst_relative_error']:.1%}, mean "
+            f"{rec['mean_relative_error']:.1%} ({rec['wall_s']:.0f} s)")
     summary = _summary(records, cands, grid, episodes, sid, computed, meta,
                        time.perf_counter() - tic)
     (out / "planner_calibration.json").write_text(json.dumps(summary, indent=1) + "\n",

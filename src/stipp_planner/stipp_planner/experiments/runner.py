@@ -330,7 +330,7 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
     cfg = sc.config_for(setting)
     field_ = scenario_world(sc.name, sc.source, sc.world, task.world_seed)
     bounds = tuple(float(b) for b in field_.bounds)
-    grid = _grid(field_, cfg)
+    truth, grid = episode_truth(sc, setting, task.world_seed)
     planner_rng, sensor_rng = episode_rngs(task.seed, task.episode)
     if _is_coverage(task.planner):
         n_obs, length = (cfg.coverage_observations, cfg.coverage_path_length) if (
@@ -353,8 +353,6 @@ def compute_episode(task: EpisodeTask) -> tuple[dict[str, Any], dict[str, Any]]:
         budget = None
     result = run_survey(planner, field_, cfg, start=start, rng=sensor_rng,
                         sample_interval=task.sample_interval)
-    truth = _truth(sc.name, cfg.t_max, cfg.grid_nx, cfg.grid_ny, cfg.grid_nt, sc.source,
-                   sc.world, task.world_seed)
     if result.stop not in ("t_max", "distance_budget"):
         import logging
 

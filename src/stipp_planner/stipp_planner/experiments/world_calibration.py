@@ -41,7 +41,6 @@ import json
 import math
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -49,8 +48,8 @@ from typing import Any
 import numpy as np
 
 from stipp_planner.errors import ConfigError
-from stipp_planner.experiments.engines import worker_init
 from stipp_planner.experiments.jsonl_log import append_record, read_records
+from stipp_planner.experiments.search_pool import score_in_turn
 
 __all__ = [
     "CALIBRATION_WORLD_SEEDS",
@@ -377,43 +376,22 @@ def run_calibration(
             f"({len(records)} scored before)")
         if not todo:
             continue
-        pool = ProcessPoolExecutor(workers, initializer=worker_init) if workers > 1 else None
-        try:
-            pending = list(todo)
-            running: dict[Any, Candidate] = {}
-            while pending or running:
-                timed_out = max_minutes is not None and (
-                    time.perf_counter() - tic) / 60.0 >= max_minutes
-                while pending and not timed_out and len(running) < max(1, workers):
-                    cand = pending.pop(0)
-                    if pool is None:
-                        running[cand] = cand
-                    else:
-                        running[pool.submit(score, cand, seeds)] = cand
-                if not running:
-                    break
-                if pool is None:
-                    cand = running.pop(next(iter(running)))
-                    results = [(cand, score(cand, seeds))]
-                else:
-                    from concurrent.futures import FIRST_COMPLETED, wait
-
-                    finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
-                    results = [(running.pop(f), f.result()) for f in finished]
-                for cand, rec in results:
-                    rec = {**rec, "stage": name, "grid_id": gid, **meta,
-                           "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-                    append_record(path, rec)
-                    records.append(rec)
-                    done.add((cand.key(), seeds))
-                    computed += 1
-                    say(f"  {name} {cand.key()}: objective {rec['objective']:.3f} "
-                        f"({rec['wall_s']:.0f} s)")
-            if pending:
-                complete = False
-        finally:
-            if pool is not None:
-                pool.shutdown(cancel_futures=True)
+        scored = 0
+        for cand, rec in score_in_turn(
+                todo, score, (seeds,), workers=workers,
+                out_of_time=lambda: max_minutes is not None and (
+                    time.perf_counter() - tic) / 60.0 >= max_minutes):
+            rec = {**rec, "stage": name, "grid_id": gid, **meta,
+                   "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+            append_record(path, rec)
+            records.append(rec)
+            done.add((cand.key(), seeds))
+            computed += 1
+            scored += 1
+            say(f"  {name} {cand.key()}: objective {rec['objective']:.3f} "
+                f"({rec['wall_s']:.0f} s)")
+        if scored < len(todo):
+            complete = False
         if not complete:
             break
     summary = _summary(records, grid, world_seeds, confirm_seeds, gid, complete, computed,
